@@ -1,0 +1,8 @@
+# Benchmarks (Google Benchmark). Figures and the commands that made them: bench/README.md.
+function(lanecast_bench name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE lanecast_core benchmark::benchmark)
+  lanecast_warnings(${name})
+endfunction()
+
+lanecast_bench(lstm_bench lstm_bench.cpp)

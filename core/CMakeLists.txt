@@ -1,0 +1,27 @@
+# lanecast_core: data IO, simulator, neighbour roles, features, LSTM, model files, training, metrics.
+# Eigen and nlohmann-json only: no DDS, no logging, no clock (checked at configure time).
+add_library(lanecast_core STATIC
+  data/recording.cpp
+  data/highd_io.cpp
+  roles/lanes.cpp
+  roles/roles.cpp
+  features/feature_spec.cpp
+  features/features.cpp
+  features/samples.cpp
+  model/lstm.cpp
+  model/model.cpp
+  metrics/metrics.cpp
+)
+target_include_directories(lanecast_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lanecast_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
+lanecast_warnings(lanecast_core)
+
+if(LANECAST_GEMM STREQUAL "openblas")
+  set(BLA_VENDOR OpenBLAS)
+  find_package(BLAS REQUIRED)
+  # EIGEN_USE_BLAS changes Eigen's product templates: it must hold for every unit that includes Eigen.
+  target_compile_definitions(lanecast_core PUBLIC EIGEN_USE_BLAS LANECAST_USE_OPENBLAS)
+  target_link_libraries(lanecast_core PUBLIC ${BLAS_LIBRARIES})
+elseif(NOT LANECAST_GEMM STREQUAL "eigen")
+  message(FATAL_ERROR "LANECAST_GEMM must be 'eigen' or 'openblas', got '${LANECAST_GEMM}'")
+endif()

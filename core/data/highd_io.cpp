@@ -1,0 +1,579 @@
+#include "core/data/highd_io.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <system_error>
+
+#include "core/data/number_text.hpp"
+
+namespace lanecast::core {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Column tables. Each file is described once, in highD's column order, by a table of columns that
+// both the reader and the writer use, so the two cannot disagree.
+
+enum class Format { kFixed2, kScientific6 };
+
+template <typename Row>
+struct Column {
+  std::string_view name;
+  // Parses `cell` into `row`; on failure returns false and leaves what was expected in `expected`.
+  bool (*parse)(std::string_view cell, Row& row, const char*& expected);
+  void (*format)(const Row& row, std::string& out);
+};
+
+template <auto Member, Format kFormat = Format::kFixed2>
+struct Field {
+  template <typename Row>
+  static bool parse(std::string_view cell, Row& row, const char*& expected) {
+    using T = std::remove_reference_t<decltype(row.*Member)>;
+    if constexpr (std::is_same_v<T, int>) {
+      expected = "an integer";
+      return parse_int(cell, row.*Member);
+    } else if constexpr (std::is_same_v<T, double>) {
+      expected = "a finite number";
+      return parse_double(cell, row.*Member);
+    } else {
+      static_assert(std::is_same_v<T, std::string>);
+      expected = "a text without commas";
+      row.*Member = std::string(cell);
+      return true;
+    }
+  }
+  template <typename Row>
+  static void format(const Row& row, std::string& out) {
+    using T = std::remove_cvref_t<decltype(row.*Member)>;
+    if constexpr (std::is_same_v<T, int>) {
+      append_int(out, row.*Member);
+    } else if constexpr (std::is_same_v<T, double>) {
+      if constexpr (kFormat == Format::kFixed2) {
+        append_fixed(out, row.*Member, 2);
+      } else {
+        append_scientific(out, row.*Member, 6);
+      }
+    } else {
+      out += row.*Member;
+    }
+  }
+};
+
+template <typename Row, auto Member, Format kFormat = Format::kFixed2>
+constexpr Column<Row> column(std::string_view name) {
+  return {name, &Field<Member, kFormat>::template parse<Row>,
+          &Field<Member, kFormat>::template format<Row>};
+}
+
+bool parse_markings(std::string_view cell, std::vector<double>& out) {
+  out.clear();
+  if (cell.empty()) return false;
+  std::size_t start = 0;
+  while (start <= cell.size()) {
+    std::size_t end = cell.find(';', start);
+    if (end == std::string_view::npos) end = cell.size();
+    double value = 0.0;
+    if (!parse_double(cell.substr(start, end - start), value)) return false;
+    if (!out.empty() && value <= out.back()) return false;  // ascending
+    out.push_back(value);
+    start = end + 1;
+  }
+  return true;
+}
+
+void format_markings(const std::vector<double>& markings, std::string& out) {
+  for (std::size_t i = 0; i < markings.size(); ++i) {
+    if (i > 0) out += ';';
+    append_fixed(out, markings[i], 2);
+  }
+}
+
+const std::array<Column<RecordingMeta>, 15>& recording_meta_columns() {
+  using R = RecordingMeta;
+  static const std::array<Column<R>, 15> columns = {{
+      column<R, &R::id>("id"),
+      column<R, &R::frame_rate>("frameRate"),
+      column<R, &R::location_id>("locationId"),
+      column<R, &R::speed_limit_mps>("speedLimit"),
+      column<R, &R::month>("month"),
+      column<R, &R::week_day>("weekDay"),
+      column<R, &R::start_time>("startTime"),
+      column<R, &R::duration_s, Format::kScientific6>("duration"),
+      column<R, &R::total_driven_distance_m>("totalDrivenDistance"),
+      column<R, &R::total_driven_time_s>("totalDrivenTime"),
+      column<R, &R::num_vehicles>("numVehicles"),
+      column<R, &R::num_cars>("numCars"),
+      column<R, &R::num_trucks>("numTrucks"),
+      {"upperLaneMarkings",
+       [](std::string_view cell, R& row, const char*& expected) {
+         expected = "ascending numbers separated by ';'";
+         return parse_markings(cell, row.upper_lane_markings_m);
+       },
+       [](const R& row, std::string& out) { format_markings(row.upper_lane_markings_m, out); }},
+      {"lowerLaneMarkings",
+       [](std::string_view cell, R& row, const char*& expected) {
+         expected = "ascending numbers separated by ';'";
+         return parse_markings(cell, row.lower_lane_markings_m);
+       },
+       [](const R& row, std::string& out) { format_markings(row.lower_lane_markings_m, out); }},
+  }};
+  return columns;
+}
+
+const std::array<Column<TrackMeta>, 16>& tracks_meta_columns() {
+  using T = TrackMeta;
+  static const std::array<Column<T>, 16> columns = {{
+      column<T, &T::id>("id"),
+      column<T, &T::width_m>("width"),
+      column<T, &T::height_m>("height"),
+      column<T, &T::initial_frame>("initialFrame"),
+      column<T, &T::final_frame>("finalFrame"),
+      column<T, &T::num_frames>("numFrames"),
+      {"class",
+       [](std::string_view cell, T& row, const char*& expected) {
+         expected = "'Car' or 'Truck'";
+         if (cell == "Car") {
+           row.vehicle_class = VehicleClass::kCar;
+         } else if (cell == "Truck") {
+           row.vehicle_class = VehicleClass::kTruck;
+         } else {
+           return false;
+         }
+         return true;
+       },
+       [](const T& row, std::string& out) {
+         out += row.vehicle_class == VehicleClass::kTruck ? "Truck" : "Car";
+       }},
+      column<T, &T::driving_direction>("drivingDirection"),
+      column<T, &T::traveled_distance_m>("traveledDistance"),
+      column<T, &T::min_x_velocity_mps>("minXVelocity"),
+      column<T, &T::max_x_velocity_mps>("maxXVelocity"),
+      column<T, &T::mean_x_velocity_mps>("meanXVelocity"),
+      column<T, &T::min_dhw_m>("minDHW"),
+      column<T, &T::min_thw_s>("minTHW"),
+      column<T, &T::min_ttc_s>("minTTC"),
+      column<T, &T::num_lane_changes>("numLaneChanges"),
+  }};
+  return columns;
+}
+
+const std::array<Column<TrackRow>, 25>& tracks_columns() {
+  using T = TrackRow;
+  static const std::array<Column<T>, 25> columns = {{
+      column<T, &T::frame>("frame"),
+      column<T, &T::id>("id"),
+      column<T, &T::x_m>("x"),
+      column<T, &T::y_m>("y"),
+      column<T, &T::width_m>("width"),
+      column<T, &T::height_m>("height"),
+      column<T, &T::x_velocity_mps>("xVelocity"),
+      column<T, &T::y_velocity_mps>("yVelocity"),
+      column<T, &T::x_acceleration_mps2>("xAcceleration"),
+      column<T, &T::y_acceleration_mps2>("yAcceleration"),
+      column<T, &T::front_sight_distance_m>("frontSightDistance"),
+      column<T, &T::back_sight_distance_m>("backSightDistance"),
+      column<T, &T::dhw_m>("dhw"),
+      column<T, &T::thw_s>("thw"),
+      column<T, &T::ttc_s>("ttc"),
+      column<T, &T::preceding_x_velocity_mps>("precedingXVelocity"),
+      column<T, &T::preceding_id>("precedingId"),
+      column<T, &T::following_id>("followingId"),
+      column<T, &T::left_preceding_id>("leftPrecedingId"),
+      column<T, &T::left_alongside_id>("leftAlongsideId"),
+      column<T, &T::left_following_id>("leftFollowingId"),
+      column<T, &T::right_preceding_id>("rightPrecedingId"),
+      column<T, &T::right_alongside_id>("rightAlongsideId"),
+      column<T, &T::right_following_id>("rightFollowingId"),
+      column<T, &T::lane_id>("laneId"),
+  }};
+  return columns;
+}
+
+// ---------------------------------------------------------------------------------------------
+// A CSV table reader for highD's files: no quoting, '\n' or "\r\n" line ends, a header row.
+
+std::string quote(std::string_view s, std::size_t max = 40) {
+  std::string out = "'";
+  out += s.substr(0, max);
+  if (s.size() > max) out += "...";
+  out += "'";
+  return out;
+}
+
+template <typename Row, std::size_t N>
+Status parse_table(std::string_view text, std::string_view file_name,
+                   const std::array<Column<Row>, N>& columns, std::vector<Row>& out) {
+  out.clear();
+  std::size_t pos = 0;
+  std::size_t line_number = 0;
+  auto next_line = [&](std::string_view& line) {
+    if (pos >= text.size()) return false;
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    line = text.substr(pos, end - pos);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    pos = end + 1;
+    ++line_number;
+    return true;
+  };
+  auto where = [&](std::string_view column_name = {}) {
+    std::string s = std::string(file_name) + ":" + std::to_string(line_number);
+    if (!column_name.empty()) s += ": column '" + std::string(column_name) + "'";
+    return s;
+  };
+
+  // Header: map each cell position to one of our columns (or none, for columns we do not know).
+  std::string_view header;
+  if (!next_line(header)) {
+    return Status::parse_error(std::string(file_name) + ": empty file, expected a header line");
+  }
+  constexpr std::size_t kUnknown = std::numeric_limits<std::size_t>::max();
+  std::vector<std::size_t> column_of_cell;
+  std::array<bool, N> found{};
+  for (std::size_t start = 0; start <= header.size();) {
+    std::size_t end = header.find(',', start);
+    if (end == std::string_view::npos) end = header.size();
+    const std::string_view name = header.substr(start, end - start);
+    std::size_t index = kUnknown;
+    for (std::size_t c = 0; c < N; ++c) {
+      if (columns[c].name == name) index = c;
+    }
+    if (index != kUnknown) {
+      if (found[index]) return Status::parse_error(where() + ": column " + quote(name) + " appears twice");
+      found[index] = true;
+    }
+    column_of_cell.push_back(index);
+    start = end + 1;
+  }
+  for (std::size_t c = 0; c < N; ++c) {
+    if (!found[c]) {
+      return Status::parse_error(where() + ": missing column '" + std::string(columns[c].name) +
+                                 "' in the header");
+    }
+  }
+
+  const std::size_t num_cells = column_of_cell.size();
+  std::string_view line;
+  while (next_line(line)) {
+    if (line.empty()) {
+      if (pos >= text.size()) break;  // a final empty line
+      return Status::parse_error(where() + ": empty line, expected " + std::to_string(num_cells) +
+                                 " cells");
+    }
+    Row row{};
+    std::size_t cell_index = 0;
+    std::size_t start = 0;
+    while (true) {
+      std::size_t end = line.find(',', start);
+      const bool last = end == std::string_view::npos;
+      if (last) end = line.size();
+      if (cell_index >= num_cells) {
+        return Status::parse_error(where() + ": more than " + std::to_string(num_cells) +
+                                   " cells, expected as many as the header has");
+      }
+      const std::size_t c = column_of_cell[cell_index];
+      if (c != kUnknown) {
+        const std::string_view cell = line.substr(start, end - start);
+        const char* expected = "";
+        if (!columns[c].parse(cell, row, expected)) {
+          return Status::parse_error(where(columns[c].name) + ": expected " + expected + ", got " +
+                                     quote(cell));
+        }
+      }
+      ++cell_index;
+      if (last) break;
+      start = end + 1;
+    }
+    if (cell_index != num_cells) {
+      return Status::parse_error(where() + ": truncated row, expected " + std::to_string(num_cells) +
+                                 " cells, got " + std::to_string(cell_index));
+    }
+    out.push_back(std::move(row));
+  }
+  return Status::ok();
+}
+
+template <typename Row, std::size_t N>
+std::string format_table(const std::vector<Row>& rows, const std::array<Column<Row>, N>& columns) {
+  std::string out;
+  out.reserve(64 + rows.size() * N * 7);
+  for (std::size_t c = 0; c < N; ++c) {
+    if (c > 0) out += ',';
+    out += columns[c].name;
+  }
+  out += '\n';
+  for (const Row& row : rows) {
+    for (std::size_t c = 0; c < N; ++c) {
+      if (c > 0) out += ',';
+      columns[c].format(row, out);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+std::string recording_prefix(int id) {
+  char buffer[16];
+  std::snprintf(buffer, sizeof buffer, "%02d", id);
+  return buffer;
+}
+
+}  // namespace
+
+// -----------------------------------------------------------------------------------------------
+
+RecordingFiles recording_files(const std::filesystem::path& dir, int id) {
+  const std::string prefix = recording_prefix(id);
+  return {dir / (prefix + "_recordingMeta.csv"), dir / (prefix + "_tracksMeta.csv"),
+          dir / (prefix + "_tracks.csv")};
+}
+
+Result<std::vector<int>> list_recordings(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    return Status::not_found(dir.string() + ": not a directory");
+  }
+  std::vector<int> ids;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    constexpr std::string_view kSuffix = "_tracks.csv";
+    if (name.size() <= kSuffix.size() || !name.ends_with(kSuffix)) continue;
+    const std::string_view digits(name.data(), name.size() - kSuffix.size());
+    int id = 0;
+    if (!parse_int(digits, id) || id <= 0) continue;
+    const RecordingFiles files = recording_files(dir, id);
+    if (files.tracks.filename() != entry.path().filename()) continue;  // e.g. "1_" instead of "01_"
+    if (std::filesystem::exists(files.recording_meta, ec) &&
+        std::filesystem::exists(files.tracks_meta, ec)) {
+      ids.push_back(id);
+    }
+  }
+  if (ec) return Status::io_error(dir.string() + ": " + ec.message());
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+Result<std::string> read_file(const std::filesystem::path& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    return Status::not_found(path.string() + ": cannot open: " + std::strerror(errno));
+  }
+  std::string text;
+  char buffer[1 << 16];
+  std::size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
+  const bool failed = std::ferror(f) != 0;
+  std::fclose(f);
+  if (failed) return Status::io_error(path.string() + ": read failed");
+  return text;
+}
+
+Status write_file(const std::filesystem::path& path, std::string_view text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    return Status::io_error(path.string() + ": cannot create: " + std::strerror(errno));
+  }
+  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  const bool closed = std::fclose(f) == 0;
+  std::error_code ec;
+  if (!written || !closed) {
+    std::filesystem::remove(tmp, ec);
+    return Status::io_error(path.string() + ": write failed");
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return Status::io_error(path.string() + ": " + ec.message());
+  return Status::ok();
+}
+
+Result<RecordingMeta> parse_recording_meta(std::string_view text, std::string_view file_name) {
+  std::vector<RecordingMeta> rows;
+  LANECAST_RETURN_IF_ERROR(parse_table(text, file_name, recording_meta_columns(), rows));
+  if (rows.size() != 1) {
+    return Status::parse_error(std::string(file_name) + ": expected exactly one data row, got " +
+                               std::to_string(rows.size()));
+  }
+  RecordingMeta& meta = rows.front();
+  if (meta.frame_rate <= 0) {
+    return Status::parse_error(std::string(file_name) + ":2: column 'frameRate': expected a positive integer, got " +
+                               std::to_string(meta.frame_rate));
+  }
+  if (meta.upper_lane_markings_m.size() < 2 || meta.lower_lane_markings_m.size() < 2) {
+    return Status::parse_error(std::string(file_name) +
+                               ":2: expected at least two lane markings per carriageway");
+  }
+  if (meta.upper_lane_markings_m.back() >= meta.lower_lane_markings_m.front()) {
+    return Status::parse_error(std::string(file_name) +
+                               ":2: expected the upper carriageway's markings above the lower's");
+  }
+  return std::move(meta);
+}
+
+Result<std::vector<TrackMeta>> parse_tracks_meta(std::string_view text, std::string_view file_name) {
+  std::vector<TrackMeta> rows;
+  LANECAST_RETURN_IF_ERROR(parse_table(text, file_name, tracks_meta_columns(), rows));
+  return rows;
+}
+
+Result<std::vector<TrackRow>> parse_tracks(std::string_view text, std::string_view file_name) {
+  std::vector<TrackRow> rows;
+  // A tracks row takes ~100 bytes: reserve once instead of growing through a 50 MB file.
+  rows.reserve(text.size() / 90 + 16);
+  LANECAST_RETURN_IF_ERROR(parse_table(text, file_name, tracks_columns(), rows));
+  return rows;
+}
+
+Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> tracks,
+                                     std::vector<TrackRow> rows, std::string_view name) {
+  const std::string where(name);
+  auto error = [&](const std::string& message) {
+    return Status::parse_error(where + ": " + message);
+  };
+  const int num_bands = static_cast<int>(meta.upper_lane_markings_m.size() +
+                                         meta.lower_lane_markings_m.size()) + 1;
+  // The last frame a recording can hold; highD's duration is frames / frameRate.
+  const int max_frame =
+      meta.duration_s > 0.0
+          ? static_cast<int>(std::ceil(meta.duration_s * meta.frame_rate - 1e-6)) + 1
+          : std::numeric_limits<int>::max();
+
+  int cars = 0;
+  int trucks = 0;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const TrackMeta& t = tracks[i];
+    const std::string track_where = "tracksMeta line " + std::to_string(i + 2) + " (id " +
+                                    std::to_string(t.id) + ")";
+    if (t.id != static_cast<int>(i) + 1) {
+      return error(track_where + ": expected id " + std::to_string(i + 1) +
+                   " (ids are 1-based, contiguous and in order)");
+    }
+    if (t.initial_frame < 1 || t.final_frame < t.initial_frame || t.final_frame > max_frame) {
+      return error(track_where + ": frames " + std::to_string(t.initial_frame) + ".." +
+                   std::to_string(t.final_frame) + " out of range 1.." + std::to_string(max_frame));
+    }
+    if (t.num_frames != t.final_frame - t.initial_frame + 1) {
+      return error(track_where + ": numFrames " + std::to_string(t.num_frames) +
+                   " does not match finalFrame - initialFrame + 1");
+    }
+    if (t.driving_direction != 1 && t.driving_direction != 2) {
+      return error(track_where + ": drivingDirection must be 1 or 2, got " +
+                   std::to_string(t.driving_direction));
+    }
+    if (!(t.width_m > 0.0) || !(t.height_m > 0.0)) {
+      return error(track_where + ": width and height must be positive");
+    }
+    (t.vehicle_class == VehicleClass::kTruck ? trucks : cars)++;
+  }
+  if (meta.num_vehicles != static_cast<int>(tracks.size()) || meta.num_cars != cars ||
+      meta.num_trucks != trucks) {
+    return error("recordingMeta counts " + std::to_string(meta.num_vehicles) + " vehicles (" +
+                 std::to_string(meta.num_cars) + " cars, " + std::to_string(meta.num_trucks) +
+                 " trucks) but tracksMeta has " + std::to_string(tracks.size()) + " (" +
+                 std::to_string(cars) + ", " + std::to_string(trucks) + ")");
+  }
+
+  // Rows: grouped by track in id order, one per frame of the track.
+  std::size_t r = 0;
+  for (const TrackMeta& t : tracks) {
+    for (int f = t.initial_frame; f <= t.final_frame; ++f, ++r) {
+      const std::string row_where = "tracks line " + std::to_string(r + 2);
+      if (r >= rows.size()) {
+        return error(row_where + ": file ends before track " + std::to_string(t.id) +
+                     " reaches its finalFrame " + std::to_string(t.final_frame));
+      }
+      const TrackRow& row = rows[r];
+      if (row.id != t.id || row.frame != f) {
+        return error(row_where + ": expected id " + std::to_string(t.id) + " at frame " +
+                     std::to_string(f) + " (as tracksMeta says), got id " + std::to_string(row.id) +
+                     " at frame " + std::to_string(row.frame));
+      }
+      if (row.lane_id < 1 || row.lane_id > num_bands) {
+        return error(row_where + ": column 'laneId': expected 1.." + std::to_string(num_bands) +
+                     " (from the lane markings), got " + std::to_string(row.lane_id));
+      }
+    }
+  }
+  if (r != rows.size()) {
+    return error("tracks line " + std::to_string(r + 2) + ": row of id " +
+                 std::to_string(rows[r].id) + " beyond what tracksMeta declares");
+  }
+
+  Recording recording;
+  recording.meta = std::move(meta);
+  recording.tracks = std::move(tracks);
+  recording.rows = std::move(rows);
+  recording.build_indexes();
+
+  // Neighbour ids must name vehicles present in the same frame.
+  static constexpr std::array<std::pair<int TrackRow::*, std::string_view>, 8> kNeighbours = {{
+      {&TrackRow::preceding_id, "precedingId"},
+      {&TrackRow::following_id, "followingId"},
+      {&TrackRow::left_preceding_id, "leftPrecedingId"},
+      {&TrackRow::left_alongside_id, "leftAlongsideId"},
+      {&TrackRow::left_following_id, "leftFollowingId"},
+      {&TrackRow::right_preceding_id, "rightPrecedingId"},
+      {&TrackRow::right_alongside_id, "rightAlongsideId"},
+      {&TrackRow::right_following_id, "rightFollowingId"},
+  }};
+  const int num_tracks = static_cast<int>(recording.tracks.size());
+  for (std::size_t i = 0; i < recording.rows.size(); ++i) {
+    const TrackRow& row = recording.rows[i];
+    for (const auto& [member, column_name] : kNeighbours) {
+      const int other = row.*member;
+      if (other == 0) continue;
+      if (other < 0 || other > num_tracks || other == row.id ||
+          recording.row_at(other, row.frame) == nullptr) {
+        return error("tracks line " + std::to_string(i + 2) + ": column '" +
+                     std::string(column_name) + "': id " + std::to_string(other) +
+                     " is not another vehicle present in frame " + std::to_string(row.frame));
+      }
+    }
+  }
+  return recording;
+}
+
+Result<Recording> read_recording(const std::filesystem::path& dir, int id) {
+  const RecordingFiles files = recording_files(dir, id);
+  Result<std::string> meta_text = read_file(files.recording_meta);
+  if (!meta_text) return meta_text.status();
+  Result<std::string> tracks_meta_text = read_file(files.tracks_meta);
+  if (!tracks_meta_text) return tracks_meta_text.status();
+  Result<std::string> tracks_text = read_file(files.tracks);
+  if (!tracks_text) return tracks_text.status();
+
+  Result<RecordingMeta> meta = parse_recording_meta(*meta_text, files.recording_meta.string());
+  if (!meta) return meta.status();
+  Result<std::vector<TrackMeta>> tracks =
+      parse_tracks_meta(*tracks_meta_text, files.tracks_meta.string());
+  if (!tracks) return tracks.status();
+  Result<std::vector<TrackRow>> rows = parse_tracks(*tracks_text, files.tracks.string());
+  if (!rows) return rows.status();
+  return assemble_recording(std::move(*meta), std::move(*tracks), std::move(*rows),
+                            (dir / recording_prefix(id)).string());
+}
+
+std::string format_recording_meta(const RecordingMeta& meta) {
+  return format_table(std::vector<RecordingMeta>{meta}, recording_meta_columns());
+}
+std::string format_tracks_meta(const std::vector<TrackMeta>& tracks) {
+  return format_table(tracks, tracks_meta_columns());
+}
+std::string format_tracks(const std::vector<TrackRow>& rows) {
+  return format_table(rows, tracks_columns());
+}
+
+Status write_recording(const Recording& recording, const std::filesystem::path& dir) {
+  const RecordingFiles files = recording_files(dir, recording.meta.id);
+  LANECAST_RETURN_IF_ERROR(write_file(files.recording_meta, format_recording_meta(recording.meta)));
+  LANECAST_RETURN_IF_ERROR(write_file(files.tracks_meta, format_tracks_meta(recording.tracks)));
+  return write_file(files.tracks, format_tracks(recording.rows));
+}
+
+}  // namespace lanecast::core

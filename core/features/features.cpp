@@ -1,0 +1,113 @@
+#include "core/features/features.hpp"
+
+#include <cassert>
+#include <cmath>
+
+namespace lanecast::core {
+
+Kinematics kinematics_of(const TrackRow& row) {
+  return {row.centre_x_m(),     row.centre_y_m(),     row.x_velocity_mps,
+          row.y_velocity_mps,   row.x_acceleration_mps2, row.y_acceleration_mps2};
+}
+
+double lane_offset_left_m(const LaneGeometry& lanes, int lane_id, double centre_y_m,
+                          int driving_direction) {
+  if (!lanes.is_driving_lane(lane_id)) return 0.0;
+  return (centre_y_m - lanes.lane_centre_y_m(lane_id)) * left_sign(driving_direction);
+}
+
+void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> out) {
+  assert(static_cast<Eigen::Index>(out.size()) == spec.features_per_frame());
+  const double fwd = forward_sign(scene.driving_direction);
+  const double left = left_sign(scene.driving_direction);
+  const Kinematics& e = scene.ego;
+  std::size_t k = 0;
+  for (Role role : spec.roles) {
+    const std::optional<Kinematics>& n = scene.neighbours[static_cast<std::size_t>(role)];
+    for (Quantity q : spec.quantities) {
+      double value = 0.0;  // an absent neighbour encodes as zeros, as in the paper
+      if (n) {
+        const double dx = n->x_m - e.x_m;
+        const double dy = n->y_m - e.y_m;
+        const double dvx = n->vx_mps - e.vx_mps;
+        const double dvy = n->vy_mps - e.vy_mps;
+        const double dax = n->ax_mps2 - e.ax_mps2;
+        const double day = n->ay_mps2 - e.ay_mps2;
+        switch (q) {
+          case Quantity::kDp: value = std::abs(dx) + std::abs(dy); break;
+          case Quantity::kDv: value = std::abs(dvx) + std::abs(dvy); break;
+          case Quantity::kDa: value = std::abs(dax) + std::abs(day); break;
+          case Quantity::kDx: value = dx * fwd; break;
+          case Quantity::kDy: value = dy * left; break;
+          case Quantity::kDvx: value = dvx * fwd; break;
+          case Quantity::kDvy: value = dvy * left; break;
+          case Quantity::kDax: value = dax * fwd; break;
+          case Quantity::kDay: value = day * left; break;
+        }
+      }
+      out[k++] = static_cast<float>(value);
+    }
+    if (spec.missing == MissingEncoding::kMask) out[k++] = n ? 1.0F : 0.0F;
+  }
+  for (EgoQuantity q : spec.ego_quantities) {
+    double value = 0.0;
+    switch (q) {
+      case EgoQuantity::kLaneOffset: value = scene.lane_offset_m; break;
+      case EgoQuantity::kVy: value = e.vy_mps * left; break;
+      case EgoQuantity::kAy: value = e.ay_mps2 * left; break;
+    }
+    out[k++] = static_cast<float>(value);
+  }
+  assert(k == out.size());
+}
+
+RecordingScenes::RecordingScenes(const Recording& recording, RoleSource source)
+    : recording_(recording), lanes_(recording.meta), source_(source) {
+  if (source_ == RoleSource::kComputed) {
+    computed_.resize(recording.rows.size());
+    for (int f = 1; f <= recording.num_frames(); ++f) {
+      const std::span<const std::uint32_t> rows = recording.frame_row_indexes(f);
+      const std::vector<NeighbourIds> ids = compute_roles_in_frame(recording, f);
+      for (std::size_t i = 0; i < rows.size(); ++i) computed_[rows[i]] = ids[i];
+    }
+  }
+}
+
+NeighbourIds RecordingScenes::neighbours(std::size_t row_index) const {
+  if (source_ == RoleSource::kComputed) return computed_[row_index];
+  return recorded_neighbours(recording_.rows[row_index]);
+}
+
+Scene RecordingScenes::scene(int vehicle_id, int frame) const {
+  const TrackRow* row = recording_.row_at(vehicle_id, frame);
+  assert(row != nullptr);
+  const auto row_index = static_cast<std::size_t>(row - recording_.rows.data());
+  Scene scene;
+  scene.ego = kinematics_of(*row);
+  scene.driving_direction = recording_.track(vehicle_id).driving_direction;
+  scene.lane_offset_m =
+      lane_offset_left_m(lanes_, row->lane_id, row->centre_y_m(), scene.driving_direction);
+  const NeighbourIds ids = neighbours(row_index);
+  for (std::size_t r = 0; r < ids.size(); ++r) {
+    if (ids[r] == 0) continue;
+    const TrackRow* other = recording_.row_at(ids[r], frame);
+    if (other != nullptr) scene.neighbours[r] = kinematics_of(*other);
+  }
+  return scene;
+}
+
+bool RecordingScenes::encode_window(const FeatureSpec& spec, int vehicle_id, int end_frame,
+                                    std::span<float> out) const {
+  assert(static_cast<Eigen::Index>(out.size()) == spec.features_per_window());
+  const TrackMeta& track = recording_.track(vehicle_id);
+  const int first = end_frame - spec.frames + 1;
+  if (first < track.initial_frame || end_frame > track.final_frame) return false;
+  const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
+  for (int f = first; f <= end_frame; ++f) {
+    encode_scene(spec, scene(vehicle_id, f),
+                 out.subspan(static_cast<std::size_t>(f - first) * per_frame, per_frame));
+  }
+  return true;
+}
+
+}  // namespace lanecast::core

@@ -1,0 +1,81 @@
+// From traffic to the numbers a model sees. A Scene is one ego at one instant with its neighbours
+// by role; encode_scene turns it into one frame of features. The offline pipeline builds Scenes
+// from recordings (RecordingScenes), the live service from its session state, so both produce
+// the same windows through the same encoder.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "core/data/recording.hpp"
+#include "core/features/feature_spec.hpp"
+#include "core/roles/lanes.hpp"
+#include "core/roles/roles.hpp"
+
+namespace lanecast::core {
+
+// A vehicle's box-centre kinematics in highD's image axes (x right, y down).
+struct Kinematics {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double vx_mps = 0.0;
+  double vy_mps = 0.0;
+  double ax_mps2 = 0.0;
+  double ay_mps2 = 0.0;
+};
+Kinematics kinematics_of(const TrackRow& row);
+
+struct Scene {
+  Kinematics ego;
+  int driving_direction = 2;
+  // Ego centre minus its lane's centre, positive towards the driver's left.
+  double lane_offset_m = 0.0;
+  std::array<std::optional<Kinematics>, kNumRoles> neighbours;
+};
+
+// +1 in direction 2 (towards +x), -1 in direction 1: multiplies image-x into "forward".
+inline double forward_sign(int driving_direction) { return driving_direction == 1 ? -1.0 : 1.0; }
+// Multiplies image-y into "to the driver's left" (direction 1's left is +y).
+inline double left_sign(int driving_direction) { return driving_direction == 1 ? 1.0 : -1.0; }
+
+// The lateral offset of a centre at `centre_y_m` from the centre of `lane_id`, positive to the left.
+double lane_offset_left_m(const LaneGeometry& lanes, int lane_id, double centre_y_m,
+                          int driving_direction);
+
+// Writes one frame of features (spec.features_per_frame() values) into `out`.
+void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> out);
+
+// Where the neighbour ids of a recording's scenes come from.
+enum class RoleSource : std::uint8_t {
+  kRecorded,  // the id columns of the tracks file
+  kComputed,  // compute_roles() on positions, lanes and directions
+};
+
+// Builds Scenes and feature windows from one recording.
+class RecordingScenes {
+ public:
+  RecordingScenes(const Recording& recording, RoleSource source);
+
+  // The scene of `vehicle_id` at `frame`; the vehicle must be present then.
+  Scene scene(int vehicle_id, int frame) const;
+  // Encodes the window of spec.frames frames ending at `end_frame` into `out`
+  // (spec.features_per_window() values, frame-major). False when the vehicle is not present over
+  // the whole window.
+  bool encode_window(const FeatureSpec& spec, int vehicle_id, int end_frame,
+                     std::span<float> out) const;
+
+  const Recording& recording() const { return recording_; }
+  const LaneGeometry& lanes() const { return lanes_; }
+
+ private:
+  NeighbourIds neighbours(std::size_t row_index) const;
+
+  const Recording& recording_;
+  LaneGeometry lanes_;
+  RoleSource source_;
+  std::vector<NeighbourIds> computed_;  // per row, when source_ == kComputed
+};
+
+}  // namespace lanecast::core

@@ -1,0 +1,230 @@
+#include "core/model/lstm.hpp"
+
+#include <cassert>
+#include <cmath>
+
+#include "core/random.hpp"
+
+#ifdef LANECAST_USE_OPENBLAS
+extern "C" void openblas_set_num_threads(int num_threads);
+#endif
+
+namespace lanecast::core {
+
+std::string_view activation_name(Activation a) { return a == Activation::kRelu ? "relu" : "tanh"; }
+
+bool parse_activation(std::string_view name, Activation& out) {
+  if (name == "tanh") {
+    out = Activation::kTanh;
+  } else if (name == "relu") {
+    out = Activation::kRelu;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+namespace {
+
+std::string shape(Eigen::Index rows, Eigen::Index cols) {
+  return std::to_string(rows) + "x" + std::to_string(cols);
+}
+
+Status check_shape(const Eigen::MatrixXf& m, Eigen::Index rows, Eigen::Index cols,
+                   const std::string& name) {
+  if (m.rows() != rows || m.cols() != cols) {
+    return Status::invalid_argument(name + ": expected " + shape(rows, cols) + ", got " +
+                                    shape(m.rows(), m.cols()));
+  }
+  if (!m.allFinite()) return Status::invalid_argument(name + ": holds a non-finite number");
+  return Status::ok();
+}
+
+Status check_shape(const Eigen::VectorXf& v, Eigen::Index size, const std::string& name) {
+  if (v.size() != size) {
+    return Status::invalid_argument(name + ": expected " + std::to_string(size) + " values, got " +
+                                    std::to_string(v.size()));
+  }
+  if (!v.allFinite()) return Status::invalid_argument(name + ": holds a non-finite number");
+  return Status::ok();
+}
+
+}  // namespace
+
+Status LstmNetwork::validate() const {
+  if (lstm.empty()) return Status::invalid_argument("layers: expected at least one LSTM layer");
+  const Eigen::Index h = hidden_size();
+  if (h < 1) return Status::invalid_argument("lstm[0].w_hh: expected at least one unit");
+  if (input_size() < 1) return Status::invalid_argument("lstm[0].w_ih: expected at least one input");
+  for (std::size_t l = 0; l < lstm.size(); ++l) {
+    const std::string name = "lstm[" + std::to_string(l) + "]";
+    const Eigen::Index in = l == 0 ? input_size() : h;
+    LANECAST_RETURN_IF_ERROR(check_shape(lstm[l].w_ih, 4 * h, in, name + ".w_ih"));
+    LANECAST_RETURN_IF_ERROR(check_shape(lstm[l].w_hh, 4 * h, h, name + ".w_hh"));
+    LANECAST_RETURN_IF_ERROR(check_shape(lstm[l].bias, 4 * h, name + ".bias"));
+  }
+  const Eigen::Index d = dense.w.rows();
+  if (d < 1) return Status::invalid_argument("dense.w: expected at least one unit");
+  LANECAST_RETURN_IF_ERROR(check_shape(dense.w, d, h, "dense.w"));
+  LANECAST_RETURN_IF_ERROR(check_shape(dense.bias, d, "dense.bias"));
+  const Eigen::Index k = output_kind == OutputKind::kBinary ? 1 : 3;
+  LANECAST_RETURN_IF_ERROR(check_shape(output.w, k, d, "output.w"));
+  LANECAST_RETURN_IF_ERROR(check_shape(output.bias, k, "output.bias"));
+  return Status::ok();
+}
+
+LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
+                           Eigen::Index num_layers, Eigen::Index dense_size, Activation activation,
+                           OutputKind output_kind, std::uint64_t seed) {
+  Rng rng(seed);
+  auto uniform = [&](Eigen::Index rows, Eigen::Index cols) {
+    const double limit = std::sqrt(6.0 / static_cast<double>(rows + cols));
+    Eigen::MatrixXf m(rows, cols);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      for (Eigen::Index i = 0; i < rows; ++i) m(i, j) = static_cast<float>(rng.uniform(-limit, limit));
+    }
+    return m;
+  };
+  auto small = [&](Eigen::Index n) {
+    Eigen::VectorXf v(n);
+    for (Eigen::Index i = 0; i < n; ++i) v(i) = static_cast<float>(rng.uniform(-0.1, 0.1));
+    return v;
+  };
+  LstmNetwork net;
+  net.cell_activation = activation;
+  net.output_kind = output_kind;
+  for (Eigen::Index l = 0; l < num_layers; ++l) {
+    net.lstm.push_back({uniform(4 * hidden_size, l == 0 ? input_size : hidden_size),
+                        uniform(4 * hidden_size, hidden_size), small(4 * hidden_size)});
+  }
+  net.dense = {uniform(dense_size, hidden_size), small(dense_size)};
+  const Eigen::Index k = output_kind == OutputKind::kBinary ? 1 : 3;
+  net.output = {uniform(k, dense_size), small(k)};
+  return net;
+}
+
+void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames, Eigen::Index max_batch) {
+#ifdef LANECAST_USE_OPENBLAS
+  // Each lanecast thread runs its own products: OpenBLAS must not start threads of its own.
+  [[maybe_unused]] static const bool single_threaded = [] {
+    openblas_set_num_threads(1);
+    return true;
+  }();
+#endif
+  const Eigen::Index f = network.input_size();
+  const Eigen::Index h = network.hidden_size();
+  const Eigen::Index d = network.dense.w.rows();
+  const Eigen::Index k = network.num_outputs();
+  const Eigen::Index tb = frames * max_batch;
+  auto grow = [](Eigen::VectorXf& v, Eigen::Index size) {
+    if (v.size() < size) v.resize(size);
+  };
+  grow(x_, f * tb);
+  grow(gates_, 4 * h * tb);
+  grow(hseq_, h * tb);
+  grow(cell_, h * max_batch);
+  grow(dense_, d * max_batch);
+  grow(out_, k * max_batch);
+  max_batch_ = std::max(max_batch_, max_batch);
+  frames_ = std::max(frames_, frames);
+}
+
+namespace {
+
+using MatrixMap = Eigen::Map<Eigen::MatrixXf>;
+using ConstMatrixMap = Eigen::Map<const Eigen::MatrixXf>;
+
+template <typename Derived>
+void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
+  if (activation == Activation::kTanh) {
+    x = x.tanh();
+  } else {
+    x = x.max(0.0F);
+  }
+}
+
+}  // namespace
+
+void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
+                  Eigen::Index batch, LstmWorkspace& ws, float* probabilities) {
+  assert(frames >= 1 && batch >= 0);
+  if (batch == 0) return;
+  ws.reserve(network, frames, batch);  // a no-op once the buffers are large enough
+  const Eigen::Index f = network.input_size();
+  const Eigen::Index h = network.hidden_size();
+  const Eigen::Index b = batch;
+  const Eigen::Index t_count = frames;
+  const Activation act = network.cell_activation;
+
+  // The input arrives window-major (window b, frame t at (b*T + t)*F); the recurrence wants each
+  // step's columns together, so reorder to time-major: column t*B + b.
+  MatrixMap x(ws.x_.data(), f, t_count * b);
+  const ConstMatrixMap in(windows, f, b * t_count);
+  for (Eigen::Index w = 0; w < b; ++w) {
+    for (Eigen::Index t = 0; t < t_count; ++t) x.col(t * b + w) = in.col(w * t_count + t);
+  }
+
+  MatrixMap hseq(ws.hseq_.data(), h, t_count * b);
+  MatrixMap cell(ws.cell_.data(), h, b);
+  for (std::size_t l = 0; l < network.lstm.size(); ++l) {
+    const LstmLayerWeights& layer = network.lstm[l];
+    MatrixMap gates(ws.gates_.data(), 4 * h, t_count * b);
+    // Input projection of every step and window of this layer in one product.
+    if (l == 0) {
+      gates.noalias() = layer.w_ih * x;
+    } else {
+      gates.noalias() = layer.w_ih * hseq;
+    }
+    gates.colwise() += layer.bias;
+
+    for (Eigen::Index t = 0; t < t_count; ++t) {
+      MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
+      MatrixMap h_t(hseq.data() + t * b * h, h, b);
+      if (t > 0) {  // at t = 0 the state is zero: no recurrence
+        const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
+        if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
+          g.col(0).noalias() += layer.w_hh * h_prev.col(0);
+        } else {
+          g.noalias() += layer.w_hh * h_prev;
+        }
+      }
+      // Gates i, f, o through the sigmoid, g through the cell activation.
+      g.topRows(2 * h).array() = g.topRows(2 * h).array().logistic();
+      g.bottomRows(h).array() = g.bottomRows(h).array().logistic();
+      apply_activation(g.middleRows(2 * h, h).array(), act);
+      if (t == 0) {
+        cell.array() = g.topRows(h).array() * g.middleRows(2 * h, h).array();
+      } else {
+        cell.array() = g.middleRows(h, h).array() * cell.array() +
+                       g.topRows(h).array() * g.middleRows(2 * h, h).array();
+      }
+      h_t = cell;
+      apply_activation(h_t.array(), act);
+      h_t.array() *= g.bottomRows(h).array();
+    }
+  }
+
+  // Head on the last step's output of the last layer.
+  const MatrixMap h_last(hseq.data() + (t_count - 1) * b * h, h, b);
+  const Eigen::Index d = network.dense.w.rows();
+  MatrixMap dense(ws.dense_.data(), d, b);
+  dense.noalias() = network.dense.w * h_last;
+  dense.colwise() += network.dense.bias;
+  dense.array() = dense.array().max(0.0F);
+  const Eigen::Index k = network.num_outputs();
+  MatrixMap logits(ws.out_.data(), k, b);
+  logits.noalias() = network.output.w * dense;
+  logits.colwise() += network.output.bias;
+  Eigen::Map<Eigen::MatrixXf> out(probabilities, k, b);  // column per window = row-major output
+  if (network.output_kind == OutputKind::kBinary) {
+    out.array() = logits.array().logistic();
+  } else {
+    for (Eigen::Index w = 0; w < b; ++w) {
+      const float m = logits.col(w).maxCoeff();
+      out.col(w) = (logits.col(w).array() - m).exp().matrix();
+      out.col(w) /= out.col(w).sum();
+    }
+  }
+}
+
+}  // namespace lanecast::core

@@ -1,0 +1,90 @@
+// The paper's network as a batched window classifier: two stacked LSTM layers (gate order i, f,
+// g, o; recurrent activation sigmoid; cell activation tanh or relu), a dense layer with ReLU, and
+// a sigmoid output (lane change vs keep) or a softmax over {keep, left, right}.
+// Every window starts from zero state.
+//
+// lstm_forward runs B windows at once: one GEMM for the input projection of every step and window
+// of a layer, one GEMM per step for the recurrence, vectorised activations, in a caller-owned
+// workspace (no heap allocation once the workspace is reserved). The network is read-only during
+// inference, so one instance is shared by any number of threads, each with its own workspace.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/status.hpp"
+
+namespace lanecast::core {
+
+enum class Activation : std::uint8_t { kTanh, kRelu };
+std::string_view activation_name(Activation a);
+bool parse_activation(std::string_view name, Activation& out);
+
+enum class OutputKind : std::uint8_t {
+  kBinary,      // one sigmoid output: P(lane change)
+  kThreeClass,  // softmax over {keep, left, right}
+};
+
+struct LstmLayerWeights {
+  Eigen::MatrixXf w_ih;    // 4H x input, rows in gate order i, f, g, o
+  Eigen::MatrixXf w_hh;    // 4H x H
+  Eigen::VectorXf bias;    // 4H (PyTorch's b_ih + b_hh)
+};
+
+struct DenseWeights {
+  Eigen::MatrixXf w;     // out x in
+  Eigen::VectorXf bias;  // out
+};
+
+struct LstmNetwork {
+  Activation cell_activation = Activation::kTanh;
+  OutputKind output_kind = OutputKind::kBinary;
+  std::vector<LstmLayerWeights> lstm;  // stacked layers, the first sees the features
+  DenseWeights dense;                  // H -> D, ReLU
+  DenseWeights output;                 // D -> 1 (sigmoid) or 3 (softmax)
+
+  Eigen::Index input_size() const { return lstm.empty() ? 0 : lstm.front().w_ih.cols(); }
+  Eigen::Index hidden_size() const { return lstm.empty() ? 0 : lstm.front().w_hh.cols(); }
+  Eigen::Index num_outputs() const { return output.w.rows(); }
+  // Checks every shape against the others and that every weight is finite.
+  Status validate() const;
+};
+
+// A network of the given shape with small random weights (Glorot-uniform-like), for tests,
+// benchmarks and the start of training.
+LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
+                           Eigen::Index num_layers, Eigen::Index dense_size, Activation activation,
+                           OutputKind output_kind, std::uint64_t seed);
+
+// Scratch for lstm_forward, owned by one thread.
+class LstmWorkspace {
+ public:
+  // Sizes the buffers for windows of `frames` frames, `max_batch` at a time. Only grows.
+  void reserve(const LstmNetwork& network, Eigen::Index frames, Eigen::Index max_batch);
+  Eigen::Index max_batch() const { return max_batch_; }
+  Eigen::Index frames() const { return frames_; }
+
+ private:
+  friend void lstm_forward(const LstmNetwork&, Eigen::Index, const float*, Eigen::Index,
+                           LstmWorkspace&, float*);
+  Eigen::Index max_batch_ = 0;
+  Eigen::Index frames_ = 0;
+  Eigen::VectorXf x_;      // features, time-major: F x (T*B)
+  Eigen::VectorXf gates_;  // input projection + recurrence: 4H x (T*B)
+  Eigen::VectorXf hseq_;   // a layer's outputs: H x (T*B)
+  Eigen::VectorXf cell_;   // H x B
+  Eigen::VectorXf dense_;  // D x B
+  Eigen::VectorXf out_;    // K x B
+};
+
+// Classifies `batch` windows. `windows` holds batch rows of frames x input_size floats
+// (frame-major, as SampleSet stores them), already normalised. Writes batch x num_outputs()
+// probabilities, row-major, to `probabilities`. Grows the workspace if it is too small (which
+// allocates); reserve it beforehand to keep the call allocation-free.
+void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
+                  Eigen::Index batch, LstmWorkspace& workspace, float* probabilities);
+
+}  // namespace lanecast::core

@@ -1,0 +1,96 @@
+// A lane-change model: the feature spec it reads, the normalisation fitted on its training data,
+// the network, the decision threshold, where it came from, and test vectors that prove a loaded
+// copy computes what its trainer computed.
+//
+// Model files are JSON in lanecast's own versioned format (docs/model-format.md). Loading checks
+// every shape, every number and the embedded test vectors: a file that does not reproduce its own
+// vectors is rejected. A loaded Model is immutable and shared between threads.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/features/feature_spec.hpp"
+#include "core/model/lstm.hpp"
+#include "core/status.hpp"
+
+namespace lanecast::core {
+
+inline constexpr std::string_view kModelFormat = "lanecast-model";
+inline constexpr int kModelFormatVersion = 1;
+
+struct Normalisation {
+  Eigen::VectorXf mean;  // per feature of one frame
+  Eigen::VectorXf std;   // > 0
+};
+
+struct TestVectors {
+  std::vector<std::vector<float>> inputs;   // raw windows (frames x features, frame-major)
+  std::vector<std::vector<float>> outputs;  // expected probabilities
+  double tolerance = 1e-5;
+};
+
+struct ModelDefinition {
+  std::string name;
+  std::string version;
+  FeatureSpec spec;
+  Normalisation normalisation;
+  LstmNetwork network;
+  double threshold = 0.5;               // P(change) at or above which the decision is "change"
+  nlohmann::json provenance = nlohmann::json::object();  // data, split, seed, command, ...
+  nlohmann::json metrics = nlohmann::json::object();     // figures measured on held-out data
+  TestVectors test_vectors;
+};
+
+class Model {
+ public:
+  // Validates `definition` (shapes, finiteness, spec against network) and replays its test vectors.
+  static Result<std::shared_ptr<const Model>> create(ModelDefinition definition);
+
+  const ModelDefinition& definition() const { return definition_; }
+  const std::string& name() const { return definition_.name; }
+  const std::string& version() const { return definition_.version; }
+  const FeatureSpec& spec() const { return definition_.spec; }
+  double threshold() const { return definition_.threshold; }
+  Eigen::Index num_outputs() const { return definition_.network.num_outputs(); }
+
+  // Probabilities for `batch` raw windows (spec().features_per_window() floats each): batch x
+  // num_outputs() values, row-major. For binary models the value is P(change); for three-class
+  // models {P(keep), P(left), P(right)}. Thread-safe; allocation-free with a reserved workspace.
+  void predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
+               float* probabilities) const;
+  // P(change) from one output row (1 - P(keep) for three-class models).
+  float change_probability(const float* output_row) const;
+  // A workspace sized for this model.
+  LstmWorkspace make_workspace(Eigen::Index max_batch) const;
+
+ private:
+  explicit Model(ModelDefinition definition);
+  ModelDefinition definition_;
+  LstmNetwork folded_;  // the network with the normalisation folded into its first layer
+};
+
+// The network with the normalisation folded into its first layer: forward(fold(net), x) equals
+// forward(net, (x - mean) / std) up to float rounding.
+LstmNetwork fold_normalisation(const LstmNetwork& network, const Normalisation& normalisation);
+
+// The JSON text of a model definition.
+nlohmann::json model_to_json(const ModelDefinition& definition);
+std::string model_to_text(const ModelDefinition& definition);
+// Parses and validates a model file's text; errors name the JSON path and what was expected.
+Result<ModelDefinition> model_from_text(std::string_view text);
+// Reads, parses, validates and self-tests a model file.
+Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path);
+Status save_model(const ModelDefinition& definition, const std::filesystem::path& path);
+
+// Computes test vectors for `definition` from the given raw windows with the fast path (to be
+// checked by every later load).
+Status attach_test_vectors(ModelDefinition& definition,
+                           const std::vector<std::vector<float>>& raw_windows);
+
+}  // namespace lanecast::core

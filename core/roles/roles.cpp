@@ -1,0 +1,170 @@
+#include "core/roles/roles.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cctype>
+#include <cmath>
+#include <limits>
+#include <tuple>
+
+namespace lanecast::core {
+
+namespace {
+constexpr std::array<std::string_view, kNumRoles> kRoleNames = {"LA", "LP", "PV", "RP",
+                                                                "RA", "RF", "FV", "LF"};
+constexpr std::size_t idx(Role role) { return static_cast<std::size_t>(role); }
+
+// Longitudinal position in the driving direction.
+double along(const RoleVehicle& v) {
+  return v.driving_direction == 1 ? -v.centre_x_m : v.centre_x_m;
+}
+}  // namespace
+
+std::string_view role_name(Role role) { return kRoleNames[idx(role)]; }
+
+bool parse_role(std::string_view name, Role& out) {
+  for (Role role : kAllRoles) {
+    const std::string_view expected = role_name(role);
+    if (name.size() == 2 && std::toupper(static_cast<unsigned char>(name[0])) == expected[0] &&
+        std::toupper(static_cast<unsigned char>(name[1])) == expected[1]) {
+      out = role;
+      return true;
+    }
+  }
+  return false;
+}
+
+NeighbourIds recorded_neighbours(const TrackRow& row) {
+  NeighbourIds ids{};
+  ids[idx(Role::kLA)] = row.left_alongside_id;
+  ids[idx(Role::kLP)] = row.left_preceding_id;
+  ids[idx(Role::kPV)] = row.preceding_id;
+  ids[idx(Role::kRP)] = row.right_preceding_id;
+  ids[idx(Role::kRA)] = row.right_alongside_id;
+  ids[idx(Role::kRF)] = row.right_following_id;
+  ids[idx(Role::kFV)] = row.following_id;
+  ids[idx(Role::kLF)] = row.left_following_id;
+  return ids;
+}
+
+void set_recorded_neighbours(TrackRow& row, const NeighbourIds& ids) {
+  row.left_alongside_id = ids[idx(Role::kLA)];
+  row.left_preceding_id = ids[idx(Role::kLP)];
+  row.preceding_id = ids[idx(Role::kPV)];
+  row.right_preceding_id = ids[idx(Role::kRP)];
+  row.right_alongside_id = ids[idx(Role::kRA)];
+  row.right_following_id = ids[idx(Role::kRF)];
+  row.following_id = ids[idx(Role::kFV)];
+  row.left_following_id = ids[idx(Role::kLF)];
+}
+
+void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds> out) {
+  assert(vehicles.size() == out.size());
+  const std::size_t n = vehicles.size();
+  // Vehicles grouped by (direction, lane), each group ordered along the driving direction.
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  auto key = [&](std::size_t i) {
+    const RoleVehicle& v = vehicles[i];
+    return std::make_tuple(v.driving_direction, v.lane_id, along(v), v.id);
+  };
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+
+  // [begin, end) of the group of (direction, lane) within `order`.
+  auto group = [&](int direction, int lane) {
+    const auto lo = std::lower_bound(order.begin(), order.end(), std::make_pair(direction, lane),
+                                     [&](std::size_t i, const std::pair<int, int>& k) {
+                                       return std::make_pair(vehicles[i].driving_direction,
+                                                             vehicles[i].lane_id) < k;
+                                     });
+    auto hi = lo;
+    while (hi != order.end() && vehicles[*hi].driving_direction == direction &&
+           vehicles[*hi].lane_id == lane) {
+      ++hi;
+    }
+    return std::make_pair(lo, hi);
+  };
+
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (std::size_t g = 0; g < n;) {
+    // One group at a time: its own lane and its two neighbours are the same for all its members.
+    const RoleVehicle& first = vehicles[order[g]];
+    const int direction = first.driving_direction;
+    const int lane = first.lane_id;
+    const auto [own_begin, own_end] = group(direction, lane);
+    const int left = direction == 1 ? lane + 1 : lane - 1;
+    const int right = direction == 1 ? lane - 1 : lane + 1;
+    const auto left_group = group(direction, left);
+    const auto right_group = group(direction, right);
+
+    for (auto it = own_begin; it != own_end; ++it) {
+      const std::size_t e = *it;
+      const RoleVehicle& ego = vehicles[e];
+      const double s = along(ego);
+      NeighbourIds& ids = out[e];
+      ids.fill(0);
+      // Same lane: the group is ordered, so the nearest ahead/behind are the neighbours in order
+      // (skipping any vehicle at exactly the same position, which valid data never has).
+      for (auto j = it + 1; j != own_end; ++j) {
+        if (along(vehicles[*j]) > s) {
+          ids[idx(Role::kPV)] = vehicles[*j].id;
+          break;
+        }
+      }
+      for (auto j = it; j != own_begin;) {
+        --j;
+        if (along(vehicles[*j]) < s) {
+          ids[idx(Role::kFV)] = vehicles[*j].id;
+          break;
+        }
+      }
+      // Adjacent lanes.
+      auto adjacent = [&](auto range, Role alongside, Role preceding, Role following) {
+        // (distance, id) pairs, so that equal distances go to the smaller id.
+        std::pair<double, int> best_alongside{kInf, 0};
+        std::pair<double, int> best_ahead{kInf, 0};
+        std::pair<double, int> best_behind{kInf, 0};
+        for (auto j = range.first; j != range.second; ++j) {
+          const RoleVehicle& other = vehicles[*j];
+          const double ds = along(other) - s;
+          const double half_lengths = (other.length_m + ego.length_m) / 2.0;
+          std::pair<double, int>* best = nullptr;
+          double distance = 0.0;
+          if (std::abs(ds) < half_lengths) {
+            best = &best_alongside;
+            distance = std::abs(ds);
+          } else if (ds > 0.0) {
+            best = &best_ahead;
+            distance = ds - half_lengths;
+          } else {
+            best = &best_behind;
+            distance = -ds - half_lengths;
+          }
+          *best = std::min(*best, std::make_pair(distance, other.id));
+        }
+        ids[idx(alongside)] = best_alongside.second;
+        ids[idx(preceding)] = best_ahead.second;
+        ids[idx(following)] = best_behind.second;
+      };
+      adjacent(left_group, Role::kLA, Role::kLP, Role::kLF);
+      adjacent(right_group, Role::kRA, Role::kRP, Role::kRF);
+    }
+    g = static_cast<std::size_t>(own_end - order.begin());
+  }
+}
+
+std::vector<NeighbourIds> compute_roles_in_frame(const Recording& recording, int frame) {
+  const std::span<const std::uint32_t> rows = recording.frame_row_indexes(frame);
+  std::vector<RoleVehicle> vehicles;
+  vehicles.reserve(rows.size());
+  for (const std::uint32_t r : rows) {
+    const TrackRow& row = recording.rows[r];
+    vehicles.push_back({row.id, row.centre_x_m(), row.width_m, row.lane_id,
+                        recording.track(row.id).driving_direction});
+  }
+  std::vector<NeighbourIds> out(vehicles.size());
+  compute_roles(vehicles, out);
+  return out;
+}
+
+}  // namespace lanecast::core
