@@ -15,6 +15,8 @@ add_library(lanecast_core STATIC
 target_include_directories(lanecast_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lanecast_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
 lanecast_warnings(lanecast_core)
+# Debug builds check that the LSTM hot path allocates nothing (tests/core/model/lstm_test.cpp).
+target_compile_definitions(lanecast_core PUBLIC $<$<CONFIG:Debug>:EIGEN_RUNTIME_NO_MALLOC>)
 
 if(LANECAST_GEMM STREQUAL "openblas")
   set(BLA_VENDOR OpenBLAS)

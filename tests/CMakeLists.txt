@@ -1,1 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# One test binary per source folder; CTest labels: unit, integration, perf (perf is never in the
+# default run).
+function(lanecast_test name label)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE lanecast_core lanecast_test_support GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  lanecast_warnings(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_library(lanecast_test_support STATIC support/recording_builder.cpp)
+target_link_libraries(lanecast_test_support PUBLIC lanecast_core)
+lanecast_warnings(lanecast_test_support)
+
+lanecast_test(core_data_test unit core/data/highd_io_test.cpp core/data/recording_test.cpp)
+lanecast_test(core_roles_test unit core/roles/lanes_test.cpp core/roles/roles_test.cpp)
+lanecast_test(core_features_test unit core/features/feature_spec_test.cpp
+              core/features/features_test.cpp core/features/samples_test.cpp)
+lanecast_test(core_model_test unit core/model/lstm_test.cpp core/model/model_test.cpp)
+target_compile_definitions(core_model_test PRIVATE
+  LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
+
+# The core library stays free of clocks as well as of DDS and logging (CMake checks the links).
+add_test(NAME core_has_no_clock
+         COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/core -P
+                 ${PROJECT_SOURCE_DIR}/cmake/CheckNoClock.cmake)
+set_tests_properties(core_has_no_clock PROPERTIES LABELS unit)

@@ -1,0 +1,10 @@
+# Fails when a source file under DIR reads a clock or includes DDS or logging headers.
+file(GLOB_RECURSE sources "${DIR}/*.cpp" "${DIR}/*.hpp")
+foreach(f IN LISTS sources)
+  file(READ "${f}" text)
+  if(text MATCHES "(<chrono>|system_clock|steady_clock|clock_gettime|gettimeofday|<ctime>|<dds/|<spdlog/)")
+    message(FATAL_ERROR "${f}: core must not read clocks or include DDS/logging (${CMAKE_MATCH_1})")
+  endif()
+endforeach()
+list(LENGTH sources n)
+message(STATUS "checked ${n} core sources: no clock, no DDS, no logging")

@@ -1,0 +1,129 @@
+#include "core/model/lstm.hpp"
+
+#include <gtest/gtest.h>
+
+#include "core/random.hpp"
+#include "tests/core/model/naive_lstm.hpp"
+
+namespace lanecast::core {
+namespace {
+
+std::vector<float> random_windows(Eigen::Index batch, Eigen::Index frames, Eigen::Index features,
+                                  std::uint64_t seed, double scale = 1.5) {
+  Rng rng(seed);
+  std::vector<float> w(static_cast<std::size_t>(batch * frames * features));
+  for (float& v : w) v = static_cast<float>(rng.normal() * scale);
+  return w;
+}
+
+struct Case {
+  Activation activation;
+  OutputKind output;
+};
+
+class LstmForward : public ::testing::TestWithParam<Case> {};
+
+TEST_P(LstmForward, MatchesTheNaiveReferenceForBatchesOneTo300) {
+  const Case c = GetParam();
+  constexpr Eigen::Index kFrames = 5;
+  constexpr Eigen::Index kInputs = 24;
+  const LstmNetwork net = random_network(kInputs, 32, 2, 16, c.activation, c.output, 11);
+  ASSERT_TRUE(net.validate().is_ok());
+  LstmWorkspace ws;
+  const Eigen::Index k = net.num_outputs();
+  for (Eigen::Index batch : {1, 2, 3, 7, 16, 31, 64, 129, 256, 300}) {
+    const std::vector<float> windows = random_windows(batch, kFrames, kInputs, 100 + static_cast<std::uint64_t>(batch));
+    std::vector<float> out(static_cast<std::size_t>(batch * k));
+    lstm_forward(net, kFrames, windows.data(), batch, ws, out.data());
+    for (Eigen::Index b = 0; b < batch; ++b) {
+      const std::vector<double> want =
+          testing::naive_forward(net, kFrames, windows.data() + b * kFrames * kInputs);
+      for (Eigen::Index j = 0; j < k; ++j) {
+        ASSERT_NEAR(out[static_cast<std::size_t>(b * k + j)], want[static_cast<std::size_t>(j)], 1e-5)
+            << "batch " << batch << " window " << b << " output " << j;
+      }
+    }
+  }
+}
+
+TEST_P(LstmForward, SingleCallsEqualOneBatchCall) {
+  const Case c = GetParam();
+  const LstmNetwork net = random_network(6, 16, 2, 8, c.activation, c.output, 5);
+  constexpr Eigen::Index kFrames = 7;
+  constexpr Eigen::Index kBatch = 40;
+  const std::vector<float> windows = random_windows(kBatch, kFrames, 6, 9);
+  const Eigen::Index k = net.num_outputs();
+  std::vector<float> batched(static_cast<std::size_t>(kBatch * k));
+  LstmWorkspace ws;
+  lstm_forward(net, kFrames, windows.data(), kBatch, ws, batched.data());
+  for (Eigen::Index b = 0; b < kBatch; ++b) {
+    std::vector<float> one(static_cast<std::size_t>(k));
+    lstm_forward(net, kFrames, windows.data() + b * kFrames * 6, 1, ws, one.data());
+    for (Eigen::Index j = 0; j < k; ++j) {
+      EXPECT_NEAR(one[static_cast<std::size_t>(j)], batched[static_cast<std::size_t>(b * k + j)], 1e-6);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Activations, LstmForward,
+                         ::testing::Values(Case{Activation::kTanh, OutputKind::kBinary},
+                                           Case{Activation::kRelu, OutputKind::kBinary},
+                                           Case{Activation::kTanh, OutputKind::kThreeClass},
+                                           Case{Activation::kRelu, OutputKind::kThreeClass}));
+
+TEST(LstmForward, ThePapersCaccShapeMatchesTheReference) {
+  const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kRelu, OutputKind::kBinary, 3);
+  const std::vector<float> windows = random_windows(20, 5, 24, 4);
+  std::vector<float> out(20);
+  LstmWorkspace ws;
+  lstm_forward(net, 5, windows.data(), 20, ws, out.data());
+  for (Eigen::Index b = 0; b < 20; ++b) {
+    EXPECT_NEAR(out[static_cast<std::size_t>(b)], testing::naive_forward(net, 5, windows.data() + b * 120)[0], 1e-5);
+  }
+}
+
+TEST(LstmForward, ExtremeButFiniteInputsGiveFiniteProbabilities) {
+  for (Activation a : {Activation::kTanh, Activation::kRelu}) {
+    const LstmNetwork net = random_network(4, 8, 2, 4, a, OutputKind::kThreeClass, 8);
+    std::vector<float> windows = random_windows(6, 3, 4, 2, 1e30);
+    windows[0] = 3.0e38F;
+    windows[1] = -3.0e38F;
+    std::vector<float> out(18);
+    LstmWorkspace ws;
+    lstm_forward(net, 3, windows.data(), 6, ws, out.data());
+    for (float p : out) {
+      EXPECT_TRUE(std::isfinite(p));
+      EXPECT_GE(p, 0.0F);
+      EXPECT_LE(p, 1.0F);
+    }
+  }
+}
+
+TEST(LstmNetwork, ValidateNamesTheBadShape) {
+  LstmNetwork net = random_network(24, 16, 2, 8, Activation::kTanh, OutputKind::kBinary, 1);
+  net.lstm[1].w_hh = Eigen::MatrixXf::Zero(64, 8);
+  const Status s = net.validate();
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_EQ(s.message(), "lstm[1].w_hh: expected 64x16, got 64x8");
+  net = random_network(24, 16, 2, 8, Activation::kTanh, OutputKind::kBinary, 1);
+  net.dense.bias(2) = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(net.validate().message(), "dense.bias: holds a non-finite number");
+}
+
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+TEST(LstmForward, AllocatesNothingWithAReservedWorkspace) {
+  const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kTanh, OutputKind::kBinary, 3);
+  LstmWorkspace ws;
+  ws.reserve(net, 5, 256);
+  for (Eigen::Index batch : {1, 17, 256}) {
+    const std::vector<float> windows = random_windows(batch, 5, 24, 4);
+    std::vector<float> out(static_cast<std::size_t>(batch));
+    Eigen::internal::set_is_malloc_allowed(false);
+    lstm_forward(net, 5, windows.data(), batch, ws, out.data());
+    Eigen::internal::set_is_malloc_allowed(true);
+  }
+}
+#endif
+
+}  // namespace
+}  // namespace lanecast::core

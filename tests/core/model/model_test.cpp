@@ -1,0 +1,160 @@
+#include "core/model/model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/data/highd_io.hpp"
+#include "core/random.hpp"
+#include "tests/core/model/naive_lstm.hpp"
+
+namespace lanecast::core {
+namespace {
+
+ModelDefinition small_model(OutputKind output = OutputKind::kBinary) {
+  ModelDefinition def;
+  def.name = "test-cacc";
+  def.version = "1";
+  def.spec = *feature_preset("acc");
+  def.network = random_network(6, 16, 2, 8, Activation::kRelu, output, 21);
+  Rng rng(4);
+  def.normalisation.mean = Eigen::VectorXf(6);
+  def.normalisation.std = Eigen::VectorXf(6);
+  for (Eigen::Index i = 0; i < 6; ++i) {
+    def.normalisation.mean(i) = static_cast<float>(rng.uniform(0, 40));
+    def.normalisation.std(i) = static_cast<float>(rng.uniform(1, 20));
+  }
+  def.provenance = {{"data", "unit test"}};
+  std::vector<std::vector<float>> windows;
+  for (int w = 0; w < 4; ++w) {
+    std::vector<float> v(30);
+    for (float& x : v) x = static_cast<float>(rng.uniform(0, 60));
+    windows.push_back(v);
+  }
+  EXPECT_TRUE(attach_test_vectors(def, windows).is_ok());
+  return def;
+}
+
+std::string text_with(const ModelDefinition& def, const std::function<void(nlohmann::json&)>& edit) {
+  nlohmann::json j = model_to_json(def);
+  edit(j);
+  return j.dump();
+}
+
+std::string load_error(const std::string& text) {
+  Result<ModelDefinition> def = model_from_text(text);
+  if (!def) return def.status().message();
+  Result<std::shared_ptr<const Model>> model = Model::create(std::move(*def));
+  return model ? "" : model.status().message();
+}
+
+TEST(ModelFile, RoundTripsAndReplaysItsTestVectors) {
+  for (OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
+    const ModelDefinition def = small_model(kind);
+    Result<ModelDefinition> back = model_from_text(model_to_text(def));
+    ASSERT_TRUE(back) << back.status().message();
+    EXPECT_EQ(back->spec, def.spec);
+    EXPECT_EQ(back->network.lstm[1].w_hh, def.network.lstm[1].w_hh);
+    EXPECT_EQ(back->normalisation.std, def.normalisation.std);
+    EXPECT_EQ(back->provenance, def.provenance);
+    Result<std::shared_ptr<const Model>> model = Model::create(std::move(*back));
+    ASSERT_TRUE(model) << model.status().message();
+    EXPECT_EQ((*model)->name(), "test-cacc");
+  }
+}
+
+TEST(ModelFile, PredictNormalisesThenRunsTheNetwork) {
+  const ModelDefinition def = small_model();
+  const std::shared_ptr<const Model> model = *Model::create(def);
+  const std::vector<float>& raw = def.test_vectors.inputs[2];
+  std::vector<float> normalised(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const auto f = static_cast<Eigen::Index>(i % 6);
+    normalised[i] = (raw[i] - def.normalisation.mean(f)) / def.normalisation.std(f);
+  }
+  LstmWorkspace ws = model->make_workspace(1);
+  float p = 0.0F;
+  model->predict(raw.data(), 1, ws, &p);
+  EXPECT_NEAR(p, testing::naive_forward(def.network, 5, normalised.data())[0], 1e-5);
+}
+
+TEST(ModelFile, SavesAndLoadsFiles) {
+  const auto path = std::filesystem::temp_directory_path() / "lanecast_model_test.json";
+  ASSERT_TRUE(save_model(small_model(), path).is_ok());
+  Result<std::shared_ptr<const Model>> model = load_model(path);
+  ASSERT_TRUE(model) << model.status().message();
+  std::filesystem::remove(path);
+  EXPECT_FALSE(load_model(path));
+}
+
+TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
+  const ModelDefinition def = small_model();
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) {
+              j["layers"][1]["w_hh"] = nlohmann::json::array();
+              for (int r = 0; r < 64; ++r) j["layers"][1]["w_hh"].push_back(std::vector<float>(8, 0.0F));
+            })),
+            "layers[1].w_hh: expected 64x16, got 64x8");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["layers"][0]["w_ih"][3][2] = "x"; })),
+            "layers[0].w_ih[3][2]: expected a number, got string");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["layers"][2]["bias"][1] = nullptr; })),
+            "layers[2].bias[1]: expected a number, got null");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j.erase("normalisation"); })),
+            "normalisation: missing");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["format_version"] = 2; })),
+            "format_version: this lanecast reads version 1, got 2");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["features"]["roles"][0] = "XX"; })),
+            "features.roles[0]: expected a role (LA, LP, PV, RP, RA, RF, FV, LF), got 'XX'");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["threshold"] = 1.5; })),
+            "decision.threshold: expected a probability in (0, 1)");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["normalisation"]["std"][0] = 0.0; })),
+            "normalisation.std: expected positive values");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["layers"][3]["activation"] = "tanh"; })),
+            "layers[3].activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got 'tanh'");
+  // The spec's features per frame must be what the network takes.
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["features"]["quantities"] = {"dp"}; })),
+            "normalisation: expected 3 values in mean and std (one per feature of a frame)");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) {
+              j["features"]["quantities"] = {"dp"};
+              j["normalisation"]["mean"] = {0.0, 0.0, 0.0};
+              j["normalisation"]["std"] = {1.0, 1.0, 1.0};
+            })),
+            "layers[0].w_ih: expected 64x3, got 64x6");
+  const std::string truncated = model_to_text(def).substr(0, 500);
+  EXPECT_EQ(load_error(truncated).rfind("not valid JSON: ", 0), 0U) << load_error(truncated);
+}
+
+TEST(ModelFileErrors, RejectsAFileWhoseTestVectorsDoNotReproduce) {
+  const ModelDefinition def = small_model();
+  const std::string message = load_error(text_with(def, [](nlohmann::json& j) {
+    j["test_vectors"]["outputs"][1][0] = j["test_vectors"]["outputs"][1][0].get<double>() + 0.01;
+  }));
+  EXPECT_EQ(message.rfind("test_vectors.outputs[1][0]: the model computes", 0), 0U) << message;
+  // A changed weight is caught by the vectors even though every shape is right.
+  const std::string tampered = load_error(text_with(def, [](nlohmann::json& j) {
+    j["layers"][3]["bias"][0] = j["layers"][3]["bias"][0].get<double>() + 0.5;
+  }));
+  EXPECT_NE(tampered.find("the model computes"), std::string::npos) << tampered;
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["test_vectors"]["tolerance"] = 0.5; })),
+            "test_vectors.tolerance: expected a value in (0, 0.01]");
+}
+
+// tests/data/pytorch_lstm.json was written by tools/export_pytorch.py from a PyTorch model (see
+// tests/data/README.md); its test vectors are PyTorch's own outputs.
+TEST(ModelFile, MatchesPyTorchOnTheExportedFixture) {
+  const std::filesystem::path path = std::filesystem::path(LANECAST_TEST_DATA_DIR) / "pytorch_lstm.json";
+  Result<std::shared_ptr<const Model>> model = load_model(path);
+  ASSERT_TRUE(model) << model.status().message();
+  const ModelDefinition& def = (*model)->definition();
+  EXPECT_EQ(def.provenance.value("exporter", ""), "tools/export_pytorch.py");
+  EXPECT_LE(def.test_vectors.tolerance, 1e-5);
+  ASSERT_GE(def.test_vectors.inputs.size(), 8U);
+  LstmWorkspace ws = (*model)->make_workspace(1);
+  for (std::size_t i = 0; i < def.test_vectors.inputs.size(); ++i) {
+    float p = 0.0F;
+    (*model)->predict(def.test_vectors.inputs[i].data(), 1, ws, &p);
+    EXPECT_NEAR(p, def.test_vectors.outputs[i][0], 1e-5) << i;
+  }
+}
+
+}  // namespace
+}  // namespace lanecast::core
