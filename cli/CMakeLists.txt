@@ -1,1 +1,8 @@
+# The `lanecast` command: one subcommand per offline job (and, later, the DDS clients).
+add_library(lanecast_cli_lib STATIC args.cpp common.cpp spec_options.cpp inspect.cpp samples_command.cpp)
+target_link_libraries(lanecast_cli_lib PUBLIC lanecast_core)
+lanecast_warnings(lanecast_cli_lib)
 
+add_executable(lanecast main.cpp)
+target_link_libraries(lanecast PRIVATE lanecast_cli_lib)
+lanecast_warnings(lanecast)

@@ -3,6 +3,7 @@
 add_library(lanecast_core STATIC
   data/recording.cpp
   data/highd_io.cpp
+  data/statistics.cpp
   roles/lanes.cpp
   roles/roles.cpp
   features/feature_spec.cpp

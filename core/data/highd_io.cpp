@@ -559,6 +559,35 @@ Result<Recording> read_recording(const std::filesystem::path& dir, int id) {
                             (dir / recording_prefix(id)).string());
 }
 
+Result<std::vector<Recording>> read_recordings(const std::vector<std::filesystem::path>& dirs,
+                                               const std::vector<int>& only) {
+  std::vector<Recording> out;
+  std::map<int, std::string> seen;
+  for (const std::filesystem::path& dir : dirs) {
+    Result<std::vector<int>> ids = list_recordings(dir);
+    if (!ids) return ids.status();
+    if (ids->empty()) {
+      return Status::not_found(dir.string() + ": no highD recording (NN_tracks.csv, NN_tracksMeta.csv, "
+                                              "NN_recordingMeta.csv) in this folder");
+    }
+    for (int id : *ids) {
+      if (!only.empty() && std::find(only.begin(), only.end(), id) == only.end()) continue;
+      if (const auto it = seen.find(id); it != seen.end()) {
+        return Status::invalid_argument("recording " + std::to_string(id) + " is in both " +
+                                        it->second + " and " + dir.string());
+      }
+      seen[id] = dir.string();
+      Result<Recording> r = read_recording(dir, id);
+      if (!r) return r.status();
+      out.push_back(std::move(*r));
+    }
+  }
+  for (int id : only) {
+    if (!seen.count(id)) return Status::not_found("recording " + std::to_string(id) + " is not in the given folders");
+  }
+  return out;
+}
+
 std::string format_recording_meta(const RecordingMeta& meta) {
   return format_table(std::vector<RecordingMeta>{meta}, recording_meta_columns());
 }

@@ -31,6 +31,11 @@ Result<std::vector<int>> list_recordings(const std::filesystem::path& dir);
 // Reads recording `id` from `dir` and checks that its three files agree with each other.
 Result<Recording> read_recording(const std::filesystem::path& dir, int id);
 
+// Reads the recordings of every folder in `dirs` (all of them, or only the ids in `only`). Recording
+// ids must be unique across the folders, since splits and reports name recordings by id.
+Result<std::vector<Recording>> read_recordings(const std::vector<std::filesystem::path>& dirs,
+                                               const std::vector<int>& only = {});
+
 // Parsers for the text of each file. `file_name` only labels error messages.
 Result<RecordingMeta> parse_recording_meta(std::string_view text, std::string_view file_name);
 Result<std::vector<TrackMeta>> parse_tracks_meta(std::string_view text, std::string_view file_name);

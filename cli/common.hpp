@@ -1,0 +1,26 @@
+// Helpers shared by the subcommands: error reporting and data loading.
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli/args.hpp"
+#include "core/data/highd_io.hpp"
+#include "core/status.hpp"
+
+namespace lanecast::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;
+inline constexpr int kExitUsage = 2;
+
+inline int fail(const std::string& command, const core::Status& status, int code = kExitFailed) {
+  std::fprintf(stderr, "lanecast %s: %s\n", command.c_str(), status.message().c_str());
+  return code;
+}
+
+// Parses `--recording N` options (repeatable) into ids.
+core::Result<std::vector<int>> recording_ids(const Args& args);
+
+}  // namespace lanecast::cli
