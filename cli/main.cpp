@@ -17,6 +17,7 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
+    {"simulate", lanecast::cli::run_simulate, "simulate highway traffic into highD-format recordings"},
     {"inspect", lanecast::cli::run_inspect, "summarise highD-format recordings and their statistics"},
     {"samples", lanecast::cli::run_samples, "write the labelled feature windows of recordings as CSV"},
 };

@@ -12,6 +12,8 @@ add_library(lanecast_core STATIC
   model/lstm.cpp
   model/model.cpp
   metrics/metrics.cpp
+  sim/simulator.cpp
+  sim/recorder.cpp
 )
 target_include_directories(lanecast_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lanecast_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)

@@ -1,0 +1,139 @@
+// lanecast simulate --out DIR: lanecast's embedded data, highD-format recordings of simulated
+// highway traffic.
+#include <atomic>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "core/sim/recorder.hpp"
+
+namespace lanecast::cli {
+
+namespace {
+const std::vector<OptionSpec> kOptions = {
+    {"out", true, "folder to write NN_recordingMeta.csv, NN_tracksMeta.csv, NN_tracks.csv into (required)"},
+    {"recordings", true, "number of recordings (default 16)"},
+    {"first-id", true, "id of the first recording (default 1)"},
+    {"seed", true, "seed (default 1); the same seed and options give byte-identical files"},
+    {"minutes", true, "recorded minutes per recording (default 17, like highD)"},
+    {"lanes", true, "2 or 3 lanes per direction (default: by simulated location)"},
+    {"flow", true, "inflow in vehicles per hour and direction (default: by location, 1700-2700)"},
+    {"truck-share", true, "fraction of trucks in the inflow, 0..1 (default: by location, ~0.17)"},
+    {"speed-limit", true, "speed limit in km/h, or 'none' (default: by location)"},
+    {"warmup", true, "seconds simulated before recording starts (default 200)"},
+    {"jobs", true, "recordings simulated in parallel (default 2)"},
+    {"force", false, "write into a folder that is not empty"},
+    {"help", false, "show this help"},
+};
+}  // namespace
+
+int run_simulate(const std::vector<std::string>& argv) {
+  const std::string usage = "lanecast simulate --out DIR [--recordings K] [--seed S] [options]";
+  core::Result<Args> args = Args::parse(argv, kOptions);
+  if (!args) return fail("simulate", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s", format_help(usage, "Simulates highway traffic (IDM car following, MOBIL lane "
+                                         "changes with keep-right) and writes highD-format "
+                                         "recordings of a 420 m window, like a drone's view.",
+                                  kOptions).c_str());
+    return kExitOk;
+  }
+  if (!args->positional().empty()) {
+    return fail("simulate", core::Status::invalid_argument("unexpected argument '" + args->positional().front() + "' (usage: " + usage + ")"), kExitUsage);
+  }
+  const std::string out = *args->string("out", "");
+  if (out.empty()) return fail("simulate", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
+  core::Result<int> count = args->integer("recordings", 16, 1, 999);
+  core::Result<int> first_id = args->integer("first-id", 1, 1, 9000);
+  core::Result<std::uint64_t> seed = args->seed("seed", 1);
+  core::Result<double> minutes = args->number("minutes", 17.0, 0.1, 240.0);
+  core::Result<int> lanes = args->integer("lanes", 0, 2, 3);
+  core::Result<double> flow = args->number("flow", 0.0, 1.0, 8000.0);
+  core::Result<double> trucks = args->number("truck-share", -1.0, 0.0, 1.0);
+  core::Result<double> warmup = args->number("warmup", 200.0, 0.0, 3600.0);
+  core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
+  for (const core::Status& s : {count.status(), first_id.status(), seed.status(), minutes.status(),
+                                lanes.status(), flow.status(), trucks.status(), warmup.status(),
+                                jobs.status()}) {
+    if (!s.is_ok()) return fail("simulate", s, kExitUsage);
+  }
+  double limit_kmh = 0.0;  // 0: by location
+  if (args->has("speed-limit")) {
+    const std::string v = *args->string("speed-limit", "");
+    if (v == "none") {
+      limit_kmh = -1.0;
+    } else {
+      core::Result<double> l = args->number("speed-limit", 0.0, 40.0, 250.0);
+      if (!l) return fail("simulate", core::Status::invalid_argument("--speed-limit: expected km/h in 40..250 or 'none', got '" + v + "'"), kExitUsage);
+      limit_kmh = *l;
+    }
+  }
+  if (*first_id + *count - 1 > 9999) {
+    return fail("simulate", core::Status::invalid_argument("--first-id + --recordings: ids must stay <= 9999"), kExitUsage);
+  }
+
+  std::vector<core::RecordingPlan> plans;
+  for (int k = 0; k < *count; ++k) {
+    core::RecordingPlan plan = core::default_recording_plan(*first_id + k, *seed);
+    plan.minutes = *minutes;
+    plan.warmup_s = *warmup;
+    if (*lanes != 0) plan.simulation.lanes_per_direction = *lanes;
+    if (*flow > 0.0) plan.simulation.flow_veh_per_hour = *flow;
+    if (*trucks >= 0.0) plan.simulation.truck_share = *trucks;
+    if (limit_kmh < 0.0) plan.simulation.speed_limit_mps = -1.0;
+    if (limit_kmh > 0.0) plan.simulation.speed_limit_mps = limit_kmh / 3.6;
+    if (const core::Status s = plan.validate(); !s.is_ok()) return fail("simulate", s, kExitUsage);
+    plans.push_back(plan);
+  }
+
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec)) {
+    if (!std::filesystem::is_directory(out, ec)) {
+      return fail("simulate", core::Status::invalid_argument(out + " exists and is not a folder"), kExitUsage);
+    }
+    if (!std::filesystem::is_empty(out, ec) && !args->has("force")) {
+      return fail("simulate", core::Status::invalid_argument(out + " is not empty: give --force to write into it"), kExitUsage);
+    }
+  }
+  std::filesystem::create_directories(out, ec);
+  if (ec) return fail("simulate", core::Status::io_error(out + ": " + ec.message()));
+
+  // Recordings are independent: simulate them in parallel and write each as soon as it is done.
+  std::atomic<std::size_t> next{0};
+  std::mutex mutex;
+  core::Status first_error;
+  int vehicles = 0;
+  int changes = 0;
+  auto worker = [&] {
+    for (std::size_t i = next++; i < plans.size(); i = next++) {
+      core::Result<core::Recording> r = core::simulate_recording(plans[i]);
+      core::Status s = r ? core::write_recording(*r, out) : r.status();
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!s.is_ok()) {
+        if (first_error.is_ok()) first_error = s;
+        continue;
+      }
+      int lc = 0;
+      for (const core::TrackMeta& t : r->tracks) lc += t.num_lane_changes;
+      vehicles += r->meta.num_vehicles;
+      changes += lc;
+      std::printf("recording %02d: location %d, %d+%d lanes, %.0f veh/h per direction, %d vehicles "
+                  "(%d trucks), %d lane changes\n",
+                  r->meta.id, r->meta.location_id, plans[i].simulation.lanes_per_direction,
+                  plans[i].simulation.lanes_per_direction, plans[i].simulation.flow_veh_per_hour,
+                  r->meta.num_vehicles, r->meta.num_trucks, lc);
+      std::fflush(stdout);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::min<int>(*jobs, static_cast<int>(plans.size())); ++j) threads.emplace_back(worker);
+  for (std::thread& t : threads) t.join();
+  if (!first_error.is_ok()) return fail("simulate", first_error);
+  std::printf("wrote %zu recordings to %s: %d vehicles, %d lane changes\n", plans.size(), out.c_str(),
+              vehicles, changes);
+  return kExitOk;
+}
+
+}  // namespace lanecast::cli

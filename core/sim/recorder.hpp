@@ -1,0 +1,31 @@
+// Simulated highD recordings: run the simulator through a warm-up, then record the vehicles inside
+// the window frame by frame with every column highD fills (sight distances, headways, neighbour ids
+// from compute_roles, lane ids from the box centre), rounded to highD's two decimals.
+#pragma once
+
+#include <string>
+
+#include "core/data/recording.hpp"
+#include "core/sim/simulator.hpp"
+#include "core/status.hpp"
+
+namespace lanecast::core {
+
+struct RecordingPlan {
+  SimulationConfig simulation;
+  int recording_id = 1;
+  int location_id = 1;
+  double minutes = 17.0;   // recorded time
+  double warmup_s = 200.0;  // simulated before the first recorded frame
+  Status validate() const;
+};
+
+// Simulates one recording. Deterministic: the same plan gives the same recording.
+Result<Recording> simulate_recording(const RecordingPlan& plan);
+
+// The plan of recording `id` of lanecast's default dataset: six simulated "locations" that differ in
+// lanes, flow and speed limit, like highD's, cycled over the recordings; the seed is derived from
+// `seed` and the id.
+RecordingPlan default_recording_plan(int id, std::uint64_t seed);
+
+}  // namespace lanecast::core
