@@ -3,12 +3,24 @@ include(GoogleTest)
 
 # One test binary per source folder; CTest labels: unit, integration, perf (perf is never in the
 # default run).
-function(lanecast_test name label)
+function(lanecast_test_binary name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE lanecast_core lanecast_test_support GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   lanecast_warnings(${name})
+endfunction()
+
+# Each test case a CTest test (run in parallel).
+function(lanecast_test name label)
+  lanecast_test_binary(${name} ${ARGN})
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# The whole binary one CTest test: for suites that share an expensive fixture.
+function(lanecast_test_suite name label)
+  lanecast_test_binary(${name} ${ARGN})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS ${label})
 endfunction()
 
 add_library(lanecast_test_support STATIC support/recording_builder.cpp)
@@ -23,6 +35,9 @@ lanecast_test(core_model_test unit core/model/lstm_test.cpp core/model/model_tes
 target_compile_definitions(core_model_test PRIVATE
   LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
+lanecast_test(core_sim_test unit core/sim/simulator_test.cpp)
+# Simulates the whole default dataset once (16 x 17 min, ~10 s on two cores).
+lanecast_test_suite(core_sim_realism_test realism core/sim/realism_test.cpp)
 
 # The core library stays free of clocks as well as of DDS and logging (CMake checks the links).
 add_test(NAME core_has_no_clock

@@ -1,0 +1,111 @@
+#include "core/sim/simulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include "core/data/highd_io.hpp"
+#include "core/sim/recorder.hpp"
+#include "core/sim/traffic_model.hpp"
+
+namespace lanecast::core {
+namespace {
+
+TEST(TrafficModel, IdmPlusFollowsAtTheDesiredTimeGap) {
+  IdmParams p;
+  p.desired_speed_mps = 36.0;
+  p.time_headway_s = 1.0;
+  // Free road: accelerate below the desired speed, not above it.
+  EXPECT_NEAR(idm_acceleration(p, 0.0, std::numeric_limits<double>::infinity(), 0.0), p.max_accel_mps2, 1e-12);
+  EXPECT_NEAR(idm_acceleration(p, 36.0, std::numeric_limits<double>::infinity(), 0.0), 0.0, 1e-12);
+  // Behind a leader at 33 m/s, the equilibrium gap is s0 + v T (IDM+), not several times more.
+  const double equilibrium = p.min_gap_m + 33.0 * p.time_headway_s;
+  EXPECT_NEAR(idm_acceleration(p, 33.0, equilibrium, 33.0), 0.0, 1e-12);
+  EXPECT_LT(idm_acceleration(p, 33.0, equilibrium * 0.8, 33.0), 0.0);
+  EXPECT_GT(idm_acceleration(p, 33.0, equilibrium * 1.2, 33.0), 0.0);
+  // Closing in fast brakes hard.
+  EXPECT_LT(idm_acceleration(p, 36.0, 30.0, 20.0), -3.0);
+}
+
+TEST(TrafficModel, MobilKeepsRight) {
+  MobilParams p;
+  p.threshold_mps2 = 0.2;
+  p.right_bias_mps2 = 0.3;
+  p.politeness = 0.5;
+  EXPECT_FALSE(mobil_wants_change(p, /*to_left=*/true, 0.4, 0.0));  // needs 0.5 to go left
+  EXPECT_TRUE(mobil_wants_change(p, true, 0.6, 0.0));
+  EXPECT_TRUE(mobil_wants_change(p, /*to_left=*/false, 0.0, 0.0));  // back right when it costs nothing
+  EXPECT_FALSE(mobil_wants_change(p, false, -0.2, 0.0));
+  EXPECT_FALSE(mobil_wants_change(p, true, 0.6, -0.4));  // not at the others' expense
+}
+
+TEST(TrafficModel, MinimumJerkProfile) {
+  EXPECT_DOUBLE_EQ(min_jerk(0.0), 0.0);
+  EXPECT_DOUBLE_EQ(min_jerk(0.5), 0.5);
+  EXPECT_DOUBLE_EQ(min_jerk(1.0), 1.0);
+  EXPECT_DOUBLE_EQ(min_jerk_velocity(0.5), 1.875);  // peak lateral speed 15 W / (8 T)
+  const double h = 1e-6;
+  for (double tau : {0.1, 0.3, 0.7}) {
+    EXPECT_NEAR((min_jerk(tau + h) - min_jerk(tau - h)) / (2 * h), min_jerk_velocity(tau), 1e-6);
+    EXPECT_NEAR((min_jerk_velocity(tau + h) - min_jerk_velocity(tau - h)) / (2 * h),
+                min_jerk_acceleration(tau), 1e-5);
+  }
+}
+
+TEST(SimulationConfig, RejectsImpossibleParameters) {
+  SimulationConfig c;
+  EXPECT_TRUE(c.validate().is_ok());
+  c.lanes_per_direction = 0;
+  EXPECT_EQ(c.validate().message(), "lanes: expected 2 or 3 lanes per direction, got 0");
+  c = {};
+  c.flow_veh_per_hour = -5;
+  EXPECT_FALSE(c.validate().is_ok());
+  c = {};
+  c.truck_share = 1.5;
+  EXPECT_FALSE(c.validate().is_ok());
+  c = {};
+  c.road_length_m = 900;
+  EXPECT_FALSE(c.validate().is_ok());
+  RecordingPlan plan;
+  plan.minutes = 0;
+  EXPECT_FALSE(simulate_recording(plan));
+}
+
+TEST(Simulator, StepsMoveVehiclesConsistentlyWithTheirVelocities) {
+  SimulationConfig c;
+  c.seed = 3;
+  Simulator sim(c);
+  for (int i = 0; i < 25 * 120; ++i) sim.step();
+  ASSERT_GT(sim.vehicles().size(), 40U);
+  std::map<std::uint64_t, SimVehicle> before;
+  for (const SimVehicle& v : sim.vehicles()) before[v.id] = v;
+  sim.step();
+  int checked = 0;
+  for (const SimVehicle& v : sim.vehicles()) {
+    const auto it = before.find(v.id);
+    if (it == before.end()) continue;
+    const double dt = Simulator::kDt;
+    EXPECT_NEAR(v.x_m - it->second.x_m, dt * (v.vx_mps + it->second.vx_mps) / 2.0, 1e-6);
+    EXPECT_NEAR(v.y_m - it->second.y_m, dt * (v.vy_mps + it->second.vy_mps) / 2.0, 2e-3);
+    EXPECT_EQ(v.lane_id, sim.lanes().lane_at(v.y_m));
+    EXPECT_EQ(v.direction == 1, v.vx_mps < 0.0);
+    ++checked;
+  }
+  EXPECT_GT(checked, 40);
+  EXPECT_GT(sim.lane_changes_started(), 0U);
+}
+
+TEST(Recorder, IsDeterministicAndSeedsDiffer) {
+  RecordingPlan plan = default_recording_plan(2, 7);
+  plan.minutes = 1.0;
+  plan.warmup_s = 60;
+  const Recording a = *simulate_recording(plan);
+  const Recording b = *simulate_recording(plan);
+  EXPECT_EQ(format_tracks(a.rows), format_tracks(b.rows));
+  EXPECT_EQ(format_tracks_meta(a.tracks), format_tracks_meta(b.tracks));
+  EXPECT_EQ(format_recording_meta(a.meta), format_recording_meta(b.meta));
+  plan.simulation.seed += 1;
+  const Recording c = *simulate_recording(plan);
+  EXPECT_NE(format_tracks(a.rows), format_tracks(c.rows));
+}
+
+}  // namespace
+}  // namespace lanecast::core
