@@ -34,8 +34,8 @@ void BM_LstmForwardFp32(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * batch);
   state.counters["us_per_window"] = benchmark::Counter(
-      static_cast<double>(batch) * 1e-6, benchmark::Counter::kIsIterationInvariantRate |
-                                             benchmark::Counter::kInvert);
+      static_cast<double>(batch) * 1e-6,
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_LstmForwardFp32)
     ->ArgNames({"batch", "units"})

@@ -10,7 +10,8 @@ namespace lanecast::cli {
 using core::Result;
 using core::Status;
 
-Result<Args> Args::parse(const std::vector<std::string>& argv, const std::vector<OptionSpec>& specs) {
+Result<Args> Args::parse(const std::vector<std::string>& argv,
+                         const std::vector<OptionSpec>& specs) {
   Args args;
   for (std::size_t i = 0; i < argv.size(); ++i) {
     const std::string& a = argv[i];
@@ -33,7 +34,8 @@ Result<Args> Args::parse(const std::vector<std::string>& argv, const std::vector
     }
     if (spec == nullptr) return Status::invalid_argument("unknown option '--" + name + "'");
     if (spec->takes_value && !value) {
-      if (i + 1 >= argv.size()) return Status::invalid_argument("option '--" + name + "' needs a value");
+      if (i + 1 >= argv.size())
+        return Status::invalid_argument("option '--" + name + "' needs a value");
       value = argv[++i];
     }
     if (!spec->takes_value && value) {
@@ -61,13 +63,15 @@ Result<int> Args::integer(const std::string& name, int fallback, int min, int ma
   if (it == values_.end()) return fallback;
   int v = 0;
   if (!core::parse_int(it->second, v) || v < min || v > max) {
-    return Status::invalid_argument("--" + name + ": expected an integer in " + std::to_string(min) +
-                                    ".." + std::to_string(max) + ", got '" + it->second + "'");
+    return Status::invalid_argument("--" + name + ": expected an integer in " +
+                                    std::to_string(min) + ".." + std::to_string(max) + ", got '" +
+                                    it->second + "'");
   }
   return v;
 }
 
-Result<double> Args::number(const std::string& name, double fallback, double min, double max) const {
+Result<double> Args::number(const std::string& name, double fallback, double min,
+                            double max) const {
   const auto it = values_.find(name);
   if (it == values_.end()) return fallback;
   double v = 0.0;

@@ -1,5 +1,6 @@
 // Command-line options for lanecast's subcommands: --name value, --name=value, --flag, and
-// positional arguments. Every value is checked (type and range) with an error that names the option.
+// positional arguments. Every value is checked (type and range) with an error that names the
+// option.
 #pragma once
 
 #include <cstdint>
@@ -13,9 +14,9 @@
 namespace lanecast::cli {
 
 struct OptionSpec {
-  std::string name;     // without the dashes
+  std::string name;  // without the dashes
   bool takes_value = true;
-  std::string help;     // one line, with the default
+  std::string help;  // one line, with the default
 };
 
 class Args {

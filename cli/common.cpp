@@ -9,7 +9,8 @@ core::Result<std::vector<int>> recording_ids(const Args& args) {
   for (const std::string& v : args.all("recording")) {
     int id = 0;
     if (!core::parse_int(v, id) || id < 1 || id > 9999) {
-      return core::Status::invalid_argument("--recording: expected a recording id 1..9999, got '" + v + "'");
+      return core::Status::invalid_argument("--recording: expected a recording id 1..9999, got '" +
+                                            v + "'");
     }
     ids.push_back(id);
   }

@@ -37,11 +37,14 @@ void print_statistics(const core::DatasetStatistics& s) {
   row("vehicles per 15 min", b, "~1,000");
   std::snprintf(b, sizeof b, "%.1f %%", 100.0 * s.truck_share());
   row("truck share", b, "15-20 %");
-  std::snprintf(b, sizeof b, "%.1f %% (%d of %d)", 100.0 * s.cars_changing_share(), s.cars_changing, s.cars);
+  std::snprintf(b, sizeof b, "%.1f %% (%d of %d)", 100.0 * s.cars_changing_share(), s.cars_changing,
+                s.cars);
   row("cars changing lane", b, "10-15 %");
-  std::snprintf(b, sizeof b, "%.1f %% (%d of %d)", 100.0 * s.trucks_changing_share(), s.trucks_changing, s.trucks);
+  std::snprintf(b, sizeof b, "%.1f %% (%d of %d)", 100.0 * s.trucks_changing_share(),
+                s.trucks_changing, s.trucks);
   row("trucks changing lane", b, "< 5 %");
-  row("car mean speed", pct(s.car_mean_speed_mps, "m/s"), "median ~33 (p10 ~26, p90 ~39), no limit");
+  row("car mean speed", pct(s.car_mean_speed_mps, "m/s"),
+      "median ~33 (p10 ~26, p90 ~39), no limit");
   row("truck mean speed", pct(s.truck_mean_speed_mps, "m/s"), "~23-24");
   row("time visible", pct(s.visible_time_s, "s"), "median ~13");
   row("minimum time headway", pct(s.min_thw_s, "s"), "median ~1.3 (p10 ~0.5-0.6)");
@@ -59,14 +62,18 @@ int run_inspect(const std::vector<std::string>& argv) {
   core::Result<Args> args = Args::parse(argv, kOptions);
   if (!args) return fail("inspect", args.status(), kExitUsage);
   if (args->has("help")) {
-    std::printf("%s", format_help(usage, "Summarises highD-format recordings (real or simulated): "
-                                         "vehicles by class and direction, lanes, lane changes, and "
-                                         "the statistics that compare traffic with real highD.",
-                                  kOptions).c_str());
+    std::printf("%s", format_help(usage,
+                                  "Summarises highD-format recordings (real or simulated): "
+                                  "vehicles by class and direction, lanes, lane changes, and "
+                                  "the statistics that compare traffic with real highD.",
+                                  kOptions)
+                          .c_str());
     return kExitOk;
   }
   if (args->positional().empty()) {
-    return fail("inspect", core::Status::invalid_argument("expected a data folder (usage: " + usage + ")"), kExitUsage);
+    return fail("inspect",
+                core::Status::invalid_argument("expected a data folder (usage: " + usage + ")"),
+                kExitUsage);
   }
   core::Result<std::vector<int>> only = recording_ids(*args);
   if (!only) return fail("inspect", only.status(), kExitUsage);
@@ -81,14 +88,19 @@ int run_inspect(const std::vector<std::string>& argv) {
     const core::LaneGeometry lanes(m);
     const core::Recording* one[] = {&r};
     const core::DatasetStatistics s = core::compute_statistics(one);
-    std::printf("recording %02d: location %d, %.1f s (%d frames at %d fps), speed limit %s, "
-                "%d+%d lanes\n",
-                m.id, m.location_id, m.duration_s, r.num_frames(), m.frame_rate,
-                m.speed_limit_mps < 0 ? "none" : (std::to_string(static_cast<int>(std::lround(m.speed_limit_mps * 3.6))) + " km/h").c_str(),
-                lanes.lanes_per_direction(1), lanes.lanes_per_direction(2));
-    std::printf("  vehicles %d: %d cars, %d trucks; direction 1 (upper, -x) %d, direction 2 "
-                "(lower, +x) %d\n",
-                s.vehicles, s.cars, s.trucks, s.direction1, s.direction2);
+    std::printf(
+        "recording %02d: location %d, %.1f s (%d frames at %d fps), speed limit %s, "
+        "%d+%d lanes\n",
+        m.id, m.location_id, m.duration_s, r.num_frames(), m.frame_rate,
+        m.speed_limit_mps < 0
+            ? "none"
+            : (std::to_string(static_cast<int>(std::lround(m.speed_limit_mps * 3.6))) + " km/h")
+                  .c_str(),
+        lanes.lanes_per_direction(1), lanes.lanes_per_direction(2));
+    std::printf(
+        "  vehicles %d: %d cars, %d trucks; direction 1 (upper, -x) %d, direction 2 "
+        "(lower, +x) %d\n",
+        s.vehicles, s.cars, s.trucks, s.direction1, s.direction2);
     std::printf("  lane changes: %d found in the tracks, %d declared by numLaneChanges%s\n",
                 s.lane_changes_found, s.lane_changes_declared,
                 s.lane_changes_found == s.lane_changes_declared ? "" : "  (MISMATCH)");

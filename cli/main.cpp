@@ -17,13 +17,18 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
-    {"simulate", lanecast::cli::run_simulate, "simulate highway traffic into highD-format recordings"},
-    {"inspect", lanecast::cli::run_inspect, "summarise highD-format recordings and their statistics"},
-    {"samples", lanecast::cli::run_samples, "write the labelled feature windows of recordings as CSV"},
+    {"simulate", lanecast::cli::run_simulate,
+     "simulate highway traffic into highD-format recordings"},
+    {"inspect", lanecast::cli::run_inspect,
+     "summarise highD-format recordings and their statistics"},
+    {"samples", lanecast::cli::run_samples,
+     "write the labelled feature windows of recordings as CSV"},
 };
 
 void print_usage(std::FILE* out) {
-  std::fprintf(out, "usage: lanecast COMMAND [ARGS] (lanecast COMMAND --help for its options)\n\ncommands:\n");
+  std::fprintf(
+      out,
+      "usage: lanecast COMMAND [ARGS] (lanecast COMMAND --help for its options)\n\ncommands:\n");
   for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
 }
 

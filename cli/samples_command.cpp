@@ -23,14 +23,19 @@ int run_samples(const std::vector<std::string>& argv) {
   core::Result<Args> args = Args::parse(argv, options);
   if (!args) return fail("samples", args.status(), kExitUsage);
   if (args->has("help")) {
-    std::printf("%s", format_help(usage, "Writes the labelled windows (label, recording, vehicle, end "
-                                         "frame, features) of highD-format recordings as CSV.",
-                                  options).c_str());
+    std::printf("%s", format_help(usage,
+                                  "Writes the labelled windows (label, recording, vehicle, end "
+                                  "frame, features) of highD-format recordings as CSV.",
+                                  options)
+                          .c_str());
     return kExitOk;
   }
   core::Result<std::string> out = args->string("out", "");
   if (args->positional().empty() || out->empty()) {
-    return fail("samples", core::Status::invalid_argument("expected data folders and --out (usage: " + usage + ")"), kExitUsage);
+    return fail(
+        "samples",
+        core::Status::invalid_argument("expected data folders and --out (usage: " + usage + ")"),
+        kExitUsage);
   }
   core::SampleOptions so;
   core::Result<core::FeatureSpec> spec = spec_from_args(*args);

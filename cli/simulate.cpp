@@ -13,7 +13,8 @@ namespace lanecast::cli {
 
 namespace {
 const std::vector<OptionSpec> kOptions = {
-    {"out", true, "folder to write NN_recordingMeta.csv, NN_tracksMeta.csv, NN_tracks.csv into (required)"},
+    {"out", true,
+     "folder to write NN_recordingMeta.csv, NN_tracksMeta.csv, NN_tracks.csv into (required)"},
     {"recordings", true, "number of recordings (default 16)"},
     {"first-id", true, "id of the first recording (default 1)"},
     {"seed", true, "seed (default 1); the same seed and options give byte-identical files"},
@@ -34,17 +35,24 @@ int run_simulate(const std::vector<std::string>& argv) {
   core::Result<Args> args = Args::parse(argv, kOptions);
   if (!args) return fail("simulate", args.status(), kExitUsage);
   if (args->has("help")) {
-    std::printf("%s", format_help(usage, "Simulates highway traffic (IDM car following, MOBIL lane "
-                                         "changes with keep-right) and writes highD-format "
-                                         "recordings of a 420 m window, like a drone's view.",
-                                  kOptions).c_str());
+    std::printf("%s", format_help(usage,
+                                  "Simulates highway traffic (IDM car following, MOBIL lane "
+                                  "changes with keep-right) and writes highD-format "
+                                  "recordings of a 420 m window, like a drone's view.",
+                                  kOptions)
+                          .c_str());
     return kExitOk;
   }
   if (!args->positional().empty()) {
-    return fail("simulate", core::Status::invalid_argument("unexpected argument '" + args->positional().front() + "' (usage: " + usage + ")"), kExitUsage);
+    return fail(
+        "simulate",
+        core::Status::invalid_argument("unexpected argument '" + args->positional().front() +
+                                       "' (usage: " + usage + ")"),
+        kExitUsage);
   }
   const std::string out = *args->string("out", "");
-  if (out.empty()) return fail("simulate", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
+  if (out.empty())
+    return fail("simulate", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
   core::Result<int> count = args->integer("recordings", 16, 1, 999);
   core::Result<int> first_id = args->integer("first-id", 1, 1, 9000);
   core::Result<std::uint64_t> seed = args->seed("seed", 1);
@@ -54,9 +62,9 @@ int run_simulate(const std::vector<std::string>& argv) {
   core::Result<double> trucks = args->number("truck-share", -1.0, 0.0, 1.0);
   core::Result<double> warmup = args->number("warmup", 200.0, 0.0, 3600.0);
   core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
-  for (const core::Status& s : {count.status(), first_id.status(), seed.status(), minutes.status(),
-                                lanes.status(), flow.status(), trucks.status(), warmup.status(),
-                                jobs.status()}) {
+  for (const core::Status& s :
+       {count.status(), first_id.status(), seed.status(), minutes.status(), lanes.status(),
+        flow.status(), trucks.status(), warmup.status(), jobs.status()}) {
     if (!s.is_ok()) return fail("simulate", s, kExitUsage);
   }
   double limit_kmh = 0.0;  // 0: by location
@@ -66,12 +74,18 @@ int run_simulate(const std::vector<std::string>& argv) {
       limit_kmh = -1.0;
     } else {
       core::Result<double> l = args->number("speed-limit", 0.0, 40.0, 250.0);
-      if (!l) return fail("simulate", core::Status::invalid_argument("--speed-limit: expected km/h in 40..250 or 'none', got '" + v + "'"), kExitUsage);
+      if (!l)
+        return fail("simulate",
+                    core::Status::invalid_argument(
+                        "--speed-limit: expected km/h in 40..250 or 'none', got '" + v + "'"),
+                    kExitUsage);
       limit_kmh = *l;
     }
   }
   if (*first_id + *count - 1 > 9999) {
-    return fail("simulate", core::Status::invalid_argument("--first-id + --recordings: ids must stay <= 9999"), kExitUsage);
+    return fail("simulate",
+                core::Status::invalid_argument("--first-id + --recordings: ids must stay <= 9999"),
+                kExitUsage);
   }
 
   std::vector<core::RecordingPlan> plans;
@@ -91,10 +105,14 @@ int run_simulate(const std::vector<std::string>& argv) {
   std::error_code ec;
   if (std::filesystem::exists(out, ec)) {
     if (!std::filesystem::is_directory(out, ec)) {
-      return fail("simulate", core::Status::invalid_argument(out + " exists and is not a folder"), kExitUsage);
+      return fail("simulate", core::Status::invalid_argument(out + " exists and is not a folder"),
+                  kExitUsage);
     }
     if (!std::filesystem::is_empty(out, ec) && !args->has("force")) {
-      return fail("simulate", core::Status::invalid_argument(out + " is not empty: give --force to write into it"), kExitUsage);
+      return fail(
+          "simulate",
+          core::Status::invalid_argument(out + " is not empty: give --force to write into it"),
+          kExitUsage);
     }
   }
   std::filesystem::create_directories(out, ec);
@@ -119,20 +137,22 @@ int run_simulate(const std::vector<std::string>& argv) {
       for (const core::TrackMeta& t : r->tracks) lc += t.num_lane_changes;
       vehicles += r->meta.num_vehicles;
       changes += lc;
-      std::printf("recording %02d: location %d, %d+%d lanes, %.0f veh/h per direction, %d vehicles "
-                  "(%d trucks), %d lane changes\n",
-                  r->meta.id, r->meta.location_id, plans[i].simulation.lanes_per_direction,
-                  plans[i].simulation.lanes_per_direction, plans[i].simulation.flow_veh_per_hour,
-                  r->meta.num_vehicles, r->meta.num_trucks, lc);
+      std::printf(
+          "recording %02d: location %d, %d+%d lanes, %.0f veh/h per direction, %d vehicles "
+          "(%d trucks), %d lane changes\n",
+          r->meta.id, r->meta.location_id, plans[i].simulation.lanes_per_direction,
+          plans[i].simulation.lanes_per_direction, plans[i].simulation.flow_veh_per_hour,
+          r->meta.num_vehicles, r->meta.num_trucks, lc);
       std::fflush(stdout);
     }
   };
   std::vector<std::thread> threads;
-  for (int j = 0; j < std::min<int>(*jobs, static_cast<int>(plans.size())); ++j) threads.emplace_back(worker);
+  for (int j = 0; j < std::min<int>(*jobs, static_cast<int>(plans.size())); ++j)
+    threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
   if (!first_error.is_ok()) return fail("simulate", first_error);
-  std::printf("wrote %zu recordings to %s: %d vehicles, %d lane changes\n", plans.size(), out.c_str(),
-              vehicles, changes);
+  std::printf("wrote %zu recordings to %s: %d vehicles, %d lane changes\n", plans.size(),
+              out.c_str(), vehicles, changes);
   return kExitOk;
 }
 

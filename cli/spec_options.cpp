@@ -8,14 +8,20 @@ using core::Result;
 using core::Status;
 
 void append_spec_options(std::vector<OptionSpec>& options) {
-  options.push_back({"features", true, "feature preset: cacc, acc, following, acc-alongside (default cacc)"});
-  options.push_back({"quantities", true, "override the preset's quantities: comma list of dp,dv,da,dx,dy,dvx,dvy,dax,day"});
+  options.push_back(
+      {"features", true, "feature preset: cacc, acc, following, acc-alongside (default cacc)"});
+  options.push_back(
+      {"quantities", true,
+       "override the preset's quantities: comma list of dp,dv,da,dx,dy,dvx,dvy,dax,day"});
   options.push_back({"ego", true, "add the ego's lateral state: comma list of lane_offset,vy,ay"});
   options.push_back({"frames", true, "frames per window (default 5)"});
-  options.push_back({"window-end", true, "at_crossing (default, the paper's Eq. 2) or before_crossing"});
-  options.push_back({"horizon", true, "end lane-change windows this many seconds earlier (default 0)"});
+  options.push_back(
+      {"window-end", true, "at_crossing (default, the paper's Eq. 2) or before_crossing"});
+  options.push_back(
+      {"horizon", true, "end lane-change windows this many seconds earlier (default 0)"});
   options.push_back({"mask", false, "add a presence flag per neighbour role"});
-  options.push_back({"roles-from", true, "neighbour ids: recorded (default) or computed from positions"});
+  options.push_back(
+      {"roles-from", true, "neighbour ids: recorded (default) or computed from positions"});
 }
 
 namespace {
@@ -38,14 +44,16 @@ Result<core::FeatureSpec> spec_from_args(const Args& args) {
     spec->quantities.clear();
     for (const std::string& q : split_commas(*args.string("quantities", ""))) {
       core::Quantity v{};
-      if (!core::parse_quantity(q, v)) return Status::invalid_argument("--quantities: unknown quantity '" + q + "'");
+      if (!core::parse_quantity(q, v))
+        return Status::invalid_argument("--quantities: unknown quantity '" + q + "'");
       spec->quantities.push_back(v);
     }
     spec->preset = "custom";
   }
   for (const std::string& q : split_commas(*args.string("ego", ""))) {
     core::EgoQuantity v{};
-    if (!core::parse_ego_quantity(q, v)) return Status::invalid_argument("--ego: unknown ego quantity '" + q + "'");
+    if (!core::parse_ego_quantity(q, v))
+      return Status::invalid_argument("--ego: unknown ego quantity '" + q + "'");
     spec->ego_quantities.push_back(v);
     spec->preset = "custom";
   }
@@ -57,7 +65,8 @@ Result<core::FeatureSpec> spec_from_args(const Args& args) {
   spec->horizon_s = *horizon;
   const std::string end = *args.string("window-end", "at_crossing");
   if (!core::parse_window_end(end, spec->window_end)) {
-    return Status::invalid_argument("--window-end: expected at_crossing or before_crossing, got '" + end + "'");
+    return Status::invalid_argument("--window-end: expected at_crossing or before_crossing, got '" +
+                                    end + "'");
   }
   if (args.has("mask")) spec->missing = core::MissingEncoding::kMask;
   LANECAST_RETURN_IF_ERROR(spec->validate());

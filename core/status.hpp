@@ -12,10 +12,10 @@ namespace lanecast::core {
 
 enum class StatusCode {
   kOk = 0,
-  kInvalidArgument,  // a value the caller gave is out of range or malformed
-  kNotFound,         // a file or entry does not exist
-  kIoError,          // reading or writing failed
-  kParseError,       // a file does not follow its format
+  kInvalidArgument,     // a value the caller gave is out of range or malformed
+  kNotFound,            // a file or entry does not exist
+  kIoError,             // reading or writing failed
+  kParseError,          // a file does not follow its format
   kFailedPrecondition,  // the data cannot serve the request (e.g. no lane changes)
 };
 
@@ -61,7 +61,7 @@ class [[nodiscard]] Status {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  Result(T value) : value_(std::move(value)) {}         // NOLINT(google-explicit-constructor)
   Result(Status status) : status_(std::move(status)) {  // NOLINT(google-explicit-constructor)
     assert(!status_.is_ok() && "a Result built from a Status must carry an error");
   }
@@ -95,8 +95,8 @@ class [[nodiscard]] Result {
 }  // namespace lanecast::core
 
 // Returns early from the enclosing function when `expr` yields a non-ok Status.
-#define LANECAST_RETURN_IF_ERROR(expr)                  \
-  do {                                                  \
-    ::lanecast::core::Status _lanecast_status = (expr); \
+#define LANECAST_RETURN_IF_ERROR(expr)                      \
+  do {                                                      \
+    ::lanecast::core::Status _lanecast_status = (expr);     \
     if (!_lanecast_status.is_ok()) return _lanecast_status; \
   } while (false)

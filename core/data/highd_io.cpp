@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -246,7 +246,8 @@ Status parse_table(std::string_view text, std::string_view file_name,
       if (columns[c].name == name) index = c;
     }
     if (index != kUnknown) {
-      if (found[index]) return Status::parse_error(where() + ": column " + quote(name) + " appears twice");
+      if (found[index])
+        return Status::parse_error(where() + ": column " + quote(name) + " appears twice");
       found[index] = true;
     }
     column_of_cell.push_back(index);
@@ -292,8 +293,9 @@ Status parse_table(std::string_view text, std::string_view file_name,
       start = end + 1;
     }
     if (cell_index != num_cells) {
-      return Status::parse_error(where() + ": truncated row, expected " + std::to_string(num_cells) +
-                                 " cells, got " + std::to_string(cell_index));
+      return Status::parse_error(where() + ": truncated row, expected " +
+                                 std::to_string(num_cells) + " cells, got " +
+                                 std::to_string(cell_index));
     }
     out.push_back(std::move(row));
   }
@@ -402,7 +404,8 @@ Result<RecordingMeta> parse_recording_meta(std::string_view text, std::string_vi
   }
   RecordingMeta& meta = rows.front();
   if (meta.frame_rate <= 0) {
-    return Status::parse_error(std::string(file_name) + ":2: column 'frameRate': expected a positive integer, got " +
+    return Status::parse_error(std::string(file_name) +
+                               ":2: column 'frameRate': expected a positive integer, got " +
                                std::to_string(meta.frame_rate));
   }
   if (meta.upper_lane_markings_m.size() < 2 || meta.lower_lane_markings_m.size() < 2) {
@@ -416,7 +419,8 @@ Result<RecordingMeta> parse_recording_meta(std::string_view text, std::string_vi
   return std::move(meta);
 }
 
-Result<std::vector<TrackMeta>> parse_tracks_meta(std::string_view text, std::string_view file_name) {
+Result<std::vector<TrackMeta>> parse_tracks_meta(std::string_view text,
+                                                 std::string_view file_name) {
   std::vector<TrackMeta> rows;
   LANECAST_RETURN_IF_ERROR(parse_table(text, file_name, tracks_meta_columns(), rows));
   return rows;
@@ -436,8 +440,8 @@ Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> 
   auto error = [&](const std::string& message) {
     return Status::parse_error(where + ": " + message);
   };
-  const int num_bands = static_cast<int>(meta.upper_lane_markings_m.size() +
-                                         meta.lower_lane_markings_m.size()) + 1;
+  const int num_bands =
+      static_cast<int>(meta.upper_lane_markings_m.size() + meta.lower_lane_markings_m.size()) + 1;
   // The last frame a recording can hold; highD's duration is frames / frameRate.
   const int max_frame =
       meta.duration_s > 0.0
@@ -448,8 +452,8 @@ Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> 
   int trucks = 0;
   for (std::size_t i = 0; i < tracks.size(); ++i) {
     const TrackMeta& t = tracks[i];
-    const std::string track_where = "tracksMeta line " + std::to_string(i + 2) + " (id " +
-                                    std::to_string(t.id) + ")";
+    const std::string track_where =
+        "tracksMeta line " + std::to_string(i + 2) + " (id " + std::to_string(t.id) + ")";
     if (t.id != static_cast<int>(i) + 1) {
       return error(track_where + ": expected id " + std::to_string(i + 1) +
                    " (ids are 1-based, contiguous and in order)");
@@ -567,8 +571,9 @@ Result<std::vector<Recording>> read_recordings(const std::vector<std::filesystem
     Result<std::vector<int>> ids = list_recordings(dir);
     if (!ids) return ids.status();
     if (ids->empty()) {
-      return Status::not_found(dir.string() + ": no highD recording (NN_tracks.csv, NN_tracksMeta.csv, "
-                                              "NN_recordingMeta.csv) in this folder");
+      return Status::not_found(dir.string() +
+                               ": no highD recording (NN_tracks.csv, NN_tracksMeta.csv, "
+                               "NN_recordingMeta.csv) in this folder");
     }
     for (int id : *ids) {
       if (!only.empty() && std::find(only.begin(), only.end(), id) == only.end()) continue;
@@ -583,7 +588,8 @@ Result<std::vector<Recording>> read_recordings(const std::vector<std::filesystem
     }
   }
   for (int id : only) {
-    if (!seen.count(id)) return Status::not_found("recording " + std::to_string(id) + " is not in the given folders");
+    if (!seen.count(id))
+      return Status::not_found("recording " + std::to_string(id) + " is not in the given folders");
   }
   return out;
 }

@@ -16,8 +16,8 @@
 
 namespace lanecast::core {
 
-// The three files of recording `id` in `dir`: NN_recordingMeta.csv, NN_tracksMeta.csv, NN_tracks.csv
-// (NN is the id with at least two digits, as highD names them).
+// The three files of recording `id` in `dir`: NN_recordingMeta.csv, NN_tracksMeta.csv,
+// NN_tracks.csv (NN is the id with at least two digits, as highD names them).
 struct RecordingFiles {
   std::filesystem::path recording_meta;
   std::filesystem::path tracks_meta;
@@ -31,8 +31,8 @@ Result<std::vector<int>> list_recordings(const std::filesystem::path& dir);
 // Reads recording `id` from `dir` and checks that its three files agree with each other.
 Result<Recording> read_recording(const std::filesystem::path& dir, int id);
 
-// Reads the recordings of every folder in `dirs` (all of them, or only the ids in `only`). Recording
-// ids must be unique across the folders, since splits and reports name recordings by id.
+// Reads the recordings of every folder in `dirs` (all of them, or only the ids in `only`).
+// Recording ids must be unique across the folders, since splits and reports name recordings by id.
 Result<std::vector<Recording>> read_recordings(const std::vector<std::filesystem::path>& dirs,
                                                const std::vector<int>& only = {});
 

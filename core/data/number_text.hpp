@@ -45,7 +45,8 @@ inline bool parse_double(std::string_view text, double& out) {
     }
   }
   if (p == end && digits > 0 && digits <= 15) {
-    const double value = static_cast<double>(mantissa) / kPow10[static_cast<std::size_t>(fraction_digits)];
+    const double value =
+        static_cast<double>(mantissa) / kPow10[static_cast<std::size_t>(fraction_digits)];
     out = negative ? -value : value;
     return true;
   }

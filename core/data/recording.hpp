@@ -93,8 +93,8 @@ struct TrackRow {
 };
 
 // One recording. Invariants (checked by the reader, kept by build_indexes()):
-// tracks[i].id == i + 1; rows are grouped by track in id order and, within a track, hold one row per
-// frame from initial_frame to final_frame in order.
+// tracks[i].id == i + 1; rows are grouped by track in id order and, within a track, hold one row
+// per frame from initial_frame to final_frame in order.
 struct Recording {
   RecordingMeta meta;
   std::vector<TrackMeta> tracks;
@@ -112,7 +112,9 @@ struct Recording {
     return meta == other.meta && tracks == other.tracks && rows == other.rows;
   }
 
-  int num_frames() const { return static_cast<int>(frame_begin.empty() ? 0 : frame_begin.size() - 1); }
+  int num_frames() const {
+    return static_cast<int>(frame_begin.empty() ? 0 : frame_begin.size() - 1);
+  }
   const TrackMeta& track(int id) const { return tracks[static_cast<std::size_t>(id - 1)]; }
 
   // Rows of vehicle `id` over its whole track.

@@ -66,8 +66,10 @@ DatasetStatistics compute_statistics(std::span<const Recording* const> recording
       const std::span<const TrackRow> rows = r->track_rows(t.id);
       for (std::size_t i = 0; i < rows.size(); ++i) {
         const TrackRow& row = rows[i];
-        s.min_ax_mps2 = std::min(s.min_ax_mps2, row.x_acceleration_mps2 * (t.driving_direction == 1 ? -1.0 : 1.0));
-        s.max_ax_mps2 = std::max(s.max_ax_mps2, row.x_acceleration_mps2 * (t.driving_direction == 1 ? -1.0 : 1.0));
+        s.min_ax_mps2 = std::min(s.min_ax_mps2,
+                                 row.x_acceleration_mps2 * (t.driving_direction == 1 ? -1.0 : 1.0));
+        s.max_ax_mps2 = std::max(s.max_ax_mps2,
+                                 row.x_acceleration_mps2 * (t.driving_direction == 1 ? -1.0 : 1.0));
         s.max_abs_ax_mps2 = std::max(s.max_abs_ax_mps2, std::abs(row.x_acceleration_mps2));
         s.max_abs_vy_mps = std::max(s.max_abs_vy_mps, std::abs(row.y_velocity_mps));
         if (i > 0 && row.lane_id != rows[i - 1].lane_id) {

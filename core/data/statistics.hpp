@@ -41,11 +41,15 @@ struct DatasetStatistics {
   double max_abs_vy_mps = 0.0;
 
   double truck_share() const { return vehicles ? static_cast<double>(trucks) / vehicles : 0.0; }
-  double cars_changing_share() const { return cars ? static_cast<double>(cars_changing) / cars : 0.0; }
+  double cars_changing_share() const {
+    return cars ? static_cast<double>(cars_changing) / cars : 0.0;
+  }
   double trucks_changing_share() const {
     return trucks ? static_cast<double>(trucks_changing) / trucks : 0.0;
   }
-  double vehicles_per_15_min() const { return duration_s > 0 ? vehicles * 900.0 / duration_s : 0.0; }
+  double vehicles_per_15_min() const {
+    return duration_s > 0 ? vehicles * 900.0 / duration_s : 0.0;
+  }
 };
 
 DatasetStatistics compute_statistics(std::span<const Recording* const> recordings);

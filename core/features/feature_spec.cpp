@@ -60,17 +60,20 @@ std::vector<std::string> FeatureSpec::feature_names() const {
     for (Quantity q : quantities) {
       names.push_back(std::string(role_name(role)) + "." + std::string(quantity_name(q)));
     }
-    if (missing == MissingEncoding::kMask) names.push_back(std::string(role_name(role)) + ".present");
+    if (missing == MissingEncoding::kMask)
+      names.push_back(std::string(role_name(role)) + ".present");
   }
   for (EgoQuantity q : ego_quantities) names.push_back("ego." + std::string(ego_quantity_name(q)));
   return names;
 }
 
 bool FeatureSpec::uses_acceleration() const {
-  return std::any_of(quantities.begin(), quantities.end(), [](Quantity q) {
-    return q == Quantity::kDa || q == Quantity::kDax || q == Quantity::kDay;
-  }) || std::find(ego_quantities.begin(), ego_quantities.end(), EgoQuantity::kAy) !=
-            ego_quantities.end();
+  return std::any_of(quantities.begin(), quantities.end(),
+                     [](Quantity q) {
+                       return q == Quantity::kDa || q == Quantity::kDax || q == Quantity::kDay;
+                     }) ||
+         std::find(ego_quantities.begin(), ego_quantities.end(), EgoQuantity::kAy) !=
+             ego_quantities.end();
 }
 
 Status FeatureSpec::validate() const {
@@ -82,8 +85,9 @@ Status FeatureSpec::validate() const {
                                     std::to_string(horizon_s));
   }
   if (features_per_frame() == 0) {
-    return Status::invalid_argument("the feature spec encodes nothing: give roles with quantities "
-                                    "or ego quantities");
+    return Status::invalid_argument(
+        "the feature spec encodes nothing: give roles with quantities "
+        "or ego quantities");
   }
   if (!roles.empty() && quantities.empty() && missing != MissingEncoding::kMask) {
     return Status::invalid_argument("roles are given but no quantities to encode for them");
@@ -121,7 +125,8 @@ Result<FeatureSpec> feature_preset(std::string_view name) {
     spec.roles = {kLP, kPV, kRP, kLA, kRA};
   } else {
     std::string known;
-    for (std::string_view n : feature_preset_names()) known += (known.empty() ? "" : ", ") + std::string(n);
+    for (std::string_view n : feature_preset_names())
+      known += (known.empty() ? "" : ", ") + std::string(n);
     return Status::invalid_argument("unknown feature preset '" + std::string(name) +
                                     "', expected one of: " + known);
   }

@@ -6,8 +6,8 @@
 namespace lanecast::core {
 
 Kinematics kinematics_of(const TrackRow& row) {
-  return {row.centre_x_m(),     row.centre_y_m(),     row.x_velocity_mps,
-          row.y_velocity_mps,   row.x_acceleration_mps2, row.y_acceleration_mps2};
+  return {row.centre_x_m(),   row.centre_y_m(),        row.x_velocity_mps,
+          row.y_velocity_mps, row.x_acceleration_mps2, row.y_acceleration_mps2};
 }
 
 double lane_offset_left_m(const LaneGeometry& lanes, int lane_id, double centre_y_m,
@@ -34,15 +34,33 @@ void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> 
         const double dax = n->ax_mps2 - e.ax_mps2;
         const double day = n->ay_mps2 - e.ay_mps2;
         switch (q) {
-          case Quantity::kDp: value = std::abs(dx) + std::abs(dy); break;
-          case Quantity::kDv: value = std::abs(dvx) + std::abs(dvy); break;
-          case Quantity::kDa: value = std::abs(dax) + std::abs(day); break;
-          case Quantity::kDx: value = dx * fwd; break;
-          case Quantity::kDy: value = dy * left; break;
-          case Quantity::kDvx: value = dvx * fwd; break;
-          case Quantity::kDvy: value = dvy * left; break;
-          case Quantity::kDax: value = dax * fwd; break;
-          case Quantity::kDay: value = day * left; break;
+          case Quantity::kDp:
+            value = std::abs(dx) + std::abs(dy);
+            break;
+          case Quantity::kDv:
+            value = std::abs(dvx) + std::abs(dvy);
+            break;
+          case Quantity::kDa:
+            value = std::abs(dax) + std::abs(day);
+            break;
+          case Quantity::kDx:
+            value = dx * fwd;
+            break;
+          case Quantity::kDy:
+            value = dy * left;
+            break;
+          case Quantity::kDvx:
+            value = dvx * fwd;
+            break;
+          case Quantity::kDvy:
+            value = dvy * left;
+            break;
+          case Quantity::kDax:
+            value = dax * fwd;
+            break;
+          case Quantity::kDay:
+            value = day * left;
+            break;
         }
       }
       out[k++] = static_cast<float>(value);
@@ -52,9 +70,15 @@ void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> 
   for (EgoQuantity q : spec.ego_quantities) {
     double value = 0.0;
     switch (q) {
-      case EgoQuantity::kLaneOffset: value = scene.lane_offset_m; break;
-      case EgoQuantity::kVy: value = e.vy_mps * left; break;
-      case EgoQuantity::kAy: value = e.ay_mps2 * left; break;
+      case EgoQuantity::kLaneOffset:
+        value = scene.lane_offset_m;
+        break;
+      case EgoQuantity::kVy:
+        value = e.vy_mps * left;
+        break;
+      case EgoQuantity::kAy:
+        value = e.ay_mps2 * left;
+        break;
     }
     out[k++] = static_cast<float>(value);
   }

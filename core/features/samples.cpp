@@ -30,8 +30,8 @@ SampleSet SampleSet::subset(const std::vector<std::size_t>& indexes) const {
 }
 
 std::size_t SampleSet::count_label(int label) const {
-  return static_cast<std::size_t>(
-      std::count_if(info.begin(), info.end(), [&](const SampleInfo& s) { return s.label == label; }));
+  return static_cast<std::size_t>(std::count_if(
+      info.begin(), info.end(), [&](const SampleInfo& s) { return s.label == label; }));
 }
 
 Manoeuvre manoeuvre_of(int from_lane, int to_lane, int driving_direction) {
@@ -48,9 +48,9 @@ std::vector<LaneChange> find_lane_changes(const Recording& recording) {
     const std::span<const TrackRow> rows = recording.track_rows(track.id);
     for (std::size_t i = 1; i < rows.size(); ++i) {
       if (rows[i].lane_id != rows[i - 1].lane_id) {
-        changes.push_back({track.id, rows[i].frame, rows[i - 1].lane_id, rows[i].lane_id,
-                           manoeuvre_of(rows[i - 1].lane_id, rows[i].lane_id,
-                                        track.driving_direction)});
+        changes.push_back(
+            {track.id, rows[i].frame, rows[i - 1].lane_id, rows[i].lane_id,
+             manoeuvre_of(rows[i - 1].lane_id, rows[i].lane_id, track.driving_direction)});
       }
     }
   }
@@ -87,7 +87,8 @@ std::vector<Candidate> draw_keeping(std::vector<Candidate> candidates,
   std::stable_sort(rank.begin(), rank.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<std::vector<Candidate>> pools(kPositionBins);
-  for (const auto& [r, i] : rank) pools[static_cast<std::size_t>(bin_of(candidates[i].end_x_m))].push_back(candidates[i]);
+  for (const auto& [r, i] : rank)
+    pools[static_cast<std::size_t>(bin_of(candidates[i].end_x_m))].push_back(candidates[i]);
   for (auto& pool : pools) std::reverse(pool.begin(), pool.end());  // take from the back
 
   std::vector<int> change_bins;
@@ -147,8 +148,8 @@ Result<SampleSet> extract_samples(const Recording& recording, const SampleOption
   // lane change.
   for (const LaneChange& lc : find_lane_changes(recording)) {
     const TrackMeta& track = recording.track(lc.vehicle_id);
-    const int end = lc.frame - (spec.window_end == WindowEnd::kBeforeCrossing ? 1 : 0) -
-                    horizon_frames;
+    const int end =
+        lc.frame - (spec.window_end == WindowEnd::kBeforeCrossing ? 1 : 0) - horizon_frames;
     const int first = end - n + 1;
     if (first < track.initial_frame || end > track.final_frame) continue;
     bool clean = true;
@@ -199,10 +200,11 @@ Result<SampleSet> extract_samples(const Recording& recording, const SampleOption
   if (options.keep_stride_frames > 0) {
     keeping = std::move(candidates);
   } else {
-    const auto recording_salt = static_cast<std::uint64_t>(static_cast<unsigned>(recording.meta.id));
+    const auto recording_salt =
+        static_cast<std::uint64_t>(static_cast<unsigned>(recording.meta.id));
     Rng rng(options.seed * std::uint64_t{0x9e3779b97f4a7c15} + recording_salt);
-    const auto target =
-        static_cast<std::size_t>(std::llround(options.keep_per_change * static_cast<double>(change_info.size())));
+    const auto target = static_cast<std::size_t>(
+        std::llround(options.keep_per_change * static_cast<double>(change_info.size())));
     keeping = draw_keeping(std::move(candidates), change_info, target, x_lo, x_hi, rng);
     std::sort(keeping.begin(), keeping.end(), [](const Candidate& a, const Candidate& b) {
       return std::make_pair(a.vehicle_id, a.end_frame) < std::make_pair(b.vehicle_id, b.end_frame);
@@ -259,7 +261,8 @@ Result<Split> split_samples(const SampleSet& samples, const SplitOptions& option
   Split split;
   auto count_of = [](double fraction, std::size_t n) {
     if (fraction <= 0.0) return std::size_t{0};
-    return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(fraction * static_cast<double>(n))));
+    return std::max<std::size_t>(
+        1, static_cast<std::size_t>(std::llround(fraction * static_cast<double>(n))));
   };
   if (options.kind == SplitKind::kRecording) {
     std::vector<int> ids;
@@ -270,7 +273,8 @@ Result<Split> split_samples(const SampleSet& samples, const SplitOptions& option
     const std::size_t n_val = count_of(options.validation, ids.size());
     if (n_test + n_val >= ids.size()) {
       return Status::failed_precondition(
-          "a split by recording needs more recordings than its validation and test parts take: got " +
+          "a split by recording needs more recordings than its validation and test parts take: "
+          "got " +
           std::to_string(ids.size()) + " recording(s), need at least " +
           std::to_string(n_test + n_val + 1) + " (or split at random)");
     }
@@ -278,8 +282,10 @@ Result<Split> split_samples(const SampleSet& samples, const SplitOptions& option
     split.test_recordings.assign(ids.begin(), ids.begin() + static_cast<std::ptrdiff_t>(n_test));
     split.validation_recordings.assign(ids.begin() + static_cast<std::ptrdiff_t>(n_test),
                                        ids.begin() + static_cast<std::ptrdiff_t>(n_test + n_val));
-    split.train_recordings.assign(ids.begin() + static_cast<std::ptrdiff_t>(n_test + n_val), ids.end());
-    for (auto* v : {&split.test_recordings, &split.validation_recordings, &split.train_recordings}) {
+    split.train_recordings.assign(ids.begin() + static_cast<std::ptrdiff_t>(n_test + n_val),
+                                  ids.end());
+    for (auto* v :
+         {&split.test_recordings, &split.validation_recordings, &split.train_recordings}) {
       std::sort(v->begin(), v->end());
     }
     const std::set<int> test(split.test_recordings.begin(), split.test_recordings.end());

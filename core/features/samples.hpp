@@ -20,11 +20,11 @@ enum class Manoeuvre : std::uint8_t { kKeep = 0, kLeft = 1, kRight = 2 };
 struct SampleInfo {
   int recording_id = 0;
   int vehicle_id = 0;
-  int end_frame = 0;        // last frame of the window
+  int end_frame = 0;          // last frame of the window
   int lane_change_frame = 0;  // f_lc for lane changes, 0 for lane keeping
-  int label = 0;            // 1: lane change, 0: lane keeping
+  int label = 0;              // 1: lane change, 0: lane keeping
   Manoeuvre manoeuvre = Manoeuvre::kKeep;
-  double end_x_m = 0.0;     // ego centre x at the window's end (for spreading LK windows)
+  double end_x_m = 0.0;  // ego centre x at the window's end (for spreading LK windows)
 };
 
 // Windows with their labels; features are row-major, one row of spec.features_per_window() floats

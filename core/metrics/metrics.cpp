@@ -36,7 +36,8 @@ double roc_auc(std::span<const int> labels, std::span<const float> scores) {
   assert(labels.size() == scores.size());
   std::vector<std::size_t> order(labels.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return scores[a] < scores[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return scores[a] < scores[b]; });
   // Sum of the (average, for ties) ranks of the positives.
   double rank_sum = 0.0;
   double positives = 0.0;
@@ -79,7 +80,8 @@ BinaryMetrics binary_metrics(std::span<const int> labels, std::span<const float>
 std::vector<RocPoint> roc_curve(std::span<const int> labels, std::span<const float> scores) {
   std::vector<std::size_t> order(labels.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return scores[a] > scores[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return scores[a] > scores[b]; });
   const auto positives = static_cast<double>(std::count(labels.begin(), labels.end(), 1));
   const double negatives = static_cast<double>(labels.size()) - positives;
   std::vector<RocPoint> curve{{0.0, 0.0, std::numeric_limits<double>::infinity()}};
@@ -91,7 +93,8 @@ std::vector<RocPoint> roc_curve(std::span<const int> labels, std::span<const flo
       (labels[order[j]] == 1 ? tp : fp) += 1.0;
       ++j;
     }
-    curve.push_back({ratio(fp, negatives), ratio(tp, positives), static_cast<double>(scores[order[i]])});
+    curve.push_back(
+        {ratio(fp, negatives), ratio(tp, positives), static_cast<double>(scores[order[i]])});
     i = j;
   }
   return curve;

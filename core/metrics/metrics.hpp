@@ -21,8 +21,8 @@ struct BinaryMetrics {
   ConfusionMatrix confusion;
   double accuracy = 0.0;
   double precision = 0.0;
-  double recall = 0.0;            // true positive rate
-  double specificity = 0.0;       // true negative rate
+  double recall = 0.0;       // true positive rate
+  double specificity = 0.0;  // true negative rate
   double f1 = 0.0;
   double balanced_accuracy = 0.0;
   double roc_auc = 0.0;

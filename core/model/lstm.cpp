@@ -55,7 +55,8 @@ Status LstmNetwork::validate() const {
   if (lstm.empty()) return Status::invalid_argument("layers: expected at least one LSTM layer");
   const Eigen::Index h = hidden_size();
   if (h < 1) return Status::invalid_argument("lstm[0].w_hh: expected at least one unit");
-  if (input_size() < 1) return Status::invalid_argument("lstm[0].w_ih: expected at least one input");
+  if (input_size() < 1)
+    return Status::invalid_argument("lstm[0].w_ih: expected at least one input");
   for (std::size_t l = 0; l < lstm.size(); ++l) {
     const std::string name = "lstm[" + std::to_string(l) + "]";
     const Eigen::Index in = l == 0 ? input_size() : h;
@@ -81,7 +82,8 @@ LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
     const double limit = std::sqrt(6.0 / static_cast<double>(rows + cols));
     Eigen::MatrixXf m(rows, cols);
     for (Eigen::Index j = 0; j < cols; ++j) {
-      for (Eigen::Index i = 0; i < rows; ++i) m(i, j) = static_cast<float>(rng.uniform(-limit, limit));
+      for (Eigen::Index i = 0; i < rows; ++i)
+        m(i, j) = static_cast<float>(rng.uniform(-limit, limit));
     }
     return m;
   };
@@ -103,7 +105,8 @@ LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
   return net;
 }
 
-void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames, Eigen::Index max_batch) {
+void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
+                            Eigen::Index max_batch) {
 #ifdef LANECAST_USE_OPENBLAS
   // Each lanecast thread runs its own products: OpenBLAS must not start threads of its own.
   [[maybe_unused]] static const bool single_threaded = [] {

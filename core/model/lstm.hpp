@@ -29,9 +29,9 @@ enum class OutputKind : std::uint8_t {
 };
 
 struct LstmLayerWeights {
-  Eigen::MatrixXf w_ih;    // 4H x input, rows in gate order i, f, g, o
-  Eigen::MatrixXf w_hh;    // 4H x H
-  Eigen::VectorXf bias;    // 4H (PyTorch's b_ih + b_hh)
+  Eigen::MatrixXf w_ih;  // 4H x input, rows in gate order i, f, g, o
+  Eigen::MatrixXf w_hh;  // 4H x H
+  Eigen::VectorXf bias;  // 4H (PyTorch's b_ih + b_hh)
 };
 
 struct DenseWeights {

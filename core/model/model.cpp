@@ -57,7 +57,8 @@ Status read_int(const json& object, const std::string& path, const char* key, in
   const std::string p = path.empty() ? key : path + "." + key;
   if (!(*m)->is_number_integer()) return expected(p, "an integer", *m);
   const auto v = (*m)->get<long long>();
-  if (v < -1000000000LL || v > 1000000000LL) return Status::parse_error(p + ": integer out of range");
+  if (v < -1000000000LL || v > 1000000000LL)
+    return Status::parse_error(p + ": integer out of range");
   out = static_cast<int>(v);
   return Status::ok();
 }
@@ -89,8 +90,8 @@ Status read_matrix(const json& j, const std::string& path, Eigen::MatrixXf& out)
     const std::string p = path + "[" + std::to_string(r) + "]";
     LANECAST_RETURN_IF_ERROR(read_vector(j[static_cast<std::size_t>(r)], p, row));
     if (row.size() != cols) {
-      return Status::parse_error(p + ": expected " + std::to_string(cols) + " values like row 0, got " +
-                                 std::to_string(row.size()));
+      return Status::parse_error(p + ": expected " + std::to_string(cols) +
+                                 " values like row 0, got " + std::to_string(row.size()));
     }
     out.row(r) = row.transpose();
   }
@@ -159,13 +160,15 @@ Status read_spec(const json& j, const std::string& path, FeatureSpec& spec) {
       if (!e.is_string()) return expected(ep, what, &e);
       typename std::remove_reference_t<decltype(out)>::value_type v{};
       if (!parse(e.template get<std::string>(), v)) {
-        return Status::parse_error(ep + ": expected " + what + ", got '" + e.template get<std::string>() + "'");
+        return Status::parse_error(ep + ": expected " + what + ", got '" +
+                                   e.template get<std::string>() + "'");
       }
       out.push_back(v);
     }
     return Status::ok();
   };
-  LANECAST_RETURN_IF_ERROR(read_names("roles", parse_role, spec.roles, "a role (LA, LP, PV, RP, RA, RF, FV, LF)"));
+  LANECAST_RETURN_IF_ERROR(
+      read_names("roles", parse_role, spec.roles, "a role (LA, LP, PV, RP, RA, RF, FV, LF)"));
   LANECAST_RETURN_IF_ERROR(read_names("quantities", parse_quantity, spec.quantities,
                                       "a quantity (dp, dv, da, dx, dy, dvx, dvy, dax, day)"));
   LANECAST_RETURN_IF_ERROR(read_names("ego", parse_ego_quantity, spec.ego_quantities,
@@ -178,8 +181,8 @@ Status read_spec(const json& j, const std::string& path, FeatureSpec& spec) {
   }
   LANECAST_RETURN_IF_ERROR(read_string(j, path, "window_end", name));
   if (!parse_window_end(name, spec.window_end)) {
-    return Status::parse_error(path + ".window_end: expected 'at_crossing' or 'before_crossing', got '" +
-                               name + "'");
+    return Status::parse_error(
+        path + ".window_end: expected 'at_crossing' or 'before_crossing', got '" + name + "'");
   }
   LANECAST_RETURN_IF_ERROR(read_number(j, path, "horizon_s", spec.horizon_s));
   return spec.validate().with_context(path);
@@ -223,23 +226,33 @@ Status read_layers(const json& root, ModelDefinition& def) {
     LANECAST_RETURN_IF_ERROR(read_string(layer, p, "type", type));
     const bool is_head = i + 2 >= n;
     if (!is_head) {
-      if (type != "lstm") return Status::parse_error(p + ".type: expected 'lstm' (the last two layers are dense), got '" + type + "'");
+      if (type != "lstm")
+        return Status::parse_error(
+            p + ".type: expected 'lstm' (the last two layers are dense), got '" + type + "'");
       int units = 0;
       LANECAST_RETURN_IF_ERROR(read_int(layer, p, "units", units));
-      if (units < 1 || units > 4096) return Status::parse_error(p + ".units: expected 1..4096, got " + std::to_string(units));
-      if (i > 0 && units != h) return Status::parse_error(p + ".units: expected " + std::to_string(h) + " like layers[0]");
+      if (units < 1 || units > 4096)
+        return Status::parse_error(p + ".units: expected 1..4096, got " + std::to_string(units));
+      if (i > 0 && units != h)
+        return Status::parse_error(p + ".units: expected " + std::to_string(h) + " like layers[0]");
       h = units;
       std::string gate_order;
       LANECAST_RETURN_IF_ERROR(read_string(layer, p, "gate_order", gate_order));
-      if (gate_order != "ifgo") return Status::parse_error(p + ".gate_order: expected 'ifgo', got '" + gate_order + "'");
+      if (gate_order != "ifgo")
+        return Status::parse_error(p + ".gate_order: expected 'ifgo', got '" + gate_order + "'");
       std::string recurrent;
       LANECAST_RETURN_IF_ERROR(read_string(layer, p, "recurrent_activation", recurrent));
-      if (recurrent != "sigmoid") return Status::parse_error(p + ".recurrent_activation: expected 'sigmoid', got '" + recurrent + "'");
+      if (recurrent != "sigmoid")
+        return Status::parse_error(p + ".recurrent_activation: expected 'sigmoid', got '" +
+                                   recurrent + "'");
       std::string act_name;
       LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act_name));
       Activation act{};
-      if (!parse_activation(act_name, act)) return Status::parse_error(p + ".activation: expected 'tanh' or 'relu', got '" + act_name + "'");
-      if (cell_activation && *cell_activation != act) return Status::parse_error(p + ".activation: expected the same activation as layers[0]");
+      if (!parse_activation(act_name, act))
+        return Status::parse_error(p + ".activation: expected 'tanh' or 'relu', got '" + act_name +
+                                   "'");
+      if (cell_activation && *cell_activation != act)
+        return Status::parse_error(p + ".activation: expected the same activation as layers[0]");
       cell_activation = act;
       LstmLayerWeights w;
       Result<const json*> m = member(layer, p, "w_ih");
@@ -253,12 +266,17 @@ Status read_layers(const json& root, ModelDefinition& def) {
       m = member(layer, p, "bias");
       if (!m) return m.status();
       LANECAST_RETURN_IF_ERROR(read_vector(**m, p + ".bias", w.bias));
-      if (w.bias.size() != 4 * h) return Status::parse_error(p + ".bias: expected " + std::to_string(4 * h) + " values, got " + std::to_string(w.bias.size()));
+      if (w.bias.size() != 4 * h)
+        return Status::parse_error(p + ".bias: expected " + std::to_string(4 * h) +
+                                   " values, got " + std::to_string(w.bias.size()));
       net.lstm.push_back(std::move(w));
       continue;
     }
-    if (type != "dense") return Status::parse_error(p + ".type: expected 'dense', got '" + type + "'");
-    if (h == 0) return Status::parse_error("layers: expected at least one LSTM layer before the dense layers");
+    if (type != "dense")
+      return Status::parse_error(p + ".type: expected 'dense', got '" + type + "'");
+    if (h == 0)
+      return Status::parse_error(
+          "layers: expected at least one LSTM layer before the dense layers");
     std::string act;
     LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act));
     DenseWeights w;
@@ -269,7 +287,8 @@ Status read_layers(const json& root, ModelDefinition& def) {
     if (!m) return m.status();
     LANECAST_RETURN_IF_ERROR(read_vector(**m, p + ".bias", w.bias));
     if (i + 2 == n) {
-      if (act != "relu") return Status::parse_error(p + ".activation: expected 'relu', got '" + act + "'");
+      if (act != "relu")
+        return Status::parse_error(p + ".activation: expected 'relu', got '" + act + "'");
       LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, w.w.rows(), h, p + ".w"));
       net.dense = std::move(w);
     } else {
@@ -281,7 +300,10 @@ Status read_layers(const json& root, ModelDefinition& def) {
         net.output_kind = OutputKind::kThreeClass;
         LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 3, d, p + ".w"));
       } else {
-        return Status::parse_error(p + ".activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got '" + act + "'");
+        return Status::parse_error(
+            p +
+            ".activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got '" +
+            act + "'");
       }
       net.output = std::move(w);
     }
@@ -303,7 +325,8 @@ Status read_vectors(const json& root, ModelDefinition& def) {
   if (!inputs) return inputs.status();
   Result<const json*> outputs = member(j, "test_vectors", "outputs");
   if (!outputs) return outputs.status();
-  if (!(*inputs)->is_array() || (*inputs)->empty()) return expected("test_vectors.inputs", "a non-empty array", *inputs);
+  if (!(*inputs)->is_array() || (*inputs)->empty())
+    return expected("test_vectors.inputs", "a non-empty array", *inputs);
   if (!(*outputs)->is_array() || (*outputs)->size() != (*inputs)->size()) {
     return expected("test_vectors.outputs", "an array as long as test_vectors.inputs", *outputs);
   }
@@ -315,11 +338,15 @@ Status read_vectors(const json& root, ModelDefinition& def) {
   for (std::size_t i = 0; i < (*inputs)->size(); ++i) {
     const std::string pi = "test_vectors.inputs[" + std::to_string(i) + "]";
     LANECAST_RETURN_IF_ERROR(read_vector((**inputs)[i], pi, v));
-    if (v.size() != window) return Status::parse_error(pi + ": expected " + std::to_string(window) + " values (frames x features), got " + std::to_string(v.size()));
+    if (v.size() != window)
+      return Status::parse_error(pi + ": expected " + std::to_string(window) +
+                                 " values (frames x features), got " + std::to_string(v.size()));
     def.test_vectors.inputs.emplace_back(v.data(), v.data() + v.size());
     const std::string po = "test_vectors.outputs[" + std::to_string(i) + "]";
     LANECAST_RETURN_IF_ERROR(read_vector((**outputs)[i], po, v));
-    if (v.size() != k) return Status::parse_error(po + ": expected " + std::to_string(k) + " values, got " + std::to_string(v.size()));
+    if (v.size() != k)
+      return Status::parse_error(po + ": expected " + std::to_string(k) + " values, got " +
+                                 std::to_string(v.size()));
     def.test_vectors.outputs.emplace_back(v.data(), v.data() + v.size());
   }
   return Status::ok();
@@ -360,7 +387,8 @@ Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
                                     " means and standard deviations");
   }
   if (!norm.mean.allFinite() || !norm.std.allFinite() || (norm.std.array() <= 0.0F).any()) {
-    return Status::invalid_argument("normalisation: expected finite means and positive standard deviations");
+    return Status::invalid_argument(
+        "normalisation: expected finite means and positive standard deviations");
   }
   if (!(definition.threshold > 0.0 && definition.threshold < 1.0)) {
     return Status::invalid_argument("decision.threshold: expected a probability in (0, 1)");
@@ -368,7 +396,8 @@ Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
   std::shared_ptr<const Model> model(new Model(std::move(definition)));
   // Replay the test vectors.
   const TestVectors& tv = model->definition_.test_vectors;
-  if (tv.inputs.empty()) return Status::invalid_argument("test_vectors: expected at least one vector");
+  if (tv.inputs.empty())
+    return Status::invalid_argument("test_vectors: expected at least one vector");
   const auto batch = static_cast<Eigen::Index>(tv.inputs.size());
   const auto window = static_cast<std::size_t>(model->spec().features_per_window());
   const auto k = static_cast<std::size_t>(model->num_outputs());
@@ -404,7 +433,7 @@ void Model::predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace&
 
 float Model::change_probability(const float* output_row) const {
   return definition_.network.output_kind == OutputKind::kBinary ? output_row[0]
-                                                                 : 1.0F - output_row[0];
+                                                                : 1.0F - output_row[0];
 }
 
 LstmWorkspace Model::make_workspace(Eigen::Index max_batch) const {
@@ -475,13 +504,15 @@ Result<ModelDefinition> model_from_text(std::string_view text) {
   std::string format;
   LANECAST_RETURN_IF_ERROR(read_string(root, "", "format", format));
   if (format != kModelFormat) {
-    return Status::parse_error("format: expected '" + std::string(kModelFormat) + "', got '" + format + "'");
+    return Status::parse_error("format: expected '" + std::string(kModelFormat) + "', got '" +
+                               format + "'");
   }
   int version = 0;
   LANECAST_RETURN_IF_ERROR(read_int(root, "", "format_version", version));
   if (version != kModelFormatVersion) {
     return Status::parse_error("format_version: this lanecast reads version " +
-                               std::to_string(kModelFormatVersion) + ", got " + std::to_string(version));
+                               std::to_string(kModelFormatVersion) + ", got " +
+                               std::to_string(version));
   }
   LANECAST_RETURN_IF_ERROR(read_string(root, "", "name", def.name));
   LANECAST_RETURN_IF_ERROR(read_string(root, "", "version", def.version));
@@ -542,11 +573,13 @@ Status save_model(const ModelDefinition& definition, const std::filesystem::path
 
 Status attach_test_vectors(ModelDefinition& definition,
                            const std::vector<std::vector<float>>& raw_windows) {
-  if (raw_windows.empty()) return Status::invalid_argument("test vectors: expected at least one window");
+  if (raw_windows.empty())
+    return Status::invalid_argument("test vectors: expected at least one window");
   const auto window = static_cast<std::size_t>(definition.spec.features_per_window());
   std::vector<float> inputs;
   for (const auto& w : raw_windows) {
-    if (w.size() != window) return Status::invalid_argument("test vectors: a window has the wrong size");
+    if (w.size() != window)
+      return Status::invalid_argument("test vectors: a window has the wrong size");
     inputs.insert(inputs.end(), w.begin(), w.end());
   }
   const auto k = static_cast<std::size_t>(definition.network.num_outputs());

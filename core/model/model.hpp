@@ -41,7 +41,7 @@ struct ModelDefinition {
   FeatureSpec spec;
   Normalisation normalisation;
   LstmNetwork network;
-  double threshold = 0.5;               // P(change) at or above which the decision is "change"
+  double threshold = 0.5;  // P(change) at or above which the decision is "change"
   nlohmann::json provenance = nlohmann::json::object();  // data, split, seed, command, ...
   nlohmann::json metrics = nlohmann::json::object();     // figures measured on held-out data
   TestVectors test_vectors;

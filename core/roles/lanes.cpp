@@ -5,7 +5,8 @@
 
 namespace lanecast::core {
 
-LaneGeometry::LaneGeometry(std::vector<double> upper_markings_m, std::vector<double> lower_markings_m)
+LaneGeometry::LaneGeometry(std::vector<double> upper_markings_m,
+                           std::vector<double> lower_markings_m)
     : markings_(std::move(upper_markings_m)), num_upper_(static_cast<int>(markings_.size())) {
   markings_.insert(markings_.end(), lower_markings_m.begin(), lower_markings_m.end());
   assert(std::is_sorted(markings_.begin(), markings_.end()));
@@ -14,7 +15,8 @@ LaneGeometry::LaneGeometry(std::vector<double> upper_markings_m, std::vector<dou
 int LaneGeometry::lane_at(double y_m) const {
   // Band j (1-based) lies between markings j-1 and j.
   return static_cast<int>(std::upper_bound(markings_.begin(), markings_.end(), y_m) -
-                          markings_.begin()) + 1;
+                          markings_.begin()) +
+         1;
 }
 
 int LaneGeometry::direction_of_lane(int lane_id) const {
@@ -54,8 +56,7 @@ double LaneGeometry::marking_between_m(int lane_a, int lane_b) const {
 }
 
 int LaneGeometry::lanes_per_direction(int direction) const {
-  return direction == 1 ? num_upper_ - 1
-                        : static_cast<int>(markings_.size()) - num_upper_ - 1;
+  return direction == 1 ? num_upper_ - 1 : static_cast<int>(markings_.size()) - num_upper_ - 1;
 }
 
 }  // namespace lanecast::core

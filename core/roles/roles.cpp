@@ -68,7 +68,8 @@ void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds
     const RoleVehicle& v = vehicles[i];
     return std::make_tuple(v.driving_direction, v.lane_id, along(v), v.id);
   };
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
 
   // [begin, end) of the group of (direction, lane) within `order`.
   auto group = [&](int direction, int lane) {

@@ -22,9 +22,8 @@ namespace lanecast::core {
 // In the paper's order {LA, LP, PV, RP, RA, RF, FV, LF}.
 enum class Role : std::uint8_t { kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF };
 inline constexpr int kNumRoles = 8;
-inline constexpr std::array<Role, kNumRoles> kAllRoles = {Role::kLA, Role::kLP, Role::kPV,
-                                                         Role::kRP, Role::kRA, Role::kRF,
-                                                         Role::kFV, Role::kLF};
+inline constexpr std::array<Role, kNumRoles> kAllRoles = {
+    Role::kLA, Role::kLP, Role::kPV, Role::kRP, Role::kRA, Role::kRF, Role::kFV, Role::kLF};
 std::string_view role_name(Role role);
 // Parses "LA", "lp", ...; returns false for anything else.
 bool parse_role(std::string_view name, Role& out);

@@ -19,10 +19,12 @@ double round2(double v) {
 Status RecordingPlan::validate() const {
   LANECAST_RETURN_IF_ERROR(simulation.validate());
   if (recording_id < 1 || recording_id > 9999) {
-    return Status::invalid_argument("recording id: expected 1..9999, got " + std::to_string(recording_id));
+    return Status::invalid_argument("recording id: expected 1..9999, got " +
+                                    std::to_string(recording_id));
   }
   if (!(minutes > 0.0) || minutes > 240.0) {
-    return Status::invalid_argument("minutes: expected a duration in (0, 240], got " + std::to_string(minutes));
+    return Status::invalid_argument("minutes: expected a duration in (0, 240], got " +
+                                    std::to_string(minutes));
   }
   if (!(warmup_s >= 0.0) || warmup_s > 3600.0) {
     return Status::invalid_argument("warm-up: expected 0..3600 s, got " + std::to_string(warmup_s));
@@ -126,12 +128,15 @@ Result<Recording> simulate_recording(const RecordingPlan& plan) {
       set_recorded_neighbours(row, roles[k]);
       if (row.preceding_id != 0) {
         const TrackRow& lead = frame_rows[index_of[row.preceding_id]];
-        const double gap = std::abs(lead.centre_x_m() - row.centre_x_m()) - (lead.width_m + row.width_m) / 2.0;
+        const double gap =
+            std::abs(lead.centre_x_m() - row.centre_x_m()) - (lead.width_m + row.width_m) / 2.0;
         const double speed = std::abs(row.x_velocity_mps);
         const double closing = speed - std::abs(lead.x_velocity_mps);
         row.dhw_m = round2(std::max(gap, 0.0));
         row.thw_s = speed > 0.0 ? round2(row.dhw_m / speed) : 0.0;
-        row.ttc_s = std::abs(closing) > 1e-3 ? round2(std::clamp(row.dhw_m / closing, -9999.0, 9999.0)) : 0.0;
+        row.ttc_s = std::abs(closing) > 1e-3
+                        ? round2(std::clamp(row.dhw_m / closing, -9999.0, 9999.0))
+                        : 0.0;
         row.preceding_x_velocity_mps = lead.x_velocity_mps;
       }
       tracks[static_cast<std::size_t>(row.id - 1)].push_back(row);

@@ -15,7 +15,7 @@ struct RecordingPlan {
   SimulationConfig simulation;
   int recording_id = 1;
   int location_id = 1;
-  double minutes = 17.0;   // recorded time
+  double minutes = 17.0;    // recorded time
   double warmup_s = 200.0;  // simulated before the first recorded frame
   Status validate() const;
 };
@@ -23,9 +23,9 @@ struct RecordingPlan {
 // Simulates one recording. Deterministic: the same plan gives the same recording.
 Result<Recording> simulate_recording(const RecordingPlan& plan);
 
-// The plan of recording `id` of lanecast's default dataset: six simulated "locations" that differ in
-// lanes, flow and speed limit, like highD's, cycled over the recordings; the seed is derived from
-// `seed` and the id.
+// The plan of recording `id` of lanecast's default dataset: six simulated "locations" that differ
+// in lanes, flow and speed limit, like highD's, cycled over the recordings; the seed is derived
+// from `seed` and the id.
 RecordingPlan default_recording_plan(int id, std::uint64_t seed);
 
 }  // namespace lanecast::core

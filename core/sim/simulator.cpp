@@ -10,9 +10,9 @@ namespace lanecast::core {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kMaxDecel = 8.0;      // |ax| stays within [-8, 3]
+constexpr double kMaxDecel = 8.0;  // |ax| stays within [-8, 3]
 constexpr double kMaxAccel = 3.0;
-constexpr double kAntiHopping_s = 4.0;  // no new lane change this soon after the last one ended
+constexpr double kAntiHopping_s = 4.0;     // no new lane change this soon after the last one ended
 constexpr double kDecisionPeriod_s = 3.0;  // drivers look for a better lane every ~3 s
 constexpr std::size_t kMaxPending = 30;
 constexpr double kPlatoonShare = 0.7;  // arrivals that follow the previous car closely
@@ -28,8 +28,9 @@ Status SimulationConfig::validate() const {
                                     std::to_string(lanes_per_direction));
   }
   if (!(flow_veh_per_hour > 0.0) || flow_veh_per_hour > 8000.0) {
-    return Status::invalid_argument("flow: expected 0 < vehicles per hour and direction <= 8000, got " +
-                                    std::to_string(flow_veh_per_hour));
+    return Status::invalid_argument(
+        "flow: expected 0 < vehicles per hour and direction <= 8000, got " +
+        std::to_string(flow_veh_per_hour));
   }
   if (!(truck_share >= 0.0 && truck_share <= 1.0)) {
     return Status::invalid_argument("truck share: expected a fraction in [0, 1], got " +
@@ -102,8 +103,9 @@ Simulator::Driver Simulator::draw_driver(VehicleClass vehicle_class) {
     d.mobil.right_bias_mps2 = rng_.uniform(0.5, 0.8);
     d.lane_change_median_s = 7.0;
   } else {
-    d.idm.desired_speed_mps = limit > 0 ? clamp_normal(rng_, limit + 2.0, 3.0, 0.8 * limit, limit + 12.0)
-                                        : clamp_normal(rng_, 38.0, 5.0, 26.0, 56.0);
+    d.idm.desired_speed_mps = limit > 0
+                                  ? clamp_normal(rng_, limit + 2.0, 3.0, 0.8 * limit, limit + 12.0)
+                                  : clamp_normal(rng_, 38.0, 5.0, 26.0, 56.0);
     // Desired time gaps: median 0.7 s, 10% below ~0.42 s (close following is common on German
     // highways).
     d.idm.time_headway_s = std::clamp(0.7 * std::exp(0.4 * rng_.normal()), 0.3, 2.0);
@@ -136,9 +138,8 @@ void Simulator::build_occupancy(Direction& d) {
     if (a.target_lane != a.lane) d.occupancy[static_cast<std::size_t>(a.target_lane)].push_back(i);
   }
   for (auto& lane : d.occupancy) {
-    std::sort(lane.begin(), lane.end(), [&](std::size_t x, std::size_t y) {
-      return d.agents[x].v.s_m < d.agents[y].v.s_m;
-    });
+    std::sort(lane.begin(), lane.end(),
+              [&](std::size_t x, std::size_t y) { return d.agents[x].v.s_m < d.agents[y].v.s_m; });
   }
 }
 
@@ -192,8 +193,8 @@ double Simulator::acceleration(const Direction& d, const Agent& a, std::size_t s
     // Drivers ease off gently (never harder than their comfortable deceleration) to stay behind.
     if (l != nullptr && l->v.speed_mps < a.v.speed_mps && gap_between(a.v, l->v) > 0.0 &&
         gap_between(a.v, l->v) < 60.0) {
-      const double keep_behind =
-          idm_acceleration(a.driver.idm, a.v.speed_mps, gap_between(a.v, l->v) + 20.0, l->v.speed_mps);
+      const double keep_behind = idm_acceleration(a.driver.idm, a.v.speed_mps,
+                                                  gap_between(a.v, l->v) + 20.0, l->v.speed_mps);
       acc = std::min(acc, std::max(keep_behind, -a.driver.idm.comfort_decel_mps2));
     }
   }
@@ -237,8 +238,8 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
                : idm_acceleration(a.driver.idm, me.speed_mps, kInf, 0.0);
     double new_follower_gain = 0.0;
     if (follower != nullptr) {
-      const double after = idm_acceleration(follower->driver.idm, follower->v.speed_mps, back_gap,
-                                            me.speed_mps);
+      const double after =
+          idm_acceleration(follower->driver.idm, follower->v.speed_mps, back_gap, me.speed_mps);
       if (after < -a.driver.mobil.safe_decel_mps2) continue;  // safety criterion
       const double before =
           leader ? idm_acceleration(follower->driver.idm, follower->v.speed_mps,
@@ -248,11 +249,13 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
     }
     if (a_after < -a.driver.mobil.safe_decel_mps2) continue;
     const double ego_gain = a_after - a_now;
-    if (!mobil_wants_change(a.driver.mobil, to_left, ego_gain, new_follower_gain + old_follower_gain)) {
+    if (!mobil_wants_change(a.driver.mobil, to_left, ego_gain,
+                            new_follower_gain + old_follower_gain)) {
       continue;
     }
-    const double incentive = ego_gain + a.driver.mobil.politeness * (new_follower_gain + old_follower_gain) +
-                             (to_left ? -a.driver.mobil.right_bias_mps2 : a.driver.mobil.right_bias_mps2);
+    const double incentive =
+        ego_gain + a.driver.mobil.politeness * (new_follower_gain + old_follower_gain) +
+        (to_left ? -a.driver.mobil.right_bias_mps2 : a.driver.mobil.right_bias_mps2);
     if (incentive > best_incentive) {
       best_incentive = incentive;
       best = target;
@@ -262,7 +265,8 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
   a.target_lane = best;
   a.change_start_s = now;
   // Lognormal durations: cars' median 5 s (90% within ~3.5-7.2 s), trucks slower.
-  a.change_duration_s = std::clamp(a.driver.lane_change_median_s * std::exp(0.22 * rng_.normal()), 3.4, 10.0);
+  a.change_duration_s =
+      std::clamp(a.driver.lane_change_median_s * std::exp(0.22 * rng_.normal()), 3.4, 10.0);
   ++lane_changes_;
 }
 
@@ -271,7 +275,8 @@ void Simulator::arrive(Direction& d) {
   // New arrivals: most follow the previous one closely in its lane (platoons, as on real highways),
   // the rest arrive at random (exponential gaps), with the mean gap set by the configured flow.
   while (now >= d.next_arrival_s) {
-    const VehicleClass c = rng_.uniform() < config_.truck_share ? VehicleClass::kTruck : VehicleClass::kCar;
+    const VehicleClass c =
+        rng_.uniform() < config_.truck_share ? VehicleClass::kTruck : VehicleClass::kCar;
     const double mean_gap = 3600.0 / config_.flow_veh_per_hour;
     const bool platoon = rng_.uniform() < kPlatoonShare;
     if (d.pending.size() < kMaxPending) {

@@ -26,7 +26,7 @@ struct SimulationConfig {
   double truck_share = 0.17;          // of the inflow, in [0, 1]
   double speed_limit_mps = -1.0;      // -1: no limit (cars' desired speeds then ~N(36, 4) m/s)
   double road_length_m = 1400.0;
-  double window_start_m = 600.0;      // the recorded window along s, like a drone's view
+  double window_start_m = 600.0;  // the recorded window along s, like a drone's view
   double window_length_m = 420.0;
   std::uint64_t seed = 1;
 
@@ -41,8 +41,8 @@ struct SimVehicle {
   VehicleClass vehicle_class = VehicleClass::kCar;
   double length_m = 4.5;
   double width_m = 1.9;
-  double s_m = 0.0;          // centre, along the driving direction from the entry
-  double speed_mps = 0.0;    // along the driving direction
+  double s_m = 0.0;        // centre, along the driving direction from the entry
+  double speed_mps = 0.0;  // along the driving direction
   double accel_mps2 = 0.0;
   // Box centre and its derivatives in highD's image axes, x relative to the window's start.
   double x_m = 0.0;
@@ -51,7 +51,7 @@ struct SimVehicle {
   double vy_mps = 0.0;
   double ax_mps2 = 0.0;
   double ay_mps2 = 0.0;
-  int lane_id = 0;           // highD lane id of the box centre
+  int lane_id = 0;  // highD lane id of the box centre
   bool changing_lane = false;
 };
 
@@ -92,8 +92,8 @@ class Simulator {
   struct Agent {
     SimVehicle v;
     Driver driver;
-    int lane = 0;          // lane index from the right (0 = rightmost)
-    int target_lane = 0;   // == lane unless changing
+    int lane = 0;         // lane index from the right (0 = rightmost)
+    int target_lane = 0;  // == lane unless changing
     double change_start_s = 0.0;
     double change_duration_s = 0.0;
     double last_change_end_s = -1e9;
@@ -101,7 +101,7 @@ class Simulator {
     double entry_time_s = 0.0;
   };
   struct Direction {
-    int number = 2;  // 1 or 2
+    int number = 2;                   // 1 or 2
     std::vector<double> marking_d_m;  // lateral positions of the markings from the right edge
     double y_origin_m = 0.0;          // y of the right edge
     double y_sign = -1.0;             // y = origin + sign * d

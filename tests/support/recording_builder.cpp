@@ -55,7 +55,8 @@ core::Recording build_recording(const std::vector<VehiclePlan>& plans, int id, i
       if (p.change_frame == 0) return y0;
       const double tc = (p.change_frame - 0.5 - p.first_frame) * dt;
       const double tau = std::clamp((t_s - (tc - half)) / p.change_duration_s, 0.0, 1.0);
-      return y0 + (y1 - y0) * (10 * std::pow(tau, 3) - 15 * std::pow(tau, 4) + 6 * std::pow(tau, 5));
+      return y0 +
+             (y1 - y0) * (10 * std::pow(tau, 3) - 15 * std::pow(tau, 4) + 6 * std::pow(tau, 5));
     };
     for (int f = p.first_frame; f <= p.last_frame; ++f) {
       const double ts = (f - p.first_frame) * dt;
@@ -79,7 +80,8 @@ core::Recording build_recording(const std::vector<VehiclePlan>& plans, int id, i
   for (int f = 1; f <= r.num_frames(); ++f) {
     const auto rows = r.frame_row_indexes(f);
     const auto ids = core::compute_roles_in_frame(r, f);
-    for (std::size_t i = 0; i < rows.size(); ++i) core::set_recorded_neighbours(r.rows[rows[i]], ids[i]);
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      core::set_recorded_neighbours(r.rows[rows[i]], ids[i]);
   }
   return r;
 }

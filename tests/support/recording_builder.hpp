@@ -12,14 +12,14 @@ namespace lanecast::testing {
 struct VehiclePlan {
   int first_frame = 1;
   int last_frame = 100;
-  int direction = 2;          // 1: towards -x (upper carriageway), 2: towards +x
-  int lane = 5;               // highD lane id at first_frame
-  double start_x_m = 0.0;     // box centre at first_frame
-  double speed_mps = 30.0;    // in the driving direction
+  int direction = 2;        // 1: towards -x (upper carriageway), 2: towards +x
+  int lane = 5;             // highD lane id at first_frame
+  double start_x_m = 0.0;   // box centre at first_frame
+  double speed_mps = 30.0;  // in the driving direction
   double length_m = 4.5;
   double width_m = 1.9;
   core::VehicleClass vehicle_class = core::VehicleClass::kCar;
-  int change_frame = 0;       // first frame in to_lane (0: no lane change)
+  int change_frame = 0;  // first frame in to_lane (0: no lane change)
   int to_lane = 0;
   double change_duration_s = 4.0;  // lateral motion centred on change_frame
 };

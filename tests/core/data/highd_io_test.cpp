@@ -138,8 +138,16 @@ TEST(HighdIo, WritesAndReadsFilesAndRewritesThemIdentically) {
 }
 
 TEST(HighdIo, ParsesNumbersExactlyLikeStrtod) {
-  const std::vector<std::string> cells = {"0.00", "-0.00", "362.26", "-33.64", "9.015600e+02",
-                                          "1e-3", "123456789012.34", "0.1", "7", "-1.00",
+  const std::vector<std::string> cells = {"0.00",
+                                          "-0.00",
+                                          "362.26",
+                                          "-33.64",
+                                          "9.015600e+02",
+                                          "1e-3",
+                                          "123456789012.34",
+                                          "0.1",
+                                          "7",
+                                          "-1.00",
                                           "1234567890123456789.5"};
   for (const std::string& c : cells) {
     double ours = 0.0;
@@ -261,7 +269,8 @@ TEST(HighdIoErrors, MissingFilesAndFolders) {
 
 TEST(HighdIoErrors, EmptyFileAndDuplicateColumn) {
   EXPECT_FALSE(parse_tracks("", "t.csv"));
-  EXPECT_EQ(parse_tracks("", "t.csv").status().message(), "t.csv: empty file, expected a header line");
+  EXPECT_EQ(parse_tracks("", "t.csv").status().message(),
+            "t.csv: empty file, expected a header line");
   std::string text(kTracksMetaText);
   text.replace(text.find("minTTC"), 6, "minTHW");
   EXPECT_NE(parse_tracks_meta(text, "t.csv").status().message().find("appears twice"),

@@ -50,7 +50,9 @@ TEST(Features, SignedDeltasAreInTheDriversFrameInBothDirections) {
 
   // The mirror image in direction 1 (towards -x, left = +y) encodes the same numbers.
   Scene mirrored = two_vehicle_scene(1);
-  auto mirror = [](Kinematics k) { return Kinematics{-k.x_m, -k.y_m, -k.vx_mps, -k.vy_mps, -k.ax_mps2, -k.ay_mps2}; };
+  auto mirror = [](Kinematics k) {
+    return Kinematics{-k.x_m, -k.y_m, -k.vx_mps, -k.vy_mps, -k.ax_mps2, -k.ay_mps2};
+  };
   mirrored.ego = mirror(mirrored.ego);
   mirrored.neighbours[static_cast<std::size_t>(Role::kPV)] =
       mirror(*mirrored.neighbours[static_cast<std::size_t>(Role::kPV)]);

@@ -27,7 +27,8 @@ TEST(Metrics, TiesCountOneHalfAndUndefinedIsNaN) {
   EXPECT_DOUBLE_EQ(roc_auc(std::vector<int>{1, 0}, std::vector<float>{0.5F, 0.5F}), 0.5);
   EXPECT_DOUBLE_EQ(roc_auc(std::vector<int>{1, 0, 1}, std::vector<float>{0.9F, 0.1F, 0.2F}), 1.0);
   EXPECT_TRUE(std::isnan(roc_auc(std::vector<int>{1, 1}, std::vector<float>{0.2F, 0.3F})));
-  const BinaryMetrics none = binary_metrics(std::vector<int>{0, 0}, std::vector<float>{0.1F, 0.2F}, 0.5);
+  const BinaryMetrics none =
+      binary_metrics(std::vector<int>{0, 0}, std::vector<float>{0.1F, 0.2F}, 0.5);
   EXPECT_TRUE(std::isnan(none.precision));
   EXPECT_TRUE(std::isnan(none.recall));
   EXPECT_DOUBLE_EQ(none.accuracy, 1.0);

@@ -32,14 +32,16 @@ TEST_P(LstmForward, MatchesTheNaiveReferenceForBatchesOneTo300) {
   LstmWorkspace ws;
   const Eigen::Index k = net.num_outputs();
   for (Eigen::Index batch : {1, 2, 3, 7, 16, 31, 64, 129, 256, 300}) {
-    const std::vector<float> windows = random_windows(batch, kFrames, kInputs, 100 + static_cast<std::uint64_t>(batch));
+    const std::vector<float> windows =
+        random_windows(batch, kFrames, kInputs, 100 + static_cast<std::uint64_t>(batch));
     std::vector<float> out(static_cast<std::size_t>(batch * k));
     lstm_forward(net, kFrames, windows.data(), batch, ws, out.data());
     for (Eigen::Index b = 0; b < batch; ++b) {
       const std::vector<double> want =
           testing::naive_forward(net, kFrames, windows.data() + b * kFrames * kInputs);
       for (Eigen::Index j = 0; j < k; ++j) {
-        ASSERT_NEAR(out[static_cast<std::size_t>(b * k + j)], want[static_cast<std::size_t>(j)], 1e-5)
+        ASSERT_NEAR(out[static_cast<std::size_t>(b * k + j)], want[static_cast<std::size_t>(j)],
+                    1e-5)
             << "batch " << batch << " window " << b << " output " << j;
       }
     }
@@ -60,7 +62,8 @@ TEST_P(LstmForward, SingleCallsEqualOneBatchCall) {
     std::vector<float> one(static_cast<std::size_t>(k));
     lstm_forward(net, kFrames, windows.data() + b * kFrames * 6, 1, ws, one.data());
     for (Eigen::Index j = 0; j < k; ++j) {
-      EXPECT_NEAR(one[static_cast<std::size_t>(j)], batched[static_cast<std::size_t>(b * k + j)], 1e-6);
+      EXPECT_NEAR(one[static_cast<std::size_t>(j)], batched[static_cast<std::size_t>(b * k + j)],
+                  1e-6);
     }
   }
 }
@@ -78,7 +81,8 @@ TEST(LstmForward, ThePapersCaccShapeMatchesTheReference) {
   LstmWorkspace ws;
   lstm_forward(net, 5, windows.data(), 20, ws, out.data());
   for (Eigen::Index b = 0; b < 20; ++b) {
-    EXPECT_NEAR(out[static_cast<std::size_t>(b)], testing::naive_forward(net, 5, windows.data() + b * 120)[0], 1e-5);
+    EXPECT_NEAR(out[static_cast<std::size_t>(b)],
+                testing::naive_forward(net, 5, windows.data() + b * 120)[0], 1e-5);
   }
 }
 

@@ -35,7 +35,8 @@ ModelDefinition small_model(OutputKind output = OutputKind::kBinary) {
   return def;
 }
 
-std::string text_with(const ModelDefinition& def, const std::function<void(nlohmann::json&)>& edit) {
+std::string text_with(const ModelDefinition& def,
+                      const std::function<void(nlohmann::json&)>& edit) {
   nlohmann::json j = model_to_json(def);
   edit(j);
   return j.dump();
@@ -89,15 +90,19 @@ TEST(ModelFile, SavesAndLoadsFiles) {
 
 TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
   const ModelDefinition def = small_model();
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) {
-              j["layers"][1]["w_hh"] = nlohmann::json::array();
-              for (int r = 0; r < 64; ++r) j["layers"][1]["w_hh"].push_back(std::vector<float>(8, 0.0F));
-            })),
+  EXPECT_EQ(load_error(text_with(def,
+                                 [](nlohmann::json& j) {
+                                   j["layers"][1]["w_hh"] = nlohmann::json::array();
+                                   for (int r = 0; r < 64; ++r)
+                                     j["layers"][1]["w_hh"].push_back(std::vector<float>(8, 0.0F));
+                                 })),
             "layers[1].w_hh: expected 64x16, got 64x8");
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["layers"][0]["w_ih"][3][2] = "x"; })),
-            "layers[0].w_ih[3][2]: expected a number, got string");
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["layers"][2]["bias"][1] = nullptr; })),
-            "layers[2].bias[1]: expected a number, got null");
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["layers"][0]["w_ih"][3][2] = "x"; })),
+      "layers[0].w_ih[3][2]: expected a number, got string");
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["layers"][2]["bias"][1] = nullptr; })),
+      "layers[2].bias[1]: expected a number, got null");
   EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j.erase("normalisation"); })),
             "normalisation: missing");
   EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["format_version"] = 2; })),
@@ -106,18 +111,23 @@ TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
             "features.roles[0]: expected a role (LA, LP, PV, RP, RA, RF, FV, LF), got 'XX'");
   EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["threshold"] = 1.5; })),
             "decision.threshold: expected a probability in (0, 1)");
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["normalisation"]["std"][0] = 0.0; })),
-            "normalisation.std: expected positive values");
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["layers"][3]["activation"] = "tanh"; })),
-            "layers[3].activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got 'tanh'");
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["normalisation"]["std"][0] = 0.0; })),
+      "normalisation.std: expected positive values");
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["layers"][3]["activation"] = "tanh"; })),
+      "layers[3].activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got "
+      "'tanh'");
   // The spec's features per frame must be what the network takes.
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["features"]["quantities"] = {"dp"}; })),
-            "normalisation: expected 3 values in mean and std (one per feature of a frame)");
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) {
-              j["features"]["quantities"] = {"dp"};
-              j["normalisation"]["mean"] = {0.0, 0.0, 0.0};
-              j["normalisation"]["std"] = {1.0, 1.0, 1.0};
-            })),
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["features"]["quantities"] = {"dp"}; })),
+      "normalisation: expected 3 values in mean and std (one per feature of a frame)");
+  EXPECT_EQ(load_error(text_with(def,
+                                 [](nlohmann::json& j) {
+                                   j["features"]["quantities"] = {"dp"};
+                                   j["normalisation"]["mean"] = {0.0, 0.0, 0.0};
+                                   j["normalisation"]["std"] = {1.0, 1.0, 1.0};
+                                 })),
             "layers[0].w_ih: expected 64x3, got 64x6");
   const std::string truncated = model_to_text(def).substr(0, 500);
   EXPECT_EQ(load_error(truncated).rfind("not valid JSON: ", 0), 0U) << load_error(truncated);
@@ -134,14 +144,16 @@ TEST(ModelFileErrors, RejectsAFileWhoseTestVectorsDoNotReproduce) {
     j["layers"][3]["bias"][0] = j["layers"][3]["bias"][0].get<double>() + 0.5;
   }));
   EXPECT_NE(tampered.find("the model computes"), std::string::npos) << tampered;
-  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["test_vectors"]["tolerance"] = 0.5; })),
-            "test_vectors.tolerance: expected a value in (0, 0.01]");
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["test_vectors"]["tolerance"] = 0.5; })),
+      "test_vectors.tolerance: expected a value in (0, 0.01]");
 }
 
 // tests/data/pytorch_lstm.json was written by tools/export_pytorch.py from a PyTorch model (see
 // tests/data/README.md); its test vectors are PyTorch's own outputs.
 TEST(ModelFile, MatchesPyTorchOnTheExportedFixture) {
-  const std::filesystem::path path = std::filesystem::path(LANECAST_TEST_DATA_DIR) / "pytorch_lstm.json";
+  const std::filesystem::path path =
+      std::filesystem::path(LANECAST_TEST_DATA_DIR) / "pytorch_lstm.json";
   Result<std::shared_ptr<const Model>> model = load_model(path);
   ASSERT_TRUE(model) << model.status().message();
   const ModelDefinition& def = (*model)->definition();

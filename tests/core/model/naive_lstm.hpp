@@ -32,10 +32,14 @@ inline std::vector<double> naive_forward(const core::LstmNetwork& net, int frame
       for (std::size_t r = 0; r < 4 * h; ++r) {
         double sum = layer.bias(static_cast<Eigen::Index>(r));
         for (std::size_t i = 0; i < x.size(); ++i) {
-          sum += static_cast<double>(layer.w_ih(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) * x[i];
+          sum += static_cast<double>(
+                     layer.w_ih(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) *
+                 x[i];
         }
         for (std::size_t i = 0; i < h; ++i) {
-          sum += static_cast<double>(layer.w_hh(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) * hs[i];
+          sum += static_cast<double>(
+                     layer.w_hh(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) *
+                 hs[i];
         }
         z[r] = sum;
       }
@@ -57,7 +61,9 @@ inline std::vector<double> naive_forward(const core::LstmNetwork& net, int frame
     for (std::size_t r = 0; r < y.size(); ++r) {
       double sum = w.bias(static_cast<Eigen::Index>(r));
       for (std::size_t i = 0; i < x.size(); ++i) {
-        sum += static_cast<double>(w.w(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) * x[i];
+        sum +=
+            static_cast<double>(w.w(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) *
+            x[i];
       }
       y[r] = sum;
     }

@@ -110,7 +110,8 @@ TEST(Roles, AlongsideMeansLongitudinalOverlapOfTheBoxes) {
   EXPECT_EQ(role(left_role_at(95.4), Role::kLF), 2);
   // Several alongside: the nearest by centre; the others are not LP/LF either.
   const NeighbourIds ids = roles_of(
-      {{1, 100.0, 4.5, 6, 2}, {2, 103.0, 4.5, 5, 2}, {3, 99.0, 15.0, 5, 2}, {4, 130.0, 4.5, 5, 2}}, 1);
+      {{1, 100.0, 4.5, 6, 2}, {2, 103.0, 4.5, 5, 2}, {3, 99.0, 15.0, 5, 2}, {4, 130.0, 4.5, 5, 2}},
+      1);
   EXPECT_EQ(role(ids, Role::kLA), 3);
   EXPECT_EQ(role(ids, Role::kLP), 4);
   EXPECT_EQ(role(ids, Role::kLF), 0);
@@ -126,8 +127,8 @@ TEST(Roles, PrecedingInAnAdjacentLaneIsTheSmallestGapAndTiesGoToTheSmallerId) {
   EXPECT_EQ(role(tie, Role::kLA), 5);
 }
 
-// The seed paper's Table I: vehicle 48 (direction 1) leaves lane 3 for lane 2 at frame 1148, and its
-// ids switch to the new lane's vehicles in that same frame.
+// The seed paper's Table I: vehicle 48 (direction 1) leaves lane 3 for lane 2 at frame 1148, and
+// its ids switch to the new lane's vehicles in that same frame.
 TEST(Roles, ReproducesTheSeedPapersTableOne) {
   const double ego_x = 153.19 + 2.25;
   const std::vector<RoleVehicle> before = {{48, ego_x, 4.5, 3, 1},
@@ -176,8 +177,8 @@ TEST(Roles, ComputedRolesEqualARecordingsIdColumns) {
     std::vector<RoleVehicle> vehicles;
     for (auto it = rows.rbegin(); it != rows.rend(); ++it) {
       const TrackRow& row = r.rows[*it];
-      vehicles.push_back({row.id, row.centre_x_m(), row.width_m, row.lane_id,
-                          r.track(row.id).driving_direction});
+      vehicles.push_back(
+          {row.id, row.centre_x_m(), row.width_m, row.lane_id, r.track(row.id).driving_direction});
     }
     std::vector<NeighbourIds> computed(vehicles.size());
     compute_roles(vehicles, computed);

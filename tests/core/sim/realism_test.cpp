@@ -26,7 +26,8 @@ class DefaultDataset : public ::testing::Test {
     std::atomic<int> next{0};
     auto work = [&] {
       for (int i = next++; i < kRecordings; i = next++) {
-        (*recordings_)[static_cast<std::size_t>(i)] = *simulate_recording(default_recording_plan(i + 1, 1));
+        (*recordings_)[static_cast<std::size_t>(i)] =
+            *simulate_recording(default_recording_plan(i + 1, 1));
       }
     };
     std::thread t1(work);
@@ -60,7 +61,8 @@ TEST_F(DefaultDataset, NoTwoBoxesInOneLaneOverlapAndNobodyLeavesTheRoad) {
       for (std::size_t k = 0; k < in_frame.size(); ++k) {
         const TrackRow& row = *in_frame[k];
         ++rows;
-        ASSERT_TRUE(lanes.is_driving_lane(row.lane_id)) << "recording " << r->meta.id << " frame " << f;
+        ASSERT_TRUE(lanes.is_driving_lane(row.lane_id))
+            << "recording " << r->meta.id << " frame " << f;
         ASSERT_EQ(lanes.direction_of_lane(row.lane_id), r->track(row.id).driving_direction);
         ASSERT_EQ(row.lane_id, lanes.lane_at(row.centre_y_m()));  // laneId from the box centre
         if (k + 1 < in_frame.size() && in_frame[k + 1]->lane_id == row.lane_id) {
@@ -109,9 +111,9 @@ TEST_F(DefaultDataset, VisibilityHeadwaysAndLaneChangeDurationsLikeHighD) {
   EXPECT_NEAR(s.visible_time_s.p50, 13.0, 1.5);
   EXPECT_GE(s.lane_change_duration_s.p50, 4.0);
   EXPECT_LE(s.lane_change_duration_s.p50, 6.0);
-  // highD: median ~1.3 s, 10th percentile ~0.5-0.6 s. The simulator's drivers follow less often than
-  // highD's (median ~1.8 s, see README "Simulated data"); this band holds what it reaches so that a
-  // regression shows, and the gap is stated, not hidden.
+  // highD: median ~1.3 s, 10th percentile ~0.5-0.6 s. The simulator's drivers follow less often
+  // than highD's (median ~1.8 s, see README "Simulated data"); this band holds what it reaches so
+  // that a regression shows, and the gap is stated, not hidden.
   EXPECT_GE(s.min_thw_s.p50, 1.0);
   EXPECT_LE(s.min_thw_s.p50, 2.0);
   EXPECT_GE(s.min_thw_s.p10, 0.4);
@@ -119,7 +121,8 @@ TEST_F(DefaultDataset, VisibilityHeadwaysAndLaneChangeDurationsLikeHighD) {
 }
 
 TEST_F(DefaultDataset, ReadsBackThroughTheLoaderWithRolesAsComputed) {
-  const auto dir = std::filesystem::temp_directory_path() / ("lanecast_realism_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("lanecast_realism_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const Recording& r = recordings_->at(1);
   ASSERT_TRUE(write_recording(r, dir).is_ok());

@@ -14,7 +14,8 @@ TEST(TrafficModel, IdmPlusFollowsAtTheDesiredTimeGap) {
   p.desired_speed_mps = 36.0;
   p.time_headway_s = 1.0;
   // Free road: accelerate below the desired speed, not above it.
-  EXPECT_NEAR(idm_acceleration(p, 0.0, std::numeric_limits<double>::infinity(), 0.0), p.max_accel_mps2, 1e-12);
+  EXPECT_NEAR(idm_acceleration(p, 0.0, std::numeric_limits<double>::infinity(), 0.0),
+              p.max_accel_mps2, 1e-12);
   EXPECT_NEAR(idm_acceleration(p, 36.0, std::numeric_limits<double>::infinity(), 0.0), 0.0, 1e-12);
   // Behind a leader at 33 m/s, the equilibrium gap is s0 + v T (IDM+), not several times more.
   const double equilibrium = p.min_gap_m + 33.0 * p.time_headway_s;
@@ -32,7 +33,8 @@ TEST(TrafficModel, MobilKeepsRight) {
   p.politeness = 0.5;
   EXPECT_FALSE(mobil_wants_change(p, /*to_left=*/true, 0.4, 0.0));  // needs 0.5 to go left
   EXPECT_TRUE(mobil_wants_change(p, true, 0.6, 0.0));
-  EXPECT_TRUE(mobil_wants_change(p, /*to_left=*/false, 0.0, 0.0));  // back right when it costs nothing
+  EXPECT_TRUE(
+      mobil_wants_change(p, /*to_left=*/false, 0.0, 0.0));  // back right when it costs nothing
   EXPECT_FALSE(mobil_wants_change(p, false, -0.2, 0.0));
   EXPECT_FALSE(mobil_wants_change(p, true, 0.6, -0.4));  // not at the others' expense
 }
