@@ -6,3 +6,5 @@ function(lanecast_bench name)
 endfunction()
 
 lanecast_bench(lstm_bench lstm_bench.cpp)
+lanecast_bench(highd_io_bench highd_io_bench.cpp)
+lanecast_bench(simulator_bench simulator_bench.cpp)

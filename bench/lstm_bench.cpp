@@ -45,6 +45,38 @@ BENCHMARK(BM_LstmForwardFp32)
     ->Args({256, 64})
     ->Unit(benchmark::kMicrosecond);
 
+void BM_LstmForwardBf16(benchmark::State& state) {
+  const Eigen::Index batch = state.range(0);
+  const LstmNetwork net = lanecast::core::random_network(kInputs, state.range(1), 2, 32,
+                                                         Activation::kTanh, OutputKind::kBinary, 7);
+  const auto packed = lanecast::core::pack_for_bf16(net);
+  if (!packed) {
+    state.SkipWithError("this CPU has no AVX512-BF16");
+    return;
+  }
+  lanecast::core::Rng rng(3);
+  std::vector<float> windows(static_cast<std::size_t>(batch * kFrames * kInputs));
+  for (float& v : windows) v = static_cast<float>(rng.normal());
+  std::vector<float> out(static_cast<std::size_t>(batch));
+  LstmWorkspace ws;
+  ws.reserve(net, kFrames, batch);
+  for (auto _ : state) {
+    lanecast::core::lstm_forward_bf16(net, *packed, kFrames, windows.data(), batch, ws, out.data());
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["us_per_window"] = benchmark::Counter(
+      static_cast<double>(batch) * 1e-6,
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_LstmForwardBf16)
+    ->ArgNames({"batch", "units"})
+    ->Args({1, 128})
+    ->Args({32, 128})
+    ->Args({256, 128})
+    ->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -10,5 +10,6 @@ namespace lanecast::cli {
 int run_inspect(const std::vector<std::string>& args);
 int run_samples(const std::vector<std::string>& args);
 int run_simulate(const std::vector<std::string>& args);
+int run_plot(const std::vector<std::string>& args);
 
 }  // namespace lanecast::cli

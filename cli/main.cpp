@@ -21,6 +21,7 @@ constexpr Command kCommands[] = {
      "simulate highway traffic into highD-format recordings"},
     {"inspect", lanecast::cli::run_inspect,
      "summarise highD-format recordings and their statistics"},
+    {"plot", lanecast::cli::run_plot, "draw a frame of a recording, or a vehicle's track, as SVG"},
     {"samples", lanecast::cli::run_samples,
      "write the labelled feature windows of recordings as CSV"},
 };

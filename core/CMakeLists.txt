@@ -10,6 +10,7 @@ add_library(lanecast_core STATIC
   features/features.cpp
   features/samples.cpp
   model/lstm.cpp
+  model/bf16_gemm.cpp
   model/model.cpp
   metrics/metrics.cpp
   sim/simulator.cpp

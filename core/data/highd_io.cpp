@@ -14,6 +14,10 @@
 
 #include "core/data/number_text.hpp"
 
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
+
 namespace lanecast::core {
 namespace {
 
@@ -23,12 +27,18 @@ namespace {
 
 enum class Format { kFixed2, kScientific6 };
 
+// How the reader stores a cell: plain ints and doubles go straight to a member (the fast path),
+// anything else through the column's parse function.
+enum class CellKind : std::uint8_t { kInt, kDouble, kOther };
+
 template <typename Row>
 struct Column {
   std::string_view name;
   // Parses `cell` into `row`; on failure returns false and leaves what was expected in `expected`.
   bool (*parse)(std::string_view cell, Row& row, const char*& expected);
   void (*format)(const Row& row, std::string& out);
+  CellKind kind = CellKind::kOther;
+  std::size_t offset = 0;  // of the int or double member in Row
 };
 
 template <auto Member, Format kFormat = Format::kFixed2>
@@ -67,9 +77,46 @@ struct Field {
 };
 
 template <typename Row, auto Member, Format kFormat = Format::kFixed2>
-constexpr Column<Row> column(std::string_view name) {
+Column<Row> column(std::string_view name) {
+  using T = std::remove_cvref_t<decltype(std::declval<Row&>().*Member)>;
+  const Row probe{};
+  const auto offset = static_cast<std::size_t>(reinterpret_cast<const char*>(&(probe.*Member)) -
+                                               reinterpret_cast<const char*>(&probe));
+  const CellKind kind = std::is_same_v<T, int>      ? CellKind::kInt
+                        : std::is_same_v<T, double> ? CellKind::kDouble
+                                                    : CellKind::kOther;
   return {name, &Field<Member, kFormat>::template parse<Row>,
-          &Field<Member, kFormat>::template format<Row>};
+          &Field<Member, kFormat>::template format<Row>, kind, offset};
+}
+
+// Scans one cell starting at `p` (up to ',' or `end`) and parses it as a plain decimal
+// ("-12.34", "7"): the common case of highD's files, in one pass. Returns false (and leaves `p`)
+// when the cell is anything else, for the general parser to decide.
+inline bool scan_plain_decimal(const char*& p, const char* end, std::int64_t& mantissa,
+                               int& fraction_digits, bool& negative) {
+  const char* q = p;
+  negative = q != end && *q == '-';
+  if (negative) ++q;
+  std::uint64_t m = 0;
+  int digits = 0;
+  int fraction = -1;
+  for (; q != end; ++q) {
+    const char c = *q;
+    if (c >= '0' && c <= '9') {
+      m = m * 10 + static_cast<std::uint64_t>(c - '0');
+      ++digits;
+      if (fraction >= 0) ++fraction;
+    } else if (c == '.' && fraction < 0) {
+      fraction = 0;
+    } else {
+      break;
+    }
+  }
+  if (digits == 0 || digits > 15 || (q != end && *q != ',')) return false;
+  mantissa = static_cast<std::int64_t>(m);
+  fraction_digits = fraction < 0 ? 0 : fraction;
+  p = q;
+  return true;
 }
 
 bool parse_markings(std::string_view cell, std::vector<double>& out) {
@@ -270,27 +317,59 @@ Status parse_table(std::string_view text, std::string_view file_name,
     }
     Row row{};
     std::size_t cell_index = 0;
-    std::size_t start = 0;
+    const char* p = line.data();
+    const char* const end = p + line.size();
     while (true) {
-      std::size_t end = line.find(',', start);
-      const bool last = end == std::string_view::npos;
-      if (last) end = line.size();
       if (cell_index >= num_cells) {
         return Status::parse_error(where() + ": more than " + std::to_string(num_cells) +
                                    " cells, expected as many as the header has");
       }
       const std::size_t c = column_of_cell[cell_index];
-      if (c != kUnknown) {
-        const std::string_view cell = line.substr(start, end - start);
-        const char* expected = "";
-        if (!columns[c].parse(cell, row, expected)) {
-          return Status::parse_error(where(columns[c].name) + ": expected " + expected + ", got " +
-                                     quote(cell));
+      const char* cell_begin = p;
+      bool done = false;
+      if (c != kUnknown && columns[c].kind != CellKind::kOther) {
+        std::int64_t mantissa = 0;
+        int fraction_digits = 0;
+        bool negative = false;
+        if (scan_plain_decimal(p, end, mantissa, fraction_digits, negative)) {
+          char* field = reinterpret_cast<char*>(&row) + columns[c].offset;
+          if (columns[c].kind == CellKind::kDouble) {
+            static constexpr std::array<double, 16> kPow10 = {1e0,  1e1,  1e2,  1e3, 1e4,  1e5,
+                                                              1e6,  1e7,  1e8,  1e9, 1e10, 1e11,
+                                                              1e12, 1e13, 1e14, 1e15};
+            // Exact: both operands are exact doubles, so the division rounds correctly.
+            const double v =
+                static_cast<double>(mantissa) / kPow10[static_cast<std::size_t>(fraction_digits)];
+            const double value = negative ? -v : v;
+            std::memcpy(field, &value, sizeof value);
+            done = true;
+          } else if (fraction_digits == 0 && p - cell_begin - (negative ? 1 : 0) <= 9 &&
+                     std::find(cell_begin, p, '.') == p) {
+            const int value = static_cast<int>(negative ? -mantissa : mantissa);
+            std::memcpy(field, &value, sizeof value);
+            done = true;
+          } else {
+            p = cell_begin;  // e.g. "7.0" in an int column: the general parser reports it
+          }
+        }
+      }
+      if (!done) {
+        const char* cell_end =
+            static_cast<const char*>(std::memchr(p, ',', static_cast<std::size_t>(end - p)));
+        if (cell_end == nullptr) cell_end = end;
+        p = cell_end;
+        if (c != kUnknown) {
+          const std::string_view cell(cell_begin, static_cast<std::size_t>(cell_end - cell_begin));
+          const char* expected = "";
+          if (!columns[c].parse(cell, row, expected)) {
+            return Status::parse_error(where(columns[c].name) + ": expected " + expected +
+                                       ", got " + quote(cell));
+          }
         }
       }
       ++cell_index;
-      if (last) break;
-      start = end + 1;
+      if (p == end) break;
+      ++p;  // the comma
     }
     if (cell_index != num_cells) {
       return Status::parse_error(where() + ": truncated row, expected " +
@@ -331,6 +410,23 @@ std::string recording_prefix(int id) {
 
 // -----------------------------------------------------------------------------------------------
 
+// Asks the kernel to back a large, still untouched buffer with transparent huge pages: filling a
+// 60 MB row vector otherwise costs ~15,000 page faults, which took most of a tracks file's read
+// time.
+static void advise_huge_pages(void* data, std::size_t bytes) {
+#ifdef __linux__
+  constexpr std::uintptr_t kPage = 4096;
+  const auto begin = (reinterpret_cast<std::uintptr_t>(data) + kPage - 1) & ~(kPage - 1);
+  const auto end = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kPage - 1);
+  if (end > begin + (2U << 20)) {
+    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);  // advice only
+  }
+#else
+  (void)data;
+  (void)bytes;
+#endif
+}
+
 RecordingFiles recording_files(const std::filesystem::path& dir, int id) {
   const std::string prefix = recording_prefix(id);
   return {dir / (prefix + "_recordingMeta.csv"), dir / (prefix + "_tracksMeta.csv"),
@@ -367,7 +463,15 @@ Result<std::string> read_file(const std::filesystem::path& path) {
   if (f == nullptr) {
     return Status::not_found(path.string() + ": cannot open: " + std::strerror(errno));
   }
+  // One buffer of the file's size (a tracks file is ~50 MB), then whatever else it still holds.
   std::string text;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > 0 && size < (std::uintmax_t{1} << 34)) {
+    text.resize(static_cast<std::size_t>(size));
+    advise_huge_pages(text.data(), text.size());
+    text.resize(std::fread(text.data(), 1, text.size(), f));
+  }
   char buffer[1 << 16];
   std::size_t n = 0;
   while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
@@ -428,8 +532,9 @@ Result<std::vector<TrackMeta>> parse_tracks_meta(std::string_view text,
 
 Result<std::vector<TrackRow>> parse_tracks(std::string_view text, std::string_view file_name) {
   std::vector<TrackRow> rows;
-  // A tracks row takes ~100 bytes: reserve once instead of growing through a 50 MB file.
+  // A tracks row takes ~100 bytes of text: reserve once instead of growing through a 50 MB file.
   rows.reserve(text.size() / 90 + 16);
+  advise_huge_pages(rows.data(), rows.capacity() * sizeof(TrackRow));
   LANECAST_RETURN_IF_ERROR(parse_table(text, file_name, tracks_columns(), rows));
   return rows;
 }

@@ -128,6 +128,11 @@ void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
   grow(cell_, h * max_batch);
   grow(dense_, d * max_batch);
   grow(out_, k * max_batch);
+  const auto even = [](Eigen::Index v) { return static_cast<std::size_t>((v + 1) / 2 * 2); };
+  if (x_bf16_.size() < even(f) * static_cast<std::size_t>(tb))
+    x_bf16_.resize(even(f) * static_cast<std::size_t>(tb));
+  if (h_bf16_.size() < even(h) * static_cast<std::size_t>(tb))
+    h_bf16_.resize(even(h) * static_cast<std::size_t>(tb));
   max_batch_ = std::max(max_batch_, max_batch);
   frames_ = std::max(frames_, frames);
 }
@@ -148,86 +153,126 @@ void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
 
 }  // namespace
 
+// The forward pass shared by the FP32 and the BF16 paths; they differ only in who multiplies.
+struct LstmForwardPass {
+  static void run(const LstmNetwork& network, const LstmBf16Weights* bf16, Eigen::Index frames,
+                  const float* windows, Eigen::Index batch, LstmWorkspace& ws,
+                  float* probabilities) {
+    assert(frames >= 1 && batch >= 0);
+    if (batch == 0) return;
+    ws.reserve(network, frames, batch);  // a no-op once the buffers are large enough
+    const Eigen::Index f = network.input_size();
+    const Eigen::Index h = network.hidden_size();
+    const Eigen::Index b = batch;
+    const Eigen::Index t_count = frames;
+    const Activation act = network.cell_activation;
+    const Eigen::Index f_even = (f + 1) / 2 * 2;
+    const Eigen::Index h_even = (h + 1) / 2 * 2;
+
+    // The input arrives window-major (window b, frame t at (b*T + t)*F); the recurrence wants each
+    // step's columns together, so reorder to time-major: column t*B + b.
+    MatrixMap x(ws.x_.data(), f, t_count * b);
+    const ConstMatrixMap in(windows, f, b * t_count);
+    for (Eigen::Index w = 0; w < b; ++w) {
+      for (Eigen::Index t = 0; t < t_count; ++t) x.col(t * b + w) = in.col(w * t_count + t);
+    }
+    if (bf16 != nullptr) columns_to_bf16(x.data(), f, t_count * b, f, ws.x_bf16_.data(), f_even);
+
+    MatrixMap hseq(ws.hseq_.data(), h, t_count * b);
+    MatrixMap cell(ws.cell_.data(), h, b);
+    for (std::size_t l = 0; l < network.lstm.size(); ++l) {
+      const LstmLayerWeights& layer = network.lstm[l];
+      MatrixMap gates(ws.gates_.data(), 4 * h, t_count * b);
+      // Input projection of every step and window of this layer in one product.
+      if (bf16 != nullptr) {
+        gates.setZero();
+        gemm_bf16_accumulate(bf16->w_ih[l], l == 0 ? ws.x_bf16_.data() : ws.h_bf16_.data(),
+                             l == 0 ? f_even : h_even, t_count * b, gates.data(), 4 * h);
+      } else if (l == 0) {
+        gates.noalias() = layer.w_ih * x;
+      } else {
+        gates.noalias() = layer.w_ih * hseq;
+      }
+      gates.colwise() += layer.bias;
+
+      for (Eigen::Index t = 0; t < t_count; ++t) {
+        MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
+        MatrixMap h_t(hseq.data() + t * b * h, h, b);
+        if (t > 0) {  // at t = 0 the state is zero: no recurrence
+          if (bf16 != nullptr) {
+            gemm_bf16_accumulate(bf16->w_hh[l], ws.h_bf16_.data() + (t - 1) * b * h_even, h_even, b,
+                                 g.data(), 4 * h);
+          } else {
+            const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
+            if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
+              g.col(0).noalias() += layer.w_hh * h_prev.col(0);
+            } else {
+              g.noalias() += layer.w_hh * h_prev;
+            }
+          }
+        }
+        // Gates i, f, o through the sigmoid, g through the cell activation.
+        g.topRows(2 * h).array() = g.topRows(2 * h).array().logistic();
+        g.bottomRows(h).array() = g.bottomRows(h).array().logistic();
+        apply_activation(g.middleRows(2 * h, h).array(), act);
+        if (t == 0) {
+          cell.array() = g.topRows(h).array() * g.middleRows(2 * h, h).array();
+        } else {
+          cell.array() = g.middleRows(h, h).array() * cell.array() +
+                         g.topRows(h).array() * g.middleRows(2 * h, h).array();
+        }
+        h_t = cell;
+        apply_activation(h_t.array(), act);
+        h_t.array() *= g.bottomRows(h).array();
+        // The BF16 copy feeds the next step's recurrence and the next layer's input projection.
+        if (bf16 != nullptr)
+          columns_to_bf16(h_t.data(), h, b, h, ws.h_bf16_.data() + t * b * h_even, h_even);
+      }
+    }
+
+    // Head on the last step's output of the last layer, in FP32.
+    const MatrixMap h_last(hseq.data() + (t_count - 1) * b * h, h, b);
+    const Eigen::Index d = network.dense.w.rows();
+    MatrixMap dense(ws.dense_.data(), d, b);
+    dense.noalias() = network.dense.w * h_last;
+    dense.colwise() += network.dense.bias;
+    dense.array() = dense.array().max(0.0F);
+    const Eigen::Index k = network.num_outputs();
+    MatrixMap logits(ws.out_.data(), k, b);
+    logits.noalias() = network.output.w * dense;
+    logits.colwise() += network.output.bias;
+    Eigen::Map<Eigen::MatrixXf> out(probabilities, k, b);  // column per window = row-major output
+    if (network.output_kind == OutputKind::kBinary) {
+      out.array() = logits.array().logistic();
+    } else {
+      for (Eigen::Index w = 0; w < b; ++w) {
+        const float m = logits.col(w).maxCoeff();
+        out.col(w) = (logits.col(w).array() - m).exp().matrix();
+        out.col(w) /= out.col(w).sum();
+      }
+    }
+  }
+};
+
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
                   Eigen::Index batch, LstmWorkspace& ws, float* probabilities) {
-  assert(frames >= 1 && batch >= 0);
-  if (batch == 0) return;
-  ws.reserve(network, frames, batch);  // a no-op once the buffers are large enough
-  const Eigen::Index f = network.input_size();
-  const Eigen::Index h = network.hidden_size();
-  const Eigen::Index b = batch;
-  const Eigen::Index t_count = frames;
-  const Activation act = network.cell_activation;
+  LstmForwardPass::run(network, nullptr, frames, windows, batch, ws, probabilities);
+}
 
-  // The input arrives window-major (window b, frame t at (b*T + t)*F); the recurrence wants each
-  // step's columns together, so reorder to time-major: column t*B + b.
-  MatrixMap x(ws.x_.data(), f, t_count * b);
-  const ConstMatrixMap in(windows, f, b * t_count);
-  for (Eigen::Index w = 0; w < b; ++w) {
-    for (Eigen::Index t = 0; t < t_count; ++t) x.col(t * b + w) = in.col(w * t_count + t);
+std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
+  if (!bf16_gemm_supported() || (4 * network.hidden_size()) % 16 != 0) return std::nullopt;
+  LstmBf16Weights packed;
+  for (const LstmLayerWeights& l : network.lstm) {
+    packed.w_ih.push_back(pack_bf16(l.w_ih.data(), l.w_ih.rows(), l.w_ih.cols(), l.w_ih.rows()));
+    packed.w_hh.push_back(pack_bf16(l.w_hh.data(), l.w_hh.rows(), l.w_hh.cols(), l.w_hh.rows()));
   }
+  return packed;
+}
 
-  MatrixMap hseq(ws.hseq_.data(), h, t_count * b);
-  MatrixMap cell(ws.cell_.data(), h, b);
-  for (std::size_t l = 0; l < network.lstm.size(); ++l) {
-    const LstmLayerWeights& layer = network.lstm[l];
-    MatrixMap gates(ws.gates_.data(), 4 * h, t_count * b);
-    // Input projection of every step and window of this layer in one product.
-    if (l == 0) {
-      gates.noalias() = layer.w_ih * x;
-    } else {
-      gates.noalias() = layer.w_ih * hseq;
-    }
-    gates.colwise() += layer.bias;
-
-    for (Eigen::Index t = 0; t < t_count; ++t) {
-      MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
-      MatrixMap h_t(hseq.data() + t * b * h, h, b);
-      if (t > 0) {  // at t = 0 the state is zero: no recurrence
-        const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
-        if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
-          g.col(0).noalias() += layer.w_hh * h_prev.col(0);
-        } else {
-          g.noalias() += layer.w_hh * h_prev;
-        }
-      }
-      // Gates i, f, o through the sigmoid, g through the cell activation.
-      g.topRows(2 * h).array() = g.topRows(2 * h).array().logistic();
-      g.bottomRows(h).array() = g.bottomRows(h).array().logistic();
-      apply_activation(g.middleRows(2 * h, h).array(), act);
-      if (t == 0) {
-        cell.array() = g.topRows(h).array() * g.middleRows(2 * h, h).array();
-      } else {
-        cell.array() = g.middleRows(h, h).array() * cell.array() +
-                       g.topRows(h).array() * g.middleRows(2 * h, h).array();
-      }
-      h_t = cell;
-      apply_activation(h_t.array(), act);
-      h_t.array() *= g.bottomRows(h).array();
-    }
-  }
-
-  // Head on the last step's output of the last layer.
-  const MatrixMap h_last(hseq.data() + (t_count - 1) * b * h, h, b);
-  const Eigen::Index d = network.dense.w.rows();
-  MatrixMap dense(ws.dense_.data(), d, b);
-  dense.noalias() = network.dense.w * h_last;
-  dense.colwise() += network.dense.bias;
-  dense.array() = dense.array().max(0.0F);
-  const Eigen::Index k = network.num_outputs();
-  MatrixMap logits(ws.out_.data(), k, b);
-  logits.noalias() = network.output.w * dense;
-  logits.colwise() += network.output.bias;
-  Eigen::Map<Eigen::MatrixXf> out(probabilities, k, b);  // column per window = row-major output
-  if (network.output_kind == OutputKind::kBinary) {
-    out.array() = logits.array().logistic();
-  } else {
-    for (Eigen::Index w = 0; w < b; ++w) {
-      const float m = logits.col(w).maxCoeff();
-      out.col(w) = (logits.col(w).array() - m).exp().matrix();
-      out.col(w) /= out.col(w).sum();
-    }
-  }
+void lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
+                       Eigen::Index frames, const float* windows, Eigen::Index batch,
+                       LstmWorkspace& ws, float* probabilities) {
+  LstmForwardPass::run(network, &packed, frames, windows, batch, ws, probabilities);
 }
 
 }  // namespace lanecast::core

@@ -10,11 +10,13 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "core/model/bf16_gemm.hpp"
 #include "core/status.hpp"
 
 namespace lanecast::core {
@@ -68,16 +70,17 @@ class LstmWorkspace {
   Eigen::Index frames() const { return frames_; }
 
  private:
-  friend void lstm_forward(const LstmNetwork&, Eigen::Index, const float*, Eigen::Index,
-                           LstmWorkspace&, float*);
+  friend struct LstmForwardPass;
   Eigen::Index max_batch_ = 0;
   Eigen::Index frames_ = 0;
-  Eigen::VectorXf x_;      // features, time-major: F x (T*B)
-  Eigen::VectorXf gates_;  // input projection + recurrence: 4H x (T*B)
-  Eigen::VectorXf hseq_;   // a layer's outputs: H x (T*B)
-  Eigen::VectorXf cell_;   // H x B
-  Eigen::VectorXf dense_;  // D x B
-  Eigen::VectorXf out_;    // K x B
+  Eigen::VectorXf x_;                  // features, time-major: F x (T*B)
+  Eigen::VectorXf gates_;              // input projection + recurrence: 4H x (T*B)
+  Eigen::VectorXf hseq_;               // a layer's outputs: H x (T*B)
+  Eigen::VectorXf cell_;               // H x B
+  Eigen::VectorXf dense_;              // D x B
+  Eigen::VectorXf out_;                // K x B
+  std::vector<std::uint16_t> x_bf16_;  // BF16 path: features, (F rounded up to even) x (T*B)
+  std::vector<std::uint16_t> h_bf16_;  // BF16 path: layer outputs, (H rounded up to even) x (T*B)
 };
 
 // Classifies `batch` windows. `windows` holds batch rows of frames x input_size floats
@@ -86,5 +89,18 @@ class LstmWorkspace {
 // allocates); reserve it beforehand to keep the call allocation-free.
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
                   Eigen::Index batch, LstmWorkspace& workspace, float* probabilities);
+
+// The reduced-precision path: the LSTM layers' products in BF16 (AVX512-BF16) with FP32
+// accumulation, activations and head in FP32. Probabilities agree with lstm_forward to ~1e-2.
+struct LstmBf16Weights {
+  std::vector<Bf16PackedMatrix> w_ih;
+  std::vector<Bf16PackedMatrix> w_hh;
+};
+// Packs the network's LSTM weights; nothing when the CPU lacks AVX512-BF16 (callers then use
+// lstm_forward) or 4H is not a multiple of 16.
+std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network);
+void lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
+                       Eigen::Index frames, const float* windows, Eigen::Index batch,
+                       LstmWorkspace& workspace, float* probabilities);
 
 }  // namespace lanecast::core

@@ -1,0 +1,80 @@
+#include "core/model/bf16_gemm.hpp"
+
+#include <gtest/gtest.h>
+
+#include "core/model/lstm.hpp"
+#include "core/random.hpp"
+#include "tests/core/model/naive_lstm.hpp"
+
+namespace lanecast::core {
+namespace {
+
+TEST(Bf16, RoundsToNearestEven) {
+  EXPECT_EQ(from_bf16(to_bf16(1.0F)), 1.0F);
+  EXPECT_EQ(from_bf16(to_bf16(-2.5F)), -2.5F);
+  // 1 + 2^-8 is halfway between two BF16 values: ties go to the even one (1.0).
+  EXPECT_EQ(from_bf16(to_bf16(1.0F + 0x1.0p-8F)), 1.0F);
+  EXPECT_EQ(from_bf16(to_bf16(1.0F + 0x1.8p-8F)), 1.0F + 0x1.0p-7F);
+  EXPECT_TRUE(std::isnan(from_bf16(to_bf16(std::numeric_limits<float>::quiet_NaN()))));
+  EXPECT_NEAR(from_bf16(to_bf16(3.14159F)), 3.14159F, 3.14159F / 128.0F);
+}
+
+TEST(Bf16, GemmMatchesANaiveProductOfTheRoundedValues) {
+  if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  Rng rng(5);
+  for (const auto& [m, k, n] :
+       {std::tuple{16, 1, 1}, {64, 24, 7}, {512, 128, 13}, {48, 33, 6}, {32, 5, 300}}) {
+    std::vector<float> a(static_cast<std::size_t>(m * k));
+    std::vector<float> x(static_cast<std::size_t>(k * n));
+    std::vector<float> c(static_cast<std::size_t>(m * n));
+    for (float& v : a) v = static_cast<float>(rng.normal());
+    for (float& v : x) v = static_cast<float>(rng.normal());
+    for (float& v : c) v = static_cast<float>(rng.normal());
+    const std::vector<float> c0 = c;
+    const Bf16PackedMatrix packed = pack_bf16(a.data(), m, k, m);
+    const std::ptrdiff_t ldb = (k + 1) / 2 * 2;
+    std::vector<std::uint16_t> b(static_cast<std::size_t>(ldb * n));
+    columns_to_bf16(x.data(), k, n, k, b.data(), ldb);
+    gemm_bf16_accumulate(packed, b.data(), ldb, n, c.data(), m);
+    for (int col = 0; col < n; ++col) {
+      for (int row = 0; row < m; ++row) {
+        double want = c0[static_cast<std::size_t>(row + col * m)];
+        for (int i = 0; i < k; ++i) {
+          want +=
+              static_cast<double>(from_bf16(to_bf16(a[static_cast<std::size_t>(row + i * m)]))) *
+              static_cast<double>(from_bf16(to_bf16(x[static_cast<std::size_t>(i + col * k)])));
+        }
+        ASSERT_NEAR(c[static_cast<std::size_t>(row + col * m)], want, 1e-4 * (1.0 + std::abs(want)))
+            << m << "x" << k << "x" << n << " at " << row << "," << col;
+      }
+    }
+  }
+}
+
+TEST(Bf16, LstmForwardStaysWithinOneHundredthOfFp32) {
+  if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  for (Activation act : {Activation::kTanh, Activation::kRelu}) {
+    const LstmNetwork net = random_network(24, 128, 2, 32, act, OutputKind::kBinary, 17);
+    const std::optional<LstmBf16Weights> packed = pack_for_bf16(net);
+    ASSERT_TRUE(packed.has_value());
+    Rng rng(2);
+    for (Eigen::Index batch : {1, 5, 64, 257}) {
+      std::vector<float> windows(static_cast<std::size_t>(batch * 5 * 24));
+      for (float& v : windows) v = static_cast<float>(rng.normal());
+      std::vector<float> fp32(static_cast<std::size_t>(batch));
+      std::vector<float> bf16(static_cast<std::size_t>(batch));
+      LstmWorkspace ws;
+      lstm_forward(net, 5, windows.data(), batch, ws, fp32.data());
+      lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, bf16.data());
+      for (std::size_t i = 0; i < fp32.size(); ++i) EXPECT_NEAR(bf16[i], fp32[i], 1e-2) << batch;
+    }
+  }
+}
+
+TEST(Bf16, PackingRefusesShapesTheKernelCannotTake) {
+  const LstmNetwork odd = random_network(6, 6, 2, 8, Activation::kTanh, OutputKind::kBinary, 1);
+  EXPECT_FALSE(pack_for_bf16(odd).has_value());  // 4H = 24 is not a multiple of 16
+}
+
+}  // namespace
+}  // namespace lanecast::core
