@@ -13,6 +13,7 @@ add_library(lanecast_core STATIC
   model/bf16_gemm.cpp
   model/model.cpp
   metrics/metrics.cpp
+  train/trainer.cpp
   sim/simulator.cpp
   sim/recorder.cpp
 )

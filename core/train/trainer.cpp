@@ -1,0 +1,519 @@
+#include "core/train/trainer.hpp"
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace lanecast::core {
+
+namespace {
+using Matrix = Eigen::MatrixXf;
+using Map = Eigen::Map<Matrix>;
+using ConstMap = Eigen::Map<const Matrix>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+}  // namespace
+
+Status TrainOptions::validate() const {
+  if (units < 1 || units > 4096) return Status::invalid_argument("units: expected 1..4096");
+  if (lstm_layers < 1 || lstm_layers > 8)
+    return Status::invalid_argument("layers: expected 1..8 LSTM layers");
+  if (dense_units < 1 || dense_units > 4096)
+    return Status::invalid_argument("dense units: expected 1..4096");
+  if (epochs < 1 || epochs > 100000) return Status::invalid_argument("epochs: expected 1..100000");
+  if (batch < 1 || batch > 65536) return Status::invalid_argument("batch: expected 1..65536");
+  if (!(learning_rate > 0.0 && learning_rate < 10.0))
+    return Status::invalid_argument("learning rate: expected a value in (0, 10)");
+  if (!(rho > 0.0 && rho < 1.0)) return Status::invalid_argument("rho: expected a value in (0, 1)");
+  if (!(epsilon > 0.0 && epsilon < 1.0))
+    return Status::invalid_argument("epsilon: expected a value in (0, 1)");
+  if (!(dropout >= 0.0 && dropout < 1.0))
+    return Status::invalid_argument("dropout: expected a rate in [0, 1)");
+  if (patience < 0) return Status::invalid_argument("patience: expected >= 0");
+  return Status::ok();
+}
+
+Normalisation fit_normalisation(const SampleSet& samples) {
+  const Eigen::Index f = samples.spec.features_per_frame();
+  Eigen::ArrayXd sum = Eigen::ArrayXd::Zero(f);
+  Eigen::ArrayXd sum_sq = Eigen::ArrayXd::Zero(f);
+  const ConstMap all(
+      samples.features.data(), f,
+      static_cast<Eigen::Index>(samples.features.size()) / std::max<Eigen::Index>(f, 1));
+  const double n = static_cast<double>(all.cols());
+  for (Eigen::Index c = 0; c < all.cols(); ++c) {
+    const Eigen::ArrayXd col = all.col(c).cast<double>().array();
+    sum += col;
+    sum_sq += col * col;
+  }
+  Normalisation norm;
+  const Eigen::ArrayXd mean = n > 0 ? (sum / n).eval() : Eigen::ArrayXd::Zero(f).eval();
+  Eigen::ArrayXd var = n > 0 ? (sum_sq / n - mean * mean).eval() : Eigen::ArrayXd::Ones(f).eval();
+  norm.mean = mean.cast<float>().matrix();
+  norm.std = var.max(0.0).sqrt().cast<float>().matrix();
+  for (Eigen::Index i = 0; i < f; ++i) {
+    if (!(norm.std(i) >= 1e-6F)) norm.std(i) = 1.0F;
+  }
+  return norm;
+}
+
+void normalise(const Normalisation& normalisation, std::vector<float>& features) {
+  const Eigen::Index f = normalisation.mean.size();
+  Map all(features.data(), f, static_cast<Eigen::Index>(features.size()) / f);
+  const Eigen::ArrayXf inv = normalisation.std.array().inverse();
+  for (Eigen::Index c = 0; c < all.cols(); ++c) {
+    all.col(c).array() = (all.col(c).array() - normalisation.mean.array()) * inv;
+  }
+}
+
+int sample_class(const SampleInfo& info, OutputKind output) {
+  if (output == OutputKind::kBinary) return info.label;
+  return static_cast<int>(info.manoeuvre);  // keep 0, left 1, right 2
+}
+
+LstmNetwork initial_network(Eigen::Index inputs, const TrainOptions& options, Rng& rng) {
+  auto glorot = [&](Eigen::Index rows, Eigen::Index cols) {
+    const double limit = std::sqrt(6.0 / static_cast<double>(rows + cols));
+    Matrix m(rows, cols);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      for (Eigen::Index i = 0; i < rows; ++i)
+        m(i, j) = static_cast<float>(rng.uniform(-limit, limit));
+    }
+    return m;
+  };
+  // Keras' orthogonal initialiser on the (4H x H) recurrent kernel: Q of a Gaussian matrix.
+  auto orthogonal = [&](Eigen::Index rows, Eigen::Index cols) {
+    Eigen::MatrixXd g(rows, cols);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      for (Eigen::Index i = 0; i < rows; ++i) g(i, j) = rng.normal();
+    }
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(g);
+    Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(rows, cols);
+    const Eigen::VectorXd d = qr.matrixQR().diagonal();
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      if (d(j) < 0) q.col(j) = -q.col(j);
+    }
+    return Matrix(q.cast<float>());
+  };
+  const Eigen::Index h = options.units;
+  LstmNetwork net;
+  net.cell_activation = options.activation;
+  net.output_kind = options.output;
+  for (int l = 0; l < options.lstm_layers; ++l) {
+    LstmLayerWeights layer;
+    layer.w_ih = glorot(4 * h, l == 0 ? inputs : h);
+    layer.w_hh = orthogonal(4 * h, h);
+    layer.bias = Eigen::VectorXf::Zero(4 * h);
+    layer.bias.segment(h, h).setOnes();  // unit_forget_bias
+    net.lstm.push_back(std::move(layer));
+  }
+  net.dense = {glorot(options.dense_units, h), Eigen::VectorXf::Zero(options.dense_units)};
+  const Eigen::Index k = options.output == OutputKind::kBinary ? 1 : 3;
+  net.output = {glorot(k, options.dense_units), Eigen::VectorXf::Zero(k)};
+  return net;
+}
+
+// -----------------------------------------------------------------------------------------------
+// Forward with caches, and backward.
+
+struct TrainScratch {
+  Activation activation = Activation::kTanh;  // of the last pass
+  Matrix x;                                   // normalised input, time-major: F x (T*B)
+  struct Layer {
+    Matrix gates;     // post-activation i, f, g, o: 4H x TB
+    Matrix cell;      // H x TB
+    Matrix act_cell;  // act(c): H x TB
+    Matrix h;         // outputs: H x TB
+    Matrix mask;      // dropout scale (0 or 1/(1-p)): H x TB
+    Matrix out;       // h after dropout: the next layer's (or the head's) input
+  };
+  std::vector<Layer> layers;
+  Matrix z1, a1, logits, probs;
+  Matrix d_gates, d_h, d_in;
+  Matrix dh_next, dc_next, dc;
+};
+
+void TrainScratchDeleter::operator()(TrainScratch* s) const { delete s; }
+float scratch_probability(const TrainScratch& scratch, Eigen::Index w, Eigen::Index output) {
+  return scratch.probs(output, w);
+}
+
+std::vector<bool> relu_pattern(const TrainScratch& scratch) {
+  std::vector<bool> out;
+  auto add = [&](const auto& m) {
+    for (Eigen::Index j = 0; j < m.cols(); ++j) {
+      for (Eigen::Index i = 0; i < m.rows(); ++i) out.push_back(m(i, j) > 0.0F);
+    }
+  };
+  if (scratch.activation == Activation::kRelu) {
+    for (const TrainScratch::Layer& l : scratch.layers) {
+      const Eigen::Index h = l.cell.rows();
+      add(l.gates.middleRows(2 * h, h));
+      add(l.act_cell);
+    }
+  }
+  add(scratch.z1);
+  return out;
+}
+TrainScratchPtr make_train_scratch() { return TrainScratchPtr(new TrainScratch()); }
+
+namespace {
+
+void sigmoid_in_place(Eigen::Ref<Matrix> m) { m.array() = m.array().logistic(); }
+
+template <typename Derived>
+void activation_in_place(Eigen::MatrixBase<Derived>& m, Activation a) {
+  if (a == Activation::kTanh) {
+    m.array() = m.array().tanh();
+  } else {
+    m.array() = m.array().max(0.0F);
+  }
+}
+
+// act'(x) from y = act(x).
+Eigen::ArrayXXf activation_derivative(const Eigen::ArrayXXf& y, Activation a) {
+  if (a == Activation::kTanh) return 1.0F - y * y;
+  return (y > 0.0F).cast<float>();
+}
+
+}  // namespace
+
+double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
+                          const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
+                          LstmNetwork* grads, TrainScratch& s) {
+  const Eigen::Index f = net.input_size();
+  const Eigen::Index h = net.hidden_size();
+  const Eigen::Index b = batch;
+  const Eigen::Index tn = frames;
+  const Eigen::Index tb = tn * b;
+  const Activation act = net.cell_activation;
+  const bool use_dropout = dropout_rng != nullptr && dropout > 0.0;
+  const auto keep_scale = static_cast<float>(1.0 / (1.0 - dropout));
+  s.activation = act;
+
+  // Input to time-major columns.
+  s.x.resize(f, tb);
+  const ConstMap in(windows, f, b * tn);
+  for (Eigen::Index w = 0; w < b; ++w) {
+    for (Eigen::Index t = 0; t < tn; ++t) s.x.col(t * b + w) = in.col(w * tn + t);
+  }
+
+  s.layers.resize(net.lstm.size());
+  for (std::size_t l = 0; l < net.lstm.size(); ++l) {
+    const LstmLayerWeights& w = net.lstm[l];
+    TrainScratch::Layer& L = s.layers[l];
+    const Matrix& input = l == 0 ? s.x : s.layers[l - 1].out;
+    L.gates.noalias() = w.w_ih * input;
+    L.gates.colwise() += w.bias;
+    L.cell.resize(h, tb);
+    L.act_cell.resize(h, tb);
+    L.h.resize(h, tb);
+    for (Eigen::Index t = 0; t < tn; ++t) {
+      auto g = L.gates.middleCols(t * b, b);
+      if (t > 0) g.noalias() += w.w_hh * L.h.middleCols((t - 1) * b, b);
+      sigmoid_in_place(g.topRows(2 * h));
+      sigmoid_in_place(g.bottomRows(h));
+      auto cand = g.middleRows(2 * h, h);
+      activation_in_place(cand, act);
+      auto c = L.cell.middleCols(t * b, b);
+      if (t == 0) {
+        c.array() = g.topRows(h).array() * cand.array();
+      } else {
+        c.array() = g.middleRows(h, h).array() * L.cell.middleCols((t - 1) * b, b).array() +
+                    g.topRows(h).array() * cand.array();
+      }
+      auto ac = L.act_cell.middleCols(t * b, b);
+      ac = c;
+      activation_in_place(ac, act);
+      L.h.middleCols(t * b, b).array() = g.bottomRows(h).array() * ac.array();
+    }
+    // Dropout on the layer's outputs (every step, as Keras' Dropout on a sequence).
+    if (use_dropout) {
+      L.mask.resize(h, tb);
+      for (Eigen::Index j = 0; j < tb; ++j) {
+        for (Eigen::Index i = 0; i < h; ++i) {
+          L.mask(i, j) = dropout_rng->uniform() < dropout ? 0.0F : keep_scale;
+        }
+      }
+      L.out = L.h.cwiseProduct(L.mask);
+    } else {
+      L.out = L.h;
+    }
+  }
+
+  // Head on the last step.
+  const auto last = s.layers.back().out.middleCols((tn - 1) * b, b);
+  s.z1.noalias() = net.dense.w * last;
+  s.z1.colwise() += net.dense.bias;
+  s.a1 = s.z1.array().max(0.0F).matrix();
+  s.logits.noalias() = net.output.w * s.a1;
+  s.logits.colwise() += net.output.bias;
+  const Eigen::Index k = net.num_outputs();
+
+  // Loss (stable forms) and its gradient with respect to the logits.
+  double loss = 0.0;
+  s.probs.resize(k, b);
+  Matrix d_logits(k, b);
+  for (Eigen::Index w = 0; w < b; ++w) {
+    const int y = classes[w];
+    if (net.output_kind == OutputKind::kBinary) {
+      const double z = s.logits(0, w);
+      loss += std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))) - (y == 1 ? z : 0.0);
+      const double p = 1.0 / (1.0 + std::exp(-z));
+      s.probs(0, w) = static_cast<float>(p);
+      d_logits(0, w) = static_cast<float>((p - y) / static_cast<double>(b));
+    } else {
+      const double m = s.logits.col(w).cast<double>().maxCoeff();
+      double sum = 0.0;
+      for (Eigen::Index c = 0; c < k; ++c) sum += std::exp(static_cast<double>(s.logits(c, w)) - m);
+      loss += -(static_cast<double>(s.logits(y, w)) - m - std::log(sum));
+      for (Eigen::Index c = 0; c < k; ++c) {
+        const double p = std::exp(static_cast<double>(s.logits(c, w)) - m) / sum;
+        s.probs(c, w) = static_cast<float>(p);
+        d_logits(c, w) = static_cast<float>((p - (c == y ? 1.0 : 0.0)) / static_cast<double>(b));
+      }
+    }
+  }
+  loss /= static_cast<double>(b);
+  if (grads == nullptr) return loss;
+
+  // Backward through the head.
+  grads->cell_activation = net.cell_activation;
+  grads->output_kind = net.output_kind;
+  grads->lstm.resize(net.lstm.size());
+  grads->output.w.noalias() = d_logits * s.a1.transpose();
+  grads->output.bias = d_logits.rowwise().sum();
+  Matrix d_z1 = (net.output.w.transpose() * d_logits)
+                    .cwiseProduct((s.z1.array() > 0.0F).cast<float>().matrix());
+  grads->dense.w.noalias() = d_z1 * last.transpose();
+  grads->dense.bias = d_z1.rowwise().sum();
+  s.d_h.setZero(h, tb);
+  s.d_h.middleCols((tn - 1) * b, b).noalias() = net.dense.w.transpose() * d_z1;
+
+  for (std::size_t li = net.lstm.size(); li-- > 0;) {
+    const LstmLayerWeights& w = net.lstm[li];
+    TrainScratch::Layer& L = s.layers[li];
+    LstmLayerWeights& gw = grads->lstm[li];
+    // The gradient arrives at the dropped-out outputs; pass it through the mask.
+    if (use_dropout) s.d_h.array() *= L.mask.array();
+    s.d_gates.resize(4 * h, tb);
+    s.dh_next.setZero(h, b);
+    s.dc_next.setZero(h, b);
+    for (Eigen::Index t = tn; t-- > 0;) {
+      const auto g = L.gates.middleCols(t * b, b);
+      const Eigen::ArrayXXf i_g = g.topRows(h).array();
+      const Eigen::ArrayXXf f_g = g.middleRows(h, h).array();
+      const Eigen::ArrayXXf c_g = g.middleRows(2 * h, h).array();
+      const Eigen::ArrayXXf o_g = g.bottomRows(h).array();
+      const Eigen::ArrayXXf ac = L.act_cell.middleCols(t * b, b).array();
+      const Eigen::ArrayXXf dh = s.d_h.middleCols(t * b, b).array() + s.dh_next.array();
+      const Eigen::ArrayXXf dc = dh * o_g * activation_derivative(ac, act) + s.dc_next.array();
+      auto dg = s.d_gates.middleCols(t * b, b);
+      dg.topRows(h).array() = dc * c_g * i_g * (1.0F - i_g);
+      if (t > 0) {
+        dg.middleRows(h, h).array() =
+            dc * L.cell.middleCols((t - 1) * b, b).array() * f_g * (1.0F - f_g);
+      } else {
+        dg.middleRows(h, h).setZero();
+      }
+      dg.middleRows(2 * h, h).array() = dc * i_g * activation_derivative(c_g, act);
+      dg.bottomRows(h).array() = dh * ac * o_g * (1.0F - o_g);
+      s.dc_next = (dc * f_g).matrix();
+      if (t > 0) s.dh_next.noalias() = w.w_hh.transpose() * dg;
+    }
+    // Weight gradients over all steps at once.
+    const Matrix& input = li == 0 ? s.x : s.layers[li - 1].out;
+    gw.w_ih.noalias() = s.d_gates * input.transpose();
+    gw.bias = s.d_gates.rowwise().sum();
+    if (tn > 1) {
+      gw.w_hh.noalias() =
+          s.d_gates.rightCols((tn - 1) * b) * L.h.leftCols((tn - 1) * b).transpose();
+    } else {
+      gw.w_hh.setZero(4 * h, h);
+    }
+    if (li > 0) s.d_h.noalias() = w.w_ih.transpose() * s.d_gates;  // into the layer below's outputs
+  }
+  return loss;
+}
+
+// -----------------------------------------------------------------------------------------------
+
+namespace {
+
+// Every weight tensor of a network as a flat array, in one fixed order.
+std::vector<std::pair<float*, Eigen::Index>> tensors(LstmNetwork& n) {
+  std::vector<std::pair<float*, Eigen::Index>> out;
+  for (LstmLayerWeights& l : n.lstm) {
+    out.emplace_back(l.w_ih.data(), l.w_ih.size());
+    out.emplace_back(l.w_hh.data(), l.w_hh.size());
+    out.emplace_back(l.bias.data(), l.bias.size());
+  }
+  out.emplace_back(n.dense.w.data(), n.dense.w.size());
+  out.emplace_back(n.dense.bias.data(), n.dense.bias.size());
+  out.emplace_back(n.output.w.data(), n.output.w.size());
+  out.emplace_back(n.output.bias.data(), n.output.bias.size());
+  return out;
+}
+
+LstmNetwork zeros_like(const LstmNetwork& n) {
+  LstmNetwork z = n;
+  for (auto& [data, size] : tensors(z)) std::fill(data, data + size, 0.0F);
+  return z;
+}
+
+struct Evaluation {
+  double loss = 0.0;
+  double accuracy = 0.0;
+};
+
+Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
+                        const std::vector<float>& features, const std::vector<int>& classes,
+                        TrainScratch& scratch) {
+  const std::size_t n = classes.size();
+  const auto row = static_cast<std::size_t>(net.input_size() * frames);
+  constexpr std::size_t kBatch = 256;
+  double loss = 0.0;
+  std::size_t correct = 0;
+  for (std::size_t start = 0; start < n; start += kBatch) {
+    const std::size_t count = std::min(kBatch, n - start);
+    loss += loss_and_gradients(net, frames, features.data() + start * row, classes.data() + start,
+                               static_cast<Eigen::Index>(count), 0.0, nullptr, nullptr, scratch) *
+            static_cast<double>(count);
+    for (std::size_t w = 0; w < count; ++w) {
+      Eigen::Index predicted = 0;
+      if (net.output_kind == OutputKind::kBinary) {
+        predicted = scratch.probs(0, static_cast<Eigen::Index>(w)) >= 0.5F ? 1 : 0;
+      } else {
+        scratch.probs.col(static_cast<Eigen::Index>(w)).maxCoeff(&predicted);
+      }
+      correct += predicted == classes[start + w] ? 1U : 0U;
+    }
+  }
+  return {loss / static_cast<double>(n), static_cast<double>(correct) / static_cast<double>(n)};
+}
+
+}  // namespace
+
+Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,
+                                  const TrainOptions& options,
+                                  const std::function<void(const EpochReport&)>& on_epoch) {
+  LANECAST_RETURN_IF_ERROR(options.validate());
+  if (train.size() == 0) return Status::failed_precondition("the training split is empty");
+  const Eigen::Index frames = train.spec.frames;
+  const Eigen::Index f = train.spec.features_per_frame();
+  const std::size_t row = train.row_size();
+
+  TrainResult result;
+  result.normalisation = fit_normalisation(train);
+  std::vector<float> train_x = train.features;
+  normalise(result.normalisation, train_x);
+  std::vector<int> train_y;
+  for (const SampleInfo& info : train.info) train_y.push_back(sample_class(info, options.output));
+  const bool has_validation = validation != nullptr && validation->size() > 0;
+  std::vector<float> val_x;
+  std::vector<int> val_y;
+  if (has_validation) {
+    val_x = validation->features;
+    normalise(result.normalisation, val_x);
+    for (const SampleInfo& info : validation->info)
+      val_y.push_back(sample_class(info, options.output));
+  }
+
+  Rng rng(options.seed);
+  LstmNetwork net = initial_network(f, options, rng);
+  LstmNetwork grads = zeros_like(net);
+  LstmNetwork mean_square = zeros_like(net);
+  TrainScratchPtr scratch = make_train_scratch();
+  std::vector<std::size_t> order(train.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::vector<float> batch_x;
+  std::vector<int> batch_y;
+  double best_loss = std::numeric_limits<double>::infinity();
+  int since_best = 0;
+  const auto lr = static_cast<float>(options.learning_rate);
+  const auto rho = static_cast<float>(options.rho);
+  const auto eps = static_cast<float>(options.epsilon);
+
+  for (int epoch = 1; epoch <= options.epochs; ++epoch) {
+    rng.shuffle(order);
+    double loss_sum = 0.0;
+    std::size_t correct = 0;
+    for (std::size_t start = 0; start < order.size();
+         start += static_cast<std::size_t>(options.batch)) {
+      const std::size_t count =
+          std::min<std::size_t>(static_cast<std::size_t>(options.batch), order.size() - start);
+      batch_x.resize(count * row);
+      batch_y.resize(count);
+      for (std::size_t k = 0; k < count; ++k) {
+        const std::size_t i = order[start + k];
+        std::copy_n(train_x.data() + i * row, row, batch_x.data() + k * row);
+        batch_y[k] = train_y[i];
+      }
+      const double loss = loss_and_gradients(net, frames, batch_x.data(), batch_y.data(),
+                                             static_cast<Eigen::Index>(count), options.dropout,
+                                             &rng, &grads, *scratch);
+      loss_sum += loss * static_cast<double>(count);
+      for (std::size_t w = 0; w < count; ++w) {
+        Eigen::Index predicted = 0;
+        if (options.output == OutputKind::kBinary) {
+          predicted = scratch->probs(0, static_cast<Eigen::Index>(w)) >= 0.5F ? 1 : 0;
+        } else {
+          scratch->probs.col(static_cast<Eigen::Index>(w)).maxCoeff(&predicted);
+        }
+        correct += predicted == batch_y[w] ? 1U : 0U;
+      }
+      // RMSprop (Keras): v = rho v + (1 - rho) g^2; w -= lr g / (sqrt(v) + eps).
+      auto weights = tensors(net);
+      auto gradients = tensors(grads);
+      auto squares = tensors(mean_square);
+      for (std::size_t t = 0; t < weights.size(); ++t) {
+        Eigen::Map<Eigen::ArrayXf> wv(weights[t].first, weights[t].second);
+        Eigen::Map<Eigen::ArrayXf> gv(gradients[t].first, gradients[t].second);
+        Eigen::Map<Eigen::ArrayXf> sv(squares[t].first, squares[t].second);
+        sv = rho * sv + (1.0F - rho) * gv.square();
+        wv -= lr * gv / (sv.sqrt() + eps);
+      }
+    }
+    EpochReport report;
+    report.epoch = epoch;
+    report.epochs = options.epochs;
+    report.windows = order.size();
+    report.train_loss = loss_sum / static_cast<double>(order.size());
+    report.train_accuracy = static_cast<double>(correct) / static_cast<double>(order.size());
+    report.validation_loss = kNaN;
+    report.validation_accuracy = kNaN;
+    if (has_validation) {
+      const Evaluation v = evaluate_set(net, frames, val_x, val_y, *scratch);
+      report.validation_loss = v.loss;
+      report.validation_accuracy = v.accuracy;
+      if (v.loss < best_loss) {
+        best_loss = v.loss;
+        result.network = net;
+        result.best_epoch = epoch;
+        report.best = true;
+        since_best = 0;
+      } else {
+        ++since_best;
+      }
+    } else {
+      result.network = net;
+      result.best_epoch = epoch;
+      report.best = true;
+    }
+    result.history.push_back(report);
+    if (on_epoch) on_epoch(report);
+    if (!std::isfinite(report.train_loss)) {
+      return Status::failed_precondition("training diverged at epoch " + std::to_string(epoch) +
+                                         " (the loss is not finite): lower the learning rate");
+    }
+    if (options.patience > 0 && since_best >= options.patience) {
+      result.stopped_early = true;
+      break;
+    }
+  }
+  return result;
+}
+
+}  // namespace lanecast::core

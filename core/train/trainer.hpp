@@ -1,0 +1,99 @@
+// Training the paper's network: backpropagation through time on Eigen, binary cross-entropy (or
+// cross-entropy over keep/left/right), RMSprop with Keras' defaults, dropout after each LSTM layer
+// as in the paper's Keras model, normalisation fitted on the training split only, optional early
+// stopping on validation loss with the best-on-validation weights kept.
+//
+// The trainer has no clock and prints nothing: it reports each epoch to a callback, and the CLI
+// measures time and prints.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "core/features/samples.hpp"
+#include "core/model/lstm.hpp"
+#include "core/model/model.hpp"
+#include "core/random.hpp"
+#include "core/status.hpp"
+
+namespace lanecast::core {
+
+struct TrainOptions {
+  Eigen::Index units = 128;  // per LSTM layer (the paper's Table III best)
+  int lstm_layers = 2;
+  Eigen::Index dense_units = 32;
+  Activation activation = Activation::kRelu;  // the paper's Table II
+  OutputKind output = OutputKind::kBinary;
+  int epochs = 100;
+  int batch = 32;
+  double learning_rate = 1e-3;  // RMSprop, Keras defaults
+  double rho = 0.9;
+  double epsilon = 1e-7;
+  double dropout = 0.2;  // after each LSTM layer
+  int patience = 0;      // epochs without a better validation loss before stopping; 0: never stop
+  std::uint64_t seed = 1;
+  Status validate() const;
+};
+
+struct EpochReport {
+  int epoch = 0;  // 1-based
+  int epochs = 0;
+  double train_loss = 0.0;
+  double train_accuracy = 0.0;
+  double validation_loss = 0.0;      // NaN without validation data
+  double validation_accuracy = 0.0;  // NaN without validation data
+  bool best = false;                 // the best validation loss so far (kept)
+  std::size_t windows = 0;           // training windows seen in the epoch
+};
+
+struct TrainResult {
+  LstmNetwork network;  // the best-on-validation weights (the last, without validation data)
+  Normalisation normalisation;
+  int best_epoch = 0;
+  bool stopped_early = false;
+  std::vector<EpochReport> history;
+};
+
+// Per-feature mean and standard deviation over every frame of every window (a standard deviation
+// below 1e-6, a constant feature, becomes 1).
+Normalisation fit_normalisation(const SampleSet& samples);
+// (x - mean) / std of every window, in place.
+void normalise(const Normalisation& normalisation, std::vector<float>& features);
+
+// The class of a sample for an output kind: 0/1 (keep/change) or 0/1/2 (keep/left/right).
+int sample_class(const SampleInfo& info, OutputKind output);
+
+// Keras' initialisation: Glorot-uniform input kernels, orthogonal recurrent kernels, zero biases
+// with the forget gate's at 1.
+LstmNetwork initial_network(Eigen::Index inputs, const TrainOptions& options, Rng& rng);
+
+// Scratch of the training passes, owned by one thread.
+struct TrainScratch;
+struct TrainScratchDeleter {
+  void operator()(TrainScratch* s) const;
+};
+using TrainScratchPtr = std::unique_ptr<TrainScratch, TrainScratchDeleter>;
+TrainScratchPtr make_train_scratch();
+
+// The probabilities of window `w` of the last loss_and_gradients call (P(change), or P(keep) for
+// three-class networks, at output 0).
+float scratch_probability(const TrainScratch& scratch, Eigen::Index w, Eigen::Index output = 0);
+
+// Which ReLUs of the last loss_and_gradients call were active (cell inputs, cell outputs, dense
+// layer): where a change of weights flips one, the loss has a kink and finite differences do not
+// hold.
+std::vector<bool> relu_pattern(const TrainScratch& scratch);
+
+// The mean loss of a batch of normalised windows and, when `gradients` is given, its gradient with
+// respect to every weight (same shapes as `network`, overwritten). `dropout_rng` null: no dropout.
+double loss_and_gradients(const LstmNetwork& network, Eigen::Index frames, const float* windows,
+                          const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
+                          LstmNetwork* gradients, TrainScratch& scratch);
+
+// Trains on `train` (and early-stops / selects on `validation`, when given and not empty).
+Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,
+                                  const TrainOptions& options,
+                                  const std::function<void(const EpochReport&)>& on_epoch = {});
+
+}  // namespace lanecast::core

@@ -1,0 +1,215 @@
+#include "core/train/trainer.hpp"
+
+#include <gtest/gtest.h>
+
+#include "core/random.hpp"
+#include "tests/core/model/naive_lstm.hpp"
+
+namespace lanecast::core {
+namespace {
+
+struct GradCase {
+  Activation activation;
+  OutputKind output;
+};
+
+class GradientCheck : public ::testing::TestWithParam<GradCase> {};
+
+// Every parameter block's analytic gradient against central differences of the loss.
+TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
+  const GradCase c = GetParam();
+  TrainOptions o;
+  o.units = 6;
+  o.dense_units = 4;
+  o.activation = c.activation;
+  o.output = c.output;
+  Rng rng(3);
+  LstmNetwork net = initial_network(3, o, rng);
+  // Non-zero biases so every path carries gradient.
+  for (auto& l : net.lstm) {
+    for (Eigen::Index i = 0; i < l.bias.size(); ++i)
+      l.bias(i) = static_cast<float>(rng.uniform(-0.3, 0.5));
+  }
+  net.dense.bias =
+      Eigen::VectorXf::Constant(net.dense.bias.size(), 1.5F);  // live ReLUs, off the kink
+  constexpr Eigen::Index kFrames = 4;
+  constexpr Eigen::Index kBatch = 12;
+  std::vector<float> windows(kFrames * kBatch * 3);
+  for (float& v : windows) v = static_cast<float>(rng.normal() * 0.5);  // keeps ReLU units live
+  std::vector<int> classes(kBatch);
+  for (Eigen::Index i = 0; i < kBatch; ++i)
+    classes[static_cast<std::size_t>(i)] =
+        static_cast<int>(i % (c.output == OutputKind::kBinary ? 2 : 3));
+
+  TrainScratchPtr scratch = make_train_scratch();
+  LstmNetwork grads;
+  loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr, &grads,
+                     *scratch);
+
+  const std::vector<bool> base_pattern = relu_pattern(*scratch);
+  auto check_block = [&](const std::string& name, float* weights, const float* analytic,
+                         Eigen::Index size) {
+    constexpr float kEps = 3e-3F;
+    double diff = 0.0;
+    double norm = 0.0;
+    Eigen::Index skipped = 0;
+    for (Eigen::Index i = 0; i < size; ++i) {
+      const float saved = weights[i];
+      weights[i] = saved + kEps;
+      const double plus = loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch,
+                                             0.0, nullptr, nullptr, *scratch);
+      const bool kink_plus = relu_pattern(*scratch) != base_pattern;
+      weights[i] = saved - kEps;
+      const double minus = loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch,
+                                              0.0, nullptr, nullptr, *scratch);
+      const bool kink_minus = relu_pattern(*scratch) != base_pattern;
+      weights[i] = saved;
+      if (kink_plus ||
+          kink_minus) {  // a ReLU switched inside [w - eps, w + eps]: no derivative there
+        ++skipped;
+        continue;
+      }
+      const double numeric = (plus - minus) / (2.0 * static_cast<double>(kEps));
+      const auto a = static_cast<double>(analytic[i]);
+      diff += (numeric - a) * (numeric - a);
+      norm += numeric * numeric + a * a;
+    }
+    EXPECT_LE(skipped * 4, size) << name << ": too many parameters sit at a ReLU kink";
+    ASSERT_GT(norm, 1e-8) << name << " carries no gradient";
+    // 2% of the gradient, plus the float rounding of the loss (~1e-6) over 2 eps per parameter.
+    const double allowed =
+        2e-2 * std::sqrt(norm) + 2e-4 * std::sqrt(static_cast<double>(size - skipped));
+    EXPECT_LT(std::sqrt(diff), allowed) << name << ": |numeric - analytic| = " << std::sqrt(diff)
+                                        << ", |gradient| ~ " << std::sqrt(norm / 2);
+  };
+  for (std::size_t l = 0; l < net.lstm.size(); ++l) {
+    const std::string p = "lstm[" + std::to_string(l) + "]";
+    check_block(p + ".w_ih", net.lstm[l].w_ih.data(), grads.lstm[l].w_ih.data(),
+                net.lstm[l].w_ih.size());
+    check_block(p + ".w_hh", net.lstm[l].w_hh.data(), grads.lstm[l].w_hh.data(),
+                net.lstm[l].w_hh.size());
+    check_block(p + ".bias", net.lstm[l].bias.data(), grads.lstm[l].bias.data(),
+                net.lstm[l].bias.size());
+  }
+  check_block("dense.w", net.dense.w.data(), grads.dense.w.data(), net.dense.w.size());
+  check_block("dense.bias", net.dense.bias.data(), grads.dense.bias.data(), net.dense.bias.size());
+  check_block("output.w", net.output.w.data(), grads.output.w.data(), net.output.w.size());
+  check_block("output.bias", net.output.bias.data(), grads.output.bias.data(),
+              net.output.bias.size());
+}
+
+INSTANTIATE_TEST_SUITE_P(Networks, GradientCheck,
+                         ::testing::Values(GradCase{Activation::kTanh, OutputKind::kBinary},
+                                           GradCase{Activation::kRelu, OutputKind::kBinary},
+                                           GradCase{Activation::kTanh, OutputKind::kThreeClass},
+                                           GradCase{Activation::kRelu, OutputKind::kThreeClass}));
+
+TEST(Trainer, TheTrainingForwardPassIsTheInferencePass) {
+  TrainOptions o;
+  o.units = 8;
+  o.dense_units = 5;
+  Rng rng(3);
+  const LstmNetwork net = initial_network(4, o, rng);
+  std::vector<float> windows(3 * 7 * 4);
+  for (float& v : windows) v = static_cast<float>(rng.normal());
+  const std::vector<int> classes(7, 0);
+  TrainScratchPtr scratch = make_train_scratch();
+  loss_and_gradients(net, 3, windows.data(), classes.data(), 7, 0.0, nullptr, nullptr, *scratch);
+  for (Eigen::Index w = 0; w < 7; ++w) {
+    EXPECT_NEAR(scratch_probability(*scratch, w),
+                testing::naive_forward(net, 3, windows.data() + w * 12)[0], 1e-5);
+  }
+}
+
+// A task with a known answer: a lane change when the last frame's first feature is positive.
+SampleSet separable_set(std::size_t n, std::uint64_t seed) {
+  SampleSet s;
+  s.spec.roles = {Role::kPV};
+  s.spec.quantities = {Quantity::kDp, Quantity::kDv};
+  s.spec.frames = 3;
+  Rng rng(seed);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<float> w(6);
+    for (float& v : w) v = static_cast<float>(rng.normal() * 3.0 + 10.0);
+    SampleInfo info;
+    info.label = w[4] > 10.0F ? 1 : 0;
+    info.manoeuvre = info.label ? Manoeuvre::kLeft : Manoeuvre::kKeep;
+    s.info.push_back(info);
+    s.features.insert(s.features.end(), w.begin(), w.end());
+  }
+  return s;
+}
+
+TEST(Trainer, LearnsASeparableTaskDeterministically) {
+  const SampleSet train = separable_set(600, 1);
+  const SampleSet val = separable_set(200, 2);
+  TrainOptions o;
+  o.units = 8;
+  o.dense_units = 8;
+  o.epochs = 25;
+  o.learning_rate = 3e-3;
+  o.seed = 5;
+  std::vector<EpochReport> reports;
+  Result<TrainResult> r =
+      train_network(train, &val, o, [&](const EpochReport& e) { reports.push_back(e); });
+  ASSERT_TRUE(r) << r.status().message();
+  ASSERT_EQ(reports.size(), 25U);
+  EXPECT_LT(reports.back().train_loss, reports.front().train_loss);
+  EXPECT_GT(r->history[static_cast<std::size_t>(r->best_epoch - 1)].validation_accuracy, 0.93);
+  // Normalisation comes from the training split only.
+  EXPECT_NEAR(r->normalisation.mean(0), 10.0F, 0.5F);
+  Result<TrainResult> again = train_network(train, &val, o);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->network.lstm[1].w_hh, r->network.lstm[1].w_hh);
+  EXPECT_EQ(again->best_epoch, r->best_epoch);
+}
+
+TEST(Trainer, StopsEarlyAndKeepsTheBestEpoch) {
+  const SampleSet train = separable_set(300, 3);
+  const SampleSet val = separable_set(100, 4);
+  TrainOptions o;
+  o.units = 8;
+  o.dense_units = 8;
+  o.epochs = 400;
+  o.learning_rate = 1e-2;
+  o.patience = 3;
+  Result<TrainResult> r = train_network(train, &val, o);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->stopped_early);
+  EXPECT_EQ(static_cast<int>(r->history.size()), r->best_epoch + 3);
+  for (const EpochReport& e : r->history) {
+    EXPECT_GE(e.validation_loss,
+              r->history[static_cast<std::size_t>(r->best_epoch - 1)].validation_loss);
+  }
+}
+
+TEST(Trainer, RejectsBadOptionsAndEmptyData) {
+  TrainOptions o;
+  o.dropout = 1.0;
+  EXPECT_FALSE(o.validate().is_ok());
+  o = {};
+  o.batch = 0;
+  EXPECT_FALSE(o.validate().is_ok());
+  SampleSet empty;
+  empty.spec = *feature_preset("acc");
+  const Result<TrainResult> r = train_network(empty, nullptr, TrainOptions{});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.status().message(), "the training split is empty");
+}
+
+TEST(Trainer, FitsNormalisationPerFeatureOverAllFrames) {
+  SampleSet s;
+  s.spec.roles = {Role::kPV};
+  s.spec.quantities = {Quantity::kDp};
+  s.spec.frames = 2;
+  s.info.resize(2);
+  s.features = {1, 3, 5, 7};  // one feature, four frames in all: mean 4, sd sqrt(5)
+  const Normalisation n = fit_normalisation(s);
+  EXPECT_FLOAT_EQ(n.mean(0), 4.0F);
+  EXPECT_FLOAT_EQ(n.std(0), std::sqrt(5.0F));
+  s.features = {2, 2, 2, 2};
+  EXPECT_FLOAT_EQ(fit_normalisation(s).std(0), 1.0F);  // constant feature
+}
+
+}  // namespace
+}  // namespace lanecast::core
