@@ -11,5 +11,7 @@ int run_inspect(const std::vector<std::string>& args);
 int run_samples(const std::vector<std::string>& args);
 int run_simulate(const std::vector<std::string>& args);
 int run_plot(const std::vector<std::string>& args);
+int run_train(const std::vector<std::string>& args);
+int run_evaluate(const std::vector<std::string>& args);
 
 }  // namespace lanecast::cli

@@ -21,6 +21,8 @@ constexpr Command kCommands[] = {
      "simulate highway traffic into highD-format recordings"},
     {"inspect", lanecast::cli::run_inspect,
      "summarise highD-format recordings and their statistics"},
+    {"train", lanecast::cli::run_train, "train the paper's LSTM into a self-verifying model file"},
+    {"evaluate", lanecast::cli::run_evaluate, "a model's figures on held-out recordings"},
     {"plot", lanecast::cli::run_plot, "draw a frame of a recording, or a vehicle's track, as SVG"},
     {"samples", lanecast::cli::run_samples,
      "write the labelled feature windows of recordings as CSV"},

@@ -1,5 +1,6 @@
 #include "core/model/model.hpp"
 
+#include <charconv>
 #include <cmath>
 
 #include "core/data/highd_io.hpp"
@@ -108,11 +109,20 @@ Status check_matrix_shape(const Eigen::MatrixXf& m, Eigen::Index rows, Eigen::In
   return Status::ok();
 }
 
+// The shortest decimal that reads back to the same float (at most 9 digits), as a JSON number.
+json float_to_json(float v) {
+  char buffer[32];
+  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
+  double d = 0.0;
+  std::from_chars(buffer, r.ptr, d);
+  return d;
+}
+
 json matrix_to_json(const Eigen::MatrixXf& m) {
   json rows = json::array();
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     json row = json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(float_to_json(m(r, c)));
     rows.push_back(std::move(row));
   }
   return rows;
@@ -120,7 +130,7 @@ json matrix_to_json(const Eigen::MatrixXf& m) {
 
 json vector_to_json(const Eigen::VectorXf& v) {
   json out = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v(i));
+  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(float_to_json(v(i)));
   return out;
 }
 
@@ -466,9 +476,14 @@ json model_to_json(const ModelDefinition& def) {
                     {"bias", vector_to_json(net.output.bias)}});
   json inputs = json::array();
   json outputs = json::array();
+  auto floats = [](const std::vector<float>& v) {
+    json out = json::array();
+    for (float x : v) out.push_back(float_to_json(x));
+    return out;
+  };
   for (std::size_t i = 0; i < def.test_vectors.inputs.size(); ++i) {
-    inputs.push_back(def.test_vectors.inputs[i]);
-    outputs.push_back(def.test_vectors.outputs[i]);
+    inputs.push_back(floats(def.test_vectors.inputs[i]));
+    outputs.push_back(floats(def.test_vectors.outputs[i]));
   }
   return {{"format", std::string(kModelFormat)},
           {"format_version", kModelFormatVersion},

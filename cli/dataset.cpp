@@ -1,0 +1,90 @@
+#include "cli/dataset.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "cli/common.hpp"
+#include "core/data/highd_io.hpp"
+
+namespace lanecast::cli {
+
+void append_data_options(std::vector<OptionSpec>& options) {
+  options.push_back({"data", true, "folder of highD-format recordings (repeatable; required)"});
+  options.push_back({"recording", true, "only this recording id (repeatable; default: all)"});
+  options.push_back({"split", true, "recording (default: whole recordings to train/validation/test) or random"});
+  options.push_back({"split-seed", true, "seed of the split (default 1)"});
+  options.push_back({"test-fraction", true, "fraction held out for testing (default 0.15)"});
+  options.push_back({"validation-fraction", true, "fraction for validation (default 0.15)"});
+}
+
+core::Result<std::vector<std::filesystem::path>> data_dirs(const Args& args) {
+  std::vector<std::filesystem::path> dirs;
+  for (const std::string& d : args.all("data")) dirs.emplace_back(d);
+  for (const std::string& d : args.positional()) dirs.emplace_back(d);
+  if (dirs.empty()) return core::Status::invalid_argument("expected --data DIR");
+  return dirs;
+}
+
+core::Result<core::SplitOptions> split_options(const Args& args) {
+  core::SplitOptions o;
+  const std::string kind = *args.string("split", "recording");
+  if (!core::parse_split_kind(kind, o.kind)) {
+    return core::Status::invalid_argument("--split: expected recording or random, got '" + kind + "'");
+  }
+  core::Result<std::uint64_t> seed = args.seed("split-seed", 1);
+  core::Result<double> test = args.number("test-fraction", 0.15, 0.0, 0.9);
+  core::Result<double> val = args.number("validation-fraction", 0.15, 0.0, 0.9);
+  for (const core::Status& s : {seed.status(), test.status(), val.status()}) {
+    if (!s.is_ok()) return s;
+  }
+  o.seed = *seed;
+  o.test = *test;
+  o.validation = *val;
+  o.train = 1.0 - o.test - o.validation;
+  if (o.train <= 0.0) return core::Status::invalid_argument("--test-fraction + --validation-fraction must leave data to train on");
+  return o;
+}
+
+core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dirs,
+                                   const std::vector<int>& only,
+                                   const core::SampleOptions& sample_options,
+                                   const core::SplitOptions& split) {
+  Dataset d;
+  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(dirs, only);
+  if (!recordings) return recordings.status();
+  d.recordings = std::move(*recordings);
+  std::vector<const core::Recording*> ptrs;
+  for (const core::Recording& r : d.recordings) ptrs.push_back(&r);
+  core::Result<core::SampleSet> samples = core::extract_samples(ptrs, sample_options);
+  if (!samples) return samples.status();
+  d.samples = std::move(*samples);
+  core::Result<core::Split> s = core::split_samples(d.samples, split);
+  if (!s) return s.status();
+  d.split = std::move(*s);
+  return d;
+}
+
+nlohmann::json metrics_json(const core::BinaryMetrics& m) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"windows", m.confusion.total()},
+          {"accuracy", num(m.accuracy)},
+          {"precision", num(m.precision)},
+          {"recall", num(m.recall)},
+          {"f1", num(m.f1)},
+          {"balanced_accuracy", num(m.balanced_accuracy)},
+          {"roc_auc", num(m.roc_auc)},
+          {"confusion", {{"tp", m.confusion.tp}, {"fp", m.confusion.fp}, {"tn", m.confusion.tn}, {"fn", m.confusion.fn}}}};
+}
+
+std::string format_metrics(const core::BinaryMetrics& m) {
+  char b[256];
+  std::snprintf(b, sizeof b,
+                "accuracy %.2f%%  precision %.2f%%  recall %.2f%%  F1 %.3f  balanced accuracy %.2f%%  "
+                "ROC-AUC %.3f  (TP %lld FP %lld TN %lld FN %lld)",
+                100 * m.accuracy, 100 * m.precision, 100 * m.recall, m.f1, 100 * m.balanced_accuracy,
+                m.roc_auc, static_cast<long long>(m.confusion.tp), static_cast<long long>(m.confusion.fp),
+                static_cast<long long>(m.confusion.tn), static_cast<long long>(m.confusion.fn));
+  return b;
+}
+
+}  // namespace lanecast::cli

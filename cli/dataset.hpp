@@ -1,0 +1,37 @@
+// Loading labelled windows for training and evaluation, shared by `train` and `evaluate`.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/args.hpp"
+#include "core/data/recording.hpp"
+#include "core/features/samples.hpp"
+#include "core/metrics/metrics.hpp"
+
+namespace lanecast::cli {
+
+struct Dataset {
+  std::vector<core::Recording> recordings;
+  core::SampleSet samples;
+  core::Split split;
+};
+
+// --data DIR (repeatable), --recording N (repeatable), --split recording|random, --split-seed S.
+void append_data_options(std::vector<OptionSpec>& options);
+core::Result<std::vector<std::filesystem::path>> data_dirs(const Args& args);
+core::Result<core::SplitOptions> split_options(const Args& args);
+
+// Reads the recordings and extracts the windows of `sample_options`, then splits them.
+core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dirs,
+                                   const std::vector<int>& only,
+                                   const core::SampleOptions& sample_options,
+                                   const core::SplitOptions& split_options);
+
+// The metrics of binary scores as JSON (NaN as null).
+nlohmann::json metrics_json(const core::BinaryMetrics& m);
+std::string format_metrics(const core::BinaryMetrics& m);
+
+}  // namespace lanecast::cli
