@@ -13,5 +13,6 @@ int run_simulate(const std::vector<std::string>& args);
 int run_plot(const std::vector<std::string>& args);
 int run_train(const std::vector<std::string>& args);
 int run_evaluate(const std::vector<std::string>& args);
+int run_experiment(const std::vector<std::string>& args);
 
 }  // namespace lanecast::cli

@@ -11,7 +11,8 @@ namespace lanecast::cli {
 void append_data_options(std::vector<OptionSpec>& options) {
   options.push_back({"data", true, "folder of highD-format recordings (repeatable; required)"});
   options.push_back({"recording", true, "only this recording id (repeatable; default: all)"});
-  options.push_back({"split", true, "recording (default: whole recordings to train/validation/test) or random"});
+  options.push_back(
+      {"split", true, "recording (default: whole recordings to train/validation/test) or random"});
   options.push_back({"split-seed", true, "seed of the split (default 1)"});
   options.push_back({"test-fraction", true, "fraction held out for testing (default 0.15)"});
   options.push_back({"validation-fraction", true, "fraction for validation (default 0.15)"});
@@ -29,7 +30,8 @@ core::Result<core::SplitOptions> split_options(const Args& args) {
   core::SplitOptions o;
   const std::string kind = *args.string("split", "recording");
   if (!core::parse_split_kind(kind, o.kind)) {
-    return core::Status::invalid_argument("--split: expected recording or random, got '" + kind + "'");
+    return core::Status::invalid_argument("--split: expected recording or random, got '" + kind +
+                                          "'");
   }
   core::Result<std::uint64_t> seed = args.seed("split-seed", 1);
   core::Result<double> test = args.number("test-fraction", 0.15, 0.0, 0.9);
@@ -41,7 +43,9 @@ core::Result<core::SplitOptions> split_options(const Args& args) {
   o.test = *test;
   o.validation = *val;
   o.train = 1.0 - o.test - o.validation;
-  if (o.train <= 0.0) return core::Status::invalid_argument("--test-fraction + --validation-fraction must leave data to train on");
+  if (o.train <= 0.0)
+    return core::Status::invalid_argument(
+        "--test-fraction + --validation-fraction must leave data to train on");
   return o;
 }
 
@@ -65,7 +69,9 @@ core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dir
 }
 
 nlohmann::json metrics_json(const core::BinaryMetrics& m) {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  auto num = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
   return {{"windows", m.confusion.total()},
           {"accuracy", num(m.accuracy)},
           {"precision", num(m.precision)},
@@ -73,17 +79,22 @@ nlohmann::json metrics_json(const core::BinaryMetrics& m) {
           {"f1", num(m.f1)},
           {"balanced_accuracy", num(m.balanced_accuracy)},
           {"roc_auc", num(m.roc_auc)},
-          {"confusion", {{"tp", m.confusion.tp}, {"fp", m.confusion.fp}, {"tn", m.confusion.tn}, {"fn", m.confusion.fn}}}};
+          {"confusion",
+           {{"tp", m.confusion.tp},
+            {"fp", m.confusion.fp},
+            {"tn", m.confusion.tn},
+            {"fn", m.confusion.fn}}}};
 }
 
 std::string format_metrics(const core::BinaryMetrics& m) {
   char b[256];
-  std::snprintf(b, sizeof b,
-                "accuracy %.2f%%  precision %.2f%%  recall %.2f%%  F1 %.3f  balanced accuracy %.2f%%  "
-                "ROC-AUC %.3f  (TP %lld FP %lld TN %lld FN %lld)",
-                100 * m.accuracy, 100 * m.precision, 100 * m.recall, m.f1, 100 * m.balanced_accuracy,
-                m.roc_auc, static_cast<long long>(m.confusion.tp), static_cast<long long>(m.confusion.fp),
-                static_cast<long long>(m.confusion.tn), static_cast<long long>(m.confusion.fn));
+  std::snprintf(
+      b, sizeof b,
+      "accuracy %.2f%%  precision %.2f%%  recall %.2f%%  F1 %.3f  balanced accuracy %.2f%%  "
+      "ROC-AUC %.3f  (TP %lld FP %lld TN %lld FN %lld)",
+      100 * m.accuracy, 100 * m.precision, 100 * m.recall, m.f1, 100 * m.balanced_accuracy,
+      m.roc_auc, static_cast<long long>(m.confusion.tp), static_cast<long long>(m.confusion.fp),
+      static_cast<long long>(m.confusion.tn), static_cast<long long>(m.confusion.fn));
   return b;
 }
 

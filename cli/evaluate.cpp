@@ -19,9 +19,11 @@ namespace {
 const std::vector<OptionSpec> kOptions = {
     {"model", true, "model file (required)"},
     {"data", true, "folder of highD-format recordings (repeatable; required)"},
-    {"split", true, "test (default: the recordings the model's training held out), validation, train, or all"},
+    {"split", true,
+     "test (default: the recordings the model's training held out), validation, train, or all"},
     {"recording", true, "only this recording id (repeatable; overrides --split)"},
-    {"natural-stride", true, "lane-keeping windows every this many frames for the natural-ratio set (default 25)"},
+    {"natural-stride", true,
+     "lane-keeping windows every this many frames for the natural-ratio set (default 25)"},
     {"csv", true, "write every window's score to this CSV file"},
     {"json", true, "write the figures to this JSON file"},
     {"help", false, "show this help"},
@@ -42,14 +44,19 @@ std::vector<int> provenance_recordings(const nlohmann::json& provenance, const s
 }  // namespace
 
 int run_evaluate(const std::vector<std::string>& argv) {
-  const std::string usage = "lanecast evaluate --model M --data DIR... [--split test|validation|train|all]";
+  const std::string usage =
+      "lanecast evaluate --model M --data DIR... [--split test|validation|train|all]";
   core::Result<Args> args = Args::parse(argv, kOptions);
   if (!args) return fail("evaluate", args.status(), kExitUsage);
   if (args->has("help")) {
-    std::printf("%s", format_help(usage, "Evaluates a model: accuracy, precision, recall, F1, balanced "
-                                         "accuracy, ROC-AUC, confusion matrix, per recording and overall, on "
-                                         "balanced windows and at the natural class ratio, and false alarms "
-                                         "per hour of lane keeping.", kOptions).c_str());
+    std::printf("%s",
+                format_help(usage,
+                            "Evaluates a model: accuracy, precision, recall, F1, balanced "
+                            "accuracy, ROC-AUC, confusion matrix, per recording and overall, on "
+                            "balanced windows and at the natural class ratio, and false alarms "
+                            "per hour of lane keeping.",
+                            kOptions)
+                    .c_str());
     return kExitOk;
   }
   const std::string model_path = *args->string("model", "");
@@ -59,7 +66,8 @@ int run_evaluate(const std::vector<std::string>& argv) {
   for (const core::Status& s : {dirs.status(), only.status(), stride.status()}) {
     if (!s.is_ok()) return fail("evaluate", s, kExitUsage);
   }
-  if (model_path.empty()) return fail("evaluate", core::Status::invalid_argument("--model FILE is required"), kExitUsage);
+  if (model_path.empty())
+    return fail("evaluate", core::Status::invalid_argument("--model FILE is required"), kExitUsage);
   core::Result<std::shared_ptr<const core::Model>> model = core::load_model(model_path);
   if (!model) return fail("evaluate", model.status());
   const core::ModelDefinition& def = (*model)->definition();
@@ -69,12 +77,16 @@ int run_evaluate(const std::vector<std::string>& argv) {
   const std::string part = *args->string("split", "test");
   if (ids.empty() && part != "all") {
     if (part != "test" && part != "validation" && part != "train") {
-      return fail("evaluate", core::Status::invalid_argument("--split: expected test, validation, train or all, got '" + part + "'"), kExitUsage);
+      return fail("evaluate",
+                  core::Status::invalid_argument(
+                      "--split: expected test, validation, train or all, got '" + part + "'"),
+                  kExitUsage);
     }
     ids = provenance_recordings(def.provenance, part);
     if (ids.empty()) {
       return fail("evaluate", core::Status::failed_precondition(
-                                  "the model names no " + part + " recordings (it was not trained with a split by "
+                                  "the model names no " + part +
+                                  " recordings (it was not trained with a split by "
                                   "recording): give --recording N or --split all"));
     }
   }
@@ -96,19 +108,23 @@ int run_evaluate(const std::vector<std::string>& argv) {
 
   nlohmann::json report = {{"model", def.name}, {"version", def.version}, {"recordings", ids}};
   std::string csv = "set,recording,vehicle,end_frame,label,score\n";
-  for (const auto& [set_name, set] : {std::pair<const char*, const core::SampleSet*>{"balanced", &*b}, {"natural", &*n}}) {
+  for (const auto& [set_name, set] :
+       {std::pair<const char*, const core::SampleSet*>{"balanced", &*b}, {"natural", &*n}}) {
     const std::vector<float> scores = score_samples(**model, *set);
     std::vector<int> labels;
     for (const core::SampleInfo& info : set->info) labels.push_back(info.label);
     const core::BinaryMetrics m = core::binary_metrics(labels, scores, def.threshold);
     nlohmann::json j = metrics_json(m);
-    std::printf("%-8s %6zu windows (%zu lane changes): %s\n", set_name, set->size(), set->count_label(1),
-                format_metrics(m).c_str());
+    std::printf("%-8s %6zu windows (%zu lane changes): %s\n", set_name, set->size(),
+                set->count_label(1), format_metrics(m).c_str());
     if (std::string(set_name) == "natural") {
       const double keep_hours = static_cast<double>(set->count_label(0)) * *stride / 25.0 / 3600.0;
-      const double per_hour = keep_hours > 0 ? static_cast<double>(m.confusion.fp) / keep_hours : 0.0;
+      const double per_hour =
+          keep_hours > 0 ? static_cast<double>(m.confusion.fp) / keep_hours : 0.0;
       j["false_alarms_per_hour_of_lane_keeping"] = per_hour;
-      std::printf("         false alarms: %.1f per hour of lane keeping (one window per %d frames)\n", per_hour, *stride);
+      std::printf(
+          "         false alarms: %.1f per hour of lane keeping (one window per %d frames)\n",
+          per_hour, *stride);
     }
     // Per recording.
     std::map<int, std::pair<std::vector<int>, std::vector<float>>> per;
@@ -116,8 +132,8 @@ int run_evaluate(const std::vector<std::string>& argv) {
       per[set->info[i].recording_id].first.push_back(labels[i]);
       per[set->info[i].recording_id].second.push_back(scores[i]);
       csv += std::string(set_name) + "," + std::to_string(set->info[i].recording_id) + "," +
-             std::to_string(set->info[i].vehicle_id) + "," + std::to_string(set->info[i].end_frame) + "," +
-             std::to_string(labels[i]) + ",";
+             std::to_string(set->info[i].vehicle_id) + "," +
+             std::to_string(set->info[i].end_frame) + "," + std::to_string(labels[i]) + ",";
       core::append_fixed(csv, scores[i], 6);
       csv += "\n";
     }
@@ -131,10 +147,13 @@ int run_evaluate(const std::vector<std::string>& argv) {
     report[set_name] = j;
   }
   if (args->has("csv")) {
-    if (const core::Status s = core::write_file(*args->string("csv", ""), csv); !s.is_ok()) return fail("evaluate", s);
+    if (const core::Status s = core::write_file(*args->string("csv", ""), csv); !s.is_ok())
+      return fail("evaluate", s);
   }
   if (args->has("json")) {
-    if (const core::Status s = core::write_file(*args->string("json", ""), report.dump(1) + "\n"); !s.is_ok()) return fail("evaluate", s);
+    if (const core::Status s = core::write_file(*args->string("json", ""), report.dump(1) + "\n");
+        !s.is_ok())
+      return fail("evaluate", s);
   }
   return kExitOk;
 }

@@ -29,8 +29,10 @@ std::vector<OptionSpec> train_options() {
       {"batch", true, "batch size (default 32)"},
       {"lr", true, "RMSprop learning rate (default 0.001)"},
       {"dropout", true, "dropout after each LSTM layer (default 0.2)"},
-      {"patience", true, "stop after this many epochs without a better validation loss (default 0: never)"},
-      {"seed", true, "seed of initialisation, shuffling, dropout and lane-keeping draws (default 1)"},
+      {"patience", true,
+       "stop after this many epochs without a better validation loss (default 0: never)"},
+      {"seed", true,
+       "seed of initialisation, shuffling, dropout and lane-keeping draws (default 1)"},
       {"quiet", false, "no progress line per epoch"},
       {"help", false, "show this help"},
   };
@@ -51,23 +53,32 @@ std::vector<float> score_samples(const core::Model& model, const core::SampleSet
   for (std::size_t start = 0; start < samples.size(); start += kBatch) {
     const std::size_t n = std::min(kBatch, samples.size() - start);
     model.predict(samples.row(start), static_cast<Eigen::Index>(n), ws, out.data());
-    for (std::size_t i = 0; i < n; ++i) scores[start + i] = model.change_probability(out.data() + i * k);
+    for (std::size_t i = 0; i < n; ++i)
+      scores[start + i] = model.change_probability(out.data() + i * k);
   }
   return scores;
 }
 
 int run_train(const std::vector<std::string>& argv) {
   const std::vector<OptionSpec> options = train_options();
-  const std::string usage = "lanecast train --data DIR... --out model.json [--features cacc] [options]";
+  const std::string usage =
+      "lanecast train --data DIR... --out model.json [--features cacc] [options]";
   core::Result<Args> args = Args::parse(argv, options);
   if (!args) return fail("train", args.status(), kExitUsage);
   if (args->has("help")) {
-    std::printf("%s", format_help(usage, "Trains the paper's two-layer LSTM (backpropagation through time, "
-                                         "RMSprop, dropout) on highD-format recordings.", options).c_str());
+    std::printf("%s",
+                format_help(usage,
+                            "Trains the paper's two-layer LSTM (backpropagation through time, "
+                            "RMSprop, dropout) on highD-format recordings.",
+                            options)
+                    .c_str());
     return kExitOk;
   }
   const std::string out = *args->string("out", "");
-  if (out.empty()) return fail("train", core::Status::invalid_argument("--out FILE is required (usage: " + usage + ")"), kExitUsage);
+  if (out.empty())
+    return fail("train",
+                core::Status::invalid_argument("--out FILE is required (usage: " + usage + ")"),
+                kExitUsage);
   core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(*args);
   core::Result<core::FeatureSpec> spec = spec_from_args(*args);
   core::Result<core::RoleSource> roles = role_source_from_args(*args);
@@ -83,10 +94,10 @@ int run_train(const std::vector<std::string>& argv) {
   core::Result<double> dropout = args->number("dropout", 0.2, 0.0, 0.95);
   core::Result<int> patience = args->integer("patience", 0, 0, 100000);
   core::Result<std::uint64_t> seed = args->seed("seed", 1);
-  for (const core::Status& s : {dirs.status(), spec.status(), roles.status(), split.status(), only.status(),
-                                units.status(), layers.status(), dense.status(), classes.status(),
-                                epochs.status(), batch.status(), lr.status(), dropout.status(),
-                                patience.status(), seed.status()}) {
+  for (const core::Status& s :
+       {dirs.status(), spec.status(), roles.status(), split.status(), only.status(), units.status(),
+        layers.status(), dense.status(), classes.status(), epochs.status(), batch.status(),
+        lr.status(), dropout.status(), patience.status(), seed.status()}) {
     if (!s.is_ok()) return fail("train", s, kExitUsage);
   }
   core::TrainOptions to;
@@ -96,7 +107,10 @@ int run_train(const std::vector<std::string>& argv) {
   to.output = *classes == 3 ? core::OutputKind::kThreeClass : core::OutputKind::kBinary;
   const std::string activation = *args->string("activation", "relu");
   if (!core::parse_activation(activation, to.activation)) {
-    return fail("train", core::Status::invalid_argument("--activation: expected relu or tanh, got '" + activation + "'"), kExitUsage);
+    return fail("train",
+                core::Status::invalid_argument("--activation: expected relu or tanh, got '" +
+                                               activation + "'"),
+                kExitUsage);
   }
   to.epochs = *epochs;
   to.batch = *batch;
@@ -114,15 +128,19 @@ int run_train(const std::vector<std::string>& argv) {
   const core::SampleSet train = data->samples.subset(data->split.train);
   const core::SampleSet validation = data->samples.subset(data->split.validation);
   const core::SampleSet test = data->samples.subset(data->split.test);
-  std::printf("data: %zu recordings, %zu windows (%zu lane changes); train %zu, validation %zu, test %zu "
-              "(split by %s)\n",
-              data->recordings.size(), data->samples.size(), data->samples.count_label(1), train.size(),
-              validation.size(), test.size(), split->kind == core::SplitKind::kRecording ? "recording" : "window");
-  std::printf("model: %s, %td features x %d frames, %d x LSTM(%d, %s) + dense %d + %s, %d epochs, batch %d, "
-              "RMSprop lr %g, dropout %g\n",
-              spec->preset.c_str(), spec->features_per_frame(), spec->frames, to.lstm_layers,
-              static_cast<int>(to.units), activation.c_str(), static_cast<int>(to.dense_units),
-              *classes == 3 ? "softmax(3)" : "sigmoid", to.epochs, to.batch, to.learning_rate, to.dropout);
+  std::printf(
+      "data: %zu recordings, %zu windows (%zu lane changes); train %zu, validation %zu, test %zu "
+      "(split by %s)\n",
+      data->recordings.size(), data->samples.size(), data->samples.count_label(1), train.size(),
+      validation.size(), test.size(),
+      split->kind == core::SplitKind::kRecording ? "recording" : "window");
+  std::printf(
+      "model: %s, %td features x %d frames, %d x LSTM(%d, %s) + dense %d + %s, %d epochs, batch "
+      "%d, "
+      "RMSprop lr %g, dropout %g\n",
+      spec->preset.c_str(), spec->features_per_frame(), spec->frames, to.lstm_layers,
+      static_cast<int>(to.units), activation.c_str(), static_cast<int>(to.dense_units),
+      *classes == 3 ? "softmax(3)" : "sigmoid", to.epochs, to.batch, to.learning_rate, to.dropout);
 
   const bool quiet = args->has("quiet");
   const auto started = std::chrono::steady_clock::now();
@@ -136,15 +154,17 @@ int run_train(const std::vector<std::string>& argv) {
         last = now;
         windows_seen += e.windows;
         if (quiet) return;
-        std::printf("epoch %3d/%d  loss %.4f  acc %.2f%%  val loss %.4f  val acc %.2f%%  %.0f windows/s  "
-                    "ETA %.0f s%s\n",
-                    e.epoch, e.epochs, e.train_loss, 100 * e.train_accuracy, e.validation_loss,
-                    100 * e.validation_accuracy, static_cast<double>(e.windows) / epoch_s,
-                    total_s / e.epoch * (e.epochs - e.epoch), e.best ? "  *" : "");
+        std::printf(
+            "epoch %3d/%d  loss %.4f  acc %.2f%%  val loss %.4f  val acc %.2f%%  %.0f windows/s  "
+            "ETA %.0f s%s\n",
+            e.epoch, e.epochs, e.train_loss, 100 * e.train_accuracy, e.validation_loss,
+            100 * e.validation_accuracy, static_cast<double>(e.windows) / epoch_s,
+            total_s / e.epoch * (e.epochs - e.epoch), e.best ? "  *" : "");
         std::fflush(stdout);
       });
   if (!trained) return fail("train", trained.status());
-  const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  const double train_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 
   core::ModelDefinition def;
   def.name = *args->string("name", spec->preset);
@@ -157,42 +177,64 @@ int run_train(const std::vector<std::string>& argv) {
   for (const std::string& a : argv) command += " " + a;
   def.provenance = {
       {"command", command},
-      {"data", [&] { nlohmann::json d = nlohmann::json::array(); for (const auto& p : *dirs) d.push_back(p.string()); return d; }()},
-      {"split", {{"kind", split->kind == core::SplitKind::kRecording ? "recording" : "random"},
-                 {"seed", split->seed}, {"train", split->train}, {"validation", split->validation}, {"test", split->test},
-                 {"train_recordings", data->split.train_recordings},
-                 {"validation_recordings", data->split.validation_recordings},
-                 {"test_recordings", data->split.test_recordings}}},
+      {"data",
+       [&] {
+         nlohmann::json d = nlohmann::json::array();
+         for (const auto& p : *dirs) d.push_back(p.string());
+         return d;
+       }()},
+      {"split",
+       {{"kind", split->kind == core::SplitKind::kRecording ? "recording" : "random"},
+        {"seed", split->seed},
+        {"train", split->train},
+        {"validation", split->validation},
+        {"test", split->test},
+        {"train_recordings", data->split.train_recordings},
+        {"validation_recordings", data->split.validation_recordings},
+        {"test_recordings", data->split.test_recordings}}},
       {"seed", to.seed},
-      {"training", {{"epochs", to.epochs}, {"epochs_run", trained->history.size()}, {"best_epoch", trained->best_epoch},
-                    {"batch", to.batch}, {"learning_rate", to.learning_rate}, {"dropout", to.dropout},
-                    {"optimizer", "rmsprop(rho=0.9, eps=1e-7)"}, {"patience", to.patience},
-                    {"seconds", std::round(train_s * 10) / 10}}},
+      {"training",
+       {{"epochs", to.epochs},
+        {"epochs_run", trained->history.size()},
+        {"best_epoch", trained->best_epoch},
+        {"batch", to.batch},
+        {"learning_rate", to.learning_rate},
+        {"dropout", to.dropout},
+        {"optimizer", "rmsprop(rho=0.9, eps=1e-7)"},
+        {"patience", to.patience},
+        {"seconds", std::round(train_s * 10) / 10}}},
   };
   // Test vectors from held-out windows (raw features, as the service will see them).
-  const core::SampleSet& vector_source = test.size() > 0 ? test : validation.size() > 0 ? validation : train;
+  const core::SampleSet& vector_source = test.size() > 0         ? test
+                                         : validation.size() > 0 ? validation
+                                                                 : train;
   std::vector<std::vector<float>> vectors;
   for (std::size_t i = 0; i < std::min<std::size_t>(16, vector_source.size()); ++i) {
     vectors.emplace_back(vector_source.row(i), vector_source.row(i) + vector_source.row_size());
   }
-  if (const core::Status s = core::attach_test_vectors(def, vectors); !s.is_ok()) return fail("train", s);
+  if (const core::Status s = core::attach_test_vectors(def, vectors); !s.is_ok())
+    return fail("train", s);
   core::Result<std::shared_ptr<const core::Model>> model = core::Model::create(def);
   if (!model) return fail("train", model.status());
 
   nlohmann::json metrics = nlohmann::json::object();
-  for (const auto& [name, set] : {std::pair<const char*, const core::SampleSet*>{"validation", &validation}, {"test", &test}}) {
+  for (const auto& [name, set] :
+       {std::pair<const char*, const core::SampleSet*>{"validation", &validation},
+        {"test", &test}}) {
     if (set->size() == 0) continue;
     std::vector<int> labels;
     for (const core::SampleInfo& info : set->info) labels.push_back(info.label);
-    const core::BinaryMetrics m = core::binary_metrics(labels, score_samples(**model, *set), def.threshold);
+    const core::BinaryMetrics m =
+        core::binary_metrics(labels, score_samples(**model, *set), def.threshold);
     metrics[name] = metrics_json(m);
     std::printf("%s (%zu windows, balanced): %s\n", name, set->size(), format_metrics(m).c_str());
   }
   def.metrics = metrics;
   if (const core::Status s = core::save_model(def, out); !s.is_ok()) return fail("train", s);
   std::printf("trained in %.1f s (%.0f windows/s), best epoch %d of %zu%s; wrote %s\n", train_s,
-              static_cast<double>(windows_seen) / train_s, trained->best_epoch, trained->history.size(),
-              trained->stopped_early ? " (stopped early)" : "", out.c_str());
+              static_cast<double>(windows_seen) / train_s, trained->best_epoch,
+              trained->history.size(), trained->stopped_early ? " (stopped early)" : "",
+              out.c_str());
   return kExitOk;
 }
 

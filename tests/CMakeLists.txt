@@ -46,3 +46,7 @@ add_test(NAME core_has_no_clock
          COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/core -P
                  ${PROJECT_SOURCE_DIR}/cmake/CheckNoClock.cmake)
 set_tests_properties(core_has_no_clock PROPERTIES LABELS unit)
+
+# The lanecast command end to end on a small simulated dataset, and its answers to bad input.
+add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:lanecast>)
+set_tests_properties(cli_end_to_end PROPERTIES LABELS integration TIMEOUT 600)

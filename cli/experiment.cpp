@@ -1,0 +1,349 @@
+// lanecast experiment paper --data DIR --out reports/paper: the seed paper's experiments (Tables
+// III, IV and V, Figure 4, ACC vs CACC) on the given data, with the paper's own figures beside
+// ours.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "cli/dataset.hpp"
+#include "cli/svg.hpp"
+#include "core/data/highd_io.hpp"
+#include "core/model/model.hpp"
+#include "core/train/trainer.hpp"
+
+namespace lanecast::cli {
+
+std::vector<float> score_samples(const core::Model& model, const core::SampleSet& samples);
+
+namespace {
+
+struct PaperFigures {
+  double accuracy = NAN;
+  double precision = NAN;
+  double recall = NAN;
+  double seconds = NAN;
+};
+
+struct Config {
+  std::string label;
+  core::FeatureSpec spec;
+  Eigen::Index units = 128;
+  PaperFigures paper;
+};
+
+struct Outcome {
+  core::BinaryMetrics test;
+  double seconds = 0.0;
+  int best_epoch = 0;
+  std::size_t train_windows = 0;
+  std::size_t test_windows = 0;
+  std::vector<core::RocPoint> roc;
+};
+
+core::FeatureSpec spec_of(std::vector<core::Role> roles, std::vector<core::Quantity> quantities,
+                          int frames) {
+  core::FeatureSpec s;
+  s.preset = "custom";
+  s.roles = std::move(roles);
+  s.quantities = std::move(quantities);
+  s.frames = frames;
+  return s;
+}
+
+std::string key_of(const Config& c) {
+  std::string k = std::to_string(c.units) + "|" + std::to_string(c.spec.frames) + "|";
+  for (core::Role r : c.spec.roles) k += std::string(core::role_name(r)) + ",";
+  k += "|";
+  for (core::Quantity q : c.spec.quantities) k += std::string(core::quantity_name(q)) + ",";
+  return k;
+}
+
+std::string pct(double v) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", 100.0 * v);
+  return b;
+}
+std::string paper_pct(double v) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", v);
+  return b;
+}
+std::string seconds(double v) {
+  if (!std::isfinite(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", v);
+  return b;
+}
+
+}  // namespace
+
+int run_experiment(const std::vector<std::string>& argv) {
+  std::vector<OptionSpec> options = {
+      {"out", true, "folder for the report (required)"},
+      {"quick", false, "a small profile for CI: 2 epochs, Figure 4 at 1, 3, 5 and 8 frames"},
+      {"epochs", true, "epochs per configuration (default 100, the paper's; --quick: 2)"},
+      {"seed", true, "seed of training and lane-keeping draws (default 1)"},
+      {"help", false, "show this help"},
+  };
+  append_data_options(options);
+  const std::string usage = "lanecast experiment paper --data DIR... --out DIR [--quick]";
+  if (argv.empty() || argv.front() != "paper") {
+    return fail(
+        "experiment",
+        core::Status::invalid_argument("expected an experiment name: paper (usage: " + usage + ")"),
+        kExitUsage);
+  }
+  const std::vector<std::string> rest(argv.begin() + 1, argv.end());
+  core::Result<Args> args = Args::parse(rest, options);
+  if (!args) return fail("experiment", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s",
+                format_help(usage,
+                            "Reproduces the seed paper's Tables III, IV and V, Figure 4 and "
+                            "the ACC vs CACC comparison with its protocol (windows of n frames "
+                            "ending at the lane-change frame, balanced lane keeping, 2 x LSTM "
+                            "with ReLU, dropout 0.2, RMSprop, batch 32).",
+                            options)
+                    .c_str());
+    return kExitOk;
+  }
+  const bool quick = args->has("quick");
+  const std::string out = *args->string("out", "");
+  core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(*args);
+  core::Result<core::SplitOptions> split = split_options(*args);
+  core::Result<std::vector<int>> only = recording_ids(*args);
+  core::Result<int> epochs = args->integer("epochs", quick ? 2 : 100, 1, 100000);
+  core::Result<std::uint64_t> seed = args->seed("seed", 1);
+  for (const core::Status& s :
+       {dirs.status(), split.status(), only.status(), epochs.status(), seed.status()}) {
+    if (!s.is_ok()) return fail("experiment", s, kExitUsage);
+  }
+  if (out.empty())
+    return fail("experiment", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
+  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(*dirs, *only);
+  if (!recordings) return fail("experiment", recordings.status());
+  std::vector<const core::Recording*> ptrs;
+  for (const core::Recording& r : *recordings) ptrs.push_back(&r);
+
+  using enum core::Role;
+  using Q = core::Quantity;
+  const std::vector<core::Role> all8 = {kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF};
+  const std::vector<Q> dpdvda = {Q::kDp, Q::kDv, Q::kDa};
+  std::vector<std::pair<std::string, std::vector<Config>>> tables;
+  {
+    std::vector<Config> t3;
+    const std::map<int, PaperFigures> paper = {
+        {8, {90.47, 95.33, 85.43}},  {16, {91.49, 96.33, 86.03}},  {32, {91.74, 96.11, 87.23}},
+        {64, {91.15, 95.98, 85.79}}, {128, {92.43, 96.87, 87.96}}, {256, {91.97, 96.21, 87.14}}};
+    for (const auto& [units, figures] : paper)
+      t3.push_back({std::to_string(units), spec_of(all8, dpdvda, 5), units, figures});
+    tables.emplace_back("Table III: LSTM units (CACC features)", t3);
+  }
+  tables.emplace_back(
+      "Table IV: vehicles' information (all eight vehicles)",
+      std::vector<Config>{
+          {"dp", spec_of(all8, {Q::kDp}, 5), 128, {89.45, 96.12, 82.67, 540}},
+          {"dp, dv", spec_of(all8, {Q::kDp, Q::kDv}, 5), 128, {90.94, 93.57, 87.92, 986}},
+          {"dp, dv, da", spec_of(all8, dpdvda, 5), 128, {92.43, 96.87, 87.96, 1624}}});
+  tables.emplace_back(
+      "Table V: type of vehicles (dp, dv, da)",
+      std::vector<Config>{
+          {"LP, PV, RP", spec_of({kLP, kPV, kRP}, dpdvda, 5), 128, {59.15, 78.54, 28.43}},
+          {"LF, FV, RF", spec_of({kLF, kFV, kRF}, dpdvda, 5), 128, {92.26, 96.18, 87.65}},
+          {"LP, PV, RP, LA, RA",
+           spec_of({kLP, kPV, kRP, kLA, kRA}, dpdvda, 5),
+           128,
+           {62.89, 75.29, 34.8}},
+          {"LP, PV, RP, LA, RA, LF, FV, RF",
+           spec_of(all8, dpdvda, 5),
+           128,
+           {92.43, 96.87, 87.96}}});
+  tables.emplace_back("ACC vs CACC (Table II's inputs)",
+                      std::vector<Config>{{"ACC: LP, PV, RP x dp, dv (30 inputs)",
+                                           spec_of({kLP, kPV, kRP}, {Q::kDp, Q::kDv}, 5),
+                                           128,
+                                           {59.15, 78.54, 28.43}},
+                                          {"CACC: all eight x dp, dv, da (120 inputs)",
+                                           spec_of(all8, dpdvda, 5),
+                                           128,
+                                           {92.43, 96.87, 87.96}}});
+  {
+    std::vector<Config> f4;
+    const std::vector<int> frames =
+        quick ? std::vector<int>{1, 3, 5, 8}
+              : std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+    for (int n : frames) f4.push_back({std::to_string(n), spec_of(all8, dpdvda, n), 128, {}});
+    tables.emplace_back("Figure 4: frame set size (CACC features)", f4);
+  }
+
+  core::TrainOptions to;
+  to.epochs = *epochs;
+  to.seed = *seed;
+  std::map<std::string, Outcome> done;
+  const auto started = std::chrono::steady_clock::now();
+  auto run = [&](const Config& c) -> core::Result<Outcome> {
+    const std::string key = key_of(c);
+    if (const auto it = done.find(key); it != done.end()) return it->second;
+    core::SampleOptions so;
+    so.spec = c.spec;
+    so.seed = *seed;
+    core::Result<core::SampleSet> samples = core::extract_samples(ptrs, so);
+    if (!samples) return samples.status();
+    core::Result<core::Split> s = core::split_samples(*samples, *split);
+    if (!s) return s.status();
+    const core::SampleSet train = samples->subset(s->train);
+    const core::SampleSet val = samples->subset(s->validation);
+    const core::SampleSet test = samples->subset(s->test);
+    core::TrainOptions o = to;
+    o.units = c.units;
+    const auto t0 = std::chrono::steady_clock::now();
+    core::Result<core::TrainResult> trained =
+        core::train_network(train, val.size() ? &val : nullptr, o);
+    if (!trained) return trained.status();
+    Outcome outcome;
+    outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    outcome.best_epoch = trained->best_epoch;
+    outcome.train_windows = train.size();
+    outcome.test_windows = test.size();
+    core::ModelDefinition def;
+    def.name = "experiment";
+    def.version = "1";
+    def.spec = c.spec;
+    def.normalisation = trained->normalisation;
+    def.network = trained->network;
+    const core::SampleSet& eval = test.size() ? test : val;
+    LANECAST_RETURN_IF_ERROR(core::attach_test_vectors(
+        def, {std::vector<float>(eval.row(0), eval.row(0) + eval.row_size())}));
+    core::Result<std::shared_ptr<const core::Model>> model = core::Model::create(def);
+    if (!model) return model.status();
+    std::vector<int> labels;
+    for (const core::SampleInfo& i : eval.info) labels.push_back(i.label);
+    const std::vector<float> scores = score_samples(**model, eval);
+    outcome.test = core::binary_metrics(labels, scores, 0.5);
+    outcome.roc = core::roc_curve(labels, scores);
+    std::printf("  %-48s accuracy %6s%%  precision %6s%%  recall %6s%%  (%.1f s, best epoch %d)\n",
+                (c.label + " [" + std::to_string(c.units) + " units, " +
+                 std::to_string(c.spec.frames) + " frames]")
+                    .c_str(),
+                pct(outcome.test.accuracy).c_str(), pct(outcome.test.precision).c_str(),
+                pct(outcome.test.recall).c_str(), outcome.seconds, outcome.best_epoch);
+    std::fflush(stdout);
+    done[key] = outcome;
+    return outcome;
+  };
+
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) return fail("experiment", core::Status::io_error(out + ": " + ec.message()));
+  std::string command = "lanecast experiment";
+  for (const std::string& a : argv) command += " " + a;
+  std::string md = "# The seed paper's experiments on lanecast data\n\nMade by:\n\n```sh\n" +
+                   command + "\n```\n\n";
+  std::size_t lane_changes = 0;
+  for (const core::Recording& r : *recordings) {
+    for (const core::TrackMeta& t : r.tracks)
+      lane_changes += static_cast<std::size_t>(t.num_lane_changes);
+  }
+  char b[512];
+  std::snprintf(
+      b, sizeof b,
+      "Data: %zu recordings (%s), %zu lane changes. Protocol (the paper's): windows of n frames "
+      "ending at the lane-change frame (Eq. 2, t = f_lc), lane keeping balanced 1:1; 2 x LSTM "
+      "(ReLU), dropout 0.2, dense 32, sigmoid; RMSprop lr 0.001; batch 32; %d epochs; the "
+      "epoch with the best validation loss is kept. Split by %s (train / validation / test "
+      "%.2f / %.2f / %.2f, seed %llu); figures are on the test part. Times are ours on one "
+      "core of this machine; the paper's on its hardware.\n\n",
+      recordings->size(), dirs->front().string().c_str(), lane_changes, *epochs,
+      split->kind == core::SplitKind::kRecording ? "recording" : "window", split->train,
+      split->validation, split->test, static_cast<unsigned long long>(split->seed));
+  md += b;
+  nlohmann::json results = nlohmann::json::object();
+  for (const auto& [title, configs] : tables) {
+    std::printf("%s\n", title.c_str());
+    md += "## " + title +
+          "\n\n| configuration | accuracy | precision | recall | paper accuracy | paper precision "
+          "| paper recall | training time (s) | paper time (s) "
+          "|\n|---|---|---|---|---|---|---|---|---|\n";
+    for (const Config& c : configs) {
+      core::Result<Outcome> o = run(c);
+      if (!o) return fail("experiment", o.status().with_context(title + ", " + c.label));
+      md += "| " + c.label + " | " + pct(o->test.accuracy) + " | " + pct(o->test.precision) +
+            " | " + pct(o->test.recall) + " | " + paper_pct(c.paper.accuracy) + " | " +
+            paper_pct(c.paper.precision) + " | " + paper_pct(c.paper.recall) + " | " +
+            seconds(o->seconds) + " | " + seconds(c.paper.seconds) + " |\n";
+      results[title][c.label] = {{"units", c.units},
+                                 {"frames", c.spec.frames},
+                                 {"test", metrics_json(o->test)},
+                                 {"seconds", o->seconds},
+                                 {"best_epoch", o->best_epoch},
+                                 {"train_windows", o->train_windows},
+                                 {"test_windows", o->test_windows}};
+    }
+    md += "\n";
+  }
+
+  // Figure 4 and the ROC curves of ACC and CACC.
+  ChartSeries acc_curve{"lanecast, accuracy (%)", "#0072b2", {}};
+  for (const Config& c : tables.back().second) {
+    acc_curve.points.emplace_back(c.spec.frames, 100.0 * done[key_of(c)].test.accuracy);
+  }
+  ChartOptions fig4;
+  fig4.title = "Figure 4: accuracy against frame set size (CACC features)";
+  fig4.x_label = "frames per window";
+  fig4.y_label = "test accuracy (%)";
+  fig4.reference_lines = {{92.43, "paper, 5 frames: 92.43%"}};
+  std::vector<ChartSeries> roc;
+  const auto& acc_vs_cacc = tables[3].second;
+  const char* colours[] = {"#d55e00", "#0072b2"};
+  for (std::size_t i = 0; i < acc_vs_cacc.size(); ++i) {
+    ChartSeries s{acc_vs_cacc[i].label.substr(0, acc_vs_cacc[i].label.find(':')), colours[i], {}};
+    for (const core::RocPoint& p : done[key_of(acc_vs_cacc[i])].roc)
+      s.points.emplace_back(p.false_positive_rate, p.true_positive_rate);
+    roc.push_back(s);
+  }
+  ChartOptions roc_options;
+  roc_options.title = "ROC on the test windows: ACC vs CACC";
+  roc_options.x_label = "false positive rate";
+  roc_options.y_label = "true positive rate";
+  roc_options.x_min = roc_options.y_min = 0.0;
+  roc_options.x_max = roc_options.y_max = 1.0;
+  const double total_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  std::snprintf(
+      b, sizeof b,
+      "Plots: [figure4.svg](figure4.svg), [roc.svg](roc.svg). Figures as JSON: results.json. "
+      "The whole run took %.0f s (%zu distinct trainings).\n\n",
+      total_s, done.size());
+  md += b;
+  md +=
+      "## Reading these figures\n\nThe paper's window ends at the crossing: its last frame already "
+      "holds the new lane's neighbours (highD's ids switch at f_lc) and every dp includes |dy|, "
+      "which "
+      "grows as the ego drifts towards the marking. That is late detection more than prediction, "
+      "and "
+      "on simulated lane changes, which are cleaner than real ones, it is close to perfect for "
+      "every "
+      "feature set, including the preceding vehicles alone. The balanced test set also hides how "
+      "often lane keeping is flagged: see `lanecast evaluate` for the natural class ratio and "
+      "false "
+      "alarms per hour, and the horizon experiment for prediction before the crossing.\n";
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"README.md", md},
+                                   {"results.json", results.dump(1) + "\n"},
+                                   {"figure4.svg", line_chart({acc_curve}, fig4)},
+                                   {"roc.svg", line_chart(roc, roc_options)}}) {
+    if (const core::Status s = core::write_file(std::filesystem::path(out) / name, text);
+        !s.is_ok()) {
+      return fail("experiment", s);
+    }
+  }
+  std::printf("wrote %s/README.md, results.json, figure4.svg, roc.svg (%.0f s)\n", out.c_str(),
+              total_s);
+  return kExitOk;
+}
+
+}  // namespace lanecast::cli

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# End-to-end run of the `lanecast` command on a small simulated dataset, and its answers to bad input.
+# Usage: cli_test.sh path/to/lanecast
+set -euo pipefail
+lanecast=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0
+passes=0
+check() {  # check NAME COMMAND...: the command must succeed
+  if "${@:2}" >"$work/out.txt" 2>&1; then echo "ok   $1"; passes=$((passes + 1)); else echo "FAIL $1"; cat "$work/out.txt"; failures=$((failures + 1)); fi
+}
+refuse() {  # refuse NAME EXPECTED_CODE PATTERN COMMAND...: must fail with that code and message
+  local code=0
+  "${@:4}" >"$work/out.txt" 2>&1 || code=$?
+  if [ "$code" = "$2" ] && grep -q -- "$3" "$work/out.txt"; then echo "ok   $1"; passes=$((passes + 1)); else
+    echo "FAIL $1 (exit $code, wanted $2 and '$3')"; cat "$work/out.txt"; failures=$((failures + 1)); fi
+}
+
+check "simulate" "$lanecast" simulate --out "$work/data" --recordings 4 --minutes 4 --warmup 100
+check "simulate is deterministic" bash -c "'$lanecast' simulate --out '$work/again' --recordings 4 --minutes 4 --warmup 100 >/dev/null && diff -r '$work/data' '$work/again'"
+check "inspect" "$lanecast" inspect "$work/data"
+grep -q "lane changes: .* found in the tracks" "$work/out.txt" || { echo "FAIL inspect output"; failures=$((failures + 1)); }
+check "samples" "$lanecast" samples "$work/data" --features acc --out "$work/acc.csv"
+check "train" "$lanecast" train --data "$work/data" --features cacc --epochs 2 --units 16 --out "$work/cacc.json" --quiet
+check "evaluate" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --json "$work/eval.json" --csv "$work/scores.csv"
+grep -q "false alarms" "$work/out.txt" || { echo "FAIL evaluate output"; failures=$((failures + 1)); }
+check "experiment paper --quick" "$lanecast" experiment paper --data "$work/data" --out "$work/report" --quick
+for f in README.md results.json figure4.svg roc.svg; do
+  [ -s "$work/report/$f" ] || { echo "FAIL report file $f"; failures=$((failures + 1)); }
+done
+check "plot a frame" "$lanecast" plot "$work/data" --recording 1 --frame 50 --out "$work/scene.svg"
+check "plot a track" "$lanecast" plot "$work/data" --recording 1 --track 3 --out "$work/track.svg"
+
+refuse "negative flow" 2 "flow" "$lanecast" simulate --out "$work/bad" --flow -5
+refuse "zero lanes" 2 "lanes" "$lanecast" simulate --out "$work/bad" --lanes 0
+refuse "truck share above 1" 2 "truck-share" "$lanecast" simulate --out "$work/bad" --truck-share 1.5
+refuse "non-empty output without --force" 2 "not empty" "$lanecast" simulate --out "$work/data"
+[ ! -e "$work/bad" ] || { echo "FAIL: a refused simulate wrote $work/bad"; failures=$((failures + 1)); }
+refuse "unknown option" 2 "unknown option '--colour'" "$lanecast" inspect "$work/data" --colour
+refuse "unknown command" 2 "unknown command" "$lanecast" frobnicate
+refuse "missing folder" 1 "not a directory" "$lanecast" inspect "$work/nope"
+refuse "unknown preset" 2 "unknown feature preset 'cac'" "$lanecast" samples "$work/data" --features cac --out "$work/x.csv"
+refuse "missing model" 1 "cannot open" "$lanecast" evaluate --model "$work/nope.json" --data "$work/data"
+refuse "windows longer than any lane change fits" 1 "no lane change" "$lanecast" train --data "$work/data" --frames 240 --horizon 20 --epochs 1 --out "$work/never.json"
+[ ! -e "$work/never.json" ] || { echo "FAIL: a refused train wrote a model"; failures=$((failures + 1)); }
+head -c 2000 "$work/cacc.json" > "$work/truncated.json"
+refuse "truncated model" 1 "not valid JSON" "$lanecast" evaluate --model "$work/truncated.json" --data "$work/data"
+
+echo "$passes passed, $failures failed"
+[ "$failures" -eq 0 ]
