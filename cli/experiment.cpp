@@ -17,6 +17,7 @@
 namespace lanecast::cli {
 
 std::vector<float> score_samples(const core::Model& model, const core::SampleSet& samples);
+int run_experiment_horizon(const std::vector<std::string>& argv);
 
 namespace {
 
@@ -91,12 +92,15 @@ int run_experiment(const std::vector<std::string>& argv) {
       {"help", false, "show this help"},
   };
   append_data_options(options);
-  const std::string usage = "lanecast experiment paper --data DIR... --out DIR [--quick]";
+  const std::string usage = "lanecast experiment paper|horizon --data DIR... --out DIR [--quick]";
+  if (!argv.empty() && argv.front() == "horizon") {
+    return run_experiment_horizon(std::vector<std::string>(argv.begin() + 1, argv.end()));
+  }
   if (argv.empty() || argv.front() != "paper") {
-    return fail(
-        "experiment",
-        core::Status::invalid_argument("expected an experiment name: paper (usage: " + usage + ")"),
-        kExitUsage);
+    return fail("experiment",
+                core::Status::invalid_argument(
+                    "expected an experiment name, paper or horizon (usage: " + usage + ")"),
+                kExitUsage);
   }
   const std::vector<std::string> rest(argv.begin() + 1, argv.end());
   core::Result<Args> args = Args::parse(rest, options);

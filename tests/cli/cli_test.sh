@@ -29,6 +29,8 @@ check "experiment paper --quick" "$lanecast" experiment paper --data "$work/data
 for f in README.md results.json figure4.svg roc.svg; do
   [ -s "$work/report/$f" ] || { echo "FAIL report file $f"; failures=$((failures + 1)); }
 done
+check "experiment horizon --quick" "$lanecast" experiment horizon --data "$work/data" --out "$work/horizon" --quick
+[ -s "$work/horizon/README.md" ] && [ -s "$work/horizon/auc_vs_tau.svg" ] || { echo "FAIL horizon report"; failures=$((failures + 1)); }
 check "plot a frame" "$lanecast" plot "$work/data" --recording 1 --frame 50 --out "$work/scene.svg"
 check "plot a track" "$lanecast" plot "$work/data" --recording 1 --track 3 --out "$work/track.svg"
 
