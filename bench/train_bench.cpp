@@ -21,8 +21,8 @@ void BM_TrainStep(benchmark::State& state) {
   auto scratch = lanecast::core::make_train_scratch();
   lanecast::core::LstmNetwork grads;
   for (auto _ : state) {
-    const double loss = lanecast::core::loss_and_gradients(net, 5, windows.data(), classes.data(), batch,
-                                                            0.2, &rng, &grads, *scratch);
+    const double loss = lanecast::core::loss_and_gradients(net, 5, windows.data(), classes.data(),
+                                                           batch, 0.2, &rng, &grads, *scratch);
     benchmark::DoNotOptimize(loss);
   }
   state.SetItemsProcessed(state.iterations() * batch);

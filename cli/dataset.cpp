@@ -68,6 +68,52 @@ core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dir
   return d;
 }
 
+std::vector<const core::Recording*> ExperimentInputs::pointers() const {
+  std::vector<const core::Recording*> ptrs;
+  for (const core::Recording& r : recordings) ptrs.push_back(&r);
+  return ptrs;
+}
+
+core::Result<ExperimentInputs> experiment_inputs(const Args& args, int default_epochs,
+                                                 int quick_epochs) {
+  ExperimentInputs in;
+  in.quick = args.has("quick");
+  in.out = *args.string("out", "");
+  core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(args);
+  core::Result<core::SplitOptions> split = split_options(args);
+  core::Result<std::vector<int>> only = recording_ids(args);
+  core::Result<int> epochs =
+      args.integer("epochs", in.quick ? quick_epochs : default_epochs, 1, 100000);
+  core::Result<std::uint64_t> seed = args.seed("seed", 1);
+  for (const core::Status& s :
+       {dirs.status(), split.status(), only.status(), epochs.status(), seed.status()}) {
+    if (!s.is_ok()) return s;
+  }
+  if (in.out.empty()) return core::Status::invalid_argument("--out DIR is required");
+  in.dirs = *dirs;
+  in.split = *split;
+  in.epochs = *epochs;
+  in.seed = *seed;
+  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(in.dirs, *only);
+  if (!recordings) return recordings.status();
+  in.recordings = std::move(*recordings);
+  return in;
+}
+
+core::Result<std::shared_ptr<const core::Model>> model_from_training(
+    const core::TrainResult& trained, const core::FeatureSpec& spec, const float* test_window) {
+  core::ModelDefinition def;
+  def.name = spec.preset;
+  def.version = std::string(1, '1');  // (not = "1": GCC 12's false -Wrestrict, PR 105329)
+  def.spec = spec;
+  def.normalisation = trained.normalisation;
+  def.network = trained.network;
+  const auto n = static_cast<std::size_t>(spec.features_per_window());
+  LANECAST_RETURN_IF_ERROR(
+      core::attach_test_vectors(def, {std::vector<float>(test_window, test_window + n)}));
+  return core::Model::create(std::move(def));
+}
+
 nlohmann::json metrics_json(const core::BinaryMetrics& m) {
   auto num = [](double v) {
     return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);

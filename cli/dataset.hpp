@@ -10,6 +10,8 @@
 #include "core/data/recording.hpp"
 #include "core/features/samples.hpp"
 #include "core/metrics/metrics.hpp"
+#include "core/model/model.hpp"
+#include "core/train/trainer.hpp"
 
 namespace lanecast::cli {
 
@@ -29,6 +31,25 @@ core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dir
                                    const std::vector<int>& only,
                                    const core::SampleOptions& sample_options,
                                    const core::SplitOptions& split_options);
+
+// What both experiments read from their options: --out, --quick, --epochs, --seed and the data
+// options; the recordings are loaded.
+struct ExperimentInputs {
+  bool quick = false;
+  std::string out;
+  std::vector<std::filesystem::path> dirs;
+  std::vector<core::Recording> recordings;
+  core::SplitOptions split;
+  int epochs = 0;
+  std::uint64_t seed = 1;
+  std::vector<const core::Recording*> pointers() const;
+};
+core::Result<ExperimentInputs> experiment_inputs(const Args& args, int default_epochs,
+                                                 int quick_epochs);
+
+// A model (with one test vector from `test_window`) from a training result, to score windows with.
+core::Result<std::shared_ptr<const core::Model>> model_from_training(
+    const core::TrainResult& trained, const core::FeatureSpec& spec, const float* test_window);
 
 // The metrics of binary scores as JSON (NaN as null).
 nlohmann::json metrics_json(const core::BinaryMetrics& m);

@@ -116,23 +116,16 @@ int run_experiment(const std::vector<std::string>& argv) {
                     .c_str());
     return kExitOk;
   }
-  const bool quick = args->has("quick");
-  const std::string out = *args->string("out", "");
-  core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(*args);
-  core::Result<core::SplitOptions> split = split_options(*args);
-  core::Result<std::vector<int>> only = recording_ids(*args);
-  core::Result<int> epochs = args->integer("epochs", quick ? 2 : 100, 1, 100000);
-  core::Result<std::uint64_t> seed = args->seed("seed", 1);
-  for (const core::Status& s :
-       {dirs.status(), split.status(), only.status(), epochs.status(), seed.status()}) {
-    if (!s.is_ok()) return fail("experiment", s, kExitUsage);
-  }
-  if (out.empty())
-    return fail("experiment", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
-  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(*dirs, *only);
-  if (!recordings) return fail("experiment", recordings.status());
-  std::vector<const core::Recording*> ptrs;
-  for (const core::Recording& r : *recordings) ptrs.push_back(&r);
+  core::Result<ExperimentInputs> in = experiment_inputs(*args, 100, 2);
+  if (!in) return fail("experiment", in.status(), kExitUsage);
+  const bool quick = in->quick;
+  const std::string& out = in->out;
+  const std::vector<core::Recording>* recordings = &in->recordings;
+  const std::vector<const core::Recording*> ptrs = in->pointers();
+  const core::SplitOptions* split = &in->split;
+  const std::vector<std::filesystem::path>* dirs = &in->dirs;
+  const int* epochs = &in->epochs;
+  const std::uint64_t* seed = &in->seed;
 
   using enum core::Role;
   using Q = core::Quantity;
@@ -214,16 +207,9 @@ int run_experiment(const std::vector<std::string>& argv) {
     outcome.best_epoch = trained->best_epoch;
     outcome.train_windows = train.size();
     outcome.test_windows = test.size();
-    core::ModelDefinition def;
-    def.name = "experiment";
-    def.version = "1";
-    def.spec = c.spec;
-    def.normalisation = trained->normalisation;
-    def.network = trained->network;
     const core::SampleSet& eval = test.size() ? test : val;
-    LANECAST_RETURN_IF_ERROR(core::attach_test_vectors(
-        def, {std::vector<float>(eval.row(0), eval.row(0) + eval.row_size())}));
-    core::Result<std::shared_ptr<const core::Model>> model = core::Model::create(def);
+    core::Result<std::shared_ptr<const core::Model>> model =
+        model_from_training(*trained, c.spec, eval.row(0));
     if (!model) return model.status();
     std::vector<int> labels;
     for (const core::SampleInfo& i : eval.info) labels.push_back(i.label);

@@ -208,28 +208,20 @@ int run_experiment_horizon(const std::vector<std::string>& argv) {
             .c_str());
     return kExitOk;
   }
-  const bool quick = args->has("quick");
-  const std::string out = *args->string("out", "");
-  core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(*args);
-  core::Result<core::SplitOptions> split = split_options(*args);
-  core::Result<std::vector<int>> only = recording_ids(*args);
-  core::Result<int> epochs = args->integer("epochs", quick ? 3 : 60, 1, 100000);
-  core::Result<std::uint64_t> seed = args->seed("seed", 1);
-  for (const core::Status& s :
-       {dirs.status(), split.status(), only.status(), epochs.status(), seed.status()}) {
-    if (!s.is_ok()) return fail("experiment", s, kExitUsage);
-  }
-  if (out.empty())
-    return fail("experiment", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
+  core::Result<ExperimentInputs> in = experiment_inputs(*args, 60, 3);
+  if (!in) return fail("experiment", in.status(), kExitUsage);
+  const bool quick = in->quick;
+  const std::string& out = in->out;
+  const std::vector<core::Recording>* recordings = &in->recordings;
+  const core::SplitOptions* split = &in->split;
+  const int* epochs = &in->epochs;
+  const std::uint64_t* seed = &in->seed;
   if (split->kind != core::SplitKind::kRecording) {
     return fail("experiment",
                 core::Status::invalid_argument("the horizon experiment splits by recording"),
                 kExitUsage);
   }
-  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(*dirs, *only);
-  if (!recordings) return fail("experiment", recordings.status());
-  std::vector<const core::Recording*> ptrs;
-  for (const core::Recording& r : *recordings) ptrs.push_back(&r);
+  const std::vector<const core::Recording*> ptrs = in->pointers();
   core::Result<core::Split> which = [&]() -> core::Result<core::Split> {
     core::SampleOptions so;
     so.spec = *core::feature_preset("acc");
@@ -270,15 +262,7 @@ int run_experiment_horizon(const std::vector<std::string>& argv) {
     o.output = kind;
     core::Result<core::TrainResult> t = core::train_network(p.train, &p.validation, o);
     if (!t) return t.status();
-    core::ModelDefinition def;
-    def.name = spec.preset;
-    def.version = "1";
-    def.spec = spec;
-    def.normalisation = t->normalisation;
-    def.network = t->network;
-    LANECAST_RETURN_IF_ERROR(core::attach_test_vectors(
-        def, {std::vector<float>(p.test.row(0), p.test.row(0) + p.test.row_size())}));
-    return core::Model::create(def);
+    return model_from_training(*t, spec, p.test.row(0));
   };
 
   for (double tau : taus) {

@@ -99,6 +99,14 @@ __attribute__((target("avx512f,avx512bw,avx512bf16"), optimize("unroll-loops")))
   }
 }
 
+// The scalar conversion of column elements [from, k), zero-padding to ld_out.
+void column_tail_to_bf16(const float* src, std::ptrdiff_t from, std::ptrdiff_t k,
+                         std::ptrdiff_t ld_out, std::uint16_t* dst) {
+  std::ptrdiff_t i = from;
+  for (; i < k; ++i) dst[i] = to_bf16(src[i]);
+  for (; i < ld_out; ++i) dst[i] = 0;
+}
+
 // All column tiles of one band of kBlocks x 16 rows.
 template <std::size_t kBlocks>
 void band(const std::uint16_t* a_tile, std::ptrdiff_t col_pairs, const std::uint16_t* b,
@@ -143,8 +151,7 @@ __attribute__((target("avx512f,avx512bw,avx512bf16"))) void columns_to_bf16_avx5
           _mm512_cvtne2ps_pbh(_mm512_loadu_ps(src + i + 16), _mm512_loadu_ps(src + i));
       _mm512_storeu_si512(dst + i, (__m512i)v);
     }
-    for (; i < k; ++i) dst[i] = to_bf16(src[i]);
-    for (; i < ld_out; ++i) dst[i] = 0;
+    column_tail_to_bf16(src, i, k, ld_out, dst);
   }
 }
 
@@ -158,13 +165,8 @@ void columns_to_bf16(const float* x, std::ptrdiff_t k, std::ptrdiff_t n, std::pt
     columns_to_bf16_avx512(x, k, n, ldx, out, ld_out);
     return;
   }
-  for (std::ptrdiff_t c = 0; c < n; ++c) {
-    const float* src = x + c * ldx;
-    std::uint16_t* dst = out + c * ld_out;
-    std::ptrdiff_t i = 0;
-    for (; i < k; ++i) dst[i] = to_bf16(src[i]);
-    for (; i < ld_out; ++i) dst[i] = 0;
-  }
+  for (std::ptrdiff_t c = 0; c < n; ++c)
+    column_tail_to_bf16(x + c * ldx, 0, k, ld_out, out + c * ld_out);
 }
 
 void gemm_bf16_accumulate(const Bf16PackedMatrix& a, const std::uint16_t* b, std::ptrdiff_t ldb,
