@@ -137,6 +137,7 @@ int run_experiment(const std::vector<std::string>& argv) {
     const std::map<int, PaperFigures> paper = {
         {8, {90.47, 95.33, 85.43}},  {16, {91.49, 96.33, 86.03}},  {32, {91.74, 96.11, 87.23}},
         {64, {91.15, 95.98, 85.79}}, {128, {92.43, 96.87, 87.96}}, {256, {91.97, 96.21, 87.14}}};
+    t3.reserve(paper.size());
     for (const auto& [units, figures] : paper)
       t3.push_back({std::to_string(units), spec_of(all8, dpdvda, 5), units, figures});
     tables.emplace_back("Table III: LSTM units (CACC features)", t3);
@@ -174,6 +175,7 @@ int run_experiment(const std::vector<std::string>& argv) {
     const std::vector<int> frames =
         quick ? std::vector<int>{1, 3, 5, 8}
               : std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+    f4.reserve(frames.size());
     for (int n : frames) f4.push_back({std::to_string(n), spec_of(all8, dpdvda, n), 128, {}});
     tables.emplace_back("Figure 4: frame set size (CACC features)", f4);
   }

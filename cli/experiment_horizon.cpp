@@ -415,7 +415,7 @@ int run_experiment_horizon(const std::vector<std::string>& argv) {
   const char* colours[] = {"#0072b2", "#d55e00", "#009e73", "#cc79a7",
                            "#e69f00", "#56b4e9", "#000000"};
   for (std::size_t m = 0; m < methods.size(); ++m) {
-    ChartSeries s{methods[m].substr(0, 34), colours[m % 7], {}};
+    ChartSeries s{methods[m], colours[m % 7], {}};
     for (double tau : taus) s.points.emplace_back(tau, results[tau][m].test.roc_auc);
     series.push_back(s);
   }

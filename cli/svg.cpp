@@ -116,13 +116,17 @@ std::string line_chart(const std::vector<ChartSeries>& series, const ChartOption
   if (std::isnan(y_hi)) y_hi = dy_hi;
   if (!(x_hi > x_lo)) x_hi = x_lo + 1.0;
   if (!(y_hi > y_lo)) y_hi = y_lo + 1.0;
-  const double left = 70, right = 170, top = 40, bottom = 55;
-  const double pw = o.width - left - right;
+  std::size_t longest = 0;
+  for (const ChartSeries& s : series) longest = std::max(longest, s.name.size());
+  const double left = 70, top = 40, bottom = 55;
+  const double right = 60.0 + 6.3 * static_cast<double>(longest);  // room for the legend
+  const double width = std::max(o.width, left + right + 400.0);
+  const double pw = width - left - right;
   const double ph = o.height - top - bottom;
   auto px = [&](double x) { return left + (x - x_lo) / (x_hi - x_lo) * pw; };
   auto py = [&](double y) { return top + ph - (y - y_lo) / (y_hi - y_lo) * ph; };
-  Svg svg(o.width, o.height);
-  svg.text(o.width / 2, 24, o.title, 15, "#111", "middle");
+  Svg svg(width, o.height);
+  svg.text(width / 2, 24, o.title, 15, "#111", "middle");
   svg.rect(left, top, pw, ph, "none", "#888", 1);
   for (int i = 0; i <= 5; ++i) {
     const double x = x_lo + (x_hi - x_lo) * i / 5.0;

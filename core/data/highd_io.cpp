@@ -419,6 +419,7 @@ static void advise_huge_pages(void* data, std::size_t bytes) {
   const auto begin = (reinterpret_cast<std::uintptr_t>(data) + kPage - 1) & ~(kPage - 1);
   const auto end = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kPage - 1);
   if (end > begin + (2U << 20)) {
+    // NOLINTNEXTLINE(performance-no-int-to-ptr): page-aligning an address is the point here
     madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);  // advice only
   }
 #else

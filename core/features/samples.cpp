@@ -92,6 +92,7 @@ std::vector<Candidate> draw_keeping(std::vector<Candidate> candidates,
   for (auto& pool : pools) std::reverse(pool.begin(), pool.end());  // take from the back
 
   std::vector<int> change_bins;
+  change_bins.reserve(changes.size());
   for (const SampleInfo& s : changes) change_bins.push_back(bin_of(s.end_x_m));
   rng.shuffle(change_bins);
 
