@@ -118,7 +118,8 @@ int run_evaluate(const std::vector<std::string>& argv) {
     std::printf("%-8s %6zu windows (%zu lane changes): %s\n", set_name, set->size(),
                 set->count_label(1), format_metrics(m).c_str());
     if (std::string(set_name) == "natural") {
-      const double keep_hours = static_cast<double>(set->count_label(0)) * *stride / 25.0 / 3600.0;
+      const double keep_hours = static_cast<double>(set->count_label(0)) * *stride /
+                                static_cast<double>(recordings->front().meta.frame_rate) / 3600.0;
       const double per_hour =
           keep_hours > 0 ? static_cast<double>(m.confusion.fp) / keep_hours : 0.0;
       j["false_alarms_per_hour_of_lane_keeping"] = per_hour;
