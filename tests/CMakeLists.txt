@@ -34,7 +34,8 @@ lanecast_test(core_features_test unit core/features/feature_spec_test.cpp
 lanecast_test(core_model_test unit core/model/lstm_test.cpp core/model/model_test.cpp
               core/model/bf16_gemm_test.cpp)
 target_compile_definitions(core_model_test PRIVATE
-  LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
 lanecast_test(core_sim_test unit core/sim/simulator_test.cpp)
 lanecast_test(core_train_test unit core/train/trainer_test.cpp)

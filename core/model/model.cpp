@@ -379,7 +379,8 @@ LstmNetwork fold_normalisation(const LstmNetwork& network, const Normalisation& 
 
 Model::Model(ModelDefinition definition)
     : definition_(std::move(definition)),
-      folded_(fold_normalisation(definition_.network, definition_.normalisation)) {}
+      folded_(fold_normalisation(definition_.network, definition_.normalisation)),
+      bf16_(pack_for_bf16(folded_)) {}
 
 Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
   if (definition.name.empty()) return Status::invalid_argument("name: expected a non-empty string");
@@ -439,6 +440,14 @@ Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
 void Model::predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
                     float* probabilities) const {
   lstm_forward(folded_, definition_.spec.frames, raw_windows, batch, workspace, probabilities);
+}
+
+bool Model::predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
+                         float* probabilities) const {
+  if (!bf16_) return false;
+  lstm_forward_bf16(folded_, *bf16_, definition_.spec.frames, raw_windows, batch, workspace,
+                    probabilities);
+  return true;
 }
 
 float Model::change_probability(const float* output_row) const {

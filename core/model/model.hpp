@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -64,6 +65,11 @@ class Model {
   // models {P(keep), P(left), P(right)}. Thread-safe; allocation-free with a reserved workspace.
   void predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
                float* probabilities) const;
+  // The same on the reduced-precision path (BF16 products, see lstm_forward_bf16); false, and
+  // nothing computed, on CPUs without AVX512-BF16.
+  bool predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
+                    float* probabilities) const;
+  bool has_bf16() const { return bf16_.has_value(); }
   // P(change) from one output row (1 - P(keep) for three-class models).
   float change_probability(const float* output_row) const;
   // A workspace sized for this model.
@@ -73,6 +79,7 @@ class Model {
   explicit Model(ModelDefinition definition);
   ModelDefinition definition_;
   LstmNetwork folded_;  // the network with the normalisation folded into its first layer
+  std::optional<LstmBf16Weights> bf16_;  // folded_ packed for the BF16 path, where the CPU has it
 };
 
 // The network with the normalisation folded into its first layer: forward(fold(net), x) equals
