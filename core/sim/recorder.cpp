@@ -69,17 +69,14 @@ Result<Recording> simulate_recording(const RecordingPlan& plan) {
   const int frames = static_cast<int>(std::lround(plan.minutes * 60.0 * Simulator::kFrameRate));
   std::unordered_map<std::uint64_t, int> track_of;  // simulator id -> track id
   std::vector<std::vector<TrackRow>> tracks;
-  std::vector<const SimVehicle*> tracks_vehicle_info;
   std::vector<TrackMeta> meta;
 
-  std::vector<std::size_t> visible;
   std::vector<RoleVehicle> role_input;
   std::vector<NeighbourIds> roles;
   std::vector<TrackRow> frame_rows;
   for (int frame = 1; frame <= frames; ++frame) {
     sim.step();
     const std::vector<SimVehicle>& vehicles = sim.vehicles();
-    visible.clear();
     frame_rows.clear();
     role_input.clear();
     for (std::size_t i = 0; i < vehicles.size(); ++i) {
@@ -115,7 +112,6 @@ Result<Recording> simulate_recording(const RecordingPlan& plan) {
       row.back_sight_distance_m = round2(centre_along);
       row.lane_id = sim.lanes().lane_at(row.centre_y_m());
       frame_rows.push_back(row);
-      visible.push_back(i);
       role_input.push_back({row.id, row.centre_x_m(), row.width_m, row.lane_id, v.direction});
     }
     // Neighbours from the rounded values, exactly as compute_roles sees the written file.

@@ -131,8 +131,8 @@ struct TrainScratch {
   };
   std::vector<Layer> layers;
   Matrix z1, a1, logits, probs;
-  Matrix d_gates, d_h, d_in;
-  Matrix dh_next, dc_next, dc;
+  Matrix d_gates, d_h;
+  Matrix dh_next, dc_next;
 };
 
 void TrainScratchDeleter::operator()(TrainScratch* s) const { delete s; }
