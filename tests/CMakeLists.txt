@@ -51,3 +51,16 @@ set_tests_properties(core_has_no_clock PROPERTIES LABELS unit)
 # The lanecast command end to end on a small simulated dataset, and its answers to bad input.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:lanecast>)
 set_tests_properties(cli_end_to_end PROPERTIES LABELS integration TIMEOUT 600)
+
+# The service's pipeline logic (no DDS).
+add_library(lanecast_service_test_support STATIC service/replay_support.cpp)
+target_link_libraries(lanecast_service_test_support PUBLIC lanecast_service)
+target_include_directories(lanecast_service_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+lanecast_warnings(lanecast_service_test_support)
+lanecast_test(service_session_test unit service/session/session_manager_test.cpp
+              service/session/validation_test.cpp)
+target_link_libraries(service_session_test PRIVATE lanecast_service_test_support)
+lanecast_test(service_inference_test unit service/inference/batcher_test.cpp
+              service/inference/worker_pool_test.cpp service/inference/sensor_view_test.cpp)
+target_link_libraries(service_inference_test PRIVATE lanecast_service_test_support)
+target_compile_definitions(service_inference_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")

@@ -1,0 +1,73 @@
+#include "service/inference/batcher.hpp"
+
+namespace lanecast::service {
+
+Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay)
+    : max_batch_(max_batch == 0 ? 1 : max_batch), max_delay_(max_delay) {}
+
+bool Batcher::push(WindowRequest&& request) {
+  std::unique_lock lock(mutex_);
+  const auto it = queued_.find(request.ego_id);
+  if (it != queued_.end()) {
+    queue_[static_cast<std::size_t>(it->second - head_seq_)].request = std::move(request);
+    return true;
+  }
+  const std::int32_t ego = request.ego_id;
+  queued_.emplace(ego, head_seq_ + queue_.size());
+  queue_.push_back(
+      {QueueEntry::Kind::kPredict, std::move(request), std::chrono::steady_clock::now()});
+  const bool wake = queue_.size() == 1 || queue_.size() >= max_batch_;
+  lock.unlock();
+  if (wake) ready_.notify_one();
+  return false;
+}
+
+void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
+  std::unique_lock lock(mutex_);
+  queued_.erase(ego_id);  // a later window of this ego queues behind the unregister
+  QueueEntry entry;
+  entry.kind = QueueEntry::Kind::kUnregister;
+  entry.request.ego_id = ego_id;
+  entry.request.segment_id = segment_id;
+  entry.enqueued = std::chrono::steady_clock::now();
+  queue_.push_back(std::move(entry));
+  lock.unlock();
+  ready_.notify_one();
+}
+
+bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
+  out.clear();
+  std::unique_lock lock(mutex_);
+  ready_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+  if (queue_.empty()) return false;
+  if (!stopping_ && queue_.size() < max_batch_) {
+    const auto deadline = queue_.front().enqueued + max_delay_;
+    ready_.wait_until(lock, deadline, [this] { return stopping_ || queue_.size() >= max_batch_; });
+  }
+  while (!queue_.empty() && out.size() < max_batch_) {
+    QueueEntry& front = queue_.front();
+    if (front.kind == QueueEntry::Kind::kPredict) {
+      const auto it = queued_.find(front.request.ego_id);
+      if (it != queued_.end() && it->second == head_seq_) queued_.erase(it);
+    }
+    out.push_back(std::move(front));
+    queue_.pop_front();
+    ++head_seq_;
+  }
+  return true;
+}
+
+void Batcher::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  ready_.notify_all();
+}
+
+std::size_t Batcher::size() const {
+  std::lock_guard lock(mutex_);
+  return queue_.size();
+}
+
+}  // namespace lanecast::service

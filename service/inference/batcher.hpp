@@ -1,0 +1,58 @@
+// One worker's queue, with dynamic batching (as Triton does it): a worker takes up to max_batch
+// requests, waiting at most max_delay after the oldest one arrived for the batch to fill.
+//
+// At most one window per ego waits: a newer window supersedes the queued one in place, so an ego
+// keeps its place in line (the oldest pending window of an ego is what gets dropped under load,
+// and no ego is starved). Its length is therefore bounded by the number of egos. An "unregister"
+// entry closes an ego's stream after its last window. Every ego maps to one worker, so intents
+// of an ego are published in order.
+//
+// Thread-safe: the ingestion thread pushes, one worker pops.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <unordered_map>
+#include <vector>
+
+#include "service/session/window.hpp"
+
+namespace lanecast::service {
+
+struct QueueEntry {
+  enum class Kind : std::uint8_t { kPredict, kUnregister };
+  Kind kind = Kind::kPredict;
+  WindowRequest request;  // for kUnregister only ego_id and segment_id are set
+  std::chrono::steady_clock::time_point enqueued;
+};
+
+class Batcher {
+ public:
+  Batcher(std::size_t max_batch, std::chrono::microseconds max_delay);
+
+  // Queues a window; returns true when it superseded a queued window of the same ego.
+  bool push(WindowRequest&& request);
+  // Queues the end of an ego's stream (after any window of it already queued).
+  void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
+  // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
+  // After stop(), returns whatever remains without waiting.
+  bool pop_batch(std::vector<QueueEntry>& out);
+  void stop();
+
+  std::size_t size() const;
+
+ private:
+  std::size_t max_batch_;
+  std::chrono::microseconds max_delay_;
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<QueueEntry> queue_;
+  std::uint64_t head_seq_ = 0;                              // sequence number of queue_.front()
+  std::unordered_map<std::int32_t, std::uint64_t> queued_;  // ego -> seq of its queued window
+  bool stopping_ = false;
+};
+
+}  // namespace lanecast::service

@@ -1,0 +1,158 @@
+#include "service/inference/worker_pool.hpp"
+
+#include <algorithm>
+
+namespace lanecast::service {
+
+struct WorkerPool::Worker {
+  Worker(std::size_t max_batch, std::chrono::microseconds max_delay)
+      : queue(max_batch, max_delay) {}
+  Batcher queue;
+  std::thread thread;
+};
+
+WorkerPool::WorkerPool(WorkerOptions options, const ModelStore& models, IntentSink& sink)
+    : options_(std::move(options)), models_(models), sink_(sink) {
+  const int n = std::max(options_.workers, 1);
+  for (int i = 0; i < n; ++i) {
+    workers_.push_back(std::make_unique<Worker>(options_.max_batch, options_.max_delay));
+  }
+  for (auto& worker : workers_) {
+    Worker* w = worker.get();
+    w->thread = std::thread([this, w] { run(*w); });
+  }
+}
+
+WorkerPool::~WorkerPool() { stop(); }
+
+WorkerPool::Worker& WorkerPool::worker_for(std::int32_t ego_id) {
+  const auto index = static_cast<std::size_t>(static_cast<std::uint32_t>(ego_id)) % workers_.size();
+  return *workers_[index];
+}
+
+void WorkerPool::submit(WindowRequest&& request) {
+  if (worker_for(request.ego_id).queue.push(std::move(request))) {
+    counters_.superseded.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void WorkerPool::submit_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
+  worker_for(ego_id).queue.push_unregister(ego_id, segment_id);
+}
+
+void WorkerPool::stop() {
+  if (stopped_) return;
+  stopped_ = true;
+  for (auto& worker : workers_) worker->queue.stop();
+  for (auto& worker : workers_) {
+    if (worker->thread.joinable()) worker->thread.join();
+  }
+}
+
+std::size_t WorkerPool::queue_depth() const {
+  std::size_t n = 0;
+  for (const auto& worker : workers_) n += worker->queue.size();
+  return n;
+}
+
+void WorkerPool::run(Worker& worker) {
+  std::vector<QueueEntry> batch;
+  std::vector<const WindowRequest*> runnable;
+  std::vector<float> features;
+  std::vector<float> outputs;
+  std::vector<Intent> intents;
+  core::LstmWorkspace workspace;
+  const core::Model* workspace_model = nullptr;
+
+  while (worker.queue.pop_batch(batch)) {
+    const ServedModel served = models_.current();  // one model for the whole batch
+    const core::Model* model = served.model.get();
+    runnable.clear();
+    std::size_t i = 0;
+    // Entries are handled in queue order; an unregister flushes the windows before it.
+    const auto flush = [&] {
+      if (runnable.empty()) return;
+      const core::FeatureSpec& spec = model->spec();
+      const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
+      const auto per_window = static_cast<std::size_t>(spec.features_per_window());
+      const auto frames = static_cast<std::size_t>(spec.frames);
+      const bool limited = options_.sensor_view.applies_to(spec.preset);
+      features.resize(per_window * runnable.size());
+      for (std::size_t b = 0; b < runnable.size(); ++b) {
+        const WindowRequest& r = *runnable[b];
+        const std::size_t first = r.scenes.size() - frames;
+        for (std::size_t f = 0; f < frames; ++f) {
+          core::Scene scene = r.scenes[first + f];
+          if (limited) apply_sensor_view(options_.sensor_view, scene);
+          core::encode_scene(
+              spec, scene,
+              std::span<float>(features).subspan(b * per_window + f * per_frame, per_frame));
+        }
+      }
+      if (workspace_model != model ||
+          workspace.max_batch() < static_cast<Eigen::Index>(options_.max_batch)) {
+        workspace = model->make_workspace(static_cast<Eigen::Index>(options_.max_batch));
+        workspace_model = model;
+      }
+      const auto outputs_per_window = static_cast<std::size_t>(model->num_outputs());
+      outputs.resize(outputs_per_window * runnable.size());
+      const auto n = static_cast<Eigen::Index>(runnable.size());
+      if (!(options_.use_bf16 &&
+            model->predict_bf16(features.data(), n, workspace, outputs.data()))) {
+        model->predict(features.data(), n, workspace, outputs.data());
+      }
+      intents.resize(runnable.size());
+      for (std::size_t b = 0; b < runnable.size(); ++b) {
+        const WindowRequest& r = *runnable[b];
+        const float* row = outputs.data() + b * outputs_per_window;
+        Intent& intent = intents[b];
+        intent.ego_id = r.ego_id;
+        intent.segment_id = r.segment_id;
+        intent.source_time_ns = r.source_time_ns;
+        intent.frame = r.frame;
+        intent.change_probability = model->change_probability(row);
+        intent.change = static_cast<double>(intent.change_probability) >= model->threshold();
+        intent.left_probability = outputs_per_window == 3 ? row[1] : -1.0F;
+        intent.right_probability = outputs_per_window == 3 ? row[2] : -1.0F;
+        std::uint8_t present = 0;
+        core::Scene last = r.scenes.back();
+        if (limited) apply_sensor_view(options_.sensor_view, last);
+        for (std::size_t role = 0; role < last.neighbours.size(); ++role) {
+          if (last.neighbours[role]) present = static_cast<std::uint8_t>(present | (1U << role));
+        }
+        intent.roles_present = present;
+        intent.receive_ns = r.receive_ns;
+        intent.model = model;
+      }
+      sink_.publish(intents);
+      counters_.windows.fetch_add(runnable.size(), std::memory_order_relaxed);
+      runnable.clear();
+    };
+    for (i = 0; i < batch.size(); ++i) {
+      QueueEntry& entry = batch[i];
+      if (entry.kind == QueueEntry::Kind::kUnregister) {
+        if (model != nullptr) flush();
+        sink_.unregister(entry.request.ego_id, entry.request.segment_id);
+        continue;
+      }
+      if (model == nullptr) {
+        counters_.no_model.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      const core::FeatureSpec& spec = model->spec();
+      const bool needs_lanes =
+          std::find(spec.ego_quantities.begin(), spec.ego_quantities.end(),
+                    core::EgoQuantity::kLaneOffset) != spec.ego_quantities.end();
+      if (entry.request.scenes.size() < static_cast<std::size_t>(spec.frames) ||
+          (needs_lanes && !entry.request.has_lane_geometry)) {
+        counters_.unbuildable.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      runnable.push_back(&entry.request);
+    }
+    if (model != nullptr) flush();
+    counters_.batches.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+}  // namespace lanecast::service

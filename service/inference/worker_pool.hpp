@@ -1,0 +1,89 @@
+// Inference workers. Each owns a Batcher (its queue), a workspace and a feature buffer; egos are
+// assigned to workers by id, so one ego's intents leave in order. A worker takes a batch, takes
+// the current model once for the whole batch, encodes the windows with that model's spec, runs
+// one batched forward and hands the intents to the sink.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "service/inference/batcher.hpp"
+#include "service/inference/model_store.hpp"
+#include "service/inference/sensor_view.hpp"
+
+namespace lanecast::service {
+
+struct Intent {
+  std::int32_t ego_id = 0;
+  std::uint32_t segment_id = 0;
+  std::int64_t source_time_ns = 0;
+  std::int64_t frame = -1;
+  float change_probability = 0.0F;
+  bool change = false;
+  float left_probability = -1.0F;
+  float right_probability = -1.0F;
+  std::uint8_t roles_present = 0;
+  std::int64_t receive_ns = 0;
+  const core::Model* model = nullptr;  // valid during the publish call
+};
+
+// Where intents go (DDS in the service, a vector in tests). Called from worker threads: must be
+// thread-safe.
+class IntentSink {
+ public:
+  virtual ~IntentSink() = default;
+  virtual void publish(std::span<const Intent> intents) = 0;
+  virtual void unregister(std::int32_t ego_id, std::uint32_t segment_id) = 0;
+};
+
+struct WorkerOptions {
+  int workers = 1;
+  std::size_t max_batch = 64;
+  std::chrono::microseconds max_delay{1000};
+  SensorView sensor_view;
+  bool use_bf16 = false;  // the reduced-precision path where the CPU has it
+};
+
+struct WorkerCounters {
+  std::atomic<std::uint64_t> batches{0};
+  std::atomic<std::uint64_t> windows{0};  // predicted
+  std::atomic<std::uint64_t> superseded{0};
+  std::atomic<std::uint64_t> unbuildable{0};  // windows the current model could not be given
+  std::atomic<std::uint64_t> no_model{0};     // windows that arrived before any model
+};
+
+class WorkerPool {
+ public:
+  WorkerPool(WorkerOptions options, const ModelStore& models, IntentSink& sink);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  void submit(WindowRequest&& request);
+  void submit_unregister(std::int32_t ego_id, std::uint32_t segment_id);
+  // Drains every queue, then joins the workers. Idempotent.
+  void stop();
+
+  std::size_t queue_depth() const;
+  const WorkerCounters& counters() const { return counters_; }
+
+ private:
+  struct Worker;
+  void run(Worker& worker);
+  Worker& worker_for(std::int32_t ego_id);
+
+  WorkerOptions options_;
+  const ModelStore& models_;
+  IntentSink& sink_;
+  WorkerCounters counters_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  bool stopped_ = false;
+};
+
+}  // namespace lanecast::service

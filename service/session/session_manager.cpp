@@ -1,0 +1,270 @@
+#include "service/session/session_manager.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/features/features.hpp"
+
+namespace lanecast::service {
+namespace {
+
+constexpr std::size_t kHistoryLength = 16;  // samples per vehicle kept for alignment
+
+std::int64_t to_ns(double seconds) {
+  return static_cast<std::int64_t>(std::llround(seconds * 1e9));
+}
+
+}  // namespace
+
+SessionManager::SessionManager(SessionOptions options)
+    : options_(std::move(options)),
+      staleness_ns_(to_ns(options_.staleness_s)),
+      alignment_wait_ns_(to_ns(options_.alignment_wait_s)),
+      timeout_ns_(to_ns(options_.vehicle_timeout_s)),
+      frame_period_ns_(to_ns(options_.frame_period_s)) {
+  options_.window_frames = std::clamp(options_.window_frames, 1, options_.max_window_frames);
+  options_.predict_every = std::max(options_.predict_every, 1);
+  options_.shard_count = std::max(options_.shard_count, 1);
+}
+
+bool SessionManager::in_shard(std::int32_t id) const {
+  return id % options_.shard_count == options_.shard_index;
+}
+
+void SessionManager::set_geometry(std::uint32_t segment_id, core::LaneGeometry lanes) {
+  segments_[segment_id].lanes = std::move(lanes);
+}
+
+void SessionManager::set_window_frames(int frames) {
+  options_.window_frames = std::clamp(frames, 1, options_.max_window_frames);
+}
+
+RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t now_ns) {
+  const auto reject = [this](RejectReason reason) {
+    ++counters_.rejected[static_cast<int>(reason)];
+    return reason;
+  };
+  auto segment_it = segments_.find(sample.segment_id);
+  const core::LaneGeometry* lanes = nullptr;
+  if (segment_it != segments_.end() && segment_it->second.lanes) {
+    lanes = &*segment_it->second.lanes;
+  }
+  if (const RejectReason reason = validate_sample(sample, options_.limits, lanes);
+      reason != RejectReason::kNone) {
+    return reject(reason);
+  }
+
+  auto known = vehicle_segment_.find(sample.vehicle_id);
+  if (known != vehicle_segment_.end() && known->second != sample.segment_id) {
+    // Moved to another segment: it starts afresh there.
+    segments_[known->second].vehicles.erase(sample.vehicle_id);
+    vehicle_segment_.erase(known);
+    known = vehicle_segment_.end();
+  }
+  if (known == vehicle_segment_.end() && vehicle_segment_.size() >= options_.max_vehicles) {
+    return reject(RejectReason::kCapacity);
+  }
+  if (segment_it == segments_.end()) segment_it = segments_.try_emplace(sample.segment_id).first;
+  Segment& segment = segment_it->second;
+  Vehicle& vehicle = segment.vehicles[sample.vehicle_id];
+  if (!vehicle.history.empty()) {
+    const std::int64_t last = vehicle.history.back().time_ns;
+    if (sample.source_time_ns < last) return reject(RejectReason::kTimeBackwards);
+    if (sample.source_time_ns == last) return reject(RejectReason::kTimeDuplicate);
+  }
+  if (known == vehicle_segment_.end())
+    vehicle_segment_.emplace(sample.vehicle_id, sample.segment_id);
+
+  vehicle.driving_direction = sample.driving_direction;
+  vehicle.length_m = sample.length_m;
+  vehicle.last_receive_ns = now_ns;
+  Timed timed;
+  timed.time_ns = sample.source_time_ns;
+  timed.kinematics = {sample.x_m,    sample.y_m,     sample.vx_mps,
+                      sample.vy_mps, sample.ax_mps2, sample.ay_mps2};
+  timed.lane_id = sample.lane_id;
+  timed.reported = sample.reported_neighbours;
+  timed.frame = sample.frame;
+  timed.receive_ns = sample.receive_ns;
+  vehicle.history.push_back(timed);
+  if (vehicle.history.size() > kHistoryLength) vehicle.history.pop_front();
+  ++counters_.accepted;
+
+  if (!in_shard(sample.vehicle_id)) return RejectReason::kNone;
+  if (vehicle.last_step_ns >= 0 &&
+      sample.source_time_ns - vehicle.last_step_ns < frame_period_ns_ / 2) {
+    ++counters_.decimated;  // faster than the models' frame rate: a neighbour state only
+    return RejectReason::kNone;
+  }
+  vehicle.last_step_ns = sample.source_time_ns;
+  auto [step, inserted] = segment.steps.try_emplace(sample.source_time_ns);
+  if (inserted) step->second.opened_ns = now_ns;
+  step->second.egos.push_back(sample.vehicle_id);
+  return RejectReason::kNone;
+}
+
+bool SessionManager::remove_vehicle(std::int32_t vehicle_id) {
+  const auto known = vehicle_segment_.find(vehicle_id);
+  if (known == vehicle_segment_.end()) return false;
+  Segment& segment = segments_[known->second];
+  const auto it = segment.vehicles.find(vehicle_id);
+  const bool had_window = it != segment.vehicles.end() && it->second.had_window;
+  if (it != segment.vehicles.end()) segment.vehicles.erase(it);
+  vehicle_segment_.erase(known);
+  ++counters_.evicted;
+  return had_window;
+}
+
+void SessionManager::evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos) {
+  for (auto& [segment_id, segment] : segments_) {
+    for (auto it = segment.vehicles.begin(); it != segment.vehicles.end();) {
+      if (now_ns - it->second.last_receive_ns > timeout_ns_) {
+        if (it->second.had_window) evicted_egos.push_back(it->first);
+        vehicle_segment_.erase(it->first);
+        it = segment.vehicles.erase(it);
+        ++counters_.evicted;
+      } else {
+        ++it;
+      }
+    }
+  }
+}
+
+std::size_t SessionManager::num_pending_steps() const {
+  std::size_t n = 0;
+  for (const auto& [id, segment] : segments_) n += segment.steps.size();
+  return n;
+}
+
+std::size_t SessionManager::num_active_egos() const {
+  std::size_t n = 0;
+  for (const auto& [id, segment] : segments_) {
+    for (const auto& [vid, vehicle] : segment.vehicles) {
+      if (static_cast<int>(vehicle.scenes.size()) >= options_.window_frames) ++n;
+    }
+  }
+  return n;
+}
+
+bool SessionManager::step_complete(const Segment& segment, std::int64_t time_ns) const {
+  for (const auto& [id, vehicle] : segment.vehicles) {
+    if (vehicle.history.empty()) continue;
+    const std::int64_t latest = vehicle.history.back().time_ns;
+    // A vehicle that has not reported up to the step's time blocks it, unless its latest state
+    // is too old to count at that time anyway.
+    if (latest < time_ns && latest >= time_ns - staleness_ns_) return false;
+  }
+  return true;
+}
+
+std::optional<SessionManager::Timed> SessionManager::state_at(const Vehicle& vehicle,
+                                                              std::int64_t time_ns) const {
+  for (auto it = vehicle.history.rbegin(); it != vehicle.history.rend(); ++it) {
+    if (it->time_ns > time_ns) continue;
+    if (it->time_ns == time_ns) return *it;
+    if (time_ns - it->time_ns > staleness_ns_) return std::nullopt;
+    Timed t = *it;
+    const double dt = static_cast<double>(time_ns - it->time_ns) * 1e-9;
+    core::Kinematics& k = t.kinematics;
+    k.x_m += k.vx_mps * dt + 0.5 * k.ax_mps2 * dt * dt;
+    k.y_m += k.vy_mps * dt + 0.5 * k.ay_mps2 * dt * dt;
+    k.vx_mps += k.ax_mps2 * dt;
+    k.vy_mps += k.ay_mps2 * dt;
+    t.time_ns = time_ns;
+    return t;
+  }
+  return std::nullopt;
+}
+
+void SessionManager::advance(std::int64_t now_ns,
+                             const std::function<void(WindowRequest&&)>& sink) {
+  for (auto& [segment_id, segment] : segments_) {
+    while (!segment.steps.empty()) {
+      const auto first = segment.steps.begin();
+      const bool complete = step_complete(segment, first->first);
+      if (!complete && now_ns - first->second.opened_ns < alignment_wait_ns_) break;
+      if (!complete) ++counters_.steps_timed_out;
+      close_step(segment_id, segment, first->first, first->second, sink);
+      segment.steps.erase(first);
+    }
+  }
+}
+
+void SessionManager::flush(const std::function<void(WindowRequest&&)>& sink) {
+  for (auto& [segment_id, segment] : segments_) {
+    for (const auto& [time_ns, step] : segment.steps) {
+      close_step(segment_id, segment, time_ns, step, sink);
+    }
+    segment.steps.clear();
+  }
+}
+
+void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
+                                const Step& step,
+                                const std::function<void(WindowRequest&&)>& sink) {
+  ++counters_.steps_closed;
+  role_vehicles_.clear();
+  aligned_.clear();
+  aligned_index_.clear();
+  for (const auto& [id, vehicle] : segment.vehicles) {
+    std::optional<Timed> state = state_at(vehicle, time_ns);
+    if (!state) continue;
+    aligned_index_.emplace(id, aligned_.size());
+    role_vehicles_.push_back(
+        {id, state->kinematics.x_m, vehicle.length_m, state->lane_id, vehicle.driving_direction});
+    aligned_.push_back(*state);
+  }
+  roles_.resize(role_vehicles_.size());
+  core::compute_roles(role_vehicles_, roles_);
+
+  for (const std::int32_t ego_id : step.egos) {
+    const auto vehicle_it = segment.vehicles.find(ego_id);
+    const auto index_it = aligned_index_.find(ego_id);
+    if (vehicle_it == segment.vehicles.end() || index_it == aligned_index_.end()) continue;
+    Vehicle& vehicle = vehicle_it->second;
+    const Timed& ego = aligned_[index_it->second];
+    const core::NeighbourIds& ids = roles_[index_it->second];
+
+    core::Scene scene;
+    scene.ego = ego.kinematics;
+    scene.driving_direction = vehicle.driving_direction;
+    if (segment.lanes) {
+      scene.lane_offset_m = core::lane_offset_left_m(*segment.lanes, ego.lane_id,
+                                                     ego.kinematics.y_m, vehicle.driving_direction);
+    }
+    bool disagrees = false;
+    for (std::size_t r = 0; r < ids.size(); ++r) {
+      if (ego.reported[r] != 0 && ego.reported[r] != ids[r]) disagrees = true;
+      if (ids[r] != 0) scene.neighbours[r] = aligned_[aligned_index_.at(ids[r])].kinematics;
+    }
+    if (disagrees) ++counters_.role_disagreements;
+
+    if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
+      vehicle.scenes.clear();  // a gap: the window restarts
+      ++counters_.window_resets;
+    }
+    vehicle.last_scene_ns = time_ns;
+    vehicle.scenes.push_back(scene);
+    while (static_cast<int>(vehicle.scenes.size()) > options_.window_frames) {
+      vehicle.scenes.pop_front();
+    }
+    ++vehicle.frames_seen;
+    if (static_cast<int>(vehicle.scenes.size()) < options_.window_frames ||
+        vehicle.frames_seen % options_.predict_every != 0) {
+      continue;
+    }
+    WindowRequest request;
+    request.ego_id = ego_id;
+    request.segment_id = segment_id;
+    request.source_time_ns = time_ns;
+    request.frame = ego.frame;
+    request.receive_ns = ego.receive_ns;
+    request.has_lane_geometry = segment.lanes.has_value();
+    request.scenes.assign(vehicle.scenes.begin(), vehicle.scenes.end());
+    vehicle.had_window = true;
+    ++counters_.windows;
+    sink(std::move(request));
+  }
+}
+
+}  // namespace lanecast::service

@@ -1,0 +1,139 @@
+// The live world: every vehicle the service hears of, per road segment, with a bounded history;
+// the neighbour roles of every ego computed with core's role function on states time-aligned to
+// the ego's own source time; and, per ego, the window of Scenes the model reads.
+//
+// Time alignment. Each accepted sample opens a "step" at its source time in its segment. A step
+// closes when every live vehicle of the segment has reported at or after that time (sources that
+// publish whole frames, like highD replays, close it with the frame's last sample) or when it has
+// waited `alignment_wait` on the service's clock. At closing, each vehicle's state at the step
+// time is its sample at exactly that time, else its latest earlier one extrapolated with constant
+// acceleration if no older than `staleness`, else the vehicle is absent. Roles are computed on
+// these states, so a replayed recording yields exactly the offline pipeline's windows.
+//
+// Owned by the ingestion thread: not thread-safe. No clock inside: callers pass `now_ns`.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include "core/roles/lanes.hpp"
+#include "service/session/sample.hpp"
+#include "service/session/validation.hpp"
+#include "service/session/window.hpp"
+
+namespace lanecast::service {
+
+struct SessionOptions {
+  double frame_period_s = 0.04;      // the models' frame rate (highD: 25 Hz)
+  int window_frames = 5;             // frames per window (set from the served model)
+  int max_window_frames = 8;         // upper bound for window_frames (sizes the per-ego history)
+  double staleness_s = 0.2;          // oldest state that may be extrapolated to a step's time
+  double alignment_wait_s = 0.02;    // longest a step waits for late vehicles
+  double vehicle_timeout_s = 2.0;    // silence after which a vehicle is evicted
+  std::size_t max_vehicles = 20000;  // over all segments; new vehicles beyond it are rejected
+  int predict_every = 1;             // a window every k-th frame of an ego
+  int shard_count = 1;               // egos are predicted only where id mod shard_count ==
+  int shard_index = 0;               //   shard_index (all vehicles are still neighbours)
+  ValidationLimits limits;
+};
+
+struct SessionCounters {
+  std::uint64_t accepted = 0;
+  std::uint64_t rejected[kNumRejectReasons] = {};
+  std::uint64_t decimated = 0;           // samples faster than the frame period (history only)
+  std::uint64_t window_resets = 0;       // an ego's window restarted after a gap in its samples
+  std::uint64_t role_disagreements = 0;  // reported neighbour ids that differ from computed ones
+  std::uint64_t steps_closed = 0;
+  std::uint64_t steps_timed_out = 0;  // closed by alignment_wait rather than by completeness
+  std::uint64_t windows = 0;          // requests emitted
+  std::uint64_t evicted = 0;
+};
+
+class SessionManager {
+ public:
+  explicit SessionManager(SessionOptions options);
+
+  // Validates and stores one sample. Returns why it was dropped, or kNone.
+  RejectReason ingest(const VehicleSample& sample, std::int64_t now_ns);
+  // Forgets a vehicle at once (its writer disposed or unregistered it).
+  // Returns whether it had a window (so its intent instance exists).
+  bool remove_vehicle(std::int32_t vehicle_id);
+  // Lane markings of a segment: validation and lane offsets use them from now on.
+  void set_geometry(std::uint32_t segment_id, core::LaneGeometry lanes);
+  // Changes the window length (a model with another spec); clamped to max_window_frames.
+  void set_window_frames(int frames);
+
+  // Closes every step that is complete or has waited long enough, in time order per segment,
+  // and hands each resulting window to `sink`.
+  void advance(std::int64_t now_ns, const std::function<void(WindowRequest&&)>& sink);
+  // Closes every pending step regardless of completeness (shutdown).
+  void flush(const std::function<void(WindowRequest&&)>& sink);
+  // Evicts vehicles silent for longer than vehicle_timeout; appends the ids of evicted egos that
+  // had a window (whose intent instances exist) to `evicted_egos`.
+  void evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos);
+
+  const SessionCounters& counters() const { return counters_; }
+  std::size_t num_vehicles() const { return vehicle_segment_.size(); }
+  std::size_t num_pending_steps() const;
+  // Vehicles whose window is full.
+  std::size_t num_active_egos() const;
+  const SessionOptions& options() const { return options_; }
+
+ private:
+  struct Timed {
+    std::int64_t time_ns = 0;
+    core::Kinematics kinematics;
+    int lane_id = 0;
+    core::NeighbourIds reported{};
+    std::int64_t frame = -1;
+    std::int64_t receive_ns = 0;
+  };
+  struct Vehicle {
+    int driving_direction = 2;
+    double length_m = 0.0;
+    std::deque<Timed> history;  // newest last, bounded
+    std::int64_t last_receive_ns = 0;
+    std::int64_t last_step_ns = -1;  // source time of its last step (decimation)
+    std::deque<core::Scene> scenes;  // the window being built, newest last
+    std::int64_t last_scene_ns = -1;
+    std::int64_t frames_seen = 0;
+    bool had_window = false;
+  };
+  struct Step {
+    std::int64_t opened_ns = 0;      // service clock when its first sample arrived
+    std::vector<std::int32_t> egos;  // vehicles with a sample at exactly this time
+  };
+  struct Segment {
+    std::unordered_map<std::int32_t, Vehicle> vehicles;
+    std::map<std::int64_t, Step> steps;  // by source time
+    std::optional<core::LaneGeometry> lanes;
+  };
+
+  bool step_complete(const Segment& segment, std::int64_t time_ns) const;
+  void close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
+                  const Step& step, const std::function<void(WindowRequest&&)>& sink);
+  // The vehicle's state at `time_ns`, or nothing when it is absent then.
+  std::optional<Timed> state_at(const Vehicle& vehicle, std::int64_t time_ns) const;
+  bool in_shard(std::int32_t id) const;
+
+  SessionOptions options_;
+  std::int64_t staleness_ns_;
+  std::int64_t alignment_wait_ns_;
+  std::int64_t timeout_ns_;
+  std::int64_t frame_period_ns_;
+  std::map<std::uint32_t, Segment> segments_;
+  std::unordered_map<std::int32_t, std::uint32_t> vehicle_segment_;
+  SessionCounters counters_;
+  // Scratch of close_step, kept to avoid allocation per step.
+  std::vector<core::RoleVehicle> role_vehicles_;
+  std::vector<core::NeighbourIds> roles_;
+  std::vector<Timed> aligned_;
+  std::unordered_map<std::int32_t, std::size_t> aligned_index_;
+};
+
+}  // namespace lanecast::service

@@ -1,0 +1,24 @@
+// What the session manager hands to inference: one ego's last frames as Scenes (the ego and its
+// neighbours by role, time-aligned), encoded by the worker with the spec of the model it runs.
+// Scenes rather than encoded features, so a model swapped in with another feature spec still gets
+// windows it can read.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/features/features.hpp"
+
+namespace lanecast::service {
+
+struct WindowRequest {
+  std::int32_t ego_id = 0;
+  std::uint32_t segment_id = 0;
+  std::int64_t source_time_ns = 0;  // of the ego state the window ends with
+  std::int64_t frame = -1;
+  std::int64_t receive_ns = 0;      // steady clock at the receipt of that state
+  bool has_lane_geometry = false;   // lane offsets in the scenes are meaningful
+  std::vector<core::Scene> scenes;  // oldest first, one per frame period
+};
+
+}  // namespace lanecast::service

@@ -1,0 +1,100 @@
+#include "service/inference/batcher.hpp"
+
+#include <thread>
+
+#include <gtest/gtest.h>
+
+namespace lanecast::service {
+namespace {
+
+using std::chrono::microseconds;
+
+WindowRequest request(std::int32_t ego, std::int64_t t) {
+  WindowRequest r;
+  r.ego_id = ego;
+  r.source_time_ns = t;
+  return r;
+}
+
+TEST(Batcher, ANewerWindowSupersedesTheQueuedOneInPlace) {
+  Batcher batcher(8, microseconds(0));
+  EXPECT_FALSE(batcher.push(request(1, 10)));
+  EXPECT_FALSE(batcher.push(request(2, 10)));
+  EXPECT_TRUE(batcher.push(request(1, 20)));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 2U);
+  EXPECT_EQ(batch[0].request.ego_id, 1);  // kept its place in line
+  EXPECT_EQ(batch[0].request.source_time_ns, 20);
+  EXPECT_EQ(batch[1].request.ego_id, 2);
+}
+
+TEST(Batcher, TakesAtMostMaxBatchInArrivalOrder) {
+  Batcher batcher(3, microseconds(0));
+  for (int ego = 1; ego <= 5; ++ego) batcher.push(request(ego, 1));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 3U);
+  EXPECT_EQ(batch[2].request.ego_id, 3);
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 2U);
+  EXPECT_EQ(batch[0].request.ego_id, 4);
+  // A window pushed after its ego's was taken queues anew.
+  EXPECT_FALSE(batcher.push(request(1, 2)));
+  EXPECT_EQ(batcher.size(), 1U);
+}
+
+TEST(Batcher, WaitsAtMostMaxDelayForABatchToFill) {
+  Batcher batcher(64, microseconds(20'000));
+  batcher.push(request(1, 1));
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  const auto waited = std::chrono::steady_clock::now() - start;
+  EXPECT_EQ(batch.size(), 1U);
+  EXPECT_GE(waited, microseconds(15'000));     // it did wait for more...
+  EXPECT_LT(waited, std::chrono::seconds(5));  // ...and gave up (generous bound for a noisy VM)
+}
+
+TEST(Batcher, AFullBatchIsTakenWithoutWaiting) {
+  Batcher batcher(2, std::chrono::hours(1));
+  batcher.push(request(1, 1));
+  batcher.push(request(2, 1));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  EXPECT_EQ(batch.size(), 2U);
+}
+
+TEST(Batcher, UnregisterComesAfterTheEgosWindowAndALaterWindowQueuesBehindIt) {
+  Batcher batcher(8, microseconds(0));
+  batcher.push(request(1, 10));
+  batcher.push_unregister(1, 0);
+  EXPECT_FALSE(batcher.push(request(1, 30)));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 3U);
+  EXPECT_EQ(batch[0].kind, QueueEntry::Kind::kPredict);
+  EXPECT_EQ(batch[1].kind, QueueEntry::Kind::kUnregister);
+  EXPECT_EQ(batch[2].request.source_time_ns, 30);
+}
+
+TEST(Batcher, StopWakesAWaitingWorkerAndDrainsWhatIsLeft) {
+  Batcher batcher(8, std::chrono::hours(1));
+  std::vector<QueueEntry> batch;
+  bool got = true;
+  std::thread worker([&] { got = batcher.pop_batch(batch); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  batcher.stop();
+  worker.join();
+  EXPECT_FALSE(got);
+
+  Batcher other(8, std::chrono::hours(1));
+  other.push(request(1, 1));
+  other.stop();
+  ASSERT_TRUE(other.pop_batch(batch));  // no waiting after stop
+  EXPECT_EQ(batch.size(), 1U);
+  EXPECT_FALSE(other.pop_batch(batch));
+}
+
+}  // namespace
+}  // namespace lanecast::service

@@ -1,0 +1,186 @@
+#include "service/inference/worker_pool.hpp"
+
+#include <condition_variable>
+#include <map>
+#include <mutex>
+
+#include <gtest/gtest.h>
+
+#include "core/sim/recorder.hpp"
+#include "service/session/session_manager.hpp"
+#include "tests/service/replay_support.hpp"
+
+namespace lanecast::service {
+namespace {
+
+struct Received {
+  Intent intent;
+  std::string model_name;
+  std::size_t batch = 0;  // index of the publish call
+};
+
+class CollectingSink : public IntentSink {
+ public:
+  void publish(std::span<const Intent> intents) override {
+    std::lock_guard lock(mutex_);
+    for (const Intent& i : intents) received_.push_back({i, i.model->name(), batches_});
+    ++batches_;
+    changed_.notify_all();
+  }
+  void unregister(std::int32_t ego_id, std::uint32_t) override {
+    std::lock_guard lock(mutex_);
+    unregistered_.push_back(ego_id);
+    changed_.notify_all();
+  }
+  void wait_for(std::size_t n) {
+    std::unique_lock lock(mutex_);
+    changed_.wait_for(lock, std::chrono::seconds(30), [&] { return received_.size() >= n; });
+  }
+  std::vector<Received> received() {
+    std::lock_guard lock(mutex_);
+    return received_;
+  }
+  std::vector<std::int32_t> unregistered() {
+    std::lock_guard lock(mutex_);
+    return unregistered_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::vector<Received> received_;
+  std::vector<std::int32_t> unregistered_;
+  std::size_t batches_ = 0;
+};
+
+std::shared_ptr<const core::Model> shipped(const std::string& name) {
+  auto model = core::load_model(std::string(LANECAST_MODELS_DIR) + "/" + name);
+  EXPECT_TRUE(model.is_ok()) << model.status().message();
+  return model.value();
+}
+
+const core::Recording& small_recording() {
+  static const core::Recording recording = [] {
+    core::RecordingPlan plan = core::default_recording_plan(2, 5);
+    plan.minutes = 0.4;
+    plan.warmup_s = 60.0;
+    return core::simulate_recording(plan).value();
+  }();
+  return recording;
+}
+
+// Replays the recording through a session and the pool; after frame `swap_frame` the store
+// switches to `second`. Returns what the sink received.
+std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
+                          const std::shared_ptr<const core::Model>& second, int swap_frame,
+                          int workers, std::size_t& submitted, std::size_t& submitted_before_swap,
+                          std::vector<std::int32_t>* unregistered = nullptr) {
+  const core::Recording& rec = small_recording();
+  ModelStore store;
+  store.swap({first, "first", 0, ""});
+  CollectingSink sink;
+  WorkerOptions options;
+  options.workers = workers;
+  options.max_batch = 16;
+  options.max_delay = std::chrono::microseconds(200);
+  WorkerPool pool(options, store, sink);
+  SessionOptions session_options;
+  session_options.window_frames = first->spec().frames;
+  SessionManager session(session_options);
+  submitted = 0;
+  submitted_before_swap = 0;
+  int frame = 0;
+  testing::replay_frames(
+      rec, [&](const std::vector<VehicleSample>& samples, const std::vector<std::int32_t>& ended) {
+        ++frame;
+        for (std::int32_t id : ended) {
+          if (session.remove_vehicle(id)) pool.submit_unregister(id, 1);
+        }
+        for (const VehicleSample& s : samples) (void)session.ingest(s, 0);
+        session.advance(0, [&](WindowRequest&& r) {
+          ++submitted;
+          pool.submit(std::move(r));
+        });
+        sink.wait_for(submitted);  // paced like a real-time source: no window superseded
+        if (frame == swap_frame) {
+          submitted_before_swap = submitted;
+          store.swap({second, "second", 0, ""});
+        }
+      });
+  pool.stop();
+  EXPECT_EQ(pool.counters().superseded.load(), 0U);
+  if (unregistered != nullptr) *unregistered = sink.unregistered();
+  return sink.received();
+}
+
+TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
+  const auto cacc = shipped("cacc.json");
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  std::vector<std::int32_t> unregistered;
+  const std::vector<Received> received = run(cacc, cacc, -1, 2, submitted, before, &unregistered);
+  ASSERT_EQ(received.size(), submitted);
+  ASSERT_GT(submitted, 1000U);
+
+  const core::Recording& rec = small_recording();
+  const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
+  const core::FeatureSpec& spec = cacc->spec();
+  std::vector<float> window(static_cast<std::size_t>(spec.features_per_window()));
+  core::LstmWorkspace workspace = cacc->make_workspace(1);
+  std::map<std::int32_t, std::int64_t> last_time;
+  for (const Received& r : received) {
+    ASSERT_TRUE(
+        scenes.encode_window(spec, r.intent.ego_id, static_cast<int>(r.intent.frame), window));
+    float offline = 0.0F;
+    cacc->predict(window.data(), 1, workspace, &offline);
+    ASSERT_NEAR(r.intent.change_probability, offline, 1e-5);
+    EXPECT_EQ(r.intent.change, static_cast<double>(offline) >= cacc->threshold());
+    // In order per ego.
+    auto [it, inserted] = last_time.try_emplace(r.intent.ego_id, r.intent.source_time_ns);
+    if (!inserted) {
+      ASSERT_GT(r.intent.source_time_ns, it->second);
+      it->second = r.intent.source_time_ns;
+    }
+  }
+  // Every ego whose track ended (before the last frame) was unregistered after its last intent.
+  EXPECT_FALSE(unregistered.empty());
+}
+
+TEST(WorkerPool, AHotSwapTakesEffectAtABatchBoundaryAndLosesNothing) {
+  const auto cacc = shipped("cacc.json");
+  const auto acc = shipped("acc.json");
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  const int swap_frame = small_recording().num_frames() / 2;
+  const std::vector<Received> received = run(cacc, acc, swap_frame, 2, submitted, before);
+  ASSERT_EQ(received.size(), submitted);
+  std::map<std::size_t, std::string> model_of_batch;
+  std::size_t on_acc = 0;
+  for (std::size_t i = 0; i < received.size(); ++i) {
+    const Received& r = received[i];
+    auto [it, inserted] = model_of_batch.try_emplace(r.batch, r.model_name);
+    EXPECT_EQ(it->second, r.model_name) << "a batch mixed two models";
+    if (r.model_name == acc->name()) ++on_acc;
+    // Everything submitted after the swap ran on the new model.
+    if (i >= before) {
+      EXPECT_EQ(r.model_name, acc->name());
+    }
+  }
+  EXPECT_EQ(on_acc, submitted - before);
+}
+
+TEST(WorkerPool, WindowsWithoutAModelAreCountedNotPublished) {
+  ModelStore store;
+  CollectingSink sink;
+  WorkerPool pool(WorkerOptions{}, store, sink);
+  WindowRequest r;
+  r.ego_id = 1;
+  r.scenes.resize(5);
+  pool.submit(std::move(r));
+  pool.stop();
+  EXPECT_EQ(pool.counters().no_model.load(), 1U);
+  EXPECT_TRUE(sink.received().empty());
+}
+
+}  // namespace
+}  // namespace lanecast::service

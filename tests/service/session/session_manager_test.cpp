@@ -1,0 +1,218 @@
+#include "service/session/session_manager.hpp"
+
+#include <cmath>
+#include <map>
+
+#include <gtest/gtest.h>
+
+#include "core/features/features.hpp"
+#include "core/sim/recorder.hpp"
+#include "tests/service/replay_support.hpp"
+
+namespace lanecast::service {
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+
+VehicleSample sample(std::int32_t id, std::int64_t t_ns, double x_m, int lane = 5) {
+  VehicleSample s;
+  s.vehicle_id = id;
+  s.source_time_ns = t_ns;
+  s.x_m = x_m;
+  s.y_m = 20.0;
+  s.vx_mps = 30.0;
+  s.length_m = 4.5;
+  s.width_m = 1.8;
+  s.lane_id = lane;
+  s.driving_direction = 2;
+  return s;
+}
+
+std::vector<WindowRequest> advance_all(SessionManager& session, std::int64_t now_ns) {
+  std::vector<WindowRequest> out;
+  session.advance(now_ns, [&](WindowRequest&& r) { out.push_back(std::move(r)); });
+  return out;
+}
+
+// The central contract: a recording replayed frame by frame gives, for every ego and frame, the
+// window the offline pipeline builds from the same recording with computed roles.
+TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) {
+  core::RecordingPlan plan = core::default_recording_plan(1, 11);
+  plan.minutes = 0.5;
+  plan.warmup_s = 60.0;
+  const core::Result<core::Recording> recording = core::simulate_recording(plan);
+  ASSERT_TRUE(recording.is_ok()) << recording.status().message();
+  const core::Recording& rec = recording.value();
+  const core::FeatureSpec spec = core::feature_preset("cacc").value();
+
+  SessionOptions options;
+  options.window_frames = spec.frames;
+  SessionManager session(options);
+  session.set_geometry(1, core::LaneGeometry(rec.meta));
+  std::vector<WindowRequest> windows;
+  testing::replay_frames(rec, [&](const std::vector<VehicleSample>& frame_samples,
+                                  const std::vector<std::int32_t>& ended) {
+    for (std::int32_t id : ended) session.remove_vehicle(id);
+    for (const VehicleSample& s : frame_samples) {
+      ASSERT_EQ(session.ingest(s, 0), RejectReason::kNone);
+    }
+    // now = 0: only completeness may close a step, never the wait.
+    session.advance(0, [&](WindowRequest&& r) { windows.push_back(std::move(r)); });
+  });
+  ASSERT_EQ(session.num_pending_steps(), 0U);
+
+  const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
+  std::size_t expected = 0;
+  for (const core::TrackMeta& track : rec.tracks) {
+    expected += static_cast<std::size_t>(
+        std::max(0, track.final_frame - track.initial_frame + 1 - spec.frames + 1));
+  }
+  ASSERT_EQ(windows.size(), expected);
+  const auto per_window = static_cast<std::size_t>(spec.features_per_window());
+  const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
+  std::vector<float> offline(per_window);
+  std::vector<float> live(per_window);
+  for (const WindowRequest& w : windows) {
+    ASSERT_EQ(w.scenes.size(), static_cast<std::size_t>(spec.frames));
+    const int frame = static_cast<int>(w.frame);
+    ASSERT_TRUE(scenes.encode_window(spec, w.ego_id, frame, offline));
+    for (std::size_t f = 0; f < w.scenes.size(); ++f) {
+      core::encode_scene(spec, w.scenes[f],
+                         std::span<float>(live).subspan(f * per_frame, per_frame));
+    }
+    for (std::size_t k = 0; k < per_window; ++k) {
+      ASSERT_EQ(live[k], offline[k])
+          << "ego " << w.ego_id << " frame " << frame << " feature " << k;
+    }
+  }
+  EXPECT_EQ(session.counters().role_disagreements, 0U);
+  EXPECT_EQ(session.counters().steps_timed_out, 0U);
+}
+
+TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
+  SessionOptions options;
+  options.window_frames = 1;
+  options.alignment_wait_s = 0.02;
+  SessionManager session(options);
+  ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
+  EXPECT_EQ(advance_all(session, 0).size(), 2U);
+  // Only vehicle 1 reports the next frame: the step waits for vehicle 2...
+  ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 101.2), 0), RejectReason::kNone);
+  EXPECT_TRUE(advance_all(session, 10 * kMs).empty());
+  // ...until the wait is over; vehicle 2 is then extrapolated to the step's time as PV.
+  const std::vector<WindowRequest> late = advance_all(session, 21 * kMs);
+  ASSERT_EQ(late.size(), 1U);
+  const auto& pv = late[0].scenes.back().neighbours[static_cast<std::size_t>(core::Role::kPV)];
+  ASSERT_TRUE(pv.has_value());
+  EXPECT_NEAR(pv->x_m, 130.0 + 30.0 * 0.04, 1e-9);
+  EXPECT_EQ(session.counters().steps_timed_out, 1U);
+}
+
+TEST(SessionManager, StaleNeighboursAreAbsent) {
+  SessionOptions options;
+  options.window_frames = 1;
+  options.staleness_s = 0.2;
+  SessionManager session(options);
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(1, 300 * kMs, 100.0), 0), RejectReason::kNone);
+  const std::vector<WindowRequest> windows = advance_all(session, 0);
+  ASSERT_EQ(windows.size(), 2U);
+  const WindowRequest& w = windows[1];
+  EXPECT_EQ(w.ego_id, 1);
+  for (const auto& n : w.scenes.back().neighbours) EXPECT_FALSE(n.has_value());
+}
+
+TEST(SessionManager, TimeOrderIsCheckedPerVehicle) {
+  SessionManager session(SessionOptions{});
+  ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 100.0), 0), RejectReason::kNone);
+  EXPECT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kTimeBackwards);
+  EXPECT_EQ(session.ingest(sample(1, 80 * kMs, 100.0), 0), RejectReason::kTimeDuplicate);
+  // Another vehicle is unaffected.
+  EXPECT_EQ(session.ingest(sample(2, 40 * kMs, 100.0), 0), RejectReason::kNone);
+  EXPECT_EQ(session.counters().rejected[static_cast<int>(RejectReason::kTimeBackwards)], 1U);
+  EXPECT_EQ(session.counters().rejected[static_cast<int>(RejectReason::kTimeDuplicate)], 1U);
+}
+
+TEST(SessionManager, WindowNeedsConsecutiveFramesAndRestartsAfterAGap) {
+  SessionOptions options;
+  options.window_frames = 3;
+  SessionManager session(options);
+  std::size_t windows = 0;
+  const auto feed = [&](std::int64_t t) {
+    ASSERT_EQ(session.ingest(sample(1, t, 100.0), 0), RejectReason::kNone);
+    windows += advance_all(session, 0).size();
+  };
+  feed(40 * kMs);
+  feed(80 * kMs);
+  EXPECT_EQ(windows, 0U);
+  feed(120 * kMs);
+  EXPECT_EQ(windows, 1U);
+  feed(240 * kMs);  // two frames missing
+  feed(280 * kMs);
+  EXPECT_EQ(windows, 1U);
+  EXPECT_EQ(session.counters().window_resets, 1U);
+  feed(320 * kMs);
+  EXPECT_EQ(windows, 2U);
+}
+
+TEST(SessionManager, SamplesFasterThanTheFrameRateAreNeighbourStatesOnly) {
+  SessionOptions options;
+  options.window_frames = 1;
+  SessionManager session(options);
+  ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(1, 50 * kMs, 100.3), 0), RejectReason::kNone);
+  EXPECT_EQ(advance_all(session, 0).size(), 1U);
+  EXPECT_EQ(session.counters().decimated, 1U);
+}
+
+TEST(SessionManager, PredictEveryKthFrameAndOnlyOwnShard) {
+  SessionOptions options;
+  options.window_frames = 1;
+  options.predict_every = 2;
+  options.shard_count = 2;
+  options.shard_index = 1;
+  SessionManager session(options);
+  std::map<std::int32_t, int> per_ego;
+  for (int f = 1; f <= 6; ++f) {
+    for (std::int32_t id : {1, 2}) {
+      ASSERT_EQ(session.ingest(sample(id, f * 40 * kMs, 100.0 * id + f), 0), RejectReason::kNone);
+    }
+    for (const WindowRequest& w : advance_all(session, 0)) ++per_ego[w.ego_id];
+  }
+  EXPECT_EQ(per_ego[1], 3);  // odd ids are shard 1 of 2; every second frame
+  EXPECT_EQ(per_ego.count(2), 0U);
+}
+
+TEST(SessionManager, CapacityRejectsNewVehiclesOnlyAndSilentOnesAreEvicted) {
+  SessionOptions options;
+  options.max_vehicles = 2;
+  options.window_frames = 1;
+  options.vehicle_timeout_s = 1.0;
+  SessionManager session(options);
+  ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 150.0), 0), RejectReason::kNone);
+  EXPECT_EQ(session.ingest(sample(3, 40 * kMs, 200.0), 0), RejectReason::kCapacity);
+  EXPECT_EQ(session.ingest(sample(1, 80 * kMs, 101.0), 500 * kMs), RejectReason::kNone);
+  advance_all(session, 500 * kMs);
+  std::vector<std::int32_t> evicted;
+  session.evict_silent(1200 * kMs, evicted);  // vehicle 2 silent for 1.2 s
+  EXPECT_EQ(evicted, std::vector<std::int32_t>{2});
+  EXPECT_EQ(session.num_vehicles(), 1U);
+  EXPECT_EQ(session.ingest(sample(3, 120 * kMs, 200.0), 1200 * kMs), RejectReason::kNone);
+}
+
+TEST(SessionManager, ReportedIdsThatDisagreeAreCounted) {
+  SessionOptions options;
+  options.window_frames = 1;
+  SessionManager session(options);
+  VehicleSample ego = sample(1, 40 * kMs, 100.0);
+  ego.reported_neighbours[static_cast<std::size_t>(core::Role::kPV)] = 3;  // really 2
+  ASSERT_EQ(session.ingest(ego, 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
+  advance_all(session, 0);
+  EXPECT_EQ(session.counters().role_disagreements, 1U);
+}
+
+}  // namespace
+}  // namespace lanecast::service
