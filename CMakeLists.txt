@@ -35,6 +35,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_subdirectory(core)
 add_subdirectory(idl)
 add_subdirectory(service)
+add_subdirectory(clients)
 add_subdirectory(cli)
 
 if(LANECAST_BUILD_TESTS)

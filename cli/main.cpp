@@ -28,6 +28,7 @@ constexpr Command kCommands[] = {
     {"plot", lanecast::cli::run_plot, "draw a frame of a recording, or a vehicle's track, as SVG"},
     {"samples", lanecast::cli::run_samples,
      "write the labelled feature windows of recordings as CSV"},
+    {"replay", lanecast::cli::run_replay, "publish a recording to lanecastd over DDS"},
 };
 
 void print_usage(std::FILE* out) {

@@ -1,8 +1,10 @@
 # lanecast_service: everything of the daemon but main(); lanecastd: the daemon.
-# session/ and inference/ hold the pipeline's logic with no DDS in it (unit-tested and fuzzed
-# without a network); dds/ is the thin C-API layer; ops/ the operator's side (config, metrics,
-# HTTP, logs).
-add_library(lanecast_service STATIC
+#  session/    the live world and its windows (no DDS: unit-tested and fuzzed without a network)
+#  inference/  batcher, worker pool, model store, loader and watcher
+#  dds/        the thin C-API layer, topics and QoS, wire conversions (lanecast_dds, shared with
+#              the clients)
+#  config/ ops/ configuration, metrics, HTTP endpoints, logging
+add_library(lanecast_service_logic STATIC
   session/validation.cpp
   session/session_manager.cpp
   inference/batcher.cpp
@@ -10,5 +12,27 @@ add_library(lanecast_service STATIC
   inference/sensor_view.cpp
   inference/worker_pool.cpp
 )
-target_link_libraries(lanecast_service PUBLIC lanecast_core Threads::Threads)
+target_link_libraries(lanecast_service_logic PUBLIC lanecast_core Threads::Threads)
+lanecast_warnings(lanecast_service_logic)
+
+find_package(OpenSSL REQUIRED)
+add_library(lanecast_dds STATIC dds/dds.cpp dds/topics.cpp dds/wire.cpp)
+target_link_libraries(lanecast_dds PUBLIC lanecast_idl lanecast_service_logic CycloneDDS::ddsc)
+lanecast_warnings(lanecast_dds)
+
+add_library(lanecast_service STATIC
+  config/config.cpp
+  inference/model_loader.cpp
+  inference/model_watcher.cpp
+  ops/metrics.cpp
+  ops/logging.cpp
+  ops/http_server.cpp
+  service.cpp
+)
+target_link_libraries(lanecast_service PUBLIC lanecast_dds lanecast_service_logic spdlog::spdlog
+                      PkgConfig::HTTPLIB OpenSSL::Crypto)
 lanecast_warnings(lanecast_service)
+
+add_executable(lanecastd main.cpp)
+target_link_libraries(lanecastd PRIVATE lanecast_service)
+lanecast_warnings(lanecastd)

@@ -54,7 +54,7 @@ set_tests_properties(cli_end_to_end PROPERTIES LABELS integration TIMEOUT 600)
 
 # The service's pipeline logic (no DDS).
 add_library(lanecast_service_test_support STATIC service/replay_support.cpp)
-target_link_libraries(lanecast_service_test_support PUBLIC lanecast_service)
+target_link_libraries(lanecast_service_test_support PUBLIC lanecast_service_logic)
 target_include_directories(lanecast_service_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 lanecast_warnings(lanecast_service_test_support)
 lanecast_test(service_session_test unit service/session/session_manager_test.cpp
@@ -64,3 +64,14 @@ lanecast_test(service_inference_test unit service/inference/batcher_test.cpp
               service/inference/worker_pool_test.cpp service/inference/sensor_view_test.cpp)
 target_link_libraries(service_inference_test PRIVATE lanecast_service_test_support)
 target_compile_definitions(service_inference_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+
+# The service over real DDS on loopback (a domain per process, a partition per test).
+add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
+target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_dds)
+target_include_directories(lanecast_dds_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+lanecast_warnings(lanecast_dds_test_support)
+lanecast_test_binary(service_test service/service_test.cpp)
+target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support)
+target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+gtest_discover_tests(service_test PROPERTIES LABELS "integration;service" DISCOVERY_TIMEOUT 60
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")

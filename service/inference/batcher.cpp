@@ -2,8 +2,8 @@
 
 namespace lanecast::service {
 
-Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay)
-    : max_batch_(max_batch == 0 ? 1 : max_batch), max_delay_(max_delay) {}
+Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
+    : max_batch_(max_batch == 0 ? 1 : max_batch), max_delay_(max_delay), supersede_(supersede) {}
 
 bool Batcher::push(WindowRequest&& request) {
   std::unique_lock lock(mutex_);
@@ -13,7 +13,7 @@ bool Batcher::push(WindowRequest&& request) {
     return true;
   }
   const std::int32_t ego = request.ego_id;
-  queued_.emplace(ego, head_seq_ + queue_.size());
+  if (supersede_) queued_.emplace(ego, head_seq_ + queue_.size());
   queue_.push_back(
       {QueueEntry::Kind::kPredict, std::move(request), std::chrono::steady_clock::now()});
   const bool wake = queue_.size() == 1 || queue_.size() >= max_batch_;
@@ -40,10 +40,12 @@ bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
   std::unique_lock lock(mutex_);
   ready_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
   if (queue_.empty()) return false;
-  if (!stopping_ && queue_.size() < max_batch_) {
+  if (!stopping_ && !released_ && queue_.size() < max_batch_) {
     const auto deadline = queue_.front().enqueued + max_delay_;
-    ready_.wait_until(lock, deadline, [this] { return stopping_ || queue_.size() >= max_batch_; });
+    ready_.wait_until(lock, deadline,
+                      [this] { return stopping_ || released_ || queue_.size() >= max_batch_; });
   }
+  released_ = false;
   while (!queue_.empty() && out.size() < max_batch_) {
     QueueEntry& front = queue_.front();
     if (front.kind == QueueEntry::Kind::kPredict) {
@@ -55,6 +57,15 @@ bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
     ++head_seq_;
   }
   return true;
+}
+
+void Batcher::release() {
+  {
+    std::lock_guard lock(mutex_);
+    if (queue_.empty()) return;
+    released_ = true;
+  }
+  ready_.notify_one();
 }
 
 void Batcher::stop() {

@@ -1,5 +1,8 @@
 // One worker's queue, with dynamic batching (as Triton does it): a worker takes up to max_batch
-// requests, waiting at most max_delay after the oldest one arrived for the batch to fill.
+// requests, waiting at most max_delay after the oldest one arrived for the batch to fill. The
+// producer calls release() when it has nothing more to add for now (its input is drained): the
+// worker then takes what is queued at once, so a light load is not held back by max_delay and a
+// heavy one still forms large batches.
 //
 // At most one window per ego waits: a newer window supersedes the queued one in place, so an ego
 // keeps its place in line (the oldest pending window of an ego is what gets dropped under load,
@@ -31,7 +34,9 @@ struct QueueEntry {
 
 class Batcher {
  public:
-  Batcher(std::size_t max_batch, std::chrono::microseconds max_delay);
+  // supersede false: every window queues (no loss, but the queue grows without bound under
+  // overload; for exact replays and tests).
+  Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede = true);
 
   // Queues a window; returns true when it superseded a queued window of the same ego.
   bool push(WindowRequest&& request);
@@ -40,6 +45,8 @@ class Batcher {
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
   // After stop(), returns whatever remains without waiting.
   bool pop_batch(std::vector<QueueEntry>& out);
+  // Ends the wait for a fuller batch: what is queued now is taken without delay.
+  void release();
   void stop();
 
   std::size_t size() const;
@@ -47,12 +54,14 @@ class Batcher {
  private:
   std::size_t max_batch_;
   std::chrono::microseconds max_delay_;
+  bool supersede_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   std::deque<QueueEntry> queue_;
   std::uint64_t head_seq_ = 0;                              // sequence number of queue_.front()
   std::unordered_map<std::int32_t, std::uint64_t> queued_;  // ego -> seq of its queued window
   bool stopping_ = false;
+  bool released_ = false;
 };
 
 }  // namespace lanecast::service

@@ -5,8 +5,8 @@
 namespace lanecast::service {
 
 struct WorkerPool::Worker {
-  Worker(std::size_t max_batch, std::chrono::microseconds max_delay)
-      : queue(max_batch, max_delay) {}
+  Worker(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
+      : queue(max_batch, max_delay, supersede) {}
   Batcher queue;
   std::thread thread;
 };
@@ -15,7 +15,8 @@ WorkerPool::WorkerPool(WorkerOptions options, const ModelStore& models, IntentSi
     : options_(std::move(options)), models_(models), sink_(sink) {
   const int n = std::max(options_.workers, 1);
   for (int i = 0; i < n; ++i) {
-    workers_.push_back(std::make_unique<Worker>(options_.max_batch, options_.max_delay));
+    workers_.push_back(
+        std::make_unique<Worker>(options_.max_batch, options_.max_delay, options_.supersede));
   }
   for (auto& worker : workers_) {
     Worker* w = worker.get();
@@ -38,6 +39,10 @@ void WorkerPool::submit(WindowRequest&& request) {
 
 void WorkerPool::submit_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
   worker_for(ego_id).queue.push_unregister(ego_id, segment_id);
+}
+
+void WorkerPool::release() {
+  for (auto& worker : workers_) worker->queue.release();
 }
 
 void WorkerPool::stop() {
@@ -122,6 +127,7 @@ void WorkerPool::run(Worker& worker) {
         }
         intent.roles_present = present;
         intent.receive_ns = r.receive_ns;
+        intent.written_ns = r.written_ns;
         intent.model = model;
       }
       sink_.publish(intents);

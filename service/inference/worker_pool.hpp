@@ -30,6 +30,7 @@ struct Intent {
   float right_probability = -1.0F;
   std::uint8_t roles_present = 0;
   std::int64_t receive_ns = 0;
+  std::int64_t written_ns = 0;
   const core::Model* model = nullptr;  // valid during the publish call
 };
 
@@ -48,6 +49,7 @@ struct WorkerOptions {
   std::chrono::microseconds max_delay{1000};
   SensorView sensor_view;
   bool use_bf16 = false;  // the reduced-precision path where the CPU has it
+  bool supersede = true;  // see Batcher
 };
 
 struct WorkerCounters {
@@ -67,6 +69,8 @@ class WorkerPool {
 
   void submit(WindowRequest&& request);
   void submit_unregister(std::int32_t ego_id, std::uint32_t segment_id);
+  // The producer's input is drained for now: workers take what is queued without waiting.
+  void release();
   // Drains every queue, then joins the workers. Idempotent.
   void stop();
 

@@ -26,6 +26,7 @@ struct VehicleSample {
   int driving_direction = 0;
   core::NeighbourIds reported_neighbours{};  // 0 = not reported
   std::int64_t receive_ns = 0;               // service's steady clock at receipt
+  std::int64_t written_ns = 0;               // DDS source timestamp of the sample (writer's clock)
 };
 
 // Why a sample was dropped. Every reason has a counter in ServiceStatus and /metrics.

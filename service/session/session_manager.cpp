@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/features/features.hpp"
 
@@ -86,6 +87,7 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   timed.reported = sample.reported_neighbours;
   timed.frame = sample.frame;
   timed.receive_ns = sample.receive_ns;
+  timed.written_ns = sample.written_ns;
   vehicle.history.push_back(timed);
   if (vehicle.history.size() > kHistoryLength) vehicle.history.pop_front();
   ++counters_.accepted;
@@ -113,6 +115,45 @@ bool SessionManager::remove_vehicle(std::int32_t vehicle_id) {
   vehicle_segment_.erase(known);
   ++counters_.evicted;
   return had_window;
+}
+
+void SessionManager::mark_leaving(std::int32_t vehicle_id) {
+  const auto known = vehicle_segment_.find(vehicle_id);
+  if (known == vehicle_segment_.end()) return;
+  Segment& segment = segments_[known->second];
+  const auto it = segment.vehicles.find(vehicle_id);
+  if (it == segment.vehicles.end() || it->second.leaving) return;
+  it->second.leaving = true;
+  segment.leaving.push_back(vehicle_id);
+}
+
+void SessionManager::take_departed(std::vector<std::int32_t>& out) {
+  out.insert(out.end(), departed_.begin(), departed_.end());
+  departed_.clear();
+}
+
+void SessionManager::remove_departed(Segment& segment) {
+  const std::int64_t first_pending = segment.steps.empty()
+                                         ? std::numeric_limits<std::int64_t>::max()
+                                         : segment.steps.begin()->first;
+  for (std::size_t i = 0; i < segment.leaving.size();) {
+    const std::int32_t id = segment.leaving[i];
+    const auto it = segment.vehicles.find(id);
+    const bool gone = it == segment.vehicles.end();
+    if (!gone && !it->second.history.empty() &&
+        it->second.history.back().time_ns >= first_pending) {
+      ++i;  // a step that may use its last state is still open
+      continue;
+    }
+    if (!gone) {
+      if (it->second.had_window) departed_.push_back(id);
+      segment.vehicles.erase(it);
+      vehicle_segment_.erase(id);
+      ++counters_.evicted;
+    }
+    segment.leaving[i] = segment.leaving.back();
+    segment.leaving.pop_back();
+  }
 }
 
 void SessionManager::evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos) {
@@ -187,6 +228,7 @@ void SessionManager::advance(std::int64_t now_ns,
       close_step(segment_id, segment, first->first, first->second, sink);
       segment.steps.erase(first);
     }
+    if (!segment.leaving.empty()) remove_departed(segment);
   }
 }
 
@@ -196,6 +238,7 @@ void SessionManager::flush(const std::function<void(WindowRequest&&)>& sink) {
       close_step(segment_id, segment, time_ns, step, sink);
     }
     segment.steps.clear();
+    if (!segment.leaving.empty()) remove_departed(segment);
   }
 }
 
@@ -259,6 +302,7 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     request.source_time_ns = time_ns;
     request.frame = ego.frame;
     request.receive_ns = ego.receive_ns;
+    request.written_ns = ego.written_ns;
     request.has_lane_geometry = segment.lanes.has_value();
     request.scenes.assign(vehicle.scenes.begin(), vehicle.scenes.end());
     vehicle.had_window = true;

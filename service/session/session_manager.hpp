@@ -63,6 +63,12 @@ class SessionManager {
   // Forgets a vehicle at once (its writer disposed or unregistered it).
   // Returns whether it had a window (so its intent instance exists).
   bool remove_vehicle(std::int32_t vehicle_id);
+  // The vehicle has left (its writer unregistered or disposed it): it is removed once every step
+  // up to its last sample has closed, so its last states still count. The departed egos that
+  // had a window are collected for take_departed().
+  void mark_leaving(std::int32_t vehicle_id);
+  // Appends the ids of departed egos that had a window, and forgets them.
+  void take_departed(std::vector<std::int32_t>& out);
   // Lane markings of a segment: validation and lane offsets use them from now on.
   void set_geometry(std::uint32_t segment_id, core::LaneGeometry lanes);
   // Changes the window length (a model with another spec); clamped to max_window_frames.
@@ -92,6 +98,7 @@ class SessionManager {
     core::NeighbourIds reported{};
     std::int64_t frame = -1;
     std::int64_t receive_ns = 0;
+    std::int64_t written_ns = 0;
   };
   struct Vehicle {
     int driving_direction = 2;
@@ -103,6 +110,7 @@ class SessionManager {
     std::int64_t last_scene_ns = -1;
     std::int64_t frames_seen = 0;
     bool had_window = false;
+    bool leaving = false;
   };
   struct Step {
     std::int64_t opened_ns = 0;      // service clock when its first sample arrived
@@ -112,7 +120,9 @@ class SessionManager {
     std::unordered_map<std::int32_t, Vehicle> vehicles;
     std::map<std::int64_t, Step> steps;  // by source time
     std::optional<core::LaneGeometry> lanes;
+    std::vector<std::int32_t> leaving;
   };
+  void remove_departed(Segment& segment);
 
   bool step_complete(const Segment& segment, std::int64_t time_ns) const;
   void close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
@@ -129,6 +139,7 @@ class SessionManager {
   std::map<std::uint32_t, Segment> segments_;
   std::unordered_map<std::int32_t, std::uint32_t> vehicle_segment_;
   SessionCounters counters_;
+  std::vector<std::int32_t> departed_;
   // Scratch of close_step, kept to avoid allocation per step.
   std::vector<core::RoleVehicle> role_vehicles_;
   std::vector<core::NeighbourIds> roles_;

@@ -98,3 +98,19 @@ TEST(Batcher, StopWakesAWaitingWorkerAndDrainsWhatIsLeft) {
 
 }  // namespace
 }  // namespace lanecast::service
+
+namespace lanecast::service {
+namespace {
+
+TEST(Batcher, WithoutSupersedingEveryWindowQueues) {
+  Batcher batcher(8, std::chrono::microseconds(0), /*supersede=*/false);
+  WindowRequest a;
+  a.ego_id = 1;
+  WindowRequest b = a;
+  EXPECT_FALSE(batcher.push(std::move(a)));
+  EXPECT_FALSE(batcher.push(std::move(b)));
+  EXPECT_EQ(batcher.size(), 2U);
+}
+
+}  // namespace
+}  // namespace lanecast::service

@@ -214,5 +214,31 @@ TEST(SessionManager, ReportedIdsThatDisagreeAreCounted) {
   EXPECT_EQ(session.counters().role_disagreements, 1U);
 }
 
+TEST(SessionManager, ALeavingVehicleCountsUntilTheStepsOfItsLastSampleHaveClosed) {
+  SessionOptions options;
+  options.window_frames = 1;
+  SessionManager session(options);
+  ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
+  std::vector<WindowRequest> windows = advance_all(session, 0);
+  ASSERT_EQ(windows.size(), 2U);
+  // Vehicle 2's last sample and its unregister arrive together with vehicle 1's next one.
+  ASSERT_EQ(session.ingest(sample(2, 80 * kMs, 131.2), 0), RejectReason::kNone);
+  session.mark_leaving(2);
+  ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 101.2), 0), RejectReason::kNone);
+  windows = advance_all(session, 0);
+  ASSERT_EQ(windows.size(), 2U);
+  for (const WindowRequest& w : windows) {
+    if (w.ego_id != 1) continue;
+    const auto& pv = w.scenes.back().neighbours[static_cast<std::size_t>(core::Role::kPV)];
+    ASSERT_TRUE(pv.has_value());  // still there at its last frame
+    EXPECT_DOUBLE_EQ(pv->x_m, 131.2);
+  }
+  std::vector<std::int32_t> departed;
+  session.take_departed(departed);
+  EXPECT_EQ(departed, std::vector<std::int32_t>{2});
+  EXPECT_EQ(session.num_vehicles(), 1U);
+}
+
 }  // namespace
 }  // namespace lanecast::service

@@ -1,0 +1,107 @@
+// lanecast replay DIR: publishes a highD-format recording to lanecastd as VehicleState samples.
+#include <cstdio>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "clients/replay.hpp"
+
+namespace lanecast::cli {
+
+namespace {
+
+const std::vector<OptionSpec> kOptions = {
+    {"recording", true, "recording id in DIR (default: the first one)"},
+    {"speed", true, "1 (real time, default), 10, ... or max"},
+    {"partition", true, "DDS partition to publish in (repeatable; default: the default partition)"},
+    {"domain", true, "DDS domain id (default: CYCLONEDDS_URI's, else 0)"},
+    {"segment", true, "road segment id of the samples (default 1)"},
+    {"from-frame", true, "first frame (default 1)"},
+    {"to-frame", true, "last frame (default: the last)"},
+    {"wait", true, "seconds to wait for a subscriber before the first frame (default 10)"},
+    {"help", false, "show this help"},
+};
+
+}  // namespace
+
+int run_replay(const std::vector<std::string>& argv) {
+  const std::string usage =
+      "lanecast replay DIR [--recording N] [--speed 1|10|max] [--partition P] [--domain D]";
+  core::Result<Args> args = Args::parse(argv, kOptions);
+  if (!args) return fail("replay", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s", format_help(usage,
+                                  "Publishes a highD-format recording (real or simulated) frame by "
+                                  "frame as VehicleState samples (box centres, source times on the "
+                                  "recording's time axis), with its lane markings as RoadGeometry; "
+                                  "a vehicle is unregistered after its last frame.",
+                                  kOptions)
+                          .c_str());
+    return kExitOk;
+  }
+  if (args->positional().size() != 1) {
+    return fail("replay",
+                core::Status::invalid_argument("expected one data folder (usage: " + usage + ")"),
+                kExitUsage);
+  }
+  clients::ReplayOptions options;
+  const core::Result<std::string> speed = args->string("speed", "1");
+  if (!speed) return fail("replay", speed.status(), kExitUsage);
+  if (speed.value() == "max") {
+    options.speed = 0.0;
+  } else {
+    const core::Result<double> factor = args->number("speed", 1.0, 0.01, 10000.0);
+    if (!factor) return fail("replay", factor.status(), kExitUsage);
+    options.speed = factor.value();
+  }
+  options.partitions = args->all("partition");
+  const core::Result<int> domain = args->integer("domain", -1, -1, 230);
+  const core::Result<int> segment = args->integer("segment", 1, 0, 1 << 30);
+  const core::Result<int> from = args->integer("from-frame", 1, 1, 1 << 30);
+  const core::Result<int> to = args->integer("to-frame", 0, 0, 1 << 30);
+  const core::Result<double> wait = args->number("wait", 10.0, 0.0, 3600.0);
+  for (const core::Status& s :
+       {domain.status(), segment.status(), from.status(), to.status(), wait.status()}) {
+    if (!s.is_ok()) return fail("replay", s, kExitUsage);
+  }
+  options.domain_id = domain.value();
+  options.segment_id = static_cast<std::uint32_t>(segment.value());
+  options.first_frame = from.value();
+  options.last_frame = to.value();
+  options.wait_for_reader_s = wait.value();
+
+  const std::filesystem::path dir = args->positional()[0];
+  int id = 0;
+  if (args->has("recording")) {
+    const core::Result<int> r = args->integer("recording", 1, 1, 99);
+    if (!r) return fail("replay", r.status(), kExitUsage);
+    id = r.value();
+  } else {
+    const core::Result<std::vector<int>> ids = core::list_recordings(dir);
+    if (!ids) return fail("replay", ids.status());
+    if (ids.value().empty()) {
+      return fail("replay", core::Status::not_found(dir.string() + ": no highD recordings"));
+    }
+    id = ids.value().front();
+  }
+  core::Result<core::Recording> recording = core::read_recording(dir, id);
+  if (!recording) return fail("replay", recording.status());
+  std::printf("replay: recording %02d (%d frames, %zu vehicles) at %s\n", id,
+              recording->num_frames(), recording->tracks.size(),
+              options.speed == 0.0 ? "max speed" : (std::to_string(options.speed) + "x").c_str());
+  std::fflush(stdout);
+  core::Result<clients::ReplayReport> report =
+      clients::replay_recording(*recording, options, [&](int frames) {
+        std::printf("replay: %d of %d frames\n", frames, recording->num_frames());
+        std::fflush(stdout);
+      });
+  if (!report) return fail("replay", report.status());
+  const clients::ReplayReport& r = *report;
+  std::printf(
+      "replay: sent %d frames, %llu samples of %llu vehicles in %.2f s (%.0f samples/s), worst "
+      "lag behind schedule %.1f ms\n",
+      r.frames, static_cast<unsigned long long>(r.samples),
+      static_cast<unsigned long long>(r.vehicles), r.seconds, r.samples_per_s, r.max_lag_s * 1e3);
+  return kExitOk;
+}
+
+}  // namespace lanecast::cli

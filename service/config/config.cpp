@@ -1,0 +1,459 @@
+#include "service/config/config.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <fstream>
+#include <sstream>
+
+#include "core/data/number_text.hpp"
+
+namespace lanecast::service {
+
+using nlohmann::json;
+
+SessionOptions ServiceConfig::session_options() const {
+  SessionOptions o;
+  o.frame_period_s = session.frame_period_ms / 1000.0;
+  o.max_window_frames = session.max_window_frames;
+  o.staleness_s = session.staleness_ms / 1000.0;
+  o.alignment_wait_s = session.alignment_wait_ms / 1000.0;
+  o.vehicle_timeout_s = session.vehicle_timeout_ms / 1000.0;
+  o.max_vehicles = static_cast<std::size_t>(session.max_vehicles);
+  o.predict_every = session.predict_every;
+  o.shard_count = session.shard_count;
+  o.shard_index = session.shard_index;
+  o.limits = validation;
+  return o;
+}
+
+const std::map<std::string, std::string>& config_documentation() {
+  static const std::map<std::string, std::string> docs = {
+      {"service.instance", "name of this instance (key of its ServiceStatus)"},
+      {"service.model", "model file, or directory whose newest valid *.json is served (required)"},
+      {"service.watch_model", "reload the model when its file or directory changes (inotify)"},
+      {"service.workers", "inference worker threads"},
+      {"service.max_batch", "most windows per batched forward"},
+      {"service.max_delay_ms", "longest a window waits for its batch to fill"},
+      {"service.bf16", "use the BF16 inference path where the CPU has AVX512-BF16"},
+      {"service.supersede",
+       "a newer window of an ego replaces its queued one (false: all queue, unbounded)"},
+      {"service.status_period_ms", "period of ServiceStatus samples"},
+      {"service.housekeeping_period_ms", "ingestion wake-up period (alignment waits, eviction)"},
+      {"dds.domain_id", "DDS domain; -1 takes CYCLONEDDS_URI's (else 0)"},
+      {"dds.partitions", "input partitions served (road segments; wildcards allowed)"},
+      {"dds.intent_partitions", "partitions of the intents; empty: the input partitions"},
+      {"dds.intent_deadline_ms", "DEADLINE offered on LaneChangeIntent, per ego"},
+      {"dds.liveliness_lease_ms", "AUTOMATIC liveliness lease of the intent writer"},
+      {"dds.ownership_strength", ">= 0: EXCLUSIVE ownership of intents with this strength"},
+      {"dds.reader_depth", "VehicleState reader history per vehicle (KEEP_LAST); 0: KEEP_ALL"},
+      {"dds.max_samples_per_take", "samples taken per dds_take"},
+      {"session.frame_period_ms", "frame period the models were trained at"},
+      {"session.max_window_frames", "longest window a model may need"},
+      {"session.staleness_ms", "oldest neighbour state extrapolated to an ego's time"},
+      {"session.alignment_wait_ms", "longest a time step waits for late vehicles"},
+      {"session.vehicle_timeout_ms", "silence after which a vehicle is evicted"},
+      {"session.max_vehicles", "vehicles held at most; new ones beyond are rejected"},
+      {"session.predict_every", "a prediction every k-th frame of an ego"},
+      {"session.shard_count", "ego shards inside the partitions (hash of the id)"},
+      {"session.shard_index", "the shard this instance predicts, 0..shard_count-1"},
+      {"validation.max_abs_position_m", "largest |x| or |y| accepted"},
+      {"validation.max_speed_mps", "largest speed accepted"},
+      {"validation.max_acceleration_mps2", "largest acceleration accepted"},
+      {"validation.max_length_m", "longest vehicle accepted"},
+      {"validation.max_width_m", "widest vehicle accepted"},
+      {"validation.max_lane_id", "largest lane id accepted on segments without geometry"},
+      {"sensor_view.enabled", "limit the neighbours of listed presets to on-board sensor view"},
+      {"sensor_view.range_m", "sensor range ahead"},
+      {"sensor_view.field_of_view_deg", "sensor opening angle"},
+      {"sensor_view.presets", "feature presets the sensor view applies to"},
+      {"http.address", "address of /healthz, /readyz, /metrics"},
+      {"http.port", "port of the HTTP endpoints; 0 disables them, -1 takes any free port"},
+      {"log.level", "trace, debug, info, warn, error, critical or off"},
+      {"log.json", "log JSON lines instead of text"},
+      {"log.reject_log_period_ms", "at most one log line per reject reason per period"},
+  };
+  return docs;
+}
+
+json config_to_json(const ServiceConfig& c) {
+  return json{
+      {"service",
+       {{"instance", c.service.instance},
+        {"model", c.service.model},
+        {"watch_model", c.service.watch_model},
+        {"workers", c.service.workers},
+        {"max_batch", c.service.max_batch},
+        {"max_delay_ms", c.service.max_delay_ms},
+        {"bf16", c.service.bf16},
+        {"supersede", c.service.supersede},
+        {"status_period_ms", c.service.status_period_ms},
+        {"housekeeping_period_ms", c.service.housekeeping_period_ms}}},
+      {"dds",
+       {{"domain_id", c.dds.domain_id},
+        {"partitions", c.dds.partitions},
+        {"intent_partitions", c.dds.intent_partitions},
+        {"intent_deadline_ms", c.dds.intent_deadline_ms},
+        {"liveliness_lease_ms", c.dds.liveliness_lease_ms},
+        {"ownership_strength", c.dds.ownership_strength},
+        {"reader_depth", c.dds.reader_depth},
+        {"max_samples_per_take", c.dds.max_samples_per_take}}},
+      {"session",
+       {{"frame_period_ms", c.session.frame_period_ms},
+        {"max_window_frames", c.session.max_window_frames},
+        {"staleness_ms", c.session.staleness_ms},
+        {"alignment_wait_ms", c.session.alignment_wait_ms},
+        {"vehicle_timeout_ms", c.session.vehicle_timeout_ms},
+        {"max_vehicles", c.session.max_vehicles},
+        {"predict_every", c.session.predict_every},
+        {"shard_count", c.session.shard_count},
+        {"shard_index", c.session.shard_index}}},
+      {"validation",
+       {{"max_abs_position_m", c.validation.max_abs_position_m},
+        {"max_speed_mps", c.validation.max_speed_mps},
+        {"max_acceleration_mps2", c.validation.max_acceleration_mps2},
+        {"max_length_m", c.validation.max_length_m},
+        {"max_width_m", c.validation.max_width_m},
+        {"max_lane_id", c.validation.max_lane_id}}},
+      {"sensor_view",
+       {{"enabled", c.sensor_view.enabled},
+        {"range_m", c.sensor_view.range_m},
+        {"field_of_view_deg", c.sensor_view.field_of_view_deg},
+        {"presets", c.sensor_view.presets}}},
+      {"http", {{"address", c.http.address}, {"port", c.http.port}}},
+      {"log",
+       {{"level", c.log.level},
+        {"json", c.log.json},
+        {"reject_log_period_ms", c.log.reject_log_period_ms}}},
+  };
+}
+
+namespace {
+
+// Reads typed values out of a JSON object, collecting the first error with its key.
+class Reader {
+ public:
+  explicit Reader(const json& root) : root_(root) {}
+
+  template <typename T>
+  void get(const char* section, const char* key, T& out) {
+    if (!status_.is_ok()) return;
+    const auto s = root_.find(section);
+    if (s == root_.end()) return;
+    const auto v = s->find(key);
+    if (v == s->end()) return;
+    const std::string path = std::string(section) + "." + key;
+    if constexpr (std::is_same_v<T, bool>) {
+      if (!v->is_boolean()) return fail(path, "a boolean", *v);
+      out = v->get<bool>();
+    } else if constexpr (std::is_integral_v<T>) {
+      if (!v->is_number_integer()) return fail(path, "an integer", *v);
+      out = v->get<T>();
+    } else if constexpr (std::is_floating_point_v<T>) {
+      if (!v->is_number()) return fail(path, "a number", *v);
+      out = v->get<T>();
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (!v->is_string()) return fail(path, "a string", *v);
+      out = v->get<std::string>();
+    } else {
+      if (!v->is_array()) return fail(path, "an array of strings", *v);
+      out.clear();
+      for (const json& e : *v) {
+        if (!e.is_string()) return fail(path, "an array of strings", *v);
+        out.push_back(e.get<std::string>());
+      }
+    }
+  }
+  void check(bool ok, const std::string& path, const std::string& expected) {
+    if (status_.is_ok() && !ok)
+      status_ = core::Status::invalid_argument(path + ": expected " + expected);
+  }
+  const core::Status& status() const { return status_; }
+
+ private:
+  void fail(const std::string& path, const char* expected, const json& got) {
+    status_ =
+        core::Status::invalid_argument(path + ": expected " + expected + ", got " + got.dump());
+  }
+  const json& root_;
+  core::Status status_;
+};
+
+// Unknown sections or keys are errors (a typo must not silently keep a default).
+core::Status check_known_keys(const json& j) {
+  if (!j.is_object()) return core::Status::invalid_argument("config: expected a JSON object");
+  const json known = config_to_json(ServiceConfig{});
+  for (const auto& [section, values] : j.items()) {
+    if (!known.contains(section)) {
+      return core::Status::invalid_argument("config: unknown section '" + section + "'");
+    }
+    if (!values.is_object()) {
+      return core::Status::invalid_argument(section + ": expected an object");
+    }
+    for (const auto& [key, value] : values.items()) {
+      if (!known[section].contains(key)) {
+        return core::Status::invalid_argument("config: unknown option '" + section + "." + key +
+                                              "'");
+      }
+    }
+  }
+  return core::Status::ok();
+}
+
+}  // namespace
+
+core::Result<ServiceConfig> config_from_json(const json& j) {
+  LANECAST_RETURN_IF_ERROR(check_known_keys(j));
+  ServiceConfig c;
+  Reader r(j);
+  r.get("service", "instance", c.service.instance);
+  r.get("service", "model", c.service.model);
+  r.get("service", "watch_model", c.service.watch_model);
+  r.get("service", "workers", c.service.workers);
+  r.get("service", "max_batch", c.service.max_batch);
+  r.get("service", "max_delay_ms", c.service.max_delay_ms);
+  r.get("service", "bf16", c.service.bf16);
+  r.get("service", "supersede", c.service.supersede);
+  r.get("service", "status_period_ms", c.service.status_period_ms);
+  r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
+  r.get("dds", "domain_id", c.dds.domain_id);
+  r.get("dds", "partitions", c.dds.partitions);
+  r.get("dds", "intent_partitions", c.dds.intent_partitions);
+  r.get("dds", "intent_deadline_ms", c.dds.intent_deadline_ms);
+  r.get("dds", "liveliness_lease_ms", c.dds.liveliness_lease_ms);
+  r.get("dds", "ownership_strength", c.dds.ownership_strength);
+  r.get("dds", "reader_depth", c.dds.reader_depth);
+  r.get("dds", "max_samples_per_take", c.dds.max_samples_per_take);
+  r.get("session", "frame_period_ms", c.session.frame_period_ms);
+  r.get("session", "max_window_frames", c.session.max_window_frames);
+  r.get("session", "staleness_ms", c.session.staleness_ms);
+  r.get("session", "alignment_wait_ms", c.session.alignment_wait_ms);
+  r.get("session", "vehicle_timeout_ms", c.session.vehicle_timeout_ms);
+  r.get("session", "max_vehicles", c.session.max_vehicles);
+  r.get("session", "predict_every", c.session.predict_every);
+  r.get("session", "shard_count", c.session.shard_count);
+  r.get("session", "shard_index", c.session.shard_index);
+  r.get("validation", "max_abs_position_m", c.validation.max_abs_position_m);
+  r.get("validation", "max_speed_mps", c.validation.max_speed_mps);
+  r.get("validation", "max_acceleration_mps2", c.validation.max_acceleration_mps2);
+  r.get("validation", "max_length_m", c.validation.max_length_m);
+  r.get("validation", "max_width_m", c.validation.max_width_m);
+  r.get("validation", "max_lane_id", c.validation.max_lane_id);
+  r.get("sensor_view", "enabled", c.sensor_view.enabled);
+  r.get("sensor_view", "range_m", c.sensor_view.range_m);
+  r.get("sensor_view", "field_of_view_deg", c.sensor_view.field_of_view_deg);
+  r.get("sensor_view", "presets", c.sensor_view.presets);
+  r.get("http", "address", c.http.address);
+  r.get("http", "port", c.http.port);
+  r.get("log", "level", c.log.level);
+  r.get("log", "json", c.log.json);
+  r.get("log", "reject_log_period_ms", c.log.reject_log_period_ms);
+
+  r.check(!c.service.instance.empty() && c.service.instance.size() <= 63, "service.instance",
+          "1..63 characters");
+  r.check(c.service.workers >= 1 && c.service.workers <= 64, "service.workers", "1..64");
+  r.check(c.service.max_batch >= 1 && c.service.max_batch <= 4096, "service.max_batch", "1..4096");
+  r.check(c.service.max_delay_ms >= 0.0 && c.service.max_delay_ms <= 1000.0, "service.max_delay_ms",
+          "0..1000");
+  r.check(c.service.status_period_ms >= 10.0, "service.status_period_ms", ">= 10");
+  r.check(c.service.housekeeping_period_ms >= 0.1 && c.service.housekeeping_period_ms <= 1000.0,
+          "service.housekeeping_period_ms", "0.1..1000");
+  r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
+  r.check(c.dds.intent_deadline_ms > 0.0, "dds.intent_deadline_ms", "> 0");
+  r.check(c.dds.liveliness_lease_ms > 0.0, "dds.liveliness_lease_ms", "> 0");
+  r.check(c.dds.reader_depth >= 0 && c.dds.reader_depth <= 1024, "dds.reader_depth", "0..1024");
+  r.check(c.dds.max_samples_per_take >= 1 && c.dds.max_samples_per_take <= 65536,
+          "dds.max_samples_per_take", "1..65536");
+  r.check(c.session.frame_period_ms > 0.0, "session.frame_period_ms", "> 0");
+  r.check(c.session.max_window_frames >= 1 && c.session.max_window_frames <= 256,
+          "session.max_window_frames", "1..256");
+  r.check(c.session.staleness_ms >= 0.0, "session.staleness_ms", ">= 0");
+  r.check(c.session.alignment_wait_ms >= 0.0, "session.alignment_wait_ms", ">= 0");
+  r.check(c.session.vehicle_timeout_ms > 0.0, "session.vehicle_timeout_ms", "> 0");
+  r.check(c.session.max_vehicles >= 1, "session.max_vehicles", ">= 1");
+  r.check(c.session.predict_every >= 1, "session.predict_every", ">= 1");
+  r.check(c.session.shard_count >= 1, "session.shard_count", ">= 1");
+  r.check(c.session.shard_index >= 0 && c.session.shard_index < c.session.shard_count,
+          "session.shard_index", "0..shard_count-1");
+  r.check(c.sensor_view.range_m > 0.0, "sensor_view.range_m", "> 0");
+  r.check(c.sensor_view.field_of_view_deg > 0.0 && c.sensor_view.field_of_view_deg <= 360.0,
+          "sensor_view.field_of_view_deg", "0..360");
+  r.check(c.http.port >= -1 && c.http.port <= 65535, "http.port", "-1..65535");
+  const std::vector<std::string> levels = {"trace", "debug",    "info", "warn",
+                                           "error", "critical", "off"};
+  r.check(std::find(levels.begin(), levels.end(), c.log.level) != levels.end(), "log.level",
+          "one of trace, debug, info, warn, error, critical, off");
+  LANECAST_RETURN_IF_ERROR(r.status());
+  return c;
+}
+
+namespace {
+
+// Converts text (from a flag or the environment) to the JSON type of the option's default.
+core::Result<json> value_from_text(const std::string& path, const std::string& text,
+                                   const json& default_value) {
+  const auto bad = [&](const char* expected) -> core::Result<json> {
+    return core::Status::invalid_argument(path + ": expected " + expected + ", got '" + text + "'");
+  };
+  if (default_value.is_boolean()) {
+    if (text == "true" || text == "1") return json(true);
+    if (text == "false" || text == "0") return json(false);
+    return bad("true or false");
+  }
+  if (default_value.is_number_integer()) {
+    int v = 0;
+    if (!core::parse_int(text, v)) return bad("an integer");
+    return json(v);
+  }
+  if (default_value.is_number()) {
+    double v = 0;
+    if (!core::parse_double(text, v)) return bad("a number");
+    return json(v);
+  }
+  if (default_value.is_array()) {
+    json list = json::array();
+    std::stringstream stream(text);
+    std::string item;
+    while (std::getline(stream, item, ',')) {
+      if (!item.empty()) list.push_back(item);
+    }
+    return list;
+  }
+  return json(text);
+}
+
+std::string env_name(const std::string& path) {
+  std::string name = "LANECAST_";
+  for (char c : path) {
+    name += c == '.' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  }
+  return name;
+}
+
+// Short forms of the flags used most.
+const std::map<std::string, std::string>& flag_aliases() {
+  static const std::map<std::string, std::string> aliases = {
+      {"model", "service.model"},  {"instance", "service.instance"}, {"workers", "service.workers"},
+      {"domain", "dds.domain_id"}, {"partition", "dds.partitions"},  {"http-port", "http.port"},
+      {"log-level", "log.level"},
+  };
+  return aliases;
+}
+
+core::Status set_option(json& merged, const std::string& path, const std::string& text,
+                        const std::string& source, bool append) {
+  const auto dot = path.find('.');
+  const json defaults = config_to_json(ServiceConfig{});
+  if (dot == std::string::npos || !defaults.contains(path.substr(0, dot)) ||
+      !defaults[path.substr(0, dot)].contains(path.substr(dot + 1))) {
+    return core::Status::invalid_argument(source + ": unknown option '" + path + "'");
+  }
+  const std::string section = path.substr(0, dot);
+  const std::string key = path.substr(dot + 1);
+  core::Result<json> value = value_from_text(path, text, defaults[section][key]);
+  if (!value) return value.status().with_context(source);
+  json& slot = merged[section][key];
+  if (append && slot.is_array()) {
+    for (const json& v : value.value()) slot.push_back(v);
+  } else {
+    slot = value.value();
+  }
+  return core::Status::ok();
+}
+
+}  // namespace
+
+core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
+                                        const std::vector<std::string>& environment) {
+  ConfigRequest request;
+  json merged = config_to_json(ServiceConfig{});
+  // The file first (wherever --config appears), then the environment, then the other flags.
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string file;
+    if (args[i] == "--config" && i + 1 < args.size()) file = args[i + 1];
+    if (args[i].rfind("--config=", 0) == 0) file = args[i].substr(9);
+    if (args[i] == "--config" && i + 1 >= args.size()) {
+      return core::Status::invalid_argument("--config: expected a file name");
+    }
+    if (file.empty()) continue;
+    std::ifstream in(file);
+    if (!in) return core::Status::not_found(file + ": cannot open the config file");
+    std::stringstream text;
+    text << in.rdbuf();
+    const json parsed = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+    if (parsed.is_discarded()) return core::Status::parse_error(file + ": not valid JSON");
+    if (core::Status s = check_known_keys(parsed); !s) return s.with_context(file);
+    merged.merge_patch(parsed);
+  }
+  const json defaults = config_to_json(ServiceConfig{});
+  for (const auto& [section, values] : defaults.items()) {
+    for (const auto& [key, value] : values.items()) {
+      const std::string path = section + "." + key;
+      const std::string name = env_name(path) + "=";
+      for (const std::string& entry : environment) {
+        if (entry.rfind(name, 0) != 0) continue;
+        LANECAST_RETURN_IF_ERROR(
+            set_option(merged, path, entry.substr(name.size()), env_name(path), false));
+      }
+    }
+  }
+  std::map<std::string, bool> appended;  // list flags given several times accumulate
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (arg == "--config") {
+      ++i;
+      continue;
+    }
+    if (arg.rfind("--config=", 0) == 0) continue;
+    if (arg == "--print-config") {
+      request.print_config = true;
+      continue;
+    }
+    if (arg == "--help" || arg == "-h") {
+      request.help = true;
+      continue;
+    }
+    if (arg.rfind("--", 0) != 0) {
+      return core::Status::invalid_argument("unexpected argument '" + arg + "' (see --help)");
+    }
+    std::string name = arg.substr(2);
+    std::string value;
+    if (const auto eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    } else if (i + 1 < args.size()) {
+      value = args[++i];
+    } else {
+      return core::Status::invalid_argument("--" + name + ": expected a value");
+    }
+    if (const auto alias = flag_aliases().find(name); alias != flag_aliases().end()) {
+      name = alias->second;
+    }
+    // The first time a list flag is given it replaces the file's or environment's list; later
+    // ones append.
+    LANECAST_RETURN_IF_ERROR(set_option(merged, name, value, "--" + name, appended[name]));
+    appended[name] = true;
+  }
+  core::Result<ServiceConfig> config = config_from_json(merged);
+  if (!config) return config.status();
+  request.config = std::move(config.value());
+  return request;
+}
+
+std::string config_help() {
+  std::ostringstream out;
+  out << "usage: lanecastd --model PATH [--config FILE] [--section.key=VALUE ...] "
+         "[--print-config]\n"
+         "\nOptions (JSON key / flag --key=VALUE / environment variable, default):\n";
+  const json defaults = config_to_json(ServiceConfig{});
+  for (const auto& [path, doc] : config_documentation()) {
+    const std::string section = path.substr(0, path.find('.'));
+    const std::string key = path.substr(path.find('.') + 1);
+    out << "  " << path << " / " << env_name(path) << " (default " << defaults[section][key].dump()
+        << ")\n      " << doc << "\n";
+  }
+  out << "\nShort flags: --model, --instance, --workers, --domain, --partition (repeatable),\n"
+         "--http-port, --log-level. Precedence: flags > environment > --config file > defaults.\n";
+  return out.str();
+}
+
+}  // namespace lanecast::service

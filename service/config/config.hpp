@@ -1,0 +1,88 @@
+// lanecastd's configuration: one struct, filled once at start-up from (lowest to highest
+// precedence) the defaults below, a JSON file (--config), environment variables and command-line
+// flags. Every option has one default (the member initialisers), one documentation line
+// (config_documentation()), a JSON key "section.key", an environment variable
+// LANECAST_SECTION_KEY and a flag --section.key=VALUE.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/status.hpp"
+#include "service/inference/sensor_view.hpp"
+#include "service/session/session_manager.hpp"
+
+namespace lanecast::service {
+
+struct ServiceConfig {
+  struct Service {
+    std::string instance = "lanecastd";
+    std::string model;  // a model file, or a directory whose newest valid model is served
+    bool watch_model = true;
+    int workers = 1;
+    int max_batch = 64;
+    double max_delay_ms = 1.0;
+    bool bf16 = false;
+    bool supersede = true;  // a newer window of an ego replaces its queued one
+    double status_period_ms = 1000.0;
+    double housekeeping_period_ms = 5.0;
+  } service;
+  struct Dds {
+    int domain_id = -1;                          // -1: CYCLONEDDS_URI's domain, else 0
+    std::vector<std::string> partitions;         // input partitions (wildcards allowed)
+    std::vector<std::string> intent_partitions;  // empty: the input partitions
+    double intent_deadline_ms = 200.0;
+    double liveliness_lease_ms = 1000.0;
+    int ownership_strength = -1;  // >= 0: EXCLUSIVE ownership with this strength
+    int reader_depth = 8;
+    int max_samples_per_take = 256;
+  } dds;
+  struct Session {
+    double frame_period_ms = 40.0;
+    int max_window_frames = 8;
+    double staleness_ms = 200.0;
+    double alignment_wait_ms = 20.0;
+    double vehicle_timeout_ms = 2000.0;
+    int max_vehicles = 20000;
+    int predict_every = 1;
+    int shard_count = 1;
+    int shard_index = 0;
+  } session;
+  ValidationLimits validation;
+  SensorView sensor_view;
+  struct Http {
+    std::string address = "127.0.0.1";
+    int port = 9464;  // 0: no HTTP endpoints; -1: any free port (tests)
+  } http;
+  struct Log {
+    std::string level = "info";  // trace, debug, info, warn, error, critical, off
+    bool json = false;
+    double reject_log_period_ms = 1000.0;  // at most one log line per reject reason per period
+  } log;
+
+  SessionOptions session_options() const;
+};
+
+// "section.key" -> what it means.
+const std::map<std::string, std::string>& config_documentation();
+
+nlohmann::json config_to_json(const ServiceConfig& config);
+// Reads a config from JSON; unknown keys and wrong types are errors naming the key.
+core::Result<ServiceConfig> config_from_json(const nlohmann::json& json);
+
+struct ConfigRequest {
+  ServiceConfig config;
+  bool print_config = false;
+  bool help = false;
+};
+// Parses flags (argv without the program name) and the environment (`environment` lists
+// "NAME=VALUE" entries, as environ does), reading the --config file if given.
+core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
+                                        const std::vector<std::string>& environment);
+std::string config_help();
+
+}  // namespace lanecast::service

@@ -1,0 +1,67 @@
+#include "service/dds/topics.hpp"
+
+namespace lanecast::dds {
+
+void vehicle_state_writer_qos(Qos& qos, int depth) {
+  if (depth <= 0) {
+    qos.reliable(DDS_SECS(10)).keep_all();  // a slow reader slows the replay, never drops
+  } else {
+    qos.reliable().keep_last(depth);
+  }
+}
+void vehicle_state_reader_qos(Qos& qos, int depth) {
+  if (depth <= 0) {
+    // KEEP_ALL with a bound: a reliable writer is slowed down instead of samples being replaced.
+    qos.reliable().keep_all();
+    dds_qset_resource_limits(qos.get(), 100'000, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  } else {
+    qos.reliable().keep_last(depth);
+  }
+}
+void road_geometry_qos(Qos& qos) { qos.reliable().keep_last(1).transient_local(); }
+
+void intent_writer_qos(Qos& qos, const IntentQos& intent) {
+  qos.reliable()
+      .keep_last(1)
+      .deadline(intent.deadline_ns)
+      .liveliness_automatic(intent.liveliness_lease_ns);
+  if (intent.ownership_strength >= 0) qos.exclusive_ownership(intent.ownership_strength);
+}
+
+void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns) {
+  qos.reliable().keep_last(depth);
+  if (requested_deadline_ns > 0) qos.deadline(requested_deadline_ns);
+}
+
+void status_qos(Qos& qos) { qos.reliable().keep_last(1).transient_local(); }
+
+Topics create_topics(int domain_id) {
+  Topics t;
+  const dds_domainid_t domain =
+      domain_id < 0 ? DDS_DOMAIN_DEFAULT : static_cast<dds_domainid_t>(domain_id);
+  t.participant = Entity(dds_create_participant(domain, nullptr, nullptr), "create participant");
+  const dds_entity_t p = t.participant.get();
+  t.vehicle_state =
+      Entity(dds_create_topic(p, &lanecast_VehicleState_desc, kVehicleStateTopic, nullptr, nullptr),
+             "create topic lanecast/VehicleState");
+  {
+    Qos q;
+    road_geometry_qos(q);
+    t.road_geometry = Entity(
+        dds_create_topic(p, &lanecast_RoadGeometry_desc, kRoadGeometryTopic, q.get(), nullptr),
+        "create topic lanecast/RoadGeometry");
+  }
+  t.intent =
+      Entity(dds_create_topic(p, &lanecast_LaneChangeIntent_desc, kIntentTopic, nullptr, nullptr),
+             "create topic lanecast/LaneChangeIntent");
+  {
+    Qos q;
+    status_qos(q);
+    t.status =
+        Entity(dds_create_topic(p, &lanecast_ServiceStatus_desc, kStatusTopic, q.get(), nullptr),
+               "create topic lanecast/ServiceStatus");
+  }
+  return t;
+}
+
+}  // namespace lanecast::dds

@@ -1,0 +1,93 @@
+#include "service/inference/model_loader.hpp"
+
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+namespace lanecast::service {
+
+namespace fs = std::filesystem;
+
+std::string sha256_hex(std::string_view bytes) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr);
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < length; ++i) {
+    out += hex[digest[i] >> 4];
+    out += hex[digest[i] & 0xF];
+  }
+  return out;
+}
+
+namespace {
+
+core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements& requirements,
+                                   std::int64_t now_unix_ns) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return core::Status::not_found(path.string() + ": cannot open the model file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  core::Result<core::ModelDefinition> definition = core::model_from_text(text);
+  if (!definition) return definition.status().with_context(path.string());
+  core::Result<std::shared_ptr<const core::Model>> model =
+      core::Model::create(std::move(definition.value()));
+  if (!model) return model.status().with_context(path.string());
+  const int frames = model.value()->spec().frames;
+  if (frames > requirements.max_window_frames) {
+    return core::Status::failed_precondition(
+        path.string() + ": the model reads windows of " + std::to_string(frames) +
+        " frames, the service keeps at most " + std::to_string(requirements.max_window_frames) +
+        " (session.max_window_frames)");
+  }
+  ServedModel served;
+  served.model = std::move(model.value());
+  served.path = path;
+  served.loaded_unix_ns = now_unix_ns;
+  served.sha256 = sha256_hex(text);
+  return served;
+}
+
+}  // namespace
+
+core::Result<ServedModel> load_served_model(const fs::path& path,
+                                            const ModelRequirements& requirements,
+                                            std::int64_t now_unix_ns,
+                                            std::vector<core::Status>* rejected) {
+  std::error_code ec;
+  if (!fs::is_directory(path, ec)) return load_one(path, requirements, now_unix_ns);
+
+  struct Candidate {
+    fs::file_time_type modified;
+    fs::path path;
+  };
+  std::vector<Candidate> candidates;
+  for (const fs::directory_entry& entry : fs::directory_iterator(path, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name[0] == '.' || entry.path().extension() != ".json") continue;
+    if (!entry.is_regular_file(ec)) continue;  // follows symlinks
+    candidates.push_back({entry.last_write_time(ec), entry.path()});
+  }
+  if (ec) return core::Status::io_error(path.string() + ": cannot list the model directory");
+  if (candidates.empty()) {
+    return core::Status::not_found(path.string() + ": no *.json model file in the directory");
+  }
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    return a.modified != b.modified ? a.modified > b.modified : a.path < b.path;
+  });
+  std::string errors;
+  for (const Candidate& c : candidates) {
+    core::Result<ServedModel> served = load_one(c.path, requirements, now_unix_ns);
+    if (served) return served;
+    if (rejected != nullptr) rejected->push_back(served.status());
+    errors += (errors.empty() ? "" : "; ") + served.status().message();
+  }
+  return core::Status::failed_precondition(path.string() + ": no valid model (" + errors + ")");
+}
+
+}  // namespace lanecast::service

@@ -1,0 +1,28 @@
+// Finds, reads and checks the model to serve. A path is a model file, or a directory whose newest
+// valid *.json file (by modification time, then name) is served; hidden entries (Kubernetes'
+// "..data" machinery) are skipped, symlinks followed. A candidate must parse, pass core's checks
+// and replay its own test vectors, and have a window the session can build.
+#pragma once
+
+#include <filesystem>
+#include <vector>
+
+#include "core/status.hpp"
+#include "service/inference/model_store.hpp"
+
+namespace lanecast::service {
+
+struct ModelRequirements {
+  int max_window_frames = 8;
+};
+
+// `rejected` (optional) receives the errors of newer files of a directory that were passed over.
+core::Result<ServedModel> load_served_model(const std::filesystem::path& path,
+                                            const ModelRequirements& requirements,
+                                            std::int64_t now_unix_ns,
+                                            std::vector<core::Status>* rejected = nullptr);
+
+// Lower-case hex SHA-256 of `bytes`.
+std::string sha256_hex(std::string_view bytes);
+
+}  // namespace lanecast::service

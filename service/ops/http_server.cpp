@@ -1,0 +1,51 @@
+#include "service/ops/http_server.hpp"
+
+#include <httplib.h>
+
+namespace lanecast::service {
+
+struct HttpServer::Impl {
+  httplib::Server server;
+  HttpHandlers handlers;
+};
+
+HttpServer::HttpServer() : impl_(std::make_unique<Impl>()) {}
+HttpServer::~HttpServer() { stop(); }
+
+core::Status HttpServer::start(const std::string& address, int port, HttpHandlers handlers) {
+  impl_->handlers = std::move(handlers);
+  Impl* impl = impl_.get();
+  const auto probe = [](const std::function<bool(std::string&)>& check) {
+    return [check](const httplib::Request&, httplib::Response& response) {
+      std::string reason;
+      const bool ok = check(reason);
+      response.status = ok ? 200 : 503;
+      response.set_content(ok ? "ok\n" : reason + "\n", "text/plain");
+    };
+  };
+  impl->server.Get("/healthz", probe(impl->handlers.healthy));
+  impl->server.Get("/readyz", probe(impl->handlers.ready));
+  impl->server.Get("/metrics", [impl](const httplib::Request&, httplib::Response& response) {
+    response.set_content(impl->handlers.metrics(), "text/plain; version=0.0.4");
+  });
+  if (port < 0) {
+    port_ = impl->server.bind_to_any_port(address);
+    if (port_ <= 0) return core::Status::io_error("http: cannot bind " + address);
+  } else {
+    if (!impl->server.bind_to_port(address, port)) {
+      return core::Status::io_error("http: cannot bind " + address + ":" + std::to_string(port));
+    }
+    port_ = port;
+  }
+  thread_ = std::thread([impl] { impl->server.listen_after_bind(); });
+  return core::Status::ok();
+}
+
+void HttpServer::stop() {
+  if (thread_.joinable()) {
+    impl_->server.stop();
+    thread_.join();
+  }
+}
+
+}  // namespace lanecast::service

@@ -1,0 +1,673 @@
+#include "service/service.hpp"
+
+#include <array>
+#include <chrono>
+#include <unordered_map>
+#include <vector>
+
+#include "service/dds/topics.hpp"
+#include "service/dds/wire.hpp"
+#include "service/inference/model_loader.hpp"
+#include "service/inference/model_watcher.hpp"
+#include "service/inference/worker_pool.hpp"
+#include "service/ops/http_server.hpp"
+#include "service/ops/logging.hpp"
+#include "service/ops/metrics.hpp"
+#include "service/session/session_manager.hpp"
+
+namespace lanecast::service {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+      .count();
+}
+std::int64_t wall_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+dds_duration_t ms_to_ns(double ms) { return static_cast<dds_duration_t>(ms * 1e6); }
+
+// The service's metrics, registered once.
+struct Metrics {
+  explicit Metrics(MetricsRegistry& r)
+      : received(r.counter("lanecast_samples_received_total", "VehicleState samples taken")),
+        accepted(r.counter("lanecast_samples_accepted_total", "samples that passed validation")),
+        decimated(r.counter("lanecast_samples_decimated_total",
+                            "samples faster than the frame rate (neighbour states only)")),
+        geometry_rejected(r.counter("lanecast_geometry_rejected_total",
+                                    "RoadGeometry samples with invalid markings")),
+        windows(r.counter("lanecast_windows_total", "windows built by the session manager")),
+        window_resets(r.counter("lanecast_window_resets_total",
+                                "ego windows restarted after a gap in its samples")),
+        steps_timed_out(
+            r.counter("lanecast_steps_timed_out_total", "time steps closed by the alignment wait")),
+        role_disagreements(r.counter("lanecast_role_disagreements_total",
+                                     "reported neighbour ids differing from computed roles")),
+        superseded(r.counter("lanecast_windows_superseded_total",
+                             "windows replaced by a newer one of the same ego before inference")),
+        unbuildable(r.counter("lanecast_windows_unbuildable_total",
+                              "windows the current model could not be given")),
+        no_model(r.counter("lanecast_windows_without_model_total",
+                           "windows that arrived before any model was loaded")),
+        published(r.counter("lanecast_intents_published_total", "intents written")),
+        publish_errors(r.counter("lanecast_intent_write_errors_total", "failed intent writes")),
+        unregistered(r.counter("lanecast_intent_instances_unregistered_total",
+                               "intent instances unregistered (egos gone)")),
+        evicted(
+            r.counter("lanecast_vehicles_evicted_total", "vehicles removed (silent or disposed)")),
+        deadline_missed(r.counter("lanecast_intent_deadline_missed_total",
+                                  "offered-deadline misses of the intent writer")),
+        incompatible(r.counter("lanecast_intent_incompatible_qos_total",
+                               "intent readers refused for incompatible QoS")),
+        model_swaps(r.counter("lanecast_model_swaps_total", "models swapped in")),
+        model_rejects(r.counter("lanecast_model_rejects_total", "model files rejected")),
+        batches(r.counter("lanecast_batches_total", "batched forwards")),
+        vehicles(r.gauge("lanecast_active_vehicles", "vehicles held")),
+        egos(r.gauge("lanecast_active_egos", "vehicles with a full window")),
+        queue_depth(r.gauge("lanecast_queue_depth", "windows waiting for a worker")),
+        pending_steps(r.gauge("lanecast_pending_steps", "time steps waiting for vehicles")),
+        readers(r.gauge("lanecast_intent_readers", "matched intent readers")),
+        model_loaded(r.gauge("lanecast_model_loaded_timestamp_seconds",
+                             "wall clock of the current model's load")),
+        latency(r.histogram("lanecast_receive_to_publish_seconds",
+                            "receipt of an ego's state to the write of its intent")),
+        end_to_end(r.histogram("lanecast_state_write_to_publish_seconds",
+                               "DDS source timestamp of the ego's state to the write of its "
+                               "intent (writer clock; meaningful with synchronised clocks)")) {
+    const char* reasons[] = {"none",           "zero_id",        "non_finite",
+                             "out_of_range",   "unknown_lane",   "bad_direction",
+                             "time_backwards", "time_duplicate", "capacity"};
+    for (int i = 1; i < kNumRejectReasons; ++i) {
+      rejected[static_cast<std::size_t>(i)] =
+          &r.counter("lanecast_samples_rejected_total", "samples dropped, by reason",
+                     std::string("reason=\"") + reasons[i] + "\"");
+    }
+  }
+  Counter& received;
+  Counter& accepted;
+  Counter& decimated;
+  Counter& geometry_rejected;
+  Counter& windows;
+  Counter& window_resets;
+  Counter& steps_timed_out;
+  Counter& role_disagreements;
+  Counter& superseded;
+  Counter& unbuildable;
+  Counter& no_model;
+  Counter& published;
+  Counter& publish_errors;
+  Counter& unregistered;
+  Counter& evicted;
+  Counter& deadline_missed;
+  Counter& incompatible;
+  Counter& model_swaps;
+  Counter& model_rejects;
+  Counter& batches;
+  Gauge& vehicles;
+  Gauge& egos;
+  Gauge& queue_depth;
+  Gauge& pending_steps;
+  Gauge& readers;
+  Gauge& model_loaded;
+  Histogram& latency;
+  Histogram& end_to_end;
+  std::array<Counter*, kNumRejectReasons> rejected{};
+};
+
+// Writes intents to DDS; called from the workers.
+class DdsIntentSink : public IntentSink {
+ public:
+  DdsIntentSink(dds_entity_t writer, Metrics& metrics) : writer_(writer), metrics_(metrics) {}
+  void publish(std::span<const Intent> intents) override {
+    lanecast_LaneChangeIntent message{};
+    for (const Intent& intent : intents) {
+      const std::int64_t now = steady_ns();
+      dds::intent_to_wire(intent, now - intent.receive_ns, message);
+      const dds_return_t rc = dds_write_ts(writer_, &message, intent.source_time_ns);
+      if (rc < 0) {
+        metrics_.publish_errors.add();
+        continue;
+      }
+      metrics_.published.add();
+      metrics_.latency.observe(static_cast<double>(steady_ns() - intent.receive_ns) * 1e-9);
+      if (intent.written_ns > 0) {
+        metrics_.end_to_end.observe(static_cast<double>(wall_ns() - intent.written_ns) * 1e-9);
+      }
+    }
+  }
+  void unregister(std::int32_t ego_id, std::uint32_t segment_id) override {
+    lanecast_LaneChangeIntent key{};
+    key.ego_id = ego_id;
+    key.segment_id = segment_id;
+    if (dds_unregister_instance(writer_, &key) >= 0) metrics_.unregistered.add();
+  }
+
+ private:
+  dds_entity_t writer_;
+  Metrics& metrics_;
+};
+
+}  // namespace
+
+struct Service::Impl {
+  explicit Impl(ServiceConfig c) : config(std::move(c)), metrics(registry) {}
+
+  ServiceConfig config;
+  MetricsRegistry registry;
+  Metrics metrics;
+  ModelStore models;
+  std::atomic<int> window_frames{0};  // frames of the current model (read by ingestion)
+  ModelWatcher watcher;
+  HttpServer http;
+
+  dds::Topics topics;
+  dds::Entity subscriber;
+  dds::Entity publisher;
+  dds::Entity state_reader;
+  dds::Entity geometry_reader;
+  dds::Entity intent_writer;
+  dds::Entity status_writer;
+  dds::Entity waitset;
+  dds::Entity guard;
+  std::unique_ptr<DdsIntentSink> sink;
+  std::unique_ptr<WorkerPool> pool;
+
+  std::thread ingestion;
+  std::thread status;
+  std::atomic<bool> stopping{false};
+  std::atomic<bool> stopped{false};
+  std::atomic<bool> dds_up{false};
+  std::atomic<std::int64_t> heartbeat_ns{0};
+  std::mutex status_mutex;
+  std::condition_variable status_wake;
+  std::mutex stop_mutex;
+
+  void ingestion_loop();
+  void status_loop();
+  void load_model(bool initial);
+  void publish_status(double period_s, Histogram::Snapshot& last_latency,
+                      std::uint64_t& last_accepted, std::uint64_t& last_published,
+                      std::uint64_t& last_windows, std::uint64_t& last_batches);
+};
+
+Service::Service(ServiceConfig config) : impl_(std::make_unique<Impl>(std::move(config))) {}
+Service::~Service() { stop(); }
+
+void Service::Impl::load_model(bool initial) {
+  const ModelRequirements requirements{config.session.max_window_frames};
+  std::vector<core::Status> passed_over;
+  core::Result<ServedModel> next =
+      load_served_model(config.service.model, requirements, wall_ns(), &passed_over);
+  if (next) {
+    // Newer files of the directory that are broken: rejected, like a broken single file.
+    for (const core::Status& st : passed_over) {
+      metrics.model_rejects.add();
+      log(spdlog::level::warn, "model rejected, passed over: {}", st.message());
+    }
+  }
+  if (!next) {
+    metrics.model_rejects.add();
+    log(spdlog::level::warn, "model rejected, {}: {}",
+        initial ? "nothing to serve" : "the current model serves on", next.status().message());
+    return;
+  }
+  const ServedModel current = models.current();
+  if (current.model && current.sha256 == next.value().sha256) {
+    log(spdlog::level::debug, "model unchanged ({})", next.value().path.string());
+    return;
+  }
+  const core::Model& m = *next.value().model;
+  // The session builds windows of the new length before the workers switch, so windows in
+  // flight stay readable by either model where they can be.
+  window_frames.store(m.spec().frames);
+  metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
+  log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}) from {}",
+      current.model ? "swapped in" : "serving", m.name(), m.version(), m.spec().preset,
+      m.spec().frames, next.value().sha256.substr(0, 12), next.value().path.string());
+  models.swap(std::move(next.value()));
+  if (current.model) metrics.model_swaps.add();
+}
+
+core::Status Service::start() {
+  Impl& s = *impl_;
+  const ServiceConfig& c = s.config;
+  if (c.service.model.empty()) {
+    return core::Status::invalid_argument("service.model: a model file or directory is required");
+  }
+  s.load_model(true);
+  if (!s.models.current().model) {
+    return core::Status::failed_precondition("no valid model at " + c.service.model);
+  }
+  try {
+    s.topics = dds::create_topics(c.dds.domain_id);
+    const dds_entity_t p = s.topics.participant.get();
+    {
+      dds::Qos q;
+      q.partitions(c.dds.partitions);
+      s.subscriber = dds::Entity(dds_create_subscriber(p, q.get(), nullptr), "create subscriber");
+    }
+    {
+      dds::Qos q;
+      q.partitions(c.dds.intent_partitions.empty() ? c.dds.partitions : c.dds.intent_partitions);
+      s.publisher = dds::Entity(dds_create_publisher(p, q.get(), nullptr), "create publisher");
+    }
+    {
+      dds::Qos q;
+      dds::vehicle_state_reader_qos(q, c.dds.reader_depth);  // 0: KEEP_ALL, bounded
+      s.state_reader = dds::Entity(
+          dds_create_reader(s.subscriber.get(), s.topics.vehicle_state.get(), q.get(), nullptr),
+          "create VehicleState reader");
+    }
+    {
+      dds::Qos q;
+      dds::road_geometry_qos(q);
+      s.geometry_reader = dds::Entity(
+          dds_create_reader(s.subscriber.get(), s.topics.road_geometry.get(), q.get(), nullptr),
+          "create RoadGeometry reader");
+    }
+    {
+      dds::Qos q;
+      dds::IntentQos intent;
+      intent.deadline_ns = ms_to_ns(c.dds.intent_deadline_ms);
+      intent.liveliness_lease_ns = ms_to_ns(c.dds.liveliness_lease_ms);
+      intent.ownership_strength = c.dds.ownership_strength;
+      dds::intent_writer_qos(q, intent);
+      s.intent_writer =
+          dds::Entity(dds_create_writer(s.publisher.get(), s.topics.intent.get(), q.get(), nullptr),
+                      "create LaneChangeIntent writer");
+    }
+    {
+      dds::Qos q;
+      dds::status_qos(q);
+      s.status_writer =
+          dds::Entity(dds_create_writer(s.publisher.get(), s.topics.status.get(), q.get(), nullptr),
+                      "create ServiceStatus writer");
+    }
+    s.waitset = dds::Entity(dds_create_waitset(p), "create waitset");
+    s.guard = dds::Entity(dds_create_guardcondition(p), "create guard condition");
+    dds::check(dds_waitset_attach(s.waitset.get(), s.guard.get(), 0), "attach guard condition");
+    dds::check(dds_waitset_attach(s.waitset.get(), s.state_reader.get(), 0), "attach reader");
+    dds::check(dds_set_status_mask(s.state_reader.get(), DDS_DATA_AVAILABLE_STATUS),
+               "set reader status mask");
+    dds::check(dds_waitset_attach(s.waitset.get(), s.geometry_reader.get(), 0),
+               "attach geometry reader");
+    dds::check(dds_set_status_mask(s.geometry_reader.get(), DDS_DATA_AVAILABLE_STATUS),
+               "set geometry reader status mask");
+  } catch (const dds::DdsError& e) {
+    return core::Status::io_error(std::string("DDS: ") + e.what());
+  }
+  s.dds_up.store(true);
+
+  s.sink = std::make_unique<DdsIntentSink>(s.intent_writer.get(), s.metrics);
+  WorkerOptions w;
+  w.workers = c.service.workers;
+  w.max_batch = static_cast<std::size_t>(c.service.max_batch);
+  w.max_delay = std::chrono::microseconds(static_cast<std::int64_t>(c.service.max_delay_ms * 1000));
+  w.sensor_view = c.sensor_view;
+  w.use_bf16 = c.service.bf16;
+  w.supersede = c.service.supersede;
+  s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
+
+  s.heartbeat_ns.store(steady_ns());
+  s.ingestion = std::thread([&s] { s.ingestion_loop(); });
+  s.status = std::thread([&s] { s.status_loop(); });
+  if (core::Status st =
+          s.watcher.start(c.service.model, c.service.watch_model, std::chrono::milliseconds(200),
+                          [&s] { s.load_model(false); });
+      !st) {
+    stop();
+    return st.with_context("model watcher");
+  }
+  if (c.http.port != 0) {
+    HttpHandlers handlers;
+    handlers.healthy = [this](std::string& reason) { return healthy(reason); };
+    handlers.ready = [this](std::string& reason) { return ready(reason); };
+    handlers.metrics = [this] { return metrics_text(); };
+    if (core::Status st = s.http.start(c.http.address, c.http.port, std::move(handlers)); !st) {
+      stop();
+      return st;
+    }
+  }
+  log(spdlog::level::info,
+      "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
+      "{} ms, http {}",
+      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), c.service.workers,
+      c.service.max_batch, c.dds.intent_deadline_ms,
+      c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off");
+  return core::Status::ok();
+}
+
+void Service::Impl::ingestion_loop() {
+  SessionManager session(config.session_options());
+  session.set_window_frames(window_frames.load());
+  const auto max_take = static_cast<std::size_t>(config.dds.max_samples_per_take);
+  std::vector<void*> samples(max_take, nullptr);
+  std::vector<dds_sample_info_t> infos(max_take);
+  std::vector<std::int32_t> evicted;
+  std::vector<std::int32_t> departed;
+  std::unordered_map<dds_instance_handle_t, std::int32_t> instance_ids;
+  const auto submit = [this](WindowRequest&& r) { pool->submit(std::move(r)); };
+  const auto period = static_cast<dds_duration_t>(config.service.housekeeping_period_ms * 1e6);
+  std::vector<RateLimitedLog> reject_logs(
+      kNumRejectReasons,
+      RateLimitedLog(std::chrono::nanoseconds(ms_to_ns(config.log.reject_log_period_ms))));
+  std::uint64_t received = 0;
+  std::int64_t last_eviction = steady_ns();
+  std::vector<dds_attach_t> triggered(3);
+
+  while (!stopping.load(std::memory_order_relaxed)) {
+    dds_waitset_wait(waitset.get(), triggered.data(), triggered.size(), period);
+    heartbeat_ns.store(steady_ns(), std::memory_order_relaxed);
+    if (stopping.load(std::memory_order_relaxed)) break;
+    session.set_window_frames(window_frames.load(std::memory_order_relaxed));
+
+    // Road geometry (rare).
+    for (;;) {
+      samples[0] = nullptr;
+      const int n = dds_take(geometry_reader.get(), samples.data(), infos.data(), max_take,
+                             static_cast<uint32_t>(max_take));
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i) {
+        if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
+        const auto* g =
+            static_cast<const lanecast_RoadGeometry*>(samples[static_cast<std::size_t>(i)]);
+        core::Result<core::LaneGeometry> lanes = dds::geometry_from_wire(*g);
+        if (!lanes) {
+          metrics.geometry_rejected.add();
+          log(spdlog::level::warn, "RoadGeometry of segment {} rejected: {}", g->segment_id,
+              lanes.status().message());
+          continue;
+        }
+        log(spdlog::level::info, "geometry of segment {}: {} + {} lanes", g->segment_id,
+            lanes.value().lanes_per_direction(1), lanes.value().lanes_per_direction(2));
+        session.set_geometry(g->segment_id, std::move(lanes.value()));
+      }
+      dds_return_loan(geometry_reader.get(), samples.data(), n);
+    }
+
+    // Vehicle states, in bounded takes so housekeeping keeps its period.
+    for (int round = 0; round < 64; ++round) {
+      samples[0] = nullptr;
+      const int n = dds_take(state_reader.get(), samples.data(), infos.data(), max_take,
+                             static_cast<uint32_t>(max_take));
+      if (n <= 0) break;
+      const std::int64_t now = steady_ns();
+      for (int k = 0; k < n; ++k) {
+        const auto i = static_cast<std::size_t>(k);
+        const auto* state = static_cast<const lanecast_VehicleState*>(samples[i]);
+        if (!infos[i].valid_data) {
+          // The vehicle's writer disposed or unregistered it: it has left. (Invalid samples do
+          // not carry the key reliably: the instance handle tells which vehicle it was.)
+          if (infos[i].instance_state != DDS_IST_ALIVE) {
+            const auto it = instance_ids.find(infos[i].instance_handle);
+            if (it != instance_ids.end()) {
+              session.mark_leaving(it->second);
+              instance_ids.erase(it);
+            }
+          }
+          continue;
+        }
+        ++received;
+        if (infos[i].instance_state != DDS_IST_ALIVE) {
+          // Its last sample, with the unregister already folded in: ingested, then it leaves.
+          instance_ids.erase(infos[i].instance_handle);
+        } else {
+          instance_ids.try_emplace(infos[i].instance_handle, state->vehicle_id);
+        }
+        const VehicleSample sample = dds::sample_from_wire(*state, now, infos[i].source_timestamp);
+        const RejectReason reason = session.ingest(sample, now);
+        if (infos[i].instance_state != DDS_IST_ALIVE) session.mark_leaving(state->vehicle_id);
+        if (reason != RejectReason::kNone) {
+          std::uint64_t suppressed = 0;
+          if (reject_logs[static_cast<std::size_t>(reason)].allow(Clock::now(), suppressed)) {
+            log(spdlog::level::warn,
+                "dropped VehicleState of vehicle {} (segment {}, source time {} ns): {}{}",
+                state->vehicle_id, state->segment_id, state->source_time_ns,
+                reject_reason_name(reason),
+                suppressed > 0 ? fmt::format(" ({} more since the last line)", suppressed) : "");
+          }
+        }
+      }
+      dds_return_loan(state_reader.get(), samples.data(), n);
+      session.advance(now, submit);
+      if (static_cast<std::size_t>(n) < max_take) break;
+    }
+
+    const std::int64_t now = steady_ns();
+    session.advance(now, submit);
+    departed.clear();
+    session.take_departed(departed);
+    for (std::int32_t id : departed) pool->submit_unregister(id, 0);
+    pool->release();  // the input is drained: no window waits for a fuller batch
+    if (now - last_eviction > 100'000'000) {
+      last_eviction = now;
+      evicted.clear();
+      session.evict_silent(now, evicted);
+      for (std::int32_t id : evicted) pool->submit_unregister(id, 0);
+      metrics.egos.set(static_cast<double>(session.num_active_egos()));
+    }
+
+    const SessionCounters& sc = session.counters();
+    metrics.received.set(received);
+    metrics.accepted.set(sc.accepted);
+    for (int r = 1; r < kNumRejectReasons; ++r)
+      metrics.rejected[static_cast<std::size_t>(r)]->set(sc.rejected[r]);
+    metrics.decimated.set(sc.decimated);
+    metrics.windows.set(sc.windows);
+    metrics.window_resets.set(sc.window_resets);
+    metrics.steps_timed_out.set(sc.steps_timed_out);
+    metrics.role_disagreements.set(sc.role_disagreements);
+    metrics.evicted.set(sc.evicted);
+    metrics.vehicles.set(static_cast<double>(session.num_vehicles()));
+    metrics.pending_steps.set(static_cast<double>(session.num_pending_steps()));
+  }
+  // Intake has stopped: close what is pending so its windows are predicted too.
+  session.flush(submit);
+  departed.clear();
+  session.take_departed(departed);
+  for (std::int32_t id : departed) pool->submit_unregister(id, 0);
+  metrics.windows.set(session.counters().windows);
+}
+
+void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_latency,
+                                   std::uint64_t& last_accepted, std::uint64_t& last_published,
+                                   std::uint64_t& last_windows, std::uint64_t& last_batches) {
+  dds_offered_deadline_missed_status_t deadline{};
+  if (dds_get_offered_deadline_missed_status(intent_writer.get(), &deadline) >= 0) {
+    metrics.deadline_missed.set(deadline.total_count);
+  }
+  dds_offered_incompatible_qos_status_t incompatible{};
+  if (dds_get_offered_incompatible_qos_status(intent_writer.get(), &incompatible) >= 0) {
+    metrics.incompatible.set(incompatible.total_count);
+  }
+  dds_publication_matched_status_t matched{};
+  if (dds_get_publication_matched_status(intent_writer.get(), &matched) >= 0) {
+    metrics.readers.set(matched.current_count);
+  }
+  const WorkerCounters& wc = pool->counters();
+  metrics.superseded.set(wc.superseded.load());
+  metrics.unbuildable.set(wc.unbuildable.load());
+  metrics.no_model.set(wc.no_model.load());
+  metrics.batches.set(wc.batches.load());
+  metrics.queue_depth.set(static_cast<double>(pool->queue_depth()));
+
+  const Histogram::Snapshot latency_now = metrics.latency.snapshot();
+  const Histogram::Snapshot window = latency_now.minus(last_latency);
+  last_latency = latency_now;
+  const ServedModel served = models.current();
+
+  lanecast_ServiceStatus st{};
+  dds::copy_text(config.service.instance, st.instance);
+  st.time_ns = wall_ns();
+  st.active_vehicles = static_cast<std::uint32_t>(metrics.vehicles.value());
+  st.active_egos = static_cast<std::uint32_t>(metrics.egos.value());
+  const std::uint64_t accepted = metrics.accepted.value();
+  const std::uint64_t published = metrics.published.value();
+  st.input_rate_hz = static_cast<double>(accepted - last_accepted) / period_s;
+  st.output_rate_hz = static_cast<double>(published - last_published) / period_s;
+  last_accepted = accepted;
+  last_published = published;
+  st.queue_depth = static_cast<std::uint32_t>(metrics.queue_depth.value());
+  const std::uint64_t windows = wc.windows.load();
+  const std::uint64_t batches = wc.batches.load();
+  st.mean_batch_size = batches > last_batches ? static_cast<double>(windows - last_windows) /
+                                                    static_cast<double>(batches - last_batches)
+                                              : 0.0;
+  last_windows = windows;
+  last_batches = batches;
+  st.latency_p50_ms = window.quantile(0.5) * 1e3;
+  st.latency_p99_ms = window.quantile(0.99) * 1e3;
+  st.latency_max_ms = window.max_bound_s() * 1e3;
+  st.samples_received = metrics.received.value();
+  st.samples_accepted = accepted;
+  const auto rejected = [this](RejectReason r) {
+    return metrics.rejected[static_cast<std::size_t>(r)]->value();
+  };
+  st.rejected_zero_id = rejected(RejectReason::kZeroId);
+  st.rejected_non_finite = rejected(RejectReason::kNonFinite);
+  st.rejected_out_of_range = rejected(RejectReason::kOutOfRange);
+  st.rejected_unknown_lane = rejected(RejectReason::kUnknownLane);
+  st.rejected_bad_direction = rejected(RejectReason::kBadDirection);
+  st.rejected_time_backwards = rejected(RejectReason::kTimeBackwards);
+  st.rejected_time_duplicate = rejected(RejectReason::kTimeDuplicate);
+  st.rejected_capacity = rejected(RejectReason::kCapacity);
+  st.superseded = metrics.superseded.value();
+  st.intents_published = published;
+  st.deadline_missed = metrics.deadline_missed.value();
+  st.role_disagreements = metrics.role_disagreements.value();
+  st.evicted = metrics.evicted.value();
+  st.windows_unbuildable = metrics.unbuildable.value() + metrics.no_model.value();
+  st.intent_readers = static_cast<std::uint32_t>(metrics.readers.value());
+  st.incompatible_intent_readers = static_cast<std::uint32_t>(metrics.incompatible.value());
+  if (served.model) {
+    dds::copy_text(served.model->name(), st.model_name);
+    dds::copy_text(served.model->version(), st.model_version);
+  }
+  st.model_loaded_ns = served.loaded_unix_ns;
+  st.model_swaps = metrics.model_swaps.value();
+  st.model_rejects = metrics.model_rejects.value();
+  dds_write(status_writer.get(), &st);
+}
+
+void Service::Impl::status_loop() {
+  const auto period = std::chrono::microseconds(
+      static_cast<std::int64_t>(config.service.status_period_ms * 1000.0));
+  Histogram::Snapshot last_latency;
+  std::uint64_t last_accepted = 0;
+  std::uint64_t last_published = 0;
+  std::uint64_t last_windows = 0;
+  std::uint64_t last_batches = 0;
+  auto last = Clock::now();
+  std::unique_lock lock(status_mutex);
+  while (!stopping.load()) {
+    status_wake.wait_for(lock, period, [this] { return stopping.load(); });
+    const auto now = Clock::now();
+    const double period_s = std::chrono::duration<double>(now - last).count();
+    last = now;
+    if (period_s > 0.0) {
+      publish_status(period_s, last_latency, last_accepted, last_published, last_windows,
+                     last_batches);
+    }
+  }
+}
+
+void Service::reload_model() { impl_->watcher.reload(); }
+
+void Service::stop() {
+  Impl& s = *impl_;
+  std::lock_guard stop_lock(s.stop_mutex);
+  if (s.stopped.exchange(true)) return;
+  const auto started = Clock::now();
+  s.stopping.store(true);
+  if (s.guard) dds_set_guardcondition(s.guard.get(), true);
+  if (s.ingestion.joinable()) s.ingestion.join();
+  s.watcher.stop();
+  if (s.pool) s.pool->stop();  // drains: every queued window is predicted and published
+  { std::lock_guard lock(s.status_mutex); }
+  s.status_wake.notify_all();
+  if (s.status.joinable()) s.status.join();
+  s.http.stop();
+  if (s.dds_up.load()) {
+    // Deleting the writer unregisters every intent instance it still has.
+    s.intent_writer.reset();
+    s.topics.participant.reset();
+    s.dds_up.store(false);
+  }
+  log(spdlog::level::info,
+      "lanecastd stopped in {:.0f} ms: {} samples accepted, {} intents published",
+      std::chrono::duration<double, std::milli>(Clock::now() - started).count(),
+      s.metrics.accepted.value(), s.metrics.published.value());
+}
+
+bool Service::healthy(std::string& reason) const {
+  const std::int64_t age = steady_ns() - impl_->heartbeat_ns.load();
+  if (impl_->stopping.load()) {
+    reason = "stopping";
+    return false;
+  }
+  if (age > 5'000'000'000) {
+    reason = "the ingestion loop has not turned for " + std::to_string(age / 1'000'000) + " ms";
+    return false;
+  }
+  return true;
+}
+
+bool Service::ready(std::string& reason) const {
+  if (!impl_->models.current().model) {
+    reason = "no model loaded";
+    return false;
+  }
+  if (!impl_->dds_up.load()) {
+    reason = "DDS is not up";
+    return false;
+  }
+  return healthy(reason);
+}
+
+std::string Service::metrics_text() const { return impl_->registry.render_prometheus(); }
+int Service::http_port() const { return impl_->http.port(); }
+
+Service::Figures Service::figures() const {
+  const Impl& s = *impl_;
+  Figures f;
+  f.accepted = s.metrics.accepted.value();
+  for (int r = 1; r < kNumRejectReasons; ++r) {
+    f.rejected[r] = s.metrics.rejected[static_cast<std::size_t>(r)]->value();
+  }
+  f.windows = s.metrics.windows.value();
+  f.published = s.metrics.published.value();
+  f.steps_timed_out = s.metrics.steps_timed_out.value();
+  if (s.pool) f.superseded = s.pool->counters().superseded.load();
+  if (s.pool) f.unbuildable = s.pool->counters().unbuildable.load();
+  f.model_swaps = s.metrics.model_swaps.value();
+  f.model_rejects = s.metrics.model_rejects.value();
+  f.evicted = s.metrics.evicted.value();
+  f.unregistered = s.metrics.unregistered.value();
+  f.role_disagreements = s.metrics.role_disagreements.value();
+  f.vehicles = static_cast<std::size_t>(s.metrics.vehicles.value());
+  if (s.dds_up.load()) {
+    dds_offered_deadline_missed_status_t deadline{};
+    if (dds_get_offered_deadline_missed_status(s.intent_writer.get(), &deadline) >= 0) {
+      f.deadline_missed = deadline.total_count;
+    }
+    dds_offered_incompatible_qos_status_t incompatible{};
+    if (dds_get_offered_incompatible_qos_status(s.intent_writer.get(), &incompatible) >= 0) {
+      f.incompatible_readers = incompatible.total_count;
+    }
+  } else {
+    f.deadline_missed = s.metrics.deadline_missed.value();
+    f.incompatible_readers = s.metrics.incompatible.value();
+  }
+  const ServedModel served = s.models.current();
+  if (served.model) {
+    f.model_name = served.model->name();
+    f.model_version = served.model->version();
+  }
+  return f;
+}
+
+}  // namespace lanecast::service

@@ -1,0 +1,71 @@
+// lanecastd's pipeline, assembled. Threads and what each owns:
+//  - ingestion (one, the service's own): the VehicleState/RoadGeometry readers, the waitset and
+//    the SessionManager; validates samples, builds windows, submits them to the workers, evicts
+//    silent vehicles.
+//  - workers (service.workers): their Batcher queues, workspaces and feature buffers; they take
+//    the current model per batch and write intents (Cyclone writers are thread-safe).
+//  - status (one): ServiceStatus samples and the DDS status polls.
+//  - model watcher (one): reads, checks and swaps in new model files.
+//  - HTTP (cpp-httplib's): /healthz, /readyz, /metrics, reading atomics only.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "core/status.hpp"
+#include "service/config/config.hpp"
+
+namespace lanecast::service {
+
+class Service {
+ public:
+  explicit Service(ServiceConfig config);
+  ~Service();
+  Service(const Service&) = delete;
+  Service& operator=(const Service&) = delete;
+
+  // Loads the model (it must be valid), creates the DDS entities and starts every thread.
+  core::Status start();
+  // Re-reads the model path now (SIGHUP). Async-signal-safe.
+  void reload_model();
+  // Graceful stop: intake stops, pending steps are closed, queued windows are predicted and
+  // published, intent instances are unregistered. Idempotent.
+  void stop();
+
+  bool healthy(std::string& reason) const;
+  bool ready(std::string& reason) const;
+  std::string metrics_text() const;
+  int http_port() const;
+
+  struct Figures {
+    std::uint64_t accepted = 0;
+    std::uint64_t rejected[9] = {};
+    std::uint64_t windows = 0;  // built by the session manager
+    std::uint64_t published = 0;
+    std::uint64_t steps_timed_out = 0;
+    std::uint64_t superseded = 0;
+    std::uint64_t deadline_missed = 0;
+    std::uint64_t incompatible_readers = 0;
+    std::uint64_t model_swaps = 0;
+    std::uint64_t model_rejects = 0;
+    std::uint64_t evicted = 0;
+    std::uint64_t unregistered = 0;
+    std::uint64_t role_disagreements = 0;
+    std::uint64_t unbuildable = 0;
+    std::size_t vehicles = 0;
+    std::string model_name;
+    std::string model_version;
+  };
+  // A consistent-enough read of the counters (for tests and the shutdown summary).
+  Figures figures() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lanecast::service

@@ -1,0 +1,119 @@
+#include "tests/service/intent_collector.hpp"
+
+#include <chrono>
+
+namespace lanecast::testing {
+
+namespace {
+std::int64_t wall_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
+IntentCollector::IntentCollector(int domain_id, const std::string& partition,
+                                 std::int64_t requested_deadline_ns)
+    : topics_(dds::create_topics(domain_id)) {
+  dds::Qos pq;
+  pq.partitions({partition});
+  subscriber_ = dds::Entity(dds_create_subscriber(topics_.participant.get(), pq.get(), nullptr),
+                            "create subscriber");
+  dds::Qos rq;
+  dds::intent_reader_qos(rq, 1, requested_deadline_ns);
+  dds_qset_history(rq.get(), DDS_HISTORY_KEEP_ALL, 0);  // a test keeps every intent
+  reader_ =
+      dds::Entity(dds_create_reader(subscriber_.get(), topics_.intent.get(), rq.get(), nullptr),
+                  "create intent reader");
+  dds::Qos sq;
+  dds::status_qos(sq);
+  dds_qset_history(sq.get(), DDS_HISTORY_KEEP_ALL, 0);
+  status_reader_ =
+      dds::Entity(dds_create_reader(subscriber_.get(), topics_.status.get(), sq.get(), nullptr),
+                  "create status reader");
+  thread_ = std::thread([this] { run(); });
+}
+
+IntentCollector::~IntentCollector() {
+  stop_.store(true);
+  thread_.join();
+}
+
+void IntentCollector::run() {
+  constexpr int kMax = 256;
+  void* samples[kMax];
+  dds_sample_info_t infos[kMax];
+  while (!stop_.load()) {
+    bool any = false;
+    samples[0] = nullptr;
+    int n = dds_take(reader_.get(), samples, infos, kMax, kMax);
+    if (n > 0) {
+      any = true;
+      const std::int64_t now = wall_ns();
+      std::lock_guard lock(mutex_);
+      for (int i = 0; i < n; ++i) {
+        if (infos[i].valid_data) {
+          intents_.push_back({*static_cast<lanecast_LaneChangeIntent*>(samples[i]), now});
+        } else {
+          ++unregistered_;
+        }
+      }
+      dds_return_loan(reader_.get(), samples, n);
+    }
+    samples[0] = nullptr;
+    n = dds_take(status_reader_.get(), samples, infos, kMax, kMax);
+    if (n > 0) {
+      std::lock_guard lock(mutex_);
+      for (int i = 0; i < n; ++i) {
+        if (infos[i].valid_data)
+          statuses_.push_back(*static_cast<lanecast_ServiceStatus*>(samples[i]));
+      }
+      dds_return_loan(status_reader_.get(), samples, n);
+    }
+    if (!any) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+bool IntentCollector::wait_for_writer(double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    dds_subscription_matched_status_t st{};
+    if (dds_get_subscription_matched_status(reader_.get(), &st) >= 0 && st.current_count > 0) {
+      return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+std::vector<ReceivedIntent> IntentCollector::intents() {
+  std::lock_guard lock(mutex_);
+  return intents_;
+}
+std::size_t IntentCollector::count() {
+  std::lock_guard lock(mutex_);
+  return intents_.size();
+}
+std::size_t IntentCollector::unregistered() {
+  std::lock_guard lock(mutex_);
+  return unregistered_;
+}
+std::vector<lanecast_ServiceStatus> IntentCollector::statuses() {
+  std::lock_guard lock(mutex_);
+  return statuses_;
+}
+bool IntentCollector::wait_for(std::size_t n, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (count() >= n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return count() >= n;
+}
+std::uint32_t IntentCollector::requested_incompatible() {
+  dds_requested_incompatible_qos_status_t st{};
+  dds_get_requested_incompatible_qos_status(reader_.get(), &st);
+  return st.total_count;
+}
+
+}  // namespace lanecast::testing

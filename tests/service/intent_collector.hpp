@@ -1,0 +1,50 @@
+// Test helper: subscribes to LaneChangeIntent (and ServiceStatus) on a partition and keeps
+// everything it receives, taken on its own thread.
+#pragma once
+
+#include <atomic>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "service/dds/topics.hpp"
+
+namespace lanecast::testing {
+
+struct ReceivedIntent {
+  lanecast_LaneChangeIntent intent;
+  std::int64_t received_wall_ns = 0;
+};
+
+class IntentCollector {
+ public:
+  // requested_deadline_ns > 0 asks for a deadline (it must not be tighter than the offered one).
+  IntentCollector(int domain_id, const std::string& partition,
+                  std::int64_t requested_deadline_ns = 0);
+  ~IntentCollector();
+
+  bool wait_for_writer(double timeout_s);
+  std::vector<ReceivedIntent> intents();
+  std::size_t count();
+  // Waits until `n` intents arrived or `timeout_s` passed.
+  bool wait_for(std::size_t n, double timeout_s);
+  // Invalid samples seen (instances the service unregistered).
+  std::size_t unregistered();
+  std::vector<lanecast_ServiceStatus> statuses();
+  std::uint32_t requested_incompatible();
+
+ private:
+  void run();
+  dds::Topics topics_;
+  dds::Entity subscriber_;
+  dds::Entity reader_;
+  dds::Entity status_reader_;
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;
+  std::vector<ReceivedIntent> intents_;
+  std::vector<lanecast_ServiceStatus> statuses_;
+  std::size_t unregistered_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace lanecast::testing

@@ -1,0 +1,484 @@
+// lanecastd's pipeline over real DDS (loopback, a domain per process and a partition per test):
+// the service in-process, the replay client and an intent subscriber beside it.
+#include "service/service.hpp"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "clients/replay.hpp"
+#include "core/features/features.hpp"
+#include "core/model/model.hpp"
+#include "core/sim/recorder.hpp"
+#include "service/dds/wire.hpp"
+#include "tests/service/intent_collector.hpp"
+
+namespace lanecast::service {
+namespace {
+
+namespace fs = std::filesystem;
+
+int test_domain() { return 100 + static_cast<int>(getpid() % 100); }
+
+std::string test_partition() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::string("t") + std::to_string(getpid()) + "-" + info->name();
+}
+
+const core::Recording& recording() {
+  static const core::Recording r = [] {
+    core::RecordingPlan plan = core::default_recording_plan(3, 21);
+    plan.minutes = 0.5;
+    plan.warmup_s = 60.0;
+    return core::simulate_recording(plan).value();
+  }();
+  return r;
+}
+
+std::size_t expected_windows(const core::Recording& r, int frames) {
+  std::size_t n = 0;
+  for (const core::TrackMeta& t : r.tracks) {
+    n += static_cast<std::size_t>(std::max(0, t.final_frame - t.initial_frame + 1 - frames + 1));
+  }
+  return n;
+}
+
+ServiceConfig base_config(const std::string& partition, const std::string& model) {
+  ServiceConfig c;
+  c.service.instance = "test";
+  c.service.model = model;
+  c.service.workers = 2;
+  c.service.status_period_ms = 200.0;
+  c.dds.domain_id = test_domain();
+  c.dds.partitions = {partition};
+  c.http.port = -1;  // any free port
+  return c;
+}
+
+clients::ReplayOptions replay_options(const std::string& partition, double speed) {
+  clients::ReplayOptions o;
+  o.speed = speed;
+  o.domain_id = test_domain();
+  o.partitions = {partition};
+  return o;
+}
+
+fs::path temp_dir() {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("lanecast-test-" + std::to_string(getpid()) + "-" + test_partition());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// Writes `text` to dir/name atomically (write then rename), as deployment tools do.
+void install(const fs::path& dir, const std::string& name, const std::string& text) {
+  const fs::path tmp = dir / ("." + name + ".tmp");
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+  }
+  fs::rename(tmp, dir / name);
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::string models_dir() { return LANECAST_MODELS_DIR; }
+
+TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) {
+  const std::string partition = test_partition();
+  ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
+  config.service.supersede = false;
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+
+  const core::Recording& rec = recording();
+  // 5x real time, every window kept (a stalled worker on a busy machine would otherwise see an
+  // ego's window superseded by its next one, by design).
+  const auto report = clients::replay_recording(rec, replay_options(partition, 5.0));
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  const auto model = core::load_model(models_dir() + "/cacc.json").value();
+  const std::size_t expected = expected_windows(rec, model->spec().frames);
+  ASSERT_TRUE(collector.wait_for(expected, 20.0))
+      << collector.count() << " of " << expected << "; windows " << service.figures().windows
+      << ", published " << service.figures().published << ", superseded "
+      << service.figures().superseded << ", timed-out steps " << service.figures().steps_timed_out;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // nothing more may come
+  const std::vector<testing::ReceivedIntent> intents = collector.intents();
+  ASSERT_EQ(intents.size(), expected);
+
+  const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
+  std::vector<float> window(static_cast<std::size_t>(model->spec().features_per_window()));
+  core::LstmWorkspace workspace = model->make_workspace(1);
+  std::map<std::int32_t, std::int64_t> last_frame;
+  std::size_t mismatches = 0;
+  for (const testing::ReceivedIntent& r : intents) {
+    const lanecast_LaneChangeIntent& i = r.intent;
+    ASSERT_TRUE(scenes.encode_window(model->spec(), i.ego_id, static_cast<int>(i.frame), window));
+    float offline = 0.0F;
+    model->predict(window.data(), 1, workspace, &offline);
+    if (std::abs(i.change_probability - offline) > 1e-5F && ++mismatches <= 5) {
+      ADD_FAILURE() << "ego " << i.ego_id << " frame " << i.frame << ": live "
+                    << i.change_probability << ", offline " << offline << ", roles present "
+                    << int{i.roles_present} << "; timed-out steps "
+                    << service.figures().steps_timed_out;
+    }
+    EXPECT_EQ(i.source_time_ns, report.value().t0_ns + i.frame * 40'000'000);
+    EXPECT_STREQ(i.model_name, model->name().c_str());
+    EXPECT_STREQ(i.feature_preset, "cacc");
+    EXPECT_GT(i.service_time_ns, 0);
+    auto [it, inserted] = last_frame.try_emplace(i.ego_id, i.frame);
+    if (!inserted) {
+      ASSERT_EQ(i.frame, it->second + 1) << "ego " << i.ego_id << ": out of order or missing";
+      it->second = i.frame;
+    }
+  }
+  EXPECT_EQ(mismatches, 0U);
+  const Service::Figures f = service.figures();
+  EXPECT_EQ(f.deadline_missed, 0U)
+      << "unregistered " << f.unregistered << " of " << rec.tracks.size() << ", timed-out steps "
+      << f.steps_timed_out;
+  EXPECT_EQ(f.role_disagreements, 0U);
+  // Every vehicle left at the end of its track: its intent instance was unregistered.
+  EXPECT_TRUE(collector.wait_for(expected, 0.0));
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (service.figures().unregistered < rec.tracks.size() &&
+         std::chrono::steady_clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(service.figures().unregistered, rec.tracks.size());
+  EXPECT_EQ(service.figures().vehicles, 0U);
+  service.stop();
+}
+
+TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatch) {
+  const std::string partition = test_partition();
+  ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
+  config.dds.intent_deadline_ms = 100.0;
+  config.session.vehicle_timeout_ms = 1500.0;
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  testing::IntentCollector collector(test_domain(), partition);
+  testing::IntentCollector tight(test_domain(), partition, 50'000'000);  // asks for 50 ms
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+
+  // A real-time replay of 3 s whose vehicles are never unregistered: they just stop.
+  clients::ReplayOptions o = replay_options(partition, 1.0);
+  o.last_frame = 75;
+  o.linger_s = 0.2;
+  // Steady replay: no misses while the input flows.
+  const auto report = clients::replay_recording(recording(), o);
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  // (the replay unregisters at the end; the vehicles of frame 75 leave then, which counts no miss)
+  EXPECT_EQ(service.figures().deadline_missed, 0U);
+  EXPECT_GT(collector.count(), 0U);
+  EXPECT_EQ(tight.count(), 0U);
+  EXPECT_GE(service.figures().incompatible_readers, 1U);
+  EXPECT_GE(tight.requested_incompatible(), 1U);
+
+  // Now vehicles that go silent without unregistering: the deadline is missed until eviction.
+  dds::Topics topics = dds::create_topics(test_domain());
+  dds::Qos pq;
+  pq.partitions({partition});
+  dds::Entity pub(dds_create_publisher(topics.participant.get(), pq.get(), nullptr), "pub");
+  dds::Qos wq;
+  dds::vehicle_state_writer_qos(wq, 1);
+  dds::Entity writer(dds_create_writer(pub.get(), topics.vehicle_state.get(), wq.get(), nullptr),
+                     "wr");
+  const std::int64_t t0 = 1'000'000'000;
+  const std::size_t before = collector.count();
+  for (int f = 1; f <= 8; ++f) {
+    for (int id = 9001; id <= 9003; ++id) {
+      VehicleSample s;
+      s.vehicle_id = id;
+      s.source_time_ns = t0 + f * 40'000'000LL;
+      s.frame = f;
+      s.segment_id = 77;
+      s.x_m = 100.0 + 30.0 * (id - 9001) + 1.2 * f;
+      s.y_m = 21.0;
+      s.vx_mps = 30.0;
+      s.length_m = 4.5;
+      s.width_m = 1.8;
+      s.lane_id = 5;
+      s.driving_direction = 2;
+      lanecast_VehicleState w{};
+      dds::sample_to_wire(s, w);
+      ASSERT_GE(dds_write(writer.get(), &w), 0);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  }
+  ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  const std::uint64_t missed = service.figures().deadline_missed;
+  EXPECT_GE(missed, 3U);  // each of the three silent egos missed at least once
+  // After eviction (1.5 s of silence) their instances are unregistered and misses stop.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const std::uint64_t settled = service.figures().deadline_missed;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(service.figures().deadline_missed, settled);
+  EXPECT_GE(service.figures().evicted, 3U);
+  service.stop();
+}
+
+TEST(Service, BadSamplesAreDroppedAndCountedByReasonAndTheRestIsServed) {
+  const std::string partition = test_partition();
+  Service service(base_config(partition, models_dir() + "/cacc.json"));
+  ASSERT_TRUE(service.start().is_ok());
+  testing::IntentCollector collector(test_domain(), partition);
+  dds::Topics topics = dds::create_topics(test_domain());
+  dds::Qos pq;
+  pq.partitions({partition});
+  dds::Entity pub(dds_create_publisher(topics.participant.get(), pq.get(), nullptr), "pub");
+  dds::Qos wq;
+  dds::vehicle_state_writer_qos(wq, 0);
+  dds::Entity writer(dds_create_writer(pub.get(), topics.vehicle_state.get(), wq.get(), nullptr),
+                     "wr");
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  for (int i = 0; i < 500; ++i) {
+    dds_publication_matched_status_t st{};
+    dds_get_publication_matched_status(writer.get(), &st);
+    if (st.current_count > 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const auto good = [](std::int32_t id, int f) {
+    VehicleSample s;
+    s.vehicle_id = id;
+    s.source_time_ns = 1'000'000'000LL + f * 40'000'000LL;
+    s.frame = f;
+    s.segment_id = 5;
+    s.x_m = 100.0 + 1.2 * f;
+    s.y_m = 21.0;
+    s.vx_mps = 30.0;
+    s.length_m = 4.5;
+    s.width_m = 1.8;
+    s.lane_id = 5;
+    s.driving_direction = 2;
+    return s;
+  };
+  const auto write = [&](const VehicleSample& s) {
+    lanecast_VehicleState w{};
+    dds::sample_to_wire(s, w);
+    ASSERT_GE(dds_write(writer.get(), &w), 0);
+  };
+  for (int f = 1; f <= 6; ++f) {
+    write(good(1, f));  // a good vehicle throughout
+    VehicleSample bad = good(2, f);
+    switch (f) {
+      case 1:
+        bad.vehicle_id = 0;
+        break;
+      case 2:
+        bad.vx_mps = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case 3:
+        bad.ax_mps2 = 500.0;
+        break;
+      case 4:
+        bad.lane_id = 0;
+        break;
+      case 5:
+        bad.driving_direction = 7;
+        break;
+      case 6:
+        bad = good(1, 3);
+        break;  // vehicle 1 going back in time
+      default:
+        break;
+    }
+    write(bad);
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  }
+  write(good(1, 6));                        // a duplicate
+  ASSERT_TRUE(collector.wait_for(2, 5.0));  // vehicle 1's windows at frames 5 and 6
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const Service::Figures f = service.figures();
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kZeroId)], 1U);
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kNonFinite)], 1U);
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kOutOfRange)], 1U);
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kUnknownLane)], 1U);
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kBadDirection)], 1U);
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kTimeBackwards)], 1U);
+  EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kTimeDuplicate)], 1U);
+  EXPECT_EQ(f.accepted, 6U);
+  EXPECT_EQ(collector.count(), 2U);
+  const std::string metrics = service.metrics_text();
+  EXPECT_NE(metrics.find("lanecast_samples_rejected_total{reason=\"non_finite\"} 1"),
+            std::string::npos);
+  service.stop();
+}
+
+TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing) {
+  const std::string partition = test_partition();
+  const fs::path dir = temp_dir();
+  install(dir, "a-cacc.json", read_text(models_dir() + "/cacc.json"));
+  ServiceConfig config = base_config(partition, dir.string());
+  config.service.supersede = false;  // every window must arrive, however busy the machine
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+
+  const core::Recording& rec = recording();
+  std::thread swapper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    install(dir, "b-acc.json", read_text(models_dir() + "/acc.json"));
+  });
+  const auto report = clients::replay_recording(rec, replay_options(partition, 5.0));
+  swapper.join();
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  const std::size_t expected = expected_windows(rec, 5);
+  ASSERT_TRUE(collector.wait_for(expected, 20.0)) << collector.count() << " of " << expected;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::vector<testing::ReceivedIntent> intents = collector.intents();
+  EXPECT_EQ(intents.size(), expected);
+  // Per ego: cacc then acc, never back, and no frame skipped.
+  std::map<std::int32_t, std::pair<std::int64_t, std::string>> last;
+  std::size_t on_acc = 0;
+  for (const auto& r : intents) {
+    const std::string preset = r.intent.feature_preset;
+    if (preset == "acc") ++on_acc;
+    auto [it, inserted] = last.try_emplace(r.intent.ego_id, r.intent.frame, preset);
+    if (!inserted) {
+      EXPECT_EQ(r.intent.frame, it->second.first + 1);
+      EXPECT_FALSE(it->second.second == "acc" && preset == "cacc") << "went back to the old model";
+      it->second = {r.intent.frame, preset};
+    }
+  }
+  EXPECT_GT(on_acc, 0U);
+  EXPECT_LT(on_acc, intents.size());
+  EXPECT_EQ(service.figures().model_swaps, 1U);
+  EXPECT_EQ(service.figures().model_name, "acc");
+
+  // A truncated newer file is rejected; acc serves on.
+  const std::string acc_text = read_text(models_dir() + "/acc.json");
+  install(dir, "c-broken.json", acc_text.substr(0, acc_text.size() / 2));
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (service.figures().model_rejects == 0 && std::chrono::steady_clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  // The directory's newest file is broken: rejected; the next one (acc) is unchanged.
+  EXPECT_GE(service.figures().model_rejects, 1U);
+  EXPECT_EQ(service.figures().model_name, "acc");
+  EXPECT_EQ(service.figures().model_swaps, 1U);
+  service.stop();
+  fs::remove_all(dir);
+}
+
+TEST(Service, ABrokenModelFileIsRejectedAndTheOldModelServesOn) {
+  const std::string partition = test_partition();
+  const fs::path dir = temp_dir();
+  install(dir, "model.json", read_text(models_dir() + "/cacc.json"));
+  Service service(base_config(partition, (dir / "model.json").string()));
+  ASSERT_TRUE(service.start().is_ok());
+  testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  // A file whose own test vectors fail (an output bias changed).
+  std::string text = read_text(models_dir() + "/acc.json");
+  nlohmann::json j = nlohmann::json::parse(text);
+  j["layers"][3]["bias"][0] = 3.0;  // the test vectors no longer hold
+  install(dir, "model.json", j.dump());
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (service.figures().model_rejects == 0 && std::chrono::steady_clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(service.figures().model_rejects, 1U);
+  EXPECT_EQ(service.figures().model_name, "cacc");
+  // It still serves.
+  clients::ReplayOptions o = replay_options(partition, 20.0);
+  o.last_frame = 50;
+  ASSERT_TRUE(clients::replay_recording(recording(), o).is_ok());
+  EXPECT_TRUE(collector.wait_for(1, 5.0));
+  EXPECT_STREQ(collector.intents().front().intent.model_name, "cacc");
+  // SIGHUP's path: a valid file, reloaded by hand.
+  install(dir, "model.json", read_text(models_dir() + "/acc.json"));
+  service.reload_model();
+  const auto t_swap = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (service.figures().model_swaps == 0 && std::chrono::steady_clock::now() < t_swap) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(service.figures().model_name, "acc");
+  service.stop();
+  fs::remove_all(dir);
+}
+
+TEST(Service, TwoInstancesOnTwoPartitionsServeOnlyTheirOwnTraffic) {
+  const std::string a = test_partition() + "-a";
+  const std::string b = test_partition() + "-b";
+  Service service_a(base_config(a, models_dir() + "/cacc.json"));
+  Service service_b(base_config(b, models_dir() + "/cacc.json"));
+  ASSERT_TRUE(service_a.start().is_ok());
+  ASSERT_TRUE(service_b.start().is_ok());
+  testing::IntentCollector on_b(test_domain(), b);
+  clients::ReplayOptions o = replay_options(a, 20.0);
+  o.last_frame = 200;
+  ASSERT_TRUE(clients::replay_recording(recording(), o).is_ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_GT(service_a.figures().accepted, 0U);
+  EXPECT_GT(service_a.figures().published, 0U);
+  EXPECT_EQ(service_b.figures().accepted, 0U);
+  EXPECT_EQ(on_b.count(), 0U);
+}
+
+TEST(Service, StopsGracefullyUnderLoadPublishingWhatWasPending) {
+  const std::string partition = test_partition();
+  Service service(base_config(partition, models_dir() + "/cacc.json"));
+  ASSERT_TRUE(service.start().is_ok());
+  testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  std::thread replay([&] {
+    clients::ReplayOptions o = replay_options(partition, 0.0);  // as fast as it goes
+    o.wait_for_reader_s = 5.0;
+    o.linger_s = 0.0;
+    (void)clients::replay_recording(recording(), o);
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  const auto started = std::chrono::steady_clock::now();
+  service.stop();
+  const double stop_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  replay.join();
+  EXPECT_LT(stop_s, 2.0);
+  const Service::Figures f = service.figures();
+  EXPECT_GT(f.windows, 0U);
+  // Every window built was published, superseded (load) or counted as unbuildable.
+  EXPECT_EQ(f.published + f.superseded + f.unbuildable, f.windows);
+}
+
+TEST(Service, HttpEndpointsAnswer) {
+  const std::string partition = test_partition();
+  Service service(base_config(partition, models_dir() + "/cacc.json"));
+  ASSERT_TRUE(service.start().is_ok());
+  std::string reason;
+  EXPECT_TRUE(service.healthy(reason)) << reason;
+  EXPECT_TRUE(service.ready(reason)) << reason;
+  EXPECT_GT(service.http_port(), 0);
+  const std::string metrics = service.metrics_text();
+  EXPECT_NE(metrics.find("# TYPE lanecast_intents_published_total counter"), std::string::npos);
+  EXPECT_NE(metrics.find("lanecast_receive_to_publish_seconds_bucket{le=\"+Inf\"}"),
+            std::string::npos);
+  service.stop();
+  EXPECT_FALSE(service.healthy(reason));
+}
+
+TEST(Service, RefusesToStartWithoutAValidModel) {
+  const fs::path dir = temp_dir();
+  install(dir, "broken.json", "{\"format\": \"lanecast-model\"");
+  Service service(base_config(test_partition(), dir.string()));
+  const core::Status st = service.start();
+  EXPECT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("no valid model"), std::string::npos) << st.message();
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace lanecast::service
