@@ -76,6 +76,7 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   if (known == vehicle_segment_.end())
     vehicle_segment_.emplace(sample.vehicle_id, sample.segment_id);
 
+  segment.latest_ns = std::max(segment.latest_ns, sample.source_time_ns);
   vehicle.driving_direction = sample.driving_direction;
   vehicle.length_m = sample.length_m;
   vehicle.last_receive_ns = now_ns;
@@ -222,10 +223,12 @@ void SessionManager::advance(std::int64_t now_ns,
   for (auto& [segment_id, segment] : segments_) {
     while (!segment.steps.empty()) {
       const auto first = segment.steps.begin();
-      const bool complete = step_complete(segment, first->first);
+      const bool complete = (segment.closed_any || segment.latest_ns > first->first) &&
+                            step_complete(segment, first->first);
       if (!complete && now_ns - first->second.opened_ns < alignment_wait_ns_) break;
       if (!complete) ++counters_.steps_timed_out;
       close_step(segment_id, segment, first->first, first->second, sink);
+      segment.closed_any = true;
       segment.steps.erase(first);
     }
     if (!segment.leaving.empty()) remove_departed(segment);

@@ -8,7 +8,9 @@
 // waited `alignment_wait` on the service's clock. At closing, each vehicle's state at the step
 // time is its sample at exactly that time, else its latest earlier one extrapolated with constant
 // acceleration if no older than `staleness`, else the vehicle is absent. Roles are computed on
-// these states, so a replayed recording yields exactly the offline pipeline's windows.
+// these states, so a replayed recording yields exactly the offline pipeline's windows. (The first
+// step of a segment closes only once a later sample arrives or the wait is over: before that, the
+// service cannot know which vehicles the segment has.)
 //
 // Owned by the ingestion thread: not thread-safe. No clock inside: callers pass `now_ns`.
 #pragma once
@@ -121,6 +123,8 @@ class SessionManager {
     std::map<std::int64_t, Step> steps;  // by source time
     std::optional<core::LaneGeometry> lanes;
     std::vector<std::int32_t> leaving;
+    std::int64_t latest_ns = 0;  // newest source time seen in the segment
+    bool closed_any = false;     // until a step closed, the set of vehicles is not known
   };
   void remove_departed(Segment& segment);
 

@@ -96,12 +96,15 @@ TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
   ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
-  EXPECT_EQ(advance_all(session, 0).size(), 2U);
-  // Only vehicle 1 reports the next frame: the step waits for vehicle 2...
-  ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 101.2), 0), RejectReason::kNone);
+  // The segment's first step: its set of vehicles is not known yet, so it waits...
   EXPECT_TRUE(advance_all(session, 10 * kMs).empty());
+  // ...for a later sample (or the alignment wait).
+  ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 101.2), 10 * kMs), RejectReason::kNone);
+  EXPECT_EQ(advance_all(session, 10 * kMs).size(), 2U);
+  // Only vehicle 1 reported the next frame: that step waits for vehicle 2...
+  EXPECT_TRUE(advance_all(session, 20 * kMs).empty());
   // ...until the wait is over; vehicle 2 is then extrapolated to the step's time as PV.
-  const std::vector<WindowRequest> late = advance_all(session, 21 * kMs);
+  const std::vector<WindowRequest> late = advance_all(session, 31 * kMs);
   ASSERT_EQ(late.size(), 1U);
   const auto& pv = late[0].scenes.back().neighbours[static_cast<std::size_t>(core::Role::kPV)];
   ASSERT_TRUE(pv.has_value());
@@ -210,7 +213,7 @@ TEST(SessionManager, ReportedIdsThatDisagreeAreCounted) {
   ego.reported_neighbours[static_cast<std::size_t>(core::Role::kPV)] = 3;  // really 2
   ASSERT_EQ(session.ingest(ego, 0), RejectReason::kNone);
   ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
-  advance_all(session, 0);
+  advance_all(session, 100 * kMs);
   EXPECT_EQ(session.counters().role_disagreements, 1U);
 }
 
@@ -220,7 +223,7 @@ TEST(SessionManager, ALeavingVehicleCountsUntilTheStepsOfItsLastSampleHaveClosed
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
   ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
-  std::vector<WindowRequest> windows = advance_all(session, 0);
+  std::vector<WindowRequest> windows = advance_all(session, 100 * kMs);  // the first step waits
   ASSERT_EQ(windows.size(), 2U);
   // Vehicle 2's last sample and its unregister arrive together with vehicle 1's next one.
   ASSERT_EQ(session.ingest(sample(2, 80 * kMs, 131.2), 0), RejectReason::kNone);
