@@ -15,5 +15,6 @@ int run_train(const std::vector<std::string>& args);
 int run_evaluate(const std::vector<std::string>& args);
 int run_experiment(const std::vector<std::string>& args);
 int run_replay(const std::vector<std::string>& args);
+int run_loadgen(const std::vector<std::string>& args);
 
 }  // namespace lanecast::cli

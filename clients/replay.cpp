@@ -46,6 +46,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
   }
   ReplayReport report;
   try {
+    dds_write_set_batch(true);  // a frame goes out in few packets (flushed below)
     dds::Topics topics = dds::create_topics(options.domain_id);
     dds::Qos pq;
     pq.partitions(options.partitions);
@@ -68,6 +69,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
           "the recording has more than 8 lane markings per carriageway");
     }
     dds::check(dds_write(geometry_writer.get(), &geometry), "write RoadGeometry");
+    dds_write_flush(geometry_writer.get());
     if (options.wait_for_reader_s > 0.0 &&
         !wait_for_match(writer.get(), options.wait_for_reader_s)) {
       return core::Status::failed_precondition(
@@ -141,6 +143,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
         dds::check(dds_write(writer.get(), &state), "write VehicleState");
         ++report.samples;
       }
+      dds_write_flush(writer.get());
       ++report.frames;
       if (progress && Clock::now() - last_progress > std::chrono::seconds(1)) {
         last_progress = Clock::now();
@@ -152,6 +155,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
       state.vehicle_id = id;
       dds_unregister_instance(writer.get(), &state);
     }
+    dds_write_flush(writer.get());
     report.seconds = std::chrono::duration<double>(Clock::now() - start).count();
     report.samples_per_s = static_cast<double>(report.samples) / std::max(report.seconds, 1e-9);
     if (options.linger_s > 0.0) {

@@ -133,9 +133,15 @@ class DdsIntentSink : public IntentSink {
         continue;
       }
       metrics_.published.add();
-      metrics_.latency.observe(static_cast<double>(steady_ns() - intent.receive_ns) * 1e-9);
+    }
+    dds_write_flush(writer_);
+    // Latency up to the flush: when the batch left the process.
+    const std::int64_t sent = steady_ns();
+    const std::int64_t sent_wall = wall_ns();
+    for (const Intent& intent : intents) {
+      metrics_.latency.observe(static_cast<double>(sent - intent.receive_ns) * 1e-9);
       if (intent.written_ns > 0) {
-        metrics_.end_to_end.observe(static_cast<double>(wall_ns() - intent.written_ns) * 1e-9);
+        metrics_.end_to_end.observe(static_cast<double>(sent_wall - intent.written_ns) * 1e-9);
       }
     }
   }
@@ -144,6 +150,7 @@ class DdsIntentSink : public IntentSink {
     key.ego_id = ego_id;
     key.segment_id = segment_id;
     if (dds_unregister_instance(writer_, &key) >= 0) metrics_.unregistered.add();
+    dds_write_flush(writer_);
   }
 
  private:
@@ -243,6 +250,9 @@ core::Status Service::start() {
     return core::Status::failed_precondition("no valid model at " + c.service.model);
   }
   try {
+    // Write batching is per process in Cyclone 0.10: every writer then sends on dds_write_flush
+    // (or a full packet), which the workers call after each batch.
+    dds_write_set_batch(c.dds.write_batch);
     s.topics = dds::create_topics(c.dds.domain_id);
     const dds_entity_t p = s.topics.participant.get();
     {
@@ -551,6 +561,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.model_swaps = metrics.model_swaps.value();
   st.model_rejects = metrics.model_rejects.value();
   dds_write(status_writer.get(), &st);
+  dds_write_flush(status_writer.get());
 }
 
 void Service::Impl::status_loop() {

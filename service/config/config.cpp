@@ -47,6 +47,7 @@ const std::map<std::string, std::string>& config_documentation() {
       {"dds.ownership_strength", ">= 0: EXCLUSIVE ownership of intents with this strength"},
       {"dds.reader_depth", "VehicleState reader history per vehicle (KEEP_LAST); 0: KEEP_ALL"},
       {"dds.max_samples_per_take", "samples taken per dds_take"},
+      {"dds.write_batch", "pack each batch of intents into few packets (Cyclone write batching)"},
       {"session.frame_period_ms", "frame period the models were trained at"},
       {"session.max_window_frames", "longest window a model may need"},
       {"session.staleness_ms", "oldest neighbour state extrapolated to an ego's time"},
@@ -96,7 +97,8 @@ json config_to_json(const ServiceConfig& c) {
         {"liveliness_lease_ms", c.dds.liveliness_lease_ms},
         {"ownership_strength", c.dds.ownership_strength},
         {"reader_depth", c.dds.reader_depth},
-        {"max_samples_per_take", c.dds.max_samples_per_take}}},
+        {"max_samples_per_take", c.dds.max_samples_per_take},
+        {"write_batch", c.dds.write_batch}}},
       {"session",
        {{"frame_period_ms", c.session.frame_period_ms},
         {"max_window_frames", c.session.max_window_frames},
@@ -223,6 +225,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("dds", "ownership_strength", c.dds.ownership_strength);
   r.get("dds", "reader_depth", c.dds.reader_depth);
   r.get("dds", "max_samples_per_take", c.dds.max_samples_per_take);
+  r.get("dds", "write_batch", c.dds.write_batch);
   r.get("session", "frame_period_ms", c.session.frame_period_ms);
   r.get("session", "max_window_frames", c.session.max_window_frames);
   r.get("session", "staleness_ms", c.session.staleness_ms);

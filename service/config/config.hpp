@@ -40,6 +40,7 @@ struct ServiceConfig {
     int ownership_strength = -1;  // >= 0: EXCLUSIVE ownership with this strength
     int reader_depth = 8;
     int max_samples_per_take = 256;
+    bool write_batch = true;  // pack a batch's intents into few packets (flushed per batch)
   } dds;
   struct Session {
     double frame_period_ms = 40.0;

@@ -215,6 +215,7 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
       dds::sample_to_wire(s, w);
       ASSERT_GE(dds_write(writer.get(), &w), 0);
     }
+    dds_write_flush(writer.get());  // the service batches writes process-wide
     std::this_thread::sleep_for(std::chrono::milliseconds(40));
   }
   ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
@@ -269,6 +270,7 @@ TEST(Service, BadSamplesAreDroppedAndCountedByReasonAndTheRestIsServed) {
     lanecast_VehicleState w{};
     dds::sample_to_wire(s, w);
     ASSERT_GE(dds_write(writer.get(), &w), 0);
+    dds_write_flush(writer.get());  // the service batches writes process-wide
   };
   for (int f = 1; f <= 6; ++f) {
     write(good(1, f));  // a good vehicle throughout

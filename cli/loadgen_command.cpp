@@ -1,0 +1,199 @@
+// lanecast loadgen: a live simulated fleet against lanecastd, measured.
+#include <cstdio>
+#include <fstream>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "cli/svg.hpp"
+#include "clients/loadgen.hpp"
+
+namespace lanecast::cli {
+
+namespace {
+
+const std::vector<OptionSpec> kOptions = {
+    {"vehicles", true, "fleet size to reach (default 2000)"},
+    {"rate", true, "frames per second published per vehicle (default 25)"},
+    {"duration", true, "seconds of load (default 30)"},
+    {"warmup", true, "first seconds left out of the figures (default 3)"},
+    {"ramp", true, "seconds over which segments start one after another (default 0)"},
+    {"partitions", true, "partitions the segments are spread over (default 1)"},
+    {"partition-prefix", true, "partition names PREFIX-i (default: the default partition when 1)"},
+    {"domain", true, "DDS domain id (default: CYCLONEDDS_URI's, else 0)"},
+    {"deadline", true, "ms after a state's write by which its intent must arrive (default 200)"},
+    {"window-frames", true, "frames an ego needs before its first intent (default 5)"},
+    {"flow", true, "vehicles per hour and direction on each segment (default 3000)"},
+    {"seed", true, "simulation seed (default 1)"},
+    {"max-p99-ms", true, "fail (exit 1) when the p99 latency exceeds this"},
+    {"min-rate", true, "fail (exit 1) when fewer intents per second arrive"},
+    {"sweep", false, "ramp the fleet (--vehicles is the start) until a target is missed"},
+    {"sweep-step", true, "vehicles added per sweep round (default 500)"},
+    {"json", true, "write the report as JSON"},
+    {"plot", true, "write PREFIX-latency.svg and PREFIX-rate.svg"},
+    {"help", false, "show this help"},
+};
+
+void print_report(const clients::LoadgenReport& r) {
+  std::printf(
+      "loadgen: %d segments, %.0f vehicles on average (%llu distinct), %.1f s measured\n"
+      "  sent %llu states, expected %llu intents: predicted %llu, lost %llu (late %llu), "
+      "out of order %llu, duplicates %llu\n"
+      "  achieved %.0f predictions/s; latency state write -> intent receipt: p50 %.3f ms, p90 "
+      "%.3f, p99 %.3f, p99.9 %.3f, max %.3f\n"
+      "  publisher lag max %.1f ms; service: deadline misses %llu, superseded %llu\n",
+      r.segments, r.mean_vehicles, static_cast<unsigned long long>(r.distinct_vehicles), r.seconds,
+      static_cast<unsigned long long>(r.sent), static_cast<unsigned long long>(r.expected),
+      static_cast<unsigned long long>(r.predicted), static_cast<unsigned long long>(r.lost),
+      static_cast<unsigned long long>(r.late), static_cast<unsigned long long>(r.out_of_order),
+      static_cast<unsigned long long>(r.duplicates), r.achieved_rate, r.p50_ms, r.p90_ms, r.p99_ms,
+      r.p999_ms, r.max_ms, r.publish_lag_max_ms,
+      static_cast<unsigned long long>(r.service_deadline_missed),
+      static_cast<unsigned long long>(r.service_superseded));
+}
+
+bool write_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  return static_cast<bool>(out);
+}
+
+}  // namespace
+
+int run_loadgen(const std::vector<std::string>& argv) {
+  const std::string usage =
+      "lanecast loadgen --vehicles N [--rate 25] [--duration S] [--partitions K] [--max-p99-ms MS] "
+      "[--min-rate R] [--sweep]";
+  core::Result<Args> args = Args::parse(argv, kOptions);
+  if (!args) return fail("loadgen", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s", format_help(usage,
+                                  "Drives the traffic simulator live for a fleet over several road "
+                                  "segments, publishes every vehicle's state each frame, "
+                                  "subscribes to the intents and reports predictions, losses, "
+                                  "order, latency percentiles and the service's own status.",
+                                  kOptions)
+                          .c_str());
+    return kExitOk;
+  }
+  if (!args->positional().empty()) {
+    return fail(
+        "loadgen",
+        core::Status::invalid_argument("unexpected argument '" + args->positional()[0] + "'"),
+        kExitUsage);
+  }
+  clients::LoadgenOptions o;
+  const auto vehicles = args->integer("vehicles", 2000, 1, 200000);
+  const auto rate = args->number("rate", 25.0, 1.0, 1000.0);
+  const auto duration = args->number("duration", 30.0, 1.0, 86400.0);
+  const auto warmup = args->number("warmup", 3.0, 0.0, 3600.0);
+  const auto ramp = args->number("ramp", 0.0, 0.0, 3600.0);
+  const auto partitions = args->integer("partitions", 1, 1, 200);
+  const auto prefix = args->string("partition-prefix", "");
+  const auto domain = args->integer("domain", -1, -1, 230);
+  const auto deadline = args->number("deadline", 200.0, 1.0, 60000.0);
+  const auto frames = args->integer("window-frames", 5, 1, 256);
+  const auto flow = args->number("flow", 3000.0, 100.0, 8000.0);
+  const auto seed = args->seed("seed", 1);
+  const auto max_p99 = args->number("max-p99-ms", 0.0, 0.0, 1e6);
+  const auto min_rate = args->number("min-rate", 0.0, 0.0, 1e9);
+  const auto step = args->integer("sweep-step", 500, 1, 100000);
+  for (const core::Status& s :
+       {vehicles.status(), rate.status(), duration.status(), warmup.status(), ramp.status(),
+        partitions.status(), prefix.status(), domain.status(), deadline.status(), frames.status(),
+        flow.status(), seed.status(), max_p99.status(), min_rate.status(), step.status()}) {
+    if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
+  }
+  o.vehicles = vehicles.value();
+  o.rate_hz = rate.value();
+  o.duration_s = duration.value();
+  o.warmup_s = warmup.value();
+  o.ramp_s = ramp.value();
+  o.partitions = partitions.value();
+  o.partition_prefix = prefix.value();
+  if (o.partitions > 1 && o.partition_prefix.empty()) o.partition_prefix = "segment";
+  o.domain_id = domain.value();
+  o.deadline_ms = deadline.value();
+  o.window_frames = frames.value();
+  o.flow_veh_per_hour = flow.value();
+  o.seed = seed.value();
+
+  const auto holds = [&](const clients::LoadgenReport& r) {
+    bool ok = r.lost == 0 && r.out_of_order == 0;
+    if (max_p99.value() > 0.0 && r.p99_ms > max_p99.value()) ok = false;
+    if (min_rate.value() > 0.0 && r.achieved_rate < min_rate.value()) ok = false;
+    return ok;
+  };
+  const auto on_second = [](const clients::LoadgenSecond& s) {
+    std::printf(
+        "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms\n",
+        s.t_s, s.vehicles, s.sent_per_s, s.intents_per_s, s.p50_ms, s.p99_ms);
+    std::fflush(stdout);
+  };
+
+  nlohmann::json rounds = nlohmann::json::array();
+  clients::LoadgenReport last;
+  bool ok = true;
+  int best = 0;
+  for (;;) {
+    std::printf("loadgen: %d vehicles at %.0f Hz for %.0f s\n", o.vehicles, o.rate_hz,
+                o.duration_s);
+    std::fflush(stdout);
+    core::Result<clients::LoadgenReport> report = clients::run_loadgen(o, on_second);
+    if (!report) return fail("loadgen", report.status());
+    print_report(*report);
+    rounds.push_back(report->to_json());
+    last = *report;
+    ok = holds(*report);
+    if (!args->has("sweep")) break;
+    if (!ok) break;
+    best = static_cast<int>(report->mean_vehicles);
+    o.vehicles += step.value();
+  }
+  if (args->has("sweep")) {
+    std::printf("loadgen sweep: the highest fleet that held the targets: %d vehicles\n", best);
+  }
+  if (args->has("json")) {
+    nlohmann::json out = args->has("sweep")
+                             ? nlohmann::json{{"rounds", rounds}, {"best_vehicles", best}}
+                             : last.to_json();
+    if (!write_file(args->string("json", "").value(), out.dump(2) + "\n")) {
+      return fail("loadgen",
+                  core::Status::io_error("cannot write " + args->string("json", "").value()));
+    }
+  }
+  if (args->has("plot")) {
+    const std::string prefix_path = args->string("plot", "").value();
+    ChartSeries p50{"p50", "#1f77b4", {}};
+    ChartSeries p99{"p99", "#d62728", {}};
+    ChartSeries sent{"states sent/s", "#7f7f7f", {}};
+    ChartSeries got{"intents/s", "#2ca02c", {}};
+    for (const clients::LoadgenSecond& s : last.timeline) {
+      p50.points.emplace_back(s.t_s, s.p50_ms);
+      p99.points.emplace_back(s.t_s, s.p99_ms);
+      sent.points.emplace_back(s.t_s, s.sent_per_s);
+      got.points.emplace_back(s.t_s, s.intents_per_s);
+    }
+    ChartOptions lat;
+    lat.title = "latency, state write to intent receipt";
+    lat.x_label = "time (s)";
+    lat.y_label = "ms";
+    lat.y_min = 0.0;
+    ChartOptions rt;
+    rt.title = "rates";
+    rt.x_label = "time (s)";
+    rt.y_label = "per second";
+    rt.y_min = 0.0;
+    if (!write_file(prefix_path + "-latency.svg", line_chart({p50, p99}, lat)) ||
+        !write_file(prefix_path + "-rate.svg", line_chart({sent, got}, rt))) {
+      return fail("loadgen",
+                  core::Status::io_error("cannot write the plots " + prefix_path + "-*.svg"));
+    }
+  }
+  if (!ok) {
+    std::printf("loadgen: a target was missed (loss, order, --max-p99-ms or --min-rate)\n");
+    return kExitFailed;
+  }
+  return kExitOk;
+}
+
+}  // namespace lanecast::cli

@@ -1,0 +1,518 @@
+#include "clients/loadgen.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "clients/latency_histogram.hpp"
+#include "core/sim/simulator.hpp"
+#include "service/dds/topics.hpp"
+#include "service/dds/wire.hpp"
+
+namespace lanecast::clients {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t wall_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr std::int64_t kFramePeriodNs = 40'000'000;  // the simulator's and the models' 25 Hz
+constexpr std::int32_t kIdsPerSegment = 10'000'000;  // vehicle id = (segment + 1) * this + sim id
+
+struct Segment {
+  std::unique_ptr<core::Simulator> sim;
+  std::size_t partition = 0;
+  std::uint32_t segment_id = 0;
+  double start_s = 0.0;  // wall time after the start at which it begins publishing
+  std::unordered_set<std::int32_t> present;
+  std::vector<std::int32_t> seen_now;
+};
+
+// What the receiving side keeps per ego.
+struct EgoSeen {
+  std::int64_t last_frame = -1;
+};
+
+// The receiver: takes intents and statuses on its own thread.
+class Receiver {
+ public:
+  Receiver(dds_entity_t intent_reader, dds_entity_t status_reader, dds_entity_t participant,
+           const LoadgenOptions& options)
+      : intents_(intent_reader), statuses_(status_reader), options_(options) {
+    waitset_ = dds::Entity(dds_create_waitset(participant), "create waitset");
+    guard_ = dds::Entity(dds_create_guardcondition(participant), "create guard");
+    dds::check(dds_waitset_attach(waitset_.get(), guard_.get(), 0), "attach guard");
+    dds::check(dds_set_status_mask(intents_, DDS_DATA_AVAILABLE_STATUS), "status mask");
+    dds::check(dds_waitset_attach(waitset_.get(), intents_, 1), "attach intents");
+    thread_ = std::thread([this] { run(); });
+  }
+  ~Receiver() { stop(); }
+  void stop() {
+    if (!thread_.joinable()) return;
+    stop_.store(true);
+    dds_set_guardcondition(guard_.get(), true);
+    thread_.join();
+  }
+  // The measured frame range: intents for frames in it count.
+  void set_window(std::int64_t first, std::int64_t last) {
+    first_frame_.store(first);
+    last_frame_.store(last);
+  }
+  void set_start(Clock::time_point start) {
+    std::lock_guard lock(mutex_);
+    start_ = start;
+  }
+
+  std::mutex mutex_;
+  LatencyHistogram total;
+  std::map<int, LatencyHistogram> per_second;  // by second since the start
+  std::map<int, std::uint64_t> intents_per_second;
+  std::uint64_t predicted = 0;
+  std::uint64_t late = 0;
+  std::uint64_t out_of_order = 0;
+  std::uint64_t duplicates = 0;
+  nlohmann::json last_status;
+  std::uint64_t status_deadline_missed = 0;
+  std::uint64_t status_superseded = 0;
+
+ private:
+  void run() {
+    constexpr int kMax = 512;
+    std::vector<void*> samples(kMax, nullptr);
+    std::vector<dds_sample_info_t> infos(kMax);
+    std::unordered_map<std::int32_t, EgoSeen> egos;
+    const auto deadline_ns = static_cast<std::int64_t>(options_.deadline_ms * 1e6);
+    while (!stop_.load()) {
+      dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(100));
+      for (;;) {
+        samples[0] = nullptr;
+        const int n = dds_take(intents_, samples.data(), infos.data(), kMax, kMax);
+        if (n <= 0) break;
+        const std::int64_t now = wall_ns();
+        const auto now_steady = Clock::now();
+        std::lock_guard lock(mutex_);
+        const int second =
+            static_cast<int>(std::chrono::duration<double>(now_steady - start_).count());
+        for (int k = 0; k < n; ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          if (!infos[i].valid_data) continue;
+          const auto* intent = static_cast<const lanecast_LaneChangeIntent*>(samples[i]);
+          EgoSeen& ego = egos[intent->ego_id];
+          if (intent->frame == ego.last_frame) {
+            ++duplicates;
+            continue;
+          }
+          if (intent->frame < ego.last_frame) ++out_of_order;
+          ego.last_frame = std::max(ego.last_frame, intent->frame);
+          if (intent->frame < first_frame_.load() || intent->frame > last_frame_.load()) continue;
+          const std::int64_t latency = now - intent->state_written_ns;
+          if (latency > deadline_ns) {
+            ++late;
+            continue;
+          }
+          ++predicted;
+          total.record_ns(latency);
+          per_second[second].record_ns(latency);
+          ++intents_per_second[second];
+        }
+        dds_return_loan(intents_, samples.data(), n);
+      }
+      samples[0] = nullptr;
+      const int n = dds_take(statuses_, samples.data(), infos.data(), kMax, kMax);
+      if (n > 0) {
+        std::lock_guard lock(mutex_);
+        for (int k = 0; k < n; ++k) {
+          const auto i = static_cast<std::size_t>(k);
+          if (!infos[i].valid_data) continue;
+          const auto* s = static_cast<const lanecast_ServiceStatus*>(samples[i]);
+          last_status = {{"instance", s->instance},
+                         {"active_vehicles", s->active_vehicles},
+                         {"active_egos", s->active_egos},
+                         {"input_rate_hz", s->input_rate_hz},
+                         {"output_rate_hz", s->output_rate_hz},
+                         {"queue_depth", s->queue_depth},
+                         {"mean_batch_size", s->mean_batch_size},
+                         {"latency_p50_ms", s->latency_p50_ms},
+                         {"latency_p99_ms", s->latency_p99_ms},
+                         {"samples_accepted", s->samples_accepted},
+                         {"superseded", s->superseded},
+                         {"intents_published", s->intents_published},
+                         {"deadline_missed", s->deadline_missed},
+                         {"evicted", s->evicted},
+                         {"model", std::string(s->model_name) + " " + s->model_version}};
+          status_deadline_missed = s->deadline_missed;
+          status_superseded = s->superseded;
+        }
+        dds_return_loan(statuses_, samples.data(), n);
+      }
+    }
+  }
+
+  dds_entity_t intents_;
+  dds_entity_t statuses_;
+  LoadgenOptions options_;
+  dds::Entity waitset_;
+  dds::Entity guard_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::int64_t> first_frame_{std::numeric_limits<std::int64_t>::max()};
+  std::atomic<std::int64_t> last_frame_{std::numeric_limits<std::int64_t>::max()};
+  Clock::time_point start_ = Clock::now();
+  std::thread thread_;
+};
+
+core::Status validate(const LoadgenOptions& o) {
+  if (o.vehicles < 1 || o.vehicles > 200'000) {
+    return core::Status::invalid_argument("vehicles: expected 1..200000");
+  }
+  if (!(o.rate_hz >= 1.0 && o.rate_hz <= 1000.0)) {
+    return core::Status::invalid_argument("rate: expected 1..1000 Hz");
+  }
+  if (!(o.duration_s > 0.0 && o.duration_s <= 86400.0)) {
+    return core::Status::invalid_argument("duration: expected 0..86400 s");
+  }
+  if (!(o.warmup_s >= 0.0 && o.warmup_s < o.duration_s)) {
+    return core::Status::invalid_argument("warmup: expected 0 <= warmup < duration");
+  }
+  if (o.partitions < 1 || o.partitions > 200) {
+    return core::Status::invalid_argument("partitions: expected 1..200");
+  }
+  if (!(o.segment_length_m >= 1000.0 && o.segment_length_m <= 20000.0)) {
+    return core::Status::invalid_argument("segment length: expected 1000..20000 m");
+  }
+  if (!(o.deadline_ms > 0.0)) return core::Status::invalid_argument("deadline: expected > 0 ms");
+  if (!(o.ramp_s >= 0.0 && o.ramp_s < o.duration_s)) {
+    return core::Status::invalid_argument("ramp: expected 0 <= ramp < duration");
+  }
+  return core::Status::ok();
+}
+
+}  // namespace
+
+nlohmann::json LoadgenReport::to_json() const {
+  nlohmann::json timeline_json = nlohmann::json::array();
+  for (const LoadgenSecond& s : timeline) {
+    timeline_json.push_back({{"t_s", s.t_s},
+                             {"sent_per_s", s.sent_per_s},
+                             {"intents_per_s", s.intents_per_s},
+                             {"p50_ms", s.p50_ms},
+                             {"p99_ms", s.p99_ms},
+                             {"vehicles", s.vehicles}});
+  }
+  return {
+      {"segments", segments},
+      {"mean_vehicles", mean_vehicles},
+      {"distinct_vehicles", distinct_vehicles},
+      {"sent", sent},
+      {"expected", expected},
+      {"predicted", predicted},
+      {"late", late},
+      {"lost", lost},
+      {"out_of_order", out_of_order},
+      {"duplicates", duplicates},
+      {"seconds", seconds},
+      {"achieved_rate", achieved_rate},
+      {"latency_ms",
+       {{"p50", p50_ms}, {"p90", p90_ms}, {"p99", p99_ms}, {"p99.9", p999_ms}, {"max", max_ms}}},
+      {"publish_lag_max_ms", publish_lag_max_ms},
+      {"service_deadline_missed", service_deadline_missed},
+      {"service_superseded", service_superseded},
+      {"service_status", service_status},
+      {"timeline", timeline_json}};
+}
+
+core::Result<LoadgenReport> run_loadgen(
+    const LoadgenOptions& options, const std::function<void(const LoadgenSecond&)>& on_second) {
+  LANECAST_RETURN_IF_ERROR(validate(options));
+  LoadgenReport report;
+  try {
+    dds_write_set_batch(true);  // a segment's frame goes out in few packets (flushed per frame)
+    dds::Topics topics = dds::create_topics(options.domain_id);
+    const dds_entity_t participant = topics.participant.get();
+    std::vector<std::string> names;
+    if (options.partitions == 1 && options.partition_prefix.empty()) {
+      names.emplace_back();
+    } else {
+      for (int i = 0; i < options.partitions; ++i) {
+        names.push_back(options.partition_prefix + "-" + std::to_string(i));
+      }
+    }
+    std::vector<dds::Entity> publishers;
+    std::vector<dds::Entity> writers;
+    std::vector<dds::Entity> geometry_writers;
+    for (const std::string& name : names) {
+      dds::Qos pq;
+      pq.partitions({name});
+      publishers.emplace_back(dds_create_publisher(participant, pq.get(), nullptr), "publisher");
+      dds::Qos wq;
+      dds::vehicle_state_writer_qos(wq, 1);
+      writers.emplace_back(
+          dds_create_writer(publishers.back().get(), topics.vehicle_state.get(), wq.get(), nullptr),
+          "VehicleState writer");
+      dds::Qos gq;
+      dds::road_geometry_qos(gq);
+      geometry_writers.emplace_back(
+          dds_create_writer(publishers.back().get(), topics.road_geometry.get(), gq.get(), nullptr),
+          "RoadGeometry writer");
+    }
+    dds::Qos sq;
+    sq.partitions(names);
+    dds::Entity subscriber(dds_create_subscriber(participant, sq.get(), nullptr), "subscriber");
+    dds::Qos iq;
+    dds::intent_reader_qos(iq, 4, 0);
+    dds::Entity intent_reader(
+        dds_create_reader(subscriber.get(), topics.intent.get(), iq.get(), nullptr),
+        "intent reader");
+    dds::Qos stq;
+    dds::status_qos(stq);
+    dds::Entity status_reader(
+        dds_create_reader(subscriber.get(), topics.status.get(), stq.get(), nullptr),
+        "status reader");
+
+    // Wait for the service on every partition, and for its intents.
+    const auto wait_end = Clock::now() + std::chrono::duration<double>(options.wait_for_service_s);
+    for (std::size_t p = 0; p < writers.size(); ++p) {
+      for (;;) {
+        dds_publication_matched_status_t st{};
+        dds_get_publication_matched_status(writers[p].get(), &st);
+        if (st.current_count > 0) break;
+        if (Clock::now() > wait_end) {
+          return core::Status::failed_precondition(
+              "no VehicleState subscriber on partition '" + names[p] + "' within " +
+              std::to_string(options.wait_for_service_s) + " s (is lanecastd serving it?)");
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    }
+
+    // Segments, warmed up, until the fleet is large enough.
+    std::vector<Segment> segments;
+    int fleet = 0;
+    while (fleet < options.vehicles) {
+      core::SimulationConfig config;
+      config.lanes_per_direction = 3;
+      config.flow_veh_per_hour = options.flow_veh_per_hour;
+      config.road_length_m = options.segment_length_m;
+      // Positions are published for the whole road; the "window" only sets the x origin.
+      config.window_start_m = 200.0;
+      config.window_length_m = options.segment_length_m - 400.0;
+      config.seed = options.seed * 1000 + segments.size();
+      LANECAST_RETURN_IF_ERROR(config.validate().with_context("segment simulation"));
+      Segment segment;
+      segment.sim = std::make_unique<core::Simulator>(config);
+      const int warm_steps = static_cast<int>(1.3 * options.segment_length_m / 30.0 * 25.0);
+      for (int i = 0; i < warm_steps; ++i) segment.sim->step();
+      segment.partition = segments.size() % writers.size();
+      segment.segment_id = static_cast<std::uint32_t>(segments.size() + 1);
+      fleet += static_cast<int>(segment.sim->vehicles().size());
+      if (segment.sim->vehicles().empty()) {
+        return core::Status::failed_precondition("a segment holds no vehicles after its warm-up");
+      }
+      segments.push_back(std::move(segment));
+      if (segments.size() > 213) {
+        return core::Status::invalid_argument("vehicles: more segments than vehicle ids allow");
+      }
+    }
+    for (std::size_t k = 0; k < segments.size(); ++k) {
+      segments[k].start_s =
+          options.ramp_s * static_cast<double>(k) / static_cast<double>(segments.size());
+      const core::Simulator& sim = *segments[k].sim;
+      core::RecordingMeta meta;
+      meta.upper_lane_markings_m = sim.upper_markings_m();
+      meta.lower_lane_markings_m = sim.lower_markings_m();
+      lanecast_RoadGeometry g{};
+      if (dds::geometry_to_wire(segments[k].segment_id, meta, g)) {
+        dds_write(geometry_writers[segments[k].partition].get(), &g);
+        dds_write_flush(geometry_writers[segments[k].partition].get());
+      }
+    }
+    report.segments = static_cast<int>(segments.size());
+
+    Receiver receiver(intent_reader.get(), status_reader.get(), participant, options);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // geometry before states
+
+    const double period_s = 1.0 / options.rate_hz;
+    const auto total_frames =
+        static_cast<std::int64_t>(std::ceil(options.duration_s * options.rate_hz));
+    const auto warm_frames =
+        static_cast<std::int64_t>(std::ceil(options.warmup_s * options.rate_hz));
+    const std::int64_t t0_ns = wall_ns();
+    // Per vehicle: consecutive frames published (windows become due once it has window_frames).
+    std::unordered_map<std::int32_t, int> frames_of;
+    std::unordered_set<std::int32_t> distinct;
+    std::map<int, std::uint64_t> sent_per_second;
+    std::map<int, int> vehicles_per_second;
+    double vehicle_frames = 0.0;
+    std::int64_t measured_frames = 0;
+    const auto start = Clock::now();
+    receiver.set_start(start);
+    receiver.set_window(warm_frames + 1, total_frames);
+    lanecast_VehicleState state{};
+    std::vector<std::size_t> order;
+    int last_reported_second = -1;
+    const auto num_segments = static_cast<double>(segments.size());
+    for (std::int64_t f = 1; f <= total_frames; ++f) {
+      const double t_s = static_cast<double>(f - 1) * period_s;
+      const int second = static_cast<int>(t_s);
+      const bool measured = f > warm_frames;
+      int vehicles_now = 0;
+      for (std::size_t k = 0; k < segments.size(); ++k) {
+        Segment& seg = segments[k];
+        // Segments publish at evenly spread phases of the frame period, as independent sources
+        // do; a segment's vehicles share their frame's source time.
+        const double phase = static_cast<double>(k) / num_segments;
+        const auto due =
+            start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                        (static_cast<double>(f - 1) + phase) * period_s));
+        const auto now = Clock::now();
+        if (due > now) {
+          std::this_thread::sleep_until(due);
+        } else {
+          report.publish_lag_max_ms =
+              std::max(report.publish_lag_max_ms,
+                       std::chrono::duration<double, std::milli>(now - due).count());
+        }
+        const std::int64_t phase_ns =
+            static_cast<std::int64_t>(phase * static_cast<double>(kFramePeriodNs));
+        if (t_s < seg.start_s) continue;
+        seg.sim->step();
+        const std::vector<core::SimVehicle>& vs = seg.sim->vehicles();
+        const dds_entity_t writer = writers[seg.partition].get();
+        const std::int32_t base = static_cast<std::int32_t>(seg.segment_id) * kIdsPerSegment;
+        // Vehicles that left the road: unregistered before this frame.
+        seg.seen_now.clear();
+        for (const core::SimVehicle& v : vs)
+          seg.seen_now.push_back(base + static_cast<std::int32_t>(v.id));
+        std::unordered_set<std::int32_t> now_set(seg.seen_now.begin(), seg.seen_now.end());
+        for (auto it = seg.present.begin(); it != seg.present.end();) {
+          if (now_set.count(*it) == 0) {
+            state = lanecast_VehicleState{};
+            state.vehicle_id = *it;
+            dds_unregister_instance(writer, &state);
+            frames_of.erase(*it);
+            it = seg.present.erase(it);
+          } else {
+            ++it;
+          }
+        }
+        // New vehicles first (see the service's time alignment).
+        order.clear();
+        for (std::size_t i = 0; i < vs.size(); ++i) {
+          if (seg.present.count(seg.seen_now[i]) == 0) order.push_back(i);
+        }
+        for (std::size_t i = 0; i < vs.size(); ++i) {
+          if (seg.present.count(seg.seen_now[i]) != 0) order.push_back(i);
+        }
+        for (const std::size_t i : order) {
+          const core::SimVehicle& v = vs[i];
+          const std::int32_t id = seg.seen_now[i];
+          service::VehicleSample s;
+          s.vehicle_id = id;
+          s.source_time_ns = t0_ns + f * kFramePeriodNs + phase_ns;
+          s.frame = f;
+          s.segment_id = seg.segment_id;
+          s.x_m = v.x_m;
+          s.y_m = v.y_m;
+          s.vx_mps = v.vx_mps;
+          s.vy_mps = v.vy_mps;
+          s.ax_mps2 = v.ax_mps2;
+          s.ay_mps2 = v.ay_mps2;
+          s.length_m = v.length_m;
+          s.width_m = v.width_m;
+          s.lane_id = v.lane_id;
+          s.driving_direction = v.direction;
+          dds::sample_to_wire(s, state);
+          if (dds_write(writer, &state) < 0) continue;
+          seg.present.insert(id);
+          distinct.insert(id);
+          const int frames = ++frames_of[id];
+          if (measured) {
+            ++report.sent;
+            ++sent_per_second[second];
+            if (frames >= options.window_frames) ++report.expected;
+          }
+        }
+        dds_write_flush(writer);
+        vehicles_now += static_cast<int>(vs.size());
+      }
+      vehicles_per_second[second] = vehicles_now;
+      if (measured) {
+        vehicle_frames += vehicles_now;
+        ++measured_frames;
+      }
+      if (on_second && second != last_reported_second && second > 0) {
+        last_reported_second = second;
+        std::lock_guard lock(receiver.mutex_);
+        const int s = second - 1;
+        LoadgenSecond line;
+        line.t_s = s;
+        line.sent_per_s = static_cast<double>(sent_per_second[s]);
+        line.intents_per_s = static_cast<double>(receiver.intents_per_second[s]);
+        line.p50_ms = receiver.per_second[s].quantile_ms(0.5);
+        line.p99_ms = receiver.per_second[s].quantile_ms(0.99);
+        line.vehicles = vehicles_per_second[s];
+        on_second(line);
+      }
+    }
+    report.seconds = std::chrono::duration<double>(Clock::now() - start).count() - options.warmup_s;
+    // The fleet leaves at once (so no intent deadline is left to expire); the intents of its last
+    // frames still come, within the deadline.
+    for (Segment& seg : segments) {
+      for (std::int32_t id : seg.present) {
+        state = lanecast_VehicleState{};
+        state.vehicle_id = id;
+        dds_unregister_instance(writers[seg.partition].get(), &state);
+      }
+    }
+    for (const dds::Entity& w : writers) dds_write_flush(w.get());
+    std::this_thread::sleep_for(
+        std::chrono::duration<double, std::milli>(options.deadline_ms + 1200.0));
+    receiver.stop();
+
+    std::lock_guard lock(receiver.mutex_);
+    report.predicted = receiver.predicted;
+    report.late = receiver.late;
+    report.lost = report.expected > report.predicted ? report.expected - report.predicted : 0;
+    report.out_of_order = receiver.out_of_order;
+    report.duplicates = receiver.duplicates;
+    report.distinct_vehicles = distinct.size();
+    report.mean_vehicles =
+        measured_frames > 0 ? vehicle_frames / static_cast<double>(measured_frames) : 0.0;
+    report.achieved_rate = static_cast<double>(report.predicted) / std::max(report.seconds, 1e-9);
+    report.p50_ms = receiver.total.quantile_ms(0.5);
+    report.p90_ms = receiver.total.quantile_ms(0.9);
+    report.p99_ms = receiver.total.quantile_ms(0.99);
+    report.p999_ms = receiver.total.quantile_ms(0.999);
+    report.max_ms = receiver.total.max_ms();
+    report.service_status = receiver.last_status;
+    report.service_deadline_missed = receiver.status_deadline_missed;
+    report.service_superseded = receiver.status_superseded;
+    for (const auto& [s, h] : receiver.per_second) {
+      if (s < static_cast<int>(options.warmup_s)) continue;
+      LoadgenSecond line;
+      line.t_s = s;
+      line.sent_per_s = static_cast<double>(sent_per_second[s]);
+      line.intents_per_s = static_cast<double>(receiver.intents_per_second.at(s));
+      line.p50_ms = h.quantile_ms(0.5);
+      line.p99_ms = h.quantile_ms(0.99);
+      line.vehicles = vehicles_per_second[s];
+      report.timeline.push_back(line);
+    }
+  } catch (const dds::DdsError& e) {
+    return core::Status::io_error(std::string("DDS: ") + e.what());
+  }
+  return report;
+}
+
+}  // namespace lanecast::clients
