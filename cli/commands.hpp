@@ -16,5 +16,6 @@ int run_evaluate(const std::vector<std::string>& args);
 int run_experiment(const std::vector<std::string>& args);
 int run_replay(const std::vector<std::string>& args);
 int run_loadgen(const std::vector<std::string>& args);
+int run_monitor(const std::vector<std::string>& args);
 
 }  // namespace lanecast::cli

@@ -75,3 +75,7 @@ target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lan
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 gtest_discover_tests(service_test PROPERTIES LABELS "integration;service" DISCOVERY_TIMEOUT 60
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+
+# The clients' logic (no DDS).
+lanecast_test(clients_test unit clients/latency_histogram_test.cpp clients/live_score_test.cpp)
+target_link_libraries(clients_test PRIVATE lanecast_clients)
