@@ -314,7 +314,9 @@ core::Status Service::start() {
 
   s.sink = std::make_unique<DdsIntentSink>(s.intent_writer.get(), s.metrics);
   WorkerOptions w;
-  w.workers = c.service.workers;
+  w.workers = c.service.workers > 0
+                  ? c.service.workers
+                  : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   w.max_batch = static_cast<std::size_t>(c.service.max_batch);
   w.max_delay = std::chrono::microseconds(static_cast<std::int64_t>(c.service.max_delay_ms * 1000));
   w.sensor_view = c.sensor_view;
@@ -345,7 +347,7 @@ core::Status Service::start() {
   log(spdlog::level::info,
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
       "{} ms, http {}",
-      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), c.service.workers,
+      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
       c.service.max_batch, c.dds.intent_deadline_ms,
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off");
   return core::Status::ok();

@@ -65,6 +65,9 @@ lanecast_test(service_inference_test unit service/inference/batcher_test.cpp
 target_link_libraries(service_inference_test PRIVATE lanecast_service_test_support)
 target_compile_definitions(service_inference_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 
+lanecast_test(service_config_test unit service/config/config_test.cpp)
+target_link_libraries(service_config_test PRIVATE lanecast_service)
+
 # The service over real DDS on loopback (a domain per process, a partition per test).
 add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
 target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_dds)

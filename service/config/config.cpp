@@ -31,7 +31,7 @@ const std::map<std::string, std::string>& config_documentation() {
       {"service.instance", "name of this instance (key of its ServiceStatus)"},
       {"service.model", "model file, or directory whose newest valid *.json is served (required)"},
       {"service.watch_model", "reload the model when its file or directory changes (inotify)"},
-      {"service.workers", "inference worker threads"},
+      {"service.workers", "inference worker threads; 0: one per core"},
       {"service.max_batch", "most windows per batched forward"},
       {"service.max_delay_ms", "longest a window waits for its batch to fill"},
       {"service.bf16", "use the BF16 inference path where the CPU has AVX512-BF16"},
@@ -253,7 +253,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
 
   r.check(!c.service.instance.empty() && c.service.instance.size() <= 63, "service.instance",
           "1..63 characters");
-  r.check(c.service.workers >= 1 && c.service.workers <= 64, "service.workers", "1..64");
+  r.check(c.service.workers >= 0 && c.service.workers <= 64, "service.workers", "0..64");
   r.check(c.service.max_batch >= 1 && c.service.max_batch <= 4096, "service.max_batch", "1..4096");
   r.check(c.service.max_delay_ms >= 0.0 && c.service.max_delay_ms <= 1000.0, "service.max_delay_ms",
           "0..1000");

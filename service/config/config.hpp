@@ -23,7 +23,7 @@ struct ServiceConfig {
     std::string instance = "lanecastd";
     std::string model;  // a model file, or a directory whose newest valid model is served
     bool watch_model = true;
-    int workers = 1;
+    int workers = 0;  // 0: one per core
     int max_batch = 64;
     double max_delay_ms = 1.0;
     bool bf16 = false;

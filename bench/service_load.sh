@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# lanecastd under load on this machine: the DDS message path's ceiling (ddsperf, same run), then
+# `lanecast loadgen` against lanecastd for a list of fleet sizes, with the service's default
+# settings and with the BF16 path. The load source runs in its own process, everything on
+# loopback. Figures go to bench/README.md by hand.
+#   bash bench/service_load.sh [BUILD_DIR] [DURATION_S] [FLEETS...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+duration=${2:-20}
+shift 2 2>/dev/null || true
+fleets=("$@")
+[ ${#fleets[@]} -eq 0 ] && fleets=(500 1000 1500 2000)
+# OpenBLAS picks its kernels for this CPU (some environments force an older core type).
+unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
+export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds/loopback.xml"
+domain=$(( 100 + $$ % 100 ))
+out=out/bench
+mkdir -p "$out"
+
+echo "== ddsperf ceiling (K256 samples, 2000 keys, reliable, two processes)"
+timeout 20 ddsperf -D 10 -T K256 -n 2000 sub > "$out/ddsperf-sub.txt" 2>&1 &
+sleep 0.5
+timeout 20 ddsperf -D 9 -T K256 -n 2000 pub > /dev/null 2>&1 || true
+wait || true
+grep -E "^\[[0-9]+\] [0-9.]+ +size" "$out/ddsperf-sub.txt" | awk '{for(i=1;i<=NF;i++) if($i=="rate") print $(i+1)}' |
+  sort -n | awk '{a[NR]=$1} END {if (NR) print "  sub throughput, median of " NR " seconds: " a[int((NR+1)/2)]}' || true
+grep -E " size .* rate" "$out/ddsperf-sub.txt" | tail -2 | sed 's/^/  /'
+echo "== ddsperf round trip (ping/pong, K256)"
+timeout 20 ddsperf -D 9 -T K256 pong > /dev/null 2>&1 &
+sleep 0.5
+timeout 20 ddsperf -D 8 -T K256 ping 25000Hz 2>&1 | grep -E " 50% " | tail -3 | sed 's/^/  /'
+wait || true
+
+for settings in "--workers 1" "" "--service.bf16=true"; do
+  echo "== lanecastd ${settings:-defaults (FP32, a worker per core)}"
+  "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port 0 \
+    --log-level warn $settings &
+  service=$!
+  sleep 0.5
+  for n in "${fleets[@]}"; do
+    "$build/cli/lanecast" loadgen --vehicles "$n" --duration "$duration" --domain "$domain" \
+      --json "$out/loadgen-${n}$(echo "$settings" | tr -c "a-z0-9" "-").json" | grep -E "^(loadgen|  sent|  achieved|  publisher)" || true
+  done
+  kill -TERM "$service"
+  wait "$service" || true
+done

@@ -1,0 +1,87 @@
+#include "service/config/config.hpp"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+namespace lanecast::service {
+namespace {
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("lanecast-config-" + std::to_string(getpid()) + "-" + name);
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+TEST(Config, DefaultsRoundTripThroughJson) {
+  const core::Result<ServiceConfig> c = config_from_json(config_to_json(ServiceConfig{}));
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(config_to_json(c.value()), config_to_json(ServiceConfig{}));
+}
+
+TEST(Config, EveryOptionIsDocumentedAndEveryDocumentedOptionExists) {
+  const nlohmann::json j = config_to_json(ServiceConfig{});
+  std::size_t options = 0;
+  for (const auto& [section, values] : j.items()) {
+    for (const auto& [key, value] : values.items()) {
+      ++options;
+      EXPECT_EQ(config_documentation().count(section + "." + key), 1U) << section << "." << key;
+    }
+  }
+  EXPECT_EQ(config_documentation().size(), options);
+}
+
+TEST(Config, FlagsBeatTheEnvironmentWhichBeatsTheFile) {
+  const std::string file = write_temp(
+      "precedence.json",
+      R"({"service": {"model": "from-file.json", "workers": 3}, "dds": {"domain_id": 4}})");
+  const core::Result<ConfigRequest> r =
+      load_config({"--config", file, "--workers", "2", "--partition", "a", "--partition=b"},
+                  {"LANECAST_SERVICE_WORKERS=5", "LANECAST_DDS_DOMAIN_ID=9", "PATH=/bin"});
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const ServiceConfig& c = r.value().config;
+  EXPECT_EQ(c.service.model, "from-file.json");                       // file
+  EXPECT_EQ(c.dds.domain_id, 9);                                      // environment over file
+  EXPECT_EQ(c.service.workers, 2);                                    // flag over environment
+  EXPECT_EQ(c.dds.partitions, (std::vector<std::string>{"a", "b"}));  // repeated flag appends
+}
+
+TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
+  const auto message = [](const std::vector<std::string>& args,
+                          const std::vector<std::string>& env = {}) {
+    const core::Result<ConfigRequest> r = load_config(args, env);
+    return r.is_ok() ? std::string("ok") : r.status().message();
+  };
+  EXPECT_NE(message({"--nope=1"}).find("unknown option 'nope'"), std::string::npos);
+  EXPECT_NE(message({"--workers", "many"}).find("service.workers: expected an integer"),
+            std::string::npos);
+  EXPECT_NE(message({"--workers", "99"}).find("service.workers: expected 0..64"),
+            std::string::npos);
+  EXPECT_NE(message({"--log-level", "loud"}).find("log.level"), std::string::npos);
+  EXPECT_NE(message({}, {"LANECAST_HTTP_PORT=x"}).find("LANECAST_HTTP_PORT"), std::string::npos);
+  EXPECT_NE(message({"--session.shard_index=2"}).find("session.shard_index"), std::string::npos);
+  EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
+            std::string::npos);
+  const std::string bad_json = write_temp("bad.json", "{\"service\": ");
+  EXPECT_NE(message({"--config", bad_json}).find("not valid JSON"), std::string::npos);
+  const std::string typo = write_temp("typo.json", R"({"service": {"modle": "x"}})");
+  EXPECT_NE(message({"--config", typo}).find("unknown option 'service.modle'"), std::string::npos);
+  const std::string wrong_type = write_temp("type.json", R"({"dds": {"partitions": "a"}})");
+  EXPECT_NE(message({"--config", wrong_type}).find("dds.partitions: expected an array of strings"),
+            std::string::npos);
+}
+
+TEST(Config, PrintConfigAndHelpAreRequests) {
+  const core::Result<ConfigRequest> r = load_config({"--print-config", "--help"}, {});
+  ASSERT_TRUE(r.is_ok());
+  EXPECT_TRUE(r.value().print_config);
+  EXPECT_TRUE(r.value().help);
+  EXPECT_NE(config_help().find("LANECAST_SERVICE_MODEL"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lanecast::service
