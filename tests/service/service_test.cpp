@@ -437,13 +437,18 @@ TEST(Service, StopsGracefullyUnderLoadPublishingWhatWasPending) {
   ASSERT_TRUE(service.start().is_ok());
   testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
+  const core::Recording& rec = recording();
   std::thread replay([&] {
     clients::ReplayOptions o = replay_options(partition, 0.0);  // as fast as it goes
     o.wait_for_reader_s = 5.0;
     o.linger_s = 0.0;
-    (void)clients::replay_recording(recording(), o);
+    (void)clients::replay_recording(rec, o);
   });
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  // Stop in the middle of the load: once windows flow.
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (service.figures().published < 200 && std::chrono::steady_clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   const auto started = std::chrono::steady_clock::now();
   service.stop();
   const double stop_s =
