@@ -29,7 +29,8 @@ constexpr Command kCommands[] = {
     {"samples", lanecast::cli::run_samples,
      "write the labelled feature windows of recordings as CSV"},
     {"replay", lanecast::cli::run_replay, "publish a recording to lanecastd over DDS"},
-    {"monitor", lanecast::cli::run_monitor, "watch lanecastd's intents live, scored against a recording"},
+    {"monitor", lanecast::cli::run_monitor,
+     "watch lanecastd's intents live, scored against a recording"},
     {"loadgen", lanecast::cli::run_loadgen, "load-test lanecastd with a live simulated fleet"},
 };
 

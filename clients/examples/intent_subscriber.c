@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
     for (int i = 0; i < n && (count < 0 || seen < count); ++i) {
       if (!infos[i].valid_data) continue; /* an ego left: its instance was unregistered */
       const lanecast_LaneChangeIntent* intent = samples[i];
-      printf("ego %" PRId32 " frame %" PRId64 ": P(change) %.3f -> %s (model %s %s, %.2f ms in the "
+      printf("ego %" PRId32 " frame %" PRId64
+             ": P(change) %.3f -> %s (model %s %s, %.2f ms in the "
              "service)\n",
              intent->ego_id, intent->frame, intent->change_probability,
              intent->change ? "CHANGE" : "keep", intent->model_name, intent->model_version,
