@@ -82,3 +82,8 @@ gtest_discover_tests(service_test PROPERTIES LABELS "integration;service" DISCOV
 # The clients' logic (no DDS).
 lanecast_test(clients_test unit clients/latency_histogram_test.cpp clients/live_score_test.cpp)
 target_link_libraries(clients_test PRIVATE lanecast_clients)
+
+# The deployment files parse, reference what exists and match the README's commands.
+add_test(NAME deploy_files COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_deploy.py
+         ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy_files PROPERTIES LABELS unit)

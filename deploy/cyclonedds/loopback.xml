@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- One machine, loopback only: the demo, the tests and local load tests. No multicast (unicast
      discovery to 127.0.0.1 with automatic participant indexes), so processes on the same host find
-     each other and nothing leaves the machine. Pick the domain per run (lanecastd --domain N, or
+     each other and nothing leaves the machine. Pick the domain per run (lanecastd's dds.domain_id, or
      the Domain id attribute / CYCLONEDDS_URI) so parallel runs never see each other. -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">

@@ -49,5 +49,14 @@ refuse "windows longer than any lane change fits" 1 "no lane change" "$lanecast"
 head -c 2000 "$work/cacc.json" > "$work/truncated.json"
 refuse "truncated model" 1 "not valid JSON" "$lanecast" evaluate --model "$work/truncated.json" --data "$work/data"
 
+# The DDS clients' answers to bad input (no network needed: they fail before DDS starts).
+refuse "replay of a missing folder" 1 "not a directory" "$lanecast" replay "$work/nope"
+refuse "replay at an impossible speed" 2 "speed" "$lanecast" replay "$work/data" --speed 0
+refuse "replay of a missing recording" 1 "cannot open" "$lanecast" replay "$work/data" --recording 42
+refuse "monitor with a bad recording" 2 "expected DIR/N" "$lanecast" monitor --recording "$work/data"
+refuse "loadgen with no vehicles" 2 "vehicles" "$lanecast" loadgen --vehicles 0
+refuse "loadgen at an impossible rate" 2 "rate" "$lanecast" loadgen --rate 0
+refuse "loadgen warm-up longer than the run" 1 "warmup" "$lanecast" loadgen --duration 2 --warmup 5
+
 echo "$passes passed, $failures failed"
 [ "$failures" -eq 0 ]

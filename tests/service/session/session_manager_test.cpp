@@ -1,6 +1,7 @@
 #include "service/session/session_manager.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -241,6 +242,52 @@ TEST(SessionManager, ALeavingVehicleCountsUntilTheStepsOfItsLastSampleHaveClosed
   session.take_departed(departed);
   EXPECT_EQ(departed, std::vector<std::int32_t>{2});
   EXPECT_EQ(session.num_vehicles(), 1U);
+}
+
+// Churn: 20,000 distinct vehicles pass through (1,000 at a time), each for 25 frames; silent ones
+// are evicted. What the session holds stays bounded, and so does the process's memory.
+TEST(SessionManager, ChurnOfManyThousandsOfIdsKeepsMemoryFlat) {
+  SessionOptions options;
+  options.vehicle_timeout_s = 0.2;
+  SessionManager session(options);
+  const auto resident_kb = [] {
+    long pages = 0;
+    long resident = 0;
+    if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+      std::fclose(f);
+    }
+    return resident * 4;
+  };
+  long after_warmup_kb = 0;
+  std::size_t max_held = 0;
+  std::vector<std::int32_t> evicted;
+  std::size_t windows = 0;
+  const int generations = 20;
+  for (int g = 0; g < generations; ++g) {
+    for (int f = 1; f <= 25; ++f) {
+      const std::int64_t t = (static_cast<std::int64_t>(g) * 25 + f) * 40 * kMs;
+      for (int k = 0; k < 1000; ++k) {
+        const std::int32_t id = g * 1000 + k + 1;
+        VehicleSample s = sample(id, t, 10.0 * k + 1.2 * f, 5 + k % 2);
+        ASSERT_EQ(session.ingest(s, t), RejectReason::kNone);
+      }
+      session.advance(t, [&](WindowRequest&&) { ++windows; });
+      evicted.clear();
+      session.evict_silent(t, evicted);
+      max_held = std::max(max_held, session.num_vehicles());
+    }
+    if (g == 4) after_warmup_kb = resident_kb();
+  }
+  EXPECT_GT(windows, 0U);
+  EXPECT_LE(max_held, 2000U);  // the current generation, and at most the previous one
+  EXPECT_EQ(session.counters().evicted, static_cast<std::uint64_t>(1000 * (generations - 1)));
+#if !defined(__SANITIZE_ADDRESS__)  // ASan's quarantine holds freed memory by design
+  const long growth_kb = resident_kb() - after_warmup_kb;
+  EXPECT_LT(growth_kb, 8 * 1024) << "resident memory grew by " << growth_kb << " kB";
+#else
+  (void)after_warmup_kb;
+#endif
 }
 
 }  // namespace

@@ -1,0 +1,35 @@
+# lanecastd in a container. Two stages on Debian 12:
+#  - build: the README's set-up and test command (scripts/test), then a Release build of the
+#    binaries for the documented ISA baseline, x86-64-v3 (AVX2 + FMA; never the build machine's own in an
+#    image). OpenBLAS still picks its SGEMM kernels for the CPU it runs on.
+#  - runtime: the binaries, their runtime libraries, the shipped models and the DDS configs; a
+#    non-root user; a HEALTHCHECK on /healthz. Models are a volume (/models) so they can be
+#    hot-swapped; the DDS configuration comes from CYCLONEDDS_URI.
+FROM debian:12 AS build
+WORKDIR /src
+COPY . .
+RUN bash scripts/setup && bash scripts/test
+RUN cmake -S . -B build/image -G Ninja -DCMAKE_BUILD_TYPE=Release -DLANECAST_ARCH=x86-64-v3 \
+      -DLANECAST_BUILD_TESTS=OFF -DLANECAST_BUILD_BENCH=OFF \
+ && cmake --build build/image --target lanecastd lanecast
+
+FROM debian:12-slim AS runtime
+RUN apt-get update -qq \
+ && apt-get install -y -qq --no-install-recommends \
+      libddsc0debian libspdlog1.10 libfmt9 libopenblas0-pthread libssl3 libcpp-httplib0.11 \
+      ca-certificates curl \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --system --uid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin lanecast
+COPY --from=build /src/build/image/service/lanecastd /usr/local/bin/lanecastd
+COPY --from=build /src/build/image/cli/lanecast /usr/local/bin/lanecast
+COPY models/ /models/
+COPY deploy/cyclonedds/ /etc/lanecast/cyclonedds/
+ENV CYCLONEDDS_URI=file:///etc/lanecast/cyclonedds/lan.xml
+USER 10001
+VOLUME ["/models"]
+EXPOSE 9464
+# /healthz answers while the ingestion loop turns; the port is the service's default.
+HEALTHCHECK --interval=10s --timeout=2s --start-period=10s --retries=3 \
+  CMD curl -fsS http://127.0.0.1:9464/healthz || exit 1
+ENTRYPOINT ["/usr/local/bin/lanecastd"]
+CMD ["--model", "/models/cacc.json", "--http.address=0.0.0.0"]

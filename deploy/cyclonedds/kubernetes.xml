@@ -1,0 +1,25 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Kubernetes: pod networks rarely carry multicast, so discovery is unicast to peers named by
+     stable DNS names: the StatefulSet's pods behind its headless Service
+     (lanecastd-N.lanecastd.NAMESPACE.svc), plus the clients' Service. ${VAR} is expanded by Cyclone
+     from the environment (POD_NAMESPACE is set from the downward API in the manifests). Peers are
+     resolved once, when the domain starts. ParticipantIndex must be auto for unicast discovery (its
+     default, none, breaks it), and the maximum is raised above the default 9 because every process
+     of a pod (service, sidecars, clients) takes an index. -->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain Id="any">
+    <General>
+      <AllowMulticast>false</AllowMulticast>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
+      <Peers>
+        <Peer address="lanecastd-0.lanecastd.${POD_NAMESPACE}.svc.cluster.local"/>
+        <Peer address="lanecastd-1.lanecastd.${POD_NAMESPACE}.svc.cluster.local"/>
+        <Peer address="lanecastd-2.lanecastd.${POD_NAMESPACE}.svc.cluster.local"/>
+        <Peer address="lanecast-clients.${POD_NAMESPACE}.svc.cluster.local"/>
+      </Peers>
+    </Discovery>
+  </Domain>
+</CycloneDDS>
