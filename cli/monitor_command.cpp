@@ -15,6 +15,7 @@ namespace {
 const std::vector<OptionSpec> kOptions = {
     {"recording", true, "DIR/N: score the intents against recording N of DIR"},
     {"deadline", true, "request this intent deadline in ms (>= the service's offered one)"},
+    {"exclusive", false, "EXCLUSIVE ownership: read services that run as primary and standby"},
     {"duration", true, "stop after this many seconds"},
     {"idle-exit", true,
      "stop this many seconds after the last intent (default 3 without --duration)"},
@@ -78,6 +79,7 @@ int run_monitor(const std::vector<std::string>& argv) {
     if (!s.is_ok()) return fail("monitor", s, kExitUsage);
   }
   o.requested_deadline_ms = deadline.value();
+  o.exclusive = args->has("exclusive");
   o.duration_s = duration.value();
   o.idle_exit_s = idle.value() > 0.0 ? idle.value() : (o.duration_s > 0.0 ? 0.0 : 3.0);
   o.wait_s = wait.value();

@@ -75,7 +75,8 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
     dds::Entity subscriber(dds_create_subscriber(topics.participant.get(), sq.get(), nullptr),
                            "create subscriber");
     dds::Qos iq;
-    dds::intent_reader_qos(iq, 8, static_cast<std::int64_t>(options.requested_deadline_ms * 1e6));
+    dds::intent_reader_qos(iq, 8, static_cast<std::int64_t>(options.requested_deadline_ms * 1e6),
+                           options.exclusive);
     dds::Entity reader(dds_create_reader(subscriber.get(), topics.intent.get(), iq.get(), nullptr),
                        "create intent reader");
     dds::Qos stq;

@@ -22,6 +22,7 @@ struct MonitorOptions {
   int domain_id = -1;
   std::vector<std::string> partitions;
   double requested_deadline_ms = 0.0;  // > 0: the reader requests this deadline
+  bool exclusive = false;              // EXCLUSIVE ownership (services run as primary/standby)
   double duration_s = 0.0;             // 0: until idle
   double idle_exit_s = 0.0;            // > 0: stop this long after the last intent (once some came)
   double wait_s = 30.0;                // for the first intent (with idle_exit_s)

@@ -87,3 +87,12 @@ target_link_libraries(clients_test PRIVATE lanecast_clients)
 add_test(NAME deploy_files COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_deploy.py
          ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy_files PROPERTIES LABELS unit)
+
+# Primary/standby failover with real processes (SIGKILL), over loopback DDS.
+lanecast_test_binary(service_failover_test service/failover_test.cpp)
+target_link_libraries(service_failover_test PRIVATE lanecast_clients lanecast_dds_test_support)
+target_compile_definitions(service_failover_test PRIVATE
+  LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" LANECASTD_BINARY="$<TARGET_FILE:lanecastd>")
+add_dependencies(service_failover_test lanecastd)
+gtest_discover_tests(service_failover_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")

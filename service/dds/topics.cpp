@@ -28,8 +28,9 @@ void intent_writer_qos(Qos& qos, const IntentQos& intent) {
   if (intent.ownership_strength >= 0) qos.exclusive_ownership(intent.ownership_strength);
 }
 
-void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns) {
+void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns, bool exclusive) {
   qos.reliable().keep_last(depth);
+  if (exclusive) dds_qset_ownership(qos.get(), DDS_OWNERSHIP_EXCLUSIVE);
   if (requested_deadline_ns > 0) qos.deadline(requested_deadline_ns);
 }
 

@@ -33,8 +33,10 @@ struct IntentQos {
 };
 void intent_writer_qos(Qos& qos, const IntentQos& intent);
 // A matching reader: RELIABLE, KEEP_LAST `depth`; a requested deadline when > 0 (it must be at
-// least the offered one, or the reader does not match).
-void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns);
+// least the offered one, or the reader does not match); EXCLUSIVE ownership to read a
+// primary/standby pair of services (ownership kinds must agree, or the reader does not match).
+void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns,
+                       bool exclusive = false);
 // ServiceStatus: RELIABLE, KEEP_LAST 1, TRANSIENT_LOCAL.
 void status_qos(Qos& qos);
 

@@ -13,14 +13,14 @@ std::int64_t wall_ns() {
 }  // namespace
 
 IntentCollector::IntentCollector(int domain_id, const std::string& partition,
-                                 std::int64_t requested_deadline_ns)
+                                 std::int64_t requested_deadline_ns, bool exclusive)
     : topics_(dds::create_topics(domain_id)) {
   dds::Qos pq;
   pq.partitions({partition});
   subscriber_ = dds::Entity(dds_create_subscriber(topics_.participant.get(), pq.get(), nullptr),
                             "create subscriber");
   dds::Qos rq;
-  dds::intent_reader_qos(rq, 1, requested_deadline_ns);
+  dds::intent_reader_qos(rq, 1, requested_deadline_ns, exclusive);
   dds_qset_history(rq.get(), DDS_HISTORY_KEEP_ALL, 0);  // a test keeps every intent
   reader_ =
       dds::Entity(dds_create_reader(subscriber_.get(), topics_.intent.get(), rq.get(), nullptr),
@@ -53,7 +53,8 @@ void IntentCollector::run() {
       std::lock_guard lock(mutex_);
       for (int i = 0; i < n; ++i) {
         if (infos[i].valid_data) {
-          intents_.push_back({*static_cast<lanecast_LaneChangeIntent*>(samples[i]), now});
+          intents_.push_back({*static_cast<lanecast_LaneChangeIntent*>(samples[i]), now,
+                              infos[i].publication_handle});
         } else {
           ++unregistered_;
         }

@@ -14,13 +14,14 @@ namespace lanecast::testing {
 struct ReceivedIntent {
   lanecast_LaneChangeIntent intent;
   std::int64_t received_wall_ns = 0;
+  dds_instance_handle_t writer = 0;  // the publication that wrote it
 };
 
 class IntentCollector {
  public:
   // requested_deadline_ns > 0 asks for a deadline (it must not be tighter than the offered one).
   IntentCollector(int domain_id, const std::string& partition,
-                  std::int64_t requested_deadline_ns = 0);
+                  std::int64_t requested_deadline_ns = 0, bool exclusive = false);
   ~IntentCollector();
 
   bool wait_for_writer(double timeout_s);

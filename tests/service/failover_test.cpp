@@ -1,0 +1,141 @@
+// Failover with DDS ownership: two lanecastd processes serve one partition as primary (strength
+// 10) and standby (strength 5) with EXCLUSIVE ownership, so a reader sees one stream. The primary
+// is killed with SIGKILL under load, then restarted. Measured: the longest silence of any ego as
+// the reader sees it, which must stay within the offered deadline plus the liveliness lease.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <map>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "clients/replay.hpp"
+#include "core/sim/recorder.hpp"
+#include "tests/service/intent_collector.hpp"
+
+extern char** environ;
+
+namespace lanecast::service {
+namespace {
+
+constexpr double kDeadlineMs = 200.0;
+constexpr double kLeaseMs = 500.0;
+
+pid_t start_lanecastd(int domain, const std::string& partition, int strength) {
+  std::vector<std::string> args = {LANECASTD_BINARY,
+                                   "--model",
+                                   std::string(LANECAST_MODELS_DIR) + "/cacc.json",
+                                   "--domain",
+                                   std::to_string(domain),
+                                   "--partition",
+                                   partition,
+                                   "--http-port",
+                                   "0",
+                                   "--log-level",
+                                   "warn",
+                                   "--dds.ownership_strength=" + std::to_string(strength),
+                                   "--dds.intent_deadline_ms=" + std::to_string(kDeadlineMs),
+                                   "--dds.liveliness_lease_ms=" + std::to_string(kLeaseMs)};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  return pid;
+}
+
+TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryTakesBack) {
+  const int domain = 100 + static_cast<int>(getpid() % 100);
+  const std::string partition = "failover-" + std::to_string(getpid());
+  const pid_t primary = start_lanecastd(domain, partition, 10);
+  const pid_t standby = start_lanecastd(domain, partition, 5);
+  ASSERT_GT(primary, 0);
+  ASSERT_GT(standby, 0);
+  testing::IntentCollector collector(domain, partition, 0, /*exclusive=*/true);
+  ASSERT_TRUE(collector.wait_for_writer(15.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // both writers discovered
+
+  core::RecordingPlan plan = core::default_recording_plan(4, 3);
+  plan.minutes = 0.25;
+  plan.warmup_s = 60.0;
+  const core::Recording rec = core::simulate_recording(plan).value();
+  pid_t restarted = -1;
+  std::int64_t kill_ns = 0;
+  std::int64_t restart_ns = 0;
+  std::thread chaos([&] {
+    std::this_thread::sleep_for(std::chrono::seconds(4));
+    kill_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                  std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+    kill(primary, SIGKILL);
+    waitpid(primary, nullptr, 0);
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    restart_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                     std::chrono::system_clock::now().time_since_epoch())
+                     .count();
+    restarted = start_lanecastd(domain, partition, 10);
+  });
+  clients::ReplayOptions o;
+  o.speed = 1.0;
+  o.domain_id = domain;
+  o.partitions = {partition};
+  const auto report = clients::replay_recording(rec, o);
+  chaos.join();
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+
+  // Per ego, the longest time between two intents it received (egos present throughout).
+  const std::vector<testing::ReceivedIntent> intents = collector.intents();
+  std::map<std::int32_t, std::int64_t> last_receipt;
+  std::int64_t worst_gap_ns = 0;
+  // Which writer the reader followed, before the kill and after the restart (a new ego's first
+  // intent may come from whichever instance writes it first; the stronger one then owns it).
+  std::map<dds_instance_handle_t, std::size_t> before;
+  std::map<dds_instance_handle_t, std::size_t> after;
+  for (const testing::ReceivedIntent& r : intents) {
+    auto [it, inserted] = last_receipt.try_emplace(r.intent.ego_id, r.received_wall_ns);
+    if (!inserted) {
+      worst_gap_ns = std::max(worst_gap_ns, r.received_wall_ns - it->second);
+      it->second = r.received_wall_ns;
+    }
+    if (r.received_wall_ns < kill_ns) ++before[r.writer];
+    if (r.received_wall_ns > restart_ns + 2'000'000'000LL) ++after[r.writer];
+  }
+  const auto majority = [](const std::map<dds_instance_handle_t, std::size_t>& counts) {
+    std::pair<dds_instance_handle_t, double> best{0, 0.0};
+    std::size_t total = 0;
+    for (const auto& [w, n] : counts) total += n;
+    for (const auto& [w, n] : counts) {
+      if (static_cast<double>(n) > best.second) best = {w, static_cast<double>(n)};
+    }
+    return std::pair<dds_instance_handle_t, double>{
+        best.first, total == 0 ? 0.0 : best.second / static_cast<double>(total)};
+  };
+  const auto [primary_writer, primary_share] = majority(before);
+  const auto [new_writer, new_share] = majority(after);
+  std::printf(
+      "failover: %zu intents, worst per-ego gap %.0f ms (deadline %.0f + lease %.0f ms); one "
+      "writer "
+      "carried %.1f%% before the kill and %.1f%% after the restart\n",
+      intents.size(), static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs, kLeaseMs,
+      100.0 * primary_share, 100.0 * new_share);
+  EXPECT_GT(intents.size(), 1000U);
+  EXPECT_LE(static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs + kLeaseMs + 100.0);
+  EXPECT_GE(primary_share, 0.95) << "one stream (the primary's) before the kill";
+  EXPECT_GE(new_share, 0.95) << "one stream again after the restart";
+  EXPECT_NE(new_writer, primary_writer) << "the restarted primary is a new writer";
+  EXPECT_EQ(before.count(new_writer), 0U) << "the standby did not carry the stream before";
+
+  kill(standby, SIGTERM);
+  if (restarted > 0) kill(restarted, SIGTERM);
+  int status = 0;
+  waitpid(standby, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "graceful stop of the standby";
+  if (restarted > 0) waitpid(restarted, &status, 0);
+}
+
+}  // namespace
+}  // namespace lanecast::service
