@@ -173,8 +173,17 @@ struct LstmForwardPass {
     // step's columns together, so reorder to time-major: column t*B + b.
     MatrixMap x(ws.x_.data(), f, t_count * b);
     const ConstMatrixMap in(windows, f, b * t_count);
+    // Inputs are clamped to +-kMaxLstmInput on the way (NaN becomes 0): no physical feature comes
+    // near the bound, and extreme finite inputs can then never overflow into a NaN probability.
     for (Eigen::Index w = 0; w < b; ++w) {
-      for (Eigen::Index t = 0; t < t_count; ++t) x.col(t * b + w) = in.col(w * t_count + t);
+      for (Eigen::Index t = 0; t < t_count; ++t) {
+        x.col(t * b + w) = in.col(w * t_count + t)
+                               .array()
+                               .max(-kMaxLstmInput)
+                               .min(kMaxLstmInput)
+                               .unaryExpr([](float v) { return v == v ? v : 0.0F; })
+                               .matrix();
+      }
     }
     if (bf16 != nullptr) columns_to_bf16(x.data(), f, t_count * b, f, ws.x_bf16_.data(), f_even);
 

@@ -83,6 +83,10 @@ class LstmWorkspace {
   std::vector<std::uint16_t> h_bf16_;  // BF16 path: layer outputs, (H rounded up to even) x (T*B)
 };
 
+// Inputs beyond +-kMaxLstmInput (raw feature units: m, m/s, m/s2) are clamped, and NaN inputs read
+// as 0, so that no finite input can overflow the products into a non-finite probability.
+inline constexpr float kMaxLstmInput = 1e6F;
+
 // Classifies `batch` windows. `windows` holds batch rows of frames x input_size floats
 // (frame-major, as SampleSet stores them), already normalised. Writes batch x num_outputs()
 // probabilities, row-major, to `probabilities`. Grows the workspace if it is too small (which

@@ -1,8 +1,11 @@
 #include "service/inference/worker_pool.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -180,6 +183,79 @@ TEST(WorkerPool, WindowsWithoutAModelAreCountedNotPublished) {
   pool.stop();
   EXPECT_EQ(pool.counters().no_model.load(), 1U);
   EXPECT_TRUE(sink.received().empty());
+}
+
+// Overload: windows arrive 3x faster than the (slowed) sink takes them. The queue stays bounded by
+// the number of egos, the oldest pending window of an ego is the one dropped (superseded), every
+// ego keeps being served, and each ego's intents stay in order.
+TEST(WorkerPool, UnderOverloadItShedsOldWindowsStarvesNoEgoAndStaysBounded) {
+  class SlowSink : public CollectingSink {
+   public:
+    void publish(std::span<const Intent> intents) override {
+      std::this_thread::sleep_for(std::chrono::milliseconds(3));
+      CollectingSink::publish(intents);
+    }
+  };
+  const auto cacc = shipped("cacc.json");
+  ModelStore store;
+  store.swap({cacc, "cacc", 0, ""});
+  SlowSink sink;
+  WorkerOptions options;
+  options.workers = 1;
+  options.max_batch = 8;
+  WorkerPool pool(options, store, sink);
+  constexpr int kEgos = 40;
+  constexpr int kFrames = 60;
+  std::size_t max_depth = 0;
+  for (int f = 1; f <= kFrames; ++f) {
+    for (int ego = 1; ego <= kEgos; ++ego) {
+      WindowRequest r;
+      r.ego_id = ego;
+      r.frame = f;
+      r.source_time_ns = f;
+      r.scenes.resize(5);
+      pool.submit(std::move(r));
+    }
+    pool.release();
+    max_depth = std::max(max_depth, pool.queue_depth());
+    // 40 windows per 5 ms offered; the sink takes ~8 per 3 ms: about 3x overload.
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  pool.stop();
+  const std::vector<Received> received = sink.received();
+  EXPECT_LE(max_depth, static_cast<std::size_t>(kEgos));
+  EXPECT_GT(pool.counters().superseded.load(), 0U);
+  EXPECT_EQ(received.size() + pool.counters().superseded.load(),
+            static_cast<std::size_t>(kEgos * kFrames));
+  std::map<std::int32_t, std::vector<std::int64_t>> frames;
+  for (const Received& r : received) frames[r.intent.ego_id].push_back(r.intent.frame);
+  ASSERT_EQ(frames.size(), static_cast<std::size_t>(kEgos));  // no ego starved
+  for (const auto& [ego, list] : frames) {
+    EXPECT_GE(list.size(), 5U) << "ego " << ego << " served too rarely";
+    EXPECT_TRUE(std::is_sorted(list.begin(), list.end())) << "ego " << ego << " out of order";
+    EXPECT_EQ(list.back(), kFrames) << "the newest window of ego " << ego << " was served";
+  }
+}
+
+// Extreme but finite inputs never give a non-finite probability.
+TEST(WorkerPool, ExtremeFiniteInputsGiveFiniteProbabilities) {
+  for (const char* name : {"cacc.json", "acc.json"}) {
+    const auto model = shipped(name);
+    const auto n = static_cast<std::size_t>(model->spec().features_per_window());
+    core::LstmWorkspace workspace = model->make_workspace(4);
+    const float values[] = {3e38F, -3e38F, 1e20F, -1e-30F};
+    std::vector<float> windows;
+    for (float v : values) {
+      for (std::size_t i = 0; i < n; ++i) windows.push_back(i % 2 == 0 ? v : -v);
+    }
+    std::vector<float> out(4 * static_cast<std::size_t>(model->num_outputs()));
+    model->predict(windows.data(), 4, workspace, out.data());
+    for (float p : out) {
+      EXPECT_TRUE(std::isfinite(p)) << name;
+      EXPECT_GE(p, 0.0F);
+      EXPECT_LE(p, 1.0F);
+    }
+  }
 }
 
 }  // namespace
