@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -22,12 +23,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 constexpr std::int64_t kFramePeriodNs = 40'000'000;  // the simulator's and the models' 25 Hz
 constexpr std::int32_t kIdsPerSegment = 10'000'000;  // vehicle id = (segment + 1) * this + sim id
 
@@ -36,8 +31,11 @@ struct Segment {
   std::size_t partition = 0;
   std::uint32_t segment_id = 0;
   double start_s = 0.0;  // wall time after the start at which it begins publishing
-  std::unordered_set<std::int32_t> present;
+  // Ids published in the last frame and on the road now, both ascending (the simulator lists
+  // its vehicles in order of id).
+  std::vector<std::int32_t> present;
   std::vector<std::int32_t> seen_now;
+  std::vector<std::int32_t> left;
 };
 
 // What the receiving side keeps per ego.
@@ -100,7 +98,7 @@ class Receiver {
         samples[0] = nullptr;
         const int n = dds_take(intents_, samples.data(), infos.data(), kMax, kMax);
         if (n <= 0) break;
-        const std::int64_t now = wall_ns();
+        const std::int64_t now = dds_time();
         const auto now_steady = Clock::now();
         std::lock_guard lock(mutex_);
         const int second =
@@ -137,21 +135,7 @@ class Receiver {
           const auto i = static_cast<std::size_t>(k);
           if (!infos[i].valid_data) continue;
           const auto* s = static_cast<const lanecast_ServiceStatus*>(samples[i]);
-          last_status = {{"instance", s->instance},
-                         {"active_vehicles", s->active_vehicles},
-                         {"active_egos", s->active_egos},
-                         {"input_rate_hz", s->input_rate_hz},
-                         {"output_rate_hz", s->output_rate_hz},
-                         {"queue_depth", s->queue_depth},
-                         {"mean_batch_size", s->mean_batch_size},
-                         {"latency_p50_ms", s->latency_p50_ms},
-                         {"latency_p99_ms", s->latency_p99_ms},
-                         {"samples_accepted", s->samples_accepted},
-                         {"superseded", s->superseded},
-                         {"intents_published", s->intents_published},
-                         {"deadline_missed", s->deadline_missed},
-                         {"evicted", s->evicted},
-                         {"model", std::string(s->model_name) + " " + s->model_version}};
+          last_status = dds::status_to_json(*s);
           status_deadline_missed = s->deadline_missed;
           status_superseded = s->superseded;
         }
@@ -347,7 +331,7 @@ core::Result<LoadgenReport> run_loadgen(
         static_cast<std::int64_t>(std::ceil(options.duration_s * options.rate_hz));
     const auto warm_frames =
         static_cast<std::int64_t>(std::ceil(options.warmup_s * options.rate_hz));
-    const std::int64_t t0_ns = wall_ns();
+    const std::int64_t t0_ns = dds_time();
     // Per vehicle: consecutive frames published (windows become due once it has window_frames).
     std::unordered_map<std::int32_t, int> frames_of;
     std::unordered_set<std::int32_t> distinct;
@@ -394,25 +378,25 @@ core::Result<LoadgenReport> run_loadgen(
         seg.seen_now.clear();
         for (const core::SimVehicle& v : vs)
           seg.seen_now.push_back(base + static_cast<std::int32_t>(v.id));
-        std::unordered_set<std::int32_t> now_set(seg.seen_now.begin(), seg.seen_now.end());
-        for (auto it = seg.present.begin(); it != seg.present.end();) {
-          if (now_set.count(*it) == 0) {
-            state = lanecast_VehicleState{};
-            state.vehicle_id = *it;
-            dds_unregister_instance(writer, &state);
-            frames_of.erase(*it);
-            it = seg.present.erase(it);
-          } else {
-            ++it;
-          }
+        seg.left.clear();
+        std::set_difference(seg.present.begin(), seg.present.end(), seg.seen_now.begin(),
+                            seg.seen_now.end(), std::back_inserter(seg.left));
+        for (const std::int32_t id : seg.left) {
+          state = lanecast_VehicleState{};
+          state.vehicle_id = id;
+          dds_unregister_instance(writer, &state);
+          frames_of.erase(id);
         }
         // New vehicles first (see the service's time alignment).
+        const auto is_new = [&seg](std::int32_t id) {
+          return !std::binary_search(seg.present.begin(), seg.present.end(), id);
+        };
         order.clear();
         for (std::size_t i = 0; i < vs.size(); ++i) {
-          if (seg.present.count(seg.seen_now[i]) == 0) order.push_back(i);
+          if (is_new(seg.seen_now[i])) order.push_back(i);
         }
         for (std::size_t i = 0; i < vs.size(); ++i) {
-          if (seg.present.count(seg.seen_now[i]) != 0) order.push_back(i);
+          if (!is_new(seg.seen_now[i])) order.push_back(i);
         }
         for (const std::size_t i : order) {
           const core::SimVehicle& v = vs[i];
@@ -434,7 +418,6 @@ core::Result<LoadgenReport> run_loadgen(
           s.driving_direction = v.direction;
           dds::sample_to_wire(s, state);
           if (dds_write(writer, &state) < 0) continue;
-          seg.present.insert(id);
           distinct.insert(id);
           const int frames = ++frames_of[id];
           if (measured) {
@@ -444,6 +427,7 @@ core::Result<LoadgenReport> run_loadgen(
           }
         }
         dds_write_flush(writer);
+        seg.present.swap(seg.seen_now);
         vehicles_now += static_cast<int>(vs.size());
       }
       vehicles_per_second[second] = vehicles_now;

@@ -8,36 +8,12 @@
 
 #include "clients/latency_histogram.hpp"
 #include "service/dds/topics.hpp"
+#include "service/dds/wire.hpp"
 
 namespace lanecast::clients {
 
 namespace {
-
 using Clock = std::chrono::steady_clock;
-
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-nlohmann::json status_json(const lanecast_ServiceStatus& s) {
-  return {{"instance", s.instance},
-          {"active_vehicles", s.active_vehicles},
-          {"active_egos", s.active_egos},
-          {"input_rate_hz", s.input_rate_hz},
-          {"output_rate_hz", s.output_rate_hz},
-          {"latency_p50_ms", s.latency_p50_ms},
-          {"latency_p99_ms", s.latency_p99_ms},
-          {"samples_accepted", s.samples_accepted},
-          {"intents_published", s.intents_published},
-          {"superseded", s.superseded},
-          {"deadline_missed", s.deadline_missed},
-          {"model", std::string(s.model_name) + " " + s.model_version},
-          {"model_swaps", s.model_swaps},
-          {"model_rejects", s.model_rejects}};
-}
-
 }  // namespace
 
 nlohmann::json MonitorReport::to_json() const {
@@ -117,7 +93,7 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
       }
       samples[0] = nullptr;
       const int n = dds_take(reader.get(), samples.data(), infos.data(), kMax, kMax);
-      const std::int64_t received = wall_ns();
+      const std::int64_t received = dds_time();
       for (int k = 0; k < n; ++k) {
         const auto i = static_cast<std::size_t>(k);
         if (!infos[i].valid_data) continue;
@@ -176,7 +152,7 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
         const auto i = static_cast<std::size_t>(k);
         if (infos[i].valid_data) {
           report.service_status =
-              status_json(*static_cast<const lanecast_ServiceStatus*>(samples[i]));
+              dds::status_to_json(*static_cast<const lanecast_ServiceStatus*>(samples[i]));
         }
       }
       if (ns > 0) dds_return_loan(status_reader.get(), samples.data(), ns);

@@ -13,12 +13,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 // Waits until `writer` has matched a reader, or `timeout_s` passed.
 bool wait_for_match(dds_entity_t writer, double timeout_s) {
   const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
@@ -81,7 +75,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
 
     const double period_s = 1.0 / recording.meta.frame_rate;
     const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 * period_s));
-    report.t0_ns = wall_ns();
+    report.t0_ns = dds_time();
     // Vehicles whose track ends at frame f are unregistered before frame f + 1.
     std::vector<std::vector<int>> ending(static_cast<std::size_t>(recording.num_frames()) + 2);
     for (const core::TrackMeta& t : recording.tracks) {
@@ -123,23 +117,11 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
       }
       for (const std::uint32_t index : ordered) {
         const core::TrackRow& row = recording.rows[index];
-        const core::TrackMeta& track = recording.track(row.id);
-        service::VehicleSample s;
-        s.vehicle_id = row.id;
-        s.source_time_ns = report.t0_ns + static_cast<std::int64_t>(f) * period_ns;
-        s.frame = f;
-        s.segment_id = options.segment_id;
-        s.x_m = row.centre_x_m();
-        s.y_m = row.centre_y_m();
-        s.vx_mps = row.x_velocity_mps;
-        s.vy_mps = row.y_velocity_mps;
-        s.ax_mps2 = row.x_acceleration_mps2;
-        s.ay_mps2 = row.y_acceleration_mps2;
-        s.length_m = row.width_m;
-        s.width_m = row.height_m;
-        s.lane_id = row.lane_id;
-        s.driving_direction = track.driving_direction;
-        dds::sample_to_wire(s, state);
+        dds::sample_to_wire(
+            service::sample_from_track_row(recording, row,
+                                           report.t0_ns + static_cast<std::int64_t>(f) * period_ns,
+                                           options.segment_id),
+            state);
         dds::check(dds_write(writer.get(), &state), "write VehicleState");
         ++report.samples;
       }

@@ -5,6 +5,7 @@
 #              the clients)
 #  config/ ops/ configuration, metrics, HTTP endpoints, logging
 add_library(lanecast_service_logic STATIC
+  session/sample.cpp
   session/validation.cpp
   session/session_manager.cpp
   inference/batcher.cpp

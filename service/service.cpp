@@ -24,11 +24,6 @@ std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
       .count();
 }
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 dds_duration_t ms_to_ns(double ms) { return static_cast<dds_duration_t>(ms * 1e6); }
 
 // The service's metrics, registered once.
@@ -78,13 +73,10 @@ struct Metrics {
         end_to_end(r.histogram("lanecast_state_write_to_publish_seconds",
                                "DDS source timestamp of the ego's state to the write of its "
                                "intent (writer clock; meaningful with synchronised clocks)")) {
-    const char* reasons[] = {"none",           "zero_id",        "non_finite",
-                             "out_of_range",   "unknown_lane",   "bad_direction",
-                             "time_backwards", "time_duplicate", "capacity"};
     for (int i = 1; i < kNumRejectReasons; ++i) {
-      rejected[static_cast<std::size_t>(i)] =
-          &r.counter("lanecast_samples_rejected_total", "samples dropped, by reason",
-                     std::string("reason=\"") + reasons[i] + "\"");
+      rejected[static_cast<std::size_t>(i)] = &r.counter(
+          "lanecast_samples_rejected_total", "samples dropped, by reason",
+          "reason=\"" + std::string(reject_reason_name(static_cast<RejectReason>(i))) + "\"");
     }
   }
   Counter& received;
@@ -137,7 +129,7 @@ class DdsIntentSink : public IntentSink {
     dds_write_flush(writer_);
     // Latency up to the flush: when the batch left the process.
     const std::int64_t sent = steady_ns();
-    const std::int64_t sent_wall = wall_ns();
+    const std::int64_t sent_wall = dds_time();  // the wall clock of DDS source timestamps
     for (const Intent& intent : intents) {
       metrics_.latency.observe(static_cast<double>(sent - intent.receive_ns) * 1e-9);
       if (intent.written_ns > 0) {
@@ -196,6 +188,9 @@ struct Service::Impl {
   void ingestion_loop();
   void status_loop();
   void load_model(bool initial);
+  // Reads the intent writer's DDS statuses (deadline misses, incompatible readers, matches) into
+  // the metrics.
+  void poll_intent_writer() const;
   void publish_status(double period_s, Histogram::Snapshot& last_latency,
                       std::uint64_t& last_accepted, std::uint64_t& last_published,
                       std::uint64_t& last_windows, std::uint64_t& last_batches);
@@ -208,7 +203,7 @@ void Service::Impl::load_model(bool initial) {
   const ModelRequirements requirements{config.session.max_window_frames};
   std::vector<core::Status> passed_over;
   core::Result<ServedModel> next =
-      load_served_model(config.service.model, requirements, wall_ns(), &passed_over);
+      load_served_model(config.service.model, requirements, dds_time(), &passed_over);
   if (next) {
     // Newer files of the directory that are broken: rejected, like a broken single file.
     for (const core::Status& st : passed_over) {
@@ -488,18 +483,7 @@ void Service::Impl::ingestion_loop() {
 void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_latency,
                                    std::uint64_t& last_accepted, std::uint64_t& last_published,
                                    std::uint64_t& last_windows, std::uint64_t& last_batches) {
-  dds_offered_deadline_missed_status_t deadline{};
-  if (dds_get_offered_deadline_missed_status(intent_writer.get(), &deadline) >= 0) {
-    metrics.deadline_missed.set(deadline.total_count);
-  }
-  dds_offered_incompatible_qos_status_t incompatible{};
-  if (dds_get_offered_incompatible_qos_status(intent_writer.get(), &incompatible) >= 0) {
-    metrics.incompatible.set(incompatible.total_count);
-  }
-  dds_publication_matched_status_t matched{};
-  if (dds_get_publication_matched_status(intent_writer.get(), &matched) >= 0) {
-    metrics.readers.set(matched.current_count);
-  }
+  poll_intent_writer();
   const WorkerCounters& wc = pool->counters();
   metrics.superseded.set(wc.superseded.load());
   metrics.unbuildable.set(wc.unbuildable.load());
@@ -514,7 +498,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
 
   lanecast_ServiceStatus st{};
   dds::copy_text(config.service.instance, st.instance);
-  st.time_ns = wall_ns();
+  st.time_ns = dds_time();
   st.active_vehicles = static_cast<std::uint32_t>(metrics.vehicles.value());
   st.active_egos = static_cast<std::uint32_t>(metrics.egos.value());
   const std::uint64_t accepted = metrics.accepted.value();
@@ -566,6 +550,21 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   dds_write_flush(status_writer.get());
 }
 
+void Service::Impl::poll_intent_writer() const {
+  dds_offered_deadline_missed_status_t deadline{};
+  if (dds_get_offered_deadline_missed_status(intent_writer.get(), &deadline) >= 0) {
+    metrics.deadline_missed.set(deadline.total_count);
+  }
+  dds_offered_incompatible_qos_status_t incompatible{};
+  if (dds_get_offered_incompatible_qos_status(intent_writer.get(), &incompatible) >= 0) {
+    metrics.incompatible.set(incompatible.total_count);
+  }
+  dds_publication_matched_status_t matched{};
+  if (dds_get_publication_matched_status(intent_writer.get(), &matched) >= 0) {
+    metrics.readers.set(matched.current_count);
+  }
+}
+
 void Service::Impl::status_loop() {
   const auto period = std::chrono::microseconds(
       static_cast<std::int64_t>(config.service.status_period_ms * 1000.0));
@@ -605,6 +604,7 @@ void Service::stop() {
   if (s.status.joinable()) s.status.join();
   s.http.stop();
   if (s.dds_up.load()) {
+    s.poll_intent_writer();  // the final figures
     // Deleting the writer unregisters every intent instance it still has.
     s.intent_writer.reset();
     s.topics.participant.reset();
@@ -662,19 +662,9 @@ Service::Figures Service::figures() const {
   f.unregistered = s.metrics.unregistered.value();
   f.role_disagreements = s.metrics.role_disagreements.value();
   f.vehicles = static_cast<std::size_t>(s.metrics.vehicles.value());
-  if (s.dds_up.load()) {
-    dds_offered_deadline_missed_status_t deadline{};
-    if (dds_get_offered_deadline_missed_status(s.intent_writer.get(), &deadline) >= 0) {
-      f.deadline_missed = deadline.total_count;
-    }
-    dds_offered_incompatible_qos_status_t incompatible{};
-    if (dds_get_offered_incompatible_qos_status(s.intent_writer.get(), &incompatible) >= 0) {
-      f.incompatible_readers = incompatible.total_count;
-    }
-  } else {
-    f.deadline_missed = s.metrics.deadline_missed.value();
-    f.incompatible_readers = s.metrics.incompatible.value();
-  }
+  if (s.dds_up.load()) s.poll_intent_writer();  // else: the last figures polled
+  f.deadline_missed = s.metrics.deadline_missed.value();
+  f.incompatible_readers = s.metrics.incompatible.value();
   const ServedModel served = s.models.current();
   if (served.model) {
     f.model_name = served.model->name();

@@ -18,6 +18,7 @@
 
 #include "core/status.hpp"
 #include "service/config/config.hpp"
+#include "service/session/sample.hpp"
 
 namespace lanecast::service {
 
@@ -43,8 +44,8 @@ class Service {
 
   struct Figures {
     std::uint64_t accepted = 0;
-    std::uint64_t rejected[9] = {};
-    std::uint64_t windows = 0;  // built by the session manager
+    std::uint64_t rejected[kNumRejectReasons] = {};  // by RejectReason
+    std::uint64_t windows = 0;                       // built by the session manager
     std::uint64_t published = 0;
     std::uint64_t steps_timed_out = 0;
     std::uint64_t superseded = 0;

@@ -74,7 +74,8 @@ target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_dds)
 target_include_directories(lanecast_dds_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 lanecast_warnings(lanecast_dds_test_support)
 lanecast_test_binary(service_test service/service_test.cpp)
-target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support)
+target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
+                      lanecast_service_test_support)
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 gtest_discover_tests(service_test PROPERTIES LABELS "integration;service" DISCOVERY_TIMEOUT 60
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")

@@ -105,6 +105,27 @@ bool geometry_to_wire(std::uint32_t segment_id, const core::RecordingMeta& meta,
   return true;
 }
 
+nlohmann::json status_to_json(const lanecast_ServiceStatus& s) {
+  return {{"instance", s.instance},
+          {"active_vehicles", s.active_vehicles},
+          {"active_egos", s.active_egos},
+          {"input_rate_hz", s.input_rate_hz},
+          {"output_rate_hz", s.output_rate_hz},
+          {"queue_depth", s.queue_depth},
+          {"mean_batch_size", s.mean_batch_size},
+          {"latency_p50_ms", s.latency_p50_ms},
+          {"latency_p99_ms", s.latency_p99_ms},
+          {"samples_accepted", s.samples_accepted},
+          {"intents_published", s.intents_published},
+          {"superseded", s.superseded},
+          {"deadline_missed", s.deadline_missed},
+          {"evicted", s.evicted},
+          {"windows_unbuildable", s.windows_unbuildable},
+          {"model", std::string(s.model_name) + " " + s.model_version},
+          {"model_swaps", s.model_swaps},
+          {"model_rejects", s.model_rejects}};
+}
+
 void intent_to_wire(const service::Intent& intent, std::int64_t service_time_ns,
                     lanecast_LaneChangeIntent& out) {
   out.ego_id = intent.ego_id;

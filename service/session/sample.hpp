@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "core/data/recording.hpp"
 #include "core/roles/roles.hpp"
 
 namespace lanecast::service {
@@ -44,5 +45,10 @@ enum class RejectReason : std::uint8_t {
 inline constexpr int kNumRejectReasons = 9;
 
 std::string_view reject_reason_name(RejectReason reason);
+
+// A highD row as a sample: top-left corner -> box centre, highD's width/height -> length/width,
+// the track's driving direction. Used by replays of recordings.
+VehicleSample sample_from_track_row(const core::Recording& recording, const core::TrackRow& row,
+                                    std::int64_t source_time_ns, std::uint32_t segment_id);
 
 }  // namespace lanecast::service

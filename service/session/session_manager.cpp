@@ -106,16 +106,12 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   return RejectReason::kNone;
 }
 
-bool SessionManager::remove_vehicle(std::int32_t vehicle_id) {
-  const auto known = vehicle_segment_.find(vehicle_id);
-  if (known == vehicle_segment_.end()) return false;
-  Segment& segment = segments_[known->second];
-  const auto it = segment.vehicles.find(vehicle_id);
-  const bool had_window = it != segment.vehicles.end() && it->second.had_window;
-  if (it != segment.vehicles.end()) segment.vehicles.erase(it);
-  vehicle_segment_.erase(known);
+SessionManager::VehicleMap::iterator SessionManager::erase_vehicle(
+    Segment& segment, VehicleMap::iterator it, std::vector<std::int32_t>& egos) {
+  if (it->second.had_window) egos.push_back(it->first);
+  vehicle_segment_.erase(it->first);
   ++counters_.evicted;
-  return had_window;
+  return segment.vehicles.erase(it);
 }
 
 void SessionManager::mark_leaving(std::int32_t vehicle_id) {
@@ -147,10 +143,7 @@ void SessionManager::remove_departed(Segment& segment) {
       continue;
     }
     if (!gone) {
-      if (it->second.had_window) departed_.push_back(id);
-      segment.vehicles.erase(it);
-      vehicle_segment_.erase(id);
-      ++counters_.evicted;
+      erase_vehicle(segment, it, departed_);
     }
     segment.leaving[i] = segment.leaving.back();
     segment.leaving.pop_back();
@@ -161,10 +154,7 @@ void SessionManager::evict_silent(std::int64_t now_ns, std::vector<std::int32_t>
   for (auto& [segment_id, segment] : segments_) {
     for (auto it = segment.vehicles.begin(); it != segment.vehicles.end();) {
       if (now_ns - it->second.last_receive_ns > timeout_ns_) {
-        if (it->second.had_window) evicted_egos.push_back(it->first);
-        vehicle_segment_.erase(it->first);
-        it = segment.vehicles.erase(it);
-        ++counters_.evicted;
+        it = erase_vehicle(segment, it, evicted_egos);
       } else {
         ++it;
       }
@@ -190,7 +180,7 @@ std::size_t SessionManager::num_active_egos() const {
 
 bool SessionManager::step_complete(const Segment& segment, std::int64_t time_ns) const {
   for (const auto& [id, vehicle] : segment.vehicles) {
-    if (vehicle.history.empty()) continue;
+    if (vehicle.history.empty() || vehicle.leaving) continue;  // a leaving one reports no more
     const std::int64_t latest = vehicle.history.back().time_ns;
     // A vehicle that has not reported up to the step's time blocks it, unless its latest state
     // is too old to count at that time anyway.
@@ -253,6 +243,8 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
   aligned_.clear();
   aligned_index_.clear();
   for (const auto& [id, vehicle] : segment.vehicles) {
+    // A vehicle that has left is absent after its last state (never extrapolated past it).
+    if (vehicle.leaving && vehicle.history.back().time_ns < time_ns) continue;
     std::optional<Timed> state = state_at(vehicle, time_ns);
     if (!state) continue;
     aligned_index_.emplace(id, aligned_.size());

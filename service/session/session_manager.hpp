@@ -62,9 +62,6 @@ class SessionManager {
 
   // Validates and stores one sample. Returns why it was dropped, or kNone.
   RejectReason ingest(const VehicleSample& sample, std::int64_t now_ns);
-  // Forgets a vehicle at once (its writer disposed or unregistered it).
-  // Returns whether it had a window (so its intent instance exists).
-  bool remove_vehicle(std::int32_t vehicle_id);
   // The vehicle has left (its writer unregistered or disposed it): it is removed once every step
   // up to its last sample has closed, so its last states still count. The departed egos that
   // had a window are collected for take_departed().
@@ -118,8 +115,9 @@ class SessionManager {
     std::int64_t opened_ns = 0;      // service clock when its first sample arrived
     std::vector<std::int32_t> egos;  // vehicles with a sample at exactly this time
   };
+  using VehicleMap = std::unordered_map<std::int32_t, Vehicle>;
   struct Segment {
-    std::unordered_map<std::int32_t, Vehicle> vehicles;
+    VehicleMap vehicles;
     std::map<std::int64_t, Step> steps;  // by source time
     std::optional<core::LaneGeometry> lanes;
     std::vector<std::int32_t> leaving;
@@ -127,6 +125,10 @@ class SessionManager {
     bool closed_any = false;     // until a step closed, the set of vehicles is not known
   };
   void remove_departed(Segment& segment);
+  // Forgets the vehicle at `it` (counted as evicted) and returns the next one; its id is appended
+  // to `egos` when it had a window.
+  VehicleMap::iterator erase_vehicle(Segment& segment, VehicleMap::iterator it,
+                                     std::vector<std::int32_t>& egos);
 
   bool step_complete(const Segment& segment, std::int64_t time_ns) const;
   void close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,

@@ -4,30 +4,6 @@
 
 namespace lanecast::service {
 
-std::string_view reject_reason_name(RejectReason reason) {
-  switch (reason) {
-    case RejectReason::kNone:
-      return "none";
-    case RejectReason::kZeroId:
-      return "zero_id";
-    case RejectReason::kNonFinite:
-      return "non_finite";
-    case RejectReason::kOutOfRange:
-      return "out_of_range";
-    case RejectReason::kUnknownLane:
-      return "unknown_lane";
-    case RejectReason::kBadDirection:
-      return "bad_direction";
-    case RejectReason::kTimeBackwards:
-      return "time_backwards";
-    case RejectReason::kTimeDuplicate:
-      return "time_duplicate";
-    case RejectReason::kCapacity:
-      return "capacity";
-  }
-  return "unknown";
-}
-
 RejectReason validate_sample(const VehicleSample& s, const ValidationLimits& limits,
                              const core::LaneGeometry* lanes) {
   if (s.vehicle_id <= 0) return RejectReason::kZeroId;

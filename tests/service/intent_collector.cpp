@@ -2,15 +2,42 @@
 
 #include <chrono>
 
+#include "service/dds/wire.hpp"
+
 namespace lanecast::testing {
 
-namespace {
-std::int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
+StateWriter::StateWriter(int domain_id, const std::string& partition, int depth)
+    : topics_(dds::create_topics(domain_id)) {
+  dds::Qos pq;
+  pq.partitions({partition});
+  publisher_ = dds::Entity(dds_create_publisher(topics_.participant.get(), pq.get(), nullptr),
+                           "create publisher");
+  dds::Qos wq;
+  dds::vehicle_state_writer_qos(wq, depth);
+  writer_ = dds::Entity(
+      dds_create_writer(publisher_.get(), topics_.vehicle_state.get(), wq.get(), nullptr),
+      "create VehicleState writer");
 }
-}  // namespace
+
+bool StateWriter::wait_for_reader(double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    dds_publication_matched_status_t st{};
+    if (dds_get_publication_matched_status(writer_.get(), &st) >= 0 && st.current_count > 0) {
+      return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+dds_return_t StateWriter::write(const service::VehicleSample& sample) {
+  lanecast_VehicleState w{};
+  dds::sample_to_wire(sample, w);
+  const dds_return_t rc = dds_write(writer_.get(), &w);
+  dds_write_flush(writer_.get());
+  return rc;
+}
 
 IntentCollector::IntentCollector(int domain_id, const std::string& partition,
                                  std::int64_t requested_deadline_ns, bool exclusive)
@@ -49,7 +76,7 @@ void IntentCollector::run() {
     int n = dds_take(reader_.get(), samples, infos, kMax, kMax);
     if (n > 0) {
       any = true;
-      const std::int64_t now = wall_ns();
+      const std::int64_t now = dds_time();
       std::lock_guard lock(mutex_);
       for (int i = 0; i < n; ++i) {
         if (infos[i].valid_data) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "service/dds/topics.hpp"
+#include "service/session/sample.hpp"
 
 namespace lanecast::testing {
 
@@ -15,6 +16,21 @@ struct ReceivedIntent {
   lanecast_LaneChangeIntent intent;
   std::int64_t received_wall_ns = 0;
   dds_instance_handle_t writer = 0;  // the publication that wrote it
+};
+
+// Writes VehicleState samples on a partition, as a source would (flushed per write: the service
+// under test enables write batching process-wide).
+class StateWriter {
+ public:
+  // depth: the writer's KEEP_LAST depth (0: KEEP_ALL), as dds::vehicle_state_writer_qos.
+  StateWriter(int domain_id, const std::string& partition, int depth);
+  bool wait_for_reader(double timeout_s);
+  dds_return_t write(const service::VehicleSample& sample);
+
+ private:
+  dds::Topics topics_;
+  dds::Entity publisher_;
+  dds::Entity writer_;
 };
 
 class IntentCollector {

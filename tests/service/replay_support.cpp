@@ -4,24 +4,17 @@
 
 namespace lanecast::service::testing {
 
-VehicleSample sample_of(const core::Recording& recording, const core::TrackRow& row,
-                        std::int64_t frame_period_ns) {
-  const core::TrackMeta& track = recording.track(row.id);
+VehicleSample car_sample(std::int32_t id, std::int64_t source_time_ns, double x_m, int lane_id) {
   VehicleSample s;
-  s.vehicle_id = row.id;
-  s.source_time_ns = static_cast<std::int64_t>(row.frame) * frame_period_ns;
-  s.frame = row.frame;
-  s.segment_id = 1;
-  s.x_m = row.centre_x_m();
-  s.y_m = row.centre_y_m();
-  s.vx_mps = row.x_velocity_mps;
-  s.vy_mps = row.y_velocity_mps;
-  s.ax_mps2 = row.x_acceleration_mps2;
-  s.ay_mps2 = row.y_acceleration_mps2;
-  s.length_m = row.width_m;
-  s.width_m = row.height_m;
-  s.lane_id = row.lane_id;
-  s.driving_direction = track.driving_direction;
+  s.vehicle_id = id;
+  s.source_time_ns = source_time_ns;
+  s.x_m = x_m;
+  s.y_m = 21.0;
+  s.vx_mps = 30.0;
+  s.length_m = 4.5;
+  s.width_m = 1.8;
+  s.lane_id = lane_id;
+  s.driving_direction = 2;
   return s;
 }
 
@@ -35,7 +28,8 @@ void replay_frames(const core::Recording& recording,
     samples.clear();
     ended.clear();
     for (const std::uint32_t index : recording.frame_row_indexes(f)) {
-      samples.push_back(sample_of(recording, recording.rows[index], period_ns));
+      const core::TrackRow& row = recording.rows[index];
+      samples.push_back(sample_from_track_row(recording, row, row.frame * period_ns, 1));
     }
     for (const core::TrackMeta& track : recording.tracks) {
       if (track.final_frame == f - 1) ended.push_back(track.id);

@@ -9,8 +9,8 @@
 
 namespace lanecast::service::testing {
 
-VehicleSample sample_of(const core::Recording& recording, const core::TrackRow& row,
-                        std::int64_t frame_period_ns);
+// A plausible car on lane 5 (driving towards +x at 30 m/s), for tests to vary.
+VehicleSample car_sample(std::int32_t id, std::int64_t source_time_ns, double x_m, int lane_id = 5);
 
 // Calls `on_frame(samples, ended)` for every frame in order: `ended` are the vehicles whose track
 // ended in the previous frame (a replay unregisters them before the frame's samples).

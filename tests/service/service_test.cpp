@@ -17,6 +17,7 @@
 #include "core/sim/recorder.hpp"
 #include "service/dds/wire.hpp"
 #include "tests/service/intent_collector.hpp"
+#include "tests/service/replay_support.hpp"
 
 namespace lanecast::service {
 namespace {
@@ -99,7 +100,7 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   config.service.supersede = false;
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
-  testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
 
   const core::Recording& rec = recording();
@@ -114,7 +115,7 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
       << ", published " << service.figures().published << ", superseded "
       << service.figures().superseded << ", timed-out steps " << service.figures().steps_timed_out;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // nothing more may come
-  const std::vector<testing::ReceivedIntent> intents = collector.intents();
+  const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   ASSERT_EQ(intents.size(), expected);
 
   const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
@@ -122,7 +123,7 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   core::LstmWorkspace workspace = model->make_workspace(1);
   std::map<std::int32_t, std::int64_t> last_frame;
   std::size_t mismatches = 0;
-  for (const testing::ReceivedIntent& r : intents) {
+  for (const lanecast::testing::ReceivedIntent& r : intents) {
     const lanecast_LaneChangeIntent& i = r.intent;
     ASSERT_TRUE(scenes.encode_window(model->spec(), i.ego_id, static_cast<int>(i.frame), window));
     float offline = 0.0F;
@@ -150,7 +151,6 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
       << f.steps_timed_out;
   EXPECT_EQ(f.role_disagreements, 0U);
   // Every vehicle left at the end of its track: its intent instance was unregistered.
-  EXPECT_TRUE(collector.wait_for(expected, 0.0));
   const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (service.figures().unregistered < rec.tracks.size() &&
          std::chrono::steady_clock::now() < t_end) {
@@ -168,8 +168,8 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   config.session.vehicle_timeout_ms = 1500.0;
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
-  testing::IntentCollector collector(test_domain(), partition);
-  testing::IntentCollector tight(test_domain(), partition, 50'000'000);  // asks for 50 ms
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::IntentCollector tight(test_domain(), partition, 50'000'000);  // asks for 50 ms
   ASSERT_TRUE(collector.wait_for_writer(10.0));
 
   // A real-time replay of 3 s whose vehicles are never unregistered: they just stop.
@@ -187,35 +187,17 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   EXPECT_GE(tight.requested_incompatible(), 1U);
 
   // Now vehicles that go silent without unregistering: the deadline is missed until eviction.
-  dds::Topics topics = dds::create_topics(test_domain());
-  dds::Qos pq;
-  pq.partitions({partition});
-  dds::Entity pub(dds_create_publisher(topics.participant.get(), pq.get(), nullptr), "pub");
-  dds::Qos wq;
-  dds::vehicle_state_writer_qos(wq, 1);
-  dds::Entity writer(dds_create_writer(pub.get(), topics.vehicle_state.get(), wq.get(), nullptr),
-                     "wr");
+  lanecast::testing::StateWriter writer(test_domain(), partition, 1);
   const std::int64_t t0 = 1'000'000'000;
   const std::size_t before = collector.count();
   for (int f = 1; f <= 8; ++f) {
     for (int id = 9001; id <= 9003; ++id) {
-      VehicleSample s;
-      s.vehicle_id = id;
-      s.source_time_ns = t0 + f * 40'000'000LL;
+      VehicleSample s =
+          testing::car_sample(id, t0 + f * 40'000'000LL, 100.0 + 30.0 * (id - 9001) + 1.2 * f);
       s.frame = f;
       s.segment_id = 77;
-      s.x_m = 100.0 + 30.0 * (id - 9001) + 1.2 * f;
-      s.y_m = 21.0;
-      s.vx_mps = 30.0;
-      s.length_m = 4.5;
-      s.width_m = 1.8;
-      s.lane_id = 5;
-      s.driving_direction = 2;
-      lanecast_VehicleState w{};
-      dds::sample_to_wire(s, w);
-      ASSERT_GE(dds_write(writer.get(), &w), 0);
+      ASSERT_GE(writer.write(s), 0);
     }
-    dds_write_flush(writer.get());  // the service batches writes process-wide
     std::this_thread::sleep_for(std::chrono::milliseconds(40));
   }
   ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
@@ -235,43 +217,17 @@ TEST(Service, BadSamplesAreDroppedAndCountedByReasonAndTheRestIsServed) {
   const std::string partition = test_partition();
   Service service(base_config(partition, models_dir() + "/cacc.json"));
   ASSERT_TRUE(service.start().is_ok());
-  testing::IntentCollector collector(test_domain(), partition);
-  dds::Topics topics = dds::create_topics(test_domain());
-  dds::Qos pq;
-  pq.partitions({partition});
-  dds::Entity pub(dds_create_publisher(topics.participant.get(), pq.get(), nullptr), "pub");
-  dds::Qos wq;
-  dds::vehicle_state_writer_qos(wq, 0);
-  dds::Entity writer(dds_create_writer(pub.get(), topics.vehicle_state.get(), wq.get(), nullptr),
-                     "wr");
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::StateWriter writer(test_domain(), partition, 0);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
-  for (int i = 0; i < 500; ++i) {
-    dds_publication_matched_status_t st{};
-    dds_get_publication_matched_status(writer.get(), &st);
-    if (st.current_count > 0) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+  ASSERT_TRUE(writer.wait_for_reader(5.0));
   const auto good = [](std::int32_t id, int f) {
-    VehicleSample s;
-    s.vehicle_id = id;
-    s.source_time_ns = 1'000'000'000LL + f * 40'000'000LL;
+    VehicleSample s = testing::car_sample(id, 1'000'000'000LL + f * 40'000'000LL, 100.0 + 1.2 * f);
     s.frame = f;
     s.segment_id = 5;
-    s.x_m = 100.0 + 1.2 * f;
-    s.y_m = 21.0;
-    s.vx_mps = 30.0;
-    s.length_m = 4.5;
-    s.width_m = 1.8;
-    s.lane_id = 5;
-    s.driving_direction = 2;
     return s;
   };
-  const auto write = [&](const VehicleSample& s) {
-    lanecast_VehicleState w{};
-    dds::sample_to_wire(s, w);
-    ASSERT_GE(dds_write(writer.get(), &w), 0);
-    dds_write_flush(writer.get());  // the service batches writes process-wide
-  };
+  const auto write = [&](const VehicleSample& s) { ASSERT_GE(writer.write(s), 0); };
   for (int f = 1; f <= 6; ++f) {
     write(good(1, f));  // a good vehicle throughout
     VehicleSample bad = good(2, f);
@@ -327,7 +283,7 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   config.service.supersede = false;  // every window must arrive, however busy the machine
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
-  testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
 
   const core::Recording& rec = recording();
@@ -341,7 +297,7 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   const std::size_t expected = expected_windows(rec, 5);
   ASSERT_TRUE(collector.wait_for(expected, 20.0)) << collector.count() << " of " << expected;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const std::vector<testing::ReceivedIntent> intents = collector.intents();
+  const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   EXPECT_EQ(intents.size(), expected);
   // Per ego: cacc then acc, never back, and no frame skipped.
   std::map<std::int32_t, std::pair<std::int64_t, std::string>> last;
@@ -382,7 +338,7 @@ TEST(Service, ABrokenModelFileIsRejectedAndTheOldModelServesOn) {
   install(dir, "model.json", read_text(models_dir() + "/cacc.json"));
   Service service(base_config(partition, (dir / "model.json").string()));
   ASSERT_TRUE(service.start().is_ok());
-  testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
   // A file whose own test vectors fail (an output bias changed).
   std::string text = read_text(models_dir() + "/acc.json");
@@ -420,7 +376,7 @@ TEST(Service, TwoInstancesOnTwoPartitionsServeOnlyTheirOwnTraffic) {
   Service service_b(base_config(b, models_dir() + "/cacc.json"));
   ASSERT_TRUE(service_a.start().is_ok());
   ASSERT_TRUE(service_b.start().is_ok());
-  testing::IntentCollector on_b(test_domain(), b);
+  lanecast::testing::IntentCollector on_b(test_domain(), b);
   clients::ReplayOptions o = replay_options(a, 20.0);
   o.last_frame = 200;
   ASSERT_TRUE(clients::replay_recording(recording(), o).is_ok());
@@ -435,7 +391,7 @@ TEST(Service, StopsGracefullyUnderLoadPublishingWhatWasPending) {
   const std::string partition = test_partition();
   Service service(base_config(partition, models_dir() + "/cacc.json"));
   ASSERT_TRUE(service.start().is_ok());
-  testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
   const core::Recording& rec = recording();
   std::thread replay([&] {

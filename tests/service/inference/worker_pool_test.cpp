@@ -96,14 +96,15 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   testing::replay_frames(
       rec, [&](const std::vector<VehicleSample>& samples, const std::vector<std::int32_t>& ended) {
         ++frame;
-        for (std::int32_t id : ended) {
-          if (session.remove_vehicle(id)) pool.submit_unregister(id, 1);
-        }
+        for (std::int32_t id : ended) session.mark_leaving(id);
         for (const VehicleSample& s : samples) (void)session.ingest(s, 0);
         session.advance(0, [&](WindowRequest&& r) {
           ++submitted;
           pool.submit(std::move(r));
         });
+        std::vector<std::int32_t> departed;
+        session.take_departed(departed);
+        for (std::int32_t id : departed) pool.submit_unregister(id, 1);
         sink.wait_for(submitted);  // paced like a real-time source: no window superseded
         if (frame == swap_frame) {
           submitted_before_swap = submitted;

@@ -16,17 +16,7 @@ namespace {
 constexpr std::int64_t kMs = 1'000'000;
 
 VehicleSample sample(std::int32_t id, std::int64_t t_ns, double x_m, int lane = 5) {
-  VehicleSample s;
-  s.vehicle_id = id;
-  s.source_time_ns = t_ns;
-  s.x_m = x_m;
-  s.y_m = 20.0;
-  s.vx_mps = 30.0;
-  s.length_m = 4.5;
-  s.width_m = 1.8;
-  s.lane_id = lane;
-  s.driving_direction = 2;
-  return s;
+  return testing::car_sample(id, t_ns, x_m, lane);
 }
 
 std::vector<WindowRequest> advance_all(SessionManager& session, std::int64_t now_ns) {
@@ -53,7 +43,7 @@ TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) {
   std::vector<WindowRequest> windows;
   testing::replay_frames(rec, [&](const std::vector<VehicleSample>& frame_samples,
                                   const std::vector<std::int32_t>& ended) {
-    for (std::int32_t id : ended) session.remove_vehicle(id);
+    for (std::int32_t id : ended) session.mark_leaving(id);
     for (const VehicleSample& s : frame_samples) {
       ASSERT_EQ(session.ingest(s, 0), RejectReason::kNone);
     }

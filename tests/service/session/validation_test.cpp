@@ -4,22 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/service/replay_support.hpp"
+
 namespace lanecast::service {
 namespace {
 
-VehicleSample good() {
-  VehicleSample s;
-  s.vehicle_id = 7;
-  s.source_time_ns = 1'000'000;
-  s.x_m = 100.0;
-  s.y_m = 21.0;
-  s.vx_mps = 30.0;
-  s.length_m = 4.5;
-  s.width_m = 1.8;
-  s.lane_id = 5;
-  s.driving_direction = 2;
-  return s;
-}
+VehicleSample good() { return testing::car_sample(7, 1'000'000, 100.0); }
 
 TEST(Validation, AcceptsAPlausibleSample) {
   EXPECT_EQ(validate_sample(good(), ValidationLimits{}, nullptr), RejectReason::kNone);
