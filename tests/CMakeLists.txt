@@ -95,5 +95,7 @@ target_link_libraries(service_failover_test PRIVATE lanecast_clients lanecast_dd
 target_compile_definitions(service_failover_test PRIVATE
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" LANECASTD_BINARY="$<TARGET_FILE:lanecastd>")
 add_dependencies(service_failover_test lanecastd)
+# RUN_SERIAL: it times real processes against a liveliness lease; on 2 cores a parallel test
+# starves them (a fresh-clone CI run saw a 6.6 s gap that a serial run does not show).
 gtest_discover_tests(service_failover_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60
-  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+  RUN_SERIAL TRUE ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
