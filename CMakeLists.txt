@@ -19,6 +19,9 @@ set(LANECAST_ARCH "x86-64-v3" CACHE STRING "Value of -march (x86-64-v2, x86-64-v
 set(LANECAST_GEMM "openblas" CACHE STRING "GEMM backend: openblas or eigen")
 option(LANECAST_BUILD_TESTS "Build the tests" ON)
 option(LANECAST_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+# libFuzzer targets in tests/fuzz (clang only): every target of the build gets coverage
+# instrumentation; combine with LANECAST_SANITIZE=address;undefined.
+option(LANECAST_FUZZ "Build the libFuzzer targets (clang)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(LanecastWarnings)
@@ -38,9 +41,14 @@ add_subdirectory(service)
 add_subdirectory(clients)
 add_subdirectory(cli)
 
-if(LANECAST_BUILD_TESTS)
+if(LANECAST_BUILD_TESTS OR LANECAST_FUZZ)
   enable_testing()
+endif()
+if(LANECAST_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(LANECAST_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(LANECAST_BUILD_BENCH)
   find_package(benchmark QUIET)

@@ -135,7 +135,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
       csv += std::string(set_name) + "," + std::to_string(set->info[i].recording_id) + "," +
              std::to_string(set->info[i].vehicle_id) + "," +
              std::to_string(set->info[i].end_frame) + "," + std::to_string(labels[i]) + ",";
-      core::append_fixed(csv, scores[i], 6);
+      core::append_fixed(csv, static_cast<double>(scores[i]), 6);
       csv += "\n";
     }
     if (std::string(set_name) == "balanced") {

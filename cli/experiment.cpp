@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 
 #include "cli/commands.hpp"
@@ -22,10 +23,10 @@ int run_experiment_horizon(const std::vector<std::string>& argv);
 namespace {
 
 struct PaperFigures {
-  double accuracy = NAN;
-  double precision = NAN;
-  double recall = NAN;
-  double seconds = NAN;
+  double accuracy = std::numeric_limits<double>::quiet_NaN();
+  double precision = std::numeric_limits<double>::quiet_NaN();
+  double recall = std::numeric_limits<double>::quiet_NaN();
+  double seconds = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct Config {

@@ -60,7 +60,7 @@ double best_threshold(const std::vector<int>& labels, const std::vector<float>& 
   double best_value = -1.0;
   for (std::size_t i = 0; i < candidates.size();
        i += std::max<std::size_t>(1, candidates.size() / 400)) {
-    const double t = candidates[i];
+    const auto t = static_cast<double>(candidates[i]);
     const double v = core::binary_metrics(labels, scores, t).balanced_accuracy;
     if (v > best_value) {
       best_value = v;
@@ -110,7 +110,8 @@ Logistic fit_logistic(const core::SampleSet& train) {
   Eigen::MatrixXd x(f, static_cast<Eigen::Index>(train.size()));
   for (std::size_t i = 0; i < train.size(); ++i) {
     const float* last = train.row(i) + (train.spec.frames - 1) * f;
-    for (Eigen::Index k = 0; k < f; ++k) x(k, static_cast<Eigen::Index>(i)) = last[k];
+    for (Eigen::Index k = 0; k < f; ++k)
+      x(k, static_cast<Eigen::Index>(i)) = static_cast<double>(last[k]);
   }
   m.mean = x.rowwise().mean();
   m.std = ((x.colwise() - m.mean).array().square().rowwise().mean()).sqrt().matrix();
@@ -135,9 +136,10 @@ Logistic fit_logistic(const core::SampleSet& train) {
 struct Row {
   std::string method;
   core::BinaryMetrics test;
-  double macro_f1 = NAN;  // three-class only
+  double macro_f1 = std::numeric_limits<double>::quiet_NaN();  // three-class only
   std::vector<double> class_f1;
-  double lead_time_s = NAN;  // mean prediction time before the crossing
+  double lead_time_s =
+      std::numeric_limits<double>::quiet_NaN();  // mean prediction time before the crossing
 };
 
 std::string fmt(double v, int decimals = 3) {

@@ -24,6 +24,8 @@ const std::vector<OptionSpec> kOptions = {
     {"window-frames", true, "frames an ego needs before its first intent (default 5)"},
     {"flow", true, "vehicles per hour and direction on each segment (default 3000)"},
     {"seed", true, "simulation seed (default 1)"},
+    {"reidentify", true,
+     "every vehicle takes a new id every this many seconds (churn; default 0: never)"},
     {"max-p99-ms", true, "fail (exit 1) when the p99 latency exceeds this"},
     {"min-rate", true, "fail (exit 1) when fewer intents per second arrive"},
     {"sweep", false, "ramp the fleet (--vehicles is the start) until a target is missed"},
@@ -94,13 +96,15 @@ int run_loadgen(const std::vector<std::string>& argv) {
   const auto frames = args->integer("window-frames", 5, 1, 256);
   const auto flow = args->number("flow", 3000.0, 100.0, 8000.0);
   const auto seed = args->seed("seed", 1);
+  const auto reidentify = args->number("reidentify", 0.0, 0.0, 86400.0);
   const auto max_p99 = args->number("max-p99-ms", 0.0, 0.0, 1e6);
   const auto min_rate = args->number("min-rate", 0.0, 0.0, 1e9);
   const auto step = args->integer("sweep-step", 500, 1, 100000);
   for (const core::Status& s :
        {vehicles.status(), rate.status(), duration.status(), warmup.status(), ramp.status(),
         partitions.status(), prefix.status(), domain.status(), deadline.status(), frames.status(),
-        flow.status(), seed.status(), max_p99.status(), min_rate.status(), step.status()}) {
+        flow.status(), seed.status(), reidentify.status(), max_p99.status(), min_rate.status(),
+        step.status()}) {
     if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
   }
   o.vehicles = vehicles.value();
@@ -116,6 +120,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
   o.window_frames = frames.value();
   o.flow_veh_per_hour = flow.value();
   o.seed = seed.value();
+  o.reidentify_s = reidentify.value();
 
   const auto holds = [&](const clients::LoadgenReport& r) {
     bool ok = r.lost == 0 && r.out_of_order == 0;

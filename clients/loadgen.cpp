@@ -25,16 +25,17 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::int64_t kFramePeriodNs = 40'000'000;  // the simulator's and the models' 25 Hz
 constexpr std::int32_t kIdsPerSegment = 10'000'000;  // vehicle id = (segment + 1) * this + sim id
+// With reidentify_s: id = (segment + 1) * kIdsPerSegment + epoch * kSimIdSpan + sim id mod span.
+constexpr std::int32_t kSimIdSpan = 10'000;
 
 struct Segment {
   std::unique_ptr<core::Simulator> sim;
   std::size_t partition = 0;
   std::uint32_t segment_id = 0;
-  double start_s = 0.0;  // wall time after the start at which it begins publishing
-  // Ids published in the last frame and on the road now, both ascending (the simulator lists
-  // its vehicles in order of id).
-  std::vector<std::int32_t> present;
-  std::vector<std::int32_t> seen_now;
+  double start_s = 0.0;                   // wall time after the start at which it begins publishing
+  std::vector<std::int32_t> present;      // ids published in the last frame, ascending
+  std::vector<std::int32_t> seen_now;     // ids of the simulator's vehicles now, in its order
+  std::vector<std::int32_t> seen_sorted;  // the same, ascending
   std::vector<std::int32_t> left;
 };
 
@@ -176,6 +177,10 @@ core::Status validate(const LoadgenOptions& o) {
     return core::Status::invalid_argument("segment length: expected 1000..20000 m");
   }
   if (!(o.deadline_ms > 0.0)) return core::Status::invalid_argument("deadline: expected > 0 ms");
+  if (!(o.reidentify_s == 0.0 || o.reidentify_s >= 0.5)) {
+    return core::Status::invalid_argument(
+        "reidentify: expected 0 or >= 0.5 s (an id must live long enough for a window)");
+  }
   if (!(o.ramp_s >= 0.0 && o.ramp_s < o.duration_s)) {
     return core::Status::invalid_argument("ramp: expected 0 <= ramp < duration");
   }
@@ -376,11 +381,22 @@ core::Result<LoadgenReport> run_loadgen(
         const std::int32_t base = static_cast<std::int32_t>(seg.segment_id) * kIdsPerSegment;
         // Vehicles that left the road: unregistered before this frame.
         seg.seen_now.clear();
-        for (const core::SimVehicle& v : vs)
-          seg.seen_now.push_back(base + static_cast<std::int32_t>(v.id));
+        for (const core::SimVehicle& v : vs) {
+          if (options.reidentify_s <= 0.0) {
+            seg.seen_now.push_back(base + static_cast<std::int32_t>(v.id));
+            continue;
+          }
+          // Staggered by the golden ratio so that ids change a few at a time.
+          const double stagger = std::fmod(static_cast<double>(v.id) * 0.6180339887, 1.0);
+          const auto epoch = static_cast<std::int32_t>(t_s / options.reidentify_s + stagger);
+          seg.seen_now.push_back(base + (epoch % (kIdsPerSegment / kSimIdSpan)) * kSimIdSpan +
+                                 static_cast<std::int32_t>(v.id % kSimIdSpan));
+        }
+        seg.seen_sorted = seg.seen_now;
+        std::sort(seg.seen_sorted.begin(), seg.seen_sorted.end());
         seg.left.clear();
-        std::set_difference(seg.present.begin(), seg.present.end(), seg.seen_now.begin(),
-                            seg.seen_now.end(), std::back_inserter(seg.left));
+        std::set_difference(seg.present.begin(), seg.present.end(), seg.seen_sorted.begin(),
+                            seg.seen_sorted.end(), std::back_inserter(seg.left));
         for (const std::int32_t id : seg.left) {
           state = lanecast_VehicleState{};
           state.vehicle_id = id;
@@ -427,7 +443,7 @@ core::Result<LoadgenReport> run_loadgen(
           }
         }
         dds_write_flush(writer);
-        seg.present.swap(seg.seen_now);
+        seg.present.swap(seg.seen_sorted);
         vehicles_now += static_cast<int>(vs.size());
       }
       vehicles_per_second[second] = vehicles_now;

@@ -37,6 +37,9 @@ struct LoadgenOptions {
   double flow_veh_per_hour = 3000.0;  // per direction
   std::uint64_t seed = 1;
   double wait_for_service_s = 10.0;
+  // > 0: every vehicle takes a new id every this many seconds (staggered per vehicle), as if it
+  // left and another entered: the churn of distinct ids a soak test needs. 0: ids for life.
+  double reidentify_s = 0.0;
 };
 
 struct LoadgenSecond {

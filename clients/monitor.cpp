@@ -45,7 +45,7 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
   }
   MonitorReport report;
   try {
-    dds::Topics topics = dds::create_topics(options.domain_id);
+    dds::Topics topics = dds::create_topics(options.domain_id, dds::kOutputTopics);
     dds::Qos sq;
     sq.partitions(options.partitions);
     dds::Entity subscriber(dds_create_subscriber(topics.participant.get(), sq.get(), nullptr),

@@ -24,6 +24,7 @@ lanecast_warnings(lanecast_dds)
 add_library(lanecast_service STATIC
   config/config.cpp
   inference/model_loader.cpp
+  inference/model_trust.cpp
   inference/model_watcher.cpp
   ops/metrics.cpp
   ops/logging.cpp

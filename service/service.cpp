@@ -2,6 +2,7 @@
 
 #include <array>
 #include <chrono>
+#include <set>
 #include <unordered_map>
 #include <vector>
 
@@ -66,6 +67,8 @@ struct Metrics {
         queue_depth(r.gauge("lanecast_queue_depth", "windows waiting for a worker")),
         pending_steps(r.gauge("lanecast_pending_steps", "time steps waiting for vehicles")),
         readers(r.gauge("lanecast_intent_readers", "matched intent readers")),
+        overloaded(r.gauge("lanecast_overloaded",
+                           "1 when windows were shed (superseded) in the last status period")),
         model_loaded(r.gauge("lanecast_model_loaded_timestamp_seconds",
                              "wall clock of the current model's load")),
         latency(r.histogram("lanecast_receive_to_publish_seconds",
@@ -104,6 +107,7 @@ struct Metrics {
   Gauge& queue_depth;
   Gauge& pending_steps;
   Gauge& readers;
+  Gauge& overloaded;
   Gauge& model_loaded;
   Histogram& latency;
   Histogram& end_to_end;
@@ -159,6 +163,7 @@ struct Service::Impl {
   MetricsRegistry registry;
   Metrics metrics;
   ModelStore models;
+  ModelTrust trust;                   // from trust.*, read once at start
   std::atomic<int> window_frames{0};  // frames of the current model (read by ingestion)
   ModelWatcher watcher;
   HttpServer http;
@@ -184,6 +189,7 @@ struct Service::Impl {
   std::mutex status_mutex;
   std::condition_variable status_wake;
   std::mutex stop_mutex;
+  std::uint64_t last_superseded = 0;  // status thread only
 
   void ingestion_loop();
   void status_loop();
@@ -200,7 +206,7 @@ Service::Service(ServiceConfig config) : impl_(std::make_unique<Impl>(std::move(
 Service::~Service() { stop(); }
 
 void Service::Impl::load_model(bool initial) {
-  const ModelRequirements requirements{config.session.max_window_frames};
+  const ModelRequirements requirements{config.session.max_window_frames, trust};
   std::vector<core::Status> passed_over;
   core::Result<ServedModel> next =
       load_served_model(config.service.model, requirements, dds_time(), &passed_over);
@@ -240,6 +246,11 @@ core::Status Service::start() {
   if (c.service.model.empty()) {
     return core::Status::invalid_argument("service.model: a model file or directory is required");
   }
+  core::Result<ModelTrust> trust = ModelTrust::create(
+      c.trust.public_key,
+      std::set<std::string>(c.trust.pinned_sha256.begin(), c.trust.pinned_sha256.end()));
+  if (!trust) return trust.status();
+  s.trust = std::move(trust.value());
   s.load_model(true);
   if (!s.models.current().model) {
     return core::Status::failed_precondition("no valid model at " + c.service.model);
@@ -341,10 +352,11 @@ core::Status Service::start() {
   }
   log(spdlog::level::info,
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
-      "{} ms, http {}",
+      "{} ms, http {}, participant {}",
       c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
       c.service.max_batch, c.dds.intent_deadline_ms,
-      c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off");
+      c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
+      dds::guid_text(s.topics.participant.get()));
   return core::Status::ok();
 }
 
@@ -532,6 +544,10 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.rejected_time_duplicate = rejected(RejectReason::kTimeDuplicate);
   st.rejected_capacity = rejected(RejectReason::kCapacity);
   st.superseded = metrics.superseded.value();
+  st.superseded_rate_hz = static_cast<double>(st.superseded - last_superseded) / period_s;
+  st.overloaded = st.superseded > last_superseded;
+  last_superseded = st.superseded;
+  metrics.overloaded.set(st.overloaded ? 1.0 : 0.0);
   st.intents_published = published;
   st.deadline_missed = metrics.deadline_missed.value();
   st.role_disagreements = metrics.role_disagreements.value();

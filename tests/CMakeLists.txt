@@ -1,8 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per source folder; CTest labels: unit, integration, perf (perf is never in the
-# default run).
+# One test binary per source folder; CTest labels: unit, service (the service over DDS),
+# integration (processes, end to end), fuzz (tests/fuzz), perf (never in the default run).
 function(lanecast_test_binary name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE lanecast_core lanecast_test_support GTest::gtest GTest::gtest_main)
@@ -68,6 +68,11 @@ target_compile_definitions(service_inference_test PRIVATE LANECAST_MODELS_DIR="$
 lanecast_test(service_config_test unit service/config/config_test.cpp)
 target_link_libraries(service_config_test PRIVATE lanecast_service)
 
+# Signed and pinned model files (keys made with OpenSSL in the test).
+lanecast_test(service_model_test unit service/inference/model_trust_test.cpp)
+target_link_libraries(service_model_test PRIVATE lanecast_service)
+target_compile_definitions(service_model_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+
 # The service over real DDS on loopback (a domain per process, a partition per test).
 add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
 target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_dds)
@@ -77,7 +82,8 @@ lanecast_test_binary(service_test service/service_test.cpp)
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
                       lanecast_service_test_support)
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
-gtest_discover_tests(service_test PROPERTIES LABELS "integration;service" DISCOVERY_TIMEOUT 60
+# One label: gtest_discover_tests flattens a list value into separate properties.
+gtest_discover_tests(service_test PROPERTIES LABELS service DISCOVERY_TIMEOUT 60
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 
 # The clients' logic (no DDS).
@@ -99,3 +105,9 @@ add_dependencies(service_failover_test lanecastd)
 # starves them (a fresh-clone CI run saw a 6.6 s gap that a serial run does not show).
 gtest_discover_tests(service_failover_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60
   RUN_SERIAL TRUE ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+
+# DDS Security with real processes: authenticated, unauthenticated and unauthorised participants.
+add_test(NAME dds_security
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/security_test.sh $<TARGET_FILE:lanecastd>
+                 $<TARGET_FILE:lanecast> ${PROJECT_SOURCE_DIR})
+set_tests_properties(dds_security PROPERTIES LABELS integration TIMEOUT 180 RUN_SERIAL TRUE)

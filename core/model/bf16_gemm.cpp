@@ -58,9 +58,16 @@ namespace {
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wold-style-cast"
 
+// GCC's loop unrolling for the tile (clang unrolls these constant-trip loops on its own).
+#if defined(__clang__)
+#define LANECAST_UNROLL_LOOPS
+#else
+#define LANECAST_UNROLL_LOOPS , optimize("unroll-loops")
+#endif
+
 // One tile: kBlocks x 16 rows x NC columns, accumulated over all column pairs, in registers.
 template <std::size_t kBlocks, std::size_t NC>
-__attribute__((target("avx512f,avx512bw,avx512bf16"), optimize("unroll-loops"))) void tile(
+__attribute__((target("avx512f,avx512bw,avx512bf16") LANECAST_UNROLL_LOOPS)) void tile(
     const std::uint16_t* a, std::ptrdiff_t col_pairs, const std::uint16_t* b, std::ptrdiff_t ldb,
     float* c, std::ptrdiff_t ldc) {
   // Fully unrolled small loops, so that the kBlocks x NC accumulators stay in registers.

@@ -424,8 +424,8 @@ Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
   model->predict(inputs.data(), batch, ws, outputs.data());
   for (std::size_t i = 0; i < tv.inputs.size(); ++i) {
     for (std::size_t c = 0; c < k; ++c) {
-      const double got = outputs[i * k + c];
-      const double want = tv.outputs[i][c];
+      const auto got = static_cast<double>(outputs[i * k + c]);
+      const auto want = static_cast<double>(tv.outputs[i][c]);
       if (!(std::abs(got - want) <= tv.tolerance)) {
         return Status::failed_precondition(
             "test_vectors.outputs[" + std::to_string(i) + "][" + std::to_string(c) +

@@ -259,7 +259,7 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
   for (Eigen::Index w = 0; w < b; ++w) {
     const int y = classes[w];
     if (net.output_kind == OutputKind::kBinary) {
-      const double z = s.logits(0, w);
+      const auto z = static_cast<double>(s.logits(0, w));
       loss += std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))) - (y == 1 ? z : 0.0);
       const double p = 1.0 / (1.0 + std::exp(-z));
       s.probs(0, w) = static_cast<float>(p);

@@ -67,7 +67,10 @@ const std::map<std::string, std::string>& config_documentation() {
       {"sensor_view.range_m", "sensor range ahead"},
       {"sensor_view.field_of_view_deg", "sensor opening angle"},
       {"sensor_view.presets", "feature presets the sensor view applies to"},
-      {"http.address", "address of /healthz, /readyz, /metrics"},
+      {"trust.public_key",
+       "PEM public key (Ed25519 or ECDSA P-256); set: only models whose <file>.sig verifies"},
+      {"trust.pinned_sha256", "set: only models whose file's SHA-256 is one of these"},
+      {"http.address", "address of /healthz, /readyz, /metrics (loopback unless configured)"},
       {"http.port", "port of the HTTP endpoints; 0 disables them, -1 takes any free port"},
       {"log.level", "trace, debug, info, warn, error, critical or off"},
       {"log.json", "log JSON lines instead of text"},
@@ -121,6 +124,7 @@ json config_to_json(const ServiceConfig& c) {
         {"range_m", c.sensor_view.range_m},
         {"field_of_view_deg", c.sensor_view.field_of_view_deg},
         {"presets", c.sensor_view.presets}}},
+      {"trust", {{"public_key", c.trust.public_key}, {"pinned_sha256", c.trust.pinned_sha256}}},
       {"http", {{"address", c.http.address}, {"port", c.http.port}}},
       {"log",
        {{"level", c.log.level},
@@ -245,6 +249,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("sensor_view", "range_m", c.sensor_view.range_m);
   r.get("sensor_view", "field_of_view_deg", c.sensor_view.field_of_view_deg);
   r.get("sensor_view", "presets", c.sensor_view.presets);
+  r.get("trust", "public_key", c.trust.public_key);
+  r.get("trust", "pinned_sha256", c.trust.pinned_sha256);
   r.get("http", "address", c.http.address);
   r.get("http", "port", c.http.port);
   r.get("log", "level", c.log.level);

@@ -55,6 +55,11 @@ struct ServiceConfig {
   } session;
   ValidationLimits validation;
   SensorView sensor_view;
+  // Which model files may be served (service/inference/model_trust.hpp).
+  struct Trust {
+    std::string public_key;                  // PEM public key: models need a verifying .sig
+    std::vector<std::string> pinned_sha256;  // non-empty: a model's sha256 must be listed
+  } trust;
   struct Http {
     std::string address = "127.0.0.1";
     int port = 9464;  // 0: no HTTP endpoints; -1: any free port (tests)

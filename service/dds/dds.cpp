@@ -62,4 +62,16 @@ Qos& Qos::partitions(const std::vector<std::string>& names) {
   return *this;
 }
 
+std::string guid_text(dds_entity_t entity) {
+  dds_guid_t guid{};
+  if (dds_get_guid(entity, &guid) < 0) return "?";
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (const std::uint8_t b : guid.v) {
+    out += hex[b >> 4];
+    out += hex[b & 0xF];
+  }
+  return out;
+}
+
 }  // namespace lanecast::dds

@@ -76,4 +76,7 @@ class Qos {
   dds_qos_t* qos_;
 };
 
+// The entity's GUID as 32 hex digits (logs: which participant a peer sees).
+std::string guid_text(dds_entity_t entity);
+
 }  // namespace lanecast::dds

@@ -36,26 +36,26 @@ void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns, 
 
 void status_qos(Qos& qos) { qos.reliable().keep_last(1).transient_local(); }
 
-Topics create_topics(int domain_id) {
+Topics create_topics(int domain_id, unsigned which) {
   Topics t;
   const dds_domainid_t domain =
       domain_id < 0 ? DDS_DOMAIN_DEFAULT : static_cast<dds_domainid_t>(domain_id);
   t.participant = Entity(dds_create_participant(domain, nullptr, nullptr), "create participant");
   const dds_entity_t p = t.participant.get();
-  t.vehicle_state =
-      Entity(dds_create_topic(p, &lanecast_VehicleState_desc, kVehicleStateTopic, nullptr, nullptr),
-             "create topic lanecast/VehicleState");
-  {
+  if ((which & kInputTopics) != 0U) {
+    t.vehicle_state = Entity(
+        dds_create_topic(p, &lanecast_VehicleState_desc, kVehicleStateTopic, nullptr, nullptr),
+        "create topic lanecast/VehicleState");
     Qos q;
     road_geometry_qos(q);
     t.road_geometry = Entity(
         dds_create_topic(p, &lanecast_RoadGeometry_desc, kRoadGeometryTopic, q.get(), nullptr),
         "create topic lanecast/RoadGeometry");
   }
-  t.intent =
-      Entity(dds_create_topic(p, &lanecast_LaneChangeIntent_desc, kIntentTopic, nullptr, nullptr),
-             "create topic lanecast/LaneChangeIntent");
-  {
+  if ((which & kOutputTopics) != 0U) {
+    t.intent =
+        Entity(dds_create_topic(p, &lanecast_LaneChangeIntent_desc, kIntentTopic, nullptr, nullptr),
+               "create topic lanecast/LaneChangeIntent");
     Qos q;
     status_qos(q);
     t.status =

@@ -40,7 +40,14 @@ void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns,
 // ServiceStatus: RELIABLE, KEEP_LAST 1, TRANSIENT_LOCAL.
 void status_qos(Qos& qos);
 
-// Participant + the four topics, created together (a process's DDS world).
+// Participant + the topics a process uses, created together (a process's DDS world). Topics
+// not asked for stay null: with DDS Security, creating a topic needs permission to publish or
+// subscribe it, so a feeder creates only the inputs and an intent client only the outputs.
+enum TopicSet : unsigned {
+  kInputTopics = 1U,   // VehicleState, RoadGeometry
+  kOutputTopics = 2U,  // LaneChangeIntent, ServiceStatus
+  kAllTopics = 3U,
+};
 struct Topics {
   Entity participant;
   Entity vehicle_state;
@@ -49,6 +56,6 @@ struct Topics {
   Entity status;
 };
 // domain_id < 0: Cyclone's default (CYCLONEDDS_URI's Domain, else 0).
-Topics create_topics(int domain_id);
+Topics create_topics(int domain_id, unsigned which = kAllTopics);
 
 }  // namespace lanecast::dds

@@ -118,6 +118,8 @@ nlohmann::json status_to_json(const lanecast_ServiceStatus& s) {
           {"samples_accepted", s.samples_accepted},
           {"intents_published", s.intents_published},
           {"superseded", s.superseded},
+          {"superseded_rate_hz", s.superseded_rate_hz},
+          {"overloaded", s.overloaded},
           {"deadline_missed", s.deadline_missed},
           {"evicted", s.evicted},
           {"windows_unbuildable", s.windows_unbuildable},

@@ -33,6 +33,9 @@ core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string text = buffer.str();
+  const std::string sha256 = sha256_hex(text);
+  // Untrusted bytes are never parsed.
+  LANECAST_RETURN_IF_ERROR(requirements.trust.check(path, text, sha256));
   core::Result<core::ModelDefinition> definition = core::model_from_text(text);
   if (!definition) return definition.status().with_context(path.string());
   core::Result<std::shared_ptr<const core::Model>> model =
@@ -49,7 +52,7 @@ core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements
   served.model = std::move(model.value());
   served.path = path;
   served.loaded_unix_ns = now_unix_ns;
-  served.sha256 = sha256_hex(text);
+  served.sha256 = sha256;
   return served;
 }
 

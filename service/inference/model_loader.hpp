@@ -1,7 +1,8 @@
 // Finds, reads and checks the model to serve. A path is a model file, or a directory whose newest
 // valid *.json file (by modification time, then name) is served; hidden entries (Kubernetes'
 // "..data" machinery) are skipped, symlinks followed. A candidate must parse, pass core's checks
-// and replay its own test vectors, and have a window the session can build.
+// and replay its own test vectors, and have a window the session can build; with a signature key
+// or pinned digests configured, it must also pass those (model_trust.hpp).
 #pragma once
 
 #include <filesystem>
@@ -9,11 +10,13 @@
 
 #include "core/status.hpp"
 #include "service/inference/model_store.hpp"
+#include "service/inference/model_trust.hpp"
 
 namespace lanecast::service {
 
 struct ModelRequirements {
   int max_window_frames = 8;
+  ModelTrust trust;  // signature and pin checks, made before the file is parsed
 };
 
 // `rejected` (optional) receives the errors of newer files of a directory that were passed over.

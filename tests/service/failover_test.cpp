@@ -91,6 +91,8 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   const std::vector<testing::ReceivedIntent> intents = collector.intents();
   std::map<std::int32_t, std::int64_t> last_receipt;
   std::int64_t worst_gap_ns = 0;
+  std::int64_t worst_gap_end_ns = 0;
+  std::int32_t worst_gap_ego = 0;
   // Which writer the reader followed, before the kill and after the restart (a new ego's first
   // intent may come from whichever instance writes it first; the stronger one then owns it).
   std::map<dds_instance_handle_t, std::size_t> before;
@@ -98,7 +100,11 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   for (const testing::ReceivedIntent& r : intents) {
     auto [it, inserted] = last_receipt.try_emplace(r.intent.ego_id, r.received_wall_ns);
     if (!inserted) {
-      worst_gap_ns = std::max(worst_gap_ns, r.received_wall_ns - it->second);
+      if (r.received_wall_ns - it->second > worst_gap_ns) {
+        worst_gap_ns = r.received_wall_ns - it->second;
+        worst_gap_end_ns = r.received_wall_ns;
+        worst_gap_ego = r.intent.ego_id;
+      }
       it->second = r.received_wall_ns;
     }
     if (r.received_wall_ns < kill_ns) ++before[r.writer];
@@ -122,6 +128,11 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
       "carried %.1f%% before the kill and %.1f%% after the restart\n",
       intents.size(), static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs, kLeaseMs,
       100.0 * primary_share, 100.0 * new_share);
+  std::printf(
+      "failover: domain %d; the worst gap (ego %d) ended %.0f ms after the kill, %.0f ms "
+      "after the restart\n",
+      domain, worst_gap_ego, static_cast<double>(worst_gap_end_ns - kill_ns) / 1e6,
+      static_cast<double>(worst_gap_end_ns - restart_ns) / 1e6);
   EXPECT_GT(intents.size(), 1000U);
   EXPECT_LE(static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs + kLeaseMs + 100.0);
   EXPECT_GE(primary_share, 0.95) << "one stream (the primary's) before the kill";

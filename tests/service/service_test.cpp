@@ -4,12 +4,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <httplib.h>
 
 #include "clients/replay.hpp"
 #include "core/features/features.hpp"
@@ -431,6 +435,154 @@ TEST(Service, HttpEndpointsAnswer) {
             std::string::npos);
   service.stop();
   EXPECT_FALSE(service.healthy(reason));
+}
+
+// Offered 3x what one worker predicts (measured here, in this run), lanecastd sheds by its one
+// policy (an ego's waiting window is replaced by its newer one), counts and reports it, starves no
+// ego, keeps the latency of what it serves bounded and /healthz answering, and recovers when the
+// load drops.
+TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
+  const std::string partition = test_partition();
+  ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
+  config.service.workers = 1;
+  config.service.max_batch = 1;  // one forward per window: the capacity is the batch-1 rate
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+
+  // The capacity: batch-1 forwards per second of this model on one thread, measured now.
+  const auto model = core::load_model(models_dir() + "/cacc.json").value();
+  std::vector<float> window(static_cast<std::size_t>(model->spec().features_per_window()), 0.1F);
+  core::LstmWorkspace workspace = model->make_workspace(1);
+  float out = 0.0F;
+  int forwards = 0;
+  const auto t_cal = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t_cal < std::chrono::milliseconds(300)) {
+    model->predict(window.data(), 1, workspace, &out);
+    ++forwards;
+  }
+  const double capacity_hz =
+      forwards / std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cal).count();
+  // 3x, at 25 frames/s per vehicle (one window per vehicle and frame).
+  const int vehicles = std::clamp(static_cast<int>(std::ceil(3.0 * capacity_hz / 25.0)), 30, 3000);
+
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  lanecast::testing::StateWriter writer(test_domain(), partition, 1);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  ASSERT_TRUE(writer.wait_for_reader(10.0));
+
+  // A dense platoon on three lanes of one segment, written frame by frame in real time.
+  std::int64_t frame = 0;
+  const std::int64_t t0_ns = dds_time();
+  const auto drive = [&](int count, double seconds) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto period = std::chrono::milliseconds(40);
+    auto next = start;
+    while (std::chrono::steady_clock::now() - start < std::chrono::duration<double>(seconds)) {
+      const std::int64_t t_ns = t0_ns + frame * 40'000'000;
+      for (int v = 1; v <= count; ++v) {
+        VehicleSample s = testing::car_sample(
+            v, t_ns, 12.0 * (v / 3) + 1.2 * static_cast<double>(frame), 4 + v % 3);
+        s.frame = frame;
+        writer.write(s);
+      }
+      ++frame;
+      next += period;
+      std::this_thread::sleep_until(next);
+    }
+  };
+
+  drive(vehicles, 3.0);
+  // During overload: /healthz answers over HTTP and /metrics says overloaded.
+  httplib::Client http("127.0.0.1", service.http_port());
+  http.set_read_timeout(2, 0);
+  const httplib::Result health = http.Get("/healthz");
+  ASSERT_TRUE(health) << "no /healthz answer under overload";
+  EXPECT_EQ(health->status, 200);
+  const httplib::Result metrics = http.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_NE(metrics->body.find("lanecast_overloaded 1"), std::string::npos);
+  const std::vector<lanecast::testing::ReceivedIntent> overloaded_intents = collector.intents();
+  const Service::Figures during = service.figures();
+
+  // The load drops to a tenth: the rest go silent (and are evicted after the vehicle timeout).
+  drive(std::max(3, vehicles / 10), 3.0);
+  const Service::Figures after = service.figures();
+  const std::vector<lanecast_ServiceStatus> statuses = collector.statuses();
+  service.stop();
+
+  // Shed, counted: the windows built were predicted or superseded, never lost silently.
+  EXPECT_GT(during.superseded, during.windows / 4)
+      << "offered " << vehicles * 25 << " windows/s for a capacity of " << capacity_hz;
+  EXPECT_EQ(after.published + after.superseded + after.unbuildable, after.windows);
+  // Reported in ServiceStatus while it lasted, and no longer once the load dropped.
+  ASSERT_FALSE(statuses.empty());
+  EXPECT_TRUE(std::any_of(statuses.begin(), statuses.end(), [](const lanecast_ServiceStatus& st) {
+    return st.overloaded && st.superseded_rate_hz > 0.0;
+  }));
+  EXPECT_FALSE(statuses.back().overloaded) << statuses.back().superseded_rate_hz << " shed/s";
+  // No ego starved: during overload every ego got intents, and none far fewer than the mean.
+  std::map<std::int32_t, int> per_ego;
+  std::vector<double> latency_ms;
+  for (const lanecast::testing::ReceivedIntent& r : overloaded_intents) {
+    ++per_ego[r.intent.ego_id];
+    latency_ms.push_back(static_cast<double>(r.received_wall_ns - r.intent.state_written_ns) *
+                         1e-6);
+  }
+  int min_count = std::numeric_limits<int>::max();
+  for (const auto& [ego, n] : per_ego) min_count = std::min(min_count, n);
+  const double mean_count =
+      static_cast<double>(overloaded_intents.size()) / static_cast<double>(vehicles);
+  EXPECT_EQ(per_ego.size(), static_cast<std::size_t>(vehicles));
+  EXPECT_GE(min_count, 0.3 * mean_count) << "mean " << mean_count << " intents per ego";
+  // Bounded latency of what is served: a queue of at most one window per ego.
+  ASSERT_FALSE(latency_ms.empty());
+  std::sort(latency_ms.begin(), latency_ms.end());
+  const double p99 = latency_ms[latency_ms.size() * 99 / 100];
+  EXPECT_LT(p99, 1000.0) << "p99 " << p99 << " ms under 3x overload";
+  std::printf(
+      "overload: capacity %.0f windows/s, offered %d/s (%d vehicles); shed %llu of %llu "
+      "windows; intents per ego min %d mean %.1f; p99 %.1f ms\n",
+      capacity_hz, vehicles * 25, vehicles, static_cast<unsigned long long>(during.superseded),
+      static_cast<unsigned long long>(during.windows), min_count, mean_count, p99);
+}
+
+// With trust.public_key set, lanecastd serves only signed models: an unsigned file is refused at
+// start, its signed copy serves, and a bad key file is a clear start-up error.
+TEST(Service, WithASigningKeyOnlySignedModelsServe) {
+  const fs::path dir = temp_dir();
+  const std::string d = dir.string();
+  const std::string keys =
+      "cd '" + d +
+      "' && openssl genpkey -algorithm ed25519 -out signing.pem 2>/dev/null && "
+      "openssl pkey -in signing.pem -pubout -out public.pem";
+  ASSERT_EQ(std::system(keys.c_str()), 0);
+  fs::create_directories(dir / "models");
+  install(dir / "models", "acc.json", read_text(models_dir() + "/acc.json"));
+
+  ServiceConfig config = base_config(test_partition(), (dir / "models").string());
+  config.trust.public_key = (dir / "public.pem").string();
+  {
+    Service unsigned_service(config);
+    const core::Status st = unsigned_service.start();
+    ASSERT_FALSE(st.is_ok());
+    EXPECT_NE(st.message().find("no valid model"), std::string::npos) << st.message();
+  }
+  const std::string sign =
+      "cd '" + d +
+      "' && openssl pkeyutl -sign -rawin -inkey signing.pem -in models/acc.json "
+      "-out models/acc.json.sig";
+  ASSERT_EQ(std::system(sign.c_str()), 0);
+  {
+    Service signed_service(config);
+    ASSERT_TRUE(signed_service.start().is_ok());
+    EXPECT_EQ(signed_service.figures().model_name, "acc");
+  }
+  config.trust.public_key = (dir / "absent.pem").string();
+  Service no_key(config);
+  const core::Status st = no_key.start();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("trust.public_key: cannot read"), std::string::npos) << st.message();
+  fs::remove_all(dir);
 }
 
 TEST(Service, RefusesToStartWithoutAValidModel) {

@@ -38,7 +38,7 @@ TEST(Bf16, GemmMatchesANaiveProductOfTheRoundedValues) {
     gemm_bf16_accumulate(packed, b.data(), ldb, n, c.data(), m);
     for (int col = 0; col < n; ++col) {
       for (int row = 0; row < m; ++row) {
-        double want = c0[static_cast<std::size_t>(row + col * m)];
+        auto want = static_cast<double>(c0[static_cast<std::size_t>(row + col * m)]);
         for (int i = 0; i < k; ++i) {
           want +=
               static_cast<double>(from_bf16(to_bf16(a[static_cast<std::size_t>(row + i * m)]))) *

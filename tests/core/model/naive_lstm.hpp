@@ -21,7 +21,7 @@ inline std::vector<double> naive_forward(const core::LstmNetwork& net, int frame
   // Inputs of the first layer, one vector per frame.
   std::vector<std::vector<double>> seq(static_cast<std::size_t>(frames));
   for (std::size_t t = 0; t < seq.size(); ++t) {
-    for (std::size_t i = 0; i < f; ++i) seq[t].push_back(window[t * f + i]);
+    for (std::size_t i = 0; i < f; ++i) seq[t].push_back(static_cast<double>(window[t * f + i]));
   }
   for (const core::LstmLayerWeights& layer : net.lstm) {
     std::vector<double> hs(h, 0.0);
@@ -30,7 +30,7 @@ inline std::vector<double> naive_forward(const core::LstmNetwork& net, int frame
     for (const std::vector<double>& x : seq) {
       std::vector<double> z(4 * h);
       for (std::size_t r = 0; r < 4 * h; ++r) {
-        double sum = layer.bias(static_cast<Eigen::Index>(r));
+        auto sum = static_cast<double>(layer.bias(static_cast<Eigen::Index>(r)));
         for (std::size_t i = 0; i < x.size(); ++i) {
           sum += static_cast<double>(
                      layer.w_ih(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) *
@@ -59,7 +59,7 @@ inline std::vector<double> naive_forward(const core::LstmNetwork& net, int frame
   auto dense = [](const core::DenseWeights& w, const std::vector<double>& x) {
     std::vector<double> y(static_cast<std::size_t>(w.w.rows()));
     for (std::size_t r = 0; r < y.size(); ++r) {
-      double sum = w.bias(static_cast<Eigen::Index>(r));
+      auto sum = static_cast<double>(w.bias(static_cast<Eigen::Index>(r)));
       for (std::size_t i = 0; i < x.size(); ++i) {
         sum +=
             static_cast<double>(w.w(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(i))) *

@@ -75,6 +75,21 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
             std::string::npos);
 }
 
+TEST(Config, TrustSettingsComeFromTheFileTheEnvironmentAndFlags) {
+  const std::string file =
+      write_temp("trust.json", R"({"trust": {"public_key": "/keys/model.pem"}})");
+  const core::Result<ConfigRequest> r = load_config(
+      {"--config", file},
+      {"LANECAST_TRUST_PINNED_SHA256=" + std::string(64, 'a') + "," + std::string(64, 'b')});
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  EXPECT_EQ(r.value().config.trust.public_key, "/keys/model.pem");
+  EXPECT_EQ(r.value().config.trust.pinned_sha256,
+            (std::vector<std::string>{std::string(64, 'a'), std::string(64, 'b')}));
+  const core::Result<ConfigRequest> bad = load_config({"--trust.public_key"}, {});
+  ASSERT_FALSE(bad.is_ok());
+  EXPECT_NE(bad.status().message().find("--trust.public_key: expected a value"), std::string::npos);
+}
+
 TEST(Config, PrintConfigAndHelpAreRequests) {
   const core::Result<ConfigRequest> r = load_config({"--print-config", "--help"}, {});
   ASSERT_TRUE(r.is_ok());

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Soak: lanecastd under steady load for a long run, with vehicles entering and leaving all the
+# time (every vehicle takes a new id every --reidentify seconds: hundreds of thousands of distinct
+# ids) and a model hot swap every SWAP_S seconds (CACC <-> CACC copy with another name, so every
+# swap is a real load + self-test + switch). Samples lanecastd's resident memory every 5 s and
+# checks, after the warm-up: RSS growth < 5%, zero lost predictions, per-minute p99 within 20% of
+# its median. Figures go to bench/README.md by hand.
+#   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+vehicles=${2:-800}
+minutes=${3:-10}
+swap_s=${4:-10}
+reidentify_s=${5:-2}
+unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
+export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds/loopback.xml"
+domain=$(( 100 + $$ % 100 ))
+out=out/soak
+rm -rf "$out" && mkdir -p "$out/models"
+cp models/cacc.json "$out/models/model.json"
+# The second model: the same weights under another name, so that a swap loads a different file.
+python3 - "$out" <<'PY'
+import json, sys
+m = json.load(open("models/cacc.json"))
+m["name"] = m["name"] + "-b"
+json.dump(m, open(sys.argv[1] + "/model-b.json", "w"))
+PY
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
+trap cleanup EXIT
+
+"$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port 0 \
+  --log-level info --service.bf16=true > "$out/lanecastd.log" 2>&1 &
+service=$!
+pids+=($service)
+sleep 1
+( i=0; while true; do sleep "$swap_s"; i=$((i + 1))
+    if [ $((i % 2)) -eq 1 ]; then src="$out/model-b.json"; else src=models/cacc.json; fi
+    cp "$src" "$out/models/.next.tmp" && mv "$out/models/.next.tmp" "$out/models/model.json"
+  done ) &
+pids+=($!)
+( while kill -0 "$service" 2>/dev/null; do
+    echo "$(date +%s) $(awk '/VmRSS/ {print $2}' "/proc/$service/status")"; sleep 5
+  done ) > "$out/rss.txt" &
+pids+=($!)
+
+echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s"
+"$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration $((minutes * 60)) --warmup 30 \
+  --domain "$domain" --reidentify "$reidentify_s" --json "$out/loadgen.json" |
+  grep -E "^(loadgen|  sent|  achieved|  latency|  lost)" || true
+kill -TERM "$service"; wait "$service" || true
+swaps=$(grep -c "swapped in" "$out/lanecastd.log" || true)
+python3 - "$out" "$swaps" <<'PY'
+import json, statistics, sys
+out, swaps = sys.argv[1], int(sys.argv[2])
+r = json.load(open(out + "/loadgen.json"))
+rss = [tuple(map(int, l.split())) for l in open(out + "/rss.txt") if len(l.split()) == 2]
+t0 = rss[0][0]
+after = [kb for t, kb in rss if t - t0 >= 60]  # warm-up: the first minute
+growth = (after[-1] - after[0]) / after[0] if after else float("nan")
+timeline = r["timeline"]
+minutes = {}
+for s in timeline:
+    if s["t_s"] >= 60:
+        minutes.setdefault(int(s["t_s"] // 60), []).append(s["p99_ms"])
+per_minute = [statistics.median(v) for _, v in sorted(minutes.items())]
+med = statistics.median(per_minute) if per_minute else float("nan")
+spread = max(abs(p - med) / med for p in per_minute) if per_minute else float("nan")
+print(f"soak: {r['distinct_vehicles']} distinct vehicle ids, {r['sent']} states sent, "
+      f"{r['predicted']} intents in time, lost {r['lost']}, late {r['late']}, "
+      f"out of order {r['out_of_order']}; {swaps} model swaps")
+print(f"soak: p50 {r['latency_ms']['p50']:.2f} ms, p99 {r['latency_ms']['p99']:.2f} ms; per-minute "
+      f"p99 (median of its seconds) {', '.join(f'{p:.2f}' for p in per_minute)} ms: "
+      f"largest deviation from their median {100 * spread:.1f}%")
+print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> "
+      f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
+      f"{max(kb for _, kb in rss) / 1024:.1f} MiB")
+ok = growth < 0.05 and r["lost"] == 0 and spread <= 0.20
+print("soak: " + ("PASS" if ok else "FAIL") +
+      " (targets: RSS growth < 5%, zero lost, per-minute p99 within 20%)")
+sys.exit(0 if ok else 1)
+PY

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# DDS Security end to end, over loopback, with real processes: deploy/security/make-pki makes a
+# PKI; lanecastd runs with its lanecastd identity. Checks:
+#   1. an authenticated feeder's samples are served and an authenticated client reads intents;
+#   2. an unauthenticated participant's samples never reach the service (its counters stay 0);
+#   3. an unauthenticated participant reads no intents while intents flow;
+#   4. an authenticated identity without publish permission (client) cannot write VehicleState.
+# usage: security_test.sh LANECASTD LANECAST SOURCE_DIR
+set -euo pipefail
+lanecastd=$1 lanecast=$2 src=$3
+work=$(mktemp -d)
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true
+            rm -rf "$work"; }
+trap cleanup EXIT
+fail() { echo "security_test: FAILED: $*"; for f in "$work"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
+
+domain=$(( 100 + $$ % 100 ))
+plain="file://$src/deploy/cyclonedds/loopback.xml"
+bash "$src/deploy/security/make-pki" "$work/pki" --domains "$domain-$domain" >/dev/null
+secure() { echo "$plain,file://$work/pki/$1.xml"; }
+
+"$lanecast" simulate --out "$work/data" --recordings 1 --minutes 1 --seed 7 >/dev/null
+port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+metric() {  # value of a counter from lanecastd's /metrics
+  python3 - "$port" "$1" <<'PY'
+import sys, urllib.request
+text = urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/metrics", timeout=5).read().decode()
+print(sum(float(l.split()[-1]) for l in text.splitlines() if l.startswith(sys.argv[2] + " ")
+          or l.startswith(sys.argv[2] + "{")))
+PY
+}
+
+CYCLONEDDS_URI=$(secure lanecastd) "$lanecastd" --model "$src/models/acc.json" --domain "$domain" \
+  --http-port "$port" --instance secure > "$work/lanecastd.log" 2>&1 &
+pids+=($!)
+python3 - "$port" <<'PY' || fail "lanecastd did not answer /healthz"
+import sys, time, urllib.request
+for _ in range(200):
+    try:
+        urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/healthz", timeout=1)
+        sys.exit(0)
+    except Exception:
+        time.sleep(0.1)
+sys.exit(1)
+PY
+
+# 2. unauthenticated feeder: it publishes regardless (--wait 0); nothing may arrive.
+CYCLONEDDS_URI=$plain "$lanecast" replay "$work/data" --speed max --domain "$domain" --wait 0 \
+  --to-frame 500 > "$work/unauth_replay.log" 2>&1 || true
+sleep 1
+[ "$(metric lanecast_samples_received_total)" = "0.0" ] ||
+  fail "lanecastd received $(metric lanecast_samples_received_total) samples from an unauthenticated participant"
+echo "security_test: unauthenticated samples received by lanecastd: 0"
+
+# 1 + 3. authenticated client and unauthenticated monitor, while an authenticated feeder replays.
+CYCLONEDDS_URI=$(secure client) "$lanecast" monitor --domain "$domain" --duration 14 --quiet \
+  --json "$work/auth_monitor.json" > "$work/auth_monitor.log" 2>&1 &
+auth_monitor=$!; pids+=($auth_monitor)
+CYCLONEDDS_URI=$plain "$lanecast" monitor --domain "$domain" --duration 14 --quiet \
+  --json "$work/unauth_monitor.json" > "$work/unauth_monitor.log" 2>&1 &
+unauth_monitor=$!; pids+=($unauth_monitor)
+sleep 2
+CYCLONEDDS_URI=$(secure feeder) "$lanecast" replay "$work/data" --speed 4 --domain "$domain" \
+  --wait 10 --to-frame 1000 > "$work/auth_replay.log" 2>&1 || fail "the authenticated replay failed"
+wait "$auth_monitor" || fail "the authenticated monitor failed"
+received=$(metric lanecast_samples_accepted_total)
+python3 - "$work/auth_monitor.json" "$received" <<'PY' || fail "the authenticated path did not work"
+import json, sys
+r = json.load(open(sys.argv[1]))
+print(f"security_test: authenticated: lanecastd accepted {float(sys.argv[2]):.0f} samples; "
+      f"the client read {r['intents']} intents for {r['egos']} egos")
+sys.exit(0 if r["intents"] > 0 and float(sys.argv[2]) > 0 else 1)
+PY
+wait "$unauth_monitor" || true
+if [ -f "$work/unauth_monitor.json" ]; then
+  python3 - "$work/unauth_monitor.json" <<'PY' || fail "an unauthenticated participant read intents"
+import json, sys
+r = json.load(open(sys.argv[1]))
+print(f"security_test: unauthenticated monitor read {r['intents']} intents")
+sys.exit(0 if r["intents"] == 0 else 1)
+PY
+else
+  grep -q "intent" "$work/unauth_monitor.log" || fail "the unauthenticated monitor said nothing"
+  echo "security_test: unauthenticated monitor read no intent: $(tail -1 "$work/unauth_monitor.log")"
+fi
+
+# 4. the client identity may not publish VehicleState: its writer is refused.
+if CYCLONEDDS_URI=$(secure client) "$lanecast" replay "$work/data" --speed max --domain "$domain" \
+     --wait 2 --to-frame 10 > "$work/client_replay.log" 2>&1; then
+  fail "the client identity published VehicleState"
+fi
+echo "security_test: client identity publishing VehicleState: refused ($(tail -1 "$work/client_replay.log"))"
+echo "security_test: passed"

@@ -1,0 +1,35 @@
+# libFuzzer targets (LANECAST_FUZZ=ON, clang only). Each runs as a bounded CTest regression
+# (label "fuzz") over its seed corpus in corpus/<target>/; tests/fuzz/README.md has longer runs.
+function(lanecast_fuzzer name)
+  add_executable(${name} ${ARGN})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  lanecast_warnings(${name})
+  add_test(NAME ${name}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer $<TARGET_FILE:${name}>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${LANECAST_FUZZ_RUNS})
+  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 300)
+endfunction()
+
+set(LANECAST_FUZZ_RUNS 20000 CACHE STRING "Fuzzer executions per target in the CTest regression")
+
+lanecast_fuzzer(fuzz_model_file fuzz_model_file.cpp)
+target_link_libraries(fuzz_model_file PRIVATE lanecast_core)
+
+lanecast_fuzzer(fuzz_highd_recording_meta fuzz_highd_csv.cpp)
+target_compile_definitions(fuzz_highd_recording_meta PRIVATE LANECAST_FUZZ_READER=1)
+lanecast_fuzzer(fuzz_highd_tracks_meta fuzz_highd_csv.cpp)
+target_compile_definitions(fuzz_highd_tracks_meta PRIVATE LANECAST_FUZZ_READER=2)
+lanecast_fuzzer(fuzz_highd_tracks fuzz_highd_csv.cpp)
+target_compile_definitions(fuzz_highd_tracks PRIVATE LANECAST_FUZZ_READER=3)
+foreach(t IN ITEMS fuzz_highd_recording_meta fuzz_highd_tracks_meta fuzz_highd_tracks)
+  target_link_libraries(${t} PRIVATE lanecast_core)
+endforeach()
+
+lanecast_fuzzer(fuzz_service_config fuzz_service_config.cpp)
+target_link_libraries(fuzz_service_config PRIVATE lanecast_service)
+
+lanecast_fuzzer(fuzz_vehicle_samples fuzz_vehicle_samples.cpp)
+target_link_libraries(fuzz_vehicle_samples PRIVATE lanecast_dds lanecast_service_logic)
+target_compile_definitions(fuzz_vehicle_samples PRIVATE
+  LANECAST_FUZZ_MODEL="${PROJECT_SOURCE_DIR}/tests/data/pytorch_lstm.json")
