@@ -94,6 +94,12 @@ target_link_libraries(clients_test PRIVATE lanecast_clients)
 add_test(NAME deploy_files COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/check_deploy.py
          ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy_files PROPERTIES LABELS unit)
+# The Kubernetes manifests validate against the API's schemas (npm kubernetes-models, installed by
+# scripts/setup into tools/validate-manifests).
+add_test(NAME deploy_schema
+         COMMAND node ${PROJECT_SOURCE_DIR}/tools/validate-manifests/validate.mjs
+                 ${PROJECT_SOURCE_DIR}/deploy/kubernetes/lanecastd.yaml)
+set_tests_properties(deploy_schema PROPERTIES LABELS unit)
 
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.
 lanecast_test_binary(service_failover_test service/failover_test.cpp)
