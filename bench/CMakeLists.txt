@@ -9,3 +9,8 @@ lanecast_bench(lstm_bench lstm_bench.cpp)
 lanecast_bench(highd_io_bench highd_io_bench.cpp)
 lanecast_bench(simulator_bench simulator_bench.cpp)
 lanecast_bench(train_bench train_bench.cpp)
+
+# Not a Google Benchmark: the memory of a writer over many instances (bench/README.md, "Soak").
+add_executable(writer_instance_growth writer_instance_growth.cpp)
+target_link_libraries(writer_instance_growth PRIVATE lanecast_idl CycloneDDS::ddsc)
+lanecast_warnings(writer_instance_growth)
