@@ -14,6 +14,9 @@
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
+      <!-- A dead participant is forgotten after 5 s (default 10 s), before a restarted instance is
+           back: see docs/service.md, "Failover". -->
+      <LeaseDuration>5 s</LeaseDuration>
       <Peers>
         <Peer address="lanecastd-0.lanecastd.${POD_NAMESPACE}.svc.cluster.local"/>
         <Peer address="lanecastd-1.lanecastd.${POD_NAMESPACE}.svc.cluster.local"/>

@@ -13,6 +13,9 @@
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>100</MaxAutoParticipantIndex>
+      <!-- A dead participant is forgotten after 5 s (default 10 s), before a restarted instance is
+           back: see docs/service.md, "Failover". -->
+      <LeaseDuration>5 s</LeaseDuration>
     </Discovery>
   </Domain>
 </CycloneDDS>

@@ -14,6 +14,9 @@
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>50</MaxAutoParticipantIndex>
+      <!-- A dead participant is forgotten after 2 s (default 10 s), before a restarted one comes
+           up: see docs/service.md, "Failover". -->
+      <LeaseDuration>2 s</LeaseDuration>
       <Peers>
         <Peer address="127.0.0.1"/>
       </Peers>
