@@ -392,8 +392,8 @@ core::Result<LoadgenReport> run_loadgen(
           seg.seen_now.push_back(base + (epoch % (kIdsPerSegment / kSimIdSpan)) * kSimIdSpan +
                                  static_cast<std::int32_t>(v.id % kSimIdSpan));
         }
-        seg.seen_sorted = seg.seen_now;
-        std::sort(seg.seen_sorted.begin(), seg.seen_sorted.end());
+        seg.seen_sorted = seg.seen_now;  // already ascending unless ids are reassigned
+        if (options.reidentify_s > 0.0) std::sort(seg.seen_sorted.begin(), seg.seen_sorted.end());
         seg.left.clear();
         std::set_difference(seg.present.begin(), seg.present.end(), seg.seen_sorted.begin(),
                             seg.seen_sorted.end(), std::back_inserter(seg.left));

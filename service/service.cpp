@@ -2,7 +2,6 @@
 
 #include <array>
 #include <chrono>
-#include <set>
 #include <unordered_map>
 #include <vector>
 
@@ -246,9 +245,7 @@ core::Status Service::start() {
   if (c.service.model.empty()) {
     return core::Status::invalid_argument("service.model: a model file or directory is required");
   }
-  core::Result<ModelTrust> trust = ModelTrust::create(
-      c.trust.public_key,
-      std::set<std::string>(c.trust.pinned_sha256.begin(), c.trust.pinned_sha256.end()));
+  core::Result<ModelTrust> trust = ModelTrust::create(c.trust.public_key, c.trust.pinned_sha256);
   if (!trust) return trust.status();
   s.trust = std::move(trust.value());
   s.load_model(true);

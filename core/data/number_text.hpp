@@ -1,9 +1,11 @@
-// Number <-> text conversions for the CSV files: exact, locale-free and fast (no iostreams).
+// Number <-> text conversions for the CSV files (exact, locale-free and fast: no iostreams), and
+// bytes as hex for digests and ids.
 #pragma once
 
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -80,6 +82,18 @@ inline void append_scientific(std::string& out, double value, int precision) {
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value,
                                     std::chars_format::scientific, precision);
   out.append(buffer, result.ptr);
+}
+
+// Lower-case hex of `size` bytes (digests, GUIDs).
+inline std::string hex_text(const std::uint8_t* bytes, std::size_t size) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out;
+  out.reserve(2 * size);
+  for (std::size_t i = 0; i < size; ++i) {
+    out += kHex[bytes[i] >> 4];
+    out += kHex[bytes[i] & 0xF];
+  }
+  return out;
 }
 
 }  // namespace lanecast::core

@@ -1,5 +1,7 @@
 #include "service/dds/dds.hpp"
 
+#include "core/data/number_text.hpp"
+
 namespace lanecast::dds {
 
 DdsError::DdsError(const std::string& what, dds_return_t code)
@@ -65,13 +67,7 @@ Qos& Qos::partitions(const std::vector<std::string>& names) {
 std::string guid_text(dds_entity_t entity) {
   dds_guid_t guid{};
   if (dds_get_guid(entity, &guid) < 0) return "?";
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (const std::uint8_t b : guid.v) {
-    out += hex[b >> 4];
-    out += hex[b & 0xF];
-  }
-  return out;
+  return core::hex_text(guid.v, sizeof(guid.v));
 }
 
 }  // namespace lanecast::dds

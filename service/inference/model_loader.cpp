@@ -7,6 +7,8 @@
 #include <sstream>
 #include <vector>
 
+#include "core/data/number_text.hpp"
+
 namespace lanecast::service {
 
 namespace fs = std::filesystem;
@@ -15,13 +17,7 @@ std::string sha256_hex(std::string_view bytes) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int length = 0;
   EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr);
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < length; ++i) {
-    out += hex[digest[i] >> 4];
-    out += hex[digest[i] & 0xF];
-  }
-  return out;
+  return core::hex_text(digest, length);
 }
 
 namespace {

@@ -46,7 +46,7 @@ std::string lower(std::string s) {
 }  // namespace
 
 core::Result<ModelTrust> ModelTrust::create(const fs::path& public_key_pem,
-                                            const std::set<std::string>& pinned_sha256) {
+                                            const std::vector<std::string>& pinned_sha256) {
   ModelTrust trust;
   for (const std::string& digest : pinned_sha256) {
     if (!is_sha256_hex(digest)) {

@@ -13,6 +13,7 @@
 #include <set>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/status.hpp"
 
@@ -25,7 +26,7 @@ class ModelTrust {
   // `public_key_pem`: a PEM public key (Ed25519 or EC) file, or empty; `pinned_sha256`:
   // lower- or upper-case hex digests, or empty. Errors name the key file or the bad digest.
   static core::Result<ModelTrust> create(const std::filesystem::path& public_key_pem,
-                                         const std::set<std::string>& pinned_sha256);
+                                         const std::vector<std::string>& pinned_sha256);
 
   bool requires_signature() const { return key_ != nullptr; }
   bool pins() const { return !pinned_.empty(); }

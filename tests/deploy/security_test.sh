@@ -73,17 +73,14 @@ print(f"security_test: authenticated: lanecastd accepted {float(sys.argv[2]):.0f
 sys.exit(0 if r["intents"] > 0 and float(sys.argv[2]) > 0 else 1)
 PY
 wait "$unauth_monitor" || true
-if [ -f "$work/unauth_monitor.json" ]; then
-  python3 - "$work/unauth_monitor.json" <<'PY' || fail "an unauthenticated participant read intents"
+# The monitor writes its report after --duration even when nothing arrived.
+[ -f "$work/unauth_monitor.json" ] || fail "the unauthenticated monitor wrote no report"
+python3 - "$work/unauth_monitor.json" <<'PY' || fail "an unauthenticated participant read intents"
 import json, sys
 r = json.load(open(sys.argv[1]))
 print(f"security_test: unauthenticated monitor read {r['intents']} intents")
 sys.exit(0 if r["intents"] == 0 else 1)
 PY
-else
-  grep -q "intent" "$work/unauth_monitor.log" || fail "the unauthenticated monitor said nothing"
-  echo "security_test: unauthenticated monitor read no intent: $(tail -1 "$work/unauth_monitor.log")"
-fi
 
 # 4. the client identity may not publish VehicleState: its writer is refused.
 if CYCLONEDDS_URI=$(secure client) "$lanecast" replay "$work/data" --speed max --domain "$domain" \

@@ -96,6 +96,11 @@ class ModelTrustTest : public ::testing::Test {
   std::string model_text_;
 };
 
+TEST(ModelDigest, IsTheSha256OfTheFileInLowerCaseHex) {
+  // FIPS 180-2's test vector for "abc".
+  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
 TEST_F(ModelTrustTest, WithoutTrustSettingsEveryValidModelServes) {
   const fs::path p = install("acc.json", model_text_, nullptr);
   EXPECT_TRUE(load(p, ModelTrust()).is_ok());
