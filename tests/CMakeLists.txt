@@ -13,7 +13,7 @@ endfunction()
 # Each test case a CTest test (run in parallel).
 function(lanecast_test name label)
   lanecast_test_binary(${name} ${ARGN})
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endfunction()
 
 # The whole binary one CTest test: for suites that share an expensive fixture.
@@ -82,8 +82,9 @@ lanecast_test_binary(service_test service/service_test.cpp)
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
                       lanecast_service_test_support)
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
-# One label: gtest_discover_tests flattens a list value into separate properties.
-gtest_discover_tests(service_test PROPERTIES LABELS service DISCOVERY_TIMEOUT 60
+# One label: gtest_discover_tests flattens a list value into separate properties. Its keywords
+# (DISCOVERY_TIMEOUT) go before PROPERTIES: after it, they end the property list silently.
+gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 
 # The clients' logic (no DDS).
@@ -105,12 +106,13 @@ set_tests_properties(deploy_schema PROPERTIES LABELS unit)
 lanecast_test_binary(service_failover_test service/failover_test.cpp)
 target_link_libraries(service_failover_test PRIVATE lanecast_clients lanecast_dds_test_support)
 target_compile_definitions(service_failover_test PRIVATE
-  LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" LANECASTD_BINARY="$<TARGET_FILE:lanecastd>")
+  LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" LANECAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  LANECASTD_BINARY="$<TARGET_FILE:lanecastd>")
 add_dependencies(service_failover_test lanecastd)
-# RUN_SERIAL: it times real processes against a liveliness lease; on 2 cores a parallel test
-# starves them (a fresh-clone CI run saw a 6.6 s gap that a serial run does not show).
-gtest_discover_tests(service_failover_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60
-  RUN_SERIAL TRUE ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+# RUN_SERIAL: it times real processes against a liveliness lease on 2 cores. It sets its own
+# CYCLONEDDS_URI (the shipped loopback.xml).
+gtest_discover_tests(service_failover_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration
+  RUN_SERIAL TRUE)
 
 # DDS Security with real processes: authenticated, unauthenticated and unauthorised participants.
 add_test(NAME dds_security

@@ -48,6 +48,10 @@ pid_t start_lanecastd(int domain, const std::string& partition, int strength) {
 }
 
 TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryTakesBack) {
+  // The shipped loopback configuration, for this process and the daemons it starts: its 2 s
+  // participant lease is part of what is tested (docs/service.md, "Failover").
+  const std::string config = "file://" LANECAST_SOURCE_DIR "/deploy/cyclonedds/loopback.xml";
+  ASSERT_EQ(setenv("CYCLONEDDS_URI", config.c_str(), 1), 0);
   const int domain = 100 + static_cast<int>(getpid() % 100);
   const std::string partition = "failover-" + std::to_string(getpid());
   const pid_t primary = start_lanecastd(domain, partition, 10);
@@ -85,6 +89,9 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   const auto report = clients::replay_recording(rec, o);
   chaos.join();
   ASSERT_TRUE(report.is_ok()) << report.status().message();
+  std::printf("failover: the replay wrote %llu samples in %.1f s, at worst %.0f ms behind\n",
+              static_cast<unsigned long long>(report.value().samples), report.value().seconds,
+              1e3 * report.value().max_lag_s);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
 
   // Per ego, the longest time between two intents it received (egos present throughout).
@@ -133,6 +140,38 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
       "after the restart\n",
       domain, worst_gap_ego, static_cast<double>(worst_gap_end_ns - kill_ns) / 1e6,
       static_cast<double>(worst_gap_end_ns - restart_ns) / 1e6);
+  // Where the worst gap came from: which writer the reader followed for that ego around it, and
+  // when each writer was heard from at all (times from the kill).
+  std::map<dds_instance_handle_t, int> ordinal;
+  const auto rel_ms = [&](std::int64_t ns) { return static_cast<double>(ns - kill_ns) / 1e6; };
+  for (const testing::ReceivedIntent& r : intents) {
+    ordinal.try_emplace(r.writer, static_cast<int>(ordinal.size()));
+  }
+  for (const auto& [w, k] : ordinal) {
+    std::int64_t first = 0;
+    std::int64_t last = 0;
+    std::size_t n = 0;
+    for (const testing::ReceivedIntent& r : intents) {
+      if (r.writer != w) continue;
+      if (n++ == 0) first = r.received_wall_ns;
+      last = r.received_wall_ns;
+    }
+    std::printf("failover: writer %d: %zu intents from %.0f to %.0f ms\n", k, n, rel_ms(first),
+                rel_ms(last));
+  }
+  std::string timeline;
+  int run_writer = -1;
+  for (const testing::ReceivedIntent& r : intents) {
+    if (r.intent.ego_id != worst_gap_ego) continue;
+    const int k = ordinal[r.writer];
+    if (k != run_writer) timeline += " | w" + std::to_string(k) + " from";
+    if (k != run_writer || r.received_wall_ns == worst_gap_end_ns) {
+      timeline += " " + std::to_string(static_cast<long>(rel_ms(r.received_wall_ns)));
+    }
+    run_writer = k;
+  }
+  std::printf("failover: ego %d timeline (ms from the kill):%s\n", worst_gap_ego, timeline.c_str());
+  EXPECT_LT(report.value().max_lag_s, 0.5) << "the feeder's writes were throttled";
   EXPECT_GT(intents.size(), 1000U);
   EXPECT_LE(static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs + kLeaseMs + 100.0);
   EXPECT_GE(primary_share, 0.95) << "one stream (the primary's) before the kill";
