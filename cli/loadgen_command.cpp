@@ -123,7 +123,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
   o.reidentify_s = reidentify.value();
 
   const auto holds = [&](const clients::LoadgenReport& r) {
-    bool ok = r.lost == 0 && r.out_of_order == 0;
+    bool ok = r.lost == 0 && r.out_of_order == 0 && r.service_deadline_missed == 0;
     if (max_p99.value() > 0.0 && r.p99_ms > max_p99.value()) ok = false;
     if (min_rate.value() > 0.0 && r.achieved_rate < min_rate.value()) ok = false;
     return ok;

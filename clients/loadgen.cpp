@@ -344,6 +344,8 @@ core::Result<LoadgenReport> run_loadgen(
     std::map<int, int> vehicles_per_second;
     double vehicle_frames = 0.0;
     std::int64_t measured_frames = 0;
+    std::uint64_t deadline_missed_at_start = 0;
+    std::uint64_t superseded_at_start = 0;
     const auto start = Clock::now();
     receiver.set_start(start);
     receiver.set_window(warm_frames + 1, total_frames);
@@ -355,6 +357,13 @@ core::Result<LoadgenReport> run_loadgen(
       const double t_s = static_cast<double>(f - 1) * period_s;
       const int second = static_cast<int>(t_s);
       const bool measured = f > warm_frames;
+      if (f == warm_frames + 1) {
+        // The service's counters are totals since it started: the report gives their increase
+        // over the measured period (to a status period, ~1 s, at either end).
+        std::lock_guard lock(receiver.mutex_);
+        deadline_missed_at_start = receiver.status_deadline_missed;
+        superseded_at_start = receiver.status_superseded;
+      }
       int vehicles_now = 0;
       for (std::size_t k = 0; k < segments.size(); ++k) {
         Segment& seg = segments[k];
@@ -496,8 +505,12 @@ core::Result<LoadgenReport> run_loadgen(
     report.p999_ms = receiver.total.quantile_ms(0.999);
     report.max_ms = receiver.total.max_ms();
     report.service_status = receiver.last_status;
-    report.service_deadline_missed = receiver.status_deadline_missed;
-    report.service_superseded = receiver.status_superseded;
+    const auto increase = [](std::uint64_t end, std::uint64_t begin) {
+      return end > begin ? end - begin : 0;  // a restarted service counts from 0 again
+    };
+    report.service_deadline_missed =
+        increase(receiver.status_deadline_missed, deadline_missed_at_start);
+    report.service_superseded = increase(receiver.status_superseded, superseded_at_start);
     for (const auto& [s, h] : receiver.per_second) {
       if (s < static_cast<int>(options.warmup_s)) continue;
       LoadgenSecond line;

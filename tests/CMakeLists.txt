@@ -101,6 +101,10 @@ add_test(NAME deploy_schema
          COMMAND node ${PROJECT_SOURCE_DIR}/tools/validate-manifests/validate.mjs
                  ${PROJECT_SOURCE_DIR}/deploy/kubernetes/lanecastd.yaml)
 set_tests_properties(deploy_schema PROPERTIES LABELS unit)
+# The Compose file passes Docker Compose's own parser (docker-compose config, from Debian).
+add_test(NAME deploy_compose
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/compose_config_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy_compose PROPERTIES LABELS unit)
 
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.
 lanecast_test_binary(service_failover_test service/failover_test.cpp)
