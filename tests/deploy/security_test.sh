@@ -4,7 +4,11 @@
 #   1. an authenticated feeder's samples are served and an authenticated client reads intents;
 #   2. an unauthenticated participant's samples never reach the service (its counters stay 0);
 #   3. an unauthenticated participant reads no intents while intents flow;
-#   4. an authenticated identity without publish permission (client) cannot write VehicleState.
+#   4. an authenticated identity without publish permission (client) cannot write VehicleState;
+#   5. on the wire (a capture of loopback, when the test may open a raw socket): the secured
+#      domain's packets never carry in plain text the model's name or the instance's name (every
+#      intent and status sample holds them) nor a topic name as discovery sends it, while the same
+#      set-up without security on a control domain shows all of them.
 # usage: security_test.sh LANECASTD LANECAST SOURCE_DIR
 set -euo pipefail
 lanecastd=$1 lanecast=$2 src=$3
@@ -31,8 +35,17 @@ print(sum(float(l.split()[-1]) for l in text.splitlines() if l.startswith(sys.ar
 PY
 }
 
-CYCLONEDDS_URI=$(secure lanecastd) "$lanecastd" --model "$src/models/acc.json" --domain "$domain" \
-  --http-port "$port" --instance secure > "$work/lanecastd.log" 2>&1 &
+# Names no other process knows: they are in every intent (model name) and status (instance).
+model_marker="model-$(openssl rand -hex 8)"
+instance_marker="instance-$(openssl rand -hex 8)"
+python3 - "$src/models/acc.json" "$work/marked.json" "$model_marker" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1]))
+m["name"] = sys.argv[3]
+json.dump(m, open(sys.argv[2], "w"))
+PY
+CYCLONEDDS_URI=$(secure lanecastd) "$lanecastd" --model "$work/marked.json" --domain "$domain" \
+  --http-port "$port" --instance "$instance_marker" > "$work/lanecastd.log" 2>&1 &
 pids+=($!)
 python3 - "$port" <<'PY' || fail "lanecastd did not answer /healthz"
 import sys, time, urllib.request
@@ -52,6 +65,27 @@ sleep 1
 [ "$(metric lanecast_samples_received_total)" = "0.0" ] ||
   fail "lanecastd received $(metric lanecast_samples_received_total) samples from an unauthenticated participant"
 echo "security_test: unauthenticated samples received by lanecastd: 0"
+
+# 5. (started first) a capture of loopback for the secured domain and a plain control domain.
+control=$(( domain - 50 ))
+capture=0
+python3 "$src/tests/deploy/capture_markers.py" 15 "$work/capture.json" "$domain,$control" \
+  "$model_marker" "$instance_marker" cdr:lanecast/VehicleState cdr:lanecast/LaneChangeIntent \
+  > "$work/capture.log" 2>&1 &
+capture_pid=$!; pids+=($capture_pid)
+sleep 0.5
+if kill -0 "$capture_pid" 2>/dev/null; then
+  capture=1
+  CYCLONEDDS_URI=$plain "$lanecastd" --model "$work/marked.json" --domain "$control" \
+    --http-port 0 --instance "$instance_marker" > "$work/control_lanecastd.log" 2>&1 &
+  pids+=($!)
+  CYCLONEDDS_URI=$plain "$lanecast" monitor --domain "$control" --duration 8 --quiet \
+    > "$work/control_monitor.log" 2>&1 &
+  pids+=($!)
+  CYCLONEDDS_URI=$plain "$lanecast" replay "$work/data" --speed 4 --domain "$control" --wait 5 \
+    --to-frame 300 > "$work/control_replay.log" 2>&1 &
+  pids+=($!)
+fi
 
 # 1 + 3. authenticated client and unauthenticated monitor, while an authenticated feeder replays.
 CYCLONEDDS_URI=$(secure client) "$lanecast" monitor --domain "$domain" --duration 14 --quiet \
@@ -88,4 +122,21 @@ if CYCLONEDDS_URI=$(secure client) "$lanecast" replay "$work/data" --speed max -
   fail "the client identity published VehicleState"
 fi
 echo "security_test: client identity publishing VehicleState: refused ($(tail -1 "$work/client_replay.log"))"
+# 5. what the capture saw.
+if [ "$capture" = 1 ]; then
+  wait "$capture_pid" || fail "the capture failed"
+  python3 - "$work/capture.json" "$domain" "$control" <<'PY' ||
+import json, sys
+r = json.load(open(sys.argv[1]))
+secured, control = r[sys.argv[2]], r[sys.argv[3]]
+print(f"security_test: captured on the secured domain {secured['packets']} packets, "
+      f"{secured['bytes']} bytes, names in plain text: {secured['markers'] or 'none'}; on the "
+      f"control domain without security {control['packets']} packets, names: {control['markers']}")
+ok = secured["bytes"] > 100_000 and not secured["markers"] and len(control["markers"]) == 4
+sys.exit(0 if ok else 1)
+PY
+    fail "the wire check failed (see the line above)"
+else
+  echo "security_test: wire check skipped: no raw socket here ($(cat "$work/capture.log"))"
+fi
 echo "security_test: passed"
