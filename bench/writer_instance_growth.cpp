@@ -27,22 +27,37 @@ long rss_kib() {
   return -1;
 }
 
+// A participant on the default domain, a topic of `type` and one reader or writer on it with
+// `qos` (deleted here). Returns the participant (deleting it deletes the rest) and the endpoint,
+// or {-1, -1} after printing why.
+struct Endpoint {
+  dds_entity_t participant = -1;
+  dds_entity_t entity = -1;
+};
+Endpoint make_endpoint(const dds_topic_descriptor_t* type, const char* topic_name, bool reader,
+                       dds_qos_t* qos) {
+  const dds_entity_t participant = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
+  const dds_entity_t topic = dds_create_topic(participant, type, topic_name, nullptr, nullptr);
+  const dds_entity_t entity = reader ? dds_create_reader(participant, topic, qos, nullptr)
+                                     : dds_create_writer(participant, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  if (participant < 0 || topic < 0 || entity < 0) {
+    std::fprintf(stderr, "writer_instance_growth: cannot create the DDS entities\n");
+    return {};
+  }
+  return {participant, entity};
+}
+
 // The reading side, as lanecastd's VehicleState reader: reliable, KEEP_LAST 8, everything taken.
 // Every 5 s: RSS, the vehicles seen leaving (unregistered) and how many of them the key map still
 // holds. Fed by `writer_instance_growth state-writer` in another process.
 int state_reader(int seconds) {
-  const dds_entity_t participant = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
-  const dds_entity_t topic = dds_create_topic(participant, &lanecast_VehicleState_desc,
-                                              "lanecast/VehicleState", nullptr, nullptr);
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 8);
-  const dds_entity_t reader = dds_create_reader(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (participant < 0 || topic < 0 || reader < 0) {
-    std::fprintf(stderr, "writer_instance_growth: cannot create the DDS entities\n");
-    return 1;
-  }
+  const auto [participant, reader] =
+      make_endpoint(&lanecast_VehicleState_desc, "lanecast/VehicleState", true, qos);
+  if (reader < 0) return 1;
   constexpr int kMax = 512;
   std::vector<void*> samples(kMax, nullptr);
   std::vector<dds_sample_info_t> infos(kMax);
@@ -92,18 +107,12 @@ int state_reader(int seconds) {
 // The feeding side for state_reader: 20,000 distinct vehicles per round, 5 states each, then
 // unregistered, as a fleet's vehicles come and go.
 int state_writer(int rounds) {
-  const dds_entity_t participant = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
-  const dds_entity_t topic = dds_create_topic(participant, &lanecast_VehicleState_desc,
-                                              "lanecast/VehicleState", nullptr, nullptr);
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
   dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
-  const dds_entity_t writer = dds_create_writer(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (participant < 0 || topic < 0 || writer < 0) {
-    std::fprintf(stderr, "writer_instance_growth: cannot create the DDS entities\n");
-    return 1;
-  }
+  const auto [participant, writer] =
+      make_endpoint(&lanecast_VehicleState_desc, "lanecast/VehicleState", false, qos);
+  if (writer < 0) return 1;
   dds_sleepfor(DDS_SECS(2));  // discovery of the reader
   lanecast_VehicleState state{};
   for (int round = 0; round < rounds; ++round) {
@@ -130,9 +139,6 @@ int main(int argc, char** argv) {
   const long deadline_ms = argc > 1 ? std::atol(argv[1]) : 200;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 6;
   const int depth = argc > 3 ? std::atoi(argv[3]) : 1;
-  const dds_entity_t participant = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
-  const dds_entity_t topic = dds_create_topic(participant, &lanecast_LaneChangeIntent_desc,
-                                              "lanecast/LaneChangeIntent", nullptr, nullptr);
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   if (depth > 0) {
@@ -141,12 +147,9 @@ int main(int argc, char** argv) {
     dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
   }
   if (deadline_ms > 0) dds_qset_deadline(qos, DDS_MSECS(deadline_ms));
-  const dds_entity_t writer = dds_create_writer(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (participant < 0 || topic < 0 || writer < 0) {
-    std::fprintf(stderr, "writer_instance_growth: cannot create the DDS entities\n");
-    return 1;
-  }
+  const auto [participant, writer] =
+      make_endpoint(&lanecast_LaneChangeIntent_desc, "lanecast/LaneChangeIntent", false, qos);
+  if (writer < 0) return 1;
   lanecast_LaneChangeIntent intent{};
   std::printf("deadline %ld ms: RSS %ld KiB at the start\n", deadline_ms, rss_kib());
   for (int round = 0; round < rounds; ++round) {
