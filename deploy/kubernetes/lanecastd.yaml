@@ -65,6 +65,8 @@ spec:
             - {name: dds-data, containerPort: 7411, protocol: UDP}
           # Sized from the load test (bench/README.md): ~1,000 vehicles at 25 Hz use both cores of
           # the test machine (service ~0.9 core at 25,000 predictions/s, the rest the load source).
+          # The memory limit also bounds the growth per distinct vehicle id (0.8-1.5 KB each with
+          # Cyclone DDS 0.10.2, docs/service.md "Memory and vehicle ids"): the pod restarts on it.
           resources:
             requests: {cpu: "1", memory: 256Mi}
             limits: {cpu: "2", memory: 512Mi}
