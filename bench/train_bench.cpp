@@ -18,6 +18,7 @@ void BM_TrainStep(benchmark::State& state) {
   for (float& v : windows) v = static_cast<float>(rng.normal());
   std::vector<int> classes(static_cast<std::size_t>(batch));
   for (std::size_t i = 0; i < classes.size(); ++i) classes[i] = static_cast<int>(i % 2);
+  lanecast::core::use_one_blas_thread();  // one core, as training runs it
   auto scratch = lanecast::core::make_train_scratch();
   lanecast::core::LstmNetwork grads;
   for (auto _ : state) {
@@ -27,7 +28,12 @@ void BM_TrainStep(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * batch);
 }
-BENCHMARK(BM_TrainStep)->ArgName("batch")->Arg(32)->Arg(256)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TrainStep)
+    ->ArgName("batch")
+    ->Arg(16)
+    ->Arg(32)
+    ->Arg(256)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -33,6 +33,9 @@ std::vector<OptionSpec> train_options() {
        "stop after this many epochs without a better validation loss (default 0: never)"},
       {"seed", true,
        "seed of initialisation, shuffling, dropout and lane-keeping draws (default 1)"},
+      {"threads", true,
+       "threads per batch, data-parallel (default 1: the bit-for-bit reproducible path; more give "
+       "the same model up to float rounding)"},
       {"quiet", false, "no progress line per epoch"},
       {"help", false, "show this help"},
   };
@@ -94,10 +97,11 @@ int run_train(const std::vector<std::string>& argv) {
   core::Result<double> dropout = args->number("dropout", 0.2, 0.0, 0.95);
   core::Result<int> patience = args->integer("patience", 0, 0, 100000);
   core::Result<std::uint64_t> seed = args->seed("seed", 1);
+  core::Result<int> threads = args->integer("threads", 1, 1, 256);
   for (const core::Status& s :
        {dirs.status(), spec.status(), roles.status(), split.status(), only.status(), units.status(),
         layers.status(), dense.status(), classes.status(), epochs.status(), batch.status(),
-        lr.status(), dropout.status(), patience.status(), seed.status()}) {
+        lr.status(), dropout.status(), patience.status(), seed.status(), threads.status()}) {
     if (!s.is_ok()) return fail("train", s, kExitUsage);
   }
   core::TrainOptions to;
@@ -118,6 +122,7 @@ int run_train(const std::vector<std::string>& argv) {
   to.dropout = *dropout;
   to.patience = *patience;
   to.seed = *seed;
+  to.threads = *threads;
 
   core::SampleOptions so;
   so.spec = *spec;

@@ -65,7 +65,7 @@ struct LoadgenReport {
   double seconds = 0.0;
   double achieved_rate = 0.0;  // intents per second
   double p50_ms = 0.0, p90_ms = 0.0, p99_ms = 0.0, p999_ms = 0.0, max_ms = 0.0;
-  double publish_lag_max_ms = 0.0;  // how far the publisher fell behind its schedule
+  double publish_lag_max_ms = 0.0;            // how far the publisher fell behind its schedule
   std::uint64_t service_deadline_missed = 0;  // the service's counters, over the measured period
   std::uint64_t service_superseded = 0;
   nlohmann::json service_status;  // the last ServiceStatus seen

@@ -84,7 +84,13 @@ target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lan
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 # One label: gtest_discover_tests flattens a list value into separate properties. Its keywords
 # (DISCOVERY_TIMEOUT) go before PROPERTIES: after it, they end the property list silently.
-gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
+gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Overload*"
+  PROPERTIES LABELS service
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+# The overload test measures the service's capacity in the run and offers three times it: it needs
+# the machine to itself (with another test beside it, a tenth of the load still shed a little).
+gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Overload*"
+  PROPERTIES LABELS service RUN_SERIAL TRUE
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 
 # The clients' logic (no DDS).

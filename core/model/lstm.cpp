@@ -105,15 +105,18 @@ LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
   return net;
 }
 
-void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
-                            Eigen::Index max_batch) {
+void use_one_blas_thread() {
 #ifdef LANECAST_USE_OPENBLAS
-  // Each lanecast thread runs its own products: OpenBLAS must not start threads of its own.
   [[maybe_unused]] static const bool single_threaded = [] {
     openblas_set_num_threads(1);
     return true;
   }();
 #endif
+}
+
+void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
+                            Eigen::Index max_batch) {
+  use_one_blas_thread();
   const Eigen::Index f = network.input_size();
   const Eigen::Index h = network.hidden_size();
   const Eigen::Index d = network.dense.w.rows();

@@ -61,6 +61,11 @@ LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
                            Eigen::Index num_layers, Eigen::Index dense_size, Activation activation,
                            OutputKind output_kind, std::uint64_t seed);
 
+// Each lanecast thread runs its own matrix products: OpenBLAS (when it is the backend) must not
+// start threads of its own, which only compete with ours for the cores. Results are the same
+// either way (OpenBLAS splits a product's output, not its sums). Idempotent.
+void use_one_blas_thread();
+
 // Scratch for lstm_forward, owned by one thread.
 class LstmWorkspace {
  public:

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
+#include <thread>
 
 namespace lanecast::core {
 
@@ -32,6 +34,7 @@ Status TrainOptions::validate() const {
   if (!(dropout >= 0.0 && dropout < 1.0))
     return Status::invalid_argument("dropout: expected a rate in [0, 1)");
   if (patience < 0) return Status::invalid_argument("patience: expected >= 0");
+  if (threads < 1 || threads > 256) return Status::invalid_argument("threads: expected 1..256");
   return Status::ok();
 }
 
@@ -180,16 +183,33 @@ Eigen::ArrayXXf activation_derivative(const Eigen::ArrayXXf& y, Activation a) {
 
 }  // namespace
 
+std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& net, Eigen::Index frames,
+                                                Eigen::Index batch, double dropout, Rng& rng) {
+  const Eigen::Index h = net.hidden_size();
+  const Eigen::Index tb = frames * batch;
+  const auto keep_scale = static_cast<float>(1.0 / (1.0 - dropout));
+  std::vector<Eigen::MatrixXf> masks(net.lstm.size(), Eigen::MatrixXf(h, tb));
+  for (Eigen::MatrixXf& mask : masks) {
+    for (Eigen::Index j = 0; j < tb; ++j) {
+      for (Eigen::Index i = 0; i < h; ++i) {
+        mask(i, j) = rng.uniform() < dropout ? 0.0F : keep_scale;
+      }
+    }
+  }
+  return masks;
+}
+
 double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
-                          LstmNetwork* grads, TrainScratch& s) {
+                          LstmNetwork* grads, TrainScratch& s,
+                          const std::vector<Eigen::MatrixXf>* dropout_masks) {
   const Eigen::Index f = net.input_size();
   const Eigen::Index h = net.hidden_size();
   const Eigen::Index b = batch;
   const Eigen::Index tn = frames;
   const Eigen::Index tb = tn * b;
   const Activation act = net.cell_activation;
-  const bool use_dropout = dropout_rng != nullptr && dropout > 0.0;
+  const bool use_dropout = dropout_masks != nullptr || (dropout_rng != nullptr && dropout > 0.0);
   const auto keep_scale = static_cast<float>(1.0 / (1.0 - dropout));
   s.activation = act;
 
@@ -231,10 +251,15 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
     }
     // Dropout on the layer's outputs (every step, as Keras' Dropout on a sequence).
     if (use_dropout) {
-      L.mask.resize(h, tb);
-      for (Eigen::Index j = 0; j < tb; ++j) {
-        for (Eigen::Index i = 0; i < h; ++i) {
-          L.mask(i, j) = dropout_rng->uniform() < dropout ? 0.0F : keep_scale;
+      if (dropout_masks != nullptr) {
+        assert((*dropout_masks)[l].rows() == h && (*dropout_masks)[l].cols() == tb);
+        L.mask = (*dropout_masks)[l];
+      } else {
+        L.mask.resize(h, tb);
+        for (Eigen::Index j = 0; j < tb; ++j) {
+          for (Eigen::Index i = 0; i < h; ++i) {
+            L.mask(i, j) = dropout_rng->uniform() < dropout ? 0.0F : keep_scale;
+          }
         }
       }
       L.out = L.h.cwiseProduct(L.mask);
@@ -394,6 +419,90 @@ Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
   return {loss / static_cast<double>(n), static_cast<double>(correct) / static_cast<double>(n)};
 }
 
+// One batch split over threads: chunk k holds a contiguous run of the batch's windows and its own
+// gradients and scratch; the batch's gradient is the chunks' gradients weighted by their share.
+struct ParallelBatch {
+  struct Chunk {
+    std::size_t first = 0;  // window within the batch
+    std::size_t count = 0;
+    std::vector<Eigen::MatrixXf> masks;
+    LstmNetwork grads;
+    TrainScratchPtr scratch = make_train_scratch();
+    double loss = 0.0;
+  };
+  std::vector<Chunk> chunks;
+
+  ParallelBatch(std::size_t threads, const LstmNetwork& net) : chunks(threads) {
+    for (Chunk& c : chunks) c.grads = zeros_like(net);
+  }
+
+  // The batch's mean loss; `grads` receives its gradient.
+  double run(const LstmNetwork& net, Eigen::Index frames, const float* windows, const int* classes,
+             std::size_t count, std::size_t row, double dropout, Rng& rng, LstmNetwork& grads) {
+    const std::size_t n = std::min(chunks.size(), count);
+    const auto b = static_cast<Eigen::Index>(count);
+    std::vector<Eigen::MatrixXf> batch_masks;
+    if (dropout > 0.0) batch_masks = draw_dropout_masks(net, frames, b, dropout, rng);
+    std::size_t first = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      Chunk& c = chunks[k];
+      c.first = first;
+      c.count = count / n + (k < count % n ? 1 : 0);
+      first += c.count;
+      c.masks.resize(batch_masks.size());
+      for (std::size_t l = 0; l < batch_masks.size(); ++l) {  // its windows' columns, every step
+        const auto cn = static_cast<Eigen::Index>(c.count);
+        c.masks[l].resize(batch_masks[l].rows(), frames * cn);
+        for (Eigen::Index t = 0; t < frames; ++t) {
+          c.masks[l].middleCols(t * cn, cn) =
+              batch_masks[l].middleCols(t * b + static_cast<Eigen::Index>(c.first), cn);
+        }
+      }
+    }
+    const auto work = [&](std::size_t k) {
+      Chunk& c = chunks[k];
+      c.loss = loss_and_gradients(net, frames, windows + c.first * row, classes + c.first,
+                                  static_cast<Eigen::Index>(c.count), dropout, nullptr, &c.grads,
+                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr);
+    };
+    {
+      std::vector<std::jthread> helpers;
+      for (std::size_t k = 1; k < n; ++k) helpers.emplace_back(work, k);
+      work(0);
+    }  // joined
+    double loss = 0.0;
+    auto out = tensors(grads);
+    for (std::size_t t = 0; t < out.size(); ++t) {
+      Eigen::Map<Eigen::ArrayXf> g(out[t].first, out[t].second);
+      g.setZero();
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      Chunk& c = chunks[k];
+      const double share = static_cast<double>(c.count) / static_cast<double>(count);
+      loss += c.loss * share;
+      auto part = tensors(c.grads);
+      for (std::size_t t = 0; t < out.size(); ++t) {
+        Eigen::Map<Eigen::ArrayXf> g(out[t].first, out[t].second);
+        g += static_cast<float>(share) * Eigen::Map<Eigen::ArrayXf>(part[t].first, part[t].second);
+      }
+    }
+    return loss;
+  }
+
+  // The probabilities of window `w` of the last batch.
+  const Eigen::MatrixXf& probs_of(std::size_t w, Eigen::Index& column) const {
+    for (const Chunk& c : chunks) {
+      if (w >= c.first && w < c.first + c.count) {
+        column = static_cast<Eigen::Index>(w - c.first);
+        return c.scratch->probs;
+      }
+    }
+    assert(false);
+    column = 0;
+    return chunks.front().scratch->probs;
+  }
+};
+
 }  // namespace
 
 Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,
@@ -401,6 +510,7 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
                                   const std::function<void(const EpochReport&)>& on_epoch) {
   LANECAST_RETURN_IF_ERROR(options.validate());
   if (train.size() == 0) return Status::failed_precondition("the training split is empty");
+  use_one_blas_thread();
   const Eigen::Index frames = train.spec.frames;
   const Eigen::Index f = train.spec.features_per_frame();
   const std::size_t row = train.row_size();
@@ -426,6 +536,8 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
   LstmNetwork grads = zeros_like(net);
   LstmNetwork mean_square = zeros_like(net);
   TrainScratchPtr scratch = make_train_scratch();
+  std::optional<ParallelBatch> parallel;
+  if (options.threads > 1) parallel.emplace(static_cast<std::size_t>(options.threads), net);
   std::vector<std::size_t> order(train.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::vector<float> batch_x;
@@ -451,16 +563,20 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
         std::copy_n(train_x.data() + i * row, row, batch_x.data() + k * row);
         batch_y[k] = train_y[i];
       }
-      const double loss = loss_and_gradients(net, frames, batch_x.data(), batch_y.data(),
-                                             static_cast<Eigen::Index>(count), options.dropout,
-                                             &rng, &grads, *scratch);
+      const double loss = parallel ? parallel->run(net, frames, batch_x.data(), batch_y.data(),
+                                                   count, row, options.dropout, rng, grads)
+                                   : loss_and_gradients(net, frames, batch_x.data(), batch_y.data(),
+                                                        static_cast<Eigen::Index>(count),
+                                                        options.dropout, &rng, &grads, *scratch);
       loss_sum += loss * static_cast<double>(count);
       for (std::size_t w = 0; w < count; ++w) {
+        Eigen::Index column = static_cast<Eigen::Index>(w);
+        const Eigen::MatrixXf& probs = parallel ? parallel->probs_of(w, column) : scratch->probs;
         Eigen::Index predicted = 0;
         if (options.output == OutputKind::kBinary) {
-          predicted = scratch->probs(0, static_cast<Eigen::Index>(w)) >= 0.5F ? 1 : 0;
+          predicted = probs(0, column) >= 0.5F ? 1 : 0;
         } else {
-          scratch->probs.col(static_cast<Eigen::Index>(w)).maxCoeff(&predicted);
+          probs.col(column).maxCoeff(&predicted);
         }
         correct += predicted == batch_y[w] ? 1U : 0U;
       }

@@ -33,6 +33,10 @@ struct TrainOptions {
   double dropout = 0.2;  // after each LSTM layer
   int patience = 0;      // epochs without a better validation loss before stopping; 0: never stop
   std::uint64_t seed = 1;
+  // Data-parallel: each batch is split over this many threads and their gradients summed. The
+  // dropout masks are drawn as one thread draws them, so any count gives the one-thread result up
+  // to float rounding (1 runs the one-thread path itself, bit for bit reproducible).
+  int threads = 1;
   Status validate() const;
 };
 
@@ -87,9 +91,17 @@ std::vector<bool> relu_pattern(const TrainScratch& scratch);
 
 // The mean loss of a batch of normalised windows and, when `gradients` is given, its gradient with
 // respect to every weight (same shapes as `network`, overwritten). `dropout_rng` null: no dropout.
+// `dropout_masks`, when given, are used instead of drawing: one per LSTM layer, hidden x
+// (frames * batch) in time-major columns (step t, window w at t * batch + w), each entry 0 or
+// 1 / (1 - dropout).
 double loss_and_gradients(const LstmNetwork& network, Eigen::Index frames, const float* windows,
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
-                          LstmNetwork* gradients, TrainScratch& scratch);
+                          LstmNetwork* gradients, TrainScratch& scratch,
+                          const std::vector<Eigen::MatrixXf>* dropout_masks = nullptr);
+
+// Draws the dropout masks of a batch exactly as loss_and_gradients draws them from `rng`.
+std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& network, Eigen::Index frames,
+                                                Eigen::Index batch, double dropout, Rng& rng);
 
 // Trains on `train` (and early-stops / selects on `validation`, when given and not empty).
 Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,

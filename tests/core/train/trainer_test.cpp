@@ -164,6 +164,63 @@ TEST(Trainer, LearnsASeparableTaskDeterministically) {
   EXPECT_EQ(again->best_epoch, r->best_epoch);
 }
 
+TEST(Trainer, DrawnMasksGiveTheSameLossAndGradientsAsDrawingInside) {
+  const SampleSet set = separable_set(40, 7);
+  TrainOptions o;
+  o.units = 8;
+  o.dense_units = 8;
+  Rng init(3);
+  const LstmNetwork net = initial_network(2, o, init);  // PV x dp dv, 3 frames
+  std::vector<int> classes;
+  for (const SampleInfo& info : set.info) classes.push_back(info.label);
+  TrainScratchPtr scratch = make_train_scratch();
+  LstmNetwork inside = net;
+  LstmNetwork given = net;
+  Rng a(11);
+  const double loss_inside = loss_and_gradients(net, 3, set.features.data(), classes.data(), 40,
+                                                0.3, &a, &inside, *scratch);
+  Rng b(11);
+  const std::vector<Eigen::MatrixXf> masks = draw_dropout_masks(net, 3, 40, 0.3, b);
+  const double loss_given = loss_and_gradients(net, 3, set.features.data(), classes.data(), 40, 0.3,
+                                               nullptr, &given, *scratch, &masks);
+  EXPECT_EQ(loss_inside, loss_given);
+  EXPECT_EQ(inside.lstm[0].w_ih, given.lstm[0].w_ih);
+  EXPECT_EQ(inside.lstm[1].w_hh, given.lstm[1].w_hh);
+  EXPECT_EQ(a.uniform(), b.uniform()) << "both consumed the generator alike";
+}
+
+TEST(Trainer, DataParallelTrainingGivesTheOneThreadModelUpToRounding) {
+  // Windows of 3 frames, so that splitting a batch moves columns of every step.
+  const SampleSet train = separable_set(300, 21);
+  TrainOptions o;
+  o.units = 8;
+  o.dense_units = 8;
+  o.epochs = 3;
+  o.batch = 32;  // 300 windows: the last batch of 12 splits unevenly too
+  o.seed = 9;
+  const Result<TrainResult> one = train_network(train, nullptr, o);
+  ASSERT_TRUE(one) << one.status().message();
+  for (int threads : {2, 3}) {
+    o.threads = threads;
+    const Result<TrainResult> many = train_network(train, nullptr, o);
+    ASSERT_TRUE(many) << many.status().message();
+    for (std::size_t l = 0; l < 2; ++l) {
+      EXPECT_LT((many->network.lstm[l].w_hh - one->network.lstm[l].w_hh).cwiseAbs().maxCoeff(),
+                1e-4F)
+          << threads << " threads, layer " << l;
+      EXPECT_LT((many->network.lstm[l].w_ih - one->network.lstm[l].w_ih).cwiseAbs().maxCoeff(),
+                1e-4F)
+          << threads << " threads, layer " << l;
+    }
+    for (std::size_t e = 0; e < one->history.size(); ++e) {
+      EXPECT_NEAR(many->history[e].train_loss, one->history[e].train_loss, 1e-5);
+      EXPECT_EQ(many->history[e].train_accuracy, one->history[e].train_accuracy);
+    }
+  }
+  o.threads = 0;
+  EXPECT_FALSE(o.validate().is_ok());
+}
+
 TEST(Trainer, StopsEarlyAndKeepsTheBestEpoch) {
   const SampleSet train = separable_set(300, 3);
   const SampleSet val = separable_set(100, 4);
