@@ -11,10 +11,7 @@ duration=${2:-20}
 shift 2 2>/dev/null || true
 fleets=("$@")
 [ ${#fleets[@]} -eq 0 ] && fleets=(500 1000 1500 2000)
-# OpenBLAS picks its kernels for this CPU (some environments force an older core type).
-unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
-export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds/loopback.xml"
-domain=$(( 100 + $$ % 100 ))
+source bench/load_env.sh
 out=out/bench
 mkdir -p "$out"
 

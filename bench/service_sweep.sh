@@ -14,9 +14,7 @@ start=${2:-300}
 step=${3:-100}
 duration=${4:-20}
 max_p99=${5:-5}
-unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE  # OpenBLAS picks its kernels for this CPU
-export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds/loopback.xml"
-domain=$(( 100 + $$ % 100 ))
+source bench/load_env.sh
 out=out/bench
 mkdir -p "$out"
 

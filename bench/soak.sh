@@ -13,9 +13,7 @@ vehicles=${2:-800}
 minutes=${3:-10}
 swap_s=${4:-10}
 reidentify_s=${5:-2}
-unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
-export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds/loopback.xml"
-domain=$(( 100 + $$ % 100 ))
+source bench/load_env.sh
 out=out/soak
 rm -rf "$out" && mkdir -p "$out/models"
 cp models/cacc.json "$out/models/model.json"

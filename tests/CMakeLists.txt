@@ -82,16 +82,17 @@ lanecast_test_binary(service_test service/service_test.cpp)
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
                       lanecast_service_test_support)
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+set(loopback_dds "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 # One label: gtest_discover_tests flattens a list value into separate properties. Its keywords
 # (DISCOVERY_TIMEOUT) go before PROPERTIES: after it, they end the property list silently.
 gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Overload*"
   PROPERTIES LABELS service
-  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+  ENVIRONMENT "${loopback_dds}")
 # The overload test measures the service's capacity in the run and offers three times it: it needs
 # the machine to itself (with another test beside it, a tenth of the load still shed a little).
 gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Overload*"
   PROPERTIES LABELS service RUN_SERIAL TRUE
-  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+  ENVIRONMENT "${loopback_dds}")
 
 # The clients' logic (no DDS).
 lanecast_test(clients_test unit clients/latency_histogram_test.cpp clients/live_score_test.cpp)

@@ -209,8 +209,14 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
   const Eigen::Index tn = frames;
   const Eigen::Index tb = tn * b;
   const Activation act = net.cell_activation;
-  const bool use_dropout = dropout_masks != nullptr || (dropout_rng != nullptr && dropout > 0.0);
-  const auto keep_scale = static_cast<float>(1.0 / (1.0 - dropout));
+  // Masks given, or drawn here (the generator serves nothing else, so drawing them up front keeps
+  // its sequence).
+  std::vector<Eigen::MatrixXf> drawn;
+  if (dropout_masks == nullptr && dropout_rng != nullptr && dropout > 0.0) {
+    drawn = draw_dropout_masks(net, frames, b, dropout, *dropout_rng);
+    dropout_masks = &drawn;
+  }
+  const bool use_dropout = dropout_masks != nullptr;
   s.activation = act;
 
   // Input to time-major columns.
@@ -251,17 +257,8 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
     }
     // Dropout on the layer's outputs (every step, as Keras' Dropout on a sequence).
     if (use_dropout) {
-      if (dropout_masks != nullptr) {
-        assert((*dropout_masks)[l].rows() == h && (*dropout_masks)[l].cols() == tb);
-        L.mask = (*dropout_masks)[l];
-      } else {
-        L.mask.resize(h, tb);
-        for (Eigen::Index j = 0; j < tb; ++j) {
-          for (Eigen::Index i = 0; i < h; ++i) {
-            L.mask(i, j) = dropout_rng->uniform() < dropout ? 0.0F : keep_scale;
-          }
-        }
-      }
+      assert((*dropout_masks)[l].rows() == h && (*dropout_masks)[l].cols() == tb);
+      L.mask = (*dropout_masks)[l];
       L.out = L.h.cwiseProduct(L.mask);
     } else {
       L.out = L.h;
@@ -431,6 +428,7 @@ struct ParallelBatch {
     double loss = 0.0;
   };
   std::vector<Chunk> chunks;
+  std::size_t active = 0;  // chunks used by the last batch (fewer when it has fewer windows)
 
   ParallelBatch(std::size_t threads, const LstmNetwork& net) : chunks(threads) {
     for (Chunk& c : chunks) c.grads = zeros_like(net);
@@ -440,6 +438,7 @@ struct ParallelBatch {
   double run(const LstmNetwork& net, Eigen::Index frames, const float* windows, const int* classes,
              std::size_t count, std::size_t row, double dropout, Rng& rng, LstmNetwork& grads) {
     const std::size_t n = std::min(chunks.size(), count);
+    active = n;
     const auto b = static_cast<Eigen::Index>(count);
     std::vector<Eigen::MatrixXf> batch_masks;
     if (dropout > 0.0) batch_masks = draw_dropout_masks(net, frames, b, dropout, rng);
@@ -472,10 +471,6 @@ struct ParallelBatch {
     }  // joined
     double loss = 0.0;
     auto out = tensors(grads);
-    for (std::size_t t = 0; t < out.size(); ++t) {
-      Eigen::Map<Eigen::ArrayXf> g(out[t].first, out[t].second);
-      g.setZero();
-    }
     for (std::size_t k = 0; k < n; ++k) {
       Chunk& c = chunks[k];
       const double share = static_cast<double>(c.count) / static_cast<double>(count);
@@ -483,7 +478,12 @@ struct ParallelBatch {
       auto part = tensors(c.grads);
       for (std::size_t t = 0; t < out.size(); ++t) {
         Eigen::Map<Eigen::ArrayXf> g(out[t].first, out[t].second);
-        g += static_cast<float>(share) * Eigen::Map<Eigen::ArrayXf>(part[t].first, part[t].second);
+        const Eigen::Map<Eigen::ArrayXf> p(part[t].first, part[t].second);
+        if (k == 0) {
+          g = static_cast<float>(share) * p;
+        } else {
+          g += static_cast<float>(share) * p;
+        }
       }
     }
     return loss;
@@ -491,7 +491,8 @@ struct ParallelBatch {
 
   // The probabilities of window `w` of the last batch.
   const Eigen::MatrixXf& probs_of(std::size_t w, Eigen::Index& column) const {
-    for (const Chunk& c : chunks) {
+    for (std::size_t k = 0; k < active; ++k) {
+      const Chunk& c = chunks[k];
       if (w >= c.first && w < c.first + c.count) {
         column = static_cast<Eigen::Index>(w - c.first);
         return c.scratch->probs;
