@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/model/lstm.hpp"
+#include "core/model/small_gemm.hpp"
 #include "core/random.hpp"
 
 namespace {
@@ -66,6 +67,40 @@ BENCHMARK(BM_LstmForwardBf16)
     ->Args({32, 128})
     ->Args({256, 128})
     ->Unit(benchmark::kMicrosecond);
+
+// The recurrence's product at small batches, C (512 x n) += W_hh (512 x 128) * H (128 x n): the
+// AVX-512 small-product kernel against Eigen's product (OpenBLAS in the default build), the same
+// shapes in the same run.
+void small_product_bench(benchmark::State& state, bool kernel) {
+  const Eigen::Index n = state.range(0);
+  if (kernel && !lanecast::core::small_gemm_fits(512, n)) {
+    state.SkipWithError("this CPU has no AVX-512");
+    return;
+  }
+  const Eigen::MatrixXf w = Eigen::MatrixXf::Random(512, 128);
+  const Eigen::MatrixXf x = Eigen::MatrixXf::Random(128, n);
+  Eigen::MatrixXf c = Eigen::MatrixXf::Zero(512, n);
+  lanecast::core::use_one_blas_thread();
+  for (auto _ : state) {
+    if (kernel) {
+      lanecast::core::small_gemm_accumulate(w.data(), 512, 128, 512, x.data(), 128, n, c.data(),
+                                            512);
+    } else if (n == 1) {
+      c.col(0).noalias() += w * x.col(0);
+    } else {
+      c.noalias() += w * x;
+    }
+    benchmark::DoNotOptimize(c.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+
+void BM_SmallProductKernel(benchmark::State& state) { small_product_bench(state, true); }
+void BM_SmallProductEigen(benchmark::State& state) { small_product_bench(state, false); }
+
+BENCHMARK(BM_SmallProductKernel)->ArgName("n")->DenseRange(1, 8)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SmallProductEigen)->ArgName("n")->DenseRange(1, 8)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

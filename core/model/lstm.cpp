@@ -3,10 +3,13 @@
 #include <cassert>
 #include <cmath>
 
+#include "core/model/small_gemm.hpp"
 #include "core/random.hpp"
 
 #ifdef LANECAST_USE_OPENBLAS
 extern "C" void openblas_set_num_threads(int num_threads);
+extern "C" char* openblas_get_config(void);
+extern "C" char* openblas_get_corename(void);
 #endif
 
 namespace lanecast::core {
@@ -114,6 +117,14 @@ void use_one_blas_thread() {
 #endif
 }
 
+std::string gemm_backend_description() {
+#ifdef LANECAST_USE_OPENBLAS
+  return std::string("openblas: ") + openblas_get_config() + ", core " + openblas_get_corename();
+#else
+  return "eigen";
+#endif
+}
+
 void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
                             Eigen::Index max_batch) {
   use_one_blas_thread();
@@ -200,6 +211,11 @@ struct LstmForwardPass {
         gates.setZero();
         gemm_bf16_accumulate(bf16->w_ih[l], l == 0 ? ws.x_bf16_.data() : ws.h_bf16_.data(),
                              l == 0 ? f_even : h_even, t_count * b, gates.data(), 4 * h);
+      } else if (small_gemm_fits(4 * h, t_count * b)) {
+        gates.setZero();
+        const float* in_l = l == 0 ? x.data() : hseq.data();
+        small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, in_l,
+                              layer.w_ih.cols(), t_count * b, gates.data(), 4 * h);
       } else if (l == 0) {
         gates.noalias() = layer.w_ih * x;
       } else {
@@ -216,7 +232,10 @@ struct LstmForwardPass {
                                  g.data(), 4 * h);
           } else {
             const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
-            if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
+            if (small_gemm_fits(4 * h, b)) {
+              small_gemm_accumulate(layer.w_hh.data(), 4 * h, h, 4 * h, h_prev.data(), h, b,
+                                    g.data(), 4 * h);
+            } else if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
               g.col(0).noalias() += layer.w_hh * h_prev.col(0);
             } else {
               g.noalias() += layer.w_hh * h_prev;

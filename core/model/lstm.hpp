@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -65,6 +66,11 @@ LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
 // start threads of its own, which only compete with ours for the cores. Results are the same
 // either way (OpenBLAS splits a product's output, not its sums). Idempotent.
 void use_one_blas_thread();
+
+// Which code multiplies the matrices, for a model file's provenance: the weights a training run
+// produces depend on it ("openblas 0.3.21 ... core Haswell", or "eigen"). OpenBLAS picks its
+// kernels for the CPU at run time unless OPENBLAS_CORETYPE names them.
+std::string gemm_backend_description();
 
 // Scratch for lstm_forward, owned by one thread.
 class LstmWorkspace {

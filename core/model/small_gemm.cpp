@@ -1,0 +1,111 @@
+#include "core/model/small_gemm.hpp"
+
+#include <immintrin.h>
+
+#include <algorithm>
+#include <cassert>
+
+namespace lanecast::core {
+
+namespace {
+
+bool avx512_supported() {
+  static const bool supported = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") != 0;
+  }();
+  return supported;
+}
+
+#if defined(__clang__)
+#define LANECAST_UNROLL_LOOPS
+#else
+#define LANECAST_UNROLL_LOOPS , optimize("unroll-loops")
+#endif
+
+// One tile: R x 16 rows x NC columns of C, accumulated over all of K in registers. A is read
+// column by column (R x 16 contiguous floats each), every value of B broadcast once per column.
+template <std::size_t R, std::size_t NC>
+__attribute__((target("avx512f") LANECAST_UNROLL_LOOPS)) void tile(
+    const float* a, std::ptrdiff_t k_count, std::ptrdiff_t lda, const float* b, std::ptrdiff_t ldb,
+    float* c, std::ptrdiff_t ldc) {
+  __m512 acc[R][NC];
+#pragma GCC unroll 16
+  for (std::size_t i = 0; i < R; ++i) {
+#pragma GCC unroll 8
+    for (std::size_t j = 0; j < NC; ++j) acc[i][j] = _mm512_setzero_ps();
+  }
+  for (std::ptrdiff_t k = 0; k < k_count; ++k) {
+    const float* a_col = a + k * lda;
+    __m512 av[R];
+#pragma GCC unroll 16
+    for (std::size_t i = 0; i < R; ++i)
+      av[i] = _mm512_loadu_ps(a_col + static_cast<std::ptrdiff_t>(i) * 16);
+#pragma GCC unroll 8
+    for (std::size_t j = 0; j < NC; ++j) {
+      const __m512 bv = _mm512_set1_ps(b[k + static_cast<std::ptrdiff_t>(j) * ldb]);
+#pragma GCC unroll 16
+      for (std::size_t i = 0; i < R; ++i) acc[i][j] = _mm512_fmadd_ps(av[i], bv, acc[i][j]);
+    }
+  }
+#pragma GCC unroll 8
+  for (std::size_t j = 0; j < NC; ++j) {
+#pragma GCC unroll 16
+    for (std::size_t i = 0; i < R; ++i) {
+      float* dst = c + static_cast<std::ptrdiff_t>(j) * ldc + static_cast<std::ptrdiff_t>(i) * 16;
+      _mm512_storeu_ps(dst, _mm512_add_ps(_mm512_loadu_ps(dst), acc[i][j]));
+    }
+  }
+}
+
+// Every row of C for NC columns: bands of R x 16 rows, then single blocks of 16 for the rest.
+// R x NC accumulators stay within the 32 vector registers with room for A's values.
+template <std::size_t R, std::size_t NC>
+void columns(const float* a, std::ptrdiff_t m, std::ptrdiff_t k, std::ptrdiff_t lda, const float* b,
+             std::ptrdiff_t ldb, float* c, std::ptrdiff_t ldc) {
+  constexpr auto band = static_cast<std::ptrdiff_t>(R * 16);
+  std::ptrdiff_t row = 0;
+  for (; row + band <= m; row += band) tile<R, NC>(a + row, k, lda, b, ldb, c + row, ldc);
+  for (; row < m; row += 16) tile<1, NC>(a + row, k, lda, b, ldb, c + row, ldc);
+}
+
+}  // namespace
+
+bool small_gemm_fits(std::ptrdiff_t rows, std::ptrdiff_t cols) {
+  return avx512_supported() && rows > 0 && rows % 16 == 0 && cols >= 1 && cols <= kSmallGemmMaxCols;
+}
+
+void small_gemm_accumulate(const float* a, std::ptrdiff_t m, std::ptrdiff_t k, std::ptrdiff_t lda,
+                           const float* b, std::ptrdiff_t ldb, std::ptrdiff_t n, float* c,
+                           std::ptrdiff_t ldc) {
+  assert(small_gemm_fits(m, n));
+  // Up to six columns in one pass over A (a window's five frames at batch 1 take one).
+  for (std::ptrdiff_t col = 0; col < n;) {
+    const std::ptrdiff_t width = std::min<std::ptrdiff_t>(n - col, 6);
+    const float* bc = b + col * ldb;
+    float* cc = c + col * ldc;
+    switch (width) {
+      case 6:
+        columns<3, 6>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+      case 5:
+        columns<4, 5>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+      case 4:
+        columns<4, 4>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+      case 3:
+        columns<6, 3>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+      case 2:
+        columns<8, 2>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+      default:
+        columns<16, 1>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+    }
+    col += width;
+  }
+}
+
+}  // namespace lanecast::core
