@@ -255,6 +255,8 @@ int run_experiment(const std::vector<std::string>& argv) {
       split->kind == core::SplitKind::kRecording ? "recording" : "window", split->train,
       split->validation, split->test, static_cast<unsigned long long>(split->seed));
   md += b;
+  md += "Matrix products: " + core::gemm_backend_description() +
+        " (the trained weights depend on which kernels ran).\n\n";
   nlohmann::json results = nlohmann::json::object();
   for (const auto& [title, configs] : tables) {
     std::printf("%s\n", title.c_str());

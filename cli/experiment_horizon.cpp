@@ -367,6 +367,8 @@ int run_experiment_horizon(const std::vector<std::string>& argv) {
       recordings->size(), which->train_recordings.size(), which->validation_recordings.size(),
       which->test_recordings.size(), *epochs);
   md += b;
+  md += "Matrix products: " + core::gemm_backend_description() +
+        " (the trained weights depend on which kernels ran).\n\n";
   std::vector<std::string> methods;
   for (const Row& r : results.begin()->second) methods.push_back(r.method);
   for (const char* metric : {"accuracy", "F1", "ROC-AUC"}) {

@@ -207,15 +207,27 @@ int run_train(const std::vector<std::string>& argv) {
         {"dropout", to.dropout},
         {"optimizer", "rmsprop(rho=0.9, eps=1e-7)"},
         {"patience", to.patience},
+        {"threads", to.threads},
+        {"gemm", core::gemm_backend_description()},
         {"seconds", std::round(train_s * 10) / 10}}},
   };
   // Test vectors from held-out windows (raw features, as the service will see them).
   const core::SampleSet& vector_source = test.size() > 0         ? test
                                          : validation.size() > 0 ? validation
                                                                  : train;
+  // Eight of each class, spread over the set: a file whose weights were altered must fail them, and
+  // windows of one class alone can all sit where the output saturates.
   std::vector<std::vector<float>> vectors;
-  for (std::size_t i = 0; i < std::min<std::size_t>(16, vector_source.size()); ++i) {
-    vectors.emplace_back(vector_source.row(i), vector_source.row(i) + vector_source.row_size());
+  for (const int label : {1, 0}) {
+    std::vector<std::size_t> rows;
+    for (std::size_t i = 0; i < vector_source.size(); ++i) {
+      if (vector_source.info[i].label == label) rows.push_back(i);
+    }
+    const std::size_t take = std::min<std::size_t>(8, rows.size());
+    for (std::size_t j = 0; j < take; ++j) {
+      const float* row = vector_source.row(rows[j * rows.size() / take]);
+      vectors.emplace_back(row, row + vector_source.row_size());
+    }
   }
   if (const core::Status s = core::attach_test_vectors(def, vectors); !s.is_ok())
     return fail("train", s);

@@ -15,7 +15,9 @@ constexpr double kMaxAccel = 3.0;
 constexpr double kAntiHopping_s = 4.0;     // no new lane change this soon after the last one ended
 constexpr double kDecisionPeriod_s = 3.0;  // drivers look for a better lane every ~3 s
 constexpr std::size_t kMaxPending = 30;
-constexpr double kPlatoonShare = 0.7;  // arrivals that follow the previous car closely
+// Arrivals that follow the previous car closely: traffic comes in bunches separated by long gaps
+// (highD's per-vehicle minimum time headway, median ~1.3 s, needs ~90% bunched arrivals here).
+constexpr double kPlatoonShare = 0.9;
 
 double clamp_normal(Rng& rng, double mean, double sd, double lo, double hi) {
   return std::clamp(rng.normal(mean, sd), lo, hi);
@@ -284,7 +286,7 @@ void Simulator::arrive(Direction& d) {
     } else {
       ++arrivals_dropped_;
     }
-    const double platoon_gap = rng_.uniform(0.6, 1.6) * std::min(1.0, mean_gap);
+    const double platoon_gap = rng_.uniform(0.4, 1.2) * std::min(1.0, mean_gap);
     // The mixture's mean gap is the configured one.
     const double random_mean =
         std::max(0.2, (mean_gap - kPlatoonShare * platoon_gap) / (1.0 - kPlatoonShare));

@@ -154,13 +154,18 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
       << "unregistered " << f.unregistered << " of " << rec.tracks.size() << ", timed-out steps "
       << f.steps_timed_out;
   EXPECT_EQ(f.role_disagreements, 0U);
-  // Every vehicle left at the end of its track: its intent instance was unregistered.
+  // Every vehicle left at the end of its track: its intent instance was unregistered (vehicles
+  // seen for fewer frames than a window never had one).
+  std::size_t with_intents = 0;
+  for (const core::TrackMeta& t : rec.tracks) {
+    if (t.final_frame - t.initial_frame + 1 >= model->spec().frames) ++with_intents;
+  }
   const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (service.figures().unregistered < rec.tracks.size() &&
+  while (service.figures().unregistered < with_intents &&
          std::chrono::steady_clock::now() < t_end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  EXPECT_EQ(service.figures().unregistered, rec.tracks.size());
+  EXPECT_EQ(service.figures().unregistered, with_intents) << rec.tracks.size() << " tracks";
   EXPECT_EQ(service.figures().vehicles, 0U);
   service.stop();
 }

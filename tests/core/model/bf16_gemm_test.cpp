@@ -97,7 +97,7 @@ TEST(Bf16, KeepsTheShippedCaccModelsDecisions) {
   ASSERT_TRUE(model) << model.status().message();
   if (!(*model)->has_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
   RecordingPlan plan = default_recording_plan(17, 42);  // not a recording of the training data
-  plan.minutes = 4.0;
+  plan.minutes = 5.0;
   plan.warmup_s = 120.0;
   const Recording recording = *simulate_recording(plan);
   SampleOptions options;
@@ -122,8 +122,8 @@ TEST(Bf16, KeepsTheShippedCaccModelsDecisions) {
   const float worst = diff.back();
   const float p99 = diff[diff.size() * 99 / 100];
   // The core issue's goal is 1e-2 for every window. Measured on this ReLU model: 99% of windows
-  // within 2.3e-3, the worst 4.7e-2 (unbounded ReLU cells amplify BF16 rounding), so the goal is
-  // not met for every window yet (bench/README.md); the bounds hold what the path reaches.
+  // within 8.3e-4, the worst 1.7e-2 (unbounded ReLU cells amplify BF16 rounding), so the goal is
+  // not met for every window (bench/README.md); the bounds hold what the path reaches.
   EXPECT_LE(p99, 1e-2F);
   EXPECT_LE(worst, 0.1F);
   EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)

@@ -111,13 +111,10 @@ TEST_F(DefaultDataset, VisibilityHeadwaysAndLaneChangeDurationsLikeHighD) {
   EXPECT_NEAR(s.visible_time_s.p50, 13.0, 1.5);
   EXPECT_GE(s.lane_change_duration_s.p50, 4.0);
   EXPECT_LE(s.lane_change_duration_s.p50, 6.0);
-  // highD: median ~1.3 s, 10th percentile ~0.5-0.6 s. The simulator's drivers follow less often
-  // than highD's (median ~1.8 s, see README "Simulated data"); this band holds what it reaches so
-  // that a regression shows, and the gap is stated, not hidden.
-  EXPECT_GE(s.min_thw_s.p50, 1.0);
-  EXPECT_LE(s.min_thw_s.p50, 2.0);
-  EXPECT_GE(s.min_thw_s.p10, 0.4);
-  EXPECT_LE(s.min_thw_s.p10, 0.9);
+  // highD: median ~1.3 s, 10th percentile ~0.5-0.6 s.
+  EXPECT_NEAR(s.min_thw_s.p50, 1.3, 0.15);
+  EXPECT_GE(s.min_thw_s.p10, 0.45);
+  EXPECT_LE(s.min_thw_s.p10, 0.7);
 }
 
 TEST_F(DefaultDataset, ReadsBackThroughTheLoaderWithRolesAsComputed) {
