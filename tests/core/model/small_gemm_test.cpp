@@ -51,7 +51,7 @@ TEST(SmallGemm, MatchesANaiveProduct) {
             ASSERT_EQ(c[at], c0[at]);
             continue;
           }
-          double want = c0[at];
+          auto want = static_cast<double>(c0[at]);
           for (std::ptrdiff_t i = 0; i < k; ++i) {
             want += static_cast<double>(a[static_cast<std::size_t>(row + i * lda)]) *
                     static_cast<double>(b[static_cast<std::size_t>(i + col * ldb)]);
