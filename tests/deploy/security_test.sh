@@ -5,10 +5,11 @@
 #   2. an unauthenticated participant's samples never reach the service (its counters stay 0);
 #   3. an unauthenticated participant reads no intents while intents flow;
 #   4. an authenticated identity without publish permission (client) cannot write VehicleState;
-#   5. on the wire (a capture of loopback, when the test may open a raw socket): the secured
-#      domain's packets never carry in plain text the model's name or the instance's name (every
-#      intent and status sample holds them) nor a topic name as discovery sends it, while the same
-#      set-up without security on a control domain shows all of them.
+#   5. on the wire (a capture of loopback, when the test may open a raw socket): the packets of the
+#      authenticated participants never carry in plain text the model's name or the instance's name
+#      (every intent and status sample holds them) nor a topic name as discovery sends it, while the
+#      same set-up without security on a control domain shows all of them. (The unauthenticated
+#      participants of checks 2 and 3 announce themselves in the clear, as plain DDS does.)
 # usage: security_test.sh LANECASTD LANECAST SOURCE_DIR
 set -euo pipefail
 lanecastd=$1 lanecast=$2 src=$3
@@ -19,7 +20,9 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 
 trap cleanup EXIT
 fail() { echo "security_test: FAILED: $*"; for f in "$work"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
 
-domain=$(( 100 + $$ % 100 ))
+# Domains 1-100: their RTPS ports (7400 + 250 d ... + 249) stay below the kernel's ephemeral ports,
+# which the capture would otherwise count as theirs.
+domain=$(( 1 + $$ % 50 ))
 plain="file://$src/deploy/cyclonedds/loopback.xml"
 bash "$src/deploy/security/make-pki" "$work/pki" --domains "$domain-$domain" >/dev/null
 secure() { echo "$plain,file://$work/pki/$1.xml"; }
@@ -67,7 +70,7 @@ sleep 1
 echo "security_test: unauthenticated samples received by lanecastd: 0"
 
 # 5. (started first) a capture of loopback for the secured domain and a plain control domain.
-control=$(( domain - 50 ))
+control=$(( domain + 50 ))
 capture=0
 python3 "$src/tests/deploy/capture_markers.py" 15 "$work/capture.json" "$domain,$control" \
   "$model_marker" "$instance_marker" cdr:lanecast/VehicleState cdr:lanecast/LaneChangeIntent \
@@ -130,9 +133,13 @@ import json, sys
 r = json.load(open(sys.argv[1]))
 secured, control = r[sys.argv[2]], r[sys.argv[3]]
 print(f"security_test: captured on the secured domain {secured['packets']} packets, "
-      f"{secured['bytes']} bytes, names in plain text: {secured['markers'] or 'none'}; on the "
-      f"control domain without security {control['packets']} packets, names: {control['markers']}")
-ok = secured["bytes"] > 100_000 and not secured["markers"] and len(control["markers"]) == 4
+      f"{secured['bytes']} bytes, of them from authenticated participants "
+      f"{secured['authenticated_packets']} packets, {secured['authenticated_bytes']} bytes, names "
+      f"in plain text there: {secured['authenticated_markers'] or 'none'} (from the "
+      f"unauthenticated ones: {secured['markers'] or 'none'}); on the control domain without "
+      f"security {control['packets']} packets, names: {control['markers']}")
+ok = (secured["authenticated_bytes"] > 100_000 and not secured["authenticated_markers"] and
+      len(control["markers"]) == 4)
 sys.exit(0 if ok else 1)
 PY
     fail "the wire check failed (see the line above)"
