@@ -103,7 +103,7 @@ std::string track_svg(const core::Recording& r, int id) {
   for (const core::LaneChange& lc : core::find_lane_changes(r)) {
     if (lc.vehicle_id != id) continue;
     char b[96];
-    std::snprintf(b, sizeof b, " %s lane change %d->%d at frame %d;",
+    std::snprintf(b, sizeof b, "%s %s lane change %d->%d at frame %d", changes.empty() ? "" : ";",
                   lc.manoeuvre == core::Manoeuvre::kLeft ? "left" : "right", lc.from_lane,
                   lc.to_lane, lc.frame);
     changes += b;
