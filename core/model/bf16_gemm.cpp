@@ -6,6 +6,8 @@
 #include <cassert>
 #include <cstring>
 
+#include "core/model/kernel_attributes.hpp"
+
 namespace lanecast::core {
 
 bool bf16_gemm_supported() {
@@ -57,13 +59,6 @@ namespace {
 // GCC spells the BF16 vector reinterpretation as a C-style vector cast.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wold-style-cast"
-
-// GCC's loop unrolling for the tile (clang unrolls these constant-trip loops on its own).
-#if defined(__clang__)
-#define LANECAST_UNROLL_LOOPS
-#else
-#define LANECAST_UNROLL_LOOPS , optimize("unroll-loops")
-#endif
 
 // One tile: kBlocks x 16 rows x NC columns, accumulated over all column pairs, in registers.
 template <std::size_t kBlocks, std::size_t NC>

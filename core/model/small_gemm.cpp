@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cassert>
 
+#include "core/model/kernel_attributes.hpp"
+
 namespace lanecast::core {
 
 namespace {
@@ -16,12 +18,6 @@ bool avx512_supported() {
   }();
   return supported;
 }
-
-#if defined(__clang__)
-#define LANECAST_UNROLL_LOOPS
-#else
-#define LANECAST_UNROLL_LOOPS , optimize("unroll-loops")
-#endif
 
 // One tile: R x 16 rows x NC columns of C, accumulated over all of K in registers. A is read
 // column by column (R x 16 contiguous floats each), every value of B broadcast once per column.
