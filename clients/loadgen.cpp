@@ -226,8 +226,8 @@ core::Result<LoadgenReport> run_loadgen(
   LANECAST_RETURN_IF_ERROR(validate(options));
   LoadgenReport report;
   try {
-    dds_write_set_batch(true);  // a segment's frame goes out in few packets (flushed per frame)
-    dds::Topics topics = dds::create_topics(options.domain_id);
+    // Write batching: a segment's frame goes out in few packets (flushed per frame).
+    dds::Topics topics = dds::create_topics(options.domain_id, dds::kAllTopics, true);
     const dds_entity_t participant = topics.participant.get();
     std::vector<std::string> names;
     if (options.partitions == 1 && options.partition_prefix.empty()) {

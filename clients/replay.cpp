@@ -40,8 +40,8 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
   }
   ReplayReport report;
   try {
-    dds_write_set_batch(true);  // a frame goes out in few packets (flushed below)
-    dds::Topics topics = dds::create_topics(options.domain_id, dds::kInputTopics);
+    // Write batching: a frame goes out in few packets (flushed below).
+    dds::Topics topics = dds::create_topics(options.domain_id, dds::kInputTopics, true);
     dds::Qos pq;
     pq.partitions(options.partitions);
     dds::Entity publisher(dds_create_publisher(topics.participant.get(), pq.get(), nullptr),

@@ -253,10 +253,9 @@ core::Status Service::start() {
     return core::Status::failed_precondition("no valid model at " + c.service.model);
   }
   try {
-    // Write batching is per process in Cyclone 0.10: every writer then sends on dds_write_flush
-    // (or a full packet), which the workers call after each batch.
-    dds_write_set_batch(c.dds.write_batch);
-    s.topics = dds::create_topics(c.dds.domain_id);
+    // With write batching the workers flush after each batch, the status thread after each
+    // status.
+    s.topics = dds::create_topics(c.dds.domain_id, dds::kAllTopics, c.dds.write_batch);
     const dds_entity_t p = s.topics.participant.get();
     {
       dds::Qos q;

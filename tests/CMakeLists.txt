@@ -74,15 +74,27 @@ target_link_libraries(service_model_test PRIVATE lanecast_service)
 target_compile_definitions(service_model_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 
 # The service over real DDS on loopback (a domain per process, a partition per test).
+set(loopback_dds "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
 target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_dds)
 target_include_directories(lanecast_dds_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 lanecast_warnings(lanecast_dds_test_support)
+
+# The shared DDS set-up across processes (a probe writer in a process of its own).
+add_executable(write_batch_probe service/dds/write_batch_probe.cpp)
+target_link_libraries(write_batch_probe PRIVATE lanecast_dds)
+target_include_directories(write_batch_probe PRIVATE ${PROJECT_SOURCE_DIR})
+lanecast_warnings(write_batch_probe)
+lanecast_test_binary(service_dds_test service/dds/topics_test.cpp)
+target_link_libraries(service_dds_test PRIVATE lanecast_dds)
+target_compile_definitions(service_dds_test PRIVATE WRITE_BATCH_PROBE="$<TARGET_FILE:write_batch_probe>")
+add_dependencies(service_dds_test write_batch_probe)
+gtest_discover_tests(service_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
+  ENVIRONMENT "${loopback_dds}")
 lanecast_test_binary(service_test service/service_test.cpp)
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
                       lanecast_service_test_support)
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
-set(loopback_dds "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 # One label: gtest_discover_tests flattens a list value into separate properties. Its keywords
 # (DISCOVERY_TIMEOUT) go before PROPERTIES: after it, they end the property list silently.
 gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Overload*"

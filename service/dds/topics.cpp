@@ -36,12 +36,13 @@ void intent_reader_qos(Qos& qos, int depth, std::int64_t requested_deadline_ns, 
 
 void status_qos(Qos& qos) { qos.reliable().keep_last(1).transient_local(); }
 
-Topics create_topics(int domain_id, unsigned which) {
+Topics create_topics(int domain_id, unsigned which, bool write_batch) {
   Topics t;
   const dds_domainid_t domain =
       domain_id < 0 ? DDS_DOMAIN_DEFAULT : static_cast<dds_domainid_t>(domain_id);
   t.participant = Entity(dds_create_participant(domain, nullptr, nullptr), "create participant");
   const dds_entity_t p = t.participant.get();
+  if (write_batch) dds_write_set_batch(true);
   if ((which & kInputTopics) != 0U) {
     t.vehicle_state = Entity(
         dds_create_topic(p, &lanecast_VehicleState_desc, kVehicleStateTopic, nullptr, nullptr),

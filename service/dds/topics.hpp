@@ -55,7 +55,11 @@ struct Topics {
   Entity intent;
   Entity status;
 };
-// domain_id < 0: Cyclone's default (CYCLONEDDS_URI's Domain, else 0).
-Topics create_topics(int domain_id, unsigned which = kAllTopics);
+// domain_id < 0: Cyclone's default (CYCLONEDDS_URI's Domain, else 0). write_batch: the writers
+// of the process queue their samples until dds_write_flush (or a full packet) instead of sending
+// one packet per sample. Cyclone 0.10 keeps this switch per domain and applies it only to domains
+// that exist, so it is set here, once the participant has created its domain; it stays on for the
+// whole process (every writer must then flush).
+Topics create_topics(int domain_id, unsigned which = kAllTopics, bool write_batch = false);
 
 }  // namespace lanecast::dds

@@ -1,0 +1,51 @@
+// A VehicleState writer in a process of its own, for topics_test: writes 20 states, waits
+// HOLD_MS, then flushes. With write batching the states leave the process only at the flush; a
+// reader in another process sees them HOLD_MS after their source times.
+//   write_batch_probe DOMAIN PARTITION BATCH(0|1) HOLD_MS
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <thread>
+
+#include "service/dds/topics.hpp"
+
+int main(int argc, char** argv) {
+  if (argc != 5) {
+    std::fprintf(stderr, "usage: write_batch_probe DOMAIN PARTITION BATCH(0|1) HOLD_MS\n");
+    return 2;
+  }
+  namespace dds = lanecast::dds;
+  try {
+    const dds::Topics topics =
+        dds::create_topics(std::stoi(argv[1]), dds::kInputTopics, std::string(argv[3]) == "1");
+    dds::Qos pq;
+    pq.partitions({argv[2]});
+    const dds::Entity publisher(dds_create_publisher(topics.participant.get(), pq.get(), nullptr),
+                                "create publisher");
+    dds::Qos wq;
+    dds::vehicle_state_writer_qos(wq, 0);
+    const dds::Entity writer(
+        dds_create_writer(publisher.get(), topics.vehicle_state.get(), wq.get(), nullptr),
+        "create writer");
+    // Until the test's reader has matched (it is started first).
+    for (int i = 0; i < 1000; ++i) {
+      dds_publication_matched_status_t matched{};
+      dds::check(dds_get_publication_matched_status(writer.get(), &matched), "matched status");
+      if (matched.current_count > 0) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    for (int i = 0; i < 20; ++i) {
+      lanecast_VehicleState state{};
+      state.vehicle_id = i + 1;
+      state.source_time_ns = dds_time();
+      dds::check(dds_write_ts(writer.get(), &state, state.source_time_ns), "write");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::stoi(argv[4])));
+    dds_write_flush(writer.get());
+    dds::check(dds_wait_for_acks(writer.get(), DDS_SECS(10)), "wait for acknowledgements");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "write_batch_probe: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
