@@ -11,6 +11,7 @@ add_library(lanecast_core STATIC
   features/samples.cpp
   model/lstm.cpp
   model/bf16_gemm.cpp
+  model/lstm_cell.cpp
   model/small_gemm.cpp
   model/model.cpp
   metrics/metrics.cpp

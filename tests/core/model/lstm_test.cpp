@@ -86,6 +86,27 @@ TEST(LstmForward, ThePapersCaccShapeMatchesTheReference) {
   }
 }
 
+// 20 units are not whole AVX-512 vectors: the cell update takes the portable Eigen path (as every
+// layer does on CPUs without AVX-512).
+TEST(LstmForward, ThePortableCellPathMatchesTheReference) {
+  for (Activation a : {Activation::kTanh, Activation::kRelu}) {
+    const LstmNetwork net = random_network(6, 20, 2, 8, a, OutputKind::kThreeClass, 13);
+    for (Eigen::Index batch : {1, 9, 40}) {
+      const std::vector<float> windows = random_windows(batch, 4, 6, 21);
+      std::vector<float> out(static_cast<std::size_t>(batch * 3));
+      LstmWorkspace ws;
+      lstm_forward(net, 4, windows.data(), batch, ws, out.data());
+      for (Eigen::Index b = 0; b < batch; ++b) {
+        const std::vector<double> want = testing::naive_forward(net, 4, windows.data() + b * 24);
+        for (Eigen::Index j = 0; j < 3; ++j) {
+          ASSERT_NEAR(out[static_cast<std::size_t>(b * 3 + j)], want[static_cast<std::size_t>(j)],
+                      1e-5);
+        }
+      }
+    }
+  }
+}
+
 TEST(LstmForward, ExtremeButFiniteInputsGiveFiniteProbabilities) {
   for (Activation a : {Activation::kTanh, Activation::kRelu}) {
     const LstmNetwork net = random_network(4, 8, 2, 4, a, OutputKind::kThreeClass, 8);
