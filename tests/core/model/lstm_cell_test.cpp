@@ -40,7 +40,7 @@ TEST(LstmCell, MatchesTheEquationsForEveryActivationAndStep) {
     std::vector<double> want_cell(cell.size());
     for (std::size_t i = 0; i < cell.size(); ++i) {
       cell[i] = static_cast<float>(rng.normal() * 2.0);
-      want_cell[i] = cell[i];
+      want_cell[i] = static_cast<double>(cell[i]);
     }
     for (const bool first : {true, false, false}) {
       // Gates over the whole range the sigmoid and tanh resolve, and beyond it.
@@ -62,7 +62,8 @@ TEST(LstmCell, MatchesTheEquationsForEveryActivationAndStep) {
         ASSERT_NEAR(cell[i], want_cell[i], 1e-6 * scale) << "relu " << relu << " element " << i;
         ASSERT_NEAR(out[i], want_out[i], 1e-6 * scale) << "relu " << relu << " element " << i;
         ASSERT_EQ(out_bf16[i], to_bf16(out[i])) << "element " << i;
-        want_cell[i] = cell[i];  // the next step starts from the kernel's own state
+        want_cell[i] =
+            static_cast<double>(cell[i]);  // the next step starts from the kernel's own state
       }
     }
   }
