@@ -157,8 +157,8 @@ namespace {
 using MatrixMap = Eigen::Map<Eigen::MatrixXf>;
 using ConstMatrixMap = Eigen::Map<const Eigen::MatrixXf>;
 
-// In place, on a view.
-void apply_activation(Eigen::Map<Eigen::ArrayXf> x, Activation activation) {
+template <typename Derived>
+void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
   if (activation == Activation::kTanh) {
     x = x.tanh();
   } else {
@@ -244,38 +244,26 @@ struct LstmForwardPass {
           }
         }
         // Gates i, f, o through the sigmoid, g through the cell activation, then the cell and
-        // the output; the BF16 copy of the output feeds the next step's recurrence and the next
-        // layer's input projection.
-        std::uint16_t* h_bf16 = bf16 != nullptr ? ws.h_bf16_.data() + t * b * h_even : nullptr;
+        // the output: one AVX-512 pass per window where the CPU and the layer allow.
         if (lstm_cell_fits(h)) {
-          lstm_cell_step(g.data(), h, b, t == 0, act == Activation::kRelu, cell.data(), h_t.data(),
-                         h_bf16, h_even);
-          continue;
-        }
-        // Without AVX-512, one window at a time: its gates (4H floats) stay in L1 across the
-        // passes, where the whole step's (4H x B) would not.
-        for (Eigen::Index w = 0; w < b; ++w) {
-          float* gw = g.data() + w * 4 * h;
-          Eigen::Map<Eigen::ArrayXf> in_forget(gw, 2 * h);
-          Eigen::Map<Eigen::ArrayXf> candidate(gw + 2 * h, h);
-          Eigen::Map<Eigen::ArrayXf> out_gate(gw + 3 * h, h);
-          Eigen::Map<Eigen::ArrayXf> c(cell.data() + w * h, h);
-          Eigen::Map<Eigen::ArrayXf> hw(h_t.data() + w * h, h);
-          in_forget = in_forget.logistic();
-          out_gate = out_gate.logistic();
-          apply_activation(candidate, act);
-          const Eigen::Map<const Eigen::ArrayXf> in_gate(gw, h);
-          const Eigen::Map<const Eigen::ArrayXf> forget(gw + h, h);
+          lstm_cell_step(g.data(), h, b, t == 0, act == Activation::kRelu, cell.data(), h_t.data());
+        } else {
+          g.topRows(2 * h).array() = g.topRows(2 * h).array().logistic();
+          g.bottomRows(h).array() = g.bottomRows(h).array().logistic();
+          apply_activation(g.middleRows(2 * h, h).array(), act);
           if (t == 0) {
-            c = in_gate * candidate;
+            cell.array() = g.topRows(h).array() * g.middleRows(2 * h, h).array();
           } else {
-            c = forget * c + in_gate * candidate;
+            cell.array() = g.middleRows(h, h).array() * cell.array() +
+                           g.topRows(h).array() * g.middleRows(2 * h, h).array();
           }
-          hw = c;
-          apply_activation(hw, act);
-          hw *= out_gate;
+          h_t = cell;
+          apply_activation(h_t.array(), act);
+          h_t.array() *= g.bottomRows(h).array();
         }
-        if (h_bf16 != nullptr) columns_to_bf16(h_t.data(), h, b, h, h_bf16, h_even);
+        // The BF16 copy feeds the next step's recurrence and the next layer's input projection.
+        if (bf16 != nullptr)
+          columns_to_bf16(h_t.data(), h, b, h, ws.h_bf16_.data() + t * b * h_even, h_even);
       }
     }
 

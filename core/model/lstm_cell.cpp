@@ -69,30 +69,16 @@ LANECAST_AVX512 __m512 activate(__m512 x, bool relu) {
   return relu ? _mm512_max_ps(x, _mm512_setzero_ps()) : tanh_ps(x);
 }
 
-// FP32 -> BF16, round to nearest even, NaN kept NaN (as to_bf16 in bf16_gemm.cpp), for CPUs
-// without AVX512-BF16's conversion instruction.
-LANECAST_AVX512 __m256i to_bf16_ps(__m512 x) {
-  const __m512i bits = _mm512_castps_si512(x);
-  const __m512i lsb = _mm512_and_si512(_mm512_srli_epi32(bits, 16), _mm512_set1_epi32(1));
-  const __m512i rounded = _mm512_srli_epi32(
-      _mm512_add_epi32(bits, _mm512_add_epi32(lsb, _mm512_set1_epi32(0x7fff))), 16);
-  const __mmask16 nan = _mm512_cmp_ps_mask(x, x, _CMP_UNORD_Q);
-  const __m512i quiet = _mm512_or_si512(_mm512_srli_epi32(bits, 16), _mm512_set1_epi32(0x40));
-  return _mm512_cvtepi32_epi16(_mm512_mask_mov_epi32(rounded, nan, quiet));
-}
-
 #undef LANECAST_AVX512
 
 template <bool kFirst, bool kRelu>
 __attribute__((target("avx512f,avx512bw"))) void cell_step(const float* gates, std::ptrdiff_t h,
                                                            std::ptrdiff_t windows, float* cell,
-                                                           float* out, std::uint16_t* out_bf16,
-                                                           std::ptrdiff_t ld_bf16) {
+                                                           float* out) {
   for (std::ptrdiff_t w = 0; w < windows; ++w) {
     const float* g = gates + w * 4 * h;
     float* c = cell + w * h;
     float* o = out + w * h;
-    std::uint16_t* ob = out_bf16 != nullptr ? out_bf16 + w * ld_bf16 : nullptr;
     for (std::ptrdiff_t k = 0; k < h; k += 16) {
       const __m512 in_gate = sigmoid_ps(_mm512_loadu_ps(g + k));
       const __m512 candidate = activate(_mm512_loadu_ps(g + 2 * h + k), kRelu);
@@ -105,8 +91,6 @@ __attribute__((target("avx512f,avx512bw"))) void cell_step(const float* gates, s
       const __m512 out_gate = sigmoid_ps(_mm512_loadu_ps(g + 3 * h + k));
       const __m512 output = _mm512_mul_ps(activate(state, kRelu), out_gate);
       _mm512_storeu_ps(o + k, output);
-      if (ob != nullptr)
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(ob + k), to_bf16_ps(output));
     }
   }
 }
@@ -114,19 +98,18 @@ __attribute__((target("avx512f,avx512bw"))) void cell_step(const float* gates, s
 }  // namespace
 
 void lstm_cell_step(const float* gates, std::ptrdiff_t units, std::ptrdiff_t windows,
-                    bool first_step, bool relu, float* cell, float* out, std::uint16_t* out_bf16,
-                    std::ptrdiff_t ld_bf16) {
+                    bool first_step, bool relu, float* cell, float* out) {
   assert(lstm_cell_fits(units));
   if (first_step) {
     if (relu) {
-      cell_step<true, true>(gates, units, windows, cell, out, out_bf16, ld_bf16);
+      cell_step<true, true>(gates, units, windows, cell, out);
     } else {
-      cell_step<true, false>(gates, units, windows, cell, out, out_bf16, ld_bf16);
+      cell_step<true, false>(gates, units, windows, cell, out);
     }
   } else if (relu) {
-    cell_step<false, true>(gates, units, windows, cell, out, out_bf16, ld_bf16);
+    cell_step<false, true>(gates, units, windows, cell, out);
   } else {
-    cell_step<false, false>(gates, units, windows, cell, out, out_bf16, ld_bf16);
+    cell_step<false, false>(gates, units, windows, cell, out);
   }
 }
 

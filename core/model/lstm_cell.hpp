@@ -7,7 +7,6 @@
 #pragma once
 
 #include <cstddef>
-#include <cstdint>
 
 namespace lanecast::core {
 
@@ -18,12 +17,9 @@ bool lstm_cell_fits(std::ptrdiff_t units);
 //   gates + w * 4H: the pre-activations of gates i, f, g, o (H each, in that order);
 //   i, f, o = sigmoid, g' = act(g) (tanh, or max(0, .) when relu);
 //   cell + w * H:   c = f * c + i * g' (c = i * g' when first_step: the state before is zero);
-//   out + w * H:    h = act(c) * o;
-//   out_bf16 (when not null) + w * ld_bf16: h rounded to BF16 (to nearest even), the next
-//   products' input, with the column's padding beyond H left as it is.
+//   out + w * H:    h = act(c) * o.
 // Requires lstm_cell_fits(H). The gates are read only.
 void lstm_cell_step(const float* gates, std::ptrdiff_t units, std::ptrdiff_t windows,
-                    bool first_step, bool relu, float* cell, float* out, std::uint16_t* out_bf16,
-                    std::ptrdiff_t ld_bf16);
+                    bool first_step, bool relu, float* cell, float* out);
 
 }  // namespace lanecast::core

@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include "core/model/bf16_gemm.hpp"
 #include "core/random.hpp"
 
 namespace lanecast::core {
@@ -52,16 +51,13 @@ TEST(LstmCell, MatchesTheEquationsForEveryActivationAndStep) {
       gates[3] = -3e38F;
       gates[4] = 3e38F;
       std::vector<float> out(cell.size());
-      std::vector<std::uint16_t> out_bf16(cell.size());
-      lstm_cell_step(gates.data(), kUnits, kWindows, first, relu, cell.data(), out.data(),
-                     out_bf16.data(), kUnits);
+      lstm_cell_step(gates.data(), kUnits, kWindows, first, relu, cell.data(), out.data());
       std::vector<double> want_out(cell.size());
       naive_cell_step(gates, kUnits, kWindows, first, relu, want_cell, want_out);
       for (std::size_t i = 0; i < cell.size(); ++i) {
         const double scale = std::max(1.0, std::abs(want_cell[i]));
         ASSERT_NEAR(cell[i], want_cell[i], 1e-6 * scale) << "relu " << relu << " element " << i;
         ASSERT_NEAR(out[i], want_out[i], 1e-6 * scale) << "relu " << relu << " element " << i;
-        ASSERT_EQ(out_bf16[i], to_bf16(out[i])) << "element " << i;
         want_cell[i] =
             static_cast<double>(cell[i]);  // the next step starts from the kernel's own state
       }
@@ -69,12 +65,12 @@ TEST(LstmCell, MatchesTheEquationsForEveryActivationAndStep) {
   }
 }
 
-TEST(LstmCell, LeavesTheBf16OutputAloneWhenNotAsked) {
+TEST(LstmCell, GivesAHandComputedStep) {
   if (!lstm_cell_fits(16)) GTEST_SKIP() << "this CPU lacks AVX-512";
   std::vector<float> gates(4 * 16, 0.5F);
   std::vector<float> cell(16, 0.0F);
   std::vector<float> out(16, -1.0F);
-  lstm_cell_step(gates.data(), 16, 1, true, false, cell.data(), out.data(), nullptr, 0);
+  lstm_cell_step(gates.data(), 16, 1, true, false, cell.data(), out.data());
   const double want = std::tanh(sigmoid(0.5) * std::tanh(0.5)) * sigmoid(0.5);
   for (float v : out) EXPECT_NEAR(v, want, 1e-6);
 }
