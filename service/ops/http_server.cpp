@@ -1,5 +1,7 @@
 #include "service/ops/http_server.hpp"
 
+#include <chrono>
+
 #include <httplib.h>
 
 namespace lanecast::service {
@@ -38,6 +40,11 @@ core::Status HttpServer::start(const std::string& address, int port, HttpHandler
     port_ = port;
   }
   thread_ = std::thread([impl] { impl->server.listen_after_bind(); });
+  // httplib's stop() does nothing until the listening loop has started (is_running()), so a
+  // stop() right after start() would leave the thread in accept() for good: wait for it.
+  for (int i = 0; i < 2000 && !impl->server.is_running(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   return core::Status::ok();
 }
 
