@@ -6,6 +6,7 @@ function(lanecast_bench name)
 endfunction()
 
 lanecast_bench(lstm_bench lstm_bench.cpp)
+target_compile_definitions(lstm_bench PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_bench(highd_io_bench highd_io_bench.cpp)
 lanecast_bench(simulator_bench simulator_bench.cpp)
 lanecast_bench(train_bench train_bench.cpp)

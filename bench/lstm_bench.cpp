@@ -1,12 +1,17 @@
 // Batched LSTM inference: the CACC model (24 inputs, 5 frames, 2 x 128 LSTM, dense 32).
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+#include <memory>
 #include <optional>
 #include <vector>
 
+#include "core/features/samples.hpp"
 #include "core/model/lstm.hpp"
+#include "core/model/model.hpp"
 #include "core/model/small_gemm.hpp"
 #include "core/random.hpp"
+#include "core/sim/recorder.hpp"
 
 namespace {
 
@@ -18,7 +23,9 @@ using lanecast::core::OutputKind;
 constexpr Eigen::Index kFrames = 5;
 constexpr Eigen::Index kInputs = 24;
 
-// FP32, or the BF16 path when `bf16` (skipped where the CPU lacks AVX512-BF16).
+// FP32, or the BF16 kernel when `bf16` (skipped where the CPU lacks AVX512-BF16). The random
+// network's outputs are not a trained model's, so the BF16 path's FP32 refinement of uncertain
+// windows is off here: BM_ShippedCacc measures it on the shipped model's real windows.
 void lstm_forward_bench(benchmark::State& state, bool bf16) {
   const Eigen::Index batch = state.range(0);
   const Eigen::Index units = state.range(1);
@@ -38,7 +45,7 @@ void lstm_forward_bench(benchmark::State& state, bool bf16) {
   for (auto _ : state) {
     if (packed) {
       lanecast::core::lstm_forward_bf16(net, *packed, kFrames, windows.data(), batch, ws,
-                                        out.data());
+                                        out.data(), 0.0F);
     } else {
       lanecast::core::lstm_forward(net, kFrames, windows.data(), batch, ws, out.data());
     }
@@ -66,6 +73,84 @@ BENCHMARK(BM_LstmForwardBf16)
     ->Args({1, 128})
     ->Args({32, 128})
     ->Args({256, 128})
+    ->Unit(benchmark::kMicrosecond);
+
+// A shipped model on the windows of a simulated recording it was not trained on (as the test
+// Bf16.KeepsTheShippedModelsDecisions), in batches of 256: FP32 (mode 0), the BF16 kernel alone
+// (mode 1) and the BF16 path as Model::predict_bf16 runs it, uncertain windows recomputed in FP32
+// (mode 2). How many windows are uncertain depends on the model: see bench/README.md.
+constexpr const char* kShippedModels[] = {"cacc.json", "acc.json", "cacc_signed_ego_2s.json"};
+
+struct ShippedWindows {
+  std::shared_ptr<const lanecast::core::Model> model;
+  lanecast::core::SampleSet windows;
+};
+
+const lanecast::core::Recording* unseen_recording() {
+  static const std::optional<lanecast::core::Recording> recording =
+      []() -> std::optional<lanecast::core::Recording> {
+    lanecast::core::RecordingPlan plan = lanecast::core::default_recording_plan(17, 42);
+    plan.minutes = 5.0;
+    plan.warmup_s = 120.0;
+    auto r = lanecast::core::simulate_recording(plan);
+    if (!r) return std::nullopt;
+    return std::move(*r);
+  }();
+  return recording ? &*recording : nullptr;
+}
+
+ShippedWindows shipped_windows(const char* file) {
+  ShippedWindows s;
+  auto model = lanecast::core::load_model(std::filesystem::path(LANECAST_MODELS_DIR) / file);
+  const lanecast::core::Recording* recording = unseen_recording();
+  if (!model || recording == nullptr) return s;
+  s.model = *model;
+  lanecast::core::SampleOptions options;
+  options.spec = s.model->spec();
+  options.keep_stride_frames = 25;
+  auto windows = lanecast::core::extract_samples(*recording, options);
+  if (windows) s.windows = std::move(*windows);
+  return s;
+}
+
+void BM_ShippedModel(benchmark::State& state) {
+  const auto which = static_cast<std::size_t>(state.range(0));
+  const int mode = static_cast<int>(state.range(1));
+  const ShippedWindows shipped = shipped_windows(kShippedModels[which]);
+  state.SetLabel(kShippedModels[which]);
+  if (!shipped.model || shipped.windows.size() < 256) {
+    state.SkipWithError("the model file or its windows are missing");
+    return;
+  }
+  if (mode > 0 && !shipped.model->has_bf16()) {
+    state.SkipWithError("this CPU has no AVX512-BF16");
+    return;
+  }
+  const lanecast::core::Model& model = *shipped.model;
+  constexpr Eigen::Index kBatch = 256;
+  const auto batches = static_cast<Eigen::Index>(shipped.windows.size()) / kBatch;
+  const Eigen::Index stride = model.spec().features_per_window();
+  std::vector<float> out(static_cast<std::size_t>(kBatch * model.num_outputs()));
+  LstmWorkspace ws = model.make_workspace(kBatch);
+  Eigen::Index next = 0;
+  for (auto _ : state) {
+    const float* rows = shipped.windows.row(0) + next * kBatch * stride;
+    if (mode == 0) {
+      model.predict(rows, kBatch, ws, out.data());
+    } else {
+      model.predict_bf16(rows, kBatch, ws, out.data(),
+                         mode == 2 ? lanecast::core::kBf16RefineBand : 0.0F);
+    }
+    next = (next + 1) % batches;
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * kBatch);
+}
+
+BENCHMARK(BM_ShippedModel)
+    ->ArgNames({"model", "mode"})
+    ->ArgsProduct({{0, 1, 2}, {0, 1, 2}})
     ->Unit(benchmark::kMicrosecond);
 
 // The recurrence's product at small batches, C (512 x n) += W_hh (512 x 128) * H (128 x n): the

@@ -1,5 +1,6 @@
 #include "core/model/lstm.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 
@@ -148,6 +149,13 @@ void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
     x_bf16_.resize(even(f) * static_cast<std::size_t>(tb));
   if (h_bf16_.size() < even(h) * static_cast<std::size_t>(tb))
     h_bf16_.resize(even(h) * static_cast<std::size_t>(tb));
+  const auto window_floats = static_cast<std::size_t>(frames * f);
+  if (refine_in_.size() < window_floats * static_cast<std::size_t>(max_batch))
+    refine_in_.resize(window_floats * static_cast<std::size_t>(max_batch));
+  if (refine_out_.size() < static_cast<std::size_t>(k * max_batch))
+    refine_out_.resize(static_cast<std::size_t>(k * max_batch));
+  if (refine_index_.size() < static_cast<std::size_t>(max_batch))
+    refine_index_.resize(static_cast<std::size_t>(max_batch));
   max_batch_ = std::max(max_batch_, max_batch);
   frames_ = std::max(frames_, frames);
 }
@@ -289,6 +297,30 @@ struct LstmForwardPass {
       }
     }
   }
+
+  // Recomputes in FP32 the windows with an output strictly inside (band, 1 - band). The
+  // workspace's buffers are free again once run() has returned, so the FP32 pass reuses them.
+  static void refine_uncertain(const LstmNetwork& network, Eigen::Index frames,
+                               const float* windows, Eigen::Index batch, LstmWorkspace& ws,
+                               float* probabilities, float band) {
+    if (!(band > 0.0F) || batch == 0) return;
+    const Eigen::Index k = network.num_outputs();
+    const Eigen::Index window_floats = frames * network.input_size();
+    Eigen::Index n = 0;
+    for (Eigen::Index w = 0; w < batch; ++w) {
+      const float* p = probabilities + w * k;
+      if (!std::any_of(p, p + k, [band](float v) { return v > band && v < 1.0F - band; })) continue;
+      std::copy_n(windows + w * window_floats, window_floats,
+                  ws.refine_in_.data() + n * window_floats);
+      ws.refine_index_[static_cast<std::size_t>(n++)] = w;
+    }
+    if (n == 0) return;
+    run(network, nullptr, frames, ws.refine_in_.data(), n, ws, ws.refine_out_.data());
+    for (Eigen::Index i = 0; i < n; ++i) {
+      std::copy_n(ws.refine_out_.data() + i * k, k,
+                  probabilities + ws.refine_index_[static_cast<std::size_t>(i)] * k);
+    }
+  }
 };
 
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
@@ -308,8 +340,10 @@ std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
 
 void lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
                        Eigen::Index frames, const float* windows, Eigen::Index batch,
-                       LstmWorkspace& ws, float* probabilities) {
+                       LstmWorkspace& ws, float* probabilities, float refine_band) {
   LstmForwardPass::run(network, &packed, frames, windows, batch, ws, probabilities);
+  LstmForwardPass::refine_uncertain(network, frames, windows, batch, ws, probabilities,
+                                    refine_band);
 }
 
 }  // namespace lanecast::core

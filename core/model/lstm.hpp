@@ -92,6 +92,9 @@ class LstmWorkspace {
   Eigen::VectorXf out_;                // K x B
   std::vector<std::uint16_t> x_bf16_;  // BF16 path: features, (F rounded up to even) x (T*B)
   std::vector<std::uint16_t> h_bf16_;  // BF16 path: layer outputs, (H rounded up to even) x (T*B)
+  std::vector<float> refine_in_;       // BF16 path: the windows recomputed in FP32, T*F x B
+  std::vector<float> refine_out_;      // their FP32 probabilities, K x B
+  std::vector<Eigen::Index> refine_index_;  // and where they came from in the batch
 };
 
 // Inputs beyond +-kMaxLstmInput (raw feature units: m, m/s, m/s2) are clamped, and NaN inputs read
@@ -106,7 +109,12 @@ void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* 
                   Eigen::Index batch, LstmWorkspace& workspace, float* probabilities);
 
 // The reduced-precision path: the LSTM layers' products in BF16 (AVX512-BF16) with FP32
-// accumulation, activations and head in FP32. Probabilities agree with lstm_forward to ~1e-2.
+// accumulation, activations and head in FP32. BF16 rounding moves a window's logits by up to
+// ~0.1, which moves a probability most where the sigmoid is steepest: so the windows with any
+// output probability strictly between `refine_band` and 1 - `refine_band` (the uncertain ones)
+// are computed again in FP32. With the default band a probability's difference from lstm_forward
+// is then at most ~0.02 times the logit's (bench/README.md has the measured figures); the cost
+// grows with the share of uncertain windows, and a band of 0 turns the refinement off.
 struct LstmBf16Weights {
   std::vector<Bf16PackedMatrix> w_ih;
   std::vector<Bf16PackedMatrix> w_hh;
@@ -114,8 +122,10 @@ struct LstmBf16Weights {
 // Packs the network's LSTM weights; nothing when the CPU lacks AVX512-BF16 (callers then use
 // lstm_forward) or 4H is not a multiple of 16.
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network);
+inline constexpr float kBf16RefineBand = 0.02F;
 void lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
                        Eigen::Index frames, const float* windows, Eigen::Index batch,
-                       LstmWorkspace& workspace, float* probabilities);
+                       LstmWorkspace& workspace, float* probabilities,
+                       float refine_band = kBf16RefineBand);
 
 }  // namespace lanecast::core

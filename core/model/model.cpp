@@ -443,10 +443,10 @@ void Model::predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace&
 }
 
 bool Model::predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
-                         float* probabilities) const {
+                         float* probabilities, float refine_band) const {
   if (!bf16_) return false;
   lstm_forward_bf16(folded_, *bf16_, definition_.spec.frames, raw_windows, batch, workspace,
-                    probabilities);
+                    probabilities, refine_band);
   return true;
 }
 

@@ -65,9 +65,60 @@ TEST(Bf16, LstmForwardStaysWithinOneHundredthOfFp32) {
       std::vector<float> bf16(static_cast<std::size_t>(batch));
       LstmWorkspace ws;
       lstm_forward(net, 5, windows.data(), batch, ws, fp32.data());
-      lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, bf16.data());
+      lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, bf16.data(), 0.0F);
       for (std::size_t i = 0; i < fp32.size(); ++i) EXPECT_NEAR(bf16[i], fp32[i], 1e-2) << batch;
     }
+  }
+}
+
+// A window with an output inside (band, 1 - band) is recomputed in FP32; the others keep their
+// BF16 outputs untouched. The band is set to the batch's median so that both kinds occur.
+TEST(Bf16, RecomputesTheUncertainWindowsInFp32) {
+  if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  for (OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
+    const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kRelu, kind, 23);
+    const std::optional<LstmBf16Weights> packed = pack_for_bf16(net);
+    ASSERT_TRUE(packed.has_value());
+    const Eigen::Index k = net.num_outputs();
+    const Eigen::Index batch = 257;
+    Rng rng(4);
+    std::vector<float> windows(static_cast<std::size_t>(batch * 5 * 24));
+    for (float& v : windows) v = static_cast<float>(3.0 * rng.normal());
+    const auto size = static_cast<std::size_t>(batch * k);
+    std::vector<float> fp32(size), raw(size), refined(size);
+    LstmWorkspace ws;
+    lstm_forward(net, 5, windows.data(), batch, ws, fp32.data());
+    lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, raw.data(), 0.0F);
+    // A window's distance from certainty: its output closest to 1/2, as min(p, 1 - p).
+    auto margin = [&](const std::vector<float>& p, Eigen::Index w) {
+      float best = 0.0F;
+      for (Eigen::Index c = 0; c < k; ++c) {
+        const float v = p[static_cast<std::size_t>(w * k + c)];
+        best = std::max(best, std::min(v, 1.0F - v));
+      }
+      return best;
+    };
+    std::vector<float> margins;
+    for (Eigen::Index w = 0; w < batch; ++w) margins.push_back(margin(raw, w));
+    std::nth_element(margins.begin(), margins.begin() + batch / 2, margins.end());
+    const float band = margins[static_cast<std::size_t>(batch / 2)];
+    ASSERT_GT(band, 0.0F);
+    lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, refined.data(), band);
+    int recomputed = 0;
+    for (Eigen::Index w = 0; w < batch; ++w) {
+      const bool uncertain = margin(raw, w) > band;
+      recomputed += uncertain ? 1 : 0;
+      for (Eigen::Index c = 0; c < k; ++c) {
+        const auto i = static_cast<std::size_t>(w * k + c);
+        if (uncertain) {
+          EXPECT_NEAR(refined[i], fp32[i], 1e-5) << "window " << w;
+        } else {
+          EXPECT_EQ(refined[i], raw[i]) << "window " << w;
+        }
+      }
+    }
+    EXPECT_GT(recomputed, 0);
+    EXPECT_LT(recomputed, batch);
   }
 }
 
@@ -79,10 +130,11 @@ TEST(Bf16, PackingRefusesShapesTheKernelCannotTake) {
 }  // namespace
 }  // namespace lanecast::core
 
-// The shipped CACC model on windows of freshly simulated traffic (every lane change, lane keeping
+// The shipped models on windows of freshly simulated traffic (every lane change, lane keeping
 // once a second): BF16 must keep the FP32 decision on >= 99.9% of them, probabilities within 1e-2.
 #include <algorithm>
 #include <filesystem>
+#include <string_view>
 
 #include "core/features/samples.hpp"
 #include "core/model/model.hpp"
@@ -91,47 +143,65 @@ TEST(Bf16, PackingRefusesShapesTheKernelCannotTake) {
 namespace lanecast::core {
 namespace {
 
-TEST(Bf16, KeepsTheShippedCaccModelsDecisions) {
-  const std::filesystem::path path = std::filesystem::path(LANECAST_MODELS_DIR) / "cacc.json";
-  Result<std::shared_ptr<const Model>> model = load_model(path);
-  ASSERT_TRUE(model) << model.status().message();
-  if (!(*model)->has_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+TEST(Bf16, KeepsTheShippedModelsDecisions) {
+  if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
   RecordingPlan plan = default_recording_plan(17, 42);  // not a recording of the training data
   plan.minutes = 5.0;
   plan.warmup_s = 120.0;
   const Recording recording = *simulate_recording(plan);
-  SampleOptions options;
-  options.spec = (*model)->spec();
-  options.keep_stride_frames = 25;
-  const SampleSet windows = *extract_samples(recording, options);
-  ASSERT_GT(windows.size(), 2000U);
-  ASSERT_GT(windows.count_label(1), 10U);
-  const auto n = static_cast<Eigen::Index>(windows.size());
-  std::vector<float> fp32(windows.size());
-  std::vector<float> bf16(windows.size());
-  LstmWorkspace ws = (*model)->make_workspace(n);
-  (*model)->predict(windows.row(0), n, ws, fp32.data());
-  ASSERT_TRUE((*model)->predict_bf16(windows.row(0), n, ws, bf16.data()));
-  std::size_t same = 0;
-  std::vector<float> diff;
-  for (std::size_t i = 0; i < fp32.size(); ++i) {
-    diff.push_back(std::abs(fp32[i] - bf16[i]));
-    same += (fp32[i] >= 0.5F) == (bf16[i] >= 0.5F) ? 1U : 0U;
+  for (const char* file : {"cacc.json", "acc.json", "cacc_signed_ego_2s.json"}) {
+    SCOPED_TRACE(file);
+    Result<std::shared_ptr<const Model>> model =
+        load_model(std::filesystem::path(LANECAST_MODELS_DIR) / file);
+    ASSERT_TRUE(model) << model.status().message();
+    ASSERT_TRUE((*model)->has_bf16());
+    ASSERT_EQ((*model)->num_outputs(), 1);
+    SampleOptions options;
+    options.spec = (*model)->spec();
+    options.keep_stride_frames = 25;
+    const SampleSet windows = *extract_samples(recording, options);
+    ASSERT_GT(windows.size(), 2000U);
+    ASSERT_GT(windows.count_label(1), 10U);
+    const auto n = static_cast<Eigen::Index>(windows.size());
+    std::vector<float> fp32(windows.size());
+    std::vector<float> bf16(windows.size());
+    LstmWorkspace ws = (*model)->make_workspace(n);
+    (*model)->predict(windows.row(0), n, ws, fp32.data());
+    std::vector<float> kernel_only(windows.size());
+    ASSERT_TRUE((*model)->predict_bf16(windows.row(0), n, ws, kernel_only.data(), 0.0F));
+    ASSERT_TRUE((*model)->predict_bf16(windows.row(0), n, ws, bf16.data()));
+    std::size_t same = 0;
+    std::size_t recomputed = 0;
+    float kernel_worst = 0.0F;
+    for (std::size_t i = 0; i < fp32.size(); ++i) {
+      recomputed += bf16[i] != kernel_only[i] ? 1U : 0U;
+      kernel_worst = std::max(kernel_worst, std::abs(fp32[i] - kernel_only[i]));
+    }
+    std::vector<float> diff;
+    for (std::size_t i = 0; i < fp32.size(); ++i) {
+      diff.push_back(std::abs(fp32[i] - bf16[i]));
+      same += (fp32[i] >= 0.5F) == (bf16[i] >= 0.5F) ? 1U : 0U;
+    }
+    std::sort(diff.begin(), diff.end());
+    const float worst = diff.back();
+    const float p99 = diff[diff.size() * 99 / 100];
+    // The core issue's goal: 1e-2 for every window. The BF16 kernel alone misses it on the ReLU
+    // models (worst 1.7e-2 for CACC, at probabilities of 0.15-0.6, where the sigmoid is steep);
+    // recomputing the uncertain windows in FP32 leaves the near-saturated ones' ~1e-3. CACC's
+    // windows are mostly certain (~3% recomputed); the 2 s horizon model's are not (~half).
+    EXPECT_LE(worst, 1e-2F);
+    EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)
+        << same << " of " << fp32.size() << " decisions kept";
+    if (std::string_view(file) == "cacc.json") {
+      EXPECT_LT(recomputed, fp32.size() / 10);
+    }
+    std::printf(
+        "%s: BF16 vs FP32 on %zu windows: %zu decisions kept, difference p50 %.1e p99 %.1e "
+        "max %.1e (%zu windows recomputed in FP32; the BF16 kernel alone: max %.1e)\n",
+        file, fp32.size(), same, static_cast<double>(diff[diff.size() / 2]),
+        static_cast<double>(p99), static_cast<double>(worst), recomputed,
+        static_cast<double>(kernel_worst));
   }
-  std::sort(diff.begin(), diff.end());
-  const float worst = diff.back();
-  const float p99 = diff[diff.size() * 99 / 100];
-  // The core issue's goal is 1e-2 for every window. Measured on this ReLU model: 99% of windows
-  // within 8.3e-4, the worst 1.7e-2 (unbounded ReLU cells amplify BF16 rounding), so the goal is
-  // not met for every window (bench/README.md); the bounds hold what the path reaches.
-  EXPECT_LE(p99, 1e-2F);
-  EXPECT_LE(worst, 0.1F);
-  EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)
-      << same << " of " << fp32.size() << " decisions kept";
-  std::printf(
-      "BF16 vs FP32 on %zu windows: %zu decisions kept, difference p50 %.1e p99 %.1e max %.1e\n",
-      fp32.size(), same, static_cast<double>(diff[diff.size() / 2]), static_cast<double>(p99),
-      static_cast<double>(worst));
 }
 
 }  // namespace
