@@ -40,12 +40,12 @@ bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
   std::unique_lock lock(mutex_);
   ready_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
   if (queue_.empty()) return false;
-  if (!stopping_ && !released_ && queue_.size() < max_batch_) {
+  const auto released = [this] { return head_seq_ < released_until_; };
+  if (!stopping_ && !released() && queue_.size() < max_batch_) {
     const auto deadline = queue_.front().enqueued + max_delay_;
     ready_.wait_until(lock, deadline,
-                      [this] { return stopping_ || released_ || queue_.size() >= max_batch_; });
+                      [&] { return stopping_ || released() || queue_.size() >= max_batch_; });
   }
-  released_ = false;
   while (!queue_.empty() && out.size() < max_batch_) {
     QueueEntry& front = queue_.front();
     if (front.kind == QueueEntry::Kind::kPredict) {
@@ -63,7 +63,7 @@ void Batcher::release() {
   {
     std::lock_guard lock(mutex_);
     if (queue_.empty()) return;
-    released_ = true;
+    released_until_ = head_seq_ + queue_.size();
   }
   ready_.notify_one();
 }

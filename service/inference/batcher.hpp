@@ -45,7 +45,8 @@ class Batcher {
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
   // After stop(), returns whatever remains without waiting.
   bool pop_batch(std::vector<QueueEntry>& out);
-  // Ends the wait for a fuller batch: what is queued now is taken without delay.
+  // Ends the wait for a fuller batch: everything queued now is taken without delay, over as many
+  // batches as it needs; what is pushed later waits for a batch as usual.
   void release();
   void stop();
 
@@ -61,7 +62,7 @@ class Batcher {
   std::uint64_t head_seq_ = 0;                              // sequence number of queue_.front()
   std::unordered_map<std::int32_t, std::uint64_t> queued_;  // ego -> seq of its queued window
   bool stopping_ = false;
-  bool released_ = false;
+  std::uint64_t released_until_ = 0;  // entries with a smaller seq were queued before a release()
 };
 
 }  // namespace lanecast::service

@@ -65,6 +65,32 @@ TEST(Batcher, AFullBatchIsTakenWithoutWaiting) {
   EXPECT_EQ(batch.size(), 2U);
 }
 
+// A release covers everything queued at the time, however many batches it takes: the rest of a
+// step's windows after a full batch must not wait max_delay. What comes later waits as usual.
+TEST(Batcher, AReleaseLetsEveryQueuedWindowGoInAsManyBatchesAsItTakes) {
+  Batcher batcher(4, std::chrono::seconds(20));
+  for (int ego = 1; ego <= 10; ++ego) batcher.push(request(ego, 1));
+  batcher.release();
+  std::vector<QueueEntry> batch;
+  const auto released = std::chrono::steady_clock::now();
+  for (const std::size_t size : {4U, 4U, 2U}) {
+    ASSERT_TRUE(batcher.pop_batch(batch));
+    EXPECT_EQ(batch.size(), size);
+  }
+  // A spent release would have held the last two for the full 20 s.
+  EXPECT_LT(std::chrono::steady_clock::now() - released, std::chrono::seconds(10));
+  batcher.push(request(11, 2));
+  std::thread stopper([&batcher] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    batcher.stop();
+  });
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(40));  // waited
+  EXPECT_EQ(batch.size(), 1U);
+  stopper.join();
+}
+
 TEST(Batcher, UnregisterComesAfterTheEgosWindowAndALaterWindowQueuesBehindIt) {
   Batcher batcher(8, microseconds(0));
   batcher.push(request(1, 10));
