@@ -26,6 +26,7 @@ option(LANECAST_FUZZ "Build the libFuzzer targets (clang)" OFF)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(LanecastWarnings)
 include(LanecastSanitizers)
+include(LanecastPrecompiled)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)

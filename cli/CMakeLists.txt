@@ -3,6 +3,7 @@ add_library(lanecast_cli_lib STATIC args.cpp common.cpp spec_options.cpp inspect
 target_link_libraries(lanecast_cli_lib PUBLIC Threads::Threads)
 target_link_libraries(lanecast_cli_lib PUBLIC lanecast_core lanecast_clients)
 lanecast_warnings(lanecast_cli_lib)
+lanecast_precompile(lanecast_cli_lib)
 
 add_executable(lanecast main.cpp)
 target_link_libraries(lanecast PRIVATE lanecast_cli_lib)

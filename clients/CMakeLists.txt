@@ -3,4 +3,5 @@ add_library(lanecast_clients STATIC replay.cpp loadgen.cpp latency_histogram.cpp
             monitor.cpp)
 target_link_libraries(lanecast_clients PUBLIC lanecast_dds lanecast_core)
 lanecast_warnings(lanecast_clients)
+lanecast_precompile(lanecast_clients)
 add_subdirectory(examples)

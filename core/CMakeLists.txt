@@ -22,6 +22,10 @@ add_library(lanecast_core STATIC
 target_include_directories(lanecast_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lanecast_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
 lanecast_warnings(lanecast_core)
+lanecast_precompile(lanecast_core)
+# The AVX-512 units include only what they use (their headers say why).
+set_source_files_properties(model/bf16_gemm.cpp model/lstm_cell.cpp model/small_gemm.cpp
+                            PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 # Debug builds check that the LSTM hot path allocates nothing (tests/core/model/lstm_test.cpp).
 target_compile_definitions(lanecast_core PUBLIC $<$<CONFIG:Debug>:EIGEN_RUNTIME_NO_MALLOC>)
 

@@ -15,6 +15,7 @@ add_library(lanecast_service_logic STATIC
 )
 target_link_libraries(lanecast_service_logic PUBLIC lanecast_core Threads::Threads)
 lanecast_warnings(lanecast_service_logic)
+lanecast_precompile(lanecast_service_logic)
 
 find_package(OpenSSL REQUIRED)
 add_library(lanecast_dds STATIC dds/dds.cpp dds/topics.cpp dds/wire.cpp)
@@ -34,6 +35,7 @@ add_library(lanecast_service STATIC
 target_link_libraries(lanecast_service PUBLIC lanecast_dds lanecast_service_logic spdlog::spdlog
                       PkgConfig::HTTPLIB OpenSSL::Crypto)
 lanecast_warnings(lanecast_service)
+lanecast_precompile(lanecast_service <spdlog/spdlog.h>)
 
 add_executable(lanecastd main.cpp)
 target_link_libraries(lanecastd PRIVATE lanecast_service)
