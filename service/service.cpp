@@ -44,6 +44,8 @@ struct Metrics {
                                      "reported neighbour ids differing from computed roles")),
         superseded(r.counter("lanecast_windows_superseded_total",
                              "windows replaced by a newer one of the same ego before inference")),
+        bf16_recomputed(r.counter("lanecast_bf16_windows_recomputed_total",
+                                  "uncertain windows the BF16 path computed again in FP32")),
         unbuildable(r.counter("lanecast_windows_unbuildable_total",
                               "windows the current model could not be given")),
         no_model(r.counter("lanecast_windows_without_model_total",
@@ -90,6 +92,7 @@ struct Metrics {
   Counter& steps_timed_out;
   Counter& role_disagreements;
   Counter& superseded;
+  Counter& bf16_recomputed;
   Counter& unbuildable;
   Counter& no_model;
   Counter& published;
@@ -494,6 +497,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   poll_intent_writer();
   const WorkerCounters& wc = pool->counters();
   metrics.superseded.set(wc.superseded.load());
+  metrics.bf16_recomputed.set(wc.bf16_recomputed.load());
   metrics.unbuildable.set(wc.unbuildable.load());
   metrics.no_model.set(wc.no_model.load());
   metrics.batches.set(wc.batches.load());

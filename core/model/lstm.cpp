@@ -300,10 +300,10 @@ struct LstmForwardPass {
 
   // Recomputes in FP32 the windows with an output strictly inside (band, 1 - band). The
   // workspace's buffers are free again once run() has returned, so the FP32 pass reuses them.
-  static void refine_uncertain(const LstmNetwork& network, Eigen::Index frames,
-                               const float* windows, Eigen::Index batch, LstmWorkspace& ws,
-                               float* probabilities, float band) {
-    if (!(band > 0.0F) || batch == 0) return;
+  static Eigen::Index refine_uncertain(const LstmNetwork& network, Eigen::Index frames,
+                                       const float* windows, Eigen::Index batch, LstmWorkspace& ws,
+                                       float* probabilities, float band) {
+    if (!(band > 0.0F) || batch == 0) return 0;
     const Eigen::Index k = network.num_outputs();
     const Eigen::Index window_floats = frames * network.input_size();
     Eigen::Index n = 0;
@@ -314,12 +314,13 @@ struct LstmForwardPass {
                   ws.refine_in_.data() + n * window_floats);
       ws.refine_index_[static_cast<std::size_t>(n++)] = w;
     }
-    if (n == 0) return;
+    if (n == 0) return 0;
     run(network, nullptr, frames, ws.refine_in_.data(), n, ws, ws.refine_out_.data());
     for (Eigen::Index i = 0; i < n; ++i) {
       std::copy_n(ws.refine_out_.data() + i * k, k,
                   probabilities + ws.refine_index_[static_cast<std::size_t>(i)] * k);
     }
+    return n;
   }
 };
 
@@ -338,12 +339,12 @@ std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
   return packed;
 }
 
-void lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
-                       Eigen::Index frames, const float* windows, Eigen::Index batch,
-                       LstmWorkspace& ws, float* probabilities, float refine_band) {
+Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
+                               Eigen::Index frames, const float* windows, Eigen::Index batch,
+                               LstmWorkspace& ws, float* probabilities, float refine_band) {
   LstmForwardPass::run(network, &packed, frames, windows, batch, ws, probabilities);
-  LstmForwardPass::refine_uncertain(network, frames, windows, batch, ws, probabilities,
-                                    refine_band);
+  return LstmForwardPass::refine_uncertain(network, frames, windows, batch, ws, probabilities,
+                                           refine_band);
 }
 
 }  // namespace lanecast::core

@@ -123,9 +123,10 @@ struct LstmBf16Weights {
 // lstm_forward) or 4H is not a multiple of 16.
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network);
 inline constexpr float kBf16RefineBand = 0.02F;
-void lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
-                       Eigen::Index frames, const float* windows, Eigen::Index batch,
-                       LstmWorkspace& workspace, float* probabilities,
-                       float refine_band = kBf16RefineBand);
+// Returns how many windows were recomputed in FP32.
+Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
+                               Eigen::Index frames, const float* windows, Eigen::Index batch,
+                               LstmWorkspace& workspace, float* probabilities,
+                               float refine_band = kBf16RefineBand);
 
 }  // namespace lanecast::core

@@ -66,9 +66,11 @@ class Model {
   void predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
                float* probabilities) const;
   // The same on the reduced-precision path (BF16 products, uncertain windows recomputed in FP32:
-  // see lstm_forward_bf16); false, and nothing computed, on CPUs without AVX512-BF16.
+  // see lstm_forward_bf16; how many, in `recomputed` when given); false, and nothing computed, on
+  // CPUs without AVX512-BF16.
   bool predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
-                    float* probabilities, float refine_band = kBf16RefineBand) const;
+                    float* probabilities, float refine_band = kBf16RefineBand,
+                    Eigen::Index* recomputed = nullptr) const;
   bool has_bf16() const { return bf16_.has_value(); }
   // P(change) from one output row (1 - P(keep) for three-class models).
   float change_probability(const float* output_row) const;

@@ -102,8 +102,12 @@ void WorkerPool::run(Worker& worker) {
       const auto outputs_per_window = static_cast<std::size_t>(model->num_outputs());
       outputs.resize(outputs_per_window * runnable.size());
       const auto n = static_cast<Eigen::Index>(runnable.size());
-      if (!(options_.use_bf16 &&
-            model->predict_bf16(features.data(), n, workspace, outputs.data()))) {
+      Eigen::Index recomputed = 0;
+      if (options_.use_bf16 && model->predict_bf16(features.data(), n, workspace, outputs.data(),
+                                                   core::kBf16RefineBand, &recomputed)) {
+        counters_.bf16_recomputed.fetch_add(static_cast<std::uint64_t>(recomputed),
+                                            std::memory_order_relaxed);
+      } else {
         model->predict(features.data(), n, workspace, outputs.data());
       }
       intents.resize(runnable.size());

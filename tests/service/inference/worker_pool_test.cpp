@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -77,7 +78,8 @@ const core::Recording& small_recording() {
 std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
                           const std::shared_ptr<const core::Model>& second, int swap_frame,
                           int workers, std::size_t& submitted, std::size_t& submitted_before_swap,
-                          std::vector<std::int32_t>* unregistered = nullptr) {
+                          std::vector<std::int32_t>* unregistered = nullptr, bool bf16 = false,
+                          std::uint64_t* bf16_recomputed = nullptr) {
   const core::Recording& rec = small_recording();
   ModelStore store;
   store.swap({first, "first", 0, ""});
@@ -86,6 +88,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   options.workers = workers;
   options.max_batch = 16;
   options.max_delay = std::chrono::microseconds(200);
+  options.use_bf16 = bf16;
   WorkerPool pool(options, store, sink);
   SessionOptions session_options;
   session_options.window_frames = first->spec().frames;
@@ -114,6 +117,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   pool.stop();
   EXPECT_EQ(pool.counters().superseded.load(), 0U);
   if (unregistered != nullptr) *unregistered = sink.unregistered();
+  if (bf16_recomputed != nullptr) *bf16_recomputed = pool.counters().bf16_recomputed.load();
   return sink.received();
 }
 
@@ -148,6 +152,45 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   }
   // Every ego whose track ended (before the last frame) was unregistered after its last intent.
   EXPECT_FALSE(unregistered.empty());
+}
+
+// With service.bf16 the uncertain windows are computed again in FP32 (and counted): well inside
+// the band a probability equals the offline FP32 one, and every other stays within 1e-2 of it.
+TEST(WorkerPool, TheBf16PathRecomputesUncertainWindowsInFp32AndCountsThem) {
+  const auto model = shipped("acc.json");
+  if (!model->has_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  std::uint64_t recomputed = 0;
+  const std::vector<Received> received =
+      run(model, model, -1, 2, submitted, before, nullptr, true, &recomputed);
+  ASSERT_EQ(received.size(), submitted);
+
+  const core::RecordingScenes scenes(small_recording(), core::RoleSource::kComputed);
+  const core::FeatureSpec& spec = model->spec();
+  std::vector<float> window(static_cast<std::size_t>(spec.features_per_window()));
+  core::LstmWorkspace workspace = model->make_workspace(1);
+  std::uint64_t surely_uncertain = 0;  // BF16's error cannot take these out of the band
+  std::uint64_t maybe_uncertain = 0;
+  for (const Received& r : received) {
+    ASSERT_TRUE(
+        scenes.encode_window(spec, r.intent.ego_id, static_cast<int>(r.intent.frame), window));
+    float offline = 0.0F;
+    model->predict(window.data(), 1, workspace, &offline);
+    EXPECT_NEAR(r.intent.change_probability, offline, 1e-2);
+    if (offline >= 0.03F && offline <= 0.97F) {
+      ++surely_uncertain;
+      EXPECT_NEAR(r.intent.change_probability, offline, 1e-5);
+    }
+    if (offline > 0.01F && offline < 0.99F) ++maybe_uncertain;
+  }
+  EXPECT_GT(surely_uncertain, 0U);
+  EXPECT_GE(recomputed, surely_uncertain);
+  EXPECT_LE(recomputed, maybe_uncertain);
+  std::printf("%zu windows, %llu recomputed in FP32 (%llu-%llu uncertain in FP32)\n", submitted,
+              static_cast<unsigned long long>(recomputed),
+              static_cast<unsigned long long>(surely_uncertain),
+              static_cast<unsigned long long>(maybe_uncertain));
 }
 
 TEST(WorkerPool, AHotSwapTakesEffectAtABatchBoundaryAndLosesNothing) {
