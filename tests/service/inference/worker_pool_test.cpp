@@ -73,6 +73,17 @@ const core::Recording& small_recording() {
   return recording;
 }
 
+// The offline pipeline's probability for the window an intent answers.
+float offline_probability(const core::Model& model, const core::RecordingScenes& scenes,
+                          const Intent& intent, core::LstmWorkspace& workspace) {
+  std::vector<float> window(static_cast<std::size_t>(model.spec().features_per_window()));
+  EXPECT_TRUE(
+      scenes.encode_window(model.spec(), intent.ego_id, static_cast<int>(intent.frame), window));
+  float probability = 0.0F;
+  model.predict(window.data(), 1, workspace, &probability);
+  return probability;
+}
+
 // Replays the recording through a session and the pool; after frame `swap_frame` the store
 // switches to `second`. Returns what the sink received.
 std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
@@ -132,15 +143,10 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
 
   const core::Recording& rec = small_recording();
   const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
-  const core::FeatureSpec& spec = cacc->spec();
-  std::vector<float> window(static_cast<std::size_t>(spec.features_per_window()));
   core::LstmWorkspace workspace = cacc->make_workspace(1);
   std::map<std::int32_t, std::int64_t> last_time;
   for (const Received& r : received) {
-    ASSERT_TRUE(
-        scenes.encode_window(spec, r.intent.ego_id, static_cast<int>(r.intent.frame), window));
-    float offline = 0.0F;
-    cacc->predict(window.data(), 1, workspace, &offline);
+    const float offline = offline_probability(*cacc, scenes, r.intent, workspace);
     ASSERT_NEAR(r.intent.change_probability, offline, 1e-5);
     EXPECT_EQ(r.intent.change, static_cast<double>(offline) >= cacc->threshold());
     // In order per ego.
@@ -167,16 +173,11 @@ TEST(WorkerPool, TheBf16PathRecomputesUncertainWindowsInFp32AndCountsThem) {
   ASSERT_EQ(received.size(), submitted);
 
   const core::RecordingScenes scenes(small_recording(), core::RoleSource::kComputed);
-  const core::FeatureSpec& spec = model->spec();
-  std::vector<float> window(static_cast<std::size_t>(spec.features_per_window()));
   core::LstmWorkspace workspace = model->make_workspace(1);
   std::uint64_t surely_uncertain = 0;  // BF16's error cannot take these out of the band
   std::uint64_t maybe_uncertain = 0;
   for (const Received& r : received) {
-    ASSERT_TRUE(
-        scenes.encode_window(spec, r.intent.ego_id, static_cast<int>(r.intent.frame), window));
-    float offline = 0.0F;
-    model->predict(window.data(), 1, workspace, &offline);
+    const float offline = offline_probability(*model, scenes, r.intent, workspace);
     EXPECT_NEAR(r.intent.change_probability, offline, 1e-2);
     if (offline >= 0.03F && offline <= 0.97F) {
       ++surely_uncertain;
