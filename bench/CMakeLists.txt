@@ -10,6 +10,8 @@ target_compile_definitions(lstm_bench PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOU
 lanecast_bench(highd_io_bench highd_io_bench.cpp)
 lanecast_bench(simulator_bench simulator_bench.cpp)
 lanecast_bench(train_bench train_bench.cpp)
+lanecast_bench(session_bench session_bench.cpp)
+target_link_libraries(session_bench PRIVATE lanecast_service_logic)
 
 # Not a Google Benchmark: the memory of a writer over many instances (bench/README.md, "Soak").
 add_executable(writer_instance_growth writer_instance_growth.cpp)

@@ -1,0 +1,87 @@
+// The service's ingestion side without DDS: a simulated recording's samples, frame by frame,
+// through validation and the session manager (time alignment, roles, feature scenes), every
+// window handed to a sink that drops it. items_per_second counts samples.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/sim/recorder.hpp"
+#include "service/session/sample.hpp"
+#include "service/session/session_manager.hpp"
+
+namespace {
+
+using lanecast::service::VehicleSample;
+
+struct Frames {
+  std::vector<std::vector<VehicleSample>> samples;  // per frame
+  std::vector<std::vector<std::int32_t>> ended;     // tracks that ended the frame before
+  std::size_t total = 0;
+};
+
+const Frames& frames() {
+  static const Frames f = [] {
+    Frames out;
+    lanecast::core::RecordingPlan plan = lanecast::core::default_recording_plan(1, 9);
+    plan.minutes = 1.0;
+    plan.warmup_s = 90.0;
+    auto recording = lanecast::core::simulate_recording(plan);
+    if (!recording) return out;
+    const lanecast::core::Recording& rec = *recording;
+    const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / rec.meta.frame_rate));
+    for (int frame = 1; frame <= rec.num_frames(); ++frame) {
+      std::vector<VehicleSample>& samples = out.samples.emplace_back();
+      for (const std::uint32_t index : rec.frame_row_indexes(frame)) {
+        const lanecast::core::TrackRow& row = rec.rows[index];
+        samples.push_back(
+            lanecast::service::sample_from_track_row(rec, row, row.frame * period_ns, 1));
+      }
+      out.total += samples.size();
+      std::vector<std::int32_t>& ended = out.ended.emplace_back();
+      for (const lanecast::core::TrackMeta& track : rec.tracks) {
+        if (track.final_frame == frame - 1) ended.push_back(track.id);
+      }
+    }
+    return out;
+  }();
+  return f;
+}
+
+void BM_SessionIngest(benchmark::State& state) {
+  const Frames& f = frames();
+  if (f.total == 0) {
+    state.SkipWithError("the simulated recording failed");
+    return;
+  }
+  std::uint64_t windows = 0;
+  const auto sink = [&windows](lanecast::service::WindowRequest&& r) {
+    benchmark::DoNotOptimize(r.scenes.data());
+    ++windows;
+  };
+  for (auto _ : state) {
+    lanecast::service::SessionOptions options;
+    options.window_frames = 5;
+    lanecast::service::SessionManager session(options);
+    std::vector<std::int32_t> departed;
+    for (std::size_t i = 0; i < f.samples.size(); ++i) {
+      for (const std::int32_t id : f.ended[i]) session.mark_leaving(id);
+      for (const VehicleSample& s : f.samples[i]) benchmark::DoNotOptimize(session.ingest(s, 0));
+      session.advance(0, sink);
+      departed.clear();
+      session.take_departed(departed);
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(f.total));
+  state.counters["windows_per_iteration"] =
+      static_cast<double>(windows) / static_cast<double>(state.iterations());
+  state.counters["vehicles_per_frame"] =
+      static_cast<double>(f.total) / static_cast<double>(f.samples.size());
+}
+
+BENCHMARK(BM_SessionIngest)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
