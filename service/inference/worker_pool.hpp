@@ -57,8 +57,8 @@ struct WorkerCounters {
   std::atomic<std::uint64_t> windows{0};  // predicted
   std::atomic<std::uint64_t> superseded{0};
   std::atomic<std::uint64_t> bf16_recomputed{0};  // uncertain windows recomputed in FP32
-  std::atomic<std::uint64_t> unbuildable{0};  // windows the current model could not be given
-  std::atomic<std::uint64_t> no_model{0};     // windows that arrived before any model
+  std::atomic<std::uint64_t> unbuildable{0};      // windows the current model could not be given
+  std::atomic<std::uint64_t> no_model{0};         // windows that arrived before any model
 };
 
 class WorkerPool {
