@@ -109,12 +109,7 @@ void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* 
                   Eigen::Index batch, LstmWorkspace& workspace, float* probabilities);
 
 // The reduced-precision path: the LSTM layers' products in BF16 (AVX512-BF16) with FP32
-// accumulation, activations and head in FP32. BF16 rounding moves a window's logits by up to
-// ~0.1, which moves a probability most where the sigmoid is steepest: so the windows with any
-// output probability strictly between `refine_band` and 1 - `refine_band` (the uncertain ones)
-// are computed again in FP32. With the default band a probability's difference from lstm_forward
-// is then at most ~0.02 times the logit's (bench/README.md has the measured figures); the cost
-// grows with the share of uncertain windows, and a band of 0 turns the refinement off.
+// accumulation, activations and head in FP32.
 struct LstmBf16Weights {
   std::vector<Bf16PackedMatrix> w_ih;
   std::vector<Bf16PackedMatrix> w_hh;
@@ -122,8 +117,13 @@ struct LstmBf16Weights {
 // Packs the network's LSTM weights; nothing when the CPU lacks AVX512-BF16 (callers then use
 // lstm_forward) or 4H is not a multiple of 16.
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network);
+// BF16 rounding moves a window's logits by up to ~0.1, which moves a probability most where the
+// sigmoid is steepest: so the windows with any output probability strictly between `refine_band`
+// and 1 - `refine_band` (the uncertain ones) are computed again in FP32. With the default band a
+// probability's difference from lstm_forward is then at most ~0.02 times the logit's
+// (bench/README.md has the measured figures); the cost grows with the share of uncertain windows,
+// and a band of 0 turns the recomputation off. Returns how many windows were recomputed.
 inline constexpr float kBf16RefineBand = 0.02F;
-// Returns how many windows were recomputed in FP32.
 Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
                                LstmWorkspace& workspace, float* probabilities,

@@ -103,8 +103,9 @@ TEST(Bf16, RecomputesTheUncertainWindowsInFp32) {
     std::nth_element(margins.begin(), margins.begin() + batch / 2, margins.end());
     const float band = margins[static_cast<std::size_t>(batch / 2)];
     ASSERT_GT(band, 0.0F);
-    lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, refined.data(), band);
-    int recomputed = 0;
+    const Eigen::Index reported =
+        lstm_forward_bf16(net, *packed, 5, windows.data(), batch, ws, refined.data(), band);
+    Eigen::Index recomputed = 0;
     for (Eigen::Index w = 0; w < batch; ++w) {
       const bool uncertain = margin(raw, w) > band;
       recomputed += uncertain ? 1 : 0;
@@ -117,6 +118,7 @@ TEST(Bf16, RecomputesTheUncertainWindowsInFp32) {
         }
       }
     }
+    EXPECT_EQ(reported, recomputed);
     EXPECT_GT(recomputed, 0);
     EXPECT_LT(recomputed, batch);
   }
@@ -169,16 +171,14 @@ TEST(Bf16, KeepsTheShippedModelsDecisions) {
     (*model)->predict(windows.row(0), n, ws, fp32.data());
     std::vector<float> kernel_only(windows.size());
     ASSERT_TRUE((*model)->predict_bf16(windows.row(0), n, ws, kernel_only.data(), 0.0F));
-    ASSERT_TRUE((*model)->predict_bf16(windows.row(0), n, ws, bf16.data()));
+    Eigen::Index recomputed = 0;
+    ASSERT_TRUE(
+        (*model)->predict_bf16(windows.row(0), n, ws, bf16.data(), kBf16RefineBand, &recomputed));
     std::size_t same = 0;
-    std::size_t recomputed = 0;
     float kernel_worst = 0.0F;
-    for (std::size_t i = 0; i < fp32.size(); ++i) {
-      recomputed += bf16[i] != kernel_only[i] ? 1U : 0U;
-      kernel_worst = std::max(kernel_worst, std::abs(fp32[i] - kernel_only[i]));
-    }
     std::vector<float> diff;
     for (std::size_t i = 0; i < fp32.size(); ++i) {
+      kernel_worst = std::max(kernel_worst, std::abs(fp32[i] - kernel_only[i]));
       diff.push_back(std::abs(fp32[i] - bf16[i]));
       same += (fp32[i] >= 0.5F) == (bf16[i] >= 0.5F) ? 1U : 0U;
     }
@@ -193,13 +193,13 @@ TEST(Bf16, KeepsTheShippedModelsDecisions) {
     EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)
         << same << " of " << fp32.size() << " decisions kept";
     if (std::string_view(file) == "cacc.json") {
-      EXPECT_LT(recomputed, fp32.size() / 10);
+      EXPECT_LT(recomputed, n / 10);
     }
     std::printf(
         "%s: BF16 vs FP32 on %zu windows: %zu decisions kept, difference p50 %.1e p99 %.1e "
-        "max %.1e (%zu windows recomputed in FP32; the BF16 kernel alone: max %.1e)\n",
+        "max %.1e (%lld windows recomputed in FP32; the BF16 kernel alone: max %.1e)\n",
         file, fp32.size(), same, static_cast<double>(diff[diff.size() / 2]),
-        static_cast<double>(p99), static_cast<double>(worst), recomputed,
+        static_cast<double>(p99), static_cast<double>(worst), static_cast<long long>(recomputed),
         static_cast<double>(kernel_worst));
   }
 }
