@@ -286,16 +286,19 @@ struct LstmForwardPass {
     MatrixMap logits(ws.out_.data(), k, b);
     logits.noalias() = network.output.w * dense;
     logits.colwise() += network.output.bias;
-    Eigen::Map<Eigen::MatrixXf> out(probabilities, k, b);  // column per window = row-major output
+    // In the workspace's aligned buffer, then copied: Eigen splits an unaligned destination into
+    // scalar and vector parts whose exp differ in the last bits (and below 1e-38), so a window's
+    // probability would depend on where the caller's buffer happens to start.
     if (network.output_kind == OutputKind::kBinary) {
-      out.array() = logits.array().logistic();
+      logits.array() = logits.array().logistic();
     } else {
       for (Eigen::Index w = 0; w < b; ++w) {
         const float m = logits.col(w).maxCoeff();
-        out.col(w) = (logits.col(w).array() - m).exp().matrix();
-        out.col(w) /= out.col(w).sum();
+        logits.col(w) = (logits.col(w).array() - m).exp().matrix();
+        logits.col(w) /= logits.col(w).sum();
       }
     }
+    Eigen::Map<Eigen::MatrixXf>(probabilities, k, b) = logits;  // column per window = row-major
   }
 
   // Recomputes in FP32 the windows with an output strictly inside (band, 1 - band). The

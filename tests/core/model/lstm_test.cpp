@@ -74,6 +74,31 @@ INSTANTIATE_TEST_SUITE_P(Activations, LstmForward,
                                            Case{Activation::kTanh, OutputKind::kThreeClass},
                                            Case{Activation::kRelu, OutputKind::kThreeClass}));
 
+// A window's probabilities must not depend on where the caller's output buffer starts (Eigen's
+// scalar and vector exp differ in the last bits, and an unaligned destination mixes them). Large
+// inputs saturate the outputs, where the two differ most.
+TEST(LstmForward, TheOutputDoesNotDependOnTheBuffersAlignment) {
+  for (OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
+    const LstmNetwork net = random_network(6, 16, 2, 8, Activation::kRelu, kind, 11);
+    constexpr Eigen::Index kFrames = 5;
+    constexpr Eigen::Index kBatch = 37;
+    std::vector<float> windows = random_windows(kBatch, kFrames, 6, 3);
+    for (float& v : windows) v *= 40.0F;
+    const auto size = static_cast<std::size_t>(kBatch * net.num_outputs());
+    std::vector<float> buffer(size + 16);
+    LstmWorkspace ws;
+    lstm_forward(net, kFrames, windows.data(), kBatch, ws, buffer.data());
+    const std::vector<float> first(buffer.begin(),
+                                   buffer.begin() + static_cast<std::ptrdiff_t>(size));
+    for (std::size_t offset = 1; offset < 16; ++offset) {
+      lstm_forward(net, kFrames, windows.data(), kBatch, ws, buffer.data() + offset);
+      for (std::size_t i = 0; i < size; ++i) {
+        ASSERT_EQ(buffer[offset + i], first[i]) << "output " << i << " at offset " << offset;
+      }
+    }
+  }
+}
+
 TEST(LstmForward, ThePapersCaccShapeMatchesTheReference) {
   const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kRelu, OutputKind::kBinary, 3);
   const std::vector<float> windows = random_windows(20, 5, 24, 4);
