@@ -25,13 +25,17 @@ constexpr Eigen::Index kInputs = 24;
 
 // FP32, or the BF16 kernel when `bf16` (skipped where the CPU lacks AVX512-BF16). The random
 // network's outputs are not a trained model's, so the BF16 path's FP32 refinement of uncertain
-// windows is off here: BM_ShippedCacc measures it on the shipped model's real windows.
+// windows is off here: BM_ShippedModel measures it on the shipped models' real windows. FP32 runs
+// with the weights' panel layout for small batches (as Model::predict does) when the third
+// argument is 1, on the column-major weights alone when it is 0.
 void lstm_forward_bench(benchmark::State& state, bool bf16) {
   const Eigen::Index batch = state.range(0);
   const Eigen::Index units = state.range(1);
+  const bool use_panels = !bf16 && state.range(2) != 0;
   const LstmNetwork net = lanecast::core::random_network(kInputs, units, 2, 32, Activation::kTanh,
                                                          OutputKind::kBinary, 7);
   const auto packed = bf16 ? lanecast::core::pack_for_bf16(net) : std::nullopt;
+  const auto panels = use_panels ? lanecast::core::pack_for_small_batches(net) : std::nullopt;
   if (bf16 && !packed) {
     state.SkipWithError("this CPU has no AVX512-BF16");
     return;
@@ -47,7 +51,8 @@ void lstm_forward_bench(benchmark::State& state, bool bf16) {
       lanecast::core::lstm_forward_bf16(net, *packed, kFrames, windows.data(), batch, ws,
                                         out.data(), 0.0F);
     } else {
-      lanecast::core::lstm_forward(net, kFrames, windows.data(), batch, ws, out.data());
+      lanecast::core::lstm_forward(net, kFrames, windows.data(), batch, ws, out.data(),
+                                   panels ? &*panels : nullptr);
     }
     benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
@@ -62,11 +67,14 @@ void BM_LstmForwardFp32(benchmark::State& state) { lstm_forward_bench(state, fal
 void BM_LstmForwardBf16(benchmark::State& state) { lstm_forward_bench(state, true); }
 
 BENCHMARK(BM_LstmForwardFp32)
-    ->ArgNames({"batch", "units"})
-    ->Args({1, 128})
-    ->Args({32, 128})
-    ->Args({256, 128})
-    ->Args({256, 64})
+    ->ArgNames({"batch", "units", "panels"})
+    ->Args({1, 128, 1})
+    ->Args({1, 128, 0})
+    ->Args({4, 128, 1})
+    ->Args({4, 128, 0})
+    ->Args({32, 128, 1})
+    ->Args({256, 128, 1})
+    ->Args({256, 64, 1})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LstmForwardBf16)
     ->ArgNames({"batch", "units"})
@@ -154,22 +162,26 @@ BENCHMARK(BM_ShippedModel)
     ->Unit(benchmark::kMicrosecond);
 
 // The recurrence's product at small batches, C (512 x n) += W_hh (512 x 128) * H (128 x n): the
-// AVX-512 small-product kernel against Eigen's product (OpenBLAS in the default build), the same
-// shapes in the same run.
-void small_product_bench(benchmark::State& state, bool kernel) {
+// AVX-512 small-product kernel on the column-major matrix and on its panel layout, against Eigen's
+// product (OpenBLAS in the default build), the same shapes in the same run.
+enum class SmallProduct { kKernel, kKernelPanels, kEigen };
+void small_product_bench(benchmark::State& state, SmallProduct how) {
   const Eigen::Index n = state.range(0);
-  if (kernel && !lanecast::core::small_gemm_fits(512, n)) {
+  if (how != SmallProduct::kEigen && !lanecast::core::small_gemm_fits(512, n)) {
     state.SkipWithError("this CPU has no AVX-512");
     return;
   }
   const Eigen::MatrixXf w = Eigen::MatrixXf::Random(512, 128);
   const Eigen::MatrixXf x = Eigen::MatrixXf::Random(128, n);
+  const lanecast::core::PanelMatrix panels = lanecast::core::pack_panels(w.data(), 512, 128, 512);
   Eigen::MatrixXf c = Eigen::MatrixXf::Zero(512, n);
   lanecast::core::use_one_blas_thread();
   for (auto _ : state) {
-    if (kernel) {
+    if (how == SmallProduct::kKernel) {
       lanecast::core::small_gemm_accumulate(w.data(), 512, 128, 512, x.data(), 128, n, c.data(),
                                             512);
+    } else if (how == SmallProduct::kKernelPanels) {
+      lanecast::core::small_gemm_accumulate(panels, x.data(), 128, n, c.data(), 512);
     } else if (n == 1) {
       c.col(0).noalias() += w * x.col(0);
     } else {
@@ -181,10 +193,21 @@ void small_product_bench(benchmark::State& state, bool kernel) {
   state.SetItemsProcessed(state.iterations() * n);
 }
 
-void BM_SmallProductKernel(benchmark::State& state) { small_product_bench(state, true); }
-void BM_SmallProductEigen(benchmark::State& state) { small_product_bench(state, false); }
+void BM_SmallProductKernel(benchmark::State& state) {
+  small_product_bench(state, SmallProduct::kKernel);
+}
+void BM_SmallProductKernelPanels(benchmark::State& state) {
+  small_product_bench(state, SmallProduct::kKernelPanels);
+}
+void BM_SmallProductEigen(benchmark::State& state) {
+  small_product_bench(state, SmallProduct::kEigen);
+}
 
-BENCHMARK(BM_SmallProductKernel)->ArgName("n")->DenseRange(1, 8)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SmallProductKernel)->ArgName("n")->DenseRange(1, 7)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SmallProductKernelPanels)
+    ->ArgName("n")
+    ->DenseRange(1, 7)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_SmallProductEigen)->ArgName("n")->DenseRange(1, 8)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

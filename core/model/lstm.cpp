@@ -178,8 +178,8 @@ void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
 
 // The forward pass shared by the FP32 and the BF16 paths; they differ only in who multiplies.
 struct LstmForwardPass {
-  static void run(const LstmNetwork& network, const LstmBf16Weights* bf16, Eigen::Index frames,
-                  const float* windows, Eigen::Index batch, LstmWorkspace& ws,
+  static void run(const LstmNetwork& network, const LstmBf16Weights* bf16, const LstmPanels* panels,
+                  Eigen::Index frames, const float* windows, Eigen::Index batch, LstmWorkspace& ws,
                   float* probabilities) {
     assert(frames >= 1 && batch >= 0);
     if (batch == 0) return;
@@ -223,8 +223,13 @@ struct LstmForwardPass {
       } else if (small_gemm_fits(4 * h, t_count * b)) {
         gates.setZero();
         const float* in_l = l == 0 ? x.data() : hseq.data();
-        small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, in_l,
-                              layer.w_ih.cols(), t_count * b, gates.data(), 4 * h);
+        if (panels != nullptr) {
+          small_gemm_accumulate(panels->w_ih[l], in_l, layer.w_ih.cols(), t_count * b, gates.data(),
+                                4 * h);
+        } else {
+          small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, in_l,
+                                layer.w_ih.cols(), t_count * b, gates.data(), 4 * h);
+        }
       } else if (l == 0) {
         gates.noalias() = layer.w_ih * x;
       } else {
@@ -241,7 +246,9 @@ struct LstmForwardPass {
                                  g.data(), 4 * h);
           } else {
             const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
-            if (small_gemm_fits(4 * h, b)) {
+            if (small_gemm_fits(4 * h, b) && panels != nullptr) {
+              small_gemm_accumulate(panels->w_hh[l], h_prev.data(), h, b, g.data(), 4 * h);
+            } else if (small_gemm_fits(4 * h, b)) {
               small_gemm_accumulate(layer.w_hh.data(), 4 * h, h, 4 * h, h_prev.data(), h, b,
                                     g.data(), 4 * h);
             } else if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
@@ -303,9 +310,10 @@ struct LstmForwardPass {
 
   // Recomputes in FP32 the windows with an output strictly inside (band, 1 - band). The
   // workspace's buffers are free again once run() has returned, so the FP32 pass reuses them.
-  static Eigen::Index refine_uncertain(const LstmNetwork& network, Eigen::Index frames,
-                                       const float* windows, Eigen::Index batch, LstmWorkspace& ws,
-                                       float* probabilities, float band) {
+  static Eigen::Index refine_uncertain(const LstmNetwork& network, const LstmPanels* panels,
+                                       Eigen::Index frames, const float* windows,
+                                       Eigen::Index batch, LstmWorkspace& ws, float* probabilities,
+                                       float band) {
     if (!(band > 0.0F) || batch == 0) return 0;
     const Eigen::Index k = network.num_outputs();
     const Eigen::Index window_floats = frames * network.input_size();
@@ -318,7 +326,7 @@ struct LstmForwardPass {
       ws.refine_index_[static_cast<std::size_t>(n++)] = w;
     }
     if (n == 0) return 0;
-    run(network, nullptr, frames, ws.refine_in_.data(), n, ws, ws.refine_out_.data());
+    run(network, nullptr, panels, frames, ws.refine_in_.data(), n, ws, ws.refine_out_.data());
     for (Eigen::Index i = 0; i < n; ++i) {
       std::copy_n(ws.refine_out_.data() + i * k, k,
                   probabilities + ws.refine_index_[static_cast<std::size_t>(i)] * k);
@@ -327,9 +335,20 @@ struct LstmForwardPass {
   }
 };
 
+std::optional<LstmPanels> pack_for_small_batches(const LstmNetwork& network) {
+  if (network.lstm.empty() || !small_gemm_fits(4 * network.hidden_size(), 1)) return std::nullopt;
+  LstmPanels panels;
+  for (const LstmLayerWeights& l : network.lstm) {
+    panels.w_ih.push_back(pack_panels(l.w_ih.data(), l.w_ih.rows(), l.w_ih.cols(), l.w_ih.rows()));
+    panels.w_hh.push_back(pack_panels(l.w_hh.data(), l.w_hh.rows(), l.w_hh.cols(), l.w_hh.rows()));
+  }
+  return panels;
+}
+
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
-                  Eigen::Index batch, LstmWorkspace& ws, float* probabilities) {
-  LstmForwardPass::run(network, nullptr, frames, windows, batch, ws, probabilities);
+                  Eigen::Index batch, LstmWorkspace& ws, float* probabilities,
+                  const LstmPanels* panels) {
+  LstmForwardPass::run(network, nullptr, panels, frames, windows, batch, ws, probabilities);
 }
 
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
@@ -339,15 +358,16 @@ std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
     packed.w_ih.push_back(pack_bf16(l.w_ih.data(), l.w_ih.rows(), l.w_ih.cols(), l.w_ih.rows()));
     packed.w_hh.push_back(pack_bf16(l.w_hh.data(), l.w_hh.rows(), l.w_hh.cols(), l.w_hh.rows()));
   }
+  packed.panels = pack_for_small_batches(network);
   return packed;
 }
 
 Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
                                LstmWorkspace& ws, float* probabilities, float refine_band) {
-  LstmForwardPass::run(network, &packed, frames, windows, batch, ws, probabilities);
-  return LstmForwardPass::refine_uncertain(network, frames, windows, batch, ws, probabilities,
-                                           refine_band);
+  LstmForwardPass::run(network, &packed, nullptr, frames, windows, batch, ws, probabilities);
+  return LstmForwardPass::refine_uncertain(network, packed.panels ? &*packed.panels : nullptr,
+                                           frames, windows, batch, ws, probabilities, refine_band);
 }
 
 }  // namespace lanecast::core

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "core/model/bf16_gemm.hpp"
+#include "core/model/small_gemm.hpp"
 #include "core/status.hpp"
 
 namespace lanecast::core {
@@ -101,18 +102,33 @@ class LstmWorkspace {
 // as 0, so that no finite input can overflow the products into a non-finite probability.
 inline constexpr float kMaxLstmInput = 1e6F;
 
+// The LSTM layers' weights in the small-product kernel's panel layout (small_gemm.hpp), which it
+// reads faster at batches of up to kSmallGemmMaxCols windows (a window at batch 1 takes ~40% less
+// time: bench/README.md).
+// Results are equal bit for bit with or without them.
+struct LstmPanels {
+  std::vector<PanelMatrix> w_ih;
+  std::vector<PanelMatrix> w_hh;
+};
+// Packs the network's LSTM weights; nothing when the CPU lacks AVX-512 or 4H is not a multiple of
+// 16 (the kernel is not used then).
+std::optional<LstmPanels> pack_for_small_batches(const LstmNetwork& network);
+
 // Classifies `batch` windows. `windows` holds batch rows of frames x input_size floats
 // (frame-major, as SampleSet stores them), already normalised. Writes batch x num_outputs()
-// probabilities, row-major, to `probabilities`. Grows the workspace if it is too small (which
-// allocates); reserve it beforehand to keep the call allocation-free.
+// probabilities, row-major, to `probabilities`. `panels`, when given, are
+// pack_for_small_batches(network). Grows the workspace if it is too small (which allocates);
+// reserve it beforehand to keep the call allocation-free.
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
-                  Eigen::Index batch, LstmWorkspace& workspace, float* probabilities);
+                  Eigen::Index batch, LstmWorkspace& workspace, float* probabilities,
+                  const LstmPanels* panels = nullptr);
 
 // The reduced-precision path: the LSTM layers' products in BF16 (AVX512-BF16) with FP32
 // accumulation, activations and head in FP32.
 struct LstmBf16Weights {
   std::vector<Bf16PackedMatrix> w_ih;
   std::vector<Bf16PackedMatrix> w_hh;
+  std::optional<LstmPanels> panels;  // for the windows recomputed in FP32
 };
 // Packs the network's LSTM weights; nothing when the CPU lacks AVX512-BF16 (callers then use
 // lstm_forward) or 4H is not a multiple of 16.

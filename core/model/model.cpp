@@ -380,6 +380,7 @@ LstmNetwork fold_normalisation(const LstmNetwork& network, const Normalisation& 
 Model::Model(ModelDefinition definition)
     : definition_(std::move(definition)),
       folded_(fold_normalisation(definition_.network, definition_.normalisation)),
+      panels_(pack_for_small_batches(folded_)),
       bf16_(pack_for_bf16(folded_)) {}
 
 Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
@@ -439,7 +440,8 @@ Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
 
 void Model::predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
                     float* probabilities) const {
-  lstm_forward(folded_, definition_.spec.frames, raw_windows, batch, workspace, probabilities);
+  lstm_forward(folded_, definition_.spec.frames, raw_windows, batch, workspace, probabilities,
+               panels_ ? &*panels_ : nullptr);
 }
 
 bool Model::predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,

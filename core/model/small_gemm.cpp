@@ -65,6 +65,32 @@ void columns(const float* a, std::ptrdiff_t m, std::ptrdiff_t k, std::ptrdiff_t 
   for (; row < m; row += 16) tile<1, NC>(a + row, k, lda, b, ldb, c + row, ldc);
 }
 
+// The same product over a panel-packed A: each panel is its own column-major block of `height` rows
+// (a multiple of 16, at most kPanelRows), read with the tile of that height.
+template <std::size_t NC>
+void panel_columns(const PanelMatrix& a, const float* b, std::ptrdiff_t ldb, float* c,
+                   std::ptrdiff_t ldc) {
+  static_assert(kPanelRows == 64, "one tile per panel height below");
+  for (std::ptrdiff_t row = 0; row < a.rows; row += kPanelRows) {
+    const std::ptrdiff_t height = std::min(kPanelRows, a.rows - row);
+    const float* panel = a.data.data() + row * a.cols;
+    switch (height / 16) {
+      case 4:
+        tile<4, NC>(panel, a.cols, height, b, ldb, c + row, ldc);
+        break;
+      case 3:
+        tile<3, NC>(panel, a.cols, height, b, ldb, c + row, ldc);
+        break;
+      case 2:
+        tile<2, NC>(panel, a.cols, height, b, ldb, c + row, ldc);
+        break;
+      default:
+        tile<1, NC>(panel, a.cols, height, b, ldb, c + row, ldc);
+        break;
+    }
+  }
+}
+
 }  // namespace
 
 bool small_gemm_fits(std::ptrdiff_t rows, std::ptrdiff_t cols) {
@@ -98,6 +124,54 @@ void small_gemm_accumulate(const float* a, std::ptrdiff_t m, std::ptrdiff_t k, s
         break;
       default:
         columns<16, 1>(a, m, k, lda, bc, ldb, cc, ldc);
+        break;
+    }
+    col += width;
+  }
+}
+
+PanelMatrix pack_panels(const float* a, std::ptrdiff_t rows, std::ptrdiff_t cols,
+                        std::ptrdiff_t lda) {
+  assert(rows % 16 == 0 && cols >= 0 && lda >= rows);
+  PanelMatrix p;
+  p.rows = rows;
+  p.cols = cols;
+  p.data.resize(static_cast<std::size_t>(rows * cols));
+  float* dst = p.data.data();
+  for (std::ptrdiff_t row = 0; row < rows; row += kPanelRows) {
+    const std::ptrdiff_t height = std::min(kPanelRows, rows - row);
+    for (std::ptrdiff_t k = 0; k < cols; ++k) dst = std::copy_n(a + row + k * lda, height, dst);
+  }
+  return p;
+}
+
+void small_gemm_accumulate(const PanelMatrix& a, const float* b, std::ptrdiff_t ldb,
+                           std::ptrdiff_t n, float* c, std::ptrdiff_t ldc) {
+  assert(small_gemm_fits(a.rows, n));
+  // Up to six columns in one pass over A, as the column-major call takes them (so that the two
+  // sum in the same order).
+  for (std::ptrdiff_t col = 0; col < n;) {
+    const std::ptrdiff_t width = std::min<std::ptrdiff_t>(n - col, 6);
+    const float* bc = b + col * ldb;
+    float* cc = c + col * ldc;
+    switch (width) {
+      case 6:
+        panel_columns<6>(a, bc, ldb, cc, ldc);
+        break;
+      case 5:
+        panel_columns<5>(a, bc, ldb, cc, ldc);
+        break;
+      case 4:
+        panel_columns<4>(a, bc, ldb, cc, ldc);
+        break;
+      case 3:
+        panel_columns<3>(a, bc, ldb, cc, ldc);
+        break;
+      case 2:
+        panel_columns<2>(a, bc, ldb, cc, ldc);
+        break;
+      default:
+        panel_columns<1>(a, bc, ldb, cc, ldc);
         break;
     }
     col += width;

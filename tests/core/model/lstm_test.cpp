@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include "core/random.hpp"
 #include "tests/core/model/naive_lstm.hpp"
 
@@ -29,20 +31,26 @@ TEST_P(LstmForward, MatchesTheNaiveReferenceForBatchesOneTo300) {
   constexpr Eigen::Index kInputs = 24;
   const LstmNetwork net = random_network(kInputs, 32, 2, 16, c.activation, c.output, 11);
   ASSERT_TRUE(net.validate().is_ok());
+  const std::optional<LstmPanels> panels = pack_for_small_batches(net);
   LstmWorkspace ws;
   const Eigen::Index k = net.num_outputs();
   for (Eigen::Index batch : {1, 2, 3, 7, 16, 31, 64, 129, 256, 300}) {
     const std::vector<float> windows =
         random_windows(batch, kFrames, kInputs, 100 + static_cast<std::uint64_t>(batch));
     std::vector<float> out(static_cast<std::size_t>(batch * k));
+    std::vector<float> out_panels(out.size());
     lstm_forward(net, kFrames, windows.data(), batch, ws, out.data());
+    lstm_forward(net, kFrames, windows.data(), batch, ws, out_panels.data(),
+                 panels ? &*panels : nullptr);
     for (Eigen::Index b = 0; b < batch; ++b) {
       const std::vector<double> want =
           testing::naive_forward(net, kFrames, windows.data() + b * kFrames * kInputs);
       for (Eigen::Index j = 0; j < k; ++j) {
-        ASSERT_NEAR(out[static_cast<std::size_t>(b * k + j)], want[static_cast<std::size_t>(j)],
-                    1e-5)
+        const auto at = static_cast<std::size_t>(b * k + j);
+        ASSERT_NEAR(out[at], want[static_cast<std::size_t>(j)], 1e-5)
             << "batch " << batch << " window " << b << " output " << j;
+        ASSERT_NEAR(out_panels[at], want[static_cast<std::size_t>(j)], 1e-5)
+            << "panels, batch " << batch << " window " << b << " output " << j;
       }
     }
   }
@@ -94,6 +102,29 @@ TEST(LstmForward, TheOutputDoesNotDependOnTheBuffersAlignment) {
       lstm_forward(net, kFrames, windows.data(), kBatch, ws, buffer.data() + offset);
       for (std::size_t i = 0; i < size; ++i) {
         ASSERT_EQ(buffer[offset + i], first[i]) << "output " << i << " at offset " << offset;
+      }
+    }
+  }
+}
+
+// The panel layout changes where the small-batch kernel reads the weights, not what it sums or in
+// which order: the outputs are equal bit for bit, for layers whose 4H rows fill whole panels (128,
+// 512), leave a shorter last one (80, 48) or fit in less than one (16).
+TEST(LstmForward, ThePanelLayoutGivesTheSameOutputsBitForBit) {
+  for (Eigen::Index units : {4, 12, 20, 32, 128}) {
+    const LstmNetwork net =
+        random_network(6, units, 2, 8, Activation::kTanh, OutputKind::kThreeClass, 17);
+    const std::optional<LstmPanels> panels = pack_for_small_batches(net);
+    if (!panels) GTEST_SKIP() << "this CPU has no AVX-512";
+    for (Eigen::Index batch = 1; batch <= kSmallGemmMaxCols + 1; ++batch) {
+      const std::vector<float> windows = random_windows(batch, 5, 6, 23);
+      std::vector<float> plain(static_cast<std::size_t>(batch * 3));
+      std::vector<float> packed(plain.size());
+      LstmWorkspace ws;
+      lstm_forward(net, 5, windows.data(), batch, ws, plain.data());
+      lstm_forward(net, 5, windows.data(), batch, ws, packed.data(), &*panels);
+      for (std::size_t i = 0; i < plain.size(); ++i) {
+        ASSERT_EQ(packed[i], plain[i]) << units << " units, batch " << batch << ", output " << i;
       }
     }
   }
@@ -163,13 +194,15 @@ TEST(LstmNetwork, ValidateNamesTheBadShape) {
 #ifdef EIGEN_RUNTIME_NO_MALLOC
 TEST(LstmForward, AllocatesNothingWithAReservedWorkspace) {
   const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kTanh, OutputKind::kBinary, 3);
+  const std::optional<LstmPanels> panels = pack_for_small_batches(net);
   LstmWorkspace ws;
   ws.reserve(net, 5, 256);
-  for (Eigen::Index batch : {1, 17, 256}) {
+  for (Eigen::Index batch : {1, 5, 17, 256}) {
     const std::vector<float> windows = random_windows(batch, 5, 24, 4);
     std::vector<float> out(static_cast<std::size_t>(batch));
     Eigen::internal::set_is_malloc_allowed(false);
     lstm_forward(net, 5, windows.data(), batch, ws, out.data());
+    lstm_forward(net, 5, windows.data(), batch, ws, out.data(), panels ? &*panels : nullptr);
     Eigen::internal::set_is_malloc_allowed(true);
   }
 }

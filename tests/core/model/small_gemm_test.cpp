@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <tuple>
 #include <vector>
 
@@ -22,6 +23,26 @@ TEST(SmallGemm, FitsOnlyNarrowProductsOfWholeRowBlocks) {
 
 // The specification: a naive triple loop in double, on every column count the kernel takes, row
 // counts that leave partial bands, and leading dimensions larger than the matrices.
+TEST(SmallGemm, PacksPanelsOfUpTo64RowsColumnByColumn) {
+  constexpr std::ptrdiff_t kRows = 80;  // one panel of 64 rows, one of 16
+  constexpr std::ptrdiff_t kCols = 3;
+  constexpr std::ptrdiff_t kLda = 83;
+  std::vector<float> a(static_cast<std::size_t>(kLda * kCols));
+  for (std::size_t i = 0; i < a.size(); ++i) a[i] = static_cast<float>(i);
+  const PanelMatrix p = pack_panels(a.data(), kRows, kCols, kLda);
+  ASSERT_EQ(p.data.size(), static_cast<std::size_t>(kRows * kCols));
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p.data.data()) % 64, 0U);
+  auto at = [&](std::ptrdiff_t r, std::ptrdiff_t c) {
+    return a[static_cast<std::size_t>(r + c * kLda)];
+  };
+  EXPECT_EQ(p.data[0], at(0, 0));
+  EXPECT_EQ(p.data[63], at(63, 0));
+  EXPECT_EQ(p.data[64], at(0, 1));       // the first panel's next column
+  EXPECT_EQ(p.data[3 * 64], at(64, 0));  // the second panel starts after all of the first's
+  EXPECT_EQ(p.data[3 * 64 + 16], at(64, 1));
+  EXPECT_EQ(p.data.back(), at(79, 2));
+}
+
 TEST(SmallGemm, MatchesANaiveProduct) {
   if (!small_gemm_fits(16, 1)) GTEST_SKIP() << "this CPU has no AVX-512";
   Rng rng(11);
@@ -44,6 +65,11 @@ TEST(SmallGemm, MatchesANaiveProduct) {
       for (float& v : c) v = static_cast<float>(rng.normal());
       const std::vector<float> c0 = c;
       small_gemm_accumulate(a.data(), m, k, lda, b.data(), ldb, n, c.data(), ldc);
+      // The panel layout sums the same products in the same order: equal bit for bit.
+      std::vector<float> c_panels = c0;
+      small_gemm_accumulate(pack_panels(a.data(), m, k, lda), b.data(), ldb, n, c_panels.data(),
+                            ldc);
+      ASSERT_EQ(c_panels, c) << m << "x" << k << " times " << k << "x" << n << ", panels";
       for (std::ptrdiff_t col = 0; col < n; ++col) {
         for (std::ptrdiff_t row = 0; row < ldc; ++row) {
           const auto at = static_cast<std::size_t>(row + col * ldc);
