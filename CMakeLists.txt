@@ -63,3 +63,4 @@ endif()
 # core must stay free of DDS, logging and clocks: fail the configure step if it ever links them.
 include(LanecastCheckCoreDeps)
 lanecast_check_core_deps(lanecast_core)
+lanecast_check_core_deps(lanecast_train)

@@ -10,6 +10,7 @@ target_compile_definitions(lstm_bench PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOU
 lanecast_bench(highd_io_bench highd_io_bench.cpp)
 lanecast_bench(simulator_bench simulator_bench.cpp)
 lanecast_bench(train_bench train_bench.cpp)
+target_link_libraries(train_bench PRIVATE lanecast_train)
 lanecast_bench(session_bench session_bench.cpp)
 target_link_libraries(session_bench PRIVATE lanecast_service_logic)
 

@@ -1,7 +1,7 @@
 # The `lanecast` command: one subcommand per offline job (and, later, the DDS clients).
 add_library(lanecast_cli_lib STATIC args.cpp common.cpp spec_options.cpp inspect.cpp samples_command.cpp simulate.cpp plot.cpp svg.cpp dataset.cpp train.cpp evaluate.cpp experiment.cpp experiment_horizon.cpp replay_command.cpp loadgen_command.cpp monitor_command.cpp)
 target_link_libraries(lanecast_cli_lib PUBLIC Threads::Threads)
-target_link_libraries(lanecast_cli_lib PUBLIC lanecast_core lanecast_clients)
+target_link_libraries(lanecast_cli_lib PUBLIC lanecast_core lanecast_train lanecast_clients)
 lanecast_warnings(lanecast_cli_lib)
 lanecast_precompile(lanecast_cli_lib)
 

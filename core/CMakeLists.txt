@@ -1,5 +1,7 @@
-# lanecast_core: data IO, simulator, neighbour roles, features, LSTM, model files, training, metrics.
-# Eigen and nlohmann-json only: no DDS, no logging, no clock (checked at configure time).
+# lanecast_core: data IO, simulator, neighbour roles, features, LSTM, model files, metrics; and
+# lanecast_train on top of it, training (which the service does not link: its builds skip the
+# heaviest unit). Eigen and nlohmann-json only: no DDS, no logging, no clock (checked at configure
+# time).
 add_library(lanecast_core STATIC
   data/recording.cpp
   data/highd_io.cpp
@@ -15,7 +17,6 @@ add_library(lanecast_core STATIC
   model/small_gemm.cpp
   model/model.cpp
   metrics/metrics.cpp
-  train/trainer.cpp
   sim/simulator.cpp
   sim/recorder.cpp
 )
@@ -26,6 +27,10 @@ lanecast_precompile(lanecast_core)
 # The AVX-512 units include only what they use (their headers say why).
 set_source_files_properties(model/bf16_gemm.cpp model/lstm_cell.cpp model/small_gemm.cpp
                             PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+add_library(lanecast_train STATIC train/trainer.cpp)
+target_link_libraries(lanecast_train PUBLIC lanecast_core)
+lanecast_warnings(lanecast_train)
+
 # Debug builds check that the LSTM hot path allocates nothing (tests/core/model/lstm_test.cpp).
 target_compile_definitions(lanecast_core PUBLIC $<$<CONFIG:Debug>:EIGEN_RUNTIME_NO_MALLOC>)
 

@@ -40,6 +40,7 @@ target_compile_definitions(core_model_test PRIVATE
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
 lanecast_test(core_sim_test unit core/sim/simulator_test.cpp)
 lanecast_test(core_train_test unit core/train/trainer_test.cpp)
+target_link_libraries(core_train_test PRIVATE lanecast_train)
 # Simulates the whole default dataset once (16 x 17 min, ~10 s on two cores).
 lanecast_test_suite(core_sim_realism_test realism core/sim/realism_test.cpp)
 
