@@ -51,6 +51,9 @@ struct LoadgenSecond {
   int vehicles = 0;
 };
 
+// The implicit noexcept move reaches nlohmann::json's invariant check, which clang-tidy cannot
+// prove free of exceptions; it throws nothing.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct LoadgenReport {
   int segments = 0;
   double mean_vehicles = 0.0;
