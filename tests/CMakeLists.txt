@@ -37,6 +37,10 @@ lanecast_test(core_model_test unit core/model/lstm_test.cpp core/model/model_tes
 target_compile_definitions(core_model_test PRIVATE
   LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+# Replaces the C allocator's entry points to count allocations: a binary of its own.
+lanecast_test(core_model_alloc_test unit core/model/allocation_test.cpp)
+target_compile_definitions(core_model_alloc_test PRIVATE
+  LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
 lanecast_test(core_sim_test unit core/sim/simulator_test.cpp)
 lanecast_test(core_train_test unit core/train/trainer_test.cpp)
