@@ -3,7 +3,9 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <cassert>
+#include <type_traits>
 
 #include "core/model/kernel_attributes.hpp"
 
@@ -91,6 +93,40 @@ void panel_columns(const PanelMatrix& a, const float* b, std::ptrdiff_t ldb, flo
   }
 }
 
+// Calls f(std::integral_constant<std::size_t, width>, first column) for the columns of C in groups
+// of up to six, each one pass over A (a window's five frames at batch 1 take one). Both layouts
+// group alike, so that they sum in the same order.
+template <typename F>
+void in_column_groups(std::ptrdiff_t n, F&& f) {
+  for (std::ptrdiff_t col = 0; col < n;) {
+    const std::ptrdiff_t width = std::min<std::ptrdiff_t>(n - col, 6);
+    switch (width) {
+      case 6:
+        f(std::integral_constant<std::size_t, 6>{}, col);
+        break;
+      case 5:
+        f(std::integral_constant<std::size_t, 5>{}, col);
+        break;
+      case 4:
+        f(std::integral_constant<std::size_t, 4>{}, col);
+        break;
+      case 3:
+        f(std::integral_constant<std::size_t, 3>{}, col);
+        break;
+      case 2:
+        f(std::integral_constant<std::size_t, 2>{}, col);
+        break;
+      default:
+        f(std::integral_constant<std::size_t, 1>{}, col);
+        break;
+    }
+    col += width;
+  }
+}
+
+// On a column-major A, the row blocks R per band for each group width NC (see columns()).
+constexpr std::array<std::size_t, 7> kColumnMajorBandBlocks = {0, 16, 8, 6, 4, 4, 3};
+
 }  // namespace
 
 bool small_gemm_fits(std::ptrdiff_t rows, std::ptrdiff_t cols) {
@@ -101,33 +137,10 @@ void small_gemm_accumulate(const float* a, std::ptrdiff_t m, std::ptrdiff_t k, s
                            const float* b, std::ptrdiff_t ldb, std::ptrdiff_t n, float* c,
                            std::ptrdiff_t ldc) {
   assert(small_gemm_fits(m, n));
-  // Up to six columns in one pass over A (a window's five frames at batch 1 take one).
-  for (std::ptrdiff_t col = 0; col < n;) {
-    const std::ptrdiff_t width = std::min<std::ptrdiff_t>(n - col, 6);
-    const float* bc = b + col * ldb;
-    float* cc = c + col * ldc;
-    switch (width) {
-      case 6:
-        columns<3, 6>(a, m, k, lda, bc, ldb, cc, ldc);
-        break;
-      case 5:
-        columns<4, 5>(a, m, k, lda, bc, ldb, cc, ldc);
-        break;
-      case 4:
-        columns<4, 4>(a, m, k, lda, bc, ldb, cc, ldc);
-        break;
-      case 3:
-        columns<6, 3>(a, m, k, lda, bc, ldb, cc, ldc);
-        break;
-      case 2:
-        columns<8, 2>(a, m, k, lda, bc, ldb, cc, ldc);
-        break;
-      default:
-        columns<16, 1>(a, m, k, lda, bc, ldb, cc, ldc);
-        break;
-    }
-    col += width;
-  }
+  in_column_groups(n, [&](auto width, std::ptrdiff_t col) {
+    constexpr std::size_t nc = decltype(width)::value;
+    columns<kColumnMajorBandBlocks[nc], nc>(a, m, k, lda, b + col * ldb, ldb, c + col * ldc, ldc);
+  });
 }
 
 PanelMatrix pack_panels(const float* a, std::ptrdiff_t rows, std::ptrdiff_t cols,
@@ -148,34 +161,9 @@ PanelMatrix pack_panels(const float* a, std::ptrdiff_t rows, std::ptrdiff_t cols
 void small_gemm_accumulate(const PanelMatrix& a, const float* b, std::ptrdiff_t ldb,
                            std::ptrdiff_t n, float* c, std::ptrdiff_t ldc) {
   assert(small_gemm_fits(a.rows, n));
-  // Up to six columns in one pass over A, as the column-major call takes them (so that the two
-  // sum in the same order).
-  for (std::ptrdiff_t col = 0; col < n;) {
-    const std::ptrdiff_t width = std::min<std::ptrdiff_t>(n - col, 6);
-    const float* bc = b + col * ldb;
-    float* cc = c + col * ldc;
-    switch (width) {
-      case 6:
-        panel_columns<6>(a, bc, ldb, cc, ldc);
-        break;
-      case 5:
-        panel_columns<5>(a, bc, ldb, cc, ldc);
-        break;
-      case 4:
-        panel_columns<4>(a, bc, ldb, cc, ldc);
-        break;
-      case 3:
-        panel_columns<3>(a, bc, ldb, cc, ldc);
-        break;
-      case 2:
-        panel_columns<2>(a, bc, ldb, cc, ldc);
-        break;
-      default:
-        panel_columns<1>(a, bc, ldb, cc, ldc);
-        break;
-    }
-    col += width;
-  }
+  in_column_groups(n, [&](auto width, std::ptrdiff_t col) {
+    panel_columns<decltype(width)::value>(a, b + col * ldb, ldb, c + col * ldc, ldc);
+  });
 }
 
 }  // namespace lanecast::core
