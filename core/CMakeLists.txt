@@ -31,7 +31,8 @@ add_library(lanecast_train STATIC train/trainer.cpp)
 target_link_libraries(lanecast_train PUBLIC lanecast_core)
 lanecast_warnings(lanecast_train)
 
-# Debug builds check that the LSTM hot path allocates nothing (tests/core/model/lstm_test.cpp).
+# Debug builds also have Eigen check that the LSTM hot path allocates nothing (lstm_test.cpp; every
+# build counts all allocations in tests/core/model/allocation_test.cpp).
 target_compile_definitions(lanecast_core PUBLIC $<$<CONFIG:Debug>:EIGEN_RUNTIME_NO_MALLOC>)
 
 if(LANECAST_GEMM STREQUAL "openblas")

@@ -246,11 +246,13 @@ struct LstmForwardPass {
                                  g.data(), 4 * h);
           } else {
             const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
-            if (small_gemm_fits(4 * h, b) && panels != nullptr) {
-              small_gemm_accumulate(panels->w_hh[l], h_prev.data(), h, b, g.data(), 4 * h);
-            } else if (small_gemm_fits(4 * h, b)) {
-              small_gemm_accumulate(layer.w_hh.data(), 4 * h, h, 4 * h, h_prev.data(), h, b,
-                                    g.data(), 4 * h);
+            if (small_gemm_fits(4 * h, b)) {
+              if (panels != nullptr) {
+                small_gemm_accumulate(panels->w_hh[l], h_prev.data(), h, b, g.data(), 4 * h);
+              } else {
+                small_gemm_accumulate(layer.w_hh.data(), 4 * h, h, 4 * h, h_prev.data(), h, b,
+                                      g.data(), 4 * h);
+              }
             } else if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
               g.col(0).noalias() += layer.w_hh * h_prev.col(0);
             } else {
@@ -358,16 +360,16 @@ std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
     packed.w_ih.push_back(pack_bf16(l.w_ih.data(), l.w_ih.rows(), l.w_ih.cols(), l.w_ih.rows()));
     packed.w_hh.push_back(pack_bf16(l.w_hh.data(), l.w_hh.rows(), l.w_hh.cols(), l.w_hh.rows()));
   }
-  packed.panels = pack_for_small_batches(network);
   return packed;
 }
 
 Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
-                               LstmWorkspace& ws, float* probabilities, float refine_band) {
+                               LstmWorkspace& ws, float* probabilities, float refine_band,
+                               const LstmPanels* panels) {
   LstmForwardPass::run(network, &packed, nullptr, frames, windows, batch, ws, probabilities);
-  return LstmForwardPass::refine_uncertain(network, packed.panels ? &*packed.panels : nullptr,
-                                           frames, windows, batch, ws, probabilities, refine_band);
+  return LstmForwardPass::refine_uncertain(network, panels, frames, windows, batch, ws,
+                                           probabilities, refine_band);
 }
 
 }  // namespace lanecast::core

@@ -128,7 +128,6 @@ void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* 
 struct LstmBf16Weights {
   std::vector<Bf16PackedMatrix> w_ih;
   std::vector<Bf16PackedMatrix> w_hh;
-  std::optional<LstmPanels> panels;  // for the windows recomputed in FP32
 };
 // Packs the network's LSTM weights; nothing when the CPU lacks AVX512-BF16 (callers then use
 // lstm_forward) or 4H is not a multiple of 16.
@@ -138,11 +137,13 @@ std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network);
 // and 1 - `refine_band` (the uncertain ones) are computed again in FP32. With the default band a
 // probability's difference from lstm_forward is then at most ~0.02 times the logit's
 // (bench/README.md has the measured figures); the cost grows with the share of uncertain windows,
-// and a band of 0 turns the recomputation off. Returns how many windows were recomputed.
+// and a band of 0 turns the recomputation off. `panels`, when given, are
+// pack_for_small_batches(network), for the recomputation. Returns how many windows were recomputed.
 inline constexpr float kBf16RefineBand = 0.02F;
 Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
                                LstmWorkspace& workspace, float* probabilities,
-                               float refine_band = kBf16RefineBand);
+                               float refine_band = kBf16RefineBand,
+                               const LstmPanels* panels = nullptr);
 
 }  // namespace lanecast::core

@@ -447,8 +447,9 @@ void Model::predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace&
 bool Model::predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
                          float* probabilities, float refine_band, Eigen::Index* recomputed) const {
   if (!bf16_) return false;
-  const Eigen::Index n = lstm_forward_bf16(folded_, *bf16_, definition_.spec.frames, raw_windows,
-                                           batch, workspace, probabilities, refine_band);
+  const Eigen::Index n =
+      lstm_forward_bf16(folded_, *bf16_, definition_.spec.frames, raw_windows, batch, workspace,
+                        probabilities, refine_band, panels_ ? &*panels_ : nullptr);
   if (recomputed != nullptr) *recomputed = n;
   return true;
 }

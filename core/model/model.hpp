@@ -81,7 +81,7 @@ class Model {
   explicit Model(ModelDefinition definition);
   ModelDefinition definition_;
   LstmNetwork folded_;  // the network with the normalisation folded into its first layer
-  std::optional<LstmPanels> panels_;     // folded_ laid out for small batches, where the CPU has it
+  std::optional<LstmPanels> panels_;     // folded_ laid out for small batches (both paths use them)
   std::optional<LstmBf16Weights> bf16_;  // folded_ packed for the BF16 path, where the CPU has it
 };
 

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cstddef>
 #include <filesystem>
+#include <limits>
 #include <vector>
 
 #include "core/model/lstm.hpp"
@@ -138,12 +139,17 @@ TEST(Allocations, LstmForwardAllocatesNothingWithAReservedWorkspace) {
               0U)
         << "batch " << batch << ", panels";
     if (bf16) {
-      // A band of 0.5 recomputes every window whose output is not exactly 0 or 1.
+      // The smallest band recomputes every window whose output is not exactly 0 or 1: the FP32
+      // recomputation runs on the whole batch (checked, so that the count covers it).
+      Eigen::Index recomputed = 0;
       EXPECT_EQ(allocations_of([&] {
-                  lstm_forward_bf16(net, *bf16, 5, windows.data(), batch, ws, out.data(), 0.5F);
+                  recomputed = lstm_forward_bf16(net, *bf16, 5, windows.data(), batch, ws,
+                                                 out.data(), std::numeric_limits<float>::min(),
+                                                 panels ? &*panels : nullptr);
                 }),
                 0U)
           << "batch " << batch << ", BF16";
+      EXPECT_EQ(recomputed, batch);
     }
   }
 }
