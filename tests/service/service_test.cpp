@@ -65,6 +65,17 @@ ServiceConfig base_config(const std::string& partition, const std::string& model
   return c;
 }
 
+// For the tests that count every window: no window superseded, and a reader that keeps every
+// state (KEEP_ALL, bounded; the replay's reliable writer waits for it) instead of the last 8 per
+// vehicle, which a replay at 5x overwrites whenever a loaded CI machine starves the ingestion
+// thread for more than ~64 ms (8 frames at 5x): input lost that way is not what these tests test.
+ServiceConfig lossless_config(const std::string& partition, const std::string& model) {
+  ServiceConfig c = base_config(partition, model);
+  c.service.supersede = false;
+  c.dds.reader_depth = 0;
+  return c;
+}
+
 clients::ReplayOptions replay_options(const std::string& partition, double speed) {
   clients::ReplayOptions o;
   o.speed = speed;
@@ -100,9 +111,7 @@ std::string models_dir() { return LANECAST_MODELS_DIR; }
 
 TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) {
   const std::string partition = test_partition();
-  ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
-  config.service.supersede = false;
-  Service service(config);
+  Service service(lossless_config(partition, models_dir() + "/cacc.json"));
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
@@ -288,9 +297,7 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   const std::string partition = test_partition();
   const fs::path dir = temp_dir();
   install(dir, "a-cacc.json", read_text(models_dir() + "/cacc.json"));
-  ServiceConfig config = base_config(partition, dir.string());
-  config.service.supersede = false;  // every window must arrive, however busy the machine
-  Service service(config);
+  Service service(lossless_config(partition, dir.string()));
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
@@ -304,7 +311,9 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   swapper.join();
   ASSERT_TRUE(report.is_ok()) << report.status().message();
   const std::size_t expected = expected_windows(rec, 5);
-  ASSERT_TRUE(collector.wait_for(expected, 20.0)) << collector.count() << " of " << expected;
+  ASSERT_TRUE(collector.wait_for(expected, 20.0))
+      << collector.count() << " of " << expected << " (states accepted "
+      << service.figures().accepted << ")";
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   EXPECT_EQ(intents.size(), expected);
