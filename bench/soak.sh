@@ -49,7 +49,7 @@ echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, n
   grep -E "^(loadgen|  sent|  achieved|  latency|  lost)" || true
 kill -TERM "$service"; wait "$service" || true
 swaps=$(grep -c "swapped in" "$out/lanecastd.log" || true)
-python3 - "$out" "$swaps" <<'PY'
+python3 - "$out" "$swaps" "$minutes" <<'PY'
 import json, statistics, sys
 out, swaps = sys.argv[1], int(sys.argv[2])
 r = json.load(open(out + "/loadgen.json"))
@@ -58,9 +58,12 @@ t0 = rss[0][0]
 after = [kb for t, kb in rss if t - t0 >= 60]  # warm-up: the first minute
 growth = (after[-1] - after[0]) / after[0] if after else float("nan")
 timeline = r["timeline"]
+# Whole minutes after the warm-up minute: seconds of the run only (the timeline's last entry is
+# the tail after the load stopped, a second with a few late receipts and no input).
+run_s = int(sys.argv[3]) * 60
 minutes = {}
 for s in timeline:
-    if s["t_s"] >= 60:
+    if 60 <= s["t_s"] < run_s:
         minutes.setdefault(int(s["t_s"] // 60), []).append(s["p99_ms"])
 per_minute = [statistics.median(v) for _, v in sorted(minutes.items())]
 med = statistics.median(per_minute) if per_minute else float("nan")

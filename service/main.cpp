@@ -2,11 +2,13 @@
 // Signals: SIGTERM/SIGINT stop it gracefully (exit 0), SIGHUP reloads the model.
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "service/config/config.hpp"
+#include "service/dds/topics.hpp"
 #include "service/ops/logging.hpp"
 #include "service/service.hpp"
 
@@ -40,6 +42,13 @@ int main(int argc, char** argv) {
   }
   const ServiceConfig& config = request.value().config;
   setup_logging(config.log.level, config.log.json);
+  // Read by Cyclone when the service creates its domain; no other thread runs yet.
+  if (config.dds.heartbeat_interval_ms > 0.0) {
+    const char* uri = std::getenv("CYCLONEDDS_URI");
+    const std::string effective = lanecast::dds::with_heartbeat_interval(
+        uri != nullptr ? uri : "", config.dds.heartbeat_interval_ms);
+    setenv("CYCLONEDDS_URI", effective.c_str(), 1);
+  }
 
   Service service(config);
   if (lanecast::core::Status st = service.start(); !st) {

@@ -21,5 +21,14 @@
         <Peer address="127.0.0.1"/>
       </Peers>
     </Discovery>
+    <Internal>
+      <!-- A reliable KEEP_LAST writer asks its readers for acknowledgements only when it has paused
+           for 0.8 of this interval (Cyclone 0.10; its watermarks do not apply to KEEP_LAST). A
+           writer that never pauses for 80 ms (the default 100 ms) is never acknowledged, so the last
+           sample and the unregistration of every instance that has gone stay in its history: memory
+           that grows with every distinct vehicle id. At 2 ms the intent writer is acknowledged many
+           times a second even at 2,000 vehicles (bench/README.md, "Soak"). -->
+      <HeartbeatInterval min="1 ms" minsched="1 ms">2 ms</HeartbeatInterval>
+    </Internal>
   </Domain>
 </CycloneDDS>

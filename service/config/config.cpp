@@ -48,6 +48,9 @@ const std::map<std::string, std::string>& config_documentation() {
       {"dds.reader_depth", "VehicleState reader history per vehicle (KEEP_LAST); 0: KEEP_ALL"},
       {"dds.max_samples_per_take", "samples taken per dds_take"},
       {"dds.write_batch", "pack each batch of intents into few packets (Cyclone write batching)"},
+      {"dds.heartbeat_interval_ms",
+       "Cyclone's writer heartbeat interval, over CYCLONEDDS_URI's (a writer is acknowledged once "
+       "it pauses 0.8 of it); 0: as CYCLONEDDS_URI says"},
       {"session.frame_period_ms", "frame period the models were trained at"},
       {"session.max_window_frames", "longest window a model may need"},
       {"session.staleness_ms", "oldest neighbour state extrapolated to an ego's time"},
@@ -101,7 +104,8 @@ json config_to_json(const ServiceConfig& c) {
         {"ownership_strength", c.dds.ownership_strength},
         {"reader_depth", c.dds.reader_depth},
         {"max_samples_per_take", c.dds.max_samples_per_take},
-        {"write_batch", c.dds.write_batch}}},
+        {"write_batch", c.dds.write_batch},
+        {"heartbeat_interval_ms", c.dds.heartbeat_interval_ms}}},
       {"session",
        {{"frame_period_ms", c.session.frame_period_ms},
         {"max_window_frames", c.session.max_window_frames},
@@ -230,6 +234,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("dds", "reader_depth", c.dds.reader_depth);
   r.get("dds", "max_samples_per_take", c.dds.max_samples_per_take);
   r.get("dds", "write_batch", c.dds.write_batch);
+  r.get("dds", "heartbeat_interval_ms", c.dds.heartbeat_interval_ms);
   r.get("session", "frame_period_ms", c.session.frame_period_ms);
   r.get("session", "max_window_frames", c.session.max_window_frames);
   r.get("session", "staleness_ms", c.session.staleness_ms);
@@ -272,6 +277,9 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.dds.reader_depth >= 0 && c.dds.reader_depth <= 1024, "dds.reader_depth", "0..1024");
   r.check(c.dds.max_samples_per_take >= 1 && c.dds.max_samples_per_take <= 65536,
           "dds.max_samples_per_take", "1..65536");
+  r.check(c.dds.heartbeat_interval_ms == 0.0 ||
+              (c.dds.heartbeat_interval_ms >= 0.2 && c.dds.heartbeat_interval_ms <= 10000.0),
+          "dds.heartbeat_interval_ms", "0, or 0.2..10000");
   r.check(c.session.frame_period_ms > 0.0, "session.frame_period_ms", "> 0");
   r.check(c.session.max_window_frames >= 1 && c.session.max_window_frames <= 256,
           "session.max_window_frames", "1..256");

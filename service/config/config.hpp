@@ -41,6 +41,9 @@ struct ServiceConfig {
     int reader_depth = 8;
     int max_samples_per_take = 256;
     bool write_batch = true;  // pack a batch's intents into few packets (flushed per batch)
+    // Cyclone's writer heartbeat interval, set by lanecastd over CYCLONEDDS_URI (0: leave it as
+    // configured): a writer that never pauses this long is never acknowledged (dds/topics.hpp).
+    double heartbeat_interval_ms = 2.0;
   } dds;
   struct Session {
     double frame_period_ms = 40.0;

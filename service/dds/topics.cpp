@@ -1,5 +1,8 @@
 #include "service/dds/topics.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace lanecast::dds {
 
 void vehicle_state_writer_qos(Qos& qos, int depth) {
@@ -64,6 +67,17 @@ Topics create_topics(int domain_id, unsigned which, bool write_batch) {
                "create topic lanecast/ServiceStatus");
   }
   return t;
+}
+
+std::string with_heartbeat_interval(const std::string& cyclone_uri, double interval_ms) {
+  if (!(interval_ms > 0.0)) return cyclone_uri;
+  const auto us = static_cast<long long>(std::llround(interval_ms * 1000.0));
+  const long long bound_us = std::max(1LL, us / 2);
+  std::string fragment = "<CycloneDDS><Domain Id=\"any\"><Internal><HeartbeatInterval min=\"" +
+                         std::to_string(bound_us) + " us\" minsched=\"" + std::to_string(bound_us) +
+                         " us\">" + std::to_string(us) +
+                         " us</HeartbeatInterval></Internal></Domain></CycloneDDS>";
+  return cyclone_uri.empty() ? fragment : cyclone_uri + "," + fragment;
 }
 
 }  // namespace lanecast::dds

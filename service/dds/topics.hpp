@@ -62,4 +62,13 @@ struct Topics {
 // whole process (every writer must then flush).
 Topics create_topics(int domain_id, unsigned which = kAllTopics, bool write_batch = false);
 
+// `cyclone_uri` (CYCLONEDDS_URI: files and XML fragments, comma-separated) with Cyclone's writer
+// heartbeat interval set to `interval_ms` (bounds at half of it), appended so that it wins over
+// the earlier sources; unchanged when interval_ms <= 0. A reliable KEEP_LAST writer in Cyclone
+// 0.10 asks its readers for acknowledgements only once it has paused for 0.8 of this interval
+// (its history watermarks do not apply to KEEP_LAST). With the default 100 ms, a writer that
+// never pauses for 80 ms, as the intent writer under load, is never acknowledged, and the last
+// sample and the unregistration of every instance that has gone stay in its history for good.
+std::string with_heartbeat_interval(const std::string& cyclone_uri, double interval_ms);
+
 }  // namespace lanecast::dds

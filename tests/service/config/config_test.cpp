@@ -64,6 +64,9 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({"--log-level", "loud"}).find("log.level"), std::string::npos);
   EXPECT_NE(message({}, {"LANECAST_HTTP_PORT=x"}).find("LANECAST_HTTP_PORT"), std::string::npos);
   EXPECT_NE(message({"--session.shard_index=2"}).find("session.shard_index"), std::string::npos);
+  EXPECT_NE(message({"--dds.heartbeat_interval_ms=0.1"})
+                .find("dds.heartbeat_interval_ms: expected 0, or 0.2..10000"),
+            std::string::npos);
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
             std::string::npos);
   const std::string bad_json = write_temp("bad.json", "{\"service\": ");

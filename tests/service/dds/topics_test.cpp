@@ -4,6 +4,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <thread>
 #include <vector>
@@ -80,6 +84,37 @@ TEST(Topics, WriteBatchingHoldsAProcesssSamplesUntilItsWriterFlushes) {
   const std::vector<double> unbatched = arrival_delays_ms(false);
   ASSERT_EQ(unbatched.size(), 20U);
   for (double ms : unbatched) EXPECT_LT(ms, kHoldMs * 0.5);
+}
+
+TEST(Topics, TheHeartbeatIntervalIsAppendedToCyclonesConfigurationAndWins) {
+  EXPECT_EQ(with_heartbeat_interval("", 0.0), "");
+  EXPECT_EQ(with_heartbeat_interval("file:///etc/dds.xml", 0.0), "file:///etc/dds.xml");
+  const std::string uri = with_heartbeat_interval("file:///etc/dds.xml", 2.0);
+  EXPECT_EQ(uri.rfind("file:///etc/dds.xml,<CycloneDDS>", 0), 0U) << uri;
+  EXPECT_NE(uri.find(R"(min="1000 us" minsched="1000 us">2000 us</HeartbeatInterval>)"),
+            std::string::npos)
+      << uri;
+  EXPECT_EQ(with_heartbeat_interval("", 2.0).rfind("<CycloneDDS>", 0), 0U);
+
+  // Cyclone reads it: a domain made from the test's own configuration (loopback.xml, whose
+  // interval is 2 ms) with 3 ms appended logs the appended values as the effective ones.
+  const std::string log_path =
+      ::testing::TempDir() + "heartbeat-config-" + std::to_string(getpid()) + ".log";
+  const char* env_uri = std::getenv("CYCLONEDDS_URI");
+  const std::string with_log =
+      std::string(env_uri != nullptr ? env_uri : "") + (env_uri != nullptr ? "," : "") +
+      "<CycloneDDS><Domain Id=\"any\"><Tracing><Category>config</Category><OutputFile>" + log_path +
+      "</OutputFile></Tracing></Domain></CycloneDDS>";
+  const dds_domainid_t domain = 200 + static_cast<dds_domainid_t>(getpid() % 30);
+  const dds_entity_t d = dds_create_domain(domain, with_heartbeat_interval(with_log, 3.0).c_str());
+  ASSERT_GE(d, 0) << error_text(d);
+  dds_delete(d);
+  std::ifstream log(log_path);
+  std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("Domain/Internal/HeartbeatInterval/#text: 3 ms"), std::string::npos) << text;
+  EXPECT_NE(text.find("Domain/Internal/HeartbeatInterval[@min]: 1500 us"), std::string::npos);
+  EXPECT_NE(text.find("Domain/Internal/HeartbeatInterval[@minsched]: 1500 us"), std::string::npos);
+  std::remove(log_path.c_str());
 }
 
 }  // namespace
