@@ -5,13 +5,21 @@
 #  - runtime: the binaries, their runtime libraries, the shipped models and the DDS configs; a
 #    non-root user; a HEALTHCHECK on /healthz. Models are a volume (/models) so they can be
 #    hot-swapped; the DDS configuration comes from CYCLONEDDS_URI.
+# CYCLONEDDS=fixed (the default) also builds Cyclone DDS 0.10.5 from Debian's source package with
+# the upstream fix for the key-map leak of Debian 12's 0.10.2 (scripts/build-cyclonedds; without
+# it lanecastd keeps ~0.34 KB per distinct vehicle id: docs/service.md, "Memory and vehicle ids"),
+# and the binaries run on it; CYCLONEDDS=debian keeps Debian's library alone.
+ARG CYCLONEDDS=fixed
 FROM debian:12 AS build
+ARG CYCLONEDDS
 WORKDIR /src
 COPY . .
 RUN bash scripts/setup && bash scripts/test
 RUN cmake -S . -B build/image -G Ninja -DCMAKE_BUILD_TYPE=Release -DLANECAST_ARCH=x86-64-v3 \
       -DLANECAST_BUILD_TESTS=OFF -DLANECAST_BUILD_BENCH=OFF \
  && cmake --build build/image --target lanecastd lanecast
+RUN mkdir -p /opt/cyclonedds/lib \
+ && if [ "$CYCLONEDDS" = fixed ]; then bash scripts/build-cyclonedds /opt/cyclonedds; fi
 
 FROM debian:12-slim AS runtime
 RUN apt-get update -qq \
@@ -24,7 +32,9 @@ COPY --from=build /src/build/image/service/lanecastd /usr/local/bin/lanecastd
 COPY --from=build /src/build/image/cli/lanecast /usr/local/bin/lanecast
 COPY models/ /models/
 COPY deploy/cyclonedds/ /etc/lanecast/cyclonedds/
-ENV CYCLONEDDS_URI=file:///etc/lanecast/cyclonedds/lan.xml
+# Empty with CYCLONEDDS=debian: Debian's libddsc is then the one loaded.
+COPY --from=build /opt/cyclonedds/lib/ /opt/cyclonedds/lib/
+ENV CYCLONEDDS_URI=file:///etc/lanecast/cyclonedds/lan.xml LD_LIBRARY_PATH=/opt/cyclonedds/lib
 USER 10001
 VOLUME ["/models"]
 EXPOSE 9464
