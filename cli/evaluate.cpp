@@ -16,7 +16,7 @@ std::vector<float> score_samples(const core::Model& model, const core::SampleSet
 
 namespace {
 
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kEvaluateOptions = {
     {"model", true, "model file (required)"},
     {"data", true, "folder of highD-format recordings (repeatable; required)"},
     {"split", true,
@@ -46,7 +46,7 @@ std::vector<int> provenance_recordings(const nlohmann::json& provenance, const s
 int run_evaluate(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast evaluate --model M --data DIR... [--split test|validation|train|all]";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kEvaluateOptions);
   if (!args) return fail("evaluate", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s",
@@ -55,7 +55,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
                             "accuracy, ROC-AUC, confusion matrix, per recording and overall, on "
                             "balanced windows and at the natural class ratio, and false alarms "
                             "per hour of lane keeping.",
-                            kOptions)
+                            kEvaluateOptions)
                     .c_str());
     return kExitOk;
   }

@@ -12,7 +12,7 @@ namespace lanecast::cli {
 
 namespace {
 
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kInspectOptions = {
     {"recording", true, "only this recording id (repeatable; default: all)"},
     {"help", false, "show this help"},
 };
@@ -59,14 +59,14 @@ void print_statistics(const core::DatasetStatistics& s) {
 
 int run_inspect(const std::vector<std::string>& argv) {
   const std::string usage = "lanecast inspect DIR... [--recording N]";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kInspectOptions);
   if (!args) return fail("inspect", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
                                   "Summarises highD-format recordings (real or simulated): "
                                   "vehicles by class and direction, lanes, lane changes, and "
                                   "the statistics that compare traffic with real highD.",
-                                  kOptions)
+                                  kInspectOptions)
                           .c_str());
     return kExitOk;
   }

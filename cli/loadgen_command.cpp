@@ -11,7 +11,7 @@ namespace lanecast::cli {
 
 namespace {
 
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kLoadgenOptions = {
     {"vehicles", true, "fleet size to reach (default 2000)"},
     {"rate", true, "frames per second published per vehicle (default 25)"},
     {"duration", true, "seconds of load (default 30)"},
@@ -65,7 +65,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast loadgen --vehicles N [--rate 25] [--duration S] [--partitions K] [--max-p99-ms MS] "
       "[--min-rate R] [--sweep]";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kLoadgenOptions);
   if (!args) return fail("loadgen", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
@@ -73,7 +73,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
                                   "segments, publishes every vehicle's state each frame, "
                                   "subscribes to the intents and reports predictions, losses, "
                                   "order, latency percentiles and the service's own status.",
-                                  kOptions)
+                                  kLoadgenOptions)
                           .c_str());
     return kExitOk;
   }

@@ -12,7 +12,7 @@ namespace lanecast::cli {
 
 namespace {
 
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kMonitorOptions = {
     {"recording", true, "DIR/N: score the intents against recording N of DIR"},
     {"deadline", true, "request this intent deadline in ms (>= the service's offered one)"},
     {"exclusive", false, "EXCLUSIVE ownership: read services that run as primary and standby"},
@@ -55,7 +55,7 @@ void print_score(const std::string& model, const nlohmann::json& s) {
 int run_monitor(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast monitor [--recording DIR/N] [--deadline MS] [--duration S] [--partition P]";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kMonitorOptions);
   if (!args) return fail("monitor", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
@@ -63,7 +63,7 @@ int run_monitor(const std::vector<std::string>& argv) {
                                   "(state write to intent receipt) and models; with --recording, "
                                   "scores the intents against the recording's real lane changes, "
                                   "per model.",
-                                  kOptions)
+                                  kMonitorOptions)
                           .c_str());
     return kExitOk;
   }

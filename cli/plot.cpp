@@ -14,7 +14,7 @@ namespace lanecast::cli {
 
 namespace {
 
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kPlotOptions = {
     {"recording", true, "recording id (required)"},
     {"frame", true, "draw this frame (1-based)"},
     {"ego", true, "with --frame: highlight this vehicle and its eight neighbours"},
@@ -130,13 +130,13 @@ std::string track_svg(const core::Recording& r, int id) {
 int run_plot(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast plot DIR --recording N (--frame F [--ego ID] | --track ID) --out FILE.svg";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kPlotOptions);
   if (!args) return fail("plot", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
                                   "Draws one frame of a recording like highD's visualiser, or "
                                   "one vehicle's lateral position over time, as SVG.",
-                                  kOptions)
+                                  kPlotOptions)
                           .c_str());
     return kExitOk;
   }

@@ -9,7 +9,7 @@ namespace lanecast::cli {
 
 namespace {
 
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kReplayOptions = {
     {"recording", true, "recording id in DIR (default: the first one)"},
     {"speed", true, "1 (real time, default), 10, ... or max"},
     {"partition", true, "DDS partition to publish in (repeatable; default: the default partition)"},
@@ -26,7 +26,7 @@ const std::vector<OptionSpec> kOptions = {
 int run_replay(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast replay DIR [--recording N] [--speed 1|10|max] [--partition P] [--domain D]";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kReplayOptions);
   if (!args) return fail("replay", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
@@ -34,7 +34,7 @@ int run_replay(const std::vector<std::string>& argv) {
                                   "frame as VehicleState samples (box centres, source times on the "
                                   "recording's time axis), with its lane markings as RoadGeometry; "
                                   "a vehicle is unregistered after its last frame.",
-                                  kOptions)
+                                  kReplayOptions)
                           .c_str());
     return kExitOk;
   }

@@ -12,7 +12,7 @@
 namespace lanecast::cli {
 
 namespace {
-const std::vector<OptionSpec> kOptions = {
+const std::vector<OptionSpec> kSimulateOptions = {
     {"out", true,
      "folder to write NN_recordingMeta.csv, NN_tracksMeta.csv, NN_tracks.csv into (required)"},
     {"recordings", true, "number of recordings (default 16)"},
@@ -32,14 +32,14 @@ const std::vector<OptionSpec> kOptions = {
 
 int run_simulate(const std::vector<std::string>& argv) {
   const std::string usage = "lanecast simulate --out DIR [--recordings K] [--seed S] [options]";
-  core::Result<Args> args = Args::parse(argv, kOptions);
+  core::Result<Args> args = Args::parse(argv, kSimulateOptions);
   if (!args) return fail("simulate", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
                                   "Simulates highway traffic (IDM car following, MOBIL lane "
                                   "changes with keep-right) and writes highD-format "
                                   "recordings of a 420 m window, like a drone's view.",
-                                  kOptions)
+                                  kSimulateOptions)
                           .c_str());
     return kExitOk;
   }

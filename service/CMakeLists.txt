@@ -36,6 +36,10 @@ target_link_libraries(lanecast_service PUBLIC lanecast_dds lanecast_service_logi
                       PkgConfig::HTTPLIB OpenSSL::Crypto)
 lanecast_warnings(lanecast_service)
 lanecast_precompile(lanecast_service <spdlog/spdlog.h>)
+# In a unity build (the sanitizer stages of scripts/test), service.cpp's Impl, whose members have
+# types from its anonymous namespace, would look to GCC as if it were in a header: it compiles on
+# its own.
+set_source_files_properties(service.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 add_executable(lanecastd main.cpp)
 target_link_libraries(lanecastd PRIVATE lanecast_service)

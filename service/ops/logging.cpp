@@ -43,12 +43,12 @@ std::string json_escape(const std::string& text) {
   return out;
 }
 
-bool setup_logging(const std::string& level, bool json) {
+bool setup_logging(const std::string& level, bool json_format) {
   const spdlog::level::level_enum parsed = spdlog::level::from_str(level);
   if (parsed == spdlog::level::off && level != "off") return false;
   spdlog::set_level(parsed);
-  json_lines.store(json);
-  if (json) {
+  json_lines.store(json_format);
+  if (json_format) {
     spdlog::set_pattern(R"({"time":"%Y-%m-%dT%H:%M:%S.%fZ","level":"%l","thread":%t,"msg":"%v"})",
                         spdlog::pattern_time_type::utc);
   } else {

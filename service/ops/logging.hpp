@@ -11,7 +11,7 @@
 namespace lanecast::service {
 
 // Sets the default logger's level ("info", ...) and format. Returns false for an unknown level.
-bool setup_logging(const std::string& level, bool json);
+bool setup_logging(const std::string& level, bool json_format);
 bool logging_json();
 std::string json_escape(const std::string& text);
 
