@@ -2,7 +2,6 @@
 // Signals: SIGTERM/SIGINT stop it gracefully (exit 0), SIGHUP reloads the model.
 #include <csignal>
 #include <cstdio>
-#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -43,12 +42,7 @@ int main(int argc, char** argv) {
   const ServiceConfig& config = request.value().config;
   setup_logging(config.log.level, config.log.json);
   // Read by Cyclone when the service creates its domain; no other thread runs yet.
-  if (config.dds.heartbeat_interval_ms > 0.0) {
-    const char* uri = std::getenv("CYCLONEDDS_URI");
-    const std::string effective = lanecast::dds::with_heartbeat_interval(
-        uri != nullptr ? uri : "", config.dds.heartbeat_interval_ms);
-    setenv("CYCLONEDDS_URI", effective.c_str(), 1);
-  }
+  lanecast::dds::set_heartbeat_interval_in_environment(config.dds.heartbeat_interval_ms);
 
   Service service(config);
   if (lanecast::core::Status st = service.start(); !st) {

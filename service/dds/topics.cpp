@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 namespace lanecast::dds {
 
@@ -78,6 +79,13 @@ std::string with_heartbeat_interval(const std::string& cyclone_uri, double inter
                          " us\">" + std::to_string(us) +
                          " us</HeartbeatInterval></Internal></Domain></CycloneDDS>";
   return cyclone_uri.empty() ? fragment : cyclone_uri + "," + fragment;
+}
+
+void set_heartbeat_interval_in_environment(double interval_ms) {
+  if (!(interval_ms > 0.0)) return;  // the environment as it is (unset stays unset)
+  const char* uri = std::getenv("CYCLONEDDS_URI");
+  const std::string effective = with_heartbeat_interval(uri != nullptr ? uri : "", interval_ms);
+  setenv("CYCLONEDDS_URI", effective.c_str(), 1);
 }
 
 }  // namespace lanecast::dds

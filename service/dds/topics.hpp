@@ -70,5 +70,9 @@ Topics create_topics(int domain_id, unsigned which = kAllTopics, bool write_batc
 // never pauses for 80 ms, as the intent writer under load, is never acknowledged, and the last
 // sample and the unregistration of every instance that has gone stay in its history for good.
 std::string with_heartbeat_interval(const std::string& cyclone_uri, double interval_ms);
+// Sets CYCLONEDDS_URI to with_heartbeat_interval(its value, interval_ms), for the domain the
+// process creates next (Cyclone reads it then); nothing when interval_ms <= 0. Call before any
+// other thread runs.
+void set_heartbeat_interval_in_environment(double interval_ms);
 
 }  // namespace lanecast::dds

@@ -4,7 +4,6 @@
 //   write_batch_probe DOMAIN PARTITION BATCH(0|1) HOLD_MS
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <string>
 #include <thread>
 
@@ -20,9 +19,7 @@ int main(int argc, char** argv) {
   // ones): a write that comes 0.8 of the interval after the previous one carries a heartbeat that
   // asks for acknowledgements and leaves at once, batching or not. At 2 ms a loaded machine that
   // preempts this loop for 1.6 ms would send a state early; this probe tests the batching alone.
-  const char* uri = std::getenv("CYCLONEDDS_URI");
-  setenv("CYCLONEDDS_URI", dds::with_heartbeat_interval(uri != nullptr ? uri : "", 100.0).c_str(),
-         1);
+  dds::set_heartbeat_interval_in_environment(100.0);
   try {
     const dds::Topics topics =
         dds::create_topics(std::stoi(argv[1]), dds::kInputTopics, std::string(argv[3]) == "1");
