@@ -16,6 +16,7 @@
 #include "core/sim/simulator.hpp"
 #include "service/dds/topics.hpp"
 #include "service/dds/wire.hpp"
+#include "service/ops/thread_name.hpp"
 
 namespace lanecast::clients {
 
@@ -55,7 +56,10 @@ class Receiver {
     dds::check(dds_waitset_attach(waitset_.get(), guard_.get(), 0), "attach guard");
     dds::check(dds_set_status_mask(intents_, DDS_DATA_AVAILABLE_STATUS), "status mask");
     dds::check(dds_waitset_attach(waitset_.get(), intents_, 1), "attach intents");
-    thread_ = std::thread([this] { run(); });
+    thread_ = std::thread([this] {
+      service::name_this_thread("lg-receive");
+      run();
+    });
   }
   ~Receiver() { stop(); }
   void stop() {

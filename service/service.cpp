@@ -13,6 +13,7 @@
 #include "service/ops/http_server.hpp"
 #include "service/ops/logging.hpp"
 #include "service/ops/metrics.hpp"
+#include "service/ops/thread_name.hpp"
 #include "service/session/session_manager.hpp"
 
 namespace lanecast::service {
@@ -330,8 +331,14 @@ core::Status Service::start() {
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
 
   s.heartbeat_ns.store(steady_ns());
-  s.ingestion = std::thread([&s] { s.ingestion_loop(); });
-  s.status = std::thread([&s] { s.status_loop(); });
+  s.ingestion = std::thread([&s] {
+    name_this_thread("lc-ingest");
+    s.ingestion_loop();
+  });
+  s.status = std::thread([&s] {
+    name_this_thread("lc-status");
+    s.status_loop();
+  });
   if (core::Status st =
           s.watcher.start(c.service.model, c.service.watch_model, std::chrono::milliseconds(200),
                           [&s] { s.load_model(false); });
@@ -368,7 +375,9 @@ void Service::Impl::ingestion_loop() {
   std::vector<std::int32_t> evicted;
   std::vector<std::int32_t> departed;
   std::unordered_map<dds_instance_handle_t, std::int32_t> instance_ids;
-  const auto submit = [this](WindowRequest&& r) { pool->submit(std::move(r)); };
+  // A step's windows go to the workers together, once the session manager has built them all.
+  std::vector<WindowRequest> windows;
+  const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
   const auto period = static_cast<dds_duration_t>(config.service.housekeeping_period_ms * 1e6);
   std::vector<RateLimitedLog> reject_logs(
       kNumRejectReasons,
@@ -376,11 +385,15 @@ void Service::Impl::ingestion_loop() {
   std::uint64_t received = 0;
   std::int64_t last_eviction = steady_ns();
   std::vector<dds_attach_t> triggered(3);
+  const std::chrono::microseconds coalesce(config.dds.take_coalesce_us);
 
   while (!stopping.load(std::memory_order_relaxed)) {
-    dds_waitset_wait(waitset.get(), triggered.data(), triggered.size(), period);
-    heartbeat_ns.store(steady_ns(), std::memory_order_relaxed);
+    const dds_return_t woke =
+        dds_waitset_wait(waitset.get(), triggered.data(), triggered.size(), period);
     if (stopping.load(std::memory_order_relaxed)) break;
+    // Let the receive thread finish delivering the packet before the take (config.hpp).
+    if (woke > 0 && coalesce.count() > 0) std::this_thread::sleep_for(coalesce);
+    heartbeat_ns.store(steady_ns(), std::memory_order_relaxed);
     session.set_window_frames(window_frames.load(std::memory_order_relaxed));
 
     // Road geometry (rare).
@@ -452,11 +465,13 @@ void Service::Impl::ingestion_loop() {
       }
       dds_return_loan(state_reader.get(), samples.data(), n);
       session.advance(now, submit);
+      pool->submit_all(windows);
       if (static_cast<std::size_t>(n) < max_take) break;
     }
 
     const std::int64_t now = steady_ns();
     session.advance(now, submit);
+    pool->submit_all(windows);
     departed.clear();
     session.take_departed(departed);
     for (std::int32_t id : departed) pool->submit_unregister(id, 0);
@@ -485,6 +500,7 @@ void Service::Impl::ingestion_loop() {
   }
   // Intake has stopped: close what is pending so its windows are predicted too.
   session.flush(submit);
+  pool->submit_all(windows);
   departed.clear();
   session.take_departed(departed);
   for (std::int32_t id : departed) pool->submit_unregister(id, 0);

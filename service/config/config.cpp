@@ -47,6 +47,9 @@ const std::map<std::string, std::string>& config_documentation() {
       {"dds.ownership_strength", ">= 0: EXCLUSIVE ownership of intents with this strength"},
       {"dds.reader_depth", "VehicleState reader history per vehicle (KEEP_LAST); 0: KEEP_ALL"},
       {"dds.max_samples_per_take", "samples taken per dds_take"},
+      {"dds.take_coalesce_us",
+       "wait after a wake-up for states before taking them, so a packet's samples are taken "
+       "together; 0: take at once"},
       {"dds.write_batch", "pack each batch of intents into few packets (Cyclone write batching)"},
       {"dds.heartbeat_interval_ms",
        "Cyclone's writer heartbeat interval, over CYCLONEDDS_URI's (a writer is acknowledged once "
@@ -104,6 +107,7 @@ json config_to_json(const ServiceConfig& c) {
         {"ownership_strength", c.dds.ownership_strength},
         {"reader_depth", c.dds.reader_depth},
         {"max_samples_per_take", c.dds.max_samples_per_take},
+        {"take_coalesce_us", c.dds.take_coalesce_us},
         {"write_batch", c.dds.write_batch},
         {"heartbeat_interval_ms", c.dds.heartbeat_interval_ms}}},
       {"session",
@@ -233,6 +237,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("dds", "ownership_strength", c.dds.ownership_strength);
   r.get("dds", "reader_depth", c.dds.reader_depth);
   r.get("dds", "max_samples_per_take", c.dds.max_samples_per_take);
+  r.get("dds", "take_coalesce_us", c.dds.take_coalesce_us);
   r.get("dds", "write_batch", c.dds.write_batch);
   r.get("dds", "heartbeat_interval_ms", c.dds.heartbeat_interval_ms);
   r.get("session", "frame_period_ms", c.session.frame_period_ms);
@@ -277,6 +282,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.dds.reader_depth >= 0 && c.dds.reader_depth <= 1024, "dds.reader_depth", "0..1024");
   r.check(c.dds.max_samples_per_take >= 1 && c.dds.max_samples_per_take <= 65536,
           "dds.max_samples_per_take", "1..65536");
+  r.check(c.dds.take_coalesce_us >= 0 && c.dds.take_coalesce_us <= 10000, "dds.take_coalesce_us",
+          "0..10000");
   r.check(c.dds.heartbeat_interval_ms == 0.0 ||
               (c.dds.heartbeat_interval_ms >= 0.2 && c.dds.heartbeat_interval_ms <= 10000.0),
           "dds.heartbeat_interval_ms", "0, or 0.2..10000");

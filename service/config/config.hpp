@@ -40,6 +40,10 @@ struct ServiceConfig {
     int ownership_strength = -1;  // >= 0: EXCLUSIVE ownership with this strength
     int reader_depth = 8;
     int max_samples_per_take = 256;
+    // After waking for new states, the ingestion thread waits this long before taking them, so a
+    // packet's samples are taken together rather than one by one as Cyclone's receive thread
+    // delivers them (each take re-arms the wake-up: a futex hand-off per few samples).
+    int take_coalesce_us = 100;
     bool write_batch = true;  // pack a batch's intents into few packets (flushed per batch)
     // Cyclone's writer heartbeat interval, set by lanecastd over CYCLONEDDS_URI (0: leave it as
     // configured): a writer that never pauses this long is never acknowledged (dds/topics.hpp).

@@ -5,8 +5,7 @@ namespace lanecast::service {
 Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
     : max_batch_(max_batch == 0 ? 1 : max_batch), max_delay_(max_delay), supersede_(supersede) {}
 
-bool Batcher::push(WindowRequest&& request) {
-  std::unique_lock lock(mutex_);
+bool Batcher::push_locked(WindowRequest&& request, std::chrono::steady_clock::time_point now) {
   const auto it = queued_.find(request.ego_id);
   if (it != queued_.end()) {
     queue_[static_cast<std::size_t>(it->second - head_seq_)].request = std::move(request);
@@ -14,12 +13,26 @@ bool Batcher::push(WindowRequest&& request) {
   }
   const std::int32_t ego = request.ego_id;
   if (supersede_) queued_.emplace(ego, head_seq_ + queue_.size());
-  queue_.push_back(
-      {QueueEntry::Kind::kPredict, std::move(request), std::chrono::steady_clock::now()});
-  const bool wake = queue_.size() == 1 || queue_.size() >= max_batch_;
+  queue_.push_back({QueueEntry::Kind::kPredict, std::move(request), now});
+  return false;
+}
+
+bool Batcher::push(WindowRequest&& request) {
+  return push_all(std::span<WindowRequest>(&request, 1)) == 1;
+}
+
+std::size_t Batcher::push_all(std::span<WindowRequest> requests) {
+  if (requests.empty()) return 0;
+  const auto now = std::chrono::steady_clock::now();
+  std::unique_lock lock(mutex_);
+  // The worker waits for the first window (to start its max_delay) and for a full batch.
+  const bool was_empty = queue_.empty();
+  std::size_t superseded = 0;
+  for (WindowRequest& request : requests) superseded += push_locked(std::move(request), now);
+  const bool wake = was_empty || queue_.size() >= max_batch_;
   lock.unlock();
   if (wake) ready_.notify_one();
-  return false;
+  return superseded;
 }
 
 void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <deque>
 #include <mutex>
+#include <span>
 #include <unordered_map>
 #include <vector>
 
@@ -40,6 +41,9 @@ class Batcher {
 
   // Queues a window; returns true when it superseded a queued window of the same ego.
   bool push(WindowRequest&& request);
+  // Queues several windows under one lock, waking the worker at most once (a step's windows
+  // arrive together); returns how many superseded a queued window. `requests` are moved from.
+  std::size_t push_all(std::span<WindowRequest> requests);
   // Queues the end of an ego's stream (after any window of it already queued).
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
@@ -53,6 +57,9 @@ class Batcher {
   std::size_t size() const;
 
  private:
+  // Queues one window with mutex_ held; true when it superseded a queued one.
+  bool push_locked(WindowRequest&& request, std::chrono::steady_clock::time_point now);
+
   std::size_t max_batch_;
   std::chrono::microseconds max_delay_;
   bool supersede_;

@@ -8,6 +8,8 @@
 #include <cerrno>
 #include <cstring>
 
+#include "service/ops/thread_name.hpp"
+
 namespace lanecast::service {
 
 namespace fs = std::filesystem;
@@ -38,7 +40,10 @@ core::Status ModelWatcher::start(const fs::path& path, bool watch,
                                     std::strerror(errno));
     }
   }
-  thread_ = std::thread([this] { run(); });
+  thread_ = std::thread([this] {
+    name_this_thread("lc-model-watch");
+    run();
+  });
   return core::Status::ok();
 }
 

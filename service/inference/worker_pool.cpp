@@ -1,6 +1,9 @@
 #include "service/inference/worker_pool.hpp"
 
 #include <algorithm>
+#include <string>
+
+#include "service/ops/thread_name.hpp"
 
 namespace lanecast::service {
 
@@ -18,23 +21,46 @@ WorkerPool::WorkerPool(WorkerOptions options, const ModelStore& models, IntentSi
     workers_.push_back(
         std::make_unique<Worker>(options_.max_batch, options_.max_delay, options_.supersede));
   }
-  for (auto& worker : workers_) {
-    Worker* w = worker.get();
-    w->thread = std::thread([this, w] { run(*w); });
+  for (std::size_t i = 0; i < workers_.size(); ++i) {
+    Worker* w = workers_[i].get();
+    const std::string name = "lc-worker-" + std::to_string(i);
+    w->thread = std::thread([this, w, name] {
+      name_this_thread(name.c_str());
+      run(*w);
+    });
   }
 }
 
 WorkerPool::~WorkerPool() { stop(); }
 
+std::size_t WorkerPool::worker_index(std::int32_t ego_id) const {
+  return static_cast<std::size_t>(static_cast<std::uint32_t>(ego_id)) % workers_.size();
+}
+
 WorkerPool::Worker& WorkerPool::worker_for(std::int32_t ego_id) {
-  const auto index = static_cast<std::size_t>(static_cast<std::uint32_t>(ego_id)) % workers_.size();
-  return *workers_[index];
+  return *workers_[worker_index(ego_id)];
 }
 
 void WorkerPool::submit(WindowRequest&& request) {
   if (worker_for(request.ego_id).queue.push(std::move(request))) {
     counters_.superseded.fetch_add(1, std::memory_order_relaxed);
   }
+}
+
+void WorkerPool::submit_all(std::vector<WindowRequest>& requests) {
+  std::size_t superseded = 0;
+  if (workers_.size() == 1) {
+    superseded = workers_[0]->queue.push_all(requests);
+  } else {
+    staged_.resize(workers_.size());
+    for (WindowRequest& r : requests) staged_[worker_index(r.ego_id)].push_back(std::move(r));
+    for (std::size_t i = 0; i < workers_.size(); ++i) {
+      superseded += workers_[i]->queue.push_all(staged_[i]);
+      staged_[i].clear();
+    }
+  }
+  requests.clear();
+  if (superseded > 0) counters_.superseded.fetch_add(superseded, std::memory_order_relaxed);
 }
 
 void WorkerPool::submit_unregister(std::int32_t ego_id, std::uint32_t segment_id) {

@@ -69,6 +69,9 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   void submit(WindowRequest&& request);
+  // Submits several windows, each worker's share under one lock; `requests` is left empty.
+  // Producer thread only (it reuses the pool's staging buffers).
+  void submit_all(std::vector<WindowRequest>& requests);
   void submit_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // The producer's input is drained for now: workers take what is queued without waiting.
   void release();
@@ -81,6 +84,7 @@ class WorkerPool {
  private:
   struct Worker;
   void run(Worker& worker);
+  std::size_t worker_index(std::int32_t ego_id) const;
   Worker& worker_for(std::int32_t ego_id);
 
   WorkerOptions options_;
@@ -88,6 +92,7 @@ class WorkerPool {
   IntentSink& sink_;
   WorkerCounters counters_;
   std::vector<std::unique_ptr<Worker>> workers_;
+  std::vector<std::vector<WindowRequest>> staged_;  // submit_all's per-worker shares
   bool stopped_ = false;
 };
 

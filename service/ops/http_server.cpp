@@ -4,6 +4,8 @@
 
 #include <httplib.h>
 
+#include "service/ops/thread_name.hpp"
+
 namespace lanecast::service {
 
 struct HttpServer::Impl {
@@ -39,7 +41,10 @@ core::Status HttpServer::start(const std::string& address, int port, HttpHandler
     }
     port_ = port;
   }
-  thread_ = std::thread([impl] { impl->server.listen_after_bind(); });
+  thread_ = std::thread([impl] {
+    name_this_thread("lc-http");
+    impl->server.listen_after_bind();
+  });
   // httplib's stop() does nothing until the listening loop has started (is_running()), so a
   // stop() right after start() would leave the thread in accept() for good: wait for it.
   for (int i = 0; i < 2000 && !impl->server.is_running(); ++i) {

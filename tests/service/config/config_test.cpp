@@ -67,6 +67,8 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({"--dds.heartbeat_interval_ms=0.1"})
                 .find("dds.heartbeat_interval_ms: expected 0, or 0.2..10000"),
             std::string::npos);
+  EXPECT_NE(message({"--dds.take_coalesce_us=-1"}).find("dds.take_coalesce_us: expected 0..10000"),
+            std::string::npos);
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
             std::string::npos);
   const std::string bad_json = write_temp("bad.json", "{\"service\": ");

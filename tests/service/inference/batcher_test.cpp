@@ -44,6 +44,36 @@ TEST(Batcher, TakesAtMostMaxBatchInArrivalOrder) {
   EXPECT_EQ(batcher.size(), 1U);
 }
 
+TEST(Batcher, PushAllQueuesInOrderAndSupersedesWithinAndAcrossBulks) {
+  Batcher batcher(8, microseconds(0));
+  EXPECT_FALSE(batcher.push(request(1, 10)));
+  std::vector<WindowRequest> bulk = {request(2, 10), request(1, 20), request(3, 10),
+                                     request(2, 20)};
+  EXPECT_EQ(batcher.push_all(bulk), 2U);
+  EXPECT_EQ(batcher.push_all({}), 0U);
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 3U);
+  EXPECT_EQ(batch[0].request.ego_id, 1);
+  EXPECT_EQ(batch[0].request.source_time_ns, 20);
+  EXPECT_EQ(batch[1].request.ego_id, 2);
+  EXPECT_EQ(batch[1].request.source_time_ns, 20);
+  EXPECT_EQ(batch[2].request.ego_id, 3);
+}
+
+TEST(Batcher, ABulkThatFillsABatchWakesAWaitingWorker) {
+  Batcher batcher(4, std::chrono::hours(1));
+  std::vector<QueueEntry> batch;
+  std::thread worker([&] { ASSERT_TRUE(batcher.pop_batch(batch)); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the worker is waiting
+  std::vector<WindowRequest> bulk = {request(1, 1), request(2, 1), request(3, 1), request(4, 1),
+                                     request(5, 1)};
+  EXPECT_EQ(batcher.push_all(bulk), 0U);
+  worker.join();  // without the wake it would wait the hour
+  EXPECT_EQ(batch.size(), 4U);
+  EXPECT_EQ(batcher.size(), 1U);
+}
+
 TEST(Batcher, WaitsAtMostMaxDelayForABatchToFill) {
   Batcher batcher(64, microseconds(20'000));
   batcher.push(request(1, 1));

@@ -112,10 +112,11 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
         ++frame;
         for (std::int32_t id : ended) session.mark_leaving(id);
         for (const VehicleSample& s : samples) (void)session.ingest(s, 0);
-        session.advance(0, [&](WindowRequest&& r) {
-          ++submitted;
-          pool.submit(std::move(r));
-        });
+        std::vector<WindowRequest> windows;  // a step's windows go together, as in lanecastd
+        session.advance(0, [&](WindowRequest&& r) { windows.push_back(std::move(r)); });
+        submitted += windows.size();
+        pool.submit_all(windows);
+        EXPECT_TRUE(windows.empty());
         std::vector<std::int32_t> departed;
         session.take_departed(departed);
         for (std::int32_t id : departed) pool.submit_unregister(id, 1);
