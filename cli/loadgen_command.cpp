@@ -21,6 +21,9 @@ const std::vector<OptionSpec> kLoadgenOptions = {
     {"partition-prefix", true, "partition names PREFIX-i (default: the default partition when 1)"},
     {"domain", true, "DDS domain id (default: CYCLONEDDS_URI's, else 0)"},
     {"deadline", true, "ms after a state's write by which its intent must arrive (default 200)"},
+    {"take-coalesce", true,
+     "us the receiver waits after a wake-up before taking intents, so a packet's intents are "
+     "taken together (default 50; 0: at once)"},
     {"window-frames", true, "frames an ego needs before its first intent (default 5)"},
     {"flow", true, "vehicles per hour and direction on each segment (default 3000)"},
     {"seed", true, "simulation seed (default 1)"},
@@ -94,6 +97,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
   const auto domain = args->integer("domain", -1, -1, 230);
   const auto deadline = args->number("deadline", 200.0, 1.0, 60000.0);
   const auto frames = args->integer("window-frames", 5, 1, 256);
+  const auto coalesce = args->integer("take-coalesce", 50, 0, 10000);
   const auto flow = args->number("flow", 3000.0, 100.0, 8000.0);
   const auto seed = args->seed("seed", 1);
   const auto reidentify = args->number("reidentify", 0.0, 0.0, 86400.0);
@@ -103,8 +107,8 @@ int run_loadgen(const std::vector<std::string>& argv) {
   for (const core::Status& s :
        {vehicles.status(), rate.status(), duration.status(), warmup.status(), ramp.status(),
         partitions.status(), prefix.status(), domain.status(), deadline.status(), frames.status(),
-        flow.status(), seed.status(), reidentify.status(), max_p99.status(), min_rate.status(),
-        step.status()}) {
+        coalesce.status(), flow.status(), seed.status(), reidentify.status(), max_p99.status(),
+        min_rate.status(), step.status()}) {
     if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
   }
   o.vehicles = vehicles.value();
@@ -118,6 +122,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
   o.domain_id = domain.value();
   o.deadline_ms = deadline.value();
   o.window_frames = frames.value();
+  o.take_coalesce_us = coalesce.value();
   o.flow_veh_per_hour = flow.value();
   o.seed = seed.value();
   o.reidentify_s = reidentify.value();

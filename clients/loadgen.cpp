@@ -97,8 +97,10 @@ class Receiver {
     std::vector<dds_sample_info_t> infos(kMax);
     std::unordered_map<std::int32_t, EgoSeen> egos;
     const auto deadline_ns = static_cast<std::int64_t>(options_.deadline_ms * 1e6);
+    const std::chrono::microseconds coalesce(options_.take_coalesce_us);
     while (!stop_.load()) {
-      dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(100));
+      const dds_return_t woke = dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(100));
+      if (woke > 0 && coalesce.count() > 0) std::this_thread::sleep_for(coalesce);
       for (;;) {
         samples[0] = nullptr;
         const int n = dds_take(intents_, samples.data(), infos.data(), kMax, kMax);

@@ -40,6 +40,9 @@ struct LoadgenOptions {
   // > 0: every vehicle takes a new id every this many seconds (staggered per vehicle), as if it
   // left and another entered: the churn of distinct ids a soak test needs. 0: ids for life.
   double reidentify_s = 0.0;
+  // After a wake-up for intents the receiver waits this long before taking them, so a packet's
+  // intents are taken together (as lanecastd's dds.take_coalesce_us). The figures include it.
+  int take_coalesce_us = 50;
 };
 
 struct LoadgenSecond {

@@ -117,11 +117,14 @@ struct Metrics {
   std::array<Counter*, kNumRejectReasons> rejected{};
 };
 
-// Writes intents to DDS; called from the workers.
+// Writes intents to DDS; called from the workers. A batch is written and flushed under one lock:
+// without it the workers' writes alternate on the writer's own lock, handing it over (a futex
+// wake-up) many times per batch, and their samples share packets.
 class DdsIntentSink : public IntentSink {
  public:
   DdsIntentSink(dds_entity_t writer, Metrics& metrics) : writer_(writer), metrics_(metrics) {}
   void publish(std::span<const Intent> intents) override {
+    std::lock_guard lock(mutex_);
     lanecast_LaneChangeIntent message{};
     for (const Intent& intent : intents) {
       const std::int64_t now = steady_ns();
@@ -148,11 +151,13 @@ class DdsIntentSink : public IntentSink {
     lanecast_LaneChangeIntent key{};
     key.ego_id = ego_id;
     key.segment_id = segment_id;
+    std::lock_guard lock(mutex_);
     if (dds_unregister_instance(writer_, &key) >= 0) metrics_.unregistered.add();
     dds_write_flush(writer_);
   }
 
  private:
+  std::mutex mutex_;
   dds_entity_t writer_;
   Metrics& metrics_;
 };

@@ -56,6 +56,7 @@ refuse "replay of a missing recording" 1 "cannot open" "$lanecast" replay "$work
 refuse "monitor with a bad recording" 2 "expected DIR/N" "$lanecast" monitor --recording "$work/data"
 refuse "loadgen with no vehicles" 2 "vehicles" "$lanecast" loadgen --vehicles 0
 refuse "loadgen at an impossible rate" 2 "rate" "$lanecast" loadgen --rate 0
+refuse "loadgen with a negative take coalescing" 2 "take-coalesce" "$lanecast" loadgen --take-coalesce -1
 refuse "loadgen warm-up longer than the run" 1 "warmup" "$lanecast" loadgen --duration 2 --warmup 5
 refuse "loadgen ids too short-lived for a window" 1 "reidentify" "$lanecast" loadgen --reidentify 0.1
 
