@@ -63,14 +63,15 @@ TEST(Batcher, PushAllQueuesInOrderAndSupersedesWithinAndAcrossBulks) {
 
 TEST(Batcher, ABulkThatFillsABatchWakesAWaitingWorker) {
   Batcher batcher(4, std::chrono::hours(1));
+  batcher.push(request(1, 1));  // the worker waits for three more, up to an hour
   std::vector<QueueEntry> batch;
   std::thread worker([&] { ASSERT_TRUE(batcher.pop_batch(batch)); });
   std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the worker is waiting
-  std::vector<WindowRequest> bulk = {request(1, 1), request(2, 1), request(3, 1), request(4, 1),
-                                     request(5, 1)};
-  EXPECT_EQ(batcher.push_all(bulk), 0U);
-  worker.join();  // without the wake it would wait the hour
-  EXPECT_EQ(batch.size(), 4U);
+  std::vector<WindowRequest> bulk = {request(2, 1), request(3, 1), request(4, 1), request(5, 1)};
+  EXPECT_EQ(batcher.push_all(bulk), 0U);  // the queue was not empty: only the full batch wakes it
+  worker.join();                          // without that wake-up it would wait the hour
+  ASSERT_EQ(batch.size(), 4U);
+  EXPECT_EQ(batch[0].request.ego_id, 1);
   EXPECT_EQ(batcher.size(), 1U);
 }
 
