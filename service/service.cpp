@@ -77,7 +77,18 @@ struct Metrics {
                             "receipt of an ego's state to the write of its intent")),
         end_to_end(r.histogram("lanecast_state_write_to_publish_seconds",
                                "DDS source timestamp of the ego's state to the write of its "
-                               "intent (writer clock; meaningful with synchronised clocks)")) {
+                               "intent (writer clock; meaningful with synchronised clocks)")),
+        step_wait(r.histogram("lanecast_step_wait_seconds",
+                              "receipt of an ego's state to its window joining a worker's queue "
+                              "(the wait for the segment's other vehicles, and the window's "
+                              "assembly)")),
+        queue_wait(r.histogram("lanecast_queue_wait_seconds",
+                               "a window's wait in its worker's queue until its batch is taken")),
+        batch_inference(r.histogram("lanecast_batch_inference_seconds",
+                                    "a batch's feature encoding and forward, per batch")),
+        batch_publish(r.histogram("lanecast_batch_publish_seconds",
+                                  "the end of a batch's forward to its intents written and "
+                                  "flushed, per batch (waiting for the intent writer included)")) {
     for (int i = 1; i < kNumRejectReasons; ++i) {
       rejected[static_cast<std::size_t>(i)] = &r.counter(
           "lanecast_samples_rejected_total", "samples dropped, by reason",
@@ -114,6 +125,10 @@ struct Metrics {
   Gauge& model_loaded;
   Histogram& latency;
   Histogram& end_to_end;
+  Histogram& step_wait;
+  Histogram& queue_wait;
+  Histogram& batch_inference;
+  Histogram& batch_publish;
   std::array<Counter*, kNumRejectReasons> rejected{};
 };
 
@@ -140,11 +155,21 @@ class DdsIntentSink : public IntentSink {
     // Latency up to the flush: when the batch left the process.
     const std::int64_t sent = steady_ns();
     const std::int64_t sent_wall = dds_time();  // the wall clock of DDS source timestamps
+    const auto seconds = [](std::int64_t from_ns, std::int64_t to_ns) {
+      return static_cast<double>(to_ns - from_ns) * 1e-9;
+    };
     for (const Intent& intent : intents) {
-      metrics_.latency.observe(static_cast<double>(sent - intent.receive_ns) * 1e-9);
+      metrics_.latency.observe(seconds(intent.receive_ns, sent));
       if (intent.written_ns > 0) {
         metrics_.end_to_end.observe(static_cast<double>(sent_wall - intent.written_ns) * 1e-9);
       }
+      metrics_.step_wait.observe(seconds(intent.receive_ns, intent.queued_ns));
+      metrics_.queue_wait.observe(seconds(intent.queued_ns, intent.batch_taken_ns));
+    }
+    if (!intents.empty()) {
+      const Intent& first = intents.front();
+      metrics_.batch_inference.observe(seconds(first.batch_taken_ns, first.batch_inferred_ns));
+      metrics_.batch_publish.observe(seconds(first.batch_inferred_ns, sent));
     }
   }
   void unregister(std::int32_t ego_id, std::uint32_t segment_id) override {

@@ -1,6 +1,7 @@
 #include "service/inference/worker_pool.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <string>
 
 #include "service/ops/thread_name.hpp"
@@ -95,7 +96,13 @@ void WorkerPool::run(Worker& worker) {
   core::LstmWorkspace workspace;
   const core::Model* workspace_model = nullptr;
 
+  const auto steady_ns = [] {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  };
   while (worker.queue.pop_batch(batch)) {
+    const std::int64_t taken_ns = steady_ns();
     const ServedModel served = models_.current();  // one model for the whole batch
     const core::Model* model = served.model.get();
     runnable.clear();
@@ -136,6 +143,7 @@ void WorkerPool::run(Worker& worker) {
       } else {
         model->predict(features.data(), n, workspace, outputs.data());
       }
+      const std::int64_t inferred_ns = steady_ns();
       intents.resize(runnable.size());
       for (std::size_t b = 0; b < runnable.size(); ++b) {
         const WindowRequest& r = *runnable[b];
@@ -158,6 +166,9 @@ void WorkerPool::run(Worker& worker) {
         intent.roles_present = present;
         intent.receive_ns = r.receive_ns;
         intent.written_ns = r.written_ns;
+        intent.queued_ns = r.queued_ns;
+        intent.batch_taken_ns = taken_ns;
+        intent.batch_inferred_ns = inferred_ns;
         intent.model = model;
       }
       sink_.publish(intents);

@@ -31,6 +31,11 @@ struct Intent {
   std::uint8_t roles_present = 0;
   std::int64_t receive_ns = 0;
   std::int64_t written_ns = 0;
+  // Steady clock at the stages (for the per-stage latencies): the window joined a worker's
+  // queue; its batch was taken by the worker; the batch's forward was done.
+  std::int64_t queued_ns = 0;
+  std::int64_t batch_taken_ns = 0;
+  std::int64_t batch_inferred_ns = 0;
   const core::Model* model = nullptr;  // valid during the publish call
 };
 

@@ -17,6 +17,7 @@ struct WindowRequest {
   std::int64_t source_time_ns = 0;  // of the ego state the window ends with
   std::int64_t frame = -1;
   std::int64_t receive_ns = 0;      // steady clock at the receipt of that state
+  std::int64_t queued_ns = 0;       // steady clock when it was handed to a worker's queue
   std::int64_t written_ns = 0;      // DDS source timestamp of that state
   bool has_lane_geometry = false;   // lane offsets in the scenes are meaningful
   std::vector<core::Scene> scenes;  // oldest first, one per frame period

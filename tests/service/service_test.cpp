@@ -76,6 +76,14 @@ ServiceConfig lossless_config(const std::string& partition, const std::string& m
   return c;
 }
 
+// A sample's value in /metrics text ("name value" lines); NaN when absent.
+double metric_value(const std::string& text, const std::string& name) {
+  const std::string key = "\n" + name + " ";
+  const std::size_t at = text.find(key);
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(text.c_str() + at + key.size(), nullptr);
+}
+
 clients::ReplayOptions replay_options(const std::string& partition, double speed) {
   clients::ReplayOptions o;
   o.speed = speed;
@@ -176,6 +184,26 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   }
   EXPECT_EQ(service.figures().unregistered, with_intents) << rec.tracks.size() << " tracks";
   EXPECT_EQ(service.figures().vehicles, 0U);
+
+  // The stage latencies: each window's wait for its step and in its queue is part of its
+  // receipt-to-publish time; the per-batch stages are counted once per batch.
+  const std::string m = service.metrics_text();
+  const double published = metric_value(m, "lanecast_intents_published_total");
+  EXPECT_EQ(published, static_cast<double>(expected));
+  for (const char* stage : {"lanecast_step_wait_seconds", "lanecast_queue_wait_seconds"}) {
+    EXPECT_EQ(metric_value(m, std::string(stage) + "_count"), published) << stage;
+  }
+  const double batches = metric_value(m, "lanecast_batches_total");
+  for (const char* stage : {"lanecast_batch_inference_seconds", "lanecast_batch_publish_seconds"}) {
+    const double n = metric_value(m, std::string(stage) + "_count");
+    EXPECT_GT(n, 0.0) << stage;
+    EXPECT_LE(n, batches) << stage;
+    EXPECT_GT(metric_value(m, std::string(stage) + "_sum"), 0.0) << stage;
+  }
+  const double stages = metric_value(m, "lanecast_step_wait_seconds_sum") +
+                        metric_value(m, "lanecast_queue_wait_seconds_sum");
+  EXPECT_GT(stages, 0.0);
+  EXPECT_LT(stages, metric_value(m, "lanecast_receive_to_publish_seconds_sum"));
   service.stop();
 }
 

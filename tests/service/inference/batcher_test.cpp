@@ -29,6 +29,28 @@ TEST(Batcher, ANewerWindowSupersedesTheQueuedOneInPlace) {
   EXPECT_EQ(batch[1].request.ego_id, 2);
 }
 
+// The queue wait in /metrics runs from this stamp; a superseding window carries its own.
+TEST(Batcher, StampsEachWindowWithTheTimeItJoinedTheQueue) {
+  const auto steady_ns = [] {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  };
+  Batcher batcher(8, microseconds(0));
+  const std::int64_t before = steady_ns();
+  batcher.push(request(1, 10));
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  const std::int64_t between = steady_ns();
+  batcher.push(request(1, 20));
+  const std::int64_t after = steady_ns();
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 1U);
+  EXPECT_GE(batch[0].request.queued_ns, between);
+  EXPECT_LE(batch[0].request.queued_ns, after);
+  EXPECT_GT(batch[0].request.queued_ns, before);
+}
+
 TEST(Batcher, TakesAtMostMaxBatchInArrivalOrder) {
   Batcher batcher(3, microseconds(0));
   for (int ego = 1; ego <= 5; ++ego) batcher.push(request(ego, 1));
