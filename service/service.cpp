@@ -1,7 +1,9 @@
 #include "service/service.hpp"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <optional>
 #include <unordered_map>
 #include <vector>
 
@@ -132,26 +134,30 @@ struct Metrics {
   std::array<Counter*, kNumRejectReasons> rejected{};
 };
 
-// Writes intents to DDS; called from the workers. A batch is written and flushed under one lock:
-// without it the workers' writes alternate on the writer's own lock, handing it over (a futex
-// wake-up) many times per batch, and their samples share packets.
+// Writes intents to DDS; called from the workers, each with an intent writer of its own (an ego
+// always goes through the same worker, so through the same writer, and its intents stay in
+// order). A batch is written and flushed under that writer's lock, with no other worker waiting
+// for it; the lock only orders a worker's batches against the status thread's polling.
 class DdsIntentSink : public IntentSink {
  public:
-  DdsIntentSink(dds_entity_t writer, Metrics& metrics) : writer_(writer), metrics_(metrics) {}
-  void publish(std::span<const Intent> intents) override {
-    std::lock_guard lock(mutex_);
+  DdsIntentSink(const std::vector<dds::Entity>& writers, Metrics& metrics) : metrics_(metrics) {
+    for (const dds::Entity& w : writers) writers_.push_back(std::make_unique<Writer>(w.get()));
+  }
+  void publish(std::size_t worker, std::span<const Intent> intents) override {
+    Writer& w = *writers_[worker % writers_.size()];
+    std::lock_guard lock(w.mutex);
     lanecast_LaneChangeIntent message{};
     for (const Intent& intent : intents) {
       const std::int64_t now = steady_ns();
       dds::intent_to_wire(intent, now - intent.receive_ns, message);
-      const dds_return_t rc = dds_write_ts(writer_, &message, intent.source_time_ns);
+      const dds_return_t rc = dds_write_ts(w.writer, &message, intent.source_time_ns);
       if (rc < 0) {
         metrics_.publish_errors.add();
         continue;
       }
       metrics_.published.add();
     }
-    dds_write_flush(writer_);
+    dds_write_flush(w.writer);
     // Latency up to the flush: when the batch left the process.
     const std::int64_t sent = steady_ns();
     const std::int64_t sent_wall = dds_time();  // the wall clock of DDS source timestamps
@@ -172,18 +178,23 @@ class DdsIntentSink : public IntentSink {
       metrics_.batch_publish.observe(seconds(first.batch_inferred_ns, sent));
     }
   }
-  void unregister(std::int32_t ego_id, std::uint32_t segment_id) override {
+  void unregister(std::size_t worker, std::int32_t ego_id, std::uint32_t segment_id) override {
+    Writer& w = *writers_[worker % writers_.size()];
     lanecast_LaneChangeIntent key{};
     key.ego_id = ego_id;
     key.segment_id = segment_id;
-    std::lock_guard lock(mutex_);
-    if (dds_unregister_instance(writer_, &key) >= 0) metrics_.unregistered.add();
-    dds_write_flush(writer_);
+    std::lock_guard lock(w.mutex);
+    if (dds_unregister_instance(w.writer, &key) >= 0) metrics_.unregistered.add();
+    dds_write_flush(w.writer);
   }
 
  private:
-  std::mutex mutex_;
-  dds_entity_t writer_;
+  struct Writer {
+    explicit Writer(dds_entity_t w) : writer(w) {}
+    dds_entity_t writer;
+    std::mutex mutex;
+  };
+  std::vector<std::unique_ptr<Writer>> writers_;
   Metrics& metrics_;
 };
 
@@ -206,7 +217,7 @@ struct Service::Impl {
   dds::Entity publisher;
   dds::Entity state_reader;
   dds::Entity geometry_reader;
-  dds::Entity intent_writer;
+  std::vector<dds::Entity> intent_writers;  // one per worker
   dds::Entity status_writer;
   dds::Entity waitset;
   dds::Entity guard;
@@ -227,7 +238,7 @@ struct Service::Impl {
   void ingestion_loop();
   void status_loop();
   void load_model(bool initial);
-  // Reads the intent writer's DDS statuses (deadline misses, incompatible readers, matches) into
+  // Reads the intent writers' DDS statuses (deadline misses, incompatible readers, matches) into
   // the metrics.
   void poll_intent_writer() const;
   void publish_status(double period_s, Histogram::Snapshot& last_latency,
@@ -286,6 +297,9 @@ core::Status Service::start() {
   if (!s.models.current().model) {
     return core::Status::failed_precondition("no valid model at " + c.service.model);
   }
+  const int workers = c.service.workers > 0
+                          ? c.service.workers
+                          : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   try {
     // With write batching the workers flush after each batch, the status thread after each
     // status.
@@ -322,9 +336,11 @@ core::Status Service::start() {
       intent.liveliness_lease_ns = ms_to_ns(c.dds.liveliness_lease_ms);
       intent.ownership_strength = c.dds.ownership_strength;
       dds::intent_writer_qos(q, intent);
-      s.intent_writer =
-          dds::Entity(dds_create_writer(s.publisher.get(), s.topics.intent.get(), q.get(), nullptr),
-                      "create LaneChangeIntent writer");
+      for (int i = 0; i < workers; ++i) {
+        s.intent_writers.emplace_back(
+            dds_create_writer(s.publisher.get(), s.topics.intent.get(), q.get(), nullptr),
+            "create LaneChangeIntent writer");
+      }
     }
     {
       dds::Qos q;
@@ -348,11 +364,9 @@ core::Status Service::start() {
   }
   s.dds_up.store(true);
 
-  s.sink = std::make_unique<DdsIntentSink>(s.intent_writer.get(), s.metrics);
+  s.sink = std::make_unique<DdsIntentSink>(s.intent_writers, s.metrics);
   WorkerOptions w;
-  w.workers = c.service.workers > 0
-                  ? c.service.workers
-                  : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  w.workers = workers;
   w.max_batch = static_cast<std::size_t>(c.service.max_batch);
   w.max_delay = std::chrono::microseconds(static_cast<std::int64_t>(c.service.max_delay_ms * 1000));
   w.sensor_view = c.sensor_view;
@@ -613,18 +627,28 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
 }
 
 void Service::Impl::poll_intent_writer() const {
-  dds_offered_deadline_missed_status_t deadline{};
-  if (dds_get_offered_deadline_missed_status(intent_writer.get(), &deadline) >= 0) {
-    metrics.deadline_missed.set(deadline.total_count);
+  // Deadlines are per instance, and each instance has one writer: their misses add up. A reader
+  // is matched (or refused) by every writer alike: the figure of one writer is the service's.
+  std::uint64_t missed = 0;
+  std::uint32_t refused = 0;
+  std::optional<std::uint32_t> readers;
+  for (const dds::Entity& writer : intent_writers) {
+    dds_offered_deadline_missed_status_t deadline{};
+    if (dds_get_offered_deadline_missed_status(writer.get(), &deadline) >= 0) {
+      missed += deadline.total_count;
+    }
+    dds_offered_incompatible_qos_status_t incompatible{};
+    if (dds_get_offered_incompatible_qos_status(writer.get(), &incompatible) >= 0) {
+      refused = std::max(refused, incompatible.total_count);
+    }
+    dds_publication_matched_status_t matched{};
+    if (dds_get_publication_matched_status(writer.get(), &matched) >= 0) {
+      readers = std::min(readers.value_or(matched.current_count), matched.current_count);
+    }
   }
-  dds_offered_incompatible_qos_status_t incompatible{};
-  if (dds_get_offered_incompatible_qos_status(intent_writer.get(), &incompatible) >= 0) {
-    metrics.incompatible.set(incompatible.total_count);
-  }
-  dds_publication_matched_status_t matched{};
-  if (dds_get_publication_matched_status(intent_writer.get(), &matched) >= 0) {
-    metrics.readers.set(matched.current_count);
-  }
+  metrics.deadline_missed.set(missed);
+  metrics.incompatible.set(refused);
+  if (readers) metrics.readers.set(*readers);
 }
 
 void Service::Impl::status_loop() {
@@ -667,8 +691,8 @@ void Service::stop() {
   s.http.stop();
   if (s.dds_up.load()) {
     s.poll_intent_writer();  // the final figures
-    // Deleting the writer unregisters every intent instance it still has.
-    s.intent_writer.reset();
+    // Deleting a writer unregisters every intent instance it still has.
+    s.intent_writers.clear();
     s.topics.participant.reset();
     s.dds_up.store(false);
   }

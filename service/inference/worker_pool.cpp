@@ -9,8 +9,9 @@
 namespace lanecast::service {
 
 struct WorkerPool::Worker {
-  Worker(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
-      : queue(max_batch, max_delay, supersede) {}
+  Worker(std::size_t i, std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
+      : index(i), queue(max_batch, max_delay, supersede) {}
+  std::size_t index;
   Batcher queue;
   std::thread thread;
 };
@@ -19,8 +20,8 @@ WorkerPool::WorkerPool(WorkerOptions options, const ModelStore& models, IntentSi
     : options_(std::move(options)), models_(models), sink_(sink) {
   const int n = std::max(options_.workers, 1);
   for (int i = 0; i < n; ++i) {
-    workers_.push_back(
-        std::make_unique<Worker>(options_.max_batch, options_.max_delay, options_.supersede));
+    workers_.push_back(std::make_unique<Worker>(static_cast<std::size_t>(i), options_.max_batch,
+                                                options_.max_delay, options_.supersede));
   }
   for (std::size_t i = 0; i < workers_.size(); ++i) {
     Worker* w = workers_[i].get();
@@ -171,7 +172,7 @@ void WorkerPool::run(Worker& worker) {
         intent.batch_inferred_ns = inferred_ns;
         intent.model = model;
       }
-      sink_.publish(intents);
+      sink_.publish(worker.index, intents);
       counters_.windows.fetch_add(runnable.size(), std::memory_order_relaxed);
       runnable.clear();
     };
@@ -179,7 +180,7 @@ void WorkerPool::run(Worker& worker) {
       QueueEntry& entry = batch[i];
       if (entry.kind == QueueEntry::Kind::kUnregister) {
         if (model != nullptr) flush();
-        sink_.unregister(entry.request.ego_id, entry.request.segment_id);
+        sink_.unregister(worker.index, entry.request.ego_id, entry.request.segment_id);
         continue;
       }
       if (model == nullptr) {

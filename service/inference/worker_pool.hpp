@@ -39,13 +39,14 @@ struct Intent {
   const core::Model* model = nullptr;  // valid during the publish call
 };
 
-// Where intents go (DDS in the service, a vector in tests). Called from worker threads: must be
-// thread-safe.
+// Where intents go (DDS in the service, a vector in tests). Called from worker threads, each
+// passing its index (0..workers-1; an ego's intents and its unregistration always come from the
+// same worker): must be thread-safe.
 class IntentSink {
  public:
   virtual ~IntentSink() = default;
-  virtual void publish(std::span<const Intent> intents) = 0;
-  virtual void unregister(std::int32_t ego_id, std::uint32_t segment_id) = 0;
+  virtual void publish(std::size_t worker, std::span<const Intent> intents) = 0;
+  virtual void unregister(std::size_t worker, std::int32_t ego_id, std::uint32_t segment_id) = 0;
 };
 
 struct WorkerOptions {
@@ -84,6 +85,7 @@ class WorkerPool {
   void stop();
 
   std::size_t queue_depth() const;
+  std::size_t num_workers() const { return workers_.size(); }
   const WorkerCounters& counters() const { return counters_; }
 
  private:

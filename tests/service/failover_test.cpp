@@ -100,7 +100,7 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   std::int64_t worst_gap_ns = 0;
   std::int64_t worst_gap_end_ns = 0;
   std::int32_t worst_gap_ego = 0;
-  // Which writer the reader followed, before the kill and after the restart (a new ego's first
+  // Which lanecastd the reader followed, before the kill and after the restart (a new ego's first
   // intent may come from whichever instance writes it first; the stronger one then owns it).
   std::map<dds_instance_handle_t, std::size_t> before;
   std::map<dds_instance_handle_t, std::size_t> after;
@@ -114,8 +114,9 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
       }
       it->second = r.received_wall_ns;
     }
-    if (r.received_wall_ns < kill_ns) ++before[r.writer];
-    if (r.received_wall_ns > restart_ns + 2'000'000'000LL) ++after[r.writer];
+    // By process: each lanecastd writes through an intent writer per worker.
+    if (r.received_wall_ns < kill_ns) ++before[r.participant];
+    if (r.received_wall_ns > restart_ns + 2'000'000'000LL) ++after[r.participant];
   }
   const auto majority = [](const std::map<dds_instance_handle_t, std::size_t>& counts) {
     std::pair<dds_instance_handle_t, double> best{0, 0.0};
@@ -127,12 +128,11 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
     return std::pair<dds_instance_handle_t, double>{
         best.first, total == 0 ? 0.0 : best.second / static_cast<double>(total)};
   };
-  const auto [primary_writer, primary_share] = majority(before);
-  const auto [new_writer, new_share] = majority(after);
+  const auto [primary_process, primary_share] = majority(before);
+  const auto [new_process, new_share] = majority(after);
   std::printf(
       "failover: %zu intents, worst per-ego gap %.0f ms (deadline %.0f + lease %.0f ms); one "
-      "writer "
-      "carried %.1f%% before the kill and %.1f%% after the restart\n",
+      "lanecastd carried %.1f%% before the kill and %.1f%% after the restart\n",
       intents.size(), static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs, kLeaseMs,
       100.0 * primary_share, 100.0 * new_share);
   std::printf(
@@ -176,8 +176,8 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   EXPECT_LE(static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs + kLeaseMs + 100.0);
   EXPECT_GE(primary_share, 0.95) << "one stream (the primary's) before the kill";
   EXPECT_GE(new_share, 0.95) << "one stream again after the restart";
-  EXPECT_NE(new_writer, primary_writer) << "the restarted primary is a new writer";
-  EXPECT_EQ(before.count(new_writer), 0U) << "the standby did not carry the stream before";
+  EXPECT_NE(new_process, primary_process) << "the restarted primary is a new participant";
+  EXPECT_EQ(before.count(new_process), 0U) << "the standby did not carry the stream before";
 
   kill(standby, SIGTERM);
   if (restarted > 0) kill(restarted, SIGTERM);

@@ -77,11 +77,20 @@ void IntentCollector::run() {
     if (n > 0) {
       any = true;
       const std::int64_t now = dds_time();
+      // Each lanecastd has an intent writer per worker: the participant tells the processes apart.
+      for (int i = 0; i < n; ++i) {
+        const dds_instance_handle_t w = infos[i].publication_handle;
+        if (!infos[i].valid_data || participant_of_.count(w) > 0) continue;
+        dds_builtintopic_endpoint_t* e = dds_get_matched_publication_data(reader_.get(), w);
+        participant_of_[w] = e != nullptr ? e->participant_instance_handle : 0;
+        if (e != nullptr) dds_builtintopic_free_endpoint(e);
+      }
       std::lock_guard lock(mutex_);
       for (int i = 0; i < n; ++i) {
         if (infos[i].valid_data) {
-          intents_.push_back({*static_cast<lanecast_LaneChangeIntent*>(samples[i]), now,
-                              infos[i].publication_handle});
+          const dds_instance_handle_t w = infos[i].publication_handle;
+          intents_.push_back(
+              {*static_cast<lanecast_LaneChangeIntent*>(samples[i]), now, w, participant_of_[w]});
         } else {
           ++unregistered_;
         }

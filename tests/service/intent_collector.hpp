@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <map>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -15,7 +16,8 @@ namespace lanecast::testing {
 struct ReceivedIntent {
   lanecast_LaneChangeIntent intent;
   std::int64_t received_wall_ns = 0;
-  dds_instance_handle_t writer = 0;  // the publication that wrote it
+  dds_instance_handle_t writer = 0;       // the publication that wrote it
+  dds_instance_handle_t participant = 0;  // the participant (a lanecastd process) of that writer
 };
 
 // Writes VehicleState samples on a partition, as a source would (flushed per write: the service
@@ -59,6 +61,7 @@ class IntentCollector {
   std::atomic<bool> stop_{false};
   std::mutex mutex_;
   std::vector<ReceivedIntent> intents_;
+  std::map<dds_instance_handle_t, dds_instance_handle_t> participant_of_;  // collector thread only
   std::vector<lanecast_ServiceStatus> statuses_;
   std::size_t unregistered_ = 0;
   std::thread thread_;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -21,19 +22,21 @@ struct Received {
   Intent intent;
   std::string model_name;
   std::size_t batch = 0;  // index of the publish call
+  std::size_t worker = 0;
 };
 
 class CollectingSink : public IntentSink {
  public:
-  void publish(std::span<const Intent> intents) override {
+  void publish(std::size_t worker, std::span<const Intent> intents) override {
     std::lock_guard lock(mutex_);
-    for (const Intent& i : intents) received_.push_back({i, i.model->name(), batches_});
+    for (const Intent& i : intents) received_.push_back({i, i.model->name(), batches_, worker});
     ++batches_;
     changed_.notify_all();
   }
-  void unregister(std::int32_t ego_id, std::uint32_t) override {
+  void unregister(std::size_t worker, std::int32_t ego_id, std::uint32_t) override {
     std::lock_guard lock(mutex_);
     unregistered_.push_back(ego_id);
+    unregistered_by_[ego_id] = worker;
     changed_.notify_all();
   }
   void wait_for(std::size_t n) {
@@ -48,12 +51,17 @@ class CollectingSink : public IntentSink {
     std::lock_guard lock(mutex_);
     return unregistered_;
   }
+  std::map<std::int32_t, std::size_t> unregistered_by() {
+    std::lock_guard lock(mutex_);
+    return unregistered_by_;
+  }
 
  private:
   std::mutex mutex_;
   std::condition_variable changed_;
   std::vector<Received> received_;
   std::vector<std::int32_t> unregistered_;
+  std::map<std::int32_t, std::size_t> unregistered_by_;  // ego -> the worker that unregistered it
   std::size_t batches_ = 0;
 };
 
@@ -90,7 +98,8 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
                           const std::shared_ptr<const core::Model>& second, int swap_frame,
                           int workers, std::size_t& submitted, std::size_t& submitted_before_swap,
                           std::vector<std::int32_t>* unregistered = nullptr, bool bf16 = false,
-                          std::uint64_t* bf16_recomputed = nullptr) {
+                          std::uint64_t* bf16_recomputed = nullptr,
+                          std::map<std::int32_t, std::size_t>* unregistered_by = nullptr) {
   const core::Recording& rec = small_recording();
   ModelStore store;
   store.swap({first, "first", 0, ""});
@@ -129,6 +138,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   pool.stop();
   EXPECT_EQ(pool.counters().superseded.load(), 0U);
   if (unregistered != nullptr) *unregistered = sink.unregistered();
+  if (unregistered_by != nullptr) *unregistered_by = sink.unregistered_by();
   if (bf16_recomputed != nullptr) *bf16_recomputed = pool.counters().bf16_recomputed.load();
   return sink.received();
 }
@@ -138,9 +148,28 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   std::size_t submitted = 0;
   std::size_t before = 0;
   std::vector<std::int32_t> unregistered;
-  const std::vector<Received> received = run(cacc, cacc, -1, 2, submitted, before, &unregistered);
+  std::map<std::int32_t, std::size_t> unregistered_by;
+  const std::vector<Received> received =
+      run(cacc, cacc, -1, 2, submitted, before, &unregistered, false, nullptr, &unregistered_by);
   ASSERT_EQ(received.size(), submitted);
   ASSERT_GT(submitted, 1000U);
+  // An ego's intents and its unregistration come from one worker (lanecastd gives each worker an
+  // intent writer of its own), and both workers serve.
+  std::map<std::int32_t, std::size_t> worker_of;
+  std::set<std::size_t> workers_seen;
+  for (const Received& r : received) {
+    ASSERT_LT(r.worker, 2U);
+    workers_seen.insert(r.worker);
+    const auto [it, inserted] = worker_of.try_emplace(r.intent.ego_id, r.worker);
+    ASSERT_EQ(it->second, r.worker) << "ego " << r.intent.ego_id;
+  }
+  EXPECT_EQ(workers_seen.size(), 2U);
+  for (const auto& [ego, worker] : unregistered_by) {
+    const auto it = worker_of.find(ego);
+    if (it != worker_of.end()) {
+      EXPECT_EQ(worker, it->second) << "ego " << ego;
+    }
+  }
 
   const core::Recording& rec = small_recording();
   const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
@@ -237,9 +266,9 @@ TEST(WorkerPool, WindowsWithoutAModelAreCountedNotPublished) {
 TEST(WorkerPool, UnderOverloadItShedsOldWindowsStarvesNoEgoAndStaysBounded) {
   class SlowSink : public CollectingSink {
    public:
-    void publish(std::span<const Intent> intents) override {
+    void publish(std::size_t worker, std::span<const Intent> intents) override {
       std::this_thread::sleep_for(std::chrono::milliseconds(3));
-      CollectingSink::publish(intents);
+      CollectingSink::publish(worker, intents);
     }
   };
   const auto cacc = shipped("cacc.json");
