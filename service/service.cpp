@@ -136,8 +136,9 @@ struct Metrics {
 
 // Writes intents to DDS; called from the workers, each with an intent writer of its own (an ego
 // always goes through the same worker, so through the same writer, and its intents stay in
-// order). A batch is written and flushed under that writer's lock, with no other worker waiting
-// for it; the lock only orders a worker's batches against the status thread's polling.
+// order), so no worker waits for another's write and flush. A batch is written and flushed
+// under its writer's lock: only that worker takes it (uncontended), and it keeps a batch's
+// samples together should two threads ever share a worker index.
 class DdsIntentSink : public IntentSink {
  public:
   DdsIntentSink(const std::vector<dds::Entity>& writers, Metrics& metrics) : metrics_(metrics) {

@@ -85,7 +85,6 @@ class WorkerPool {
   void stop();
 
   std::size_t queue_depth() const;
-  std::size_t num_workers() const { return workers_.size(); }
   const WorkerCounters& counters() const { return counters_; }
 
  private:

@@ -176,6 +176,8 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   EXPECT_LE(static_cast<double>(worst_gap_ns) / 1e6, kDeadlineMs + kLeaseMs + 100.0);
   EXPECT_GE(primary_share, 0.95) << "one stream (the primary's) before the kill";
   EXPECT_GE(new_share, 0.95) << "one stream again after the restart";
+  EXPECT_NE(primary_process, 0U) << "the primary's writers were not resolved to a participant";
+  EXPECT_NE(new_process, 0U) << "the restarted primary's writers were not resolved";
   EXPECT_NE(new_process, primary_process) << "the restarted primary is a new participant";
   EXPECT_EQ(before.count(new_process), 0U) << "the standby did not carry the stream before";
 

@@ -193,11 +193,12 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   for (const char* stage : {"lanecast_step_wait_seconds", "lanecast_queue_wait_seconds"}) {
     EXPECT_EQ(metric_value(m, std::string(stage) + "_count"), published) << stage;
   }
-  const double batches = metric_value(m, "lanecast_batches_total");
+  // Once per forward that published something (an unregistration inside a batch splits it in
+  // two), so at most once per intent.
   for (const char* stage : {"lanecast_batch_inference_seconds", "lanecast_batch_publish_seconds"}) {
     const double n = metric_value(m, std::string(stage) + "_count");
     EXPECT_GT(n, 0.0) << stage;
-    EXPECT_LE(n, batches) << stage;
+    EXPECT_LE(n, published) << stage;
     EXPECT_GT(metric_value(m, std::string(stage) + "_sum"), 0.0) << stage;
   }
   const double stages = metric_value(m, "lanecast_step_wait_seconds_sum") +
