@@ -90,7 +90,7 @@ struct Metrics {
                                     "a batch's feature encoding and forward, per batch")),
         batch_publish(r.histogram("lanecast_batch_publish_seconds",
                                   "the end of a batch's forward to its intents written and "
-                                  "flushed, per batch (waiting for the intent writer included)")) {
+                                  "flushed, per batch")) {
     for (int i = 1; i < kNumRejectReasons; ++i) {
       rejected[static_cast<std::size_t>(i)] = &r.counter(
           "lanecast_samples_rejected_total", "samples dropped, by reason",

@@ -186,7 +186,7 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   EXPECT_EQ(service.figures().vehicles, 0U);
 
   // The stage latencies: each window's wait for its step and in its queue is part of its
-  // receipt-to-publish time; the per-batch stages are counted once per batch.
+  // receipt-to-publish time.
   const std::string m = service.metrics_text();
   const double published = metric_value(m, "lanecast_intents_published_total");
   EXPECT_EQ(published, static_cast<double>(expected));
