@@ -183,6 +183,9 @@ core::Status validate(const LoadgenOptions& o) {
     return core::Status::invalid_argument("segment length: expected 1000..20000 m");
   }
   if (!(o.deadline_ms > 0.0)) return core::Status::invalid_argument("deadline: expected > 0 ms");
+  if (o.take_coalesce_us < 0 || o.take_coalesce_us > 10000) {
+    return core::Status::invalid_argument("take coalesce: expected 0..10000 us");
+  }
   if (!(o.reidentify_s == 0.0 || o.reidentify_s >= 0.5)) {
     return core::Status::invalid_argument(
         "reidentify: expected 0 or >= 0.5 s (an id must live long enough for a window)");

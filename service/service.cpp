@@ -23,10 +23,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
-      .count();
-}
 dds_duration_t ms_to_ns(double ms) { return static_cast<dds_duration_t>(ms * 1e6); }
 
 // The service's metrics, registered once.
@@ -149,7 +145,7 @@ class DdsIntentSink : public IntentSink {
     std::lock_guard lock(w.mutex);
     lanecast_LaneChangeIntent message{};
     for (const Intent& intent : intents) {
-      const std::int64_t now = steady_ns();
+      const std::int64_t now = steady_now_ns();
       dds::intent_to_wire(intent, now - intent.receive_ns, message);
       const dds_return_t rc = dds_write_ts(w.writer, &message, intent.source_time_ns);
       if (rc < 0) {
@@ -160,7 +156,7 @@ class DdsIntentSink : public IntentSink {
     }
     dds_write_flush(w.writer);
     // Latency up to the flush: when the batch left the process.
-    const std::int64_t sent = steady_ns();
+    const std::int64_t sent = steady_now_ns();
     const std::int64_t sent_wall = dds_time();  // the wall clock of DDS source timestamps
     const auto seconds = [](std::int64_t from_ns, std::int64_t to_ns) {
       return static_cast<double>(to_ns - from_ns) * 1e-9;
@@ -375,7 +371,7 @@ core::Status Service::start() {
   w.supersede = c.service.supersede;
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
 
-  s.heartbeat_ns.store(steady_ns());
+  s.heartbeat_ns.store(steady_now_ns());
   s.ingestion = std::thread([&s] {
     name_this_thread("lc-ingest");
     s.ingestion_loop();
@@ -428,7 +424,7 @@ void Service::Impl::ingestion_loop() {
       kNumRejectReasons,
       RateLimitedLog(std::chrono::nanoseconds(ms_to_ns(config.log.reject_log_period_ms))));
   std::uint64_t received = 0;
-  std::int64_t last_eviction = steady_ns();
+  std::int64_t last_eviction = steady_now_ns();
   std::vector<dds_attach_t> triggered(3);
   const std::chrono::microseconds coalesce(config.dds.take_coalesce_us);
 
@@ -438,7 +434,7 @@ void Service::Impl::ingestion_loop() {
     if (stopping.load(std::memory_order_relaxed)) break;
     // Let the receive thread finish delivering the packet before the take (config.hpp).
     if (woke > 0 && coalesce.count() > 0) std::this_thread::sleep_for(coalesce);
-    heartbeat_ns.store(steady_ns(), std::memory_order_relaxed);
+    heartbeat_ns.store(steady_now_ns(), std::memory_order_relaxed);
     session.set_window_frames(window_frames.load(std::memory_order_relaxed));
 
     // Road geometry (rare).
@@ -471,7 +467,7 @@ void Service::Impl::ingestion_loop() {
       const int n = dds_take(state_reader.get(), samples.data(), infos.data(), max_take,
                              static_cast<uint32_t>(max_take));
       if (n <= 0) break;
-      const std::int64_t now = steady_ns();
+      const std::int64_t now = steady_now_ns();
       for (int k = 0; k < n; ++k) {
         const auto i = static_cast<std::size_t>(k);
         const auto* state = static_cast<const lanecast_VehicleState*>(samples[i]);
@@ -514,7 +510,7 @@ void Service::Impl::ingestion_loop() {
       if (static_cast<std::size_t>(n) < max_take) break;
     }
 
-    const std::int64_t now = steady_ns();
+    const std::int64_t now = steady_now_ns();
     session.advance(now, submit);
     pool->submit_all(windows);
     departed.clear();
@@ -704,7 +700,7 @@ void Service::stop() {
 }
 
 bool Service::healthy(std::string& reason) const {
-  const std::int64_t age = steady_ns() - impl_->heartbeat_ns.load();
+  const std::int64_t age = steady_now_ns() - impl_->heartbeat_ns.load();
   if (impl_->stopping.load()) {
     reason = "stopping";
     return false;

@@ -113,7 +113,8 @@ gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Overload*"
   ENVIRONMENT "${loopback_dds}")
 
 # The clients' logic (no DDS).
-lanecast_test(clients_test unit clients/latency_histogram_test.cpp clients/live_score_test.cpp)
+lanecast_test(clients_test unit clients/latency_histogram_test.cpp clients/live_score_test.cpp
+              clients/loadgen_test.cpp)
 target_link_libraries(clients_test PRIVATE lanecast_clients)
 
 # The deployment files parse, reference what exists and match the README's commands.

@@ -24,8 +24,7 @@ bool Batcher::push(WindowRequest&& request) {
 std::size_t Batcher::push_all(std::span<WindowRequest> requests) {
   if (requests.empty()) return 0;
   const auto now = std::chrono::steady_clock::now();
-  const std::int64_t now_ns =
-      std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count();
+  const std::int64_t now_ns = steady_now_ns();
   for (WindowRequest& request : requests) request.queued_ns = now_ns;
   std::unique_lock lock(mutex_);
   // The worker waits for the first window (to start its max_delay) and for a full batch.

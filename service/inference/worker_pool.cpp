@@ -1,7 +1,6 @@
 #include "service/inference/worker_pool.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <string>
 
 #include "service/ops/thread_name.hpp"
@@ -97,13 +96,8 @@ void WorkerPool::run(Worker& worker) {
   core::LstmWorkspace workspace;
   const core::Model* workspace_model = nullptr;
 
-  const auto steady_ns = [] {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(
-               std::chrono::steady_clock::now().time_since_epoch())
-        .count();
-  };
   while (worker.queue.pop_batch(batch)) {
-    const std::int64_t taken_ns = steady_ns();
+    const std::int64_t taken_ns = steady_now_ns();
     const ServedModel served = models_.current();  // one model for the whole batch
     const core::Model* model = served.model.get();
     runnable.clear();
@@ -144,7 +138,7 @@ void WorkerPool::run(Worker& worker) {
       } else {
         model->predict(features.data(), n, workspace, outputs.data());
       }
-      const std::int64_t inferred_ns = steady_ns();
+      const std::int64_t inferred_ns = steady_now_ns();
       intents.resize(runnable.size());
       for (std::size_t b = 0; b < runnable.size(); ++b) {
         const WindowRequest& r = *runnable[b];

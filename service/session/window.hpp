@@ -4,12 +4,20 @@
 // windows it can read.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <vector>
 
 #include "core/features/features.hpp"
 
 namespace lanecast::service {
+
+// The steady clock in nanoseconds: the clock of every *_ns stage time below and in the intents.
+inline std::int64_t steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
 
 struct WindowRequest {
   std::int32_t ego_id = 0;

@@ -31,18 +31,13 @@ TEST(Batcher, ANewerWindowSupersedesTheQueuedOneInPlace) {
 
 // The queue wait in /metrics runs from this stamp; a superseding window carries its own.
 TEST(Batcher, StampsEachWindowWithTheTimeItJoinedTheQueue) {
-  const auto steady_ns = [] {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(
-               std::chrono::steady_clock::now().time_since_epoch())
-        .count();
-  };
   Batcher batcher(8, microseconds(0));
-  const std::int64_t before = steady_ns();
+  const std::int64_t before = steady_now_ns();
   batcher.push(request(1, 10));
   std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  const std::int64_t between = steady_ns();
+  const std::int64_t between = steady_now_ns();
   batcher.push(request(1, 20));
-  const std::int64_t after = steady_ns();
+  const std::int64_t after = steady_now_ns();
   std::vector<QueueEntry> batch;
   ASSERT_TRUE(batcher.pop_batch(batch));
   ASSERT_EQ(batch.size(), 1U);
