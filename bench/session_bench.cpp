@@ -1,6 +1,7 @@
 // The service's ingestion side without DDS: a simulated recording's samples, frame by frame,
 // through validation and the session manager (time alignment, roles, feature scenes), every
-// window handed to a sink that drops it. items_per_second counts samples.
+// window handed to a sink that drops it and gives its buffer back for a later window (as
+// lanecastd's workers do). items_per_second counts samples.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -68,14 +69,17 @@ void BM_SessionIngest(benchmark::State& state) {
     return;
   }
   std::uint64_t windows = 0;
-  const auto sink = [&windows](lanecast::service::WindowRequest&& r) {
+  lanecast::service::SessionManager* session_of_sink = nullptr;
+  const auto sink = [&](lanecast::service::WindowRequest&& r) {
     benchmark::DoNotOptimize(r.scenes.data());
     ++windows;
+    session_of_sink->recycle(std::move(r.scenes));
   };
   for (auto _ : state) {
     lanecast::service::SessionOptions options;
     options.window_frames = 5;
     lanecast::service::SessionManager session(options);
+    session_of_sink = &session;
     std::vector<std::int32_t> departed;
     for (std::size_t i = 0; i < f.samples.size(); ++i) {
       for (const std::int32_t id : f.ended[i]) session.mark_leaving(id);

@@ -419,6 +419,12 @@ void Service::Impl::ingestion_loop() {
   // A step's windows go to the workers together, once the session manager has built them all.
   std::vector<WindowRequest> windows;
   const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
+  // Hands the step's windows to the workers; their buffers come back for the next windows.
+  const auto submit_windows = [&] {
+    pool->submit_all(windows);
+    for (WindowRequest& spent : windows) session.recycle(std::move(spent.scenes));
+    windows.clear();
+  };
   const auto period = static_cast<dds_duration_t>(config.service.housekeeping_period_ms * 1e6);
   std::vector<RateLimitedLog> reject_logs(
       kNumRejectReasons,
@@ -506,13 +512,13 @@ void Service::Impl::ingestion_loop() {
       }
       dds_return_loan(state_reader.get(), samples.data(), n);
       session.advance(now, submit);
-      pool->submit_all(windows);
+      submit_windows();
       if (static_cast<std::size_t>(n) < max_take) break;
     }
 
     const std::int64_t now = steady_now_ns();
     session.advance(now, submit);
-    pool->submit_all(windows);
+    submit_windows();
     departed.clear();
     session.take_departed(departed);
     for (std::int32_t id : departed) pool->submit_unregister(id, 0);
@@ -541,7 +547,7 @@ void Service::Impl::ingestion_loop() {
   }
   // Intake has stopped: close what is pending so its windows are predicted too.
   session.flush(submit);
-  pool->submit_all(windows);
+  submit_windows();
   departed.clear();
   session.take_departed(departed);
   for (std::int32_t id : departed) pool->submit_unregister(id, 0);

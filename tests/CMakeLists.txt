@@ -63,7 +63,8 @@ add_library(lanecast_service_test_support STATIC service/replay_support.cpp)
 target_link_libraries(lanecast_service_test_support PUBLIC lanecast_service_logic)
 target_include_directories(lanecast_service_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 lanecast_warnings(lanecast_service_test_support)
-lanecast_test(service_session_test unit service/session/session_manager_test.cpp
+lanecast_test(service_session_test unit service/session/ring_test.cpp
+              service/session/session_manager_test.cpp
               service/session/validation_test.cpp)
 target_link_libraries(service_session_test PRIVATE lanecast_service_test_support)
 lanecast_test(service_inference_test unit service/inference/batcher_test.cpp

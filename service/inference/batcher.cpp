@@ -1,19 +1,31 @@
 #include "service/inference/batcher.hpp"
 
 namespace lanecast::service {
+namespace {
+
+// Spare buffers kept per queue: enough for the batches in flight; more would only hold memory.
+constexpr std::size_t kSpareBatches = 4;
+
+}  // namespace
 
 Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
     : max_batch_(max_batch == 0 ? 1 : max_batch), max_delay_(max_delay), supersede_(supersede) {}
 
-bool Batcher::push_locked(WindowRequest&& request, std::chrono::steady_clock::time_point now) {
+bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::time_point now) {
   const auto it = queued_.find(request.ego_id);
   if (it != queued_.end()) {
-    queue_[static_cast<std::size_t>(it->second - head_seq_)].request = std::move(request);
+    // The superseded window goes back to the producer with its buffer.
+    std::swap(queue_[static_cast<std::size_t>(it->second - head_seq_)].request, request);
     return true;
   }
   const std::int32_t ego = request.ego_id;
   if (supersede_) queued_.emplace(ego, head_seq_ + queue_.size());
   queue_.push_back({QueueEntry::Kind::kPredict, std::move(request), now});
+  request.scenes.clear();  // moved from; a spare buffer takes its place
+  if (!spare_scenes_.empty()) {
+    request.scenes = std::move(spare_scenes_.back());
+    spare_scenes_.pop_back();
+  }
   return false;
 }
 
@@ -30,7 +42,7 @@ std::size_t Batcher::push_all(std::span<WindowRequest> requests) {
   // The worker waits for the first window (to start its max_delay) and for a full batch.
   const bool was_empty = queue_.empty();
   std::size_t superseded = 0;
-  for (WindowRequest& request : requests) superseded += push_locked(std::move(request), now);
+  for (WindowRequest& request : requests) superseded += push_locked(request, now);
   const bool wake = was_empty || queue_.size() >= max_batch_;
   lock.unlock();
   if (wake) ready_.notify_one();
@@ -51,8 +63,14 @@ void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
 }
 
 bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
-  out.clear();
   std::unique_lock lock(mutex_);
+  for (QueueEntry& done : out) {
+    if (spare_scenes_.size() >= kSpareBatches * max_batch_) break;
+    if (done.request.scenes.capacity() == 0) continue;
+    done.request.scenes.clear();
+    spare_scenes_.push_back(std::move(done.request.scenes));
+  }
+  out.clear();
   ready_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
   if (queue_.empty()) return false;
   const auto released = [this] { return head_seq_ < released_until_; };

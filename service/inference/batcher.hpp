@@ -10,6 +10,10 @@
 // entry closes an ego's stream after its last window. Every ego maps to one worker, so intents
 // of an ego are published in order.
 //
+// Window buffers circulate instead of being allocated per window: pop_batch() keeps the scenes
+// buffers of the batch it is handed back (bounded), and each push gives one to the request it
+// moved from, for the producer to fill again.
+//
 // Thread-safe: the ingestion thread pushes, one worker pops.
 #pragma once
 
@@ -42,12 +46,15 @@ class Batcher {
   // Queues a window; returns true when it superseded a queued window of the same ego.
   bool push(WindowRequest&& request);
   // Queues several windows under one lock, waking the worker at most once (a step's windows
-  // arrive together); returns how many superseded a queued window. `requests` are moved from.
+  // arrive together); returns how many superseded a queued window. Each of `requests` is left
+  // holding a spare scenes buffer (or the superseded window's, or none) for the producer to
+  // fill again.
   std::size_t push_all(std::span<WindowRequest> requests);
   // Queues the end of an ego's stream (after any window of it already queued).
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
-  // After stop(), returns whatever remains without waiting.
+  // After stop(), returns whatever remains without waiting. What `out` held (the previous batch)
+  // is recycled.
   bool pop_batch(std::vector<QueueEntry>& out);
   // Ends the wait for a fuller batch: everything queued now is taken without delay, over as many
   // batches as it needs; what is pushed later waits for a batch as usual.
@@ -58,7 +65,7 @@ class Batcher {
 
  private:
   // Queues one window with mutex_ held; true when it superseded a queued one.
-  bool push_locked(WindowRequest&& request, std::chrono::steady_clock::time_point now);
+  bool push_locked(WindowRequest& request, std::chrono::steady_clock::time_point now);
 
   std::size_t max_batch_;
   std::chrono::microseconds max_delay_;
@@ -70,6 +77,7 @@ class Batcher {
   std::unordered_map<std::int32_t, std::uint64_t> queued_;  // ego -> seq of its queued window
   bool stopping_ = false;
   std::uint64_t released_until_ = 0;  // entries with a smaller seq were queued before a release()
+  std::vector<std::vector<core::Scene>> spare_scenes_;  // buffers of taken batches, for reuse
 };
 
 }  // namespace lanecast::service

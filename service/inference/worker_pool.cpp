@@ -55,12 +55,13 @@ void WorkerPool::submit_all(std::vector<WindowRequest>& requests) {
   } else {
     staged_.resize(workers_.size());
     for (WindowRequest& r : requests) staged_[worker_index(r.ego_id)].push_back(std::move(r));
+    requests.clear();
     for (std::size_t i = 0; i < workers_.size(); ++i) {
       superseded += workers_[i]->queue.push_all(staged_[i]);
+      for (WindowRequest& spent : staged_[i]) requests.push_back(std::move(spent));
       staged_[i].clear();
     }
   }
-  requests.clear();
   if (superseded > 0) counters_.superseded.fetch_add(superseded, std::memory_order_relaxed);
 }
 

@@ -75,8 +75,9 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   void submit(WindowRequest&& request);
-  // Submits several windows, each worker's share under one lock; `requests` is left empty.
-  // Producer thread only (it reuses the pool's staging buffers).
+  // Submits several windows, each worker's share under one lock. `requests` is left holding
+  // spent requests, in any order, whose scenes buffers the producer may fill again
+  // (Batcher::push_all). Producer thread only (it reuses the pool's staging buffers).
   void submit_all(std::vector<WindowRequest>& requests);
   void submit_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // The producer's input is drained for now: workers take what is queued without waiting.

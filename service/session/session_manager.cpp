@@ -9,7 +9,8 @@
 namespace lanecast::service {
 namespace {
 
-constexpr std::size_t kHistoryLength = 16;  // samples per vehicle kept for alignment
+constexpr std::size_t kHistoryLength = 16;      // samples per vehicle kept for alignment
+constexpr std::size_t kMaxSpareWindows = 1024;  // recycled scenes buffers kept (~2.5 KB each)
 
 std::int64_t to_ns(double seconds) {
   return static_cast<std::int64_t>(std::llround(seconds * 1e9));
@@ -40,6 +41,11 @@ void SessionManager::set_window_frames(int frames) {
   options_.window_frames = std::clamp(frames, 1, options_.max_window_frames);
 }
 
+void SessionManager::recycle(std::vector<core::Scene>&& scenes) {
+  if (scenes.capacity() == 0 || spare_scenes_.size() >= kMaxSpareWindows) return;
+  spare_scenes_.push_back(std::move(scenes));
+}
+
 RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t now_ns) {
   const auto reject = [this](RejectReason reason) {
     ++counters_.rejected[static_cast<int>(reason)];
@@ -67,7 +73,11 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   }
   if (segment_it == segments_.end()) segment_it = segments_.try_emplace(sample.segment_id).first;
   Segment& segment = segment_it->second;
-  Vehicle& vehicle = segment.vehicles[sample.vehicle_id];
+  auto [vehicle_it, created] = segment.vehicles.try_emplace(sample.vehicle_id);
+  Vehicle& vehicle = vehicle_it->second;
+  if (created) {
+    vehicle.history = Ring<Timed>(kHistoryLength);
+  }
   if (!vehicle.history.empty()) {
     const std::int64_t last = vehicle.history.back().time_ns;
     if (sample.source_time_ns < last) return reject(RejectReason::kTimeBackwards);
@@ -90,7 +100,6 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   timed.receive_ns = sample.receive_ns;
   timed.written_ns = sample.written_ns;
   vehicle.history.push_back(timed);
-  if (vehicle.history.size() > kHistoryLength) vehicle.history.pop_front();
   ++counters_.accepted;
 
   if (!in_shard(sample.vehicle_id)) return RejectReason::kNone;
@@ -191,12 +200,13 @@ bool SessionManager::step_complete(const Segment& segment, std::int64_t time_ns)
 
 std::optional<SessionManager::Timed> SessionManager::state_at(const Vehicle& vehicle,
                                                               std::int64_t time_ns) const {
-  for (auto it = vehicle.history.rbegin(); it != vehicle.history.rend(); ++it) {
-    if (it->time_ns > time_ns) continue;
-    if (it->time_ns == time_ns) return *it;
-    if (time_ns - it->time_ns > staleness_ns_) return std::nullopt;
-    Timed t = *it;
-    const double dt = static_cast<double>(time_ns - it->time_ns) * 1e-9;
+  for (std::size_t i = vehicle.history.size(); i-- > 0;) {
+    const Timed& sample = vehicle.history[i];
+    if (sample.time_ns > time_ns) continue;
+    if (sample.time_ns == time_ns) return sample;
+    if (time_ns - sample.time_ns > staleness_ns_) return std::nullopt;
+    Timed t = sample;
+    const double dt = static_cast<double>(time_ns - sample.time_ns) * 1e-9;
     core::Kinematics& k = t.kinematics;
     k.x_m += k.vx_mps * dt + 0.5 * k.ax_mps2 * dt * dt;
     k.y_m += k.vy_mps * dt + 0.5 * k.ay_mps2 * dt * dt;
@@ -282,10 +292,9 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
       ++counters_.window_resets;
     }
     vehicle.last_scene_ns = time_ns;
+    const auto window_frames = static_cast<std::size_t>(options_.window_frames);
+    if (vehicle.scenes.capacity() != window_frames) vehicle.scenes.set_capacity(window_frames);
     vehicle.scenes.push_back(scene);
-    while (static_cast<int>(vehicle.scenes.size()) > options_.window_frames) {
-      vehicle.scenes.pop_front();
-    }
     ++vehicle.frames_seen;
     if (static_cast<int>(vehicle.scenes.size()) < options_.window_frames ||
         vehicle.frames_seen % options_.predict_every != 0) {
@@ -299,7 +308,11 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     request.receive_ns = ego.receive_ns;
     request.written_ns = ego.written_ns;
     request.has_lane_geometry = segment.lanes.has_value();
-    request.scenes.assign(vehicle.scenes.begin(), vehicle.scenes.end());
+    if (!spare_scenes_.empty()) {
+      request.scenes = std::move(spare_scenes_.back());
+      spare_scenes_.pop_back();
+    }
+    vehicle.scenes.copy_to(request.scenes);
     vehicle.had_window = true;
     ++counters_.windows;
     sink(std::move(request));

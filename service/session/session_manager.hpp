@@ -16,7 +16,6 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <map>
 #include <optional>
@@ -24,6 +23,7 @@
 #include <vector>
 
 #include "core/roles/lanes.hpp"
+#include "service/session/ring.hpp"
 #include "service/session/sample.hpp"
 #include "service/session/validation.hpp"
 #include "service/session/window.hpp"
@@ -72,6 +72,9 @@ class SessionManager {
   void set_geometry(std::uint32_t segment_id, core::LaneGeometry lanes);
   // Changes the window length (a model with another spec); clamped to max_window_frames.
   void set_window_frames(int frames);
+  // Takes back a window's scenes buffer (one the workers are done with) for a later window, so
+  // windows are not allocated one by one. Keeps a bounded number.
+  void recycle(std::vector<core::Scene>&& scenes);
 
   // Closes every step that is complete or has waited long enough, in time order per segment,
   // and hands each resulting window to `sink`.
@@ -102,10 +105,10 @@ class SessionManager {
   struct Vehicle {
     int driving_direction = 2;
     double length_m = 0.0;
-    std::deque<Timed> history;  // newest last, bounded
+    Ring<Timed> history;  // newest last
     std::int64_t last_receive_ns = 0;
     std::int64_t last_step_ns = -1;  // source time of its last step (decimation)
-    std::deque<core::Scene> scenes;  // the window being built, newest last
+    Ring<core::Scene> scenes;        // the window being built, newest last (capacity window_frames)
     std::int64_t last_scene_ns = -1;
     std::int64_t frames_seen = 0;
     bool had_window = false;
@@ -151,6 +154,7 @@ class SessionManager {
   std::vector<core::NeighbourIds> roles_;
   std::vector<Timed> aligned_;
   std::unordered_map<std::int32_t, std::size_t> aligned_index_;
+  std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
 };
 
 }  // namespace lanecast::service

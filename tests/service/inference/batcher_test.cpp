@@ -188,3 +188,55 @@ TEST(Batcher, WithoutSupersedingEveryWindowQueues) {
 
 }  // namespace
 }  // namespace lanecast::service
+
+namespace lanecast::service {
+namespace {
+
+WindowRequest with_scenes(std::int32_t ego, std::int64_t t, std::size_t frames) {
+  WindowRequest r = request(ego, t);
+  r.scenes.resize(frames);
+  return r;
+}
+
+// Window buffers circulate: the next pop_batch takes back the last batch's, and a push hands one
+// to the request it moved from.
+TEST(Batcher, ATakenBatchsBuffersGoBackToTheProducer) {
+  Batcher batcher(8, microseconds(0));
+  std::vector<WindowRequest> a{with_scenes(1, 10, 3)};
+  const core::Scene* buffer = a[0].scenes.data();
+  batcher.push_all(a);
+  EXPECT_EQ(a[0].scenes.capacity(), 0U);  // nothing to recycle yet
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 1U);
+  EXPECT_EQ(batch[0].request.scenes.data(), buffer);
+
+  std::vector<WindowRequest> b{with_scenes(2, 10, 3)};
+  batcher.push_all(b);
+  ASSERT_TRUE(batcher.pop_batch(batch));  // recycles the first batch
+  ASSERT_EQ(batch.size(), 1U);
+  EXPECT_EQ(batch[0].request.ego_id, 2);
+  std::vector<WindowRequest> c{with_scenes(3, 10, 3)};
+  batcher.push_all(c);
+  EXPECT_EQ(c[0].scenes.data(), buffer);
+  EXPECT_TRUE(c[0].scenes.empty());
+  EXPECT_GE(c[0].scenes.capacity(), 3U);
+}
+
+TEST(Batcher, ASupersededWindowGoesBackToTheProducer) {
+  Batcher batcher(8, microseconds(0));
+  std::vector<WindowRequest> first{with_scenes(1, 10, 2)};
+  const core::Scene* buffer = first[0].scenes.data();
+  batcher.push_all(first);
+  std::vector<WindowRequest> newer{with_scenes(1, 20, 2)};
+  EXPECT_EQ(batcher.push_all(newer), 1U);
+  EXPECT_EQ(newer[0].source_time_ns, 10);
+  EXPECT_EQ(newer[0].scenes.data(), buffer);
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 1U);
+  EXPECT_EQ(batch[0].request.source_time_ns, 20);
+}
+
+}  // namespace
+}  // namespace lanecast::service

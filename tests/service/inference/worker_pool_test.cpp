@@ -123,9 +123,12 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
         for (const VehicleSample& s : samples) (void)session.ingest(s, 0);
         std::vector<WindowRequest> windows;  // a step's windows go together, as in lanecastd
         session.advance(0, [&](WindowRequest&& r) { windows.push_back(std::move(r)); });
-        submitted += windows.size();
+        const std::size_t step_windows = windows.size();
+        submitted += step_windows;
         pool.submit_all(windows);
-        EXPECT_TRUE(windows.empty());
+        // The spent requests come back, their buffers reused for later windows as lanecastd does.
+        EXPECT_EQ(windows.size(), step_windows);
+        for (WindowRequest& spent : windows) session.recycle(std::move(spent.scenes));
         std::vector<std::int32_t> departed;
         session.take_departed(departed);
         for (std::int32_t id : departed) pool.submit_unregister(id, 1);

@@ -26,8 +26,10 @@ std::vector<WindowRequest> advance_all(SessionManager& session, std::int64_t now
 }
 
 // The central contract: a recording replayed frame by frame gives, for every ego and frame, the
-// window the offline pipeline builds from the same recording with computed roles.
-TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) {
+// window the offline pipeline builds from the same recording with computed roles. With
+// `recycle_buffers`, every window's buffer comes back as lanecastd's workers return it, filled
+// with garbage first, so a window that kept anything of a buffer's last use would differ.
+void expect_offline_windows(bool recycle_buffers) {
   core::RecordingPlan plan = core::default_recording_plan(1, 11);
   plan.minutes = 0.5;
   plan.warmup_s = 60.0;
@@ -48,7 +50,15 @@ TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) {
       ASSERT_EQ(session.ingest(s, 0), RejectReason::kNone);
     }
     // now = 0: only completeness may close a step, never the wait.
-    session.advance(0, [&](WindowRequest&& r) { windows.push_back(std::move(r)); });
+    session.advance(0, [&](WindowRequest&& r) {
+      windows.push_back(r);
+      if (!recycle_buffers) return;
+      core::Scene garbage;
+      garbage.ego.x_m = std::nan("");
+      garbage.neighbours.fill(garbage.ego);
+      r.scenes.assign(static_cast<std::size_t>(spec.frames) + 1, garbage);
+      session.recycle(std::move(r.scenes));
+    });
   });
   ASSERT_EQ(session.num_pending_steps(), 0U);
 
@@ -79,6 +89,10 @@ TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) {
   EXPECT_EQ(session.counters().role_disagreements, 0U);
   EXPECT_EQ(session.counters().steps_timed_out, 0U);
 }
+
+TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) { expect_offline_windows(false); }
+
+TEST(SessionManager, RecycledWindowBuffersGiveTheSameWindows) { expect_offline_windows(true); }
 
 TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
   SessionOptions options;
@@ -148,6 +162,39 @@ TEST(SessionManager, WindowNeedsConsecutiveFramesAndRestartsAfterAGap) {
   EXPECT_EQ(session.counters().window_resets, 1U);
   feed(320 * kMs);
   EXPECT_EQ(windows, 2U);
+}
+
+// A model with another window length is swapped in: each ego's window keeps its newest frames,
+// in order, and grows to the new length from there.
+TEST(SessionManager, AChangedWindowLengthKeepsTheNewestFrames) {
+  SessionOptions options;
+  options.window_frames = 3;
+  SessionManager session(options);
+  std::vector<WindowRequest> windows;
+  const auto feed = [&](int frame) {
+    ASSERT_EQ(session.ingest(sample(1, frame * 40 * kMs, 100.0 + frame), 0), RejectReason::kNone);
+    for (WindowRequest& w : advance_all(session, 0)) windows.push_back(std::move(w));
+  };
+  const auto frames_of = [](const WindowRequest& w) {
+    std::vector<double> frames;
+    for (const core::Scene& scene : w.scenes) frames.push_back(scene.ego.x_m - 100.0);
+    return frames;
+  };
+  for (int frame = 1; frame <= 5; ++frame) feed(frame);
+  ASSERT_EQ(windows.size(), 3U);
+  EXPECT_EQ(frames_of(windows.back()), (std::vector<double>{3, 4, 5}));
+
+  session.set_window_frames(5);
+  feed(6);
+  EXPECT_EQ(windows.size(), 3U);  // four frames so far
+  feed(7);
+  ASSERT_EQ(windows.size(), 4U);
+  EXPECT_EQ(frames_of(windows.back()), (std::vector<double>{3, 4, 5, 6, 7}));
+
+  session.set_window_frames(2);
+  feed(8);
+  ASSERT_EQ(windows.size(), 5U);
+  EXPECT_EQ(frames_of(windows.back()), (std::vector<double>{7, 8}));
 }
 
 TEST(SessionManager, SamplesFasterThanTheFrameRateAreNeighbourStatesOnly) {
