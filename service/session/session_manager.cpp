@@ -251,13 +251,13 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
   ++counters_.steps_closed;
   role_vehicles_.clear();
   aligned_.clear();
-  aligned_index_.clear();
-  for (const auto& [id, vehicle] : segment.vehicles) {
+  for (auto& [id, vehicle] : segment.vehicles) {
+    vehicle.aligned_slot = -1;
     // A vehicle that has left is absent after its last state (never extrapolated past it).
     if (vehicle.leaving && vehicle.history.back().time_ns < time_ns) continue;
     std::optional<Timed> state = state_at(vehicle, time_ns);
     if (!state) continue;
-    aligned_index_.emplace(id, aligned_.size());
+    vehicle.aligned_slot = static_cast<std::ptrdiff_t>(aligned_.size());
     role_vehicles_.push_back(
         {id, state->kinematics.x_m, vehicle.length_m, state->lane_id, vehicle.driving_direction});
     aligned_.push_back(*state);
@@ -267,11 +267,11 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
 
   for (const std::int32_t ego_id : step.egos) {
     const auto vehicle_it = segment.vehicles.find(ego_id);
-    const auto index_it = aligned_index_.find(ego_id);
-    if (vehicle_it == segment.vehicles.end() || index_it == aligned_index_.end()) continue;
+    if (vehicle_it == segment.vehicles.end() || vehicle_it->second.aligned_slot < 0) continue;
     Vehicle& vehicle = vehicle_it->second;
-    const Timed& ego = aligned_[index_it->second];
-    const core::NeighbourIds& ids = roles_[index_it->second];
+    const auto slot = static_cast<std::size_t>(vehicle.aligned_slot);
+    const Timed& ego = aligned_[slot];
+    const core::NeighbourIds& ids = roles_[slot];
 
     core::Scene scene;
     scene.ego = ego.kinematics;
@@ -283,7 +283,10 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     bool disagrees = false;
     for (std::size_t r = 0; r < ids.size(); ++r) {
       if (ego.reported[r] != 0 && ego.reported[r] != ids[r]) disagrees = true;
-      if (ids[r] != 0) scene.neighbours[r] = aligned_[aligned_index_.at(ids[r])].kinematics;
+      if (ids[r] == 0) continue;
+      // A neighbour is one of the vehicles aligned above, so it has a slot.
+      const Vehicle& neighbour = segment.vehicles.find(ids[r])->second;
+      scene.neighbours[r] = aligned_[static_cast<std::size_t>(neighbour.aligned_slot)].kinematics;
     }
     if (disagrees) ++counters_.role_disagreements;
 

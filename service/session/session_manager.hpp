@@ -113,6 +113,7 @@ class SessionManager {
     std::int64_t frames_seen = 0;
     bool had_window = false;
     bool leaving = false;
+    std::ptrdiff_t aligned_slot = -1;  // its state in close_step's aligned_ (-1: absent)
   };
   struct Step {
     std::int64_t opened_ns = 0;      // service clock when its first sample arrived
@@ -153,7 +154,6 @@ class SessionManager {
   std::vector<core::RoleVehicle> role_vehicles_;
   std::vector<core::NeighbourIds> roles_;
   std::vector<Timed> aligned_;
-  std::unordered_map<std::int32_t, std::size_t> aligned_index_;
   std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
 };
 
