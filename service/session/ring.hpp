@@ -1,6 +1,6 @@
 // A fixed-capacity ring of the newest values: pushing onto a full ring drops the oldest. The
 // session manager keeps each vehicle's history and window in one, so a sample costs a copy, not
-// an allocation (a deque of 512-byte Scenes allocated a node per push).
+// an allocation (a std::deque allocates a node for every push of a 512-byte Scene).
 #pragma once
 
 #include <algorithm>

@@ -10,7 +10,8 @@ namespace lanecast::service {
 namespace {
 
 constexpr std::size_t kHistoryLength = 16;      // samples per vehicle kept for alignment
-constexpr std::size_t kMaxSpareWindows = 1024;  // recycled scenes buffers kept (~2.5 KB each)
+constexpr std::size_t kMaxSpareWindows = 1024;  // recycled scenes buffers kept (2.5 KB each
+                                                //   for 5-frame windows)
 
 std::int64_t to_ns(double seconds) {
   return static_cast<std::int64_t>(std::llround(seconds * 1e9));
@@ -75,9 +76,7 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   Segment& segment = segment_it->second;
   auto [vehicle_it, created] = segment.vehicles.try_emplace(sample.vehicle_id);
   Vehicle& vehicle = vehicle_it->second;
-  if (created) {
-    vehicle.history = Ring<Timed>(kHistoryLength);
-  }
+  if (created) vehicle.history = Ring<Timed>(kHistoryLength);
   if (!vehicle.history.empty()) {
     const std::int64_t last = vehicle.history.back().time_ns;
     if (sample.source_time_ns < last) return reject(RejectReason::kTimeBackwards);
