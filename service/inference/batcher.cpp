@@ -21,7 +21,7 @@ bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::tim
   const std::int32_t ego = request.ego_id;
   if (supersede_) queued_.emplace(ego, head_seq_ + queue_.size());
   queue_.push_back({QueueEntry::Kind::kPredict, std::move(request), now});
-  request.scenes.clear();  // moved from; a spare buffer takes its place
+  request.scenes.clear();  // moved from (so empty); a spare buffer takes its place
   if (!spare_scenes_.empty()) {
     request.scenes = std::move(spare_scenes_.back());
     spare_scenes_.pop_back();
@@ -67,7 +67,8 @@ bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
   for (QueueEntry& done : out) {
     if (spare_scenes_.size() >= kSpareBatches * max_batch_) break;
     if (done.request.scenes.capacity() == 0) continue;
-    done.request.scenes.clear();
+    // Kept as it is (the producer overwrites it): clearing it would only mean constructing its
+    // Scenes again when it is refilled.
     spare_scenes_.push_back(std::move(done.request.scenes));
   }
   out.clear();

@@ -48,7 +48,7 @@ class Batcher {
   // Queues several windows under one lock, waking the worker at most once (a step's windows
   // arrive together); returns how many superseded a queued window. Each of `requests` is left
   // holding a spare scenes buffer (or the superseded window's, or none) for the producer to
-  // fill again.
+  // fill again; its contents are stale.
   std::size_t push_all(std::span<WindowRequest> requests);
   // Queues the end of an ego's stream (after any window of it already queued).
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);

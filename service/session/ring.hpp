@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cassert>
 #include <cstddef>
+#include <cstring>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -22,16 +24,9 @@ class Ring {
   bool full() const { return size_ == slots_.size(); }
 
   // Appends `value` as the newest; on a full ring the oldest is overwritten.
-  void push_back(const T& value) {
-    assert(!slots_.empty());
-    if (full()) {
-      slots_[first_] = value;
-      first_ = wrap(first_ + 1);
-    } else {
-      slots_[wrap(first_ + size_)] = value;
-      ++size_;
-    }
-  }
+  void push_back(const T& value) { new_slot() = value; }
+  // Appends a default value as the newest and returns it, to be filled in place.
+  T& emplace_back() { return new_slot() = T{}; }
   void clear() {
     first_ = 0;
     size_ = 0;
@@ -51,18 +46,31 @@ class Ring {
     first_ = 0;
     size_ = keep;
   }
-  // Copies the values into `out`, oldest first, replacing what it held (its capacity is reused).
+  // Copies the values into `out`, oldest first, replacing what it held (its capacity is reused,
+  // and nothing is constructed when it already has the ring's size).
   void copy_to(std::vector<T>& out) const {
-    out.clear();
-    out.reserve(size_);
+    // Two block copies: element by element, GCC copies a 512-byte Scene with a `rep movsq`
+    // whose start-up cost dominated the session manager's time (session_bench).
+    static_assert(std::is_trivially_copyable_v<T>);
+    out.resize(size_);
+    if (size_ == 0) return;
     const std::size_t tail = std::min(size_, slots_.size() - first_);  // before the wrap
-    out.insert(out.end(), slots_.begin() + static_cast<std::ptrdiff_t>(first_),
-               slots_.begin() + static_cast<std::ptrdiff_t>(first_ + tail));
-    out.insert(out.end(), slots_.begin(),
-               slots_.begin() + static_cast<std::ptrdiff_t>(size_ - tail));
+    std::memcpy(out.data(), slots_.data() + first_, tail * sizeof(T));
+    std::memcpy(out.data() + tail, slots_.data(), (size_ - tail) * sizeof(T));
   }
 
  private:
+  // The slot after the newest value, counted in; on a full ring it is the oldest one's.
+  T& new_slot() {
+    assert(!slots_.empty());
+    if (full()) {
+      T& slot = slots_[first_];
+      first_ = wrap(first_ + 1);
+      return slot;
+    }
+    ++size_;
+    return slots_[wrap(first_ + size_ - 1)];
+  }
   // An index below 2 * capacity, brought into the slots (cheaper than %).
   std::size_t wrap(std::size_t i) const { return i >= slots_.size() ? i - slots_.size() : i; }
 

@@ -272,7 +272,14 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     const Timed& ego = aligned_[slot];
     const core::NeighbourIds& ids = roles_[slot];
 
-    core::Scene scene;
+    if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
+      vehicle.scenes.clear();  // a gap: the window restarts
+      ++counters_.window_resets;
+    }
+    vehicle.last_scene_ns = time_ns;
+    const auto window_frames = static_cast<std::size_t>(options_.window_frames);
+    if (vehicle.scenes.capacity() != window_frames) vehicle.scenes.set_capacity(window_frames);
+    core::Scene& scene = vehicle.scenes.emplace_back();  // built in place
     scene.ego = ego.kinematics;
     scene.driving_direction = vehicle.driving_direction;
     if (segment.lanes) {
@@ -288,15 +295,6 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
       scene.neighbours[r] = aligned_[static_cast<std::size_t>(neighbour.aligned_slot)].kinematics;
     }
     if (disagrees) ++counters_.role_disagreements;
-
-    if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
-      vehicle.scenes.clear();  // a gap: the window restarts
-      ++counters_.window_resets;
-    }
-    vehicle.last_scene_ns = time_ns;
-    const auto window_frames = static_cast<std::size_t>(options_.window_frames);
-    if (vehicle.scenes.capacity() != window_frames) vehicle.scenes.set_capacity(window_frames);
-    vehicle.scenes.push_back(scene);
     ++vehicle.frames_seen;
     if (static_cast<int>(vehicle.scenes.size()) < options_.window_frames ||
         vehicle.frames_seen % options_.predict_every != 0) {

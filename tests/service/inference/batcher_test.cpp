@@ -219,7 +219,6 @@ TEST(Batcher, ATakenBatchsBuffersGoBackToTheProducer) {
   std::vector<WindowRequest> c{with_scenes(3, 10, 3)};
   batcher.push_all(c);
   EXPECT_EQ(c[0].scenes.data(), buffer);
-  EXPECT_TRUE(c[0].scenes.empty());
   EXPECT_GE(c[0].scenes.capacity(), 3U);
 }
 

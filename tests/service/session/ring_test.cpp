@@ -47,13 +47,14 @@ TEST(Ring, CopyToReplacesWhatTheOutputHeld) {
   EXPECT_EQ(out, (std::vector<int>{1}));
 }
 
-// The spec is a deque trimmed to the capacity after every push.
+// The spec is a deque trimmed to the capacity after every push. (Values start at 1, so a default
+// 0 is told apart.)
 TEST(Ring, MatchesABoundedDequeUnderRandomOperations) {
   std::mt19937 rng(7);
   Ring<int> ring(5);
   std::deque<int> reference;
   std::size_t capacity = 5;
-  for (int op = 0; op < 20000; ++op) {
+  for (int op = 1; op <= 20000; ++op) {
     const auto kind = rng() % 20;
     if (kind == 0) {
       ring.clear();
@@ -62,6 +63,12 @@ TEST(Ring, MatchesABoundedDequeUnderRandomOperations) {
       capacity = 1 + rng() % 8;
       ring.set_capacity(capacity);
       while (reference.size() > capacity) reference.pop_front();
+    } else if (kind == 2) {
+      int& slot = ring.emplace_back();
+      ASSERT_EQ(slot, 0);  // a default value, not the overwritten one
+      slot = op;
+      reference.push_back(op);
+      if (reference.size() > capacity) reference.pop_front();
     } else {
       ring.push_back(op);
       reference.push_back(op);
