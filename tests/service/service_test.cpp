@@ -73,6 +73,11 @@ ServiceConfig lossless_config(const std::string& partition, const std::string& m
   ServiceConfig c = base_config(partition, model);
   c.service.supersede = false;
   c.dds.reader_depth = 0;
+  // These tests check exactness, not timing. With the default 20 ms alignment wait, a stall of a
+  // busy test machine (sanitizer builds on two cores) between the packets of one frame closes
+  // the step without the late vehicles, whose states are then extrapolated: a window that
+  // rightly differs from the offline one. Steps of a complete replay close on completeness.
+  c.session.alignment_wait_ms = 1000.0;
   return c;
 }
 
