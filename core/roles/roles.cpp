@@ -60,6 +60,17 @@ void set_recorded_neighbours(TrackRow& row, const NeighbourIds& ids) {
 
 void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds> out) {
   assert(vehicles.size() == out.size());
+  std::vector<NeighbourSlots> slots(vehicles.size());
+  compute_role_slots(vehicles, slots);
+  for (std::size_t i = 0; i < vehicles.size(); ++i) {
+    for (std::size_t r = 0; r < slots[i].size(); ++r) {
+      out[i][r] = slots[i][r] == kNoSlot ? 0 : vehicles[static_cast<std::size_t>(slots[i][r])].id;
+    }
+  }
+}
+
+void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<NeighbourSlots> out) {
+  assert(vehicles.size() == out.size());
   const std::size_t n = vehicles.size();
   // Vehicles grouped by (direction, lane), each group ordered along the driving direction.
   std::vector<std::size_t> order(n);
@@ -102,34 +113,35 @@ void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds
       const std::size_t e = *it;
       const RoleVehicle& ego = vehicles[e];
       const double s = along(ego);
-      NeighbourIds& ids = out[e];
-      ids.fill(0);
+      NeighbourSlots& slots = out[e];
+      slots.fill(kNoSlot);
       // Same lane: the group is ordered, so the nearest ahead/behind are the neighbours in order
       // (skipping any vehicle at exactly the same position, which valid data never has).
       for (auto j = it + 1; j != own_end; ++j) {
         if (along(vehicles[*j]) > s) {
-          ids[idx(Role::kPV)] = vehicles[*j].id;
+          slots[idx(Role::kPV)] = static_cast<std::int32_t>(*j);
           break;
         }
       }
       for (auto j = it; j != own_begin;) {
         --j;
         if (along(vehicles[*j]) < s) {
-          ids[idx(Role::kFV)] = vehicles[*j].id;
+          slots[idx(Role::kFV)] = static_cast<std::int32_t>(*j);
           break;
         }
       }
       // Adjacent lanes.
       auto adjacent = [&](auto range, Role alongside, Role preceding, Role following) {
-        // (distance, id) pairs, so that equal distances go to the smaller id.
-        std::pair<double, int> best_alongside{kInf, 0};
-        std::pair<double, int> best_ahead{kInf, 0};
-        std::pair<double, int> best_behind{kInf, 0};
+        // (distance, id, slot), so that equal distances go to the smaller id.
+        using Candidate = std::tuple<double, int, std::int32_t>;
+        Candidate best_alongside{kInf, 0, kNoSlot};
+        Candidate best_ahead{kInf, 0, kNoSlot};
+        Candidate best_behind{kInf, 0, kNoSlot};
         for (auto j = range.first; j != range.second; ++j) {
           const RoleVehicle& other = vehicles[*j];
           const double ds = along(other) - s;
           const double half_lengths = (other.length_m + ego.length_m) / 2.0;
-          std::pair<double, int>* best = nullptr;
+          Candidate* best = nullptr;
           double distance = 0.0;
           if (std::abs(ds) < half_lengths) {
             best = &best_alongside;
@@ -141,11 +153,11 @@ void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds
             best = &best_behind;
             distance = -ds - half_lengths;
           }
-          *best = std::min(*best, std::make_pair(distance, other.id));
+          *best = std::min(*best, Candidate{distance, other.id, static_cast<std::int32_t>(*j)});
         }
-        ids[idx(alongside)] = best_alongside.second;
-        ids[idx(preceding)] = best_ahead.second;
-        ids[idx(following)] = best_behind.second;
+        slots[idx(alongside)] = std::get<2>(best_alongside);
+        slots[idx(preceding)] = std::get<2>(best_ahead);
+        slots[idx(following)] = std::get<2>(best_behind);
       };
       adjacent(left_group, Role::kLA, Role::kLP, Role::kLF);
       adjacent(right_group, Role::kRA, Role::kRP, Role::kRF);

@@ -50,6 +50,13 @@ struct RoleVehicle {
 // in direction 2 it is k-1. Deterministic: ties go to the smaller id.
 void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds> out);
 
+// Neighbours by role as positions in the `vehicles` given to compute_role_slots; kNoSlot = absent.
+using NeighbourSlots = std::array<std::int32_t, kNumRoles>;
+inline constexpr std::int32_t kNoSlot = -1;
+// compute_roles, giving each neighbour's position in `vehicles` rather than its id (for callers
+// that keep the vehicles' states in the same order).
+void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<NeighbourSlots> out);
+
 // The roles of every vehicle present in `frame` of `recording`, in the order of
 // recording.frame_row_indexes(frame).
 std::vector<NeighbourIds> compute_roles_in_frame(const Recording& recording, int frame);

@@ -262,7 +262,7 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     aligned_.push_back(*state);
   }
   roles_.resize(role_vehicles_.size());
-  core::compute_roles(role_vehicles_, roles_);
+  core::compute_role_slots(role_vehicles_, roles_);
 
   for (const std::int32_t ego_id : step.egos) {
     const auto vehicle_it = segment.vehicles.find(ego_id);
@@ -270,7 +270,7 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     Vehicle& vehicle = vehicle_it->second;
     const auto slot = static_cast<std::size_t>(vehicle.aligned_slot);
     const Timed& ego = aligned_[slot];
-    const core::NeighbourIds& ids = roles_[slot];
+    const core::NeighbourSlots& neighbours = roles_[slot];
 
     if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
       vehicle.scenes.clear();  // a gap: the window restarts
@@ -287,12 +287,12 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
                                                      ego.kinematics.y_m, vehicle.driving_direction);
     }
     bool disagrees = false;
-    for (std::size_t r = 0; r < ids.size(); ++r) {
-      if (ego.reported[r] != 0 && ego.reported[r] != ids[r]) disagrees = true;
-      if (ids[r] == 0) continue;
-      // A neighbour is one of the vehicles aligned above, so it has a slot.
-      const Vehicle& neighbour = segment.vehicles.find(ids[r])->second;
-      scene.neighbours[r] = aligned_[static_cast<std::size_t>(neighbour.aligned_slot)].kinematics;
+    for (std::size_t r = 0; r < neighbours.size(); ++r) {
+      const std::int32_t n = neighbours[r];
+      const int id = n == core::kNoSlot ? 0 : role_vehicles_[static_cast<std::size_t>(n)].id;
+      if (ego.reported[r] != 0 && ego.reported[r] != id) disagrees = true;
+      if (n != core::kNoSlot)
+        scene.neighbours[r] = aligned_[static_cast<std::size_t>(n)].kinematics;
     }
     if (disagrees) ++counters_.role_disagreements;
     ++vehicle.frames_seen;

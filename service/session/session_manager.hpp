@@ -152,7 +152,7 @@ class SessionManager {
   std::vector<std::int32_t> departed_;
   // Scratch of close_step, kept to avoid allocation per step.
   std::vector<core::RoleVehicle> role_vehicles_;
-  std::vector<core::NeighbourIds> roles_;
+  std::vector<core::NeighbourSlots> roles_;  // slots in role_vehicles_ and aligned_
   std::vector<Timed> aligned_;
   std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
 };

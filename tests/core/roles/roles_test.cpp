@@ -200,3 +200,50 @@ TEST(Roles, ComputedRolesEqualARecordingsIdColumns) {
 
 }  // namespace
 }  // namespace lanecast::core
+
+namespace lanecast::core {
+namespace {
+
+// The slots name, by position, exactly the vehicles whose ids the recording's columns give.
+TEST(Roles, SlotsPointAtTheVehiclesOfTheRecordedIds) {
+  std::vector<testing::VehiclePlan> plans;
+  for (int i = 0; i < 10; ++i) {
+    testing::VehiclePlan p;
+    p.direction = i % 2 == 0 ? 2 : 1;
+    p.lane = p.direction == 2 ? 5 + (i / 2) % 2 : 2 + (i / 2) % 2;
+    p.start_x_m = p.direction == 2 ? 15.0 + 19.0 * i : 390.0 - 19.0 * i;
+    p.speed_mps = 24.0 + i;
+    p.first_frame = 1 + 2 * i;
+    p.last_frame = 150;
+    plans.push_back(p);
+  }
+  const Recording r = testing::build_recording(plans);
+  int present = 0;
+  for (int f = 1; f <= r.num_frames(); ++f) {
+    std::vector<RoleVehicle> vehicles;
+    for (const std::uint32_t index : r.frame_row_indexes(f)) {
+      const TrackRow& row = r.rows[index];
+      vehicles.push_back(
+          {row.id, row.centre_x_m(), row.width_m, row.lane_id, r.track(row.id).driving_direction});
+    }
+    std::vector<NeighbourSlots> slots(vehicles.size());
+    compute_role_slots(vehicles, slots);
+    for (std::size_t i = 0; i < vehicles.size(); ++i) {
+      const NeighbourIds recorded = recorded_neighbours(*r.row_at(vehicles[i].id, f));
+      for (std::size_t k = 0; k < recorded.size(); ++k) {
+        if (recorded[k] == 0) {
+          EXPECT_EQ(slots[i][k], kNoSlot);
+          continue;
+        }
+        ASSERT_GE(slots[i][k], 0);
+        ASSERT_LT(static_cast<std::size_t>(slots[i][k]), vehicles.size());
+        EXPECT_EQ(vehicles[static_cast<std::size_t>(slots[i][k])].id, recorded[k]);
+        ++present;
+      }
+    }
+  }
+  EXPECT_GT(present, 1000);
+}
+
+}  // namespace
+}  // namespace lanecast::core
