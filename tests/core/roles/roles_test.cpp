@@ -152,7 +152,9 @@ TEST(Roles, ReproducesTheSeedPapersTableOne) {
   EXPECT_EQ(role(a, Role::kLA) + role(a, Role::kRP) + role(a, Role::kRA) + role(a, Role::kRF), 0);
 }
 
-TEST(Roles, ComputedRolesEqualARecordingsIdColumns) {
+// Twelve vehicles on two lanes each way, entering one by one, one of them changing lane; the
+// builder writes compute_roles' ids into the rows.
+Recording two_way_recording() {
   std::vector<testing::VehiclePlan> plans;
   for (int i = 0; i < 12; ++i) {
     testing::VehiclePlan p;
@@ -168,7 +170,11 @@ TEST(Roles, ComputedRolesEqualARecordingsIdColumns) {
     }
     plans.push_back(p);
   }
-  const Recording r = testing::build_recording(plans);
+  return testing::build_recording(plans);
+}
+
+TEST(Roles, ComputedRolesEqualARecordingsIdColumns) {
+  const Recording r = two_way_recording();
   // The builder wrote compute_roles' ids into the rows; recomputing them from positions alone, with
   // the vehicles in reverse order, must give the same ids: roles do not depend on input order.
   int checked = 0;
@@ -198,26 +204,9 @@ TEST(Roles, ComputedRolesEqualARecordingsIdColumns) {
   EXPECT_EQ(row.left_following_id, 8);
 }
 
-}  // namespace
-}  // namespace lanecast::core
-
-namespace lanecast::core {
-namespace {
-
 // The slots name, by position, exactly the vehicles whose ids the recording's columns give.
 TEST(Roles, SlotsPointAtTheVehiclesOfTheRecordedIds) {
-  std::vector<testing::VehiclePlan> plans;
-  for (int i = 0; i < 10; ++i) {
-    testing::VehiclePlan p;
-    p.direction = i % 2 == 0 ? 2 : 1;
-    p.lane = p.direction == 2 ? 5 + (i / 2) % 2 : 2 + (i / 2) % 2;
-    p.start_x_m = p.direction == 2 ? 15.0 + 19.0 * i : 390.0 - 19.0 * i;
-    p.speed_mps = 24.0 + i;
-    p.first_frame = 1 + 2 * i;
-    p.last_frame = 150;
-    plans.push_back(p);
-  }
-  const Recording r = testing::build_recording(plans);
+  const Recording r = two_way_recording();
   int present = 0;
   for (int f = 1; f <= r.num_frames(); ++f) {
     std::vector<RoleVehicle> vehicles;
