@@ -21,8 +21,7 @@ bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::tim
   const std::int32_t ego = request.ego_id;
   if (supersede_) queued_.emplace(ego, head_seq_ + queue_.size());
   queue_.push_back({QueueEntry::Kind::kPredict, std::move(request), now});
-  request.scenes.clear();  // moved from (so empty); a spare buffer takes its place
-  if (!spare_scenes_.empty()) {
+  if (!spare_scenes_.empty()) {  // the moved-from request gets a spare buffer
     request.scenes = std::move(spare_scenes_.back());
     spare_scenes_.pop_back();
   }
