@@ -23,21 +23,33 @@ using lanecast::core::OutputKind;
 constexpr Eigen::Index kFrames = 5;
 constexpr Eigen::Index kInputs = 24;
 
-// FP32, or the BF16 kernel when `bf16` (skipped where the CPU lacks AVX512-BF16). The random
-// network's outputs are not a trained model's, so the BF16 path's FP32 refinement of uncertain
-// windows is off here: BM_ShippedModel measures it on the shipped models' real windows. FP32 runs
-// with the weights' panel layout for small batches (as Model::predict does) when the third
-// argument is 1, on the column-major weights alone when it is 0.
-void lstm_forward_bench(benchmark::State& state, bool bf16) {
+enum class Precision { kFp32, kBf16, kInt8 };
+
+// FP32, the BF16 kernel or the INT8 kernel (skipped where the CPU lacks AVX512-BF16 or
+// AVX512-VNNI). The random network's outputs are not a trained model's, so the reduced-precision
+// paths' FP32 refinement of uncertain windows is off here: BM_ShippedModel measures it on the
+// shipped models' real windows. FP32 runs with the weights' panel layout for small batches (as
+// Model::predict does) when `panels` is 1, on the column-major weights alone when it is 0. The
+// cells are tanh, or ReLU (as the shipped models') when `relu` is 1; INT8 takes ReLU cells only.
+void lstm_forward_bench(benchmark::State& state, Precision precision) {
   const Eigen::Index batch = state.range(0);
   const Eigen::Index units = state.range(1);
-  const bool use_panels = !bf16 && state.range(2) != 0;
-  const LstmNetwork net = lanecast::core::random_network(kInputs, units, 2, 32, Activation::kTanh,
-                                                         OutputKind::kBinary, 7);
-  const auto packed = bf16 ? lanecast::core::pack_for_bf16(net) : std::nullopt;
+  const bool use_panels = precision == Precision::kFp32 && state.range(2) != 0;
+  const bool relu =
+      precision == Precision::kInt8 || (precision == Precision::kBf16 && state.range(2) != 0);
+  const LstmNetwork net = lanecast::core::random_network(
+      kInputs, units, 2, 32, relu ? Activation::kRelu : Activation::kTanh, OutputKind::kBinary, 7);
+  const auto bf16 =
+      precision == Precision::kBf16 ? lanecast::core::pack_for_bf16(net) : std::nullopt;
+  const auto int8 =
+      precision == Precision::kInt8 ? lanecast::core::pack_for_int8(net) : std::nullopt;
   const auto panels = use_panels ? lanecast::core::pack_for_small_batches(net) : std::nullopt;
-  if (bf16 && !packed) {
+  if (precision == Precision::kBf16 && !bf16) {
     state.SkipWithError("this CPU has no AVX512-BF16");
+    return;
+  }
+  if (precision == Precision::kInt8 && !int8) {
+    state.SkipWithError("this CPU has no AVX512-VNNI");
     return;
   }
   lanecast::core::Rng rng(3);
@@ -47,9 +59,12 @@ void lstm_forward_bench(benchmark::State& state, bool bf16) {
   LstmWorkspace ws;
   ws.reserve(net, kFrames, batch);
   for (auto _ : state) {
-    if (packed) {
-      lanecast::core::lstm_forward_bf16(net, *packed, kFrames, windows.data(), batch, ws,
-                                        out.data(), 0.0F);
+    if (bf16) {
+      lanecast::core::lstm_forward_bf16(net, *bf16, kFrames, windows.data(), batch, ws, out.data(),
+                                        0.0F);
+    } else if (int8) {
+      lanecast::core::lstm_forward_int8(net, *int8, kFrames, windows.data(), batch, ws, out.data(),
+                                        0.0F);
     } else {
       lanecast::core::lstm_forward(net, kFrames, windows.data(), batch, ws, out.data(),
                                    panels ? &*panels : nullptr);
@@ -63,8 +78,9 @@ void lstm_forward_bench(benchmark::State& state, bool bf16) {
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
-void BM_LstmForwardFp32(benchmark::State& state) { lstm_forward_bench(state, false); }
-void BM_LstmForwardBf16(benchmark::State& state) { lstm_forward_bench(state, true); }
+void BM_LstmForwardFp32(benchmark::State& state) { lstm_forward_bench(state, Precision::kFp32); }
+void BM_LstmForwardBf16(benchmark::State& state) { lstm_forward_bench(state, Precision::kBf16); }
+void BM_LstmForwardInt8(benchmark::State& state) { lstm_forward_bench(state, Precision::kInt8); }
 
 BENCHMARK(BM_LstmForwardFp32)
     ->ArgNames({"batch", "units", "panels"})
@@ -77,16 +93,27 @@ BENCHMARK(BM_LstmForwardFp32)
     ->Args({256, 64, 1})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LstmForwardBf16)
+    ->ArgNames({"batch", "units", "relu"})
+    ->Args({1, 128, 0})
+    ->Args({32, 128, 0})
+    ->Args({256, 128, 0})
+    ->Args({32, 128, 1})
+    ->Args({64, 128, 1})
+    ->Args({256, 128, 1})
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LstmForwardInt8)
     ->ArgNames({"batch", "units"})
     ->Args({1, 128})
     ->Args({32, 128})
+    ->Args({64, 128})
     ->Args({256, 128})
     ->Unit(benchmark::kMicrosecond);
 
 // A shipped model on the windows of a simulated recording it was not trained on (as the test
 // Bf16.KeepsTheShippedModelsDecisions), in batches of 256: FP32 (mode 0), the BF16 kernel alone
 // (mode 1) and the BF16 path as Model::predict_bf16 runs it, uncertain windows recomputed in FP32
-// (mode 2). How many windows are uncertain depends on the model: see bench/README.md.
+// (mode 2); the INT8 kernel alone (mode 3) and as Model::predict_int8 runs it (mode 4). How many
+// windows are uncertain depends on the model: see bench/README.md.
 constexpr const char* kShippedModels[] = {"cacc.json", "acc.json", "cacc_signed_ego_2s.json"};
 
 struct ShippedWindows {
@@ -130,8 +157,12 @@ void BM_ShippedModel(benchmark::State& state) {
     state.SkipWithError("the model file or its windows are missing");
     return;
   }
-  if (mode > 0 && !shipped.model->has_bf16()) {
+  if ((mode == 1 || mode == 2) && !shipped.model->has_bf16()) {
     state.SkipWithError("this CPU has no AVX512-BF16");
+    return;
+  }
+  if (mode >= 3 && !shipped.model->has_int8()) {
+    state.SkipWithError("this CPU has no AVX512-VNNI");
     return;
   }
   const lanecast::core::Model& model = *shipped.model;
@@ -145,9 +176,12 @@ void BM_ShippedModel(benchmark::State& state) {
     const float* rows = shipped.windows.row(0) + next * kBatch * stride;
     if (mode == 0) {
       model.predict(rows, kBatch, ws, out.data());
-    } else {
+    } else if (mode <= 2) {
       model.predict_bf16(rows, kBatch, ws, out.data(),
                          mode == 2 ? lanecast::core::kBf16RefineBand : 0.0F);
+    } else {
+      model.predict_int8(rows, kBatch, ws, out.data(),
+                         mode == 4 ? lanecast::core::kInt8RefineBand : 0.0F);
     }
     next = (next + 1) % batches;
     benchmark::DoNotOptimize(out.data());
@@ -158,7 +192,7 @@ void BM_ShippedModel(benchmark::State& state) {
 
 BENCHMARK(BM_ShippedModel)
     ->ArgNames({"model", "mode"})
-    ->ArgsProduct({{0, 1, 2}, {0, 1, 2}})
+    ->ArgsProduct({{0, 1, 2}, {0, 1, 2, 3, 4}})
     ->Unit(benchmark::kMicrosecond);
 
 // The recurrence's product at small batches, C (512 x n) += W_hh (512 x 128) * H (128 x n): the

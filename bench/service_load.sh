@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # lanecastd under load on this machine: the DDS message path's ceiling (ddsperf, same run), then
 # `lanecast loadgen` against lanecastd for a list of fleet sizes, with the service's default
-# settings and with the BF16 path, and after each run lanecastd's latency by stage over that run
+# settings and on the BF16 and INT8 paths, and after each run lanecastd's latency by stage over that run
 # (its /metrics, bench/stage_latency.py). The load source runs in its own process, everything on
 # loopback. Figures go to bench/README.md by hand.
 #   bash bench/service_load.sh [BUILD_DIR] [DURATION_S] [FLEETS...]
@@ -18,7 +18,7 @@ mkdir -p "$out"
 
 bash bench/ddsperf_ceiling.sh "$out"
 
-for settings in "--workers 1" "" "--service.bf16=true"; do
+for settings in "--workers 1" "" "--service.precision=bf16" "--service.precision=int8"; do
   echo "== lanecastd ${settings:-defaults (FP32, a worker per core)}"
   port=$((19000 + domain))
   "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port "$port" \

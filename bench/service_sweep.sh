@@ -3,9 +3,8 @@
 # p99 <= 5 ms (state written to intent received), zero loss, zero out-of-order intents and zero
 # deadline misses counted by the service, found by `lanecast loadgen --sweep` (the fleet grows by
 # STEP vehicles per round until a round misses a target), with the DDS path's ceiling (ddsperf)
-# measured in the same run. With the service's defaults (FP32, batches of up to 64), with BF16,
-# and with BF16 in batches of up to 32 (a segment's burst of ~115 windows then spreads over both
-# workers sooner).
+# measured in the same run. With the service's defaults (FP32, batches of up to 64), with BF16 and
+# with INT8 (service.precision).
 #   bash bench/service_sweep.sh [BUILD_DIR] [START] [STEP] [DURATION_S] [MAX_P99_MS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,7 +19,7 @@ mkdir -p "$out"
 
 bash bench/ddsperf_ceiling.sh "$out"
 
-for settings in "" "--service.bf16=true" "--service.bf16=true --service.max_batch=32"; do
+for settings in "" "--service.precision=bf16" "--service.precision=int8"; do
   name=$(echo "${settings:-fp32}" | tr -c "a-z0-9" "-")
   echo "== lanecastd ${settings:-defaults (FP32, a worker per core)}: sweep from $start by $step"
   "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port 0 \

@@ -29,7 +29,7 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 
 trap cleanup EXIT
 
 "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port 0 \
-  --log-level info --service.bf16=true > "$out/lanecastd.log" 2>&1 &
+  --log-level info --service.precision=int8 > "$out/lanecastd.log" 2>&1 &
 service=$!
 pids+=($service)
 sleep 1

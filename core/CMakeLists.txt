@@ -13,6 +13,7 @@ add_library(lanecast_core STATIC
   features/samples.cpp
   model/lstm.cpp
   model/bf16_gemm.cpp
+  model/int8_gemm.cpp
   model/lstm_cell.cpp
   model/small_gemm.cpp
   model/model.cpp
@@ -25,7 +26,8 @@ target_link_libraries(lanecast_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann
 lanecast_warnings(lanecast_core)
 lanecast_precompile(lanecast_core)
 # The AVX-512 units include only what they use (their headers say why).
-set_source_files_properties(model/bf16_gemm.cpp model/lstm_cell.cpp model/small_gemm.cpp
+set_source_files_properties(model/bf16_gemm.cpp model/int8_gemm.cpp model/lstm_cell.cpp
+                            model/small_gemm.cpp
                             PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 add_library(lanecast_train STATIC train/trainer.cpp)
 target_link_libraries(lanecast_train PUBLIC lanecast_core)

@@ -43,8 +43,9 @@ struct Metrics {
                                      "reported neighbour ids differing from computed roles")),
         superseded(r.counter("lanecast_windows_superseded_total",
                              "windows replaced by a newer one of the same ego before inference")),
-        bf16_recomputed(r.counter("lanecast_bf16_windows_recomputed_total",
-                                  "uncertain windows the BF16 path computed again in FP32")),
+        recomputed_fp32(
+            r.counter("lanecast_windows_recomputed_fp32_total",
+                      "uncertain windows the BF16 or INT8 path computed again in FP32")),
         unbuildable(r.counter("lanecast_windows_unbuildable_total",
                               "windows the current model could not be given")),
         no_model(r.counter("lanecast_windows_without_model_total",
@@ -102,7 +103,7 @@ struct Metrics {
   Counter& steps_timed_out;
   Counter& role_disagreements;
   Counter& superseded;
-  Counter& bf16_recomputed;
+  Counter& recomputed_fp32;
   Counter& unbuildable;
   Counter& no_model;
   Counter& published;
@@ -274,9 +275,16 @@ void Service::Impl::load_model(bool initial) {
   // flight stay readable by either model where they can be.
   window_frames.store(m.spec().frames);
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
-  log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}) from {}",
+  Precision wanted = Precision::kFp32;
+  parse_precision(config.service.precision, wanted);  // validated with the configuration
+  const Precision served = served_precision(m, wanted);
+  log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",
       current.model ? "swapped in" : "serving", m.name(), m.version(), m.spec().preset,
-      m.spec().frames, next.value().sha256.substr(0, 12), next.value().path.string());
+      m.spec().frames, next.value().sha256.substr(0, 12), precision_name(served),
+      served == wanted             ? ""
+      : wanted == Precision::kInt8 ? ": int8 needs AVX512-VNNI and a model with ReLU cells"
+                                   : ": bf16 needs AVX512-BF16",
+      next.value().path.string());
   models.swap(std::move(next.value()));
   if (current.model) metrics.model_swaps.add();
 }
@@ -367,7 +375,7 @@ core::Status Service::start() {
   w.max_batch = static_cast<std::size_t>(c.service.max_batch);
   w.max_delay = std::chrono::microseconds(static_cast<std::int64_t>(c.service.max_delay_ms * 1000));
   w.sensor_view = c.sensor_view;
-  w.use_bf16 = c.service.bf16;
+  parse_precision(c.service.precision, w.precision);  // validated with the configuration
   w.supersede = c.service.supersede;
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
 
@@ -560,7 +568,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   poll_intent_writer();
   const WorkerCounters& wc = pool->counters();
   metrics.superseded.set(wc.superseded.load());
-  metrics.bf16_recomputed.set(wc.bf16_recomputed.load());
+  metrics.recomputed_fp32.set(wc.recomputed_fp32.load());
   metrics.unbuildable.set(wc.unbuildable.load());
   metrics.no_model.set(wc.no_model.load());
   metrics.batches.set(wc.batches.load());

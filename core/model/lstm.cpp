@@ -149,6 +149,10 @@ void LstmWorkspace::reserve(const LstmNetwork& network, Eigen::Index frames,
     x_bf16_.resize(even(f) * static_cast<std::size_t>(tb));
   if (h_bf16_.size() < even(h) * static_cast<std::size_t>(tb))
     h_bf16_.resize(even(h) * static_cast<std::size_t>(tb));
+  const auto quad = static_cast<std::size_t>((h + 3) / 4 * 4);
+  if (h_u8_.size() < quad * static_cast<std::size_t>(tb))
+    h_u8_.resize(quad * static_cast<std::size_t>(tb));
+  if (h_scale_.size() < static_cast<std::size_t>(tb)) h_scale_.resize(static_cast<std::size_t>(tb));
   const auto window_floats = static_cast<std::size_t>(frames * f);
   if (refine_in_.size() < window_floats * static_cast<std::size_t>(max_batch))
     refine_in_.resize(window_floats * static_cast<std::size_t>(max_batch));
@@ -174,12 +178,19 @@ void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
   }
 }
 
+// Every column of `m` set to `v` (Eigen's replicate() computes an index modulo per element here).
+void fill_columns(Eigen::Map<Eigen::MatrixXf>& m, const Eigen::VectorXf& v) {
+  for (Eigen::Index c = 0; c < m.cols(); ++c) m.col(c) = v;
+}
+
 }  // namespace
 
-// The forward pass shared by the FP32 and the BF16 paths; they differ only in who multiplies.
+// The forward pass shared by the FP32, BF16 and INT8 paths; they differ only in who multiplies
+// (at most one of bf16 and int8 is given).
 struct LstmForwardPass {
-  static void run(const LstmNetwork& network, const LstmBf16Weights* bf16, const LstmPanels* panels,
-                  Eigen::Index frames, const float* windows, Eigen::Index batch, LstmWorkspace& ws,
+  static void run(const LstmNetwork& network, const LstmBf16Weights* bf16,
+                  const LstmInt8Weights* int8, const LstmPanels* panels, Eigen::Index frames,
+                  const float* windows, Eigen::Index batch, LstmWorkspace& ws,
                   float* probabilities) {
     assert(frames >= 1 && batch >= 0);
     if (batch == 0) return;
@@ -191,6 +202,11 @@ struct LstmForwardPass {
     const Activation act = network.cell_activation;
     const Eigen::Index f_even = (f + 1) / 2 * 2;
     const Eigen::Index h_even = (h + 1) / 2 * 2;
+    const Eigen::Index h_quad = (h + 3) / 4 * 4;
+    assert(int8 == nullptr || (bf16 == nullptr && act == Activation::kRelu));
+    const Bf16PackedMatrix* first_bf16 = bf16 != nullptr                       ? &bf16->w_ih.front()
+                                         : int8 != nullptr && int8->w_ih_first ? &*int8->w_ih_first
+                                                                               : nullptr;
 
     // The input arrives window-major (window b, frame t at (b*T + t)*F); the recurrence wants each
     // step's columns together, so reorder to time-major: column t*B + b.
@@ -208,40 +224,56 @@ struct LstmForwardPass {
                                .matrix();
       }
     }
-    if (bf16 != nullptr) columns_to_bf16(x.data(), f, t_count * b, f, ws.x_bf16_.data(), f_even);
+    if (first_bf16 != nullptr)
+      columns_to_bf16(x.data(), f, t_count * b, f, ws.x_bf16_.data(), f_even);
 
     MatrixMap hseq(ws.hseq_.data(), h, t_count * b);
     MatrixMap cell(ws.cell_.data(), h, b);
     for (std::size_t l = 0; l < network.lstm.size(); ++l) {
       const LstmLayerWeights& layer = network.lstm[l];
       MatrixMap gates(ws.gates_.data(), 4 * h, t_count * b);
-      // Input projection of every step and window of this layer in one product.
-      if (bf16 != nullptr) {
-        gates.setZero();
-        gemm_bf16_accumulate(bf16->w_ih[l], l == 0 ? ws.x_bf16_.data() : ws.h_bf16_.data(),
-                             l == 0 ? f_even : h_even, t_count * b, gates.data(), 4 * h);
-      } else if (small_gemm_fits(4 * h, t_count * b)) {
-        gates.setZero();
-        const float* in_l = l == 0 ? x.data() : hseq.data();
-        if (panels != nullptr) {
-          small_gemm_accumulate(panels->w_ih[l], in_l, layer.w_ih.cols(), t_count * b, gates.data(),
-                                4 * h);
-        } else {
-          small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, in_l,
-                                layer.w_ih.cols(), t_count * b, gates.data(), 4 * h);
-        }
-      } else if (l == 0) {
-        gates.noalias() = layer.w_ih * x;
+      // Input projection of every step and window of this layer in one product. The reduced-
+      // precision products accumulate onto the bias (one pass over the gates fewer); FP32 adds it
+      // after the product, as training's forward does, so that its results stay bit for bit.
+      if (int8 != nullptr && l > 0) {
+        fill_columns(gates, layer.bias);
+        gemm_int8_accumulate(int8->w_ih[l - 1], ws.h_u8_.data(), h_quad, ws.h_scale_.data(),
+                             t_count * b, gates.data(), 4 * h);
+      } else if (l == 0 && first_bf16 != nullptr) {
+        fill_columns(gates, layer.bias);
+        gemm_bf16_accumulate(*first_bf16, ws.x_bf16_.data(), f_even, t_count * b, gates.data(),
+                             4 * h);
+      } else if (bf16 != nullptr) {
+        fill_columns(gates, layer.bias);
+        gemm_bf16_accumulate(bf16->w_ih[l], ws.h_bf16_.data(), h_even, t_count * b, gates.data(),
+                             4 * h);
       } else {
-        gates.noalias() = layer.w_ih * hseq;
+        if (small_gemm_fits(4 * h, t_count * b)) {
+          gates.setZero();
+          const float* in_l = l == 0 ? x.data() : hseq.data();
+          if (panels != nullptr) {
+            small_gemm_accumulate(panels->w_ih[l], in_l, layer.w_ih.cols(), t_count * b,
+                                  gates.data(), 4 * h);
+          } else {
+            small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, in_l,
+                                  layer.w_ih.cols(), t_count * b, gates.data(), 4 * h);
+          }
+        } else if (l == 0) {
+          gates.noalias() = layer.w_ih * x;
+        } else {
+          gates.noalias() = layer.w_ih * hseq;
+        }
+        gates.colwise() += layer.bias;
       }
-      gates.colwise() += layer.bias;
 
       for (Eigen::Index t = 0; t < t_count; ++t) {
         MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
         MatrixMap h_t(hseq.data() + t * b * h, h, b);
         if (t > 0) {  // at t = 0 the state is zero: no recurrence
-          if (bf16 != nullptr) {
+          if (int8 != nullptr) {
+            gemm_int8_accumulate(int8->w_hh[l], ws.h_u8_.data() + (t - 1) * b * h_quad, h_quad,
+                                 ws.h_scale_.data() + (t - 1) * b, b, g.data(), 4 * h);
+          } else if (bf16 != nullptr) {
             gemm_bf16_accumulate(bf16->w_hh[l], ws.h_bf16_.data() + (t - 1) * b * h_even, h_even, b,
                                  g.data(), 4 * h);
           } else {
@@ -281,6 +313,10 @@ struct LstmForwardPass {
         // The BF16 copy feeds the next step's recurrence and the next layer's input projection.
         if (bf16 != nullptr)
           columns_to_bf16(h_t.data(), h, b, h, ws.h_bf16_.data() + t * b * h_even, h_even);
+        if (int8 != nullptr) {
+          columns_to_u8(h_t.data(), h, b, h, ws.h_u8_.data() + t * b * h_quad, h_quad,
+                        ws.h_scale_.data() + t * b);
+        }
       }
     }
 
@@ -328,7 +364,8 @@ struct LstmForwardPass {
       ws.refine_index_[static_cast<std::size_t>(n++)] = w;
     }
     if (n == 0) return 0;
-    run(network, nullptr, panels, frames, ws.refine_in_.data(), n, ws, ws.refine_out_.data());
+    run(network, nullptr, nullptr, panels, frames, ws.refine_in_.data(), n, ws,
+        ws.refine_out_.data());
     for (Eigen::Index i = 0; i < n; ++i) {
       std::copy_n(ws.refine_out_.data() + i * k, k,
                   probabilities + ws.refine_index_[static_cast<std::size_t>(i)] * k);
@@ -350,7 +387,8 @@ std::optional<LstmPanels> pack_for_small_batches(const LstmNetwork& network) {
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,
                   Eigen::Index batch, LstmWorkspace& ws, float* probabilities,
                   const LstmPanels* panels) {
-  LstmForwardPass::run(network, nullptr, panels, frames, windows, batch, ws, probabilities);
+  LstmForwardPass::run(network, nullptr, nullptr, panels, frames, windows, batch, ws,
+                       probabilities);
 }
 
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
@@ -367,7 +405,41 @@ Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
                                LstmWorkspace& ws, float* probabilities, float refine_band,
                                const LstmPanels* panels) {
-  LstmForwardPass::run(network, &packed, nullptr, frames, windows, batch, ws, probabilities);
+  LstmForwardPass::run(network, &packed, nullptr, nullptr, frames, windows, batch, ws,
+                       probabilities);
+  return LstmForwardPass::refine_uncertain(network, panels, frames, windows, batch, ws,
+                                           probabilities, refine_band);
+}
+
+std::optional<LstmInt8Weights> pack_for_int8(const LstmNetwork& network) {
+  if (!int8_gemm_supported() || network.cell_activation != Activation::kRelu ||
+      network.lstm.empty() || (4 * network.hidden_size()) % 16 != 0) {
+    return std::nullopt;
+  }
+  LstmInt8Weights packed;
+  const LstmLayerWeights& first = network.lstm.front();
+  if (bf16_gemm_supported()) {
+    packed.w_ih_first =
+        pack_bf16(first.w_ih.data(), first.w_ih.rows(), first.w_ih.cols(), first.w_ih.rows());
+  }
+  for (std::size_t l = 0; l < network.lstm.size(); ++l) {
+    const LstmLayerWeights& layer = network.lstm[l];
+    if (l > 0) {
+      packed.w_ih.push_back(
+          pack_int8(layer.w_ih.data(), layer.w_ih.rows(), layer.w_ih.cols(), layer.w_ih.rows()));
+    }
+    packed.w_hh.push_back(
+        pack_int8(layer.w_hh.data(), layer.w_hh.rows(), layer.w_hh.cols(), layer.w_hh.rows()));
+  }
+  return packed;
+}
+
+Eigen::Index lstm_forward_int8(const LstmNetwork& network, const LstmInt8Weights& packed,
+                               Eigen::Index frames, const float* windows, Eigen::Index batch,
+                               LstmWorkspace& ws, float* probabilities, float refine_band,
+                               const LstmPanels* panels) {
+  LstmForwardPass::run(network, nullptr, &packed, nullptr, frames, windows, batch, ws,
+                       probabilities);
   return LstmForwardPass::refine_uncertain(network, panels, frames, windows, batch, ws,
                                            probabilities, refine_band);
 }

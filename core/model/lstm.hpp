@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "core/model/bf16_gemm.hpp"
+#include "core/model/int8_gemm.hpp"
 #include "core/model/small_gemm.hpp"
 #include "core/status.hpp"
 
@@ -93,7 +94,9 @@ class LstmWorkspace {
   Eigen::VectorXf out_;                // K x B
   std::vector<std::uint16_t> x_bf16_;  // BF16 path: features, (F rounded up to even) x (T*B)
   std::vector<std::uint16_t> h_bf16_;  // BF16 path: layer outputs, (H rounded up to even) x (T*B)
-  std::vector<float> refine_in_;       // BF16 path: the windows recomputed in FP32, T*F x B
+  std::vector<std::uint8_t> h_u8_;     // INT8 path: layer outputs, (H rounded up to 4) x (T*B)
+  std::vector<float> h_scale_;         // INT8 path: their scales, one per column (T*B)
+  std::vector<float> refine_in_;       // reduced precision: windows recomputed in FP32, T*F x B
   std::vector<float> refine_out_;      // their FP32 probabilities, K x B
   std::vector<Eigen::Index> refine_index_;  // and where they came from in the batch
 };
@@ -144,6 +147,29 @@ Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
                                LstmWorkspace& workspace, float* probabilities,
                                float refine_band = kBf16RefineBand,
+                               const LstmPanels* panels = nullptr);
+
+// The INT8 path, for networks with ReLU cells: each step's outputs h = o * relu(c) >= 0 become
+// unsigned bytes with a scale per window, and the recurrences and the input projections of the
+// layers after the first multiply them by signed-byte weights with a scale per row (AVX512-VNNI,
+// int8_gemm.hpp), accumulating exactly in INT32. The first layer's input projection (signed
+// features, ~6% of the products for the CACC model) stays in BF16, or FP32 on CPUs without
+// AVX512-BF16; activations and head in FP32.
+struct LstmInt8Weights {
+  std::optional<Bf16PackedMatrix> w_ih_first;  // the first layer's input projection, in BF16
+  std::vector<Int8PackedMatrix> w_ih;          // the input projection of layer l >= 1 at l - 1
+  std::vector<Int8PackedMatrix> w_hh;          // every layer's recurrence
+};
+// Packs the network's LSTM weights; nothing when the CPU lacks AVX512-VNNI, the cells are not
+// ReLU, or 4H is not a multiple of 16.
+std::optional<LstmInt8Weights> pack_for_int8(const LstmNetwork& network);
+// As lstm_forward_bf16, with the same recomputation in FP32 of the windows with an output
+// strictly between `refine_band` and 1 - `refine_band` (bench/README.md has the measured errors).
+inline constexpr float kInt8RefineBand = 0.02F;
+Eigen::Index lstm_forward_int8(const LstmNetwork& network, const LstmInt8Weights& packed,
+                               Eigen::Index frames, const float* windows, Eigen::Index batch,
+                               LstmWorkspace& workspace, float* probabilities,
+                               float refine_band = kInt8RefineBand,
                                const LstmPanels* panels = nullptr);
 
 }  // namespace lanecast::core

@@ -381,7 +381,8 @@ Model::Model(ModelDefinition definition)
     : definition_(std::move(definition)),
       folded_(fold_normalisation(definition_.network, definition_.normalisation)),
       panels_(pack_for_small_batches(folded_)),
-      bf16_(pack_for_bf16(folded_)) {}
+      bf16_(pack_for_bf16(folded_)),
+      int8_(pack_for_int8(folded_)) {}
 
 Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
   if (definition.name.empty()) return Status::invalid_argument("name: expected a non-empty string");
@@ -449,6 +450,16 @@ bool Model::predict_bf16(const float* raw_windows, Eigen::Index batch, LstmWorks
   if (!bf16_) return false;
   const Eigen::Index n =
       lstm_forward_bf16(folded_, *bf16_, definition_.spec.frames, raw_windows, batch, workspace,
+                        probabilities, refine_band, panels_ ? &*panels_ : nullptr);
+  if (recomputed != nullptr) *recomputed = n;
+  return true;
+}
+
+bool Model::predict_int8(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
+                         float* probabilities, float refine_band, Eigen::Index* recomputed) const {
+  if (!int8_) return false;
+  const Eigen::Index n =
+      lstm_forward_int8(folded_, *int8_, definition_.spec.frames, raw_windows, batch, workspace,
                         probabilities, refine_band, panels_ ? &*panels_ : nullptr);
   if (recomputed != nullptr) *recomputed = n;
   return true;

@@ -72,6 +72,12 @@ class Model {
                     float* probabilities, float refine_band = kBf16RefineBand,
                     Eigen::Index* recomputed = nullptr) const;
   bool has_bf16() const { return bf16_.has_value(); }
+  // The same on the INT8 path (lstm_forward_int8); false, and nothing computed, on CPUs without
+  // AVX512-VNNI and for networks it does not take (tanh cells).
+  bool predict_int8(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
+                    float* probabilities, float refine_band = kInt8RefineBand,
+                    Eigen::Index* recomputed = nullptr) const;
+  bool has_int8() const { return int8_.has_value(); }
   // P(change) from one output row (1 - P(keep) for three-class models).
   float change_probability(const float* output_row) const;
   // A workspace sized for this model.
@@ -83,6 +89,7 @@ class Model {
   LstmNetwork folded_;  // the network with the normalisation folded into its first layer
   std::optional<LstmPanels> panels_;     // folded_ laid out for small batches (both paths use them)
   std::optional<LstmBf16Weights> bf16_;  // folded_ packed for the BF16 path, where the CPU has it
+  std::optional<LstmInt8Weights> int8_;  // and for the INT8 path, where the CPU and network allow
 };
 
 // The network with the normalisation folded into its first layer: forward(fold(net), x) equals

@@ -34,7 +34,9 @@ const std::map<std::string, std::string>& config_documentation() {
       {"service.workers", "inference worker threads; 0: one per core"},
       {"service.max_batch", "most windows per batched forward"},
       {"service.max_delay_ms", "longest a window waits for its batch to fill"},
-      {"service.bf16", "use the BF16 inference path where the CPU has AVX512-BF16"},
+      {"service.precision",
+       "fp32, bf16 (where the CPU has AVX512-BF16) or int8 (AVX512-VNNI, models with ReLU cells); "
+       "otherwise fp32"},
       {"service.supersede",
        "a newer window of an ego replaces its queued one (false: all queue, unbounded)"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
@@ -94,7 +96,7 @@ json config_to_json(const ServiceConfig& c) {
         {"workers", c.service.workers},
         {"max_batch", c.service.max_batch},
         {"max_delay_ms", c.service.max_delay_ms},
-        {"bf16", c.service.bf16},
+        {"precision", c.service.precision},
         {"supersede", c.service.supersede},
         {"status_period_ms", c.service.status_period_ms},
         {"housekeeping_period_ms", c.service.housekeeping_period_ms}}},
@@ -225,7 +227,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "workers", c.service.workers);
   r.get("service", "max_batch", c.service.max_batch);
   r.get("service", "max_delay_ms", c.service.max_delay_ms);
-  r.get("service", "bf16", c.service.bf16);
+  r.get("service", "precision", c.service.precision);
   r.get("service", "supersede", c.service.supersede);
   r.get("service", "status_period_ms", c.service.status_period_ms);
   r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
@@ -302,6 +304,9 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.sensor_view.field_of_view_deg > 0.0 && c.sensor_view.field_of_view_deg <= 360.0,
           "sensor_view.field_of_view_deg", "0..360");
   r.check(c.http.port >= -1 && c.http.port <= 65535, "http.port", "-1..65535");
+  r.check(c.service.precision == "fp32" || c.service.precision == "bf16" ||
+              c.service.precision == "int8",
+          "service.precision", "one of fp32, bf16, int8");
   const std::vector<std::string> levels = {"trace", "debug",    "info", "warn",
                                            "error", "critical", "off"};
   r.check(std::find(levels.begin(), levels.end(), c.log.level) != levels.end(), "log.level",

@@ -26,8 +26,8 @@ struct ServiceConfig {
     int workers = 0;  // 0: one per core
     int max_batch = 64;
     double max_delay_ms = 1.0;
-    bool bf16 = false;
-    bool supersede = true;  // a newer window of an ego replaces its queued one
+    std::string precision = "fp32";  // fp32, bf16 or int8 (where the CPU and the model allow)
+    bool supersede = true;           // a newer window of an ego replaces its queued one
     double status_period_ms = 1000.0;
     double housekeeping_period_ms = 5.0;
   } service;

@@ -7,6 +7,34 @@
 
 namespace lanecast::service {
 
+std::string_view precision_name(Precision p) {
+  switch (p) {
+    case Precision::kBf16:
+      return "bf16";
+    case Precision::kInt8:
+      return "int8";
+    case Precision::kFp32:
+      break;
+  }
+  return "fp32";
+}
+
+bool parse_precision(std::string_view name, Precision& out) {
+  for (Precision p : {Precision::kFp32, Precision::kBf16, Precision::kInt8}) {
+    if (name == precision_name(p)) {
+      out = p;
+      return true;
+    }
+  }
+  return false;
+}
+
+Precision served_precision(const core::Model& model, Precision wanted) {
+  if (wanted == Precision::kInt8 && model.has_int8()) return Precision::kInt8;
+  if (wanted == Precision::kBf16 && model.has_bf16()) return Precision::kBf16;
+  return Precision::kFp32;
+}
+
 struct WorkerPool::Worker {
   Worker(std::size_t i, std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
       : index(i), queue(max_batch, max_delay, supersede) {}
@@ -132,9 +160,21 @@ void WorkerPool::run(Worker& worker) {
       outputs.resize(outputs_per_window * runnable.size());
       const auto n = static_cast<Eigen::Index>(runnable.size());
       Eigen::Index recomputed = 0;
-      if (options_.use_bf16 && model->predict_bf16(features.data(), n, workspace, outputs.data(),
-                                                   core::kBf16RefineBand, &recomputed)) {
-        counters_.bf16_recomputed.fetch_add(static_cast<std::uint64_t>(recomputed),
+      bool reduced = false;
+      switch (served_precision(*model, options_.precision)) {
+        case Precision::kInt8:
+          reduced = model->predict_int8(features.data(), n, workspace, outputs.data(),
+                                        core::kInt8RefineBand, &recomputed);
+          break;
+        case Precision::kBf16:
+          reduced = model->predict_bf16(features.data(), n, workspace, outputs.data(),
+                                        core::kBf16RefineBand, &recomputed);
+          break;
+        case Precision::kFp32:
+          break;
+      }
+      if (reduced) {
+        counters_.recomputed_fp32.fetch_add(static_cast<std::uint64_t>(recomputed),
                                             std::memory_order_relaxed);
       } else {
         model->predict(features.data(), n, workspace, outputs.data());

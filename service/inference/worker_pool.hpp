@@ -10,6 +10,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -49,20 +50,30 @@ class IntentSink {
   virtual void unregister(std::size_t worker, std::int32_t ego_id, std::uint32_t segment_id) = 0;
 };
 
+// The arithmetic of the forward: FP32, or a reduced-precision path (core/model/lstm.hpp) with the
+// uncertain windows recomputed in FP32.
+enum class Precision : std::uint8_t { kFp32, kBf16, kInt8 };
+std::string_view precision_name(Precision p);  // "fp32", "bf16", "int8"
+bool parse_precision(std::string_view name, Precision& out);
+// The path `model` runs on when `wanted` is configured: `wanted`, or FP32 where this CPU or the
+// model's network does not allow it (BF16 needs AVX512-BF16; INT8 needs AVX512-VNNI and ReLU
+// cells).
+Precision served_precision(const core::Model& model, Precision wanted);
+
 struct WorkerOptions {
   int workers = 1;
   std::size_t max_batch = 64;
   std::chrono::microseconds max_delay{1000};
   SensorView sensor_view;
-  bool use_bf16 = false;  // the reduced-precision path where the CPU has it
-  bool supersede = true;  // see Batcher
+  Precision precision = Precision::kFp32;  // where the CPU and the model allow it
+  bool supersede = true;                   // see Batcher
 };
 
 struct WorkerCounters {
   std::atomic<std::uint64_t> batches{0};
   std::atomic<std::uint64_t> windows{0};  // predicted
   std::atomic<std::uint64_t> superseded{0};
-  std::atomic<std::uint64_t> bf16_recomputed{0};  // uncertain windows recomputed in FP32
+  std::atomic<std::uint64_t> recomputed_fp32{0};  // reduced precision: uncertain windows redone
   std::atomic<std::uint64_t> unbuildable{0};      // windows the current model could not be given
   std::atomic<std::uint64_t> no_model{0};         // windows that arrived before any model
 };

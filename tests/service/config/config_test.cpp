@@ -62,6 +62,11 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({"--workers", "99"}).find("service.workers: expected 0..64"),
             std::string::npos);
   EXPECT_NE(message({"--log-level", "loud"}).find("log.level"), std::string::npos);
+  EXPECT_NE(message({"--service.precision=fp16"})
+                .find("service.precision: expected one of fp32, bf16, int8"),
+            std::string::npos);
+  EXPECT_NE(message({"--service.bf16=true"}).find("unknown option 'service.bf16'"),
+            std::string::npos);  // replaced by service.precision=bf16
   EXPECT_NE(message({}, {"LANECAST_HTTP_PORT=x"}).find("LANECAST_HTTP_PORT"), std::string::npos);
   EXPECT_NE(message({"--session.shard_index=2"}).find("session.shard_index"), std::string::npos);
   EXPECT_NE(message({"--dds.heartbeat_interval_ms=0.1"})

@@ -97,8 +97,9 @@ float offline_probability(const core::Model& model, const core::RecordingScenes&
 std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
                           const std::shared_ptr<const core::Model>& second, int swap_frame,
                           int workers, std::size_t& submitted, std::size_t& submitted_before_swap,
-                          std::vector<std::int32_t>* unregistered = nullptr, bool bf16 = false,
-                          std::uint64_t* bf16_recomputed = nullptr,
+                          std::vector<std::int32_t>* unregistered = nullptr,
+                          Precision precision = Precision::kFp32,
+                          std::uint64_t* recomputed_fp32 = nullptr,
                           std::map<std::int32_t, std::size_t>* unregistered_by = nullptr) {
   const core::Recording& rec = small_recording();
   ModelStore store;
@@ -108,7 +109,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   options.workers = workers;
   options.max_batch = 16;
   options.max_delay = std::chrono::microseconds(200);
-  options.use_bf16 = bf16;
+  options.precision = precision;
   WorkerPool pool(options, store, sink);
   SessionOptions session_options;
   session_options.window_frames = first->spec().frames;
@@ -142,7 +143,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   EXPECT_EQ(pool.counters().superseded.load(), 0U);
   if (unregistered != nullptr) *unregistered = sink.unregistered();
   if (unregistered_by != nullptr) *unregistered_by = sink.unregistered_by();
-  if (bf16_recomputed != nullptr) *bf16_recomputed = pool.counters().bf16_recomputed.load();
+  if (recomputed_fp32 != nullptr) *recomputed_fp32 = pool.counters().recomputed_fp32.load();
   return sink.received();
 }
 
@@ -152,8 +153,8 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   std::size_t before = 0;
   std::vector<std::int32_t> unregistered;
   std::map<std::int32_t, std::size_t> unregistered_by;
-  const std::vector<Received> received =
-      run(cacc, cacc, -1, 2, submitted, before, &unregistered, false, nullptr, &unregistered_by);
+  const std::vector<Received> received = run(cacc, cacc, -1, 2, submitted, before, &unregistered,
+                                             Precision::kFp32, nullptr, &unregistered_by);
   ASSERT_EQ(received.size(), submitted);
   ASSERT_GT(submitted, 1000U);
   // An ego's intents and its unregistration come from one worker (lanecastd gives each worker an
@@ -193,26 +194,28 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   EXPECT_FALSE(unregistered.empty());
 }
 
-// With service.bf16 the uncertain windows are computed again in FP32 (and counted): well inside
-// the band a probability equals the offline FP32 one, and every other stays within 1e-2 of it.
-TEST(WorkerPool, TheBf16PathRecomputesUncertainWindowsInFp32AndCountsThem) {
+// On a reduced-precision path the uncertain windows are computed again in FP32 (and counted): well
+// inside the band (where the kernel's error cannot take a window out of it: `surely`, a little
+// wider for INT8, whose error is larger) a probability equals the offline FP32 one, and every
+// other stays within 1e-2 of it.
+void expect_uncertain_windows_recomputed(Precision precision, float surely) {
   const auto model = shipped("acc.json");
-  if (!model->has_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  ASSERT_EQ(served_precision(*model, precision), precision);
   std::size_t submitted = 0;
   std::size_t before = 0;
   std::uint64_t recomputed = 0;
   const std::vector<Received> received =
-      run(model, model, -1, 2, submitted, before, nullptr, true, &recomputed);
+      run(model, model, -1, 2, submitted, before, nullptr, precision, &recomputed);
   ASSERT_EQ(received.size(), submitted);
 
   const core::RecordingScenes scenes(small_recording(), core::RoleSource::kComputed);
   core::LstmWorkspace workspace = model->make_workspace(1);
-  std::uint64_t surely_uncertain = 0;  // BF16's error cannot take these out of the band
+  std::uint64_t surely_uncertain = 0;
   std::uint64_t maybe_uncertain = 0;
   for (const Received& r : received) {
     const float offline = offline_probability(*model, scenes, r.intent, workspace);
     EXPECT_NEAR(r.intent.change_probability, offline, 1e-2);
-    if (offline >= 0.03F && offline <= 0.97F) {
+    if (offline >= surely && offline <= 1.0F - surely) {
       ++surely_uncertain;
       EXPECT_NEAR(r.intent.change_probability, offline, 1e-5);
     }
@@ -221,10 +224,36 @@ TEST(WorkerPool, TheBf16PathRecomputesUncertainWindowsInFp32AndCountsThem) {
   EXPECT_GT(surely_uncertain, 0U);
   EXPECT_GE(recomputed, surely_uncertain);
   EXPECT_LE(recomputed, maybe_uncertain);
-  std::printf("%zu windows, %llu recomputed in FP32 (%llu-%llu uncertain in FP32)\n", submitted,
+  std::printf("%s: %zu windows, %llu recomputed in FP32 (%llu-%llu uncertain in FP32)\n",
+              std::string(precision_name(precision)).c_str(), submitted,
               static_cast<unsigned long long>(recomputed),
               static_cast<unsigned long long>(surely_uncertain),
               static_cast<unsigned long long>(maybe_uncertain));
+}
+
+TEST(WorkerPool, TheBf16PathRecomputesUncertainWindowsInFp32AndCountsThem) {
+  if (!shipped("acc.json")->has_bf16()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  expect_uncertain_windows_recomputed(Precision::kBf16, 0.03F);
+}
+
+TEST(WorkerPool, TheInt8PathRecomputesUncertainWindowsInFp32AndCountsThem) {
+  if (!shipped("acc.json")->has_int8()) GTEST_SKIP() << "this CPU has no AVX512-VNNI";
+  expect_uncertain_windows_recomputed(Precision::kInt8, 0.05F);
+}
+
+// The precision a model is served in: the one configured where the CPU and the network allow it.
+TEST(WorkerPool, PrecisionFallsBackToFp32WhereThePathIsMissing) {
+  const auto model = shipped("cacc.json");
+  EXPECT_EQ(served_precision(*model, Precision::kFp32), Precision::kFp32);
+  EXPECT_EQ(served_precision(*model, Precision::kInt8),
+            model->has_int8() ? Precision::kInt8 : Precision::kFp32);
+  EXPECT_EQ(served_precision(*model, Precision::kBf16),
+            model->has_bf16() ? Precision::kBf16 : Precision::kFp32);
+  Precision p = Precision::kFp32;
+  EXPECT_TRUE(parse_precision("int8", p));
+  EXPECT_EQ(p, Precision::kInt8);
+  EXPECT_FALSE(parse_precision("fp16", p));
+  EXPECT_EQ(p, Precision::kInt8);
 }
 
 TEST(WorkerPool, AHotSwapTakesEffectAtABatchBoundaryAndLosesNothing) {
