@@ -144,11 +144,15 @@ void WorkerPool::run(Worker& worker) {
         const WindowRequest& r = *runnable[b];
         const std::size_t first = r.scenes.size() - frames;
         for (std::size_t f = 0; f < frames; ++f) {
-          core::Scene scene = r.scenes[first + f];
-          if (limited) apply_sensor_view(options_.sensor_view, scene);
-          core::encode_scene(
-              spec, scene,
-              std::span<float>(features).subspan(b * per_window + f * per_frame, per_frame));
+          const std::span<float> out =
+              std::span<float>(features).subspan(b * per_window + f * per_frame, per_frame);
+          if (limited) {  // the sensor view edits a copy; otherwise the window's own Scene
+            core::Scene scene = r.scenes[first + f];
+            apply_sensor_view(options_.sensor_view, scene);
+            core::encode_scene(spec, scene, out);
+          } else {
+            core::encode_scene(spec, r.scenes[first + f], out);
+          }
         }
       }
       if (workspace_model != model ||
