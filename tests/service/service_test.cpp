@@ -346,8 +346,10 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   ASSERT_TRUE(report.is_ok()) << report.status().message();
   const std::size_t expected = expected_windows(rec, 5);
   ASSERT_TRUE(collector.wait_for(expected, 20.0))
-      << collector.count() << " of " << expected << " (states accepted "
-      << service.figures().accepted << ")";
+      << collector.count() << " of " << expected << "; states accepted "
+      << service.figures().accepted << ", windows " << service.figures().windows << ", published "
+      << service.figures().published << ", superseded " << service.figures().superseded
+      << ", timed-out steps " << service.figures().steps_timed_out;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   EXPECT_EQ(intents.size(), expected);
