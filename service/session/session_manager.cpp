@@ -10,6 +10,7 @@ namespace lanecast::service {
 namespace {
 
 constexpr std::size_t kHistoryLength = 16;      // samples per vehicle kept for alignment
+constexpr std::size_t kMaxHistoryLength = 256;  // ... and at most, while a backlog is taken
 constexpr std::size_t kMaxSpareWindows = 1024;  // recycled scenes buffers kept (2.5 KB each
                                                 //   for 5-frame windows)
 
@@ -89,6 +90,17 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   vehicle.driving_direction = sample.driving_direction;
   vehicle.length_m = sample.length_m;
   vehicle.last_receive_ns = now_ns;
+  // A DDS take returns its samples instance by instance: after a stall, one vehicle's backlog can
+  // come in before the other vehicles' states of the same times, and outrun its history while
+  // the steps that need its older states wait for the others. The history then grows (bounded)
+  // rather than drop a state an open step still needs: the newest one at or before the oldest
+  // open step's time. close_step() shrinks it back once no other step is open.
+  if (vehicle.history.full() && vehicle.history.capacity() < kMaxHistoryLength &&
+      !segment.steps.empty() && vehicle.history.size() >= 2 &&
+      vehicle.history[1].time_ns > segment.steps.begin()->first) {
+    vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
+    ++counters_.history_grown;
+  }
   Timed timed;
   timed.time_ns = sample.source_time_ns;
   timed.kinematics = {sample.x_m,    sample.y_m,     sample.vx_mps,
@@ -250,8 +262,12 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
   ++counters_.steps_closed;
   role_vehicles_.clear();
   aligned_.clear();
+  const bool last_open_step = segment.steps.size() <= 1;
   for (auto& [id, vehicle] : segment.vehicles) {
     vehicle.aligned_slot = -1;
+    // Back to the usual length once no other step is open (the newest states are kept).
+    if (last_open_step && vehicle.history.capacity() > kHistoryLength)
+      vehicle.history.set_capacity(kHistoryLength);
     // A vehicle that has left is absent after its last state (never extrapolated past it).
     if (vehicle.leaving && vehicle.history.back().time_ns < time_ns) continue;
     std::optional<Timed> state = state_at(vehicle, time_ns);

@@ -54,6 +54,7 @@ struct SessionCounters {
   std::uint64_t steps_timed_out = 0;  // closed by alignment_wait rather than by completeness
   std::uint64_t windows = 0;          // requests emitted
   std::uint64_t evicted = 0;
+  std::uint64_t history_grown = 0;  // a vehicle's history enlarged to hold a backlog's states
 };
 
 class SessionManager {

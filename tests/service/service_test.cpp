@@ -345,11 +345,12 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   swapper.join();
   ASSERT_TRUE(report.is_ok()) << report.status().message();
   const std::size_t expected = expected_windows(rec, 5);
-  ASSERT_TRUE(collector.wait_for(expected, 20.0))
+  EXPECT_TRUE(collector.wait_for(expected, 20.0))
       << collector.count() << " of " << expected << "; states accepted "
       << service.figures().accepted << ", windows " << service.figures().windows << ", published "
       << service.figures().published << ", superseded " << service.figures().superseded
-      << ", timed-out steps " << service.figures().steps_timed_out;
+      << ", timed-out steps " << service.figures().steps_timed_out << ", evicted "
+      << service.figures().evicted << ", unbuildable " << service.figures().unbuildable;
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   EXPECT_EQ(intents.size(), expected);
@@ -361,7 +362,8 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
     if (preset == "acc") ++on_acc;
     auto [it, inserted] = last.try_emplace(r.intent.ego_id, r.intent.frame, preset);
     if (!inserted) {
-      EXPECT_EQ(r.intent.frame, it->second.first + 1);
+      EXPECT_EQ(r.intent.frame, it->second.first + 1)
+          << "ego " << r.intent.ego_id << " (" << it->second.second << " then " << preset << ")";
       EXPECT_FALSE(it->second.second == "acc" && preset == "cacc") << "went back to the old model";
       it->second = {r.intent.frame, preset};
     }

@@ -117,6 +117,43 @@ TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
   EXPECT_EQ(session.counters().steps_timed_out, 1U);
 }
 
+// A DDS take returns its samples instance by instance: after a stall, a take may hold one
+// vehicle's whole backlog before any of the others' states of the same times. The backlog here
+// (40 frames) is longer than a vehicle's usual history (16 states): the history grows rather than
+// drop states the open steps still need, every window is there, and it shrinks back afterwards.
+TEST(SessionManager, ABacklogTakenInstanceByInstanceLosesNoWindow) {
+  SessionOptions options;
+  options.window_frames = 3;
+  SessionManager session(options);
+  std::size_t windows = 0;
+  for (int f = 1; f <= 2; ++f) {  // both vehicles' first frames, in time order
+    for (std::int32_t id : {1, 2}) {
+      ASSERT_EQ(session.ingest(sample(id, f * 40 * kMs, 100.0 + 30 * id + f), 0),
+                RejectReason::kNone);
+    }
+    windows += advance_all(session, 0).size();
+  }
+  constexpr int kLast = 42;
+  for (std::int32_t id : {1, 2}) {  // then the backlog, vehicle by vehicle
+    for (int f = 3; f <= kLast; ++f) {
+      ASSERT_EQ(session.ingest(sample(id, f * 40 * kMs, 100.0 + 30 * id + f), 0),
+                RejectReason::kNone);
+    }
+    windows += advance_all(session, 0).size();
+  }
+  // A window at every frame from the third on, for both.
+  EXPECT_EQ(windows, 2U * (kLast - 2));
+  EXPECT_EQ(session.counters().window_resets, 0U);
+  EXPECT_GT(session.counters().history_grown, 0U);
+  // Back to the usual history: the next frames still make windows.
+  for (std::int32_t id : {1, 2}) {
+    ASSERT_EQ(session.ingest(sample(id, (kLast + 1) * 40 * kMs, 200.0 + id), 0),
+              RejectReason::kNone);
+  }
+  EXPECT_EQ(advance_all(session, 1'000'000 * kMs).size(), 2U);
+  EXPECT_EQ(session.counters().window_resets, 0U);
+}
+
 TEST(SessionManager, StaleNeighboursAreAbsent) {
   SessionOptions options;
   options.window_frames = 1;
