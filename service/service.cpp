@@ -37,6 +37,8 @@ struct Metrics {
         windows(r.counter("lanecast_windows_total", "windows built by the session manager")),
         window_resets(r.counter("lanecast_window_resets_total",
                                 "ego windows restarted after a gap in its samples")),
+        histories_grown(r.counter("lanecast_histories_grown_total",
+                                  "vehicle histories enlarged to hold a backlog's states")),
         steps_timed_out(
             r.counter("lanecast_steps_timed_out_total", "time steps closed by the alignment wait")),
         role_disagreements(r.counter("lanecast_role_disagreements_total",
@@ -100,6 +102,7 @@ struct Metrics {
   Counter& geometry_rejected;
   Counter& windows;
   Counter& window_resets;
+  Counter& histories_grown;
   Counter& steps_timed_out;
   Counter& role_disagreements;
   Counter& superseded;
@@ -547,6 +550,7 @@ void Service::Impl::ingestion_loop() {
     metrics.decimated.set(sc.decimated);
     metrics.windows.set(sc.windows);
     metrics.window_resets.set(sc.window_resets);
+    metrics.histories_grown.set(sc.history_grown);
     metrics.steps_timed_out.set(sc.steps_timed_out);
     metrics.role_disagreements.set(sc.role_disagreements);
     metrics.evicted.set(sc.evicted);
