@@ -5,6 +5,7 @@
 #include "core/model/lstm.hpp"
 #include "core/random.hpp"
 #include "tests/core/model/naive_lstm.hpp"
+#include "tests/core/model/shipped_decisions.hpp"
 
 namespace lanecast::core {
 namespace {
@@ -129,79 +130,14 @@ TEST(Bf16, PackingRefusesShapesTheKernelCannotTake) {
   EXPECT_FALSE(pack_for_bf16(odd).has_value());  // 4H = 24 is not a multiple of 16
 }
 
-}  // namespace
-}  // namespace lanecast::core
-
-// The shipped models on windows of freshly simulated traffic (every lane change, lane keeping
-// once a second): BF16 must keep the FP32 decision on >= 99.9% of them, probabilities within 1e-2.
-#include <algorithm>
-#include <filesystem>
-#include <string_view>
-
-#include "core/features/samples.hpp"
-#include "core/model/model.hpp"
-#include "core/sim/recorder.hpp"
-
-namespace lanecast::core {
-namespace {
-
 TEST(Bf16, KeepsTheShippedModelsDecisions) {
   if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
-  RecordingPlan plan = default_recording_plan(17, 42);  // not a recording of the training data
-  plan.minutes = 5.0;
-  plan.warmup_s = 120.0;
-  const Recording recording = *simulate_recording(plan);
-  for (const char* file : {"cacc.json", "acc.json", "cacc_signed_ego_2s.json"}) {
-    SCOPED_TRACE(file);
-    Result<std::shared_ptr<const Model>> model =
-        load_model(std::filesystem::path(LANECAST_MODELS_DIR) / file);
-    ASSERT_TRUE(model) << model.status().message();
-    ASSERT_TRUE((*model)->has_bf16());
-    ASSERT_EQ((*model)->num_outputs(), 1);
-    SampleOptions options;
-    options.spec = (*model)->spec();
-    options.keep_stride_frames = 25;
-    const SampleSet windows = *extract_samples(recording, options);
-    ASSERT_GT(windows.size(), 2000U);
-    ASSERT_GT(windows.count_label(1), 10U);
-    const auto n = static_cast<Eigen::Index>(windows.size());
-    std::vector<float> fp32(windows.size());
-    std::vector<float> bf16(windows.size());
-    LstmWorkspace ws = (*model)->make_workspace(n);
-    (*model)->predict(windows.row(0), n, ws, fp32.data());
-    std::vector<float> kernel_only(windows.size());
-    ASSERT_TRUE((*model)->predict_bf16(windows.row(0), n, ws, kernel_only.data(), 0.0F));
-    Eigen::Index recomputed = 0;
-    ASSERT_TRUE(
-        (*model)->predict_bf16(windows.row(0), n, ws, bf16.data(), kBf16RefineBand, &recomputed));
-    std::size_t same = 0;
-    float kernel_worst = 0.0F;
-    std::vector<float> diff;
-    for (std::size_t i = 0; i < fp32.size(); ++i) {
-      kernel_worst = std::max(kernel_worst, std::abs(fp32[i] - kernel_only[i]));
-      diff.push_back(std::abs(fp32[i] - bf16[i]));
-      same += (fp32[i] >= 0.5F) == (bf16[i] >= 0.5F) ? 1U : 0U;
-    }
-    std::sort(diff.begin(), diff.end());
-    const float worst = diff.back();
-    const float p99 = diff[diff.size() * 99 / 100];
-    // The core issue's goal: 1e-2 for every window. The BF16 kernel alone misses it on the ReLU
-    // models (worst 1.7e-2 for CACC, at probabilities of 0.15-0.6, where the sigmoid is steep);
-    // recomputing the uncertain windows in FP32 leaves the near-saturated ones' ~1e-3. CACC's
-    // windows are mostly certain (~3% recomputed); the 2 s horizon model's are not (~half).
-    EXPECT_LE(worst, 1e-2F);
-    EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)
-        << same << " of " << fp32.size() << " decisions kept";
-    if (std::string_view(file) == "cacc.json") {
-      EXPECT_LT(recomputed, n / 10);
-    }
-    std::printf(
-        "%s: BF16 vs FP32 on %zu windows: %zu decisions kept, difference p50 %.1e p99 %.1e "
-        "max %.1e (%lld windows recomputed in FP32; the BF16 kernel alone: max %.1e)\n",
-        file, fp32.size(), same, static_cast<double>(diff[diff.size() / 2]),
-        static_cast<double>(p99), static_cast<double>(worst), static_cast<long long>(recomputed),
-        static_cast<double>(kernel_worst));
-  }
+  testing::expect_shipped_decisions_kept(
+      "BF16", kBf16RefineBand,
+      [](const Model& model, const float* windows, Eigen::Index n, LstmWorkspace& ws, float* out,
+         float band, Eigen::Index* recomputed) {
+        return model.predict_bf16(windows, n, ws, out, band, recomputed);
+      });
 }
 
 }  // namespace

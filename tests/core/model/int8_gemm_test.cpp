@@ -4,15 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <limits>
-#include <string_view>
 
-#include "core/features/samples.hpp"
 #include "core/model/lstm.hpp"
 #include "core/model/model.hpp"
 #include "core/random.hpp"
-#include "core/sim/recorder.hpp"
+#include "tests/core/model/shipped_decisions.hpp"
 
 namespace lanecast::core {
 namespace {
@@ -175,54 +172,14 @@ TEST(Int8, PackingRefusesNetworksTheKernelCannotTake) {
   EXPECT_FALSE(pack_for_int8(odd).has_value());  // 4H = 24 is not a multiple of 16
 }
 
-// The shipped models on windows of freshly simulated traffic, as
-// Bf16.KeepsTheShippedModelsDecisions: the same decision on >= 99.9% of windows, probabilities
-// within 1e-2, with the uncertain windows recomputed in FP32.
 TEST(Int8, KeepsTheShippedModelsDecisions) {
   if (!int8_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-VNNI";
-  RecordingPlan plan = default_recording_plan(17, 42);  // not a recording of the training data
-  plan.minutes = 5.0;
-  plan.warmup_s = 120.0;
-  const Recording recording = *simulate_recording(plan);
-  for (const char* file : {"cacc.json", "acc.json", "cacc_signed_ego_2s.json"}) {
-    SCOPED_TRACE(file);
-    Result<std::shared_ptr<const Model>> model =
-        load_model(std::filesystem::path(LANECAST_MODELS_DIR) / file);
-    ASSERT_TRUE(model) << model.status().message();
-    ASSERT_TRUE((*model)->has_int8());
-    SampleOptions options;
-    options.spec = (*model)->spec();
-    options.keep_stride_frames = 25;
-    const SampleSet windows = *extract_samples(recording, options);
-    ASSERT_GT(windows.size(), 2000U);
-    const auto n = static_cast<Eigen::Index>(windows.size());
-    std::vector<float> fp32(windows.size()), kernel_only(windows.size()), int8(windows.size());
-    LstmWorkspace ws = (*model)->make_workspace(n);
-    (*model)->predict(windows.row(0), n, ws, fp32.data());
-    ASSERT_TRUE((*model)->predict_int8(windows.row(0), n, ws, kernel_only.data(), 0.0F));
-    Eigen::Index recomputed = 0;
-    ASSERT_TRUE(
-        (*model)->predict_int8(windows.row(0), n, ws, int8.data(), kInt8RefineBand, &recomputed));
-    std::size_t same = 0;
-    float kernel_worst = 0.0F;
-    float worst = 0.0F;
-    for (std::size_t i = 0; i < fp32.size(); ++i) {
-      kernel_worst = std::max(kernel_worst, std::abs(fp32[i] - kernel_only[i]));
-      worst = std::max(worst, std::abs(fp32[i] - int8[i]));
-      same += (fp32[i] >= 0.5F) == (int8[i] >= 0.5F) ? 1U : 0U;
-    }
-    EXPECT_LE(worst, 1e-2F);
-    EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)
-        << same << " of " << fp32.size() << " decisions kept";
-    if (std::string_view(file) == "cacc.json") {
-      EXPECT_LT(recomputed, n / 10);
-    }
-    std::printf(
-        "%s: INT8 vs FP32 on %zu windows: %zu decisions kept, max difference %.1e (%lld windows "
-        "recomputed in FP32; the INT8 kernel alone: max %.1e)\n",
-        file, fp32.size(), same, static_cast<double>(worst), static_cast<long long>(recomputed),
-        static_cast<double>(kernel_worst));
-  }
+  testing::expect_shipped_decisions_kept(
+      "INT8", kInt8RefineBand,
+      [](const Model& model, const float* windows, Eigen::Index n, LstmWorkspace& ws, float* out,
+         float band, Eigen::Index* recomputed) {
+        return model.predict_int8(windows, n, ws, out, band, recomputed);
+      });
 }
 
 }  // namespace
