@@ -202,9 +202,12 @@ class DdsIntentSink : public IntentSink {
 }  // namespace
 
 struct Service::Impl {
-  explicit Impl(ServiceConfig c) : config(std::move(c)), metrics(registry) {}
+  explicit Impl(ServiceConfig c) : config(std::move(c)), metrics(registry) {
+    parse_precision(config.service.precision, precision);  // validated with the configuration
+  }
 
   ServiceConfig config;
+  Precision precision = Precision::kFp32;  // config.service.precision
   MetricsRegistry registry;
   Metrics metrics;
   ModelStore models;
@@ -278,8 +281,7 @@ void Service::Impl::load_model(bool initial) {
   // flight stay readable by either model where they can be.
   window_frames.store(m.spec().frames);
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
-  Precision wanted = Precision::kFp32;
-  parse_precision(config.service.precision, wanted);  // validated with the configuration
+  const Precision wanted = precision;
   const Precision served = served_precision(m, wanted);
   log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",
       current.model ? "swapped in" : "serving", m.name(), m.version(), m.spec().preset,
@@ -378,7 +380,7 @@ core::Status Service::start() {
   w.max_batch = static_cast<std::size_t>(c.service.max_batch);
   w.max_delay = std::chrono::microseconds(static_cast<std::int64_t>(c.service.max_delay_ms * 1000));
   w.sensor_view = c.sensor_view;
-  parse_precision(c.service.precision, w.precision);  // validated with the configuration
+  w.precision = s.precision;
   w.supersede = c.service.supersede;
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
 

@@ -109,8 +109,8 @@ __attribute__((target("avx512f,avx512bw,avx512vnni") LANECAST_UNROLL_LOOPS)) voi
       std::memcpy(&quad, b + static_cast<std::ptrdiff_t>(j) * ldb + 4 * kq, sizeof quad);
       const __m512i bv = _mm512_set1_epi32(static_cast<int>(quad));
       // vpdpbusd in inline assembly: with _mm512_dpbusd_epi32, GCC 12 copies every accumulator
-      // through a spare register and the stack on each iteration (the loop ran at ~60% of the
-      // speed of the BF16 kernel's); clang keeps them in registers either way.
+      // through a spare register and the stack on each iteration (the INT8 forward was then
+      // slower than the BF16 one: 7.4 against 6.0 us per window).
 #pragma GCC unroll 8
       for (std::size_t i = 0; i < kBlocks; ++i)
         __asm__("vpdpbusd %2, %1, %0" : "+v"(acc[i][j]) : "v"(bv), "v"(av[i]));

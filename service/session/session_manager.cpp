@@ -95,9 +95,9 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   // the steps that need its older states wait for the others. The history then grows (bounded)
   // rather than drop a state an open step still needs: the newest one at or before the oldest
   // open step's time. close_step() shrinks it back once no other step is open.
+  // (A full history holds at least kHistoryLength states, so history[1] exists.)
   if (vehicle.history.full() && vehicle.history.capacity() < kMaxHistoryLength &&
-      !segment.steps.empty() && vehicle.history.size() >= 2 &&
-      vehicle.history[1].time_ns > segment.steps.begin()->first) {
+      !segment.steps.empty() && vehicle.history[1].time_ns > segment.steps.begin()->first) {
     vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
     ++counters_.history_grown;
   }
