@@ -148,15 +148,11 @@ class DdsIntentSink : public IntentSink {
     Writer& w = *writers_[worker % writers_.size()];
     std::lock_guard lock(w.mutex);
     lanecast_LaneChangeIntent message{};
+    std::uint64_t errors = 0;
     for (const Intent& intent : intents) {
       const std::int64_t now = steady_now_ns();
       dds::intent_to_wire(intent, now - intent.receive_ns, message);
-      const dds_return_t rc = dds_write_ts(w.writer, &message, intent.source_time_ns);
-      if (rc < 0) {
-        metrics_.publish_errors.add();
-        continue;
-      }
-      metrics_.published.add();
+      if (dds_write_ts(w.writer, &message, intent.source_time_ns) < 0) ++errors;
     }
     dds_write_flush(w.writer);
     // Latency up to the flush: when the batch left the process.
@@ -165,14 +161,21 @@ class DdsIntentSink : public IntentSink {
     const auto seconds = [](std::int64_t from_ns, std::int64_t to_ns) {
       return static_cast<double>(to_ns - from_ns) * 1e-9;
     };
+    // The metrics are shared by the workers: added once per batch.
     for (const Intent& intent : intents) {
-      metrics_.latency.observe(seconds(intent.receive_ns, sent));
+      w.latency.observe(seconds(intent.receive_ns, sent));
       if (intent.written_ns > 0) {
-        metrics_.end_to_end.observe(static_cast<double>(sent_wall - intent.written_ns) * 1e-9);
+        w.end_to_end.observe(static_cast<double>(sent_wall - intent.written_ns) * 1e-9);
       }
-      metrics_.step_wait.observe(seconds(intent.receive_ns, intent.queued_ns));
-      metrics_.queue_wait.observe(seconds(intent.queued_ns, intent.batch_taken_ns));
+      w.step_wait.observe(seconds(intent.receive_ns, intent.queued_ns));
+      w.queue_wait.observe(seconds(intent.queued_ns, intent.batch_taken_ns));
     }
+    w.latency.add_to(metrics_.latency);
+    w.end_to_end.add_to(metrics_.end_to_end);
+    w.step_wait.add_to(metrics_.step_wait);
+    w.queue_wait.add_to(metrics_.queue_wait);
+    if (errors > 0) metrics_.publish_errors.add(errors);
+    if (intents.size() > errors) metrics_.published.add(intents.size() - errors);
     if (!intents.empty()) {
       const Intent& first = intents.front();
       metrics_.batch_inference.observe(seconds(first.batch_taken_ns, first.batch_inferred_ns));
@@ -194,6 +197,8 @@ class DdsIntentSink : public IntentSink {
     explicit Writer(dds_entity_t w) : writer(w) {}
     dds_entity_t writer;
     std::mutex mutex;
+    // A batch's latencies, with mutex held.
+    HistogramTally latency, end_to_end, step_wait, queue_wait;
   };
   std::vector<std::unique_ptr<Writer>> writers_;
   Metrics& metrics_;
@@ -433,8 +438,9 @@ void Service::Impl::ingestion_loop() {
   std::vector<WindowRequest> windows;
   const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
   // Hands the step's windows to the workers; their buffers come back for the next windows.
-  const auto submit_windows = [&] {
-    pool->submit_all(windows);
+  // `drained`: the input is drained for now, so no window waits for a fuller batch.
+  const auto submit_windows = [&](bool drained) {
+    pool->submit_all(windows, drained);
     for (WindowRequest& spent : windows) session.recycle(std::move(spent.scenes));
     windows.clear();
   };
@@ -524,18 +530,19 @@ void Service::Impl::ingestion_loop() {
         }
       }
       dds_return_loan(state_reader.get(), samples.data(), n);
+      const bool drained = static_cast<std::size_t>(n) < max_take;
       session.advance(now, submit);
-      submit_windows();
-      if (static_cast<std::size_t>(n) < max_take) break;
+      submit_windows(drained);
+      if (drained) break;
     }
 
     const std::int64_t now = steady_now_ns();
     session.advance(now, submit);
-    submit_windows();
+    submit_windows(true);
     departed.clear();
     session.take_departed(departed);
     for (std::int32_t id : departed) pool->submit_unregister(id, 0);
-    pool->release();  // the input is drained: no window waits for a fuller batch
+    pool->release();  // the unregisters too
     if (now - last_eviction > 100'000'000) {
       last_eviction = now;
       evicted.clear();
@@ -561,7 +568,7 @@ void Service::Impl::ingestion_loop() {
   }
   // Intake has stopped: close what is pending so its windows are predicted too.
   session.flush(submit);
-  submit_windows();
+  submit_windows(true);
   departed.clear();
   session.take_departed(departed);
   for (std::int32_t id : departed) pool->submit_unregister(id, 0);

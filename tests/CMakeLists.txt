@@ -38,8 +38,12 @@ lanecast_test(core_model_test unit core/model/lstm_test.cpp core/model/model_tes
 target_compile_definitions(core_model_test PRIVATE
   LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
-# Replaces the C allocator's entry points to count allocations: a binary of its own.
+# Replaces the C allocator's entry points to count allocations: only in binaries of their own.
+add_library(lanecast_counting_allocator OBJECT support/counting_allocator.cpp)
+target_include_directories(lanecast_counting_allocator PRIVATE ${PROJECT_SOURCE_DIR})
+lanecast_warnings(lanecast_counting_allocator)
 lanecast_test(core_model_alloc_test unit core/model/allocation_test.cpp)
+target_link_libraries(core_model_alloc_test PRIVATE lanecast_counting_allocator)
 target_compile_definitions(core_model_alloc_test PRIVATE
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
@@ -72,8 +76,11 @@ lanecast_test(service_inference_test unit service/inference/batcher_test.cpp
               service/inference/worker_pool_test.cpp service/inference/sensor_view_test.cpp)
 target_link_libraries(service_inference_test PRIVATE lanecast_service_test_support)
 target_compile_definitions(service_inference_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+lanecast_test(service_alloc_test unit service/inference/batcher_allocation_test.cpp)
+target_link_libraries(service_alloc_test PRIVATE lanecast_service_test_support lanecast_counting_allocator)
 
-lanecast_test(service_config_test unit service/config/config_test.cpp)
+# The daemon's configuration and its operations (metrics).
+lanecast_test(service_config_test unit service/config/config_test.cpp service/ops/metrics_test.cpp)
 target_link_libraries(service_config_test PRIVATE lanecast_service)
 
 # Signed and pinned model files (keys made with OpenSSL in the test).

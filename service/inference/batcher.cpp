@@ -1,27 +1,68 @@
 #include "service/inference/batcher.hpp"
 
+#include <utility>
+
 namespace lanecast::service {
 namespace {
 
 // Spare buffers kept per queue: enough for the batches in flight; more would only hold memory.
 constexpr std::size_t kSpareBatches = 4;
+constexpr std::size_t kInitialRing = 64;
 
 }  // namespace
 
 Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
-    : max_batch_(max_batch == 0 ? 1 : max_batch), max_delay_(max_delay), supersede_(supersede) {}
+    : max_batch_(max_batch == 0 ? 1 : max_batch),
+      max_delay_(max_delay),
+      supersede_(supersede),
+      ring_(kInitialRing) {}
+
+QueueEntry& Batcher::emplace_back() {
+  if (size_ == ring_.size()) {  // full: twice as long, the entries in order from index 0
+    std::vector<QueueEntry> longer(2 * ring_.size());
+    for (std::size_t i = 0; i < size_; ++i) longer[i] = std::move(at(i));
+    ring_ = std::move(longer);
+    head_ = 0;
+  }
+  ++size_;
+  return at(size_ - 1);
+}
+
+void Batcher::pop_front() {
+  head_ = (head_ + 1) & (ring_.size() - 1);
+  --size_;
+  ++head_seq_;
+}
+
+void Batcher::index(std::int32_t ego, std::uint64_t seq) {
+  if (spare_nodes_.empty()) {
+    queued_.emplace(ego, seq);
+    return;
+  }
+  EgoIndex::node_type node = std::move(spare_nodes_.back());
+  spare_nodes_.pop_back();
+  node.key() = ego;
+  node.mapped() = seq;
+  queued_.insert(std::move(node));
+}
+
+void Batcher::unindex(EgoIndex::iterator it) { spare_nodes_.push_back(queued_.extract(it)); }
 
 bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::time_point now) {
   const auto it = queued_.find(request.ego_id);
   if (it != queued_.end()) {
     // The superseded window goes back to the producer with its buffer.
-    std::swap(queue_[static_cast<std::size_t>(it->second - head_seq_)].request, request);
+    std::swap(at(static_cast<std::size_t>(it->second - head_seq_)).request, request);
     return true;
   }
-  const std::int32_t ego = request.ego_id;
-  if (supersede_) queued_.emplace(ego, head_seq_ + queue_.size());
-  queue_.push_back({QueueEntry::Kind::kPredict, std::move(request), now});
-  if (!spare_scenes_.empty()) {  // the moved-from request gets a spare buffer
+  if (supersede_) index(request.ego_id, head_seq_ + size_);
+  QueueEntry& entry = emplace_back();
+  entry.kind = QueueEntry::Kind::kPredict;
+  // The slot keeps the buffer of the window it held last (taken by pop_batch: none); the swap
+  // hands it to the producer.
+  std::swap(entry.request, request);
+  entry.enqueued = now;
+  if (request.scenes.capacity() == 0 && !spare_scenes_.empty()) {
     request.scenes = std::move(spare_scenes_.back());
     spare_scenes_.pop_back();
   }
@@ -32,17 +73,20 @@ bool Batcher::push(WindowRequest&& request) {
   return push_all(std::span<WindowRequest>(&request, 1)) == 1;
 }
 
-std::size_t Batcher::push_all(std::span<WindowRequest> requests) {
-  if (requests.empty()) return 0;
+std::size_t Batcher::push_all(std::span<WindowRequest> requests, bool release) {
+  if (requests.empty()) {
+    if (release) this->release();
+    return 0;
+  }
   const auto now = std::chrono::steady_clock::now();
   const std::int64_t now_ns = steady_now_ns();
   for (WindowRequest& request : requests) request.queued_ns = now_ns;
   std::unique_lock lock(mutex_);
   // The worker waits for the first window (to start its max_delay) and for a full batch.
-  const bool was_empty = queue_.empty();
+  const bool was_empty = size_ == 0;
   std::size_t superseded = 0;
   for (WindowRequest& request : requests) superseded += push_locked(request, now);
-  const bool wake = was_empty || queue_.size() >= max_batch_;
+  const bool wake = release ? release_locked() : was_empty || size_ >= max_batch_;
   lock.unlock();
   if (wake) ready_.notify_one();
   return superseded;
@@ -50,13 +94,14 @@ std::size_t Batcher::push_all(std::span<WindowRequest> requests) {
 
 void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
   std::unique_lock lock(mutex_);
-  queued_.erase(ego_id);  // a later window of this ego queues behind the unregister
-  QueueEntry entry;
+  // A later window of this ego queues behind the unregister.
+  if (const auto it = queued_.find(ego_id); it != queued_.end()) unindex(it);
+  QueueEntry& entry = emplace_back();
   entry.kind = QueueEntry::Kind::kUnregister;
+  entry.request = WindowRequest{};  // the slot's last window was moved out: no buffer is freed
   entry.request.ego_id = ego_id;
   entry.request.segment_id = segment_id;
   entry.enqueued = std::chrono::steady_clock::now();
-  queue_.push_back(std::move(entry));
   lock.unlock();
   ready_.notify_one();
 }
@@ -71,34 +116,38 @@ bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
     spare_scenes_.push_back(std::move(done.request.scenes));
   }
   out.clear();
-  ready_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
-  if (queue_.empty()) return false;
+  ready_.wait(lock, [this] { return stopping_ || size_ > 0; });
+  if (size_ == 0) return false;
   const auto released = [this] { return head_seq_ < released_until_; };
-  if (!stopping_ && !released() && queue_.size() < max_batch_) {
-    const auto deadline = queue_.front().enqueued + max_delay_;
+  if (!stopping_ && !released() && size_ < max_batch_) {
+    const auto deadline = at(0).enqueued + max_delay_;
     ready_.wait_until(lock, deadline,
-                      [&] { return stopping_ || released() || queue_.size() >= max_batch_; });
+                      [&] { return stopping_ || released() || size_ >= max_batch_; });
   }
-  while (!queue_.empty() && out.size() < max_batch_) {
-    QueueEntry& front = queue_.front();
+  while (size_ > 0 && out.size() < max_batch_) {
+    QueueEntry& front = at(0);
     if (front.kind == QueueEntry::Kind::kPredict) {
       const auto it = queued_.find(front.request.ego_id);
-      if (it != queued_.end() && it->second == head_seq_) queued_.erase(it);
+      if (it != queued_.end() && it->second == head_seq_) unindex(it);
     }
     out.push_back(std::move(front));
-    queue_.pop_front();
-    ++head_seq_;
+    pop_front();
   }
   return true;
 }
 
+bool Batcher::release_locked() {
+  const std::uint64_t until = head_seq_ + size_;
+  if (size_ == 0 || released_until_ == until) return false;
+  released_until_ = until;
+  return true;
+}
+
 void Batcher::release() {
-  {
-    std::lock_guard lock(mutex_);
-    if (queue_.empty()) return;
-    released_until_ = head_seq_ + queue_.size();
-  }
-  ready_.notify_one();
+  std::unique_lock lock(mutex_);
+  const bool wake = release_locked();
+  lock.unlock();
+  if (wake) ready_.notify_one();
 }
 
 void Batcher::stop() {
@@ -111,7 +160,7 @@ void Batcher::stop() {
 
 std::size_t Batcher::size() const {
   std::lock_guard lock(mutex_);
-  return queue_.size();
+  return size_;
 }
 
 }  // namespace lanecast::service

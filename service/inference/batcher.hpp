@@ -14,13 +14,15 @@
 // buffers of the batch it is handed back (bounded), and each push gives one to the request it
 // moved from, for the producer to fill again.
 //
+// In steady state nothing is allocated per window: the queue is a ring that grows to the largest
+// backlog seen, and the ego index reuses its nodes.
+//
 // Thread-safe: the ingestion thread pushes, one worker pops.
 #pragma once
 
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <mutex>
 #include <span>
 #include <unordered_map>
@@ -48,8 +50,9 @@ class Batcher {
   // Queues several windows under one lock, waking the worker at most once (a step's windows
   // arrive together); returns how many superseded a queued window. Each of `requests` is left
   // holding a spare scenes buffer (or the superseded window's, or none) for the producer to
-  // fill again; its contents are stale.
-  std::size_t push_all(std::span<WindowRequest> requests);
+  // fill again; its contents are stale. With `release`, as push_all() then release(), with one
+  // wake instead of two: the producer has nothing more to add for now.
+  std::size_t push_all(std::span<WindowRequest> requests, bool release = false);
   // Queues the end of an ego's stream (after any window of it already queued).
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
@@ -64,17 +67,31 @@ class Batcher {
   std::size_t size() const;
 
  private:
+  using EgoIndex = std::unordered_map<std::int32_t, std::uint64_t>;  // ego -> seq of its window
+
   // Queues one window with mutex_ held; true when it superseded a queued one.
   bool push_locked(WindowRequest& request, std::chrono::steady_clock::time_point now);
+  // The ring, with mutex_ held: the i-th entry from the front, and a new entry at the back.
+  QueueEntry& at(std::size_t i) { return ring_[(head_ + i) & (ring_.size() - 1)]; }
+  QueueEntry& emplace_back();
+  void pop_front();
+  // The ego index, with mutex_ held, through a pool of its nodes.
+  void index(std::int32_t ego, std::uint64_t seq);
+  void unindex(EgoIndex::iterator it);
+  // Everything queued now is taken without delay, with mutex_ held; false when it was already.
+  bool release_locked();
 
   std::size_t max_batch_;
   std::chrono::microseconds max_delay_;
   bool supersede_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
-  std::deque<QueueEntry> queue_;
-  std::uint64_t head_seq_ = 0;                              // sequence number of queue_.front()
-  std::unordered_map<std::int32_t, std::uint64_t> queued_;  // ego -> seq of its queued window
+  std::vector<QueueEntry> ring_;  // a power of two long; entries head_ .. head_ + size_ - 1 queued
+  std::size_t head_ = 0;
+  std::size_t size_ = 0;
+  std::uint64_t head_seq_ = 0;  // sequence number of the front entry
+  EgoIndex queued_;
+  std::vector<EgoIndex::node_type> spare_nodes_;
   bool stopping_ = false;
   std::uint64_t released_until_ = 0;  // entries with a smaller seq were queued before a release()
   std::vector<std::vector<core::Scene>> spare_scenes_;  // buffers of taken batches, for reuse

@@ -76,16 +76,16 @@ void WorkerPool::submit(WindowRequest&& request) {
   }
 }
 
-void WorkerPool::submit_all(std::vector<WindowRequest>& requests) {
+void WorkerPool::submit_all(std::vector<WindowRequest>& requests, bool release) {
   std::size_t superseded = 0;
   if (workers_.size() == 1) {
-    superseded = workers_[0]->queue.push_all(requests);
+    superseded = workers_[0]->queue.push_all(requests, release);
   } else {
     staged_.resize(workers_.size());
     for (WindowRequest& r : requests) staged_[worker_index(r.ego_id)].push_back(std::move(r));
     requests.clear();
     for (std::size_t i = 0; i < workers_.size(); ++i) {
-      superseded += workers_[i]->queue.push_all(staged_[i]);
+      superseded += workers_[i]->queue.push_all(staged_[i], release);
       for (WindowRequest& spent : staged_[i]) requests.push_back(std::move(spent));
       staged_[i].clear();
     }

@@ -88,8 +88,9 @@ class WorkerPool {
   void submit(WindowRequest&& request);
   // Submits several windows, each worker's share under one lock. `requests` is left holding
   // spent requests, in any order, whose scenes buffers the producer may fill again
-  // (Batcher::push_all). Producer thread only (it reuses the pool's staging buffers).
-  void submit_all(std::vector<WindowRequest>& requests);
+  // (Batcher::push_all). With `release`, as submit_all() then release(), waking each worker
+  // once. Producer thread only (it reuses the pool's staging buffers).
+  void submit_all(std::vector<WindowRequest>& requests, bool release = false);
   void submit_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // The producer's input is drained for now: workers take what is queued without waiting.
   void release();

@@ -22,13 +22,40 @@ const std::array<double, Histogram::kBuckets>& Histogram::bounds_s() {
   return bounds;
 }
 
-void Histogram::observe(double seconds) {
+std::size_t Histogram::bucket(double seconds) {
   const auto& bounds = bounds_s();
-  const auto it = std::lower_bound(bounds.begin(), bounds.end(), seconds);
-  counts_[static_cast<std::size_t>(it - bounds.begin())].fetch_add(1, std::memory_order_relaxed);
-  count_.fetch_add(1, std::memory_order_relaxed);
+  return static_cast<std::size_t>(std::lower_bound(bounds.begin(), bounds.end(), seconds) -
+                                  bounds.begin());
+}
+
+std::uint64_t Histogram::sum_ns(double seconds) {
   const double ns = std::max(seconds, 0.0) * 1e9;
-  sum_ns_.fetch_add(static_cast<std::uint64_t>(std::min(ns, 1e18)), std::memory_order_relaxed);
+  return static_cast<std::uint64_t>(std::min(ns, 1e18));
+}
+
+void Histogram::observe(double seconds) {
+  counts_[bucket(seconds)].fetch_add(1, std::memory_order_relaxed);
+  count_.fetch_add(1, std::memory_order_relaxed);
+  sum_ns_.fetch_add(sum_ns(seconds), std::memory_order_relaxed);
+}
+
+void HistogramTally::observe(double seconds) {
+  ++counts_[Histogram::bucket(seconds)];
+  ++count_;
+  sum_ns_ += Histogram::sum_ns(seconds);
+}
+
+void HistogramTally::add_to(Histogram& h) {
+  if (count_ == 0) return;
+  for (std::size_t i = 0; i < counts_.size(); ++i) {
+    if (counts_[i] == 0) continue;
+    h.counts_[i].fetch_add(counts_[i], std::memory_order_relaxed);
+    counts_[i] = 0;
+  }
+  h.count_.fetch_add(count_, std::memory_order_relaxed);
+  h.sum_ns_.fetch_add(sum_ns_, std::memory_order_relaxed);
+  count_ = 0;
+  sum_ns_ = 0;
 }
 
 Histogram::Snapshot Histogram::snapshot() const {

@@ -53,9 +53,28 @@ class Histogram {
   Snapshot snapshot() const;
 
  private:
+  friend class HistogramTally;
+  // The bucket of an observation, and its contribution to the sum.
+  static std::size_t bucket(double seconds);
+  static std::uint64_t sum_ns(double seconds);
+
   std::array<std::atomic<std::uint64_t>, kBuckets + 1> counts_{};
   std::atomic<std::uint64_t> count_{0};
   std::atomic<std::uint64_t> sum_ns_{0};
+};
+
+// Observations one thread gathers and adds to a Histogram at once: a publish batch's latencies
+// become a few atomic additions instead of three per observation.
+class HistogramTally {
+ public:
+  void observe(double seconds);
+  // Adds what was observed to `h` and starts again from nothing.
+  void add_to(Histogram& h);
+
+ private:
+  std::array<std::uint64_t, Histogram::kBuckets + 1> counts_{};
+  std::uint64_t count_ = 0;
+  std::uint64_t sum_ns_ = 0;
 };
 
 class MetricsRegistry {

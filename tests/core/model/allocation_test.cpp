@@ -1,12 +1,9 @@
 // The LSTM hot path allocates nothing once its workspace is reserved, in the build that runs the
 // tests (EIGEN_RUNTIME_NO_MALLOC, in lstm_test.cpp, sees only Eigen's own allocations, and only in
-// Debug builds). This binary replaces the C allocator's entry points and counts the calls the
-// test's thread makes while it is armed, so every allocation counts: Eigen, the standard library,
-// OpenBLAS. A binary of its own: the replacement applies to everything it links. Sanitizer
-// builds own the allocator, so there the tests skip.
+// Debug builds). This binary counts every allocation of the test's thread
+// (tests/support/counting_allocator.hpp): Eigen, the standard library, OpenBLAS.
 #include <gtest/gtest.h>
 
-#include <cerrno>
 #include <cstddef>
 #include <filesystem>
 #include <limits>
@@ -16,77 +13,12 @@
 #include "core/model/model.hpp"
 #include "core/random.hpp"
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define LANECAST_ALLOCATOR_IS_OURS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
-    __has_feature(memory_sanitizer)
-#define LANECAST_ALLOCATOR_IS_OURS 0
-#endif
-#endif
-#ifndef LANECAST_ALLOCATOR_IS_OURS
-#define LANECAST_ALLOCATOR_IS_OURS 1
-#endif
-
-namespace {
-thread_local bool armed = false;
-thread_local std::size_t allocations = 0;
-[[maybe_unused]] void count() {
-  if (armed) ++allocations;
-}
-}  // namespace
-
-#if LANECAST_ALLOCATOR_IS_OURS
-// glibc's own implementations, which the replacements forward to (glibc's free releases what
-// they return). operator new, std::vector, Eigen and OpenBLAS all end here.
-extern "C" {
-void* __libc_malloc(std::size_t size) noexcept;
-void* __libc_calloc(std::size_t n, std::size_t size) noexcept;
-void* __libc_realloc(void* p, std::size_t size) noexcept;
-void* __libc_memalign(std::size_t alignment, std::size_t size) noexcept;
-
-void* malloc(std::size_t size) noexcept {
-  count();
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t n, std::size_t size) noexcept {
-  count();
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t size) noexcept {
-  count();
-  return __libc_realloc(p, size);
-}
-void* aligned_alloc(std::size_t alignment, std::size_t size) noexcept {
-  count();
-  return __libc_memalign(alignment, size);
-}
-void* memalign(std::size_t alignment, std::size_t size) noexcept {
-  count();
-  return __libc_memalign(alignment, size);
-}
-int posix_memalign(void** out, std::size_t alignment, std::size_t size) noexcept {
-  count();
-  void* p = __libc_memalign(alignment, size);
-  if (p == nullptr) return ENOMEM;
-  *out = p;
-  return 0;
-}
-}
-#endif
+#include "tests/support/counting_allocator.hpp"
 
 namespace lanecast::core {
 namespace {
 
-// Counts the allocations `f` makes on this thread.
-template <typename F>
-std::size_t allocations_of(F&& f) {
-  allocations = 0;
-  armed = true;
-  f();
-  armed = false;
-  return allocations;
-}
+using lanecast::testing::allocations_of;
 
 std::vector<float> random_windows(Eigen::Index batch, Eigen::Index floats, std::uint64_t seed) {
   Rng rng(seed);
@@ -96,7 +28,7 @@ std::vector<float> random_windows(Eigen::Index batch, Eigen::Index floats, std::
 }
 
 TEST(Allocations, TheCounterSeesEveryAllocation) {
-  if (!LANECAST_ALLOCATOR_IS_OURS) GTEST_SKIP() << "a sanitizer owns the allocator";
+  if (!lanecast::testing::kAllocationsCounted) GTEST_SKIP() << "a sanitizer owns the allocator";
   // The other tests would pass vacuously if the replacement were not in effect. (Through a
   // volatile pointer: a new-expression whose result goes unused may be elided.)
   static double* volatile kept = nullptr;
@@ -118,7 +50,7 @@ TEST(Allocations, TheCounterSeesEveryAllocation) {
 // Every path lstm_forward takes: the small-product kernel (batches 1-7) on column-major weights
 // and on panels, the general product (larger batches), the BF16 path with its FP32 recomputation.
 TEST(Allocations, LstmForwardAllocatesNothingWithAReservedWorkspace) {
-  if (!LANECAST_ALLOCATOR_IS_OURS) GTEST_SKIP() << "a sanitizer owns the allocator";
+  if (!lanecast::testing::kAllocationsCounted) GTEST_SKIP() << "a sanitizer owns the allocator";
   const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kTanh, OutputKind::kBinary, 3);
   const std::optional<LstmPanels> panels = pack_for_small_batches(net);
   const std::optional<LstmBf16Weights> bf16 = pack_for_bf16(net);
@@ -155,7 +87,7 @@ TEST(Allocations, LstmForwardAllocatesNothingWithAReservedWorkspace) {
 }
 
 TEST(Allocations, AShippedModelPredictsWithoutAllocating) {
-  if (!LANECAST_ALLOCATOR_IS_OURS) GTEST_SKIP() << "a sanitizer owns the allocator";
+  if (!lanecast::testing::kAllocationsCounted) GTEST_SKIP() << "a sanitizer owns the allocator";
   Result<std::shared_ptr<const Model>> model =
       load_model(std::filesystem::path(LANECAST_MODELS_DIR) / "cacc.json");
   ASSERT_TRUE(model) << model.status().message();

@@ -139,6 +139,72 @@ TEST(Batcher, AReleaseLetsEveryQueuedWindowGoInAsManyBatchesAsItTakes) {
   stopper.join();
 }
 
+// lanecastd queues a drained take's windows with push_all(release): one wake-up, and they go at
+// once to a worker that was waiting for its first window.
+TEST(Batcher, PushAllWithReleaseWakesAWaitingWorkerForEveryWindowQueued) {
+  Batcher batcher(64, std::chrono::hours(1));
+  std::vector<QueueEntry> batch;
+  std::thread worker([&] { ASSERT_TRUE(batcher.pop_batch(batch)); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the worker waits for a window
+  std::vector<WindowRequest> bulk = {request(1, 1), request(2, 1), request(3, 1)};
+  EXPECT_EQ(batcher.push_all(bulk, /*release=*/true), 0U);
+  worker.join();  // without the release it would wait the hour for a fuller batch
+  EXPECT_EQ(batch.size(), 3U);
+  // An empty bulk with release still releases what is queued.
+  batcher.push(request(4, 2));
+  EXPECT_EQ(batcher.push_all({}, /*release=*/true), 0U);
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 1U);
+  EXPECT_EQ(batch[0].request.ego_id, 4);
+}
+
+// The queue is a ring that grows: order, superseding in place and unregisters hold across its
+// wrap-around and its growth.
+TEST(Batcher, KeepsOrderAndSupersedesAcrossTheRingsWrapAndGrowth) {
+  Batcher batcher(7, microseconds(0));
+  std::vector<QueueEntry> batch;
+  std::int32_t next_ego = 1;
+  std::int32_t expected_ego = 1;
+  for (int round = 0; round < 40; ++round) {
+    // More in than out until the backlog is several times the ring's first length.
+    const int in = round < 30 ? 10 : 0;
+    for (int k = 0; k < in; ++k) batcher.push(request(next_ego++, round));
+    // The newest ego's window superseded: in place, at the back.
+    if (in > 0) {
+      EXPECT_TRUE(batcher.push(request(next_ego - 1, 1000 + round)));
+    }
+    if (batcher.size() == 0) continue;
+    ASSERT_TRUE(batcher.pop_batch(batch));
+    for (const QueueEntry& e : batch) {
+      ASSERT_EQ(e.request.ego_id, expected_ego);
+      ++expected_ego;
+    }
+  }
+  batcher.push_unregister(5000, 0);
+  batcher.push(request(5000, 1));
+  while (batcher.size() > 0) {
+    ASSERT_TRUE(batcher.pop_batch(batch));
+    for (const QueueEntry& e : batch) {
+      if (e.kind == QueueEntry::Kind::kUnregister) {
+        EXPECT_EQ(expected_ego, next_ego);
+        EXPECT_EQ(e.request.ego_id, 5000);
+        continue;
+      }
+      if (e.request.ego_id == 5000) {
+        EXPECT_EQ(expected_ego, next_ego);
+        continue;
+      }
+      ASSERT_EQ(e.request.ego_id, expected_ego);
+      // The last window of every round's pushes was superseded by its 1000 + round one.
+      if (e.request.source_time_ns >= 1000) {
+        EXPECT_EQ((e.request.ego_id - 1) % 10, 9);
+      }
+      ++expected_ego;
+    }
+  }
+  EXPECT_EQ(expected_ego, next_ego);
+}
+
 TEST(Batcher, UnregisterComesAfterTheEgosWindowAndALaterWindowQueuesBehindIt) {
   Batcher batcher(8, microseconds(0));
   batcher.push(request(1, 10));
