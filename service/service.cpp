@@ -286,14 +286,11 @@ void Service::Impl::load_model(bool initial) {
   // flight stay readable by either model where they can be.
   window_frames.store(m.spec().frames);
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
-  const Precision wanted = precision;
-  const Precision served = served_precision(m, wanted);
+  const std::string fallback = precision_fallback_reason(m, precision);
   log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",
       current.model ? "swapped in" : "serving", m.name(), m.version(), m.spec().preset,
-      m.spec().frames, next.value().sha256.substr(0, 12), precision_name(served),
-      served == wanted             ? ""
-      : wanted == Precision::kInt8 ? ": int8 needs AVX512-VNNI and a model with ReLU cells"
-                                   : ": bf16 needs AVX512-BF16",
+      m.spec().frames, next.value().sha256.substr(0, 12),
+      precision_name(served_precision(m, precision)), fallback.empty() ? "" : ": " + fallback,
       next.value().path.string());
   models.swap(std::move(next.value()));
   if (current.model) metrics.model_swaps.add();

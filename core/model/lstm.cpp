@@ -391,8 +391,25 @@ void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* 
                        probabilities);
 }
 
+namespace {
+
+// The packed kernels take gate rows in blocks of 16.
+std::string gate_rows_reason(const LstmNetwork& network) {
+  const Eigen::Index rows = 4 * network.hidden_size();
+  if (rows % 16 == 0) return "";
+  return "its 4 x " + std::to_string(network.hidden_size()) + " = " + std::to_string(rows) +
+         " gate rows are not a multiple of 16";
+}
+
+}  // namespace
+
+std::string bf16_unavailable_reason(const LstmNetwork& network) {
+  if (!bf16_gemm_supported()) return "this CPU has no AVX512-BF16";
+  return gate_rows_reason(network);
+}
+
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network) {
-  if (!bf16_gemm_supported() || (4 * network.hidden_size()) % 16 != 0) return std::nullopt;
+  if (!bf16_unavailable_reason(network).empty()) return std::nullopt;
   LstmBf16Weights packed;
   for (const LstmLayerWeights& l : network.lstm) {
     packed.w_ih.push_back(pack_bf16(l.w_ih.data(), l.w_ih.rows(), l.w_ih.cols(), l.w_ih.rows()));
@@ -411,11 +428,18 @@ Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights
                                            probabilities, refine_band);
 }
 
-std::optional<LstmInt8Weights> pack_for_int8(const LstmNetwork& network) {
-  if (!int8_gemm_supported() || network.cell_activation != Activation::kRelu ||
-      network.lstm.empty() || (4 * network.hidden_size()) % 16 != 0) {
-    return std::nullopt;
+std::string int8_unavailable_reason(const LstmNetwork& network) {
+  if (!int8_gemm_supported()) return "this CPU has no AVX512-VNNI";
+  if (network.lstm.empty()) return "the network has no LSTM layer";
+  if (network.cell_activation != Activation::kRelu) {
+    return "its cells use " + std::string(activation_name(network.cell_activation)) +
+           " (the INT8 path needs relu, whose outputs are never negative)";
   }
+  return gate_rows_reason(network);
+}
+
+std::optional<LstmInt8Weights> pack_for_int8(const LstmNetwork& network) {
+  if (!int8_unavailable_reason(network).empty()) return std::nullopt;
   LstmInt8Weights packed;
   const LstmLayerWeights& first = network.lstm.front();
   if (bf16_gemm_supported()) {

@@ -133,8 +133,10 @@ struct LstmBf16Weights {
   std::vector<Bf16PackedMatrix> w_hh;
 };
 // Packs the network's LSTM weights; nothing when the CPU lacks AVX512-BF16 (callers then use
-// lstm_forward) or 4H is not a multiple of 16.
+// lstm_forward) or 4H is not a multiple of 16: bf16_unavailable_reason() says which ("" when
+// neither).
 std::optional<LstmBf16Weights> pack_for_bf16(const LstmNetwork& network);
+std::string bf16_unavailable_reason(const LstmNetwork& network);
 // BF16 rounding moves a window's logits by up to ~0.1, which moves a probability most where the
 // sigmoid is steepest: so the windows with any output probability strictly between `refine_band`
 // and 1 - `refine_band` (the uncertain ones) are computed again in FP32. With the default band a
@@ -161,8 +163,9 @@ struct LstmInt8Weights {
   std::vector<Int8PackedMatrix> w_hh;          // every layer's recurrence
 };
 // Packs the network's LSTM weights; nothing when the CPU lacks AVX512-VNNI, the cells are not
-// ReLU, or 4H is not a multiple of 16.
+// ReLU, or 4H is not a multiple of 16: int8_unavailable_reason() says which ("" when none).
 std::optional<LstmInt8Weights> pack_for_int8(const LstmNetwork& network);
+std::string int8_unavailable_reason(const LstmNetwork& network);
 // As lstm_forward_bf16, with the same recomputation in FP32 of the windows with an output
 // strictly between `refine_band` and 1 - `refine_band` (bench/README.md has the measured errors).
 inline constexpr float kInt8RefineBand = 0.02F;

@@ -35,6 +35,15 @@ Precision served_precision(const core::Model& model, Precision wanted) {
   return Precision::kFp32;
 }
 
+std::string precision_fallback_reason(const core::Model& model, Precision wanted) {
+  if (served_precision(model, wanted) == wanted) return "";
+  const core::LstmNetwork& network = model.definition().network;
+  const std::string reason = wanted == Precision::kInt8 ? core::int8_unavailable_reason(network)
+                                                        : core::bf16_unavailable_reason(network);
+  return std::string(precision_name(wanted)) + " is not available: " +
+         (reason.empty() ? "the model has no weights packed for it" : reason);
+}
+
 struct WorkerPool::Worker {
   Worker(std::size_t i, std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
       : index(i), queue(max_batch, max_delay, supersede) {}

@@ -59,6 +59,8 @@ bool parse_precision(std::string_view name, Precision& out);
 // model's network does not allow it (BF16 needs AVX512-BF16; INT8 needs AVX512-VNNI and ReLU
 // cells).
 Precision served_precision(const core::Model& model, Precision wanted);
+// Why `model` is not served in `wanted` ("" when it is).
+std::string precision_fallback_reason(const core::Model& model, Precision wanted);
 
 struct WorkerOptions {
   int workers = 1;

@@ -49,7 +49,6 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) noexcept
 }
 #endif
 
-
 namespace lanecast::testing {
 
 void start_counting_allocations() {

@@ -128,6 +128,13 @@ TEST(Bf16, RecomputesTheUncertainWindowsInFp32) {
 TEST(Bf16, PackingRefusesShapesTheKernelCannotTake) {
   const LstmNetwork odd = random_network(6, 6, 2, 8, Activation::kTanh, OutputKind::kBinary, 1);
   EXPECT_FALSE(pack_for_bf16(odd).has_value());  // 4H = 24 is not a multiple of 16
+  const std::string reason = bf16_unavailable_reason(odd);
+  EXPECT_NE(reason.find(bf16_gemm_supported() ? "24 gate rows are not a multiple of 16"
+                                              : "this CPU has no AVX512-BF16"),
+            std::string::npos)
+      << reason;
+  const LstmNetwork even = random_network(6, 8, 2, 8, Activation::kTanh, OutputKind::kBinary, 1);
+  EXPECT_EQ(bf16_unavailable_reason(even).empty(), bf16_gemm_supported());
 }
 
 TEST(Bf16, KeepsTheShippedModelsDecisions) {

@@ -170,6 +170,19 @@ TEST(Int8, PackingRefusesNetworksTheKernelCannotTake) {
   EXPECT_FALSE(pack_for_int8(tanh).has_value());  // tanh cells output negative values
   const LstmNetwork odd = random_network(6, 6, 2, 8, Activation::kRelu, OutputKind::kBinary, 1);
   EXPECT_FALSE(pack_for_int8(odd).has_value());  // 4H = 24 is not a multiple of 16
+  // And each refusal says why (lanecastd logs it when it serves a model in FP32 instead).
+  const LstmNetwork relu = random_network(24, 16, 2, 8, Activation::kRelu, OutputKind::kBinary, 1);
+  if (!int8_gemm_supported()) {
+    EXPECT_EQ(int8_unavailable_reason(relu), "this CPU has no AVX512-VNNI");
+    return;
+  }
+  EXPECT_EQ(int8_unavailable_reason(relu), "");
+  EXPECT_TRUE(pack_for_int8(relu).has_value());
+  EXPECT_NE(int8_unavailable_reason(tanh).find("tanh"), std::string::npos)
+      << int8_unavailable_reason(tanh);
+  EXPECT_NE(int8_unavailable_reason(odd).find("24 gate rows are not a multiple of 16"),
+            std::string::npos)
+      << int8_unavailable_reason(odd);
 }
 
 TEST(Int8, KeepsTheShippedModelsDecisions) {

@@ -249,6 +249,29 @@ TEST(WorkerPool, PrecisionFallsBackToFp32WhereThePathIsMissing) {
             model->has_int8() ? Precision::kInt8 : Precision::kFp32);
   EXPECT_EQ(served_precision(*model, Precision::kBf16),
             model->has_bf16() ? Precision::kBf16 : Precision::kFp32);
+  EXPECT_EQ(precision_fallback_reason(*model, Precision::kFp32), "");
+  EXPECT_EQ(precision_fallback_reason(*model, Precision::kInt8).empty(), model->has_int8());
+  // A tanh network never has the INT8 path, and the reason says so: the ACC model's weights with
+  // tanh cells (its test vectors' outputs computed again for them).
+  core::ModelDefinition tanh_definition = shipped("acc.json")->definition();
+  tanh_definition.network.cell_activation = core::Activation::kTanh;
+  const core::LstmNetwork folded =
+      core::fold_normalisation(tanh_definition.network, tanh_definition.normalisation);
+  core::LstmWorkspace workspace;
+  workspace.reserve(folded, tanh_definition.spec.frames, 1);
+  core::TestVectors& vectors = tanh_definition.test_vectors;
+  for (std::size_t i = 0; i < vectors.inputs.size(); ++i) {
+    core::lstm_forward(folded, tanh_definition.spec.frames, vectors.inputs[i].data(), 1, workspace,
+                       vectors.outputs[i].data());
+  }
+  auto created = core::Model::create(std::move(tanh_definition));
+  ASSERT_TRUE(created.is_ok()) << created.status().message();
+  const std::shared_ptr<const core::Model> tanh_model = created.value();
+  EXPECT_EQ(served_precision(*tanh_model, Precision::kInt8), Precision::kFp32);
+  const std::string reason = precision_fallback_reason(*tanh_model, Precision::kInt8);
+  EXPECT_NE(reason.find("int8 is not available: "), std::string::npos) << reason;
+  EXPECT_NE(reason.find(core::int8_gemm_supported() ? "tanh" : "AVX512-VNNI"), std::string::npos)
+      << reason;
   Precision p = Precision::kFp32;
   EXPECT_TRUE(parse_precision("int8", p));
   EXPECT_EQ(p, Precision::kInt8);

@@ -22,7 +22,7 @@ TEST(Histogram, CountsEachObservationInTheBucketOfItsUpperBound) {
   const auto ms5 = static_cast<std::size_t>(
       std::find_if(bounds.begin(), bounds.end(), [](double b) { return b >= 5e-3 - 1e-12; }) -
       bounds.begin());
-  EXPECT_EQ(s.counts[ms5], 1U);                 // 4 ms: the (3 ms, 5 ms] bucket
+  EXPECT_EQ(s.counts[ms5], 1U);                  // 4 ms: the (3 ms, 5 ms] bucket
   EXPECT_EQ(s.counts[Histogram::kBuckets], 1U);  // above 10 s
   EXPECT_NEAR(s.sum_s, 0.5e-6 + 1e-6 + 1.2e-6 + 4e-3 + 11.0, 1e-9);
   EXPECT_EQ(s.max_bound_s(), bounds.back());
@@ -31,7 +31,7 @@ TEST(Histogram, CountsEachObservationInTheBucketOfItsUpperBound) {
 TEST(Histogram, QuantilesFallInTheBucketThatHoldsThem) {
   Histogram h;
   for (int i = 0; i < 99; ++i) h.observe(2.5e-3);  // (2 ms, 3 ms]
-  h.observe(40e-3);                               // (30 ms, 50 ms]
+  h.observe(40e-3);                                // (30 ms, 50 ms]
   const Histogram::Snapshot s = h.snapshot();
   EXPECT_GT(s.quantile(0.5), 2e-3);
   EXPECT_LE(s.quantile(0.5), 3e-3);
