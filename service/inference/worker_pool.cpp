@@ -40,8 +40,11 @@ std::string precision_fallback_reason(const core::Model& model, Precision wanted
   const core::LstmNetwork& network = model.definition().network;
   const std::string reason = wanted == Precision::kInt8 ? core::int8_unavailable_reason(network)
                                                         : core::bf16_unavailable_reason(network);
-  return std::string(precision_name(wanted)) + " is not available: " +
-         (reason.empty() ? "the model has no weights packed for it" : reason);
+  // Appended rather than concatenated: GCC 12 at -O2 warns about operator+ here (array-bounds).
+  std::string out(precision_name(wanted));
+  out += " is not available: ";
+  out += reason.empty() ? "the model has no weights packed for it" : reason;
+  return out;
 }
 
 struct WorkerPool::Worker {
