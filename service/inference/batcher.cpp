@@ -58,8 +58,8 @@ bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::tim
   if (supersede_) index(request.ego_id, head_seq_ + size_);
   QueueEntry& entry = emplace_back();
   entry.kind = QueueEntry::Kind::kPredict;
-  // The slot keeps the buffer of the window it held last (taken by pop_batch: none); the swap
-  // hands it to the producer.
+  // The slot's last window was moved out by pop_batch (or it never held one): after the swap the
+  // producer's request holds no buffer, and gets a spare one.
   std::swap(entry.request, request);
   entry.enqueued = now;
   if (request.scenes.capacity() == 0 && !spare_scenes_.empty()) {
