@@ -29,7 +29,7 @@ port=$((19500 + domain))
 
 thread_cpu() {  # one line per thread: name and utime + stime in clock ticks
   for t in /proc/"$1"/task/*; do
-    echo "$(cat "$t/comm" | tr ' ' '_') $(awk '{print $14 + $15}' "$t/stat")"
+    echo "$(tr ' ' '_' < "$t/comm") $(awk '{print $14 + $15}' "$t/stat")"
   done
 }
 
