@@ -265,6 +265,40 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   service.stop();
 }
 
+// A light load is not held back for a fuller batch: once the ingestion thread has drained its
+// input, the windows it queued go at once, however long service.max_delay_ms would let a batch
+// wait to fill. Three vehicles give three windows a frame, against batches of 64 and a
+// max_delay of a full second: without the release every intent would take ~1 s.
+TEST(Service, ALightLoadIsNotHeldBackForAFullerBatch) {
+  const std::string partition = test_partition();
+  ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
+  config.service.max_batch = 64;
+  config.service.max_delay_ms = 1000.0;
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  lanecast::testing::StateWriter writer(test_domain(), partition, 1);
+  const std::int64_t t0 = 1'000'000'000;
+  for (int f = 1; f <= 25; ++f) {
+    for (int id = 9101; id <= 9103; ++id) {
+      VehicleSample s =
+          testing::car_sample(id, t0 + f * 40'000'000LL, 100.0 + 30.0 * (id - 9101) + 1.2 * f);
+      s.frame = f;
+      s.segment_id = 78;
+      ASSERT_GE(writer.write(s), 0);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  }
+  ASSERT_TRUE(collector.wait_for(3 * 21, 10.0)) << collector.count();  // frames 5..25
+  std::vector<std::int64_t> service_ns;
+  for (const auto& r : collector.intents()) service_ns.push_back(r.intent.service_time_ns);
+  std::sort(service_ns.begin(), service_ns.end());
+  // Generous for sanitizer builds on a loaded machine; the held-back batch would be ~1,000 ms.
+  EXPECT_LT(service_ns[service_ns.size() / 2], 300'000'000) << "median service time (ns)";
+  service.stop();
+}
+
 TEST(Service, BadSamplesAreDroppedAndCountedByReasonAndTheRestIsServed) {
   const std::string partition = test_partition();
   Service service(base_config(partition, models_dir() + "/cacc.json"));
