@@ -213,6 +213,24 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   service.stop();
 }
 
+// Three cars (ids first_id..first_id + 2, 30 m apart in one lane of `segment`) driving for
+// `frames` frames at 25 Hz, written in real time. The writer outlives the call: deleting it would
+// unregister the cars.
+void write_in_real_time(lanecast::testing::StateWriter& writer, int first_id, int frames,
+                        std::uint32_t segment) {
+  const std::int64_t t0 = 1'000'000'000;
+  for (int f = 1; f <= frames; ++f) {
+    for (int id = first_id; id <= first_id + 2; ++id) {
+      VehicleSample s =
+          testing::car_sample(id, t0 + f * 40'000'000LL, 100.0 + 30.0 * (id - first_id) + 1.2 * f);
+      s.frame = f;
+      s.segment_id = segment;
+      ASSERT_GE(writer.write(s), 0);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(40));
+  }
+}
+
 TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatch) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
@@ -240,18 +258,8 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
 
   // Now vehicles that go silent without unregistering: the deadline is missed until eviction.
   lanecast::testing::StateWriter writer(test_domain(), partition, 1);
-  const std::int64_t t0 = 1'000'000'000;
   const std::size_t before = collector.count();
-  for (int f = 1; f <= 8; ++f) {
-    for (int id = 9001; id <= 9003; ++id) {
-      VehicleSample s =
-          testing::car_sample(id, t0 + f * 40'000'000LL, 100.0 + 30.0 * (id - 9001) + 1.2 * f);
-      s.frame = f;
-      s.segment_id = 77;
-      ASSERT_GE(writer.write(s), 0);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(40));
-  }
+  write_in_real_time(writer, 9001, 8, 77);
   ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
   std::this_thread::sleep_for(std::chrono::milliseconds(700));
   const std::uint64_t missed = service.figures().deadline_missed;
@@ -279,17 +287,7 @@ TEST(Service, ALightLoadIsNotHeldBackForAFullerBatch) {
   lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
   lanecast::testing::StateWriter writer(test_domain(), partition, 1);
-  const std::int64_t t0 = 1'000'000'000;
-  for (int f = 1; f <= 25; ++f) {
-    for (int id = 9101; id <= 9103; ++id) {
-      VehicleSample s =
-          testing::car_sample(id, t0 + f * 40'000'000LL, 100.0 + 30.0 * (id - 9101) + 1.2 * f);
-      s.frame = f;
-      s.segment_id = 78;
-      ASSERT_GE(writer.write(s), 0);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(40));
-  }
+  write_in_real_time(writer, 9101, 25, 78);
   ASSERT_TRUE(collector.wait_for(3 * 21, 10.0)) << collector.count();  // frames 5..25
   std::vector<std::int64_t> service_ns;
   for (const auto& r : collector.intents()) service_ns.push_back(r.intent.service_time_ns);
