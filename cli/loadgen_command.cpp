@@ -135,8 +135,9 @@ int run_loadgen(const std::vector<std::string>& argv) {
   };
   const auto on_second = [](const clients::LoadgenSecond& s) {
     std::printf(
-        "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms\n",
-        s.t_s, s.vehicles, s.sent_per_s, s.intents_per_s, s.p50_ms, s.p99_ms);
+        "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms"
+        "  (in the service %.3f ms)\n",
+        s.t_s, s.vehicles, s.sent_per_s, s.intents_per_s, s.p50_ms, s.p99_ms, s.service_p99_ms);
     std::fflush(stdout);
   };
 

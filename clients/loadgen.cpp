@@ -82,6 +82,7 @@ class Receiver {
   LatencyHistogram total;
   std::map<int, LatencyHistogram> per_second;  // by second since the start
   std::map<int, std::uint64_t> intents_per_second;
+  std::map<int, double> service_p99_per_second;  // the highest p99 a ServiceStatus reported
   std::uint64_t predicted = 0;
   std::uint64_t late = 0;
   std::uint64_t out_of_order = 0;
@@ -138,10 +139,14 @@ class Receiver {
       const int n = dds_take(statuses_, samples.data(), infos.data(), kMax, kMax);
       if (n > 0) {
         std::lock_guard lock(mutex_);
+        const int second =
+            static_cast<int>(std::chrono::duration<double>(Clock::now() - start_).count());
         for (int k = 0; k < n; ++k) {
           const auto i = static_cast<std::size_t>(k);
           if (!infos[i].valid_data) continue;
           const auto* s = static_cast<const lanecast_ServiceStatus*>(samples[i]);
+          double& p99 = service_p99_per_second[second];
+          p99 = std::max(p99, s->latency_p99_ms);
           last_status = dds::status_to_json(*s);
           status_deadline_missed = s->deadline_missed;
           status_superseded = s->superseded;
@@ -206,6 +211,7 @@ nlohmann::json LoadgenReport::to_json() const {
                              {"intents_per_s", s.intents_per_s},
                              {"p50_ms", s.p50_ms},
                              {"p99_ms", s.p99_ms},
+                             {"service_p99_ms", s.service_p99_ms},
                              {"vehicles", s.vehicles}});
   }
   return {
@@ -361,6 +367,18 @@ core::Result<LoadgenReport> run_loadgen(
     lanecast_VehicleState state{};
     std::vector<std::size_t> order;
     int last_reported_second = -1;
+    // Second s of the run, as far as it is known; receiver.mutex_ held.
+    const auto second_of = [&](int s) {
+      LoadgenSecond line;
+      line.t_s = s;
+      line.sent_per_s = static_cast<double>(sent_per_second[s]);
+      line.intents_per_s = static_cast<double>(receiver.intents_per_second[s]);
+      line.p50_ms = receiver.per_second[s].quantile_ms(0.5);
+      line.p99_ms = receiver.per_second[s].quantile_ms(0.99);
+      line.service_p99_ms = receiver.service_p99_per_second[s];
+      line.vehicles = vehicles_per_second[s];
+      return line;
+    };
     const auto num_segments = static_cast<double>(segments.size());
     for (std::int64_t f = 1; f <= total_frames; ++f) {
       const double t_s = static_cast<double>(f - 1) * period_s;
@@ -473,14 +491,7 @@ core::Result<LoadgenReport> run_loadgen(
         last_reported_second = second;
         std::lock_guard lock(receiver.mutex_);
         const int s = second - 1;
-        LoadgenSecond line;
-        line.t_s = s;
-        line.sent_per_s = static_cast<double>(sent_per_second[s]);
-        line.intents_per_s = static_cast<double>(receiver.intents_per_second[s]);
-        line.p50_ms = receiver.per_second[s].quantile_ms(0.5);
-        line.p99_ms = receiver.per_second[s].quantile_ms(0.99);
-        line.vehicles = vehicles_per_second[s];
-        on_second(line);
+        on_second(second_of(s));
       }
     }
     report.seconds = std::chrono::duration<double>(Clock::now() - start).count() - options.warmup_s;
@@ -521,15 +532,7 @@ core::Result<LoadgenReport> run_loadgen(
         increase(receiver.status_deadline_missed, deadline_missed_at_start);
     report.service_superseded = increase(receiver.status_superseded, superseded_at_start);
     for (const auto& [s, h] : receiver.per_second) {
-      if (s < static_cast<int>(options.warmup_s)) continue;
-      LoadgenSecond line;
-      line.t_s = s;
-      line.sent_per_s = static_cast<double>(sent_per_second[s]);
-      line.intents_per_s = static_cast<double>(receiver.intents_per_second.at(s));
-      line.p50_ms = h.quantile_ms(0.5);
-      line.p99_ms = h.quantile_ms(0.99);
-      line.vehicles = vehicles_per_second[s];
-      report.timeline.push_back(line);
+      if (s >= static_cast<int>(options.warmup_s)) report.timeline.push_back(second_of(s));
     }
   } catch (const dds::DdsError& e) {
     return core::Status::io_error(std::string("DDS: ") + e.what());

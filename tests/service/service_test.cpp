@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include "clients/loadgen.hpp"
 #include "clients/replay.hpp"
 #include "core/features/features.hpp"
 #include "core/model/model.hpp"
@@ -294,6 +295,41 @@ TEST(Service, ALightLoadIsNotHeldBackForAFullerBatch) {
   std::sort(service_ns.begin(), service_ns.end());
   // Generous for sanitizer builds on a loaded machine; the held-back batch would be ~1,000 ms.
   EXPECT_LT(service_ns[service_ns.size() / 2], 300'000'000) << "median service time (ns)";
+  service.stop();
+}
+
+// The load generator the benchmarks use, against the service in this process: a live simulated
+// segment at 25 Hz, every expected intent received in time and in order, and a timeline that
+// has, per second, the client's latency and the one the service reported.
+TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLatencies) {
+  const std::string partition = test_partition();
+  ServiceConfig config = base_config(partition + "-0", models_dir() + "/cacc.json");
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  clients::LoadgenOptions o;
+  o.vehicles = 30;  // one segment, of 1 km
+  o.segment_length_m = 1000.0;
+  o.duration_s = 5.0;
+  o.warmup_s = 1.0;
+  o.domain_id = test_domain();
+  o.partition_prefix = partition;
+  o.deadline_ms = 1000.0;  // sanitizer builds on a loaded machine: exactness, not speed
+  const auto report = clients::run_loadgen(o, nullptr);
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  EXPECT_EQ(report->segments, 1);
+  EXPECT_GT(report->expected, 1000U);
+  EXPECT_EQ(report->predicted, report->expected);
+  EXPECT_EQ(report->lost, 0U);
+  EXPECT_EQ(report->out_of_order, 0U);
+  EXPECT_EQ(report->duplicates, 0U);
+  EXPECT_GT(report->p99_ms, 0.0);
+  ASSERT_GE(report->timeline.size(), 3U);
+  int with_service_latency = 0;
+  for (const clients::LoadgenSecond& second : report->timeline) {
+    EXPECT_GE(second.t_s, o.warmup_s);
+    with_service_latency += second.service_p99_ms > 0.0;
+  }
+  EXPECT_GE(with_service_latency, 2);  // a ServiceStatus every 200 ms here
   service.stop();
 }
 
