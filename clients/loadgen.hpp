@@ -51,9 +51,10 @@ struct LoadgenSecond {
   double intents_per_s = 0.0;
   double p50_ms = 0.0;
   double p99_ms = 0.0;
-  // The p99 lanecastd reported (ServiceStatus) for receipt -> intent write, the highest of its
-  // reports received in this second; 0 when none came. Against p99_ms it tells whether a slow
-  // second was slow inside the service or on the way to and from it.
+  // The p99 lanecastd reported (ServiceStatus) for receipt -> intent write over its last status
+  // period, the highest of its reports received in this second; 0 when none came. A report
+  // covers the period before it, so this lags p99_ms by up to a period (1 s by default). Against
+  // p99_ms it tells how much of a slow second was spent inside the service.
   double service_p99_ms = 0.0;
   int vehicles = 0;
 };
