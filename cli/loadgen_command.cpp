@@ -178,9 +178,11 @@ int run_loadgen(const std::vector<std::string>& argv) {
     ChartSeries p99{"p99", "#d62728", {}};
     ChartSeries sent{"states sent/s", "#7f7f7f", {}};
     ChartSeries got{"intents/s", "#2ca02c", {}};
+    ChartSeries in_service{"p99 in the service (a period late)", "#ff7f0e", {}};
     for (const clients::LoadgenSecond& s : last.timeline) {
       p50.points.emplace_back(s.t_s, s.p50_ms);
       p99.points.emplace_back(s.t_s, s.p99_ms);
+      if (s.service_p99_ms > 0.0) in_service.points.emplace_back(s.t_s, s.service_p99_ms);
       sent.points.emplace_back(s.t_s, s.sent_per_s);
       got.points.emplace_back(s.t_s, s.intents_per_s);
     }
@@ -194,7 +196,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
     rt.x_label = "time (s)";
     rt.y_label = "per second";
     rt.y_min = 0.0;
-    if (!write_file(prefix_path + "-latency.svg", line_chart({p50, p99}, lat)) ||
+    if (!write_file(prefix_path + "-latency.svg", line_chart({p50, p99, in_service}, lat)) ||
         !write_file(prefix_path + "-rate.svg", line_chart({sent, got}, rt))) {
       return fail("loadgen",
                   core::Status::io_error("cannot write the plots " + prefix_path + "-*.svg"));
