@@ -265,12 +265,16 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
   const bool last_open_step = segment.steps.size() <= 1;
   for (auto& [id, vehicle] : segment.vehicles) {
     vehicle.aligned_slot = -1;
-    // Back to the usual length once no other step is open (the newest states are kept).
-    if (last_open_step && vehicle.history.capacity() > kHistoryLength)
-      vehicle.history.set_capacity(kHistoryLength);
     // A vehicle that has left is absent after its last state (never extrapolated past it).
-    if (vehicle.leaving && vehicle.history.back().time_ns < time_ns) continue;
-    std::optional<Timed> state = state_at(vehicle, time_ns);
+    std::optional<Timed> state;
+    if (!vehicle.leaving || vehicle.history.back().time_ns >= time_ns) {
+      state = state_at(vehicle, time_ns);
+    }
+    // Back to the usual length once no other step is open, after this step's state is taken
+    // (the newest states are kept).
+    if (last_open_step && vehicle.history.capacity() > kHistoryLength) {
+      vehicle.history.set_capacity(kHistoryLength);
+    }
     if (!state) continue;
     vehicle.aligned_slot = static_cast<std::ptrdiff_t>(aligned_.size());
     role_vehicles_.push_back(
