@@ -10,12 +10,26 @@
 namespace lanecast::service {
 namespace {
 
-std::string write_temp(const std::string& name, const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("lanecast-config-" + std::to_string(getpid()) + "-" + name);
-  std::ofstream(path) << text;
-  return path.string();
-}
+// A config file in the temporary directory, removed when the test is done with it.
+class TempFile {
+ public:
+  TempFile(const std::string& name, const std::string& text)
+      : path_((std::filesystem::temp_directory_path() /
+               ("lanecast-config-" + std::to_string(getpid()) + "-" + name))
+                  .string()) {
+    std::ofstream(path_) << text;
+  }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+  ~TempFile() {
+    std::error_code ignored;
+    std::filesystem::remove(path_, ignored);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
 
 TEST(Config, DefaultsRoundTripThroughJson) {
   const core::Result<ServiceConfig> c = config_from_json(config_to_json(ServiceConfig{}));
@@ -36,11 +50,11 @@ TEST(Config, EveryOptionIsDocumentedAndEveryDocumentedOptionExists) {
 }
 
 TEST(Config, FlagsBeatTheEnvironmentWhichBeatsTheFile) {
-  const std::string file = write_temp(
+  const TempFile file(
       "precedence.json",
       R"({"service": {"model": "from-file.json", "workers": 3}, "dds": {"domain_id": 4}})");
   const core::Result<ConfigRequest> r =
-      load_config({"--config", file, "--workers", "2", "--partition", "a", "--partition=b"},
+      load_config({"--config", file.path(), "--workers", "2", "--partition", "a", "--partition=b"},
                   {"LANECAST_SERVICE_WORKERS=5", "LANECAST_DDS_DOMAIN_ID=9", "PATH=/bin"});
   ASSERT_TRUE(r.is_ok()) << r.status().message();
   const ServiceConfig& c = r.value().config;
@@ -76,20 +90,21 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
             std::string::npos);
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
             std::string::npos);
-  const std::string bad_json = write_temp("bad.json", "{\"service\": ");
-  EXPECT_NE(message({"--config", bad_json}).find("not valid JSON"), std::string::npos);
-  const std::string typo = write_temp("typo.json", R"({"service": {"modle": "x"}})");
-  EXPECT_NE(message({"--config", typo}).find("unknown option 'service.modle'"), std::string::npos);
-  const std::string wrong_type = write_temp("type.json", R"({"dds": {"partitions": "a"}})");
-  EXPECT_NE(message({"--config", wrong_type}).find("dds.partitions: expected an array of strings"),
+  const TempFile bad_json("bad.json", "{\"service\": ");
+  EXPECT_NE(message({"--config", bad_json.path()}).find("not valid JSON"), std::string::npos);
+  const TempFile typo("typo.json", R"({"service": {"modle": "x"}})");
+  EXPECT_NE(message({"--config", typo.path()}).find("unknown option 'service.modle'"),
             std::string::npos);
+  const TempFile wrong_type("type.json", R"({"dds": {"partitions": "a"}})");
+  EXPECT_NE(
+      message({"--config", wrong_type.path()}).find("dds.partitions: expected an array of strings"),
+      std::string::npos);
 }
 
 TEST(Config, TrustSettingsComeFromTheFileTheEnvironmentAndFlags) {
-  const std::string file =
-      write_temp("trust.json", R"({"trust": {"public_key": "/keys/model.pem"}})");
+  const TempFile file("trust.json", R"({"trust": {"public_key": "/keys/model.pem"}})");
   const core::Result<ConfigRequest> r = load_config(
-      {"--config", file},
+      {"--config", file.path()},
       {"LANECAST_TRUST_PINNED_SHA256=" + std::string(64, 'a') + "," + std::string(64, 'b')});
   ASSERT_TRUE(r.is_ok()) << r.status().message();
   EXPECT_EQ(r.value().config.trust.public_key, "/keys/model.pem");
