@@ -19,7 +19,7 @@ mkdir -p "$out"
 bash bench/ddsperf_ceiling.sh "$out"
 
 for settings in "--workers 1" "" "--service.precision=bf16" "--service.precision=int8"; do
-  echo "== lanecastd ${settings:-defaults (FP32, a worker per core)}"
+  echo "== lanecastd ${settings:-defaults (FP32, a worker per CPU)}"
   port=$((19000 + domain))
   "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port "$port" \
     --log-level warn $settings &

@@ -21,7 +21,7 @@ bash bench/ddsperf_ceiling.sh "$out"
 
 for settings in "" "--service.precision=bf16" "--service.precision=int8"; do
   name=$(echo "${settings:-fp32}" | tr -c "a-z0-9" "-")
-  echo "== lanecastd ${settings:-defaults (FP32, a worker per core)}: sweep from $start by $step"
+  echo "== lanecastd ${settings:-defaults (FP32, a worker per CPU)}: sweep from $start by $step"
   "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port 0 \
     --log-level warn $settings &
   service=$!

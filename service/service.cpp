@@ -12,6 +12,7 @@
 #include "service/inference/model_loader.hpp"
 #include "service/inference/model_watcher.hpp"
 #include "service/inference/worker_pool.hpp"
+#include "service/ops/cpus.hpp"
 #include "service/ops/http_server.hpp"
 #include "service/ops/logging.hpp"
 #include "service/ops/metrics.hpp"
@@ -309,9 +310,7 @@ core::Status Service::start() {
   if (!s.models.current().model) {
     return core::Status::failed_precondition("no valid model at " + c.service.model);
   }
-  const int workers = c.service.workers > 0
-                          ? c.service.workers
-                          : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  const int workers = c.service.workers > 0 ? c.service.workers : usable_cpus();
   try {
     // With write batching the workers flush after each batch, the status thread after each
     // status.

@@ -63,8 +63,11 @@ spec:
             - {name: http, containerPort: 9464, protocol: TCP}
             - {name: dds-discovery, containerPort: 7410, protocol: UDP}
             - {name: dds-data, containerPort: 7411, protocol: UDP}
-          # Sized from the load test (bench/README.md): ~1,000 vehicles at 25 Hz use both cores of
-          # the test machine (service ~0.9 core at 25,000 predictions/s, the rest the load source).
+          # Sized from the load test (bench/README.md): at 2,000 vehicles at 25 Hz (~52,600
+          # predictions/s) lanecastd used ~0.8 of a core on its INT8 path (--service.precision=int8),
+          # ~0.64 kept on a core of its own. With requests equal to limits in whole CPUs, the
+          # kubelet's static CPU manager policy gives the pod exclusive cores; with a limit alone,
+          # set --service.workers to it (the default counts the CPUs of the affinity mask).
           # The memory limit also bounds the growth per distinct vehicle id (0.8-1.5 KB each with
           # Cyclone DDS 0.10.2, docs/service.md "Memory and vehicle ids"): the pod restarts on it.
           resources:

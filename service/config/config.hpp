@@ -23,7 +23,7 @@ struct ServiceConfig {
     std::string instance = "lanecastd";
     std::string model;  // a model file, or a directory whose newest valid model is served
     bool watch_model = true;
-    int workers = 0;  // 0: one per core
+    int workers = 0;  // 0: one per CPU the process may run on (usable_cpus)
     int max_batch = 64;
     double max_delay_ms = 1.0;
     std::string precision = "fp32";  // fp32, bf16 or int8 (where the CPU and the model allow)
