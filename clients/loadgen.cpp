@@ -212,6 +212,7 @@ nlohmann::json LoadgenReport::to_json() const {
                              {"p50_ms", s.p50_ms},
                              {"p99_ms", s.p99_ms},
                              {"service_p99_ms", s.service_p99_ms},
+                             {"publish_lag_ms", s.publish_lag_ms},
                              {"vehicles", s.vehicles}});
   }
   return {
@@ -357,6 +358,7 @@ core::Result<LoadgenReport> run_loadgen(
     std::unordered_set<std::int32_t> distinct;
     std::map<int, std::uint64_t> sent_per_second;
     std::map<int, int> vehicles_per_second;
+    std::map<int, double> publish_lag_per_second;
     double vehicle_frames = 0.0;
     std::int64_t measured_frames = 0;
     std::uint64_t deadline_missed_at_start = 0;
@@ -376,6 +378,7 @@ core::Result<LoadgenReport> run_loadgen(
       line.p50_ms = receiver.per_second[s].quantile_ms(0.5);
       line.p99_ms = receiver.per_second[s].quantile_ms(0.99);
       line.service_p99_ms = receiver.service_p99_per_second[s];
+      line.publish_lag_ms = publish_lag_per_second[s];
       line.vehicles = vehicles_per_second[s];
       return line;
     };
@@ -404,9 +407,10 @@ core::Result<LoadgenReport> run_loadgen(
         if (due > now) {
           std::this_thread::sleep_until(due);
         } else {
-          report.publish_lag_max_ms =
-              std::max(report.publish_lag_max_ms,
-                       std::chrono::duration<double, std::milli>(now - due).count());
+          const double lag_ms = std::chrono::duration<double, std::milli>(now - due).count();
+          report.publish_lag_max_ms = std::max(report.publish_lag_max_ms, lag_ms);
+          double& lag_this_second = publish_lag_per_second[second];
+          lag_this_second = std::max(lag_this_second, lag_ms);
         }
         const std::int64_t phase_ns =
             static_cast<std::int64_t>(phase * static_cast<double>(kFramePeriodNs));

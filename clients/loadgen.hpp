@@ -56,6 +56,10 @@ struct LoadgenSecond {
   // covers the period before it, so this lags p99_ms by up to a period (1 s by default). Against
   // p99_ms it tells how much of a slow second was spent inside the service.
   double service_p99_ms = 0.0;
+  // How far the publisher fell behind its schedule at worst in this second (0 when it was on
+  // time). A slow second with a late publisher too is the machine's, not the service's: the
+  // load source and the service stalled together.
+  double publish_lag_ms = 0.0;
   int vehicles = 0;
 };
 

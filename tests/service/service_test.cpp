@@ -328,6 +328,9 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
   for (const clients::LoadgenSecond& second : report->timeline) {
     EXPECT_GE(second.t_s, o.warmup_s);
     with_service_latency += second.service_p99_ms > 0.0;
+    // The run's worst publisher lag covers every second, so no second's can exceed it.
+    EXPECT_GE(second.publish_lag_ms, 0.0);
+    EXPECT_LE(second.publish_lag_ms, report->publish_lag_max_ms);
   }
   EXPECT_GE(with_service_latency, 2);  // a ServiceStatus every 200 ms here
   service.stop();
