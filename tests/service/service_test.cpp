@@ -314,7 +314,17 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
   o.domain_id = test_domain();
   o.partition_prefix = partition;
   o.deadline_ms = 1000.0;  // sanitizer builds on a loaded machine: exactness, not speed
-  const auto report = clients::run_loadgen(o, nullptr);
+  // The per-second report runs on the publisher's thread, right after a frame: holding it up
+  // once for 60 ms puts the next frame, due 40 ms after that one, >= 20 ms behind its schedule
+  // in the second after (second 1, measured). Less than two frame periods, so no two frames
+  // come close enough together for a newer window to supersede an older one.
+  bool held_up = false;
+  const auto hold_up_once = [&held_up](const clients::LoadgenSecond&) {
+    if (held_up) return;
+    held_up = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  };
+  const auto report = clients::run_loadgen(o, hold_up_once);
   ASSERT_TRUE(report.is_ok()) << report.status().message();
   EXPECT_EQ(report->segments, 1);
   EXPECT_GT(report->expected, 1000U);
@@ -325,14 +335,17 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
   EXPECT_GT(report->p99_ms, 0.0);
   ASSERT_GE(report->timeline.size(), 3U);
   int with_service_latency = 0;
+  double worst_lag_ms = 0.0;
   for (const clients::LoadgenSecond& second : report->timeline) {
     EXPECT_GE(second.t_s, o.warmup_s);
     with_service_latency += second.service_p99_ms > 0.0;
     // The run's worst publisher lag covers every second, so no second's can exceed it.
     EXPECT_GE(second.publish_lag_ms, 0.0);
     EXPECT_LE(second.publish_lag_ms, report->publish_lag_max_ms);
+    worst_lag_ms = std::max(worst_lag_ms, second.publish_lag_ms);
   }
   EXPECT_GE(with_service_latency, 2);  // a ServiceStatus every 200 ms here
+  EXPECT_GE(worst_lag_ms, 15.0);       // the hold-up
   service.stop();
 }
 
