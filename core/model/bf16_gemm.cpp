@@ -64,7 +64,7 @@ namespace {
 template <std::size_t kBlocks, std::size_t NC>
 __attribute__((target("avx512f,avx512bw,avx512bf16") LANECAST_UNROLL_LOOPS)) void tile(
     const std::uint16_t* a, std::ptrdiff_t col_pairs, const std::uint16_t* b, std::ptrdiff_t ldb,
-    float* c, std::ptrdiff_t ldc) {
+    const float* bias, float* c, std::ptrdiff_t ldc) {
   // Fully unrolled small loops, so that the kBlocks x NC accumulators stay in registers.
   __m512 acc[kBlocks][NC];
 #pragma GCC unroll 8
@@ -96,7 +96,10 @@ __attribute__((target("avx512f,avx512bw,avx512bf16") LANECAST_UNROLL_LOOPS)) voi
 #pragma GCC unroll 8
     for (std::size_t i = 0; i < kBlocks; ++i) {
       float* dst = c + static_cast<std::ptrdiff_t>(j) * ldc + static_cast<std::ptrdiff_t>(i) * 16;
-      _mm512_storeu_ps(dst, _mm512_add_ps(_mm512_loadu_ps(dst), acc[i][j]));
+      const __m512 onto = bias != nullptr
+                              ? _mm512_loadu_ps(bias + static_cast<std::ptrdiff_t>(i) * 16)
+                              : _mm512_loadu_ps(dst);
+      _mm512_storeu_ps(dst, _mm512_add_ps(onto, acc[i][j]));
     }
   }
 }
@@ -112,29 +115,30 @@ void column_tail_to_bf16(const float* src, std::ptrdiff_t from, std::ptrdiff_t k
 // All column tiles of one band of kBlocks x 16 rows.
 template <std::size_t kBlocks>
 void band(const std::uint16_t* a_tile, std::ptrdiff_t col_pairs, const std::uint16_t* b,
-          std::ptrdiff_t ldb, std::ptrdiff_t n, float* c_rows, std::ptrdiff_t ldc) {
+          std::ptrdiff_t ldb, std::ptrdiff_t n, const float* bias, float* c_rows,
+          std::ptrdiff_t ldc) {
   constexpr std::ptrdiff_t kCols = 6;
   std::ptrdiff_t col = 0;
   for (; col + kCols <= n; col += kCols) {
-    tile<kBlocks, kCols>(a_tile, col_pairs, b + col * ldb, ldb, c_rows + col * ldc, ldc);
+    tile<kBlocks, kCols>(a_tile, col_pairs, b + col * ldb, ldb, bias, c_rows + col * ldc, ldc);
   }
   const std::uint16_t* bc = b + col * ldb;
   float* cc = c_rows + col * ldc;
   switch (n - col) {
     case 5:
-      tile<kBlocks, 5>(a_tile, col_pairs, bc, ldb, cc, ldc);
+      tile<kBlocks, 5>(a_tile, col_pairs, bc, ldb, bias, cc, ldc);
       break;
     case 4:
-      tile<kBlocks, 4>(a_tile, col_pairs, bc, ldb, cc, ldc);
+      tile<kBlocks, 4>(a_tile, col_pairs, bc, ldb, bias, cc, ldc);
       break;
     case 3:
-      tile<kBlocks, 3>(a_tile, col_pairs, bc, ldb, cc, ldc);
+      tile<kBlocks, 3>(a_tile, col_pairs, bc, ldb, bias, cc, ldc);
       break;
     case 2:
-      tile<kBlocks, 2>(a_tile, col_pairs, bc, ldb, cc, ldc);
+      tile<kBlocks, 2>(a_tile, col_pairs, bc, ldb, bias, cc, ldc);
       break;
     case 1:
-      tile<kBlocks, 1>(a_tile, col_pairs, bc, ldb, cc, ldc);
+      tile<kBlocks, 1>(a_tile, col_pairs, bc, ldb, bias, cc, ldc);
       break;
     default:
       break;
@@ -172,24 +176,25 @@ void columns_to_bf16(const float* x, std::ptrdiff_t k, std::ptrdiff_t n, std::pt
 }
 
 void gemm_bf16_accumulate(const Bf16PackedMatrix& a, const std::uint16_t* b, std::ptrdiff_t ldb,
-                          std::ptrdiff_t n, float* c, std::ptrdiff_t ldc) {
+                          std::ptrdiff_t n, float* c, std::ptrdiff_t ldc, const float* bias) {
   assert(bf16_gemm_supported());
   const std::ptrdiff_t row_blocks = a.rows / 16;
   for (std::ptrdiff_t rb = 0; rb < row_blocks; rb += 4) {
     const std::uint16_t* a_tile = a.data.data() + rb * a.col_pairs * 32;
     float* c_rows = c + rb * 16;
+    const float* bias_rows = bias != nullptr ? bias + rb * 16 : nullptr;
     switch (std::min<std::ptrdiff_t>(4, row_blocks - rb)) {
       case 4:
-        band<4>(a_tile, a.col_pairs, b, ldb, n, c_rows, ldc);
+        band<4>(a_tile, a.col_pairs, b, ldb, n, bias_rows, c_rows, ldc);
         break;
       case 3:
-        band<3>(a_tile, a.col_pairs, b, ldb, n, c_rows, ldc);
+        band<3>(a_tile, a.col_pairs, b, ldb, n, bias_rows, c_rows, ldc);
         break;
       case 2:
-        band<2>(a_tile, a.col_pairs, b, ldb, n, c_rows, ldc);
+        band<2>(a_tile, a.col_pairs, b, ldb, n, bias_rows, c_rows, ldc);
         break;
       default:
-        band<1>(a_tile, a.col_pairs, b, ldb, n, c_rows, ldc);
+        band<1>(a_tile, a.col_pairs, b, ldb, n, bias_rows, c_rows, ldc);
         break;
     }
   }

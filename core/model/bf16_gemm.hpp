@@ -36,8 +36,11 @@ void columns_to_bf16(const float* x, std::ptrdiff_t k, std::ptrdiff_t n, std::pt
                      std::uint16_t* out, std::ptrdiff_t ld_out);
 
 // C (M x N, column-major, leading dimension ldc) += A * B, with B as written by columns_to_bf16
-// (leading dimension ldb, in BF16 values). Requires bf16_gemm_supported().
+// (leading dimension ldb, in BF16 values). Given a bias (M values), C = bias + A * B instead, the
+// bias added to every column and C's contents not read: what filling C with the bias first would
+// give, bit for bit, in one pass fewer. Requires bf16_gemm_supported().
 void gemm_bf16_accumulate(const Bf16PackedMatrix& a, const std::uint16_t* b, std::ptrdiff_t ldb,
-                          std::ptrdiff_t n, float* c, std::ptrdiff_t ldc);
+                          std::ptrdiff_t n, float* c, std::ptrdiff_t ldc,
+                          const float* bias = nullptr);
 
 }  // namespace lanecast::core

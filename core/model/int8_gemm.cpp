@@ -88,7 +88,7 @@ float column_scale(float largest, float& inverse) {
 template <std::size_t kBlocks, std::size_t NC>
 __attribute__((target("avx512f,avx512bw,avx512vnni") LANECAST_UNROLL_LOOPS)) void tile(
     const std::int8_t* a, const float* row_scales, std::ptrdiff_t col_quads, const std::uint8_t* b,
-    std::ptrdiff_t ldb, const float* b_scales, float* c, std::ptrdiff_t ldc) {
+    std::ptrdiff_t ldb, const float* b_scales, const float* bias, float* c, std::ptrdiff_t ldc) {
   __m512i acc[kBlocks][NC];
 #pragma GCC unroll 8
   for (std::size_t i = 0; i < kBlocks; ++i) {
@@ -127,8 +127,10 @@ __attribute__((target("avx512f,avx512bw,avx512vnni") LANECAST_UNROLL_LOOPS)) voi
     for (std::size_t i = 0; i < kBlocks; ++i) {
       float* dst = c + static_cast<std::ptrdiff_t>(j) * ldc + static_cast<std::ptrdiff_t>(i) * 16;
       const __m512 s = _mm512_mul_ps(scale[i], col_scale);
-      _mm512_storeu_ps(dst,
-                       _mm512_fmadd_ps(_mm512_cvtepi32_ps(acc[i][j]), s, _mm512_loadu_ps(dst)));
+      const __m512 onto = bias != nullptr
+                              ? _mm512_loadu_ps(bias + static_cast<std::ptrdiff_t>(i) * 16)
+                              : _mm512_loadu_ps(dst);
+      _mm512_storeu_ps(dst, _mm512_fmadd_ps(_mm512_cvtepi32_ps(acc[i][j]), s, onto));
     }
   }
 }
@@ -137,11 +139,11 @@ __attribute__((target("avx512f,avx512bw,avx512vnni") LANECAST_UNROLL_LOOPS)) voi
 template <std::size_t kBlocks>
 void band(const std::int8_t* a_tile, const float* row_scales, std::ptrdiff_t col_quads,
           const std::uint8_t* b, std::ptrdiff_t ldb, const float* b_scales, std::ptrdiff_t n,
-          float* c_rows, std::ptrdiff_t ldc) {
+          const float* bias, float* c_rows, std::ptrdiff_t ldc) {
   constexpr std::ptrdiff_t kCols = 6;
   std::ptrdiff_t col = 0;
   for (; col + kCols <= n; col += kCols) {
-    tile<kBlocks, kCols>(a_tile, row_scales, col_quads, b + col * ldb, ldb, b_scales + col,
+    tile<kBlocks, kCols>(a_tile, row_scales, col_quads, b + col * ldb, ldb, b_scales + col, bias,
                          c_rows + col * ldc, ldc);
   }
   const std::uint8_t* bc = b + col * ldb;
@@ -149,19 +151,19 @@ void band(const std::int8_t* a_tile, const float* row_scales, std::ptrdiff_t col
   float* cc = c_rows + col * ldc;
   switch (n - col) {
     case 5:
-      tile<kBlocks, 5>(a_tile, row_scales, col_quads, bc, ldb, sc, cc, ldc);
+      tile<kBlocks, 5>(a_tile, row_scales, col_quads, bc, ldb, sc, bias, cc, ldc);
       break;
     case 4:
-      tile<kBlocks, 4>(a_tile, row_scales, col_quads, bc, ldb, sc, cc, ldc);
+      tile<kBlocks, 4>(a_tile, row_scales, col_quads, bc, ldb, sc, bias, cc, ldc);
       break;
     case 3:
-      tile<kBlocks, 3>(a_tile, row_scales, col_quads, bc, ldb, sc, cc, ldc);
+      tile<kBlocks, 3>(a_tile, row_scales, col_quads, bc, ldb, sc, bias, cc, ldc);
       break;
     case 2:
-      tile<kBlocks, 2>(a_tile, row_scales, col_quads, bc, ldb, sc, cc, ldc);
+      tile<kBlocks, 2>(a_tile, row_scales, col_quads, bc, ldb, sc, bias, cc, ldc);
       break;
     case 1:
-      tile<kBlocks, 1>(a_tile, row_scales, col_quads, bc, ldb, sc, cc, ldc);
+      tile<kBlocks, 1>(a_tile, row_scales, col_quads, bc, ldb, sc, bias, cc, ldc);
       break;
     default:
       break;
@@ -220,25 +222,27 @@ void columns_to_u8(const float* x, std::ptrdiff_t k, std::ptrdiff_t n, std::ptrd
 }
 
 void gemm_int8_accumulate(const Int8PackedMatrix& a, const std::uint8_t* b, std::ptrdiff_t ldb,
-                          const float* b_scales, std::ptrdiff_t n, float* c, std::ptrdiff_t ldc) {
+                          const float* b_scales, std::ptrdiff_t n, float* c, std::ptrdiff_t ldc,
+                          const float* bias) {
   assert(int8_gemm_supported());
   const std::ptrdiff_t row_blocks = a.rows / 16;
   for (std::ptrdiff_t rb = 0; rb < row_blocks; rb += 4) {
     const std::int8_t* a_tile = a.data.data() + rb * a.col_quads * 64;
     const float* scales = a.row_scales.data() + rb * 16;
     float* c_rows = c + rb * 16;
+    const float* bias_rows = bias != nullptr ? bias + rb * 16 : nullptr;
     switch (std::min<std::ptrdiff_t>(4, row_blocks - rb)) {
       case 4:
-        band<4>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, c_rows, ldc);
+        band<4>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, bias_rows, c_rows, ldc);
         break;
       case 3:
-        band<3>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, c_rows, ldc);
+        band<3>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, bias_rows, c_rows, ldc);
         break;
       case 2:
-        band<2>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, c_rows, ldc);
+        band<2>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, bias_rows, c_rows, ldc);
         break;
       default:
-        band<1>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, c_rows, ldc);
+        band<1>(a_tile, scales, a.col_quads, b, ldb, b_scales, n, bias_rows, c_rows, ldc);
         break;
     }
   }

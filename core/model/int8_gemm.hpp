@@ -39,8 +39,11 @@ void columns_to_u8(const float* x, std::ptrdiff_t k, std::ptrdiff_t n, std::ptrd
 
 // C (M x N, column-major, leading dimension ldc) += A * B, with A dequantised by its row scales
 // and B (as written by columns_to_u8, leading dimension ldb in bytes) by its column scales: the
-// integer products are exact, then scaled once per element. Requires int8_gemm_supported().
+// integer products are exact, then scaled once per element. Given a bias (M values), C = bias + A *
+// B instead, the bias added to every column and C's contents not read: what filling C with the bias
+// first would give, bit for bit, in one pass fewer. Requires int8_gemm_supported().
 void gemm_int8_accumulate(const Int8PackedMatrix& a, const std::uint8_t* b, std::ptrdiff_t ldb,
-                          const float* b_scales, std::ptrdiff_t n, float* c, std::ptrdiff_t ldc);
+                          const float* b_scales, std::ptrdiff_t n, float* c, std::ptrdiff_t ldc,
+                          const float* bias = nullptr);
 
 }  // namespace lanecast::core

@@ -178,11 +178,6 @@ void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
   }
 }
 
-// Every column of `m` set to `v` (Eigen's replicate() computes an index modulo per element here).
-void fill_columns(Eigen::Map<Eigen::MatrixXf>& m, const Eigen::VectorXf& v) {
-  for (Eigen::Index c = 0; c < m.cols(); ++c) m.col(c) = v;
-}
-
 }  // namespace
 
 // The forward pass shared by the FP32, BF16 and INT8 paths; they differ only in who multiplies
@@ -233,20 +228,18 @@ struct LstmForwardPass {
       const LstmLayerWeights& layer = network.lstm[l];
       MatrixMap gates(ws.gates_.data(), 4 * h, t_count * b);
       // Input projection of every step and window of this layer in one product. The reduced-
-      // precision products accumulate onto the bias (one pass over the gates fewer); FP32 adds it
-      // after the product, as training's forward does, so that its results stay bit for bit.
+      // precision products start from the bias in their stores (no pass over the gates to fill
+      // them); FP32 adds it after the product, as training's forward does, so that its results
+      // stay bit for bit.
       if (int8 != nullptr && l > 0) {
-        fill_columns(gates, layer.bias);
         gemm_int8_accumulate(int8->w_ih[l - 1], ws.h_u8_.data(), h_quad, ws.h_scale_.data(),
-                             t_count * b, gates.data(), 4 * h);
+                             t_count * b, gates.data(), 4 * h, layer.bias.data());
       } else if (l == 0 && first_bf16 != nullptr) {
-        fill_columns(gates, layer.bias);
         gemm_bf16_accumulate(*first_bf16, ws.x_bf16_.data(), f_even, t_count * b, gates.data(),
-                             4 * h);
+                             4 * h, layer.bias.data());
       } else if (bf16 != nullptr) {
-        fill_columns(gates, layer.bias);
         gemm_bf16_accumulate(bf16->w_ih[l], ws.h_bf16_.data(), h_even, t_count * b, gates.data(),
-                             4 * h);
+                             4 * h, layer.bias.data());
       } else {
         if (small_gemm_fits(4 * h, t_count * b)) {
           gates.setZero();

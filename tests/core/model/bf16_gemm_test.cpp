@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 #include "core/model/lstm.hpp"
 #include "core/random.hpp"
 #include "tests/core/model/naive_lstm.hpp"
@@ -49,6 +53,40 @@ TEST(Bf16, GemmMatchesANaiveProductOfTheRoundedValues) {
             << m << "x" << k << "x" << n << " at " << row << "," << col;
       }
     }
+  }
+}
+
+// Onto a bias: C's contents are not read (NaN stays out), and the result is the bias filled
+// into C then accumulated, bit for bit. The shapes cover bands of 4, 3, 2 and 1 row blocks and
+// every column tail.
+TEST(Bf16, GemmOntoABiasIsTheFilledProductBitForBit) {
+  if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
+  Rng rng(9);
+  for (const auto& [m, k, n] : {std::tuple{16, 3, 1},
+                                {32, 24, 5},
+                                {48, 128, 11},
+                                {512, 128, 40},
+                                {112, 7, 6},
+                                {64, 12, 3},
+                                {80, 9, 2}}) {
+    std::vector<float> a(static_cast<std::size_t>(m * k));
+    std::vector<float> x(static_cast<std::size_t>(k * n));
+    std::vector<float> bias(static_cast<std::size_t>(m));
+    for (float& v : a) v = static_cast<float>(rng.normal());
+    for (float& v : x) v = static_cast<float>(rng.normal());
+    for (float& v : bias) v = static_cast<float>(rng.normal());
+    const Bf16PackedMatrix packed = pack_bf16(a.data(), m, k, m);
+    const std::ptrdiff_t ldb = (k + 1) / 2 * 2;
+    std::vector<std::uint16_t> b(static_cast<std::size_t>(ldb * n));
+    columns_to_bf16(x.data(), k, n, k, b.data(), ldb);
+    std::vector<float> filled(static_cast<std::size_t>(m * n));
+    for (int col = 0; col < n; ++col) std::copy(bias.begin(), bias.end(), filled.begin() + col * m);
+    gemm_bf16_accumulate(packed, b.data(), ldb, n, filled.data(), m);
+    std::vector<float> onto(static_cast<std::size_t>(m * n),
+                            std::numeric_limits<float>::quiet_NaN());
+    gemm_bf16_accumulate(packed, b.data(), ldb, n, onto.data(), m, bias.data());
+    for (std::size_t i = 0; i < onto.size(); ++i)
+      ASSERT_EQ(onto[i], filled[i]) << m << "x" << k << "x" << n << " at " << i;
   }
 }
 
