@@ -11,7 +11,6 @@ lanecast_bench(highd_io_bench highd_io_bench.cpp)
 lanecast_bench(simulator_bench simulator_bench.cpp)
 lanecast_bench(train_bench train_bench.cpp)
 target_link_libraries(train_bench PRIVATE lanecast_train)
-lanecast_bench(machine_bench machine_bench.cpp)
 lanecast_bench(session_bench session_bench.cpp)
 target_link_libraries(session_bench PRIVATE lanecast_service_logic)
 
