@@ -8,6 +8,7 @@
 
 #include "core/model/lstm.hpp"
 #include "core/random.hpp"
+#include "tests/core/model/bias_store_check.hpp"
 #include "tests/core/model/naive_lstm.hpp"
 #include "tests/core/model/shipped_decisions.hpp"
 
@@ -56,37 +57,28 @@ TEST(Bf16, GemmMatchesANaiveProductOfTheRoundedValues) {
   }
 }
 
-// Onto a bias: C's contents are not read (NaN stays out), and the result is the bias filled
-// into C then accumulated, bit for bit. The shapes cover bands of 4, 3, 2 and 1 row blocks and
-// every column tail.
+// Onto a bias: C's contents are not read, and the result is the bias filled into C then
+// accumulated, bit for bit.
 TEST(Bf16, GemmOntoABiasIsTheFilledProductBitForBit) {
   if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
   Rng rng(9);
-  for (const auto& [m, k, n] : {std::tuple{16, 3, 1},
-                                {32, 24, 5},
-                                {48, 128, 11},
-                                {512, 128, 40},
-                                {112, 7, 6},
-                                {64, 12, 3},
-                                {80, 9, 2}}) {
+  for (const auto& shape : kBiasStoreShapes) {
+    // Plain variables, not bindings: the lambda below captures them (clang 14 cannot capture
+    // structured bindings).
+    const int m = std::get<0>(shape);
+    const int k = std::get<1>(shape);
+    const int n = std::get<2>(shape);
     std::vector<float> a(static_cast<std::size_t>(m * k));
     std::vector<float> x(static_cast<std::size_t>(k * n));
-    std::vector<float> bias(static_cast<std::size_t>(m));
     for (float& v : a) v = static_cast<float>(rng.normal());
     for (float& v : x) v = static_cast<float>(rng.normal());
-    for (float& v : bias) v = static_cast<float>(rng.normal());
     const Bf16PackedMatrix packed = pack_bf16(a.data(), m, k, m);
     const std::ptrdiff_t ldb = (k + 1) / 2 * 2;
     std::vector<std::uint16_t> b(static_cast<std::size_t>(ldb * n));
     columns_to_bf16(x.data(), k, n, k, b.data(), ldb);
-    std::vector<float> filled(static_cast<std::size_t>(m * n));
-    for (int col = 0; col < n; ++col) std::copy(bias.begin(), bias.end(), filled.begin() + col * m);
-    gemm_bf16_accumulate(packed, b.data(), ldb, n, filled.data(), m);
-    std::vector<float> onto(static_cast<std::size_t>(m * n),
-                            std::numeric_limits<float>::quiet_NaN());
-    gemm_bf16_accumulate(packed, b.data(), ldb, n, onto.data(), m, bias.data());
-    for (std::size_t i = 0; i < onto.size(); ++i)
-      ASSERT_EQ(onto[i], filled[i]) << m << "x" << k << "x" << n << " at " << i;
+    expect_bias_store_equals_filled(m, n, rng, [&](float* c, const float* bias) {
+      gemm_bf16_accumulate(packed, b.data(), ldb, n, c, m, bias);
+    });
   }
 }
 

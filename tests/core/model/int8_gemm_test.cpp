@@ -9,6 +9,7 @@
 #include "core/model/lstm.hpp"
 #include "core/model/model.hpp"
 #include "core/random.hpp"
+#include "tests/core/model/bias_store_check.hpp"
 #include "tests/core/model/shipped_decisions.hpp"
 
 namespace lanecast::core {
@@ -115,38 +116,29 @@ TEST(Int8, GemmMatchesANaiveProductOfTheQuantisedValues) {
   }
 }
 
-// Onto a bias: C's contents are not read (NaN stays out), and the result is the bias filled
-// into C then accumulated, bit for bit. The shapes cover bands of 4, 3, 2 and 1 row blocks and
-// every column tail.
+// Onto a bias: C's contents are not read, and the result is the bias filled into C then
+// accumulated, bit for bit.
 TEST(Int8, GemmOntoABiasIsTheFilledProductBitForBit) {
   if (!int8_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-VNNI";
   Rng rng(9);
-  for (const auto& [m, k, n] : {std::tuple{16, 3, 1},
-                                {32, 24, 5},
-                                {48, 128, 11},
-                                {512, 128, 40},
-                                {112, 7, 6},
-                                {64, 12, 3},
-                                {80, 9, 2}}) {
+  for (const auto& shape : kBiasStoreShapes) {
+    // Plain variables, not bindings: the lambda below captures them (clang 14 cannot capture
+    // structured bindings).
+    const int m = std::get<0>(shape);
+    const int k = std::get<1>(shape);
+    const int n = std::get<2>(shape);
     std::vector<float> a(static_cast<std::size_t>(m * k));
     std::vector<float> x(static_cast<std::size_t>(k * n));
-    std::vector<float> bias(static_cast<std::size_t>(m));
     for (float& v : a) v = static_cast<float>(rng.normal());
     for (float& v : x) v = static_cast<float>(std::max(0.0, rng.normal()));
-    for (float& v : bias) v = static_cast<float>(rng.normal());
     const Int8PackedMatrix packed = pack_int8(a.data(), m, k, m);
     const std::ptrdiff_t ldb = (k + 3) / 4 * 4;
     std::vector<std::uint8_t> b(static_cast<std::size_t>(ldb * n));
     std::vector<float> scales(static_cast<std::size_t>(n));
     columns_to_u8(x.data(), k, n, k, b.data(), ldb, scales.data());
-    std::vector<float> filled(static_cast<std::size_t>(m * n));
-    for (int col = 0; col < n; ++col) std::copy(bias.begin(), bias.end(), filled.begin() + col * m);
-    gemm_int8_accumulate(packed, b.data(), ldb, scales.data(), n, filled.data(), m);
-    std::vector<float> onto(static_cast<std::size_t>(m * n),
-                            std::numeric_limits<float>::quiet_NaN());
-    gemm_int8_accumulate(packed, b.data(), ldb, scales.data(), n, onto.data(), m, bias.data());
-    for (std::size_t i = 0; i < onto.size(); ++i)
-      ASSERT_EQ(onto[i], filled[i]) << m << "x" << k << "x" << n << " at " << i;
+    expect_bias_store_equals_filled(m, n, rng, [&](float* c, const float* bias) {
+      gemm_int8_accumulate(packed, b.data(), ldb, scales.data(), n, c, m, bias);
+    });
   }
 }
 
