@@ -7,16 +7,21 @@
 #include <algorithm>
 #include <cstddef>
 #include <limits>
-#include <tuple>
 #include <vector>
 
 #include "core/random.hpp"
 
 namespace lanecast::core {
 
-// Shapes (M, K, N) covering bands of 4, 3, 2 and 1 row blocks of 16 and every column tail of the
-// kernels' six-column tiles.
-inline const std::vector<std::tuple<int, int, int>> kBiasStoreShapes = {
+// A product's shape: C is m x n, the inner dimension k.
+struct ProductShape {
+  int m = 0;
+  int k = 0;
+  int n = 0;
+};
+// Shapes covering bands of 4, 3, 2 and 1 row blocks of 16 and every column tail of the kernels'
+// six-column tiles.
+inline const std::vector<ProductShape> kBiasStoreShapes = {
     {16, 3, 1}, {32, 24, 5}, {48, 128, 11}, {512, 128, 40}, {112, 7, 6}, {64, 12, 3}, {80, 9, 2}};
 
 // `product(c, bias)` computes C (M x N, ldc = M) += A * B, or C = bias + A * B when bias is given.

@@ -121,12 +121,10 @@ TEST(Int8, GemmMatchesANaiveProductOfTheQuantisedValues) {
 TEST(Int8, GemmOntoABiasIsTheFilledProductBitForBit) {
   if (!int8_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-VNNI";
   Rng rng(9);
-  for (const auto& shape : kBiasStoreShapes) {
-    // Plain variables, not bindings: the lambda below captures them (clang 14 cannot capture
-    // structured bindings).
-    const int m = std::get<0>(shape);
-    const int k = std::get<1>(shape);
-    const int n = std::get<2>(shape);
+  for (const ProductShape& shape : kBiasStoreShapes) {
+    const int m = shape.m;
+    const int k = shape.k;
+    const int n = shape.n;
     std::vector<float> a(static_cast<std::size_t>(m * k));
     std::vector<float> x(static_cast<std::size_t>(k * n));
     for (float& v : a) v = static_cast<float>(rng.normal());
