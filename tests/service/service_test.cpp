@@ -79,6 +79,10 @@ ServiceConfig lossless_config(const std::string& partition, const std::string& m
   // the step without the late vehicles, whose states are then extrapolated: a window that
   // rightly differs from the offline one. Steps of a complete replay close on completeness.
   c.session.alignment_wait_ms = 1000.0;
+  // Nor the intent deadline: one stall of a sanitizer build of 200 ms (the default) would count a
+  // miss for every live ego. Two seconds still catch a departed ego whose instance was left
+  // registered, as the replays run for tens of seconds (the misses have their own test).
+  c.dds.intent_deadline_ms = 2000.0;
   return c;
 }
 
@@ -175,7 +179,8 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   const Service::Figures f = service.figures();
   EXPECT_EQ(f.deadline_missed, 0U)
       << "unregistered " << f.unregistered << " of " << rec.tracks.size() << ", timed-out steps "
-      << f.steps_timed_out;
+      << f.steps_timed_out << ", the replay at worst " << 1e3 * report.value().max_lag_s
+      << " ms behind";
   EXPECT_EQ(f.role_disagreements, 0U);
   // Every vehicle left at the end of its track: its intent instance was unregistered (vehicles
   // seen for fewer frames than a window never had one).
@@ -235,7 +240,9 @@ void write_in_real_time(lanecast::testing::StateWriter& writer, int first_id, in
 TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatch) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
-  config.dds.intent_deadline_ms = 100.0;
+  // 400 ms: ten frame periods, so the steady phase below counts no miss unless an ego's intents
+  // stop for longer than a stall of a sanitizer build on a loaded machine.
+  config.dds.intent_deadline_ms = 400.0;
   config.session.vehicle_timeout_ms = 1500.0;
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
@@ -262,7 +269,7 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   const std::size_t before = collector.count();
   write_in_real_time(writer, 9001, 8, 77);
   ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
-  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   const std::uint64_t missed = service.figures().deadline_missed;
   EXPECT_GE(missed, 3U);  // each of the three silent egos missed at least once
   // After eviction (1.5 s of silence) their instances are unregistered and misses stop.
