@@ -1,6 +1,8 @@
 #include "tests/service/replay_support.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace lanecast::service::testing {
 
@@ -36,6 +38,33 @@ void replay_frames(const core::Recording& recording,
     }
     on_frame(samples, ended);
   }
+}
+
+std::vector<float> offline_probabilities(const core::Model& model,
+                                         const core::RecordingScenes& scenes,
+                                         std::span<const WindowEnd> windows) {
+  constexpr std::size_t kBatch = 256;
+  const auto per_window = static_cast<std::size_t>(model.spec().features_per_window());
+  const auto outputs = static_cast<std::size_t>(model.num_outputs());
+  std::vector<float> batch(kBatch * per_window);
+  std::vector<bool> present(kBatch);
+  std::vector<float> out(kBatch * outputs);
+  core::LstmWorkspace workspace = model.make_workspace(static_cast<Eigen::Index>(kBatch));
+  std::vector<float> probabilities(windows.size(), std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t first = 0; first < windows.size(); first += kBatch) {
+    const std::size_t n = std::min(kBatch, windows.size() - first);
+    for (std::size_t k = 0; k < n; ++k) {
+      const WindowEnd& w = windows[first + k];
+      const std::span<float> window = std::span<float>(batch).subspan(k * per_window, per_window);
+      present[k] = scenes.encode_window(model.spec(), w.ego_id, static_cast<int>(w.frame), window);
+      if (!present[k]) std::fill(window.begin(), window.end(), 0.0F);
+    }
+    model.predict(batch.data(), static_cast<Eigen::Index>(n), workspace, out.data());
+    for (std::size_t k = 0; k < n; ++k) {
+      if (present[k]) probabilities[first + k] = model.change_probability(&out[k * outputs]);
+    }
+  }
+  return probabilities;
 }
 
 }  // namespace lanecast::service::testing

@@ -150,15 +150,18 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   ASSERT_EQ(intents.size(), expected);
 
   const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
-  std::vector<float> window(static_cast<std::size_t>(model->spec().features_per_window()));
-  core::LstmWorkspace workspace = model->make_workspace(1);
+  std::vector<testing::WindowEnd> windows;
+  for (const lanecast::testing::ReceivedIntent& r : intents) {
+    windows.push_back({r.intent.ego_id, r.intent.frame});
+  }
+  const std::vector<float> offline_probability =
+      testing::offline_probabilities(*model, scenes, windows);
   std::map<std::int32_t, std::int64_t> last_frame;
   std::size_t mismatches = 0;
-  for (const lanecast::testing::ReceivedIntent& r : intents) {
-    const lanecast_LaneChangeIntent& i = r.intent;
-    ASSERT_TRUE(scenes.encode_window(model->spec(), i.ego_id, static_cast<int>(i.frame), window));
-    float offline = 0.0F;
-    model->predict(window.data(), 1, workspace, &offline);
+  for (std::size_t k = 0; k < intents.size(); ++k) {
+    const lanecast_LaneChangeIntent& i = intents[k].intent;
+    const float offline = offline_probability[k];
+    ASSERT_FALSE(std::isnan(offline)) << "ego " << i.ego_id << " frame " << i.frame;
     if (std::abs(i.change_probability - offline) > 1e-5F && ++mismatches <= 5) {
       ADD_FAILURE() << "ego " << i.ego_id << " frame " << i.frame << ": live "
                     << i.change_probability << ", offline " << offline << ", roles present "

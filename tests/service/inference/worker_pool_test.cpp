@@ -81,15 +81,13 @@ const core::Recording& small_recording() {
   return recording;
 }
 
-// The offline pipeline's probability for the window an intent answers.
-float offline_probability(const core::Model& model, const core::RecordingScenes& scenes,
-                          const Intent& intent, core::LstmWorkspace& workspace) {
-  std::vector<float> window(static_cast<std::size_t>(model.spec().features_per_window()));
-  EXPECT_TRUE(
-      scenes.encode_window(model.spec(), intent.ego_id, static_cast<int>(intent.frame), window));
-  float probability = 0.0F;
-  model.predict(window.data(), 1, workspace, &probability);
-  return probability;
+// The offline pipeline's probabilities for the windows the intents answer.
+std::vector<float> offline_probabilities(const core::Model& model,
+                                         const std::vector<Received>& received) {
+  const core::RecordingScenes scenes(small_recording(), core::RoleSource::kComputed);
+  std::vector<testing::WindowEnd> windows;
+  for (const Received& r : received) windows.push_back({r.intent.ego_id, r.intent.frame});
+  return testing::offline_probabilities(model, scenes, windows);
 }
 
 // Replays the recording through a session and the pool; after frame `swap_frame` the store
@@ -175,12 +173,11 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
     }
   }
 
-  const core::Recording& rec = small_recording();
-  const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
-  core::LstmWorkspace workspace = cacc->make_workspace(1);
+  const std::vector<float> offline_probability = offline_probabilities(*cacc, received);
   std::map<std::int32_t, std::int64_t> last_time;
-  for (const Received& r : received) {
-    const float offline = offline_probability(*cacc, scenes, r.intent, workspace);
+  for (std::size_t k = 0; k < received.size(); ++k) {
+    const Received& r = received[k];
+    const float offline = offline_probability[k];
     ASSERT_NEAR(r.intent.change_probability, offline, 1e-5);
     EXPECT_EQ(r.intent.change, static_cast<double>(offline) >= cacc->threshold());
     // In order per ego.
@@ -208,12 +205,12 @@ void expect_uncertain_windows_recomputed(Precision precision, float surely) {
       run(model, model, -1, 2, submitted, before, nullptr, precision, &recomputed);
   ASSERT_EQ(received.size(), submitted);
 
-  const core::RecordingScenes scenes(small_recording(), core::RoleSource::kComputed);
-  core::LstmWorkspace workspace = model->make_workspace(1);
+  const std::vector<float> offline_probability = offline_probabilities(*model, received);
   std::uint64_t surely_uncertain = 0;
   std::uint64_t maybe_uncertain = 0;
-  for (const Received& r : received) {
-    const float offline = offline_probability(*model, scenes, r.intent, workspace);
+  for (std::size_t k = 0; k < received.size(); ++k) {
+    const Received& r = received[k];
+    const float offline = offline_probability[k];
     EXPECT_NEAR(r.intent.change_probability, offline, 1e-2);
     if (offline >= surely && offline <= 1.0F - surely) {
       ++surely_uncertain;
