@@ -314,6 +314,10 @@ TEST(Service, ALightLoadIsNotHeldBackForAFullerBatch) {
 TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLatencies) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition + "-0", models_dir() + "/cacc.json");
+  // Every window kept: after a pause of a loaded test machine longer than two frame periods the
+  // load generator sends its late frames back to back, and an ego's newer window would rightly
+  // supersede its waiting one (the overload test checks that policy); this test checks the count.
+  config.service.supersede = false;
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
   clients::LoadgenOptions o;
@@ -326,8 +330,7 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
   o.deadline_ms = 1000.0;  // sanitizer builds on a loaded machine: exactness, not speed
   // The per-second report runs on the publisher's thread, right after a frame: holding it up
   // once for 60 ms puts the next frame, due 40 ms after that one, >= 20 ms behind its schedule
-  // in the second after (second 1, measured). Less than two frame periods, so no two frames
-  // come close enough together for a newer window to supersede an older one.
+  // in the second after (second 1, measured).
   bool held_up = false;
   const auto hold_up_once = [&held_up](const clients::LoadgenSecond&) {
     if (held_up) return;
