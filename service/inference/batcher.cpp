@@ -11,10 +11,12 @@ constexpr std::size_t kInitialRing = 64;
 
 }  // namespace
 
-Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
+Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede,
+                 std::chrono::microseconds supersede_after)
     : max_batch_(max_batch == 0 ? 1 : max_batch),
       max_delay_(max_delay),
       supersede_(supersede),
+      supersede_after_(supersede_after),
       ring_(kInitialRing) {}
 
 QueueEntry& Batcher::emplace_back() {
@@ -35,14 +37,15 @@ void Batcher::pop_front() {
 }
 
 void Batcher::index(std::int32_t ego, std::uint64_t seq) {
+  const EgoWindows windows{seq, seq, 1};
   if (spare_nodes_.empty()) {
-    queued_.emplace(ego, seq);
+    queued_.emplace(ego, windows);
     return;
   }
   EgoIndex::node_type node = std::move(spare_nodes_.back());
   spare_nodes_.pop_back();
   node.key() = ego;
-  node.mapped() = seq;
+  node.mapped() = windows;
   queued_.insert(std::move(node));
 }
 
@@ -50,12 +53,22 @@ void Batcher::unindex(EgoIndex::iterator it) { spare_nodes_.push_back(queued_.ex
 
 bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::time_point now) {
   const auto it = queued_.find(request.ego_id);
+  const std::uint64_t seq = head_seq_ + size_;
   if (it != queued_.end()) {
-    // The superseded window goes back to the producer with its buffer.
-    std::swap(at(static_cast<std::size_t>(it->second - head_seq_)).request, request);
-    return true;
+    EgoWindows& windows = it->second;
+    QueueEntry& newest = at(static_cast<std::size_t>(windows.newest - head_seq_));
+    // Its place in line keeps the time it was first taken (a superseding window does not reset
+    // it): a place that waited long means the workers are behind.
+    if (windows.waiting >= kMaxWaitingPerEgo || now - newest.enqueued >= supersede_after_) {
+      // The superseded window goes back to the producer with its buffer.
+      std::swap(newest.request, request);
+      return true;
+    }
+    windows.newest = seq;
+    ++windows.waiting;
+  } else if (supersede_) {
+    index(request.ego_id, seq);
   }
-  if (supersede_) index(request.ego_id, head_seq_ + size_);
   QueueEntry& entry = emplace_back();
   entry.kind = QueueEntry::Kind::kPredict;
   // The slot's last window was moved out by pop_batch (or it never held one): after the swap the
@@ -128,7 +141,9 @@ bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
     QueueEntry& front = at(0);
     if (front.kind == QueueEntry::Kind::kPredict) {
       const auto it = queued_.find(front.request.ego_id);
-      if (it != queued_.end() && it->second == head_seq_) unindex(it);
+      if (it != queued_.end() && head_seq_ >= it->second.first && --it->second.waiting == 0) {
+        unindex(it);
+      }
     }
     out.push_back(std::move(front));
     pop_front();

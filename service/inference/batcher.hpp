@@ -4,11 +4,14 @@
 // worker then takes what is queued at once, so a light load is not held back by max_delay and a
 // heavy one still forms large batches.
 //
-// At most one window per ego waits: a newer window supersedes the queued one in place, so an ego
-// keeps its place in line (the oldest pending window of an ego is what gets dropped under load,
-// and no ego is starved). Its length is therefore bounded by the number of egos. An "unregister"
-// entry closes an ego's stream after its last window. Every ego maps to one worker, so intents
-// of an ego are published in order.
+// A newer window of an ego supersedes its newest queued one in place once that place in line has
+// waited `supersede_after` (so an ego keeps its place, the oldest pending window of an ego is
+// what gets dropped under load, and no ego is starved). Younger, it queues behind it: a burst of
+// an ego's windows after a short pause of the input (its late frames arrive back to back) is
+// served whole, not shed, while the workers catch up. At most kMaxWaitingPerEgo windows of an ego
+// wait, however young, so the queue stays bounded by a small multiple of the number of egos.
+// An "unregister" entry closes an ego's stream after its last window. Every ego maps to one
+// worker, so intents of an ego are published in order.
 //
 // Window buffers circulate instead of being allocated per window: pop_batch() keeps the scenes
 // buffers of the batch it is handed back (bounded), and each push gives one to the request it
@@ -41,9 +44,12 @@ struct QueueEntry {
 
 class Batcher {
  public:
+  static constexpr std::uint32_t kMaxWaitingPerEgo = 4;
+
   // supersede false: every window queues (no loss, but the queue grows without bound under
-  // overload; for exact replays and tests).
-  Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede = true);
+  // overload; for exact replays and tests). supersede_after 0: a newer window always supersedes.
+  Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede = true,
+          std::chrono::microseconds supersede_after = std::chrono::microseconds(0));
 
   // Queues a window; returns true when it superseded a queued window of the same ego.
   bool push(WindowRequest&& request);
@@ -67,7 +73,13 @@ class Batcher {
   std::size_t size() const;
 
  private:
-  using EgoIndex = std::unordered_map<std::int32_t, std::uint64_t>;  // ego -> seq of its window
+  // An ego's queued windows since its last unregister (by sequence number).
+  struct EgoWindows {
+    std::uint64_t first = 0;   // the oldest (an earlier one belongs to before an unregister)
+    std::uint64_t newest = 0;  // the one a newer window may supersede
+    std::uint32_t waiting = 0;
+  };
+  using EgoIndex = std::unordered_map<std::int32_t, EgoWindows>;
 
   // Queues one window with mutex_ held; true when it superseded a queued one.
   bool push_locked(WindowRequest& request, std::chrono::steady_clock::time_point now);
@@ -76,7 +88,7 @@ class Batcher {
   QueueEntry& emplace_back();
   void pop_front();
   // The ego index, with mutex_ held, through a pool of its nodes.
-  void index(std::int32_t ego, std::uint64_t seq);
+  void index(std::int32_t ego, std::uint64_t seq);  // the ego's first queued window
   void unindex(EgoIndex::iterator it);
   // Everything queued now is taken without delay, with mutex_ held; false when it was already.
   bool release_locked();
@@ -84,6 +96,7 @@ class Batcher {
   std::size_t max_batch_;
   std::chrono::microseconds max_delay_;
   bool supersede_;
+  std::chrono::microseconds supersede_after_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   std::vector<QueueEntry> ring_;  // a power of two long; entries head_ .. head_ + size_ - 1 queued

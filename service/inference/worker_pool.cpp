@@ -48,8 +48,9 @@ std::string precision_fallback_reason(const core::Model& model, Precision wanted
 }
 
 struct WorkerPool::Worker {
-  Worker(std::size_t i, std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede)
-      : index(i), queue(max_batch, max_delay, supersede) {}
+  Worker(std::size_t i, const WorkerOptions& options)
+      : index(i),
+        queue(options.max_batch, options.max_delay, options.supersede, options.supersede_after) {}
   std::size_t index;
   Batcher queue;
   std::thread thread;
@@ -59,8 +60,7 @@ WorkerPool::WorkerPool(WorkerOptions options, const ModelStore& models, IntentSi
     : options_(std::move(options)), models_(models), sink_(sink) {
   const int n = std::max(options_.workers, 1);
   for (int i = 0; i < n; ++i) {
-    workers_.push_back(std::make_unique<Worker>(static_cast<std::size_t>(i), options_.max_batch,
-                                                options_.max_delay, options_.supersede));
+    workers_.push_back(std::make_unique<Worker>(static_cast<std::size_t>(i), options_));
   }
   for (std::size_t i = 0; i < workers_.size(); ++i) {
     Worker* w = workers_[i].get();

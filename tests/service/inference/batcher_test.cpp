@@ -29,6 +29,77 @@ TEST(Batcher, ANewerWindowSupersedesTheQueuedOneInPlace) {
   EXPECT_EQ(batch[1].request.ego_id, 2);
 }
 
+// After a short pause of the input an ego's late windows arrive back to back: while its waiting
+// window is young, a newer one queues behind it instead of replacing it.
+TEST(Batcher, AYoungWaitingWindowIsNotSupersededAndTheNewerOneQueuesBehindIt) {
+  Batcher batcher(8, microseconds(0), true, std::chrono::hours(1));
+  EXPECT_FALSE(batcher.push(request(1, 10)));
+  EXPECT_FALSE(batcher.push(request(2, 10)));
+  EXPECT_FALSE(batcher.push(request(1, 20)));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 3U);
+  EXPECT_EQ(batch[0].request.source_time_ns, 10);
+  EXPECT_EQ(batch[1].request.ego_id, 2);
+  EXPECT_EQ(batch[2].request.ego_id, 1);
+  EXPECT_EQ(batch[2].request.source_time_ns, 20);
+}
+
+TEST(Batcher, AWindowWhosePlaceWaitedSupersedeAfterIsSuperseded) {
+  Batcher batcher(8, microseconds(0), true, std::chrono::milliseconds(5));
+  EXPECT_FALSE(batcher.push(request(1, 10)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(batcher.push(request(1, 20)));
+  // The place keeps its age: the next newer window supersedes at once.
+  EXPECT_TRUE(batcher.push(request(1, 30)));
+  EXPECT_EQ(batcher.size(), 1U);
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 1U);
+  EXPECT_EQ(batch[0].request.source_time_ns, 30);
+}
+
+// However young, at most kMaxWaitingPerEgo windows of an ego wait: a newer one then supersedes the
+// newest. The count starts again after an unregister and once the ego's windows were taken.
+TEST(Batcher, AtMostFourWindowsOfAnEgoWaitAcrossUnregistersAndTakes) {
+  static_assert(Batcher::kMaxWaitingPerEgo == 4);
+  Batcher batcher(64, microseconds(0), true, std::chrono::hours(1));
+  for (int t = 1; t <= 4; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
+  EXPECT_TRUE(batcher.push(request(1, 5)));
+  EXPECT_TRUE(batcher.push(request(1, 6)));
+  batcher.push_unregister(1, 0);
+  for (int t = 7; t <= 10; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
+  EXPECT_TRUE(batcher.push(request(1, 11)));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  std::vector<std::int64_t> order;
+  for (const QueueEntry& e : batch) {
+    order.push_back(e.kind == QueueEntry::Kind::kUnregister ? -1 : e.request.source_time_ns);
+  }
+  EXPECT_EQ(order, (std::vector<std::int64_t>{1, 2, 3, 6, -1, 7, 8, 9, 11}));
+  // All taken: four may wait again (a count left over from before would supersede sooner).
+  for (int t = 12; t <= 15; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
+  EXPECT_TRUE(batcher.push(request(1, 16)));
+  // Taken in part: the ones still waiting count.
+  Batcher small(2, microseconds(0), true, std::chrono::hours(1));
+  for (int t = 1; t <= 4; ++t) EXPECT_FALSE(small.push(request(1, t)));
+  ASSERT_TRUE(small.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 2U);
+  EXPECT_FALSE(small.push(request(1, 5)));
+  EXPECT_FALSE(small.push(request(1, 6)));
+  EXPECT_TRUE(small.push(request(1, 7)));
+  // Windows from before an unregister, taken, do not count against the ones after it.
+  Batcher other(2, microseconds(0), true, std::chrono::hours(1));
+  EXPECT_FALSE(other.push(request(1, 1)));
+  EXPECT_FALSE(other.push(request(1, 2)));
+  other.push_unregister(1, 0);
+  EXPECT_FALSE(other.push(request(1, 3)));
+  ASSERT_TRUE(other.pop_batch(batch));  // 1 and 2
+  ASSERT_EQ(batch.size(), 2U);
+  for (int t = 4; t <= 6; ++t) EXPECT_FALSE(other.push(request(1, t))) << t;  // 3..6 wait
+  EXPECT_TRUE(other.push(request(1, 7)));
+}
+
 // The queue wait in /metrics runs from this stamp; a superseding window carries its own.
 TEST(Batcher, StampsEachWindowWithTheTimeItJoinedTheQueue) {
   Batcher batcher(8, microseconds(0));
