@@ -41,9 +41,9 @@ const std::map<std::string, std::string>& config_documentation() {
       {"service.supersede",
        "a newer window of an ego replaces its queued one (false: all queue, unbounded)"},
       {"service.supersede_after_ms",
-       "an ego's queued window is replaced only once it has waited this long (younger, the newer "
-       "one queues behind it, up to 4 per ego: a burst after a pause is served, not shed); 0: "
-       "always"},
+       "an ego's queued window is replaced only once it has waited this long; younger, the newer "
+       "one queues behind it (up to 4 per ego: fewer windows shed after a pause, more latency "
+       "under overload); 0: always, at most one per ego waits"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
       {"service.housekeeping_period_ms", "ingestion wake-up period (alignment waits, eviction)"},
       {"dds.domain_id", "DDS domain; -1 takes CYCLONEDDS_URI's (else 0)"},

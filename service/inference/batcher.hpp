@@ -5,11 +5,12 @@
 // heavy one still forms large batches.
 //
 // A newer window of an ego supersedes its newest queued one in place once that place in line has
-// waited `supersede_after` (so an ego keeps its place, the oldest pending window of an ego is
-// what gets dropped under load, and no ego is starved). Younger, it queues behind it: a burst of
-// an ego's windows after a short pause of the input (its late frames arrive back to back) is
-// served whole, not shed, while the workers catch up. At most kMaxWaitingPerEgo windows of an ego
-// wait, however young, so the queue stays bounded by a small multiple of the number of egos.
+// waited `supersede_after` (0, lanecastd's default: always, so at most one window per ego
+// waits). An ego keeps its place, the oldest pending window of an ego is what gets dropped under
+// load, and no ego is starved. Younger, the newer window queues behind it: a burst of an ego's
+// windows after a short pause (its late frames arrive back to back) is then served rather than
+// shed, at the cost of latency under overload. At most kMaxWaitingPerEgo windows of an ego wait,
+// however young, so the queue stays bounded by a small multiple of the number of egos.
 // An "unregister" entry closes an ego's stream after its last window. Every ego maps to one
 // worker, so intents of an ego are published in order.
 //
