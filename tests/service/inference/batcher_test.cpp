@@ -1,6 +1,8 @@
 #include "service/inference/batcher.hpp"
 
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -16,17 +18,25 @@ WindowRequest request(std::int32_t ego, std::int64_t t) {
   return r;
 }
 
+// The ego and source time of each entry of the next batch (time -1: an unregister).
+using Taken = std::vector<std::pair<std::int32_t, std::int64_t>>;
+Taken next_batch(Batcher& batcher) {
+  std::vector<QueueEntry> batch;
+  EXPECT_TRUE(batcher.pop_batch(batch));
+  Taken taken;
+  for (const QueueEntry& e : batch) {
+    taken.emplace_back(e.request.ego_id,
+                       e.kind == QueueEntry::Kind::kUnregister ? -1 : e.request.source_time_ns);
+  }
+  return taken;
+}
+
 TEST(Batcher, ANewerWindowSupersedesTheQueuedOneInPlace) {
   Batcher batcher(8, microseconds(0));
   EXPECT_FALSE(batcher.push(request(1, 10)));
   EXPECT_FALSE(batcher.push(request(2, 10)));
   EXPECT_TRUE(batcher.push(request(1, 20)));
-  std::vector<QueueEntry> batch;
-  ASSERT_TRUE(batcher.pop_batch(batch));
-  ASSERT_EQ(batch.size(), 2U);
-  EXPECT_EQ(batch[0].request.ego_id, 1);  // kept its place in line
-  EXPECT_EQ(batch[0].request.source_time_ns, 20);
-  EXPECT_EQ(batch[1].request.ego_id, 2);
+  EXPECT_EQ(next_batch(batcher), (Taken{{1, 20}, {2, 10}}));  // ego 1 kept its place in line
 }
 
 // After a short pause of the input an ego's late windows arrive back to back: while its waiting
@@ -36,13 +46,7 @@ TEST(Batcher, AYoungWaitingWindowIsNotSupersededAndTheNewerOneQueuesBehindIt) {
   EXPECT_FALSE(batcher.push(request(1, 10)));
   EXPECT_FALSE(batcher.push(request(2, 10)));
   EXPECT_FALSE(batcher.push(request(1, 20)));
-  std::vector<QueueEntry> batch;
-  ASSERT_TRUE(batcher.pop_batch(batch));
-  ASSERT_EQ(batch.size(), 3U);
-  EXPECT_EQ(batch[0].request.source_time_ns, 10);
-  EXPECT_EQ(batch[1].request.ego_id, 2);
-  EXPECT_EQ(batch[2].request.ego_id, 1);
-  EXPECT_EQ(batch[2].request.source_time_ns, 20);
+  EXPECT_EQ(next_batch(batcher), (Taken{{1, 10}, {2, 10}, {1, 20}}));
 }
 
 TEST(Batcher, AWindowWhosePlaceWaitedSupersedeAfterIsSuperseded) {
@@ -52,11 +56,7 @@ TEST(Batcher, AWindowWhosePlaceWaitedSupersedeAfterIsSuperseded) {
   EXPECT_TRUE(batcher.push(request(1, 20)));
   // The place keeps its age: the next newer window supersedes at once.
   EXPECT_TRUE(batcher.push(request(1, 30)));
-  EXPECT_EQ(batcher.size(), 1U);
-  std::vector<QueueEntry> batch;
-  ASSERT_TRUE(batcher.pop_batch(batch));
-  ASSERT_EQ(batch.size(), 1U);
-  EXPECT_EQ(batch[0].request.source_time_ns, 30);
+  EXPECT_EQ(next_batch(batcher), (Taken{{1, 30}}));
 }
 
 // However young, at most kMaxWaitingPerEgo windows of an ego wait: a newer one then supersedes the
@@ -70,21 +70,15 @@ TEST(Batcher, AtMostFourWindowsOfAnEgoWaitAcrossUnregistersAndTakes) {
   batcher.push_unregister(1, 0);
   for (int t = 7; t <= 10; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
   EXPECT_TRUE(batcher.push(request(1, 11)));
-  std::vector<QueueEntry> batch;
-  ASSERT_TRUE(batcher.pop_batch(batch));
-  std::vector<std::int64_t> order;
-  for (const QueueEntry& e : batch) {
-    order.push_back(e.kind == QueueEntry::Kind::kUnregister ? -1 : e.request.source_time_ns);
-  }
-  EXPECT_EQ(order, (std::vector<std::int64_t>{1, 2, 3, 6, -1, 7, 8, 9, 11}));
+  EXPECT_EQ(next_batch(batcher),
+            (Taken{{1, 1}, {1, 2}, {1, 3}, {1, 6}, {1, -1}, {1, 7}, {1, 8}, {1, 9}, {1, 11}}));
   // All taken: four may wait again (a count left over from before would supersede sooner).
   for (int t = 12; t <= 15; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
   EXPECT_TRUE(batcher.push(request(1, 16)));
   // Taken in part: the ones still waiting count.
   Batcher small(2, microseconds(0), true, std::chrono::hours(1));
   for (int t = 1; t <= 4; ++t) EXPECT_FALSE(small.push(request(1, t)));
-  ASSERT_TRUE(small.pop_batch(batch));
-  ASSERT_EQ(batch.size(), 2U);
+  EXPECT_EQ(next_batch(small), (Taken{{1, 1}, {1, 2}}));
   EXPECT_FALSE(small.push(request(1, 5)));
   EXPECT_FALSE(small.push(request(1, 6)));
   EXPECT_TRUE(small.push(request(1, 7)));
@@ -94,8 +88,7 @@ TEST(Batcher, AtMostFourWindowsOfAnEgoWaitAcrossUnregistersAndTakes) {
   EXPECT_FALSE(other.push(request(1, 2)));
   other.push_unregister(1, 0);
   EXPECT_FALSE(other.push(request(1, 3)));
-  ASSERT_TRUE(other.pop_batch(batch));  // 1 and 2
-  ASSERT_EQ(batch.size(), 2U);
+  EXPECT_EQ(next_batch(other), (Taken{{1, 1}, {1, 2}}));
   for (int t = 4; t <= 6; ++t) EXPECT_FALSE(other.push(request(1, t))) << t;  // 3..6 wait
   EXPECT_TRUE(other.push(request(1, 7)));
 }
@@ -139,14 +132,7 @@ TEST(Batcher, PushAllQueuesInOrderAndSupersedesWithinAndAcrossBulks) {
                                      request(2, 20)};
   EXPECT_EQ(batcher.push_all(bulk), 2U);
   EXPECT_EQ(batcher.push_all({}), 0U);
-  std::vector<QueueEntry> batch;
-  ASSERT_TRUE(batcher.pop_batch(batch));
-  ASSERT_EQ(batch.size(), 3U);
-  EXPECT_EQ(batch[0].request.ego_id, 1);
-  EXPECT_EQ(batch[0].request.source_time_ns, 20);
-  EXPECT_EQ(batch[1].request.ego_id, 2);
-  EXPECT_EQ(batch[1].request.source_time_ns, 20);
-  EXPECT_EQ(batch[2].request.ego_id, 3);
+  EXPECT_EQ(next_batch(batcher), (Taken{{1, 20}, {2, 20}, {3, 10}}));
 }
 
 TEST(Batcher, ABulkThatFillsABatchWakesAWaitingWorker) {
