@@ -66,14 +66,11 @@ TEST(Bf16, GemmOntoABiasIsTheFilledProductBitForBit) {
     const int m = shape.m;
     const int k = shape.k;
     const int n = shape.n;
-    std::vector<float> a(static_cast<std::size_t>(m * k));
-    std::vector<float> x(static_cast<std::size_t>(k * n));
-    for (float& v : a) v = static_cast<float>(rng.normal());
-    for (float& v : x) v = static_cast<float>(rng.normal());
-    const Bf16PackedMatrix packed = pack_bf16(a.data(), m, k, m);
+    const ProductOperands ops = random_operands(shape, rng, /*nonnegative=*/false);
+    const Bf16PackedMatrix packed = pack_bf16(ops.a.data(), m, k, m);
     const std::ptrdiff_t ldb = (k + 1) / 2 * 2;
     std::vector<std::uint16_t> b(static_cast<std::size_t>(ldb * n));
-    columns_to_bf16(x.data(), k, n, k, b.data(), ldb);
+    columns_to_bf16(ops.x.data(), k, n, k, b.data(), ldb);
     expect_bias_store_equals_filled(m, n, rng, [&](float* c, const float* bias) {
       gemm_bf16_accumulate(packed, b.data(), ldb, n, c, m, bias);
     });

@@ -24,6 +24,22 @@ struct ProductShape {
 inline const std::vector<ProductShape> kBiasStoreShapes = {
     {16, 3, 1}, {32, 24, 5}, {48, 128, 11}, {512, 128, 40}, {112, 7, 6}, {64, 12, 3}, {80, 9, 2}};
 
+// Random operands of a product of that shape: A (m x k) and the columns X (k x n), X >= 0 when
+// `nonnegative` (the INT8 path's inputs are ReLU outputs).
+struct ProductOperands {
+  std::vector<float> a;
+  std::vector<float> x;
+};
+inline ProductOperands random_operands(const ProductShape& shape, Rng& rng, bool nonnegative) {
+  ProductOperands ops{std::vector<float>(static_cast<std::size_t>(shape.m * shape.k)),
+                      std::vector<float>(static_cast<std::size_t>(shape.k * shape.n))};
+  for (float& v : ops.a) v = static_cast<float>(rng.normal());
+  for (float& v : ops.x) {
+    v = static_cast<float>(nonnegative ? std::max(0.0, rng.normal()) : rng.normal());
+  }
+  return ops;
+}
+
 // `product(c, bias)` computes C (M x N, ldc = M) += A * B, or C = bias + A * B when bias is given.
 // Runs it onto C filled with the bias and, with the bias given, onto C full of NaN (which must not
 // be read), and expects the same bits.

@@ -125,15 +125,12 @@ TEST(Int8, GemmOntoABiasIsTheFilledProductBitForBit) {
     const int m = shape.m;
     const int k = shape.k;
     const int n = shape.n;
-    std::vector<float> a(static_cast<std::size_t>(m * k));
-    std::vector<float> x(static_cast<std::size_t>(k * n));
-    for (float& v : a) v = static_cast<float>(rng.normal());
-    for (float& v : x) v = static_cast<float>(std::max(0.0, rng.normal()));
-    const Int8PackedMatrix packed = pack_int8(a.data(), m, k, m);
+    const ProductOperands ops = random_operands(shape, rng, /*nonnegative=*/true);
+    const Int8PackedMatrix packed = pack_int8(ops.a.data(), m, k, m);
     const std::ptrdiff_t ldb = (k + 3) / 4 * 4;
     std::vector<std::uint8_t> b(static_cast<std::size_t>(ldb * n));
     std::vector<float> scales(static_cast<std::size_t>(n));
-    columns_to_u8(x.data(), k, n, k, b.data(), ldb, scales.data());
+    columns_to_u8(ops.x.data(), k, n, k, b.data(), ldb, scales.data());
     expect_bias_store_equals_filled(m, n, rng, [&](float* c, const float* bias) {
       gemm_int8_accumulate(packed, b.data(), ldb, scales.data(), n, c, m, bias);
     });
