@@ -383,8 +383,8 @@ core::Status Service::start() {
   w.sensor_view = c.sensor_view;
   w.precision = s.precision;
   w.supersede = c.service.supersede;
-  w.supersede_after =
-      std::chrono::microseconds(static_cast<std::int64_t>(c.service.supersede_after_ms * 1000));
+  w.supersede_backlog =
+      std::chrono::microseconds(static_cast<std::int64_t>(c.service.supersede_backlog_ms * 1000));
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
 
   s.heartbeat_ns.store(steady_now_ns());

@@ -40,10 +40,11 @@ const std::map<std::string, std::string>& config_documentation() {
        "otherwise fp32"},
       {"service.supersede",
        "a newer window of an ego replaces its queued one (false: all queue, unbounded)"},
-      {"service.supersede_after_ms",
-       "an ego's queued window is replaced only once it has waited this long; younger, the newer "
-       "one queues behind it (up to 4 per ego: fewer windows shed after a pause, more latency "
-       "under overload); 0: always, at most one per ego waits"},
+      {"service.supersede_backlog_ms",
+       "an ego's queued window is replaced only while its worker's queue holds this much work "
+       "(estimated from its recent batches); with less, the newer one queues behind it (up to 4 "
+       "per ego: a pause's backlog is served instead of shed); 0: always, at most one per ego "
+       "waits"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
       {"service.housekeeping_period_ms", "ingestion wake-up period (alignment waits, eviction)"},
       {"dds.domain_id", "DDS domain; -1 takes CYCLONEDDS_URI's (else 0)"},
@@ -103,7 +104,7 @@ json config_to_json(const ServiceConfig& c) {
         {"max_delay_ms", c.service.max_delay_ms},
         {"precision", c.service.precision},
         {"supersede", c.service.supersede},
-        {"supersede_after_ms", c.service.supersede_after_ms},
+        {"supersede_backlog_ms", c.service.supersede_backlog_ms},
         {"status_period_ms", c.service.status_period_ms},
         {"housekeeping_period_ms", c.service.housekeeping_period_ms}}},
       {"dds",
@@ -235,7 +236,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "max_delay_ms", c.service.max_delay_ms);
   r.get("service", "precision", c.service.precision);
   r.get("service", "supersede", c.service.supersede);
-  r.get("service", "supersede_after_ms", c.service.supersede_after_ms);
+  r.get("service", "supersede_backlog_ms", c.service.supersede_backlog_ms);
   r.get("service", "status_period_ms", c.service.status_period_ms);
   r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
   r.get("dds", "domain_id", c.dds.domain_id);
@@ -282,8 +283,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.max_batch >= 1 && c.service.max_batch <= 4096, "service.max_batch", "1..4096");
   r.check(c.service.max_delay_ms >= 0.0 && c.service.max_delay_ms <= 1000.0, "service.max_delay_ms",
           "0..1000");
-  r.check(c.service.supersede_after_ms >= 0.0 && c.service.supersede_after_ms <= 1000.0,
-          "service.supersede_after_ms", "0..1000");
+  r.check(c.service.supersede_backlog_ms >= 0.0 && c.service.supersede_backlog_ms <= 1000.0,
+          "service.supersede_backlog_ms", "0..1000");
   r.check(c.service.status_period_ms >= 10.0, "service.status_period_ms", ">= 10");
   r.check(c.service.housekeeping_period_ms >= 0.1 && c.service.housekeeping_period_ms <= 1000.0,
           "service.housekeeping_period_ms", "0.1..1000");

@@ -26,9 +26,9 @@ struct ServiceConfig {
     int workers = 0;  // 0: one per CPU the process may run on (usable_cpus)
     int max_batch = 64;
     double max_delay_ms = 1.0;
-    std::string precision = "fp32";   // fp32, bf16 or int8 (where the CPU and the model allow)
-    bool supersede = true;            // a newer window of an ego replaces its queued one...
-    double supersede_after_ms = 0.0;  // ...once that has waited this long (see Batcher)
+    std::string precision = "fp32";       // fp32, bf16 or int8 (where the CPU and the model allow)
+    bool supersede = true;                // a newer window of an ego replaces its queued one...
+    double supersede_backlog_ms = 100.0;  // ...while this much work is queued (Batcher)
     double status_period_ms = 1000.0;
     double housekeeping_period_ms = 5.0;
   } service;

@@ -8,15 +8,18 @@ namespace {
 // Spare buffers kept per queue: enough for the batches in flight; more would only hold memory.
 constexpr std::size_t kSpareBatches = 4;
 constexpr std::size_t kInitialRing = 64;
+// How much a batch's cost weighs less than the next one's in the backlog estimate: the last
+// ~8 batches count, so it follows a change of load within milliseconds.
+constexpr double kCostDecay = 7.0 / 8.0;
 
 }  // namespace
 
 Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede,
-                 std::chrono::microseconds supersede_after)
+                 std::chrono::microseconds supersede_backlog)
     : max_batch_(max_batch == 0 ? 1 : max_batch),
       max_delay_(max_delay),
       supersede_(supersede),
-      supersede_after_(supersede_after),
+      supersede_backlog_(supersede_backlog),
       ring_(kInitialRing) {}
 
 QueueEntry& Batcher::emplace_back() {
@@ -57,9 +60,7 @@ bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::tim
   if (it != queued_.end()) {
     EgoWindows& windows = it->second;
     QueueEntry& newest = at(static_cast<std::size_t>(windows.newest - head_seq_));
-    // Its place in line keeps the time it was first taken (a superseding window does not reset
-    // it): a place that waited long means the workers are behind.
-    if (windows.waiting >= kMaxWaitingPerEgo || now - newest.enqueued >= supersede_after_) {
+    if (windows.waiting >= kMaxWaitingPerEgo || backlog_reached_locked()) {
       // The superseded window goes back to the producer with its buffer.
       std::swap(newest.request, request);
       return true;
@@ -119,8 +120,20 @@ void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
   ready_.notify_one();
 }
 
-bool Batcher::pop_batch(std::vector<QueueEntry>& out) {
+bool Batcher::backlog_reached_locked() const {
+  if (supersede_backlog_.count() == 0) return true;
+  if (recent_entries_ == 0.0) return false;  // nothing measured yet
+  const double per_entry_ns = recent_took_ns_ / recent_entries_;
+  return static_cast<double>(size_) * per_entry_ns >=
+         static_cast<double>(supersede_backlog_.count()) * 1e3;
+}
+
+bool Batcher::pop_batch(std::vector<QueueEntry>& out, std::chrono::nanoseconds out_took) {
   std::unique_lock lock(mutex_);
+  if (!out.empty() && out_took.count() > 0) {
+    recent_took_ns_ = recent_took_ns_ * kCostDecay + static_cast<double>(out_took.count());
+    recent_entries_ = recent_entries_ * kCostDecay + static_cast<double>(out.size());
+  }
   for (QueueEntry& done : out) {
     if (spare_scenes_.size() >= kSpareBatches * max_batch_) break;
     if (done.request.scenes.capacity() == 0) continue;

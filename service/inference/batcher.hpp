@@ -4,13 +4,15 @@
 // worker then takes what is queued at once, so a light load is not held back by max_delay and a
 // heavy one still forms large batches.
 //
-// A newer window of an ego supersedes its newest queued one in place once that place in line has
-// waited `supersede_after` (0, lanecastd's default: always, so at most one window per ego
-// waits). An ego keeps its place, the oldest pending window of an ego is what gets dropped under
-// load, and no ego is starved. Younger, the newer window queues behind it: a burst of an ego's
-// windows after a short pause (its late frames arrive back to back) is then served rather than
-// shed, at the cost of latency under overload. At most kMaxWaitingPerEgo windows of an ego wait,
-// however young, so the queue stays bounded by a small multiple of the number of egos.
+// A newer window of an ego supersedes its newest queued one in place while the queue holds more
+// than `supersede_backlog` of work (0: always, so at most one window per ego waits; lanecastd's
+// default is 100 ms). An ego keeps its place, the oldest pending window of an ego is what gets
+// dropped under load, and no ego is starved. With less queued, the newer window queues behind
+// it: a burst of an ego's windows after a short pause (its late frames arrive back to back) is
+// then served rather than shed, and sustained overload, where the backlog stays long, sheds.
+// The backlog is estimated from the worker's own recent batches (time per entry, times entries
+// queued). At most kMaxWaitingPerEgo windows of an ego wait, however short the backlog, so the
+// queue stays bounded by a small multiple of the number of egos.
 // An "unregister" entry closes an ego's stream after its last window. Every ego maps to one
 // worker, so intents of an ego are published in order.
 //
@@ -48,9 +50,10 @@ class Batcher {
   static constexpr std::uint32_t kMaxWaitingPerEgo = 4;
 
   // supersede false: every window queues (no loss, but the queue grows without bound under
-  // overload; for exact replays and tests). supersede_after 0: a newer window always supersedes.
+  // overload; for exact replays and tests). supersede_backlog 0: a newer window always
+  // supersedes.
   Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, bool supersede = true,
-          std::chrono::microseconds supersede_after = std::chrono::microseconds(0));
+          std::chrono::microseconds supersede_backlog = std::chrono::microseconds(0));
 
   // Queues a window; returns true when it superseded a queued window of the same ego.
   bool push(WindowRequest&& request);
@@ -64,8 +67,10 @@ class Batcher {
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
   // After stop(), returns whatever remains without waiting. What `out` held (the previous batch)
-  // is recycled.
-  bool pop_batch(std::vector<QueueEntry>& out);
+  // is recycled; `out_took` is how long the worker spent on it (0: not measured), from which the
+  // queue's backlog is estimated.
+  bool pop_batch(std::vector<QueueEntry>& out,
+                 std::chrono::nanoseconds out_took = std::chrono::nanoseconds(0));
   // Ends the wait for a fuller batch: everything queued now is taken without delay, over as many
   // batches as it needs; what is pushed later waits for a batch as usual.
   void release();
@@ -93,11 +98,13 @@ class Batcher {
   void unindex(EgoIndex::iterator it);
   // Everything queued now is taken without delay, with mutex_ held; false when it was already.
   bool release_locked();
+  // Whether the queue holds at least supersede_backlog_ of work, with mutex_ held.
+  bool backlog_reached_locked() const;
 
   std::size_t max_batch_;
   std::chrono::microseconds max_delay_;
   bool supersede_;
-  std::chrono::microseconds supersede_after_;
+  std::chrono::microseconds supersede_backlog_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   std::vector<QueueEntry> ring_;  // a power of two long; entries head_ .. head_ + size_ - 1 queued
@@ -109,6 +116,10 @@ class Batcher {
   bool stopping_ = false;
   std::uint64_t released_until_ = 0;  // entries with a smaller seq were queued before a release()
   std::vector<std::vector<core::Scene>> spare_scenes_;  // buffers of taken batches, for reuse
+  // The worker's time on its recent batches and their entries, each batch weighing 7/8 of the
+  // one after it: their ratio is the time an entry costs now.
+  double recent_took_ns_ = 0.0;
+  double recent_entries_ = 0.0;
 };
 
 }  // namespace lanecast::service

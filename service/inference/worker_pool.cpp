@@ -50,7 +50,7 @@ std::string precision_fallback_reason(const core::Model& model, Precision wanted
 struct WorkerPool::Worker {
   Worker(std::size_t i, const WorkerOptions& options)
       : index(i),
-        queue(options.max_batch, options.max_delay, options.supersede, options.supersede_after) {}
+        queue(options.max_batch, options.max_delay, options.supersede, options.supersede_backlog) {}
   std::size_t index;
   Batcher queue;
   std::thread thread;
@@ -137,7 +137,8 @@ void WorkerPool::run(Worker& worker) {
   core::LstmWorkspace workspace;
   const core::Model* workspace_model = nullptr;
 
-  while (worker.queue.pop_batch(batch)) {
+  std::chrono::nanoseconds took(0);  // on the previous batch: the queue estimates its backlog
+  while (worker.queue.pop_batch(batch, took)) {
     const std::int64_t taken_ns = steady_now_ns();
     const ServedModel served = models_.current();  // one model for the whole batch
     const core::Model* model = served.model.get();
@@ -251,6 +252,7 @@ void WorkerPool::run(Worker& worker) {
     }
     if (model != nullptr) flush();
     counters_.batches.fetch_add(1, std::memory_order_relaxed);
+    took = std::chrono::nanoseconds(steady_now_ns() - taken_ns);
   }
 }
 

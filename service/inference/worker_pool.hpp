@@ -69,7 +69,7 @@ struct WorkerOptions {
   SensorView sensor_view;
   Precision precision = Precision::kFp32;  // where the CPU and the model allow it
   bool supersede = true;                   // see Batcher
-  std::chrono::microseconds supersede_after{0};
+  std::chrono::microseconds supersede_backlog{0};
 };
 
 struct WorkerCounters {

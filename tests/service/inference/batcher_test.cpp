@@ -39,31 +39,44 @@ TEST(Batcher, ANewerWindowSupersedesTheQueuedOneInPlace) {
   EXPECT_EQ(next_batch(batcher), (Taken{{1, 20}, {2, 10}}));  // ego 1 kept its place in line
 }
 
-// After a short pause of the input an ego's late windows arrive back to back: while its waiting
-// window is young, a newer one queues behind it instead of replacing it.
-TEST(Batcher, AYoungWaitingWindowIsNotSupersededAndTheNewerOneQueuesBehindIt) {
-  Batcher batcher(8, microseconds(0), true, std::chrono::hours(1));
+// After a short pause of the input an ego's late windows arrive back to back: while the queue is
+// short, a newer one queues behind its ego's waiting window instead of replacing it. Before the
+// worker's first batch nothing is measured, and the backlog counts as short.
+TEST(Batcher, WithAShortBacklogTheNewerWindowQueuesBehindTheWaitingOne) {
+  Batcher batcher(8, microseconds(0), true, std::chrono::milliseconds(10));
   EXPECT_FALSE(batcher.push(request(1, 10)));
   EXPECT_FALSE(batcher.push(request(2, 10)));
   EXPECT_FALSE(batcher.push(request(1, 20)));
   EXPECT_EQ(next_batch(batcher), (Taken{{1, 10}, {2, 10}, {1, 20}}));
 }
 
-TEST(Batcher, AWindowWhosePlaceWaitedSupersedeAfterIsSuperseded) {
-  Batcher batcher(8, microseconds(0), true, std::chrono::milliseconds(5));
-  EXPECT_FALSE(batcher.push(request(1, 10)));
-  std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  EXPECT_TRUE(batcher.push(request(1, 20)));
-  // The place keeps its age: the next newer window supersedes at once.
-  EXPECT_TRUE(batcher.push(request(1, 30)));
-  EXPECT_EQ(next_batch(batcher), (Taken{{1, 30}}));
+// The backlog is the entries queued times what an entry of the worker's recent batches took:
+// here 1 ms, so with 10 entries queued a newer window supersedes at 10 ms.
+TEST(Batcher, AWindowSupersedesOnceTheQueueHoldsSupersedeBacklogOfWork) {
+  using std::chrono::milliseconds;
+  Batcher batcher(64, microseconds(0), true, milliseconds(10));
+  std::vector<QueueEntry> batch;
+  for (int ego = 1; ego <= 2; ++ego) batcher.push(request(ego, 0));
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  ASSERT_EQ(batch.size(), 2U);
+  for (int ego = 1; ego <= 9; ++ego) batcher.push(request(ego, 10));
+  ASSERT_TRUE(batcher.pop_batch(batch, milliseconds(2)));  // the two entries took 2 ms
+  ASSERT_EQ(batch.size(), 9U);
+  for (int ego = 1; ego <= 9; ++ego) EXPECT_FALSE(batcher.push(request(ego, 30)));
+  EXPECT_FALSE(batcher.push(request(1, 40)));  // 9 queued, 9 ms: behind its waiting window
+  EXPECT_TRUE(batcher.push(request(2, 40)));   // 10 queued, 10 ms: in its waiting one's place
+  Taken expected{{1, 30}, {2, 40}};
+  for (int ego = 3; ego <= 9; ++ego) expected.emplace_back(ego, 30);
+  expected.emplace_back(1, 40);
+  EXPECT_EQ(next_batch(batcher), expected);
 }
 
-// However young, at most kMaxWaitingPerEgo windows of an ego wait: a newer one then supersedes the
-// newest. The count starts again after an unregister and once the ego's windows were taken.
+// However short the backlog, at most kMaxWaitingPerEgo windows of an ego wait: a newer one then
+// supersedes the newest. The count starts again after an unregister and once the ego's windows
+// were taken.
 TEST(Batcher, AtMostFourWindowsOfAnEgoWaitAcrossUnregistersAndTakes) {
   static_assert(Batcher::kMaxWaitingPerEgo == 4);
-  Batcher batcher(64, microseconds(0), true, std::chrono::hours(1));
+  Batcher batcher(64, microseconds(0), true, std::chrono::seconds(1));
   for (int t = 1; t <= 4; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
   EXPECT_TRUE(batcher.push(request(1, 5)));
   EXPECT_TRUE(batcher.push(request(1, 6)));
@@ -76,14 +89,14 @@ TEST(Batcher, AtMostFourWindowsOfAnEgoWaitAcrossUnregistersAndTakes) {
   for (int t = 12; t <= 15; ++t) EXPECT_FALSE(batcher.push(request(1, t))) << t;
   EXPECT_TRUE(batcher.push(request(1, 16)));
   // Taken in part: the ones still waiting count.
-  Batcher small(2, microseconds(0), true, std::chrono::hours(1));
+  Batcher small(2, microseconds(0), true, std::chrono::seconds(1));
   for (int t = 1; t <= 4; ++t) EXPECT_FALSE(small.push(request(1, t)));
   EXPECT_EQ(next_batch(small), (Taken{{1, 1}, {1, 2}}));
   EXPECT_FALSE(small.push(request(1, 5)));
   EXPECT_FALSE(small.push(request(1, 6)));
   EXPECT_TRUE(small.push(request(1, 7)));
   // Windows from before an unregister, taken, do not count against the ones after it.
-  Batcher other(2, microseconds(0), true, std::chrono::hours(1));
+  Batcher other(2, microseconds(0), true, std::chrono::seconds(1));
   EXPECT_FALSE(other.push(request(1, 1)));
   EXPECT_FALSE(other.push(request(1, 2)));
   other.push_unregister(1, 0);
