@@ -4,8 +4,8 @@
 // worker then takes what is queued at once, so a light load is not held back by max_delay and a
 // heavy one still forms large batches.
 //
-// A newer window of an ego supersedes its newest queued one in place while the queue holds more
-// than `supersede_backlog` of work (0: always, so at most one window per ego waits; lanecastd's
+// A newer window of an ego supersedes its newest queued one in place while the queue holds at
+// least `supersede_backlog` of work (0: always, so at most one window per ego waits; lanecastd's
 // default is 100 ms). An ego keeps its place, the oldest pending window of an ego is what gets
 // dropped under load, and no ego is starved. With less queued, the newer window queues behind
 // it: a burst of an ego's windows after a short pause (its late frames arrive back to back) is
