@@ -69,6 +69,9 @@ struct Metrics {
         vehicles(r.gauge("lanecast_active_vehicles", "vehicles held")),
         egos(r.gauge("lanecast_active_egos", "vehicles with a full window")),
         queue_depth(r.gauge("lanecast_queue_depth", "windows waiting for a worker")),
+        queue_backlog(r.gauge("lanecast_queue_backlog_seconds",
+                              "the longest worker queue's estimated time to serve (entries times "
+                              "their recent cost; compared with service.supersede_backlog_ms)")),
         pending_steps(r.gauge("lanecast_pending_steps", "time steps waiting for vehicles")),
         readers(r.gauge("lanecast_intent_readers", "matched intent readers")),
         overloaded(r.gauge("lanecast_overloaded",
@@ -122,6 +125,7 @@ struct Metrics {
   Gauge& vehicles;
   Gauge& egos;
   Gauge& queue_depth;
+  Gauge& queue_backlog;
   Gauge& pending_steps;
   Gauge& readers;
   Gauge& overloaded;
@@ -584,6 +588,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   metrics.no_model.set(wc.no_model.load());
   metrics.batches.set(wc.batches.load());
   metrics.queue_depth.set(static_cast<double>(pool->queue_depth()));
+  metrics.queue_backlog.set(std::chrono::duration<double>(pool->queue_backlog()).count());
 
   const Histogram::Snapshot latency_now = metrics.latency.snapshot();
   const Histogram::Snapshot window = latency_now.minus(last_latency);

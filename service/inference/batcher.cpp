@@ -120,12 +120,14 @@ void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
   ready_.notify_one();
 }
 
+double Batcher::backlog_ns_locked() const {
+  if (recent_entries_ == 0.0) return 0.0;  // nothing measured yet
+  return static_cast<double>(size_) * recent_took_ns_ / recent_entries_;
+}
+
 bool Batcher::backlog_reached_locked() const {
-  if (supersede_backlog_.count() == 0) return true;
-  if (recent_entries_ == 0.0) return false;  // nothing measured yet
-  const double per_entry_ns = recent_took_ns_ / recent_entries_;
-  return static_cast<double>(size_) * per_entry_ns >=
-         static_cast<double>(supersede_backlog_.count()) * 1e3;
+  return supersede_backlog_.count() == 0 ||
+         backlog_ns_locked() >= static_cast<double>(supersede_backlog_.count()) * 1e3;
 }
 
 bool Batcher::pop_batch(std::vector<QueueEntry>& out, std::chrono::nanoseconds out_took) {
@@ -189,6 +191,11 @@ void Batcher::stop() {
 std::size_t Batcher::size() const {
   std::lock_guard lock(mutex_);
   return size_;
+}
+
+std::chrono::nanoseconds Batcher::backlog() const {
+  std::lock_guard lock(mutex_);
+  return std::chrono::nanoseconds(static_cast<std::int64_t>(backlog_ns_locked()));
 }
 
 }  // namespace lanecast::service

@@ -77,6 +77,9 @@ class Batcher {
   void stop();
 
   std::size_t size() const;
+  // The time the worker would take to serve what is queued, at the cost per entry of its recent
+  // batches (0 before its first batch): what supersede_backlog is compared with.
+  std::chrono::nanoseconds backlog() const;
 
  private:
   // An ego's queued windows since its last unregister (by sequence number).
@@ -98,7 +101,8 @@ class Batcher {
   void unindex(EgoIndex::iterator it);
   // Everything queued now is taken without delay, with mutex_ held; false when it was already.
   bool release_locked();
-  // Whether the queue holds at least supersede_backlog_ of work, with mutex_ held.
+  // backlog() and whether it reaches supersede_backlog_, with mutex_ held.
+  double backlog_ns_locked() const;
   bool backlog_reached_locked() const;
 
   std::size_t max_batch_;

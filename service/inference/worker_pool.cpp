@@ -128,6 +128,12 @@ std::size_t WorkerPool::queue_depth() const {
   return n;
 }
 
+std::chrono::nanoseconds WorkerPool::queue_backlog() const {
+  std::chrono::nanoseconds longest(0);
+  for (const auto& worker : workers_) longest = std::max(longest, worker->queue.backlog());
+  return longest;
+}
+
 void WorkerPool::run(Worker& worker) {
   std::vector<QueueEntry> batch;
   std::vector<const WindowRequest*> runnable;

@@ -101,6 +101,7 @@ class WorkerPool {
   void stop();
 
   std::size_t queue_depth() const;
+  std::chrono::nanoseconds queue_backlog() const;  // the longest of the workers' (Batcher)
   const WorkerCounters& counters() const { return counters_; }
 
  private:

@@ -650,6 +650,12 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   const httplib::Result metrics = http.Get("/metrics");
   ASSERT_TRUE(metrics);
   EXPECT_NE(metrics->body.find("lanecast_overloaded 1"), std::string::npos);
+  // The worker is behind by about the backlog at which it sheds (100 ms by default) or more.
+  const std::string backlog_gauge = "\nlanecast_queue_backlog_seconds ";
+  const std::size_t at = metrics->body.find(backlog_gauge);
+  ASSERT_NE(at, std::string::npos);
+  const double backlog_s = std::stod(metrics->body.substr(at + backlog_gauge.size()));
+  EXPECT_GT(backlog_s, 0.05);
   const std::vector<lanecast::testing::ReceivedIntent> overloaded_intents = collector.intents();
   const Service::Figures during = service.figures();
 
@@ -683,16 +689,16 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
       static_cast<double>(overloaded_intents.size()) / static_cast<double>(vehicles);
   EXPECT_EQ(per_ego.size(), static_cast<std::size_t>(vehicles));
   EXPECT_GE(min_count, 0.3 * mean_count) << "mean " << mean_count << " intents per ego";
-  // Bounded latency of what is served: a queue of at most one window per ego.
+  // Bounded latency of what is served: behind by the backlog, one window per ego waiting.
   ASSERT_FALSE(latency_ms.empty());
   std::sort(latency_ms.begin(), latency_ms.end());
   const double p99 = latency_ms[latency_ms.size() * 99 / 100];
   EXPECT_LT(p99, 1000.0) << "p99 " << p99 << " ms under 3x overload";
   std::printf(
       "overload: capacity %.0f windows/s, offered %d/s (%d vehicles); shed %llu of %llu "
-      "windows; intents per ego min %d mean %.1f; p99 %.1f ms\n",
+      "windows; intents per ego min %d mean %.1f; p99 %.1f ms; backlog %.0f ms\n",
       capacity_hz, vehicles * 25, vehicles, static_cast<unsigned long long>(during.superseded),
-      static_cast<unsigned long long>(during.windows), min_count, mean_count, p99);
+      static_cast<unsigned long long>(during.windows), min_count, mean_count, p99, backlog_s * 1e3);
 }
 
 // With trust.public_key set, lanecastd serves only signed models: an unsigned file is refused at

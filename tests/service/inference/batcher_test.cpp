@@ -60,9 +60,11 @@ TEST(Batcher, AWindowSupersedesOnceTheQueueHoldsSupersedeBacklogOfWork) {
   ASSERT_TRUE(batcher.pop_batch(batch));
   ASSERT_EQ(batch.size(), 2U);
   for (int ego = 1; ego <= 9; ++ego) batcher.push(request(ego, 10));
+  EXPECT_EQ(batcher.backlog(), milliseconds(0));           // nothing measured yet
   ASSERT_TRUE(batcher.pop_batch(batch, milliseconds(2)));  // the two entries took 2 ms
   ASSERT_EQ(batch.size(), 9U);
   for (int ego = 1; ego <= 9; ++ego) EXPECT_FALSE(batcher.push(request(ego, 30)));
+  EXPECT_EQ(batcher.backlog(), milliseconds(9));
   EXPECT_FALSE(batcher.push(request(1, 40)));  // 9 queued, 9 ms: behind its waiting window
   EXPECT_TRUE(batcher.push(request(2, 40)));   // 10 queued, 10 ms: in its waiting one's place
   Taken expected{{1, 30}, {2, 40}};
