@@ -7,8 +7,8 @@
 # flags, A_FLAGS and B_FLAGS (FLAGS for both), so the machine's phases fall on both, and prints
 # per run what the load generator received, lost (shed, or later than its 200 ms) and its p99.
 #   bash bench/pause_catchup.sh [PAIRS] [VEHICLES] [DURATION_S]
-# e.g. (the default against superseding always):
-#   B_FLAGS=--service.supersede_backlog_ms=40 FLAGS=--service.precision=int8 bash bench/pause_catchup.sh 4
+# e.g. (superseding always against the default, service.supersede_backlog_ms=100):
+#   A_FLAGS=--service.supersede_backlog_ms=0 FLAGS=--service.precision=int8 bash bench/pause_catchup.sh 4
 set -euo pipefail
 cd "$(dirname "$0")/.."
 pairs=${1:-4}
