@@ -31,7 +31,7 @@ trap cleanup EXIT
 "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port 0 \
   --log-level info --service.precision=int8 > "$out/lanecastd.log" 2>&1 &
 service=$!
-pids+=($service)
+pids+=("$service")
 sleep 1
 ( i=0; while true; do sleep "$swap_s"; i=$((i + 1))
     if [ $((i % 2)) -eq 1 ]; then src="$out/model-b.json"; else src=models/cacc.json; fi
@@ -41,6 +41,18 @@ pids+=($!)
 ( while kill -0 "$service" 2>/dev/null; do
     echo "$(date +%s) $(awk '/VmRSS/ {print $2}' "/proc/$service/status")"; sleep 5
   done ) > "$out/rss.txt" &
+pids+=($!)
+# CPU per thread of lanecastd and in total of the load generator (clock ticks), every 5 s: a
+# per-minute p99 that climbs while the CPU per state stays flat is the machine, not lanecastd.
+( while kill -0 "$service" 2>/dev/null; do
+    now=$(date +%s)
+    for t in /proc/"$service"/task/*; do
+      echo "$now $(tr ' ' '_' < "$t/comm") $(awk '{print $14 + $15}' "$t/stat" 2>/dev/null)"
+    done
+    lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
+    [ -n "$lg" ] && echo "$now loadgen $(awk '{print $14 + $15}' "/proc/$lg/stat" 2>/dev/null)"
+    sleep 5
+  done ) > "$out/cpu.txt" 2>/dev/null &
 pids+=($!)
 
 echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s"
@@ -77,6 +89,37 @@ print(f"soak: p50 {r['latency_ms']['p50']:.2f} ms, p99 {r['latency_ms']['p99']:.
 print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> "
       f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
       f"{max(kb for _, kb in rss) / 1024:.1f} MiB")
+# CPU per state sent, per minute: lanecastd's threads grouped by role, and the load generator.
+ticks = {}  # (unix second, name) -> ticks summed over threads of that name
+for l in open(out + "/cpu.txt"):
+    f = l.split()
+    if len(f) == 3 and f[2].isdigit():
+        name = f[1].rstrip("0123456789").rstrip("-")  # lc-worker-0, lc-worker-1 -> lc-worker
+        ticks[(int(f[0]), name)] = ticks.get((int(f[0]), name), 0) + int(f[2])
+stamps = sorted({t for t, _ in ticks})
+names = sorted({n for _, n in ticks})
+sent = {int(s["t_s"]): s["sent_per_s"] for s in timeline}
+hz = 100  # USER_HZ
+rows = []
+for m in range(1, run_s // 60):
+    # The samples nearest the minute's ends, on the load generator's clock (it started ~1 s later).
+    lo = [t for t in stamps if t - stamps[0] >= m * 60]
+    hi = [t for t in stamps if t - stamps[0] >= (m + 1) * 60]
+    if not lo or not hi:
+        break
+    a, b = lo[0], hi[0]
+    states = sum(sent.get(s, 0.0) for s in range(m * 60, (m + 1) * 60))
+    if states <= 0:
+        continue
+    rows.append((m, {n: (ticks.get((b, n), 0) - ticks.get((a, n), 0)) / hz * 1e6 / states
+                     for n in names}))
+shown = [n for n in ("lc-ingest", "lc-worker", "recvUC", "tev", "loadgen") if n in names]
+if rows:
+    print("soak: CPU per state sent (us), per minute: " + ", ".join(
+        f"{n}" for n in shown) + ", lanecastd in all")
+    for m, us in rows:
+        total = sum(v for n, v in us.items() if n != "loadgen")
+        print(f"  minute {m}: " + " ".join(f"{us[n]:.2f}" for n in shown) + f"  {total:.2f}")
 ok = growth < 0.05 and r["lost"] == 0 and spread <= 0.20
 print("soak: " + ("PASS" if ok else "FAIL") +
       " (targets: RSS growth < 5%, zero lost, per-minute p99 within 20%)")
