@@ -76,8 +76,10 @@ run_s = int(sys.argv[3]) * 60
 minutes = {}
 for s in timeline:
     if 60 <= s["t_s"] < run_s:
-        minutes.setdefault(int(s["t_s"] // 60), []).append(s["p99_ms"])
-per_minute = [statistics.median(v) for _, v in sorted(minutes.items())]
+        minutes.setdefault(int(s["t_s"] // 60), []).append(s)
+per_minute = [statistics.median(x["p99_ms"] for x in v) for _, v in sorted(minutes.items())]
+# The simulated fleet's size drifts with its traffic (vehicles enter and leave), and the p99 with it.
+fleet = {m: statistics.mean(x["vehicles"] for x in v) for m, v in minutes.items()}
 med = statistics.median(per_minute) if per_minute else float("nan")
 spread = max(abs(p - med) / med for p in per_minute) if per_minute else float("nan")
 print(f"soak: {r['distinct_vehicles']} distinct vehicle ids, {r['sent']} states sent, "
@@ -115,11 +117,12 @@ for m in range(1, run_s // 60):
                      for n in names}))
 shown = [n for n in ("lc-ingest", "lc-worker", "recvUC", "tev", "loadgen") if n in names]
 if rows:
-    print("soak: CPU per state sent (us), per minute: " + ", ".join(
+    print("soak: per minute: vehicles, p99 ms, then CPU per state sent (us): " + ", ".join(
         f"{n}" for n in shown) + ", lanecastd in all")
     for m, us in rows:
         total = sum(v for n, v in us.items() if n != "loadgen")
-        print(f"  minute {m}: " + " ".join(f"{us[n]:.2f}" for n in shown) + f"  {total:.2f}")
+        print(f"  minute {m}: {fleet.get(m, 0.0):.0f} {per_minute[m - 1]:.2f}  " +
+              " ".join(f"{us[n]:.2f}" for n in shown) + f"  {total:.2f}")
 ok = growth < 0.05 and r["lost"] == 0 and spread <= 0.20
 print("soak: " + ("PASS" if ok else "FAIL") +
       " (targets: RSS growth < 5%, zero lost, per-minute p99 within 20%)")
