@@ -39,20 +39,29 @@ sleep 1
   done ) &
 pids+=($!)
 ( while kill -0 "$service" 2>/dev/null; do
-    echo "$(date +%s) $(awk '/VmRSS/ {print $2}' "/proc/$service/status")"; sleep 5
+    printf -v now '%(%s)T' -1
+    echo "$now $(awk '/VmRSS/ {print $2}' "/proc/$service/status")"; sleep 5
   done ) > "$out/rss.txt" &
 pids+=($!)
 # CPU per thread of lanecastd and in total of the load generator (clock ticks), every 5 s: a
 # per-minute p99 that climbs while the CPU per state stays flat is the machine, not lanecastd.
-( while kill -0 "$service" 2>/dev/null; do
-    now=$(date +%s)
-    for t in /proc/"$service"/task/*; do
-      echo "$now $(tr ' ' '_' < "$t/comm") $(awk '{print $14 + $15}' "$t/stat" 2>/dev/null)"
-    done
-    lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
-    [ -n "$lg" ] && echo "$now loadgen $(awk '{print $14 + $15}' "/proc/$lg/stat" 2>/dev/null)"
+# One awk per sample: processes started beside the load stall this VM (bench/README.md).
+( lg=""
+  while kill -0 "$service" 2>/dev/null; do
+    printf -v now '%(%s)T' -1
+    [ -z "$lg" ] && lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
+    files=(/proc/"$service"/task/*/stat)
+    [ -n "$lg" ] && [ -e "/proc/$lg/stat" ] && files+=("/proc/$lg/stat")
+    # Fields after the name's closing parenthesis: utime and stime are the 12th and 13th.
+    awk -v now="$now" -v lg="$lg" '{
+        name = $0; sub(/^[0-9]+ \(/, "", name); sub(/\) [^)]*$/, "", name)
+        rest = $0; sub(/^.*\) /, "", rest); split(rest, f, " ")
+        if ($1 == lg) name = "loadgen"
+        gsub(/ /, "_", name)
+        print now, name, f[12] + f[13]
+      }' "${files[@]}" 2>/dev/null
     sleep 5
-  done ) > "$out/cpu.txt" 2>/dev/null &
+  done ) > "$out/cpu.txt" &
 pids+=($!)
 
 echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s"
@@ -77,7 +86,8 @@ minutes = {}
 for s in timeline:
     if 60 <= s["t_s"] < run_s:
         minutes.setdefault(int(s["t_s"] // 60), []).append(s)
-per_minute = [statistics.median(x["p99_ms"] for x in v) for _, v in sorted(minutes.items())]
+p99_of = {m: statistics.median(x["p99_ms"] for x in v) for m, v in minutes.items()}
+per_minute = [p99_of[m] for m in sorted(p99_of)]
 # The simulated fleet's size drifts with its traffic (vehicles enter and leave), and the p99 with it.
 fleet = {m: statistics.mean(x["vehicles"] for x in v) for m, v in minutes.items()}
 med = statistics.median(per_minute) if per_minute else float("nan")
@@ -121,7 +131,7 @@ if rows:
         f"{n}" for n in shown) + ", lanecastd in all")
     for m, us in rows:
         total = sum(v for n, v in us.items() if n != "loadgen")
-        print(f"  minute {m}: {fleet.get(m, 0.0):.0f} {per_minute[m - 1]:.2f}  " +
+        print(f"  minute {m}: {fleet.get(m, 0.0):.0f} {p99_of.get(m, float('nan')):.2f}  " +
               " ".join(f"{us[n]:.2f}" for n in shown) + f"  {total:.2f}")
 ok = growth < 0.05 and r["lost"] == 0 and spread <= 0.20
 print("soak: " + ("PASS" if ok else "FAIL") +
