@@ -6,6 +6,8 @@
 # checks, after the warm-up: RSS growth < 5%, zero lost predictions, per-minute p99 within 20% of
 # its median. Figures go to bench/README.md by hand.
 #   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
+# PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
+# privilege to set it) and the load generator on vCPU 0.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -14,6 +16,8 @@ minutes=${3:-10}
 swap_s=${4:-10}
 reidentify_s=${5:-2}
 source bench/load_env.sh
+service_pin=(); loadgen_pin=()
+if [ "${PIN:-0}" = 1 ]; then service_pin=(taskset -c 1 chrt -f 1); loadgen_pin=(taskset -c 0); fi
 out=out/soak
 rm -rf "$out" && mkdir -p "$out/models"
 cp models/cacc.json "$out/models/model.json"
@@ -28,7 +32,7 @@ pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
 trap cleanup EXIT
 
-"$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port 0 \
+"${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port 0 \
   --log-level info --service.precision=int8 > "$out/lanecastd.log" 2>&1 &
 service=$!
 pids+=("$service")
@@ -64,8 +68,8 @@ pids+=($!)
   done ) > "$out/cpu.txt" &
 pids+=($!)
 
-echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s"
-"$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration $((minutes * 60)) --warmup 30 \
+echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s${service_pin:+, lanecastd pinned}"
+"${loadgen_pin[@]}" "$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration $((minutes * 60)) --warmup 30 \
   --domain "$domain" --reidentify "$reidentify_s" --json "$out/loadgen.json" |
   grep -E "^(loadgen|  sent|  achieved|  latency|  lost)" || true
 kill -TERM "$service"; wait "$service" || true
