@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "service/ops/scheduling.hpp"
 #include "service/ops/thread_name.hpp"
 
 namespace lanecast::service {
@@ -42,6 +43,8 @@ core::Status ModelWatcher::start(const fs::path& path, bool watch,
   }
   thread_ = std::thread([this] {
     name_this_thread("lc-model-watch");
+    // Loads are CPU-heavy: under `chrt` they must not hold the serving threads' core.
+    leave_real_time_scheduling();
     run();
   });
   return core::Status::ok();

@@ -4,6 +4,7 @@
 
 #include <httplib.h>
 
+#include "service/ops/scheduling.hpp"
 #include "service/ops/thread_name.hpp"
 
 namespace lanecast::service {
@@ -43,6 +44,8 @@ core::Status HttpServer::start(const std::string& address, int port, HttpHandler
   }
   thread_ = std::thread([impl] {
     name_this_thread("lc-http");
+    // Scrapes and probes (and the request threads this one starts) never delay a prediction.
+    leave_real_time_scheduling();
     impl->server.listen_after_bind();
   });
   // httplib's stop() does nothing until the listening loop has started (is_running()), so a

@@ -1,0 +1,90 @@
+#include "service/ops/scheduling.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "service/inference/model_watcher.hpp"
+
+namespace lanecast::service {
+namespace {
+
+int policy_of_this_thread() {
+  int policy = -1;
+  sched_param param{};
+  pthread_getschedparam(pthread_self(), &policy, &param);
+  return policy;
+}
+
+// Runs the test's thread at SCHED_FIFO 1 while it lives (as under `chrt -f 1`), then restores
+// its policy. Threads started meanwhile inherit it.
+class RealTimeScope {
+ public:
+  RealTimeScope() {
+    pthread_getschedparam(pthread_self(), &old_policy_, &old_param_);
+    sched_param fifo{};
+    fifo.sched_priority = 1;
+    entered_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &fifo) == 0;
+  }
+  ~RealTimeScope() {
+    if (entered_) pthread_setschedparam(pthread_self(), old_policy_, &old_param_);
+  }
+  RealTimeScope(const RealTimeScope&) = delete;
+  RealTimeScope& operator=(const RealTimeScope&) = delete;
+  bool entered() const { return entered_; }
+
+ private:
+  int old_policy_ = SCHED_OTHER;
+  sched_param old_param_{};
+  bool entered_ = false;
+};
+
+TEST(Scheduling, ARealTimeThreadLeavesForTheNormalPolicyAndANormalOneStays) {
+  ASSERT_EQ(policy_of_this_thread(), SCHED_OTHER);
+  EXPECT_FALSE(leave_real_time_scheduling());
+  EXPECT_EQ(policy_of_this_thread(), SCHED_OTHER);
+
+  RealTimeScope real_time;
+  if (!real_time.entered()) GTEST_SKIP() << "setting SCHED_FIFO needs CAP_SYS_NICE here";
+  ASSERT_EQ(policy_of_this_thread(), SCHED_FIFO);
+  EXPECT_TRUE(leave_real_time_scheduling());
+  EXPECT_EQ(policy_of_this_thread(), SCHED_OTHER);
+  EXPECT_FALSE(leave_real_time_scheduling());
+}
+
+// A model is loaded, self-tested and packed on the watcher's thread: started from a real-time
+// process, that thread must not keep the serving threads' real-time policy.
+TEST(Scheduling, ModelLoadsRunUnderTheNormalPolicyInARealTimeProcess) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("lanecast_scheduling_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "model.json") << "{}";
+  std::atomic<int> load_policy{-1};
+  {
+    RealTimeScope real_time;
+    if (!real_time.entered()) {
+      std::filesystem::remove_all(dir);
+      GTEST_SKIP() << "setting SCHED_FIFO needs CAP_SYS_NICE here";
+    }
+    ModelWatcher watcher;
+    ASSERT_TRUE(watcher
+                    .start(dir / "model.json", false, std::chrono::milliseconds(1),
+                           [&] { load_policy.store(policy_of_this_thread()); })
+                    .ok());
+    watcher.reload();
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (load_policy.load() == -1 && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    watcher.stop();
+  }
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(load_policy.load(), SCHED_OTHER);
+}
+
+}  // namespace
+}  // namespace lanecast::service
