@@ -1,6 +1,7 @@
 #include "service/ops/scheduling.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
