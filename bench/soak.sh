@@ -42,17 +42,14 @@ sleep 1
     cp "$src" "$out/models/.next.tmp" && mv "$out/models/.next.tmp" "$out/models/model.json"
   done ) &
 pids+=($!)
-( while kill -0 "$service" 2>/dev/null; do
-    printf -v now '%(%s)T' -1
-    echo "$now $(awk '/VmRSS/ {print $2}' "/proc/$service/status")"; sleep 5
-  done ) > "$out/rss.txt" &
-pids+=($!)
-# CPU per thread of lanecastd and in total of the load generator (clock ticks), every 5 s: a
-# per-minute p99 that climbs while the CPU per state stays flat is the machine, not lanecastd.
-# One awk per sample: processes started beside the load stall this VM (bench/README.md).
+# Every 5 s: lanecastd's resident memory, and the CPU (clock ticks) of each of its threads and of
+# the load generator in total. A per-minute p99 that climbs while the CPU per state stays flat
+# is lanecastd; one that moves with every thread's CPU per state is the machine. Few processes
+# per sample: processes started beside the load stall this VM (bench/README.md).
 ( lg=""
   while kill -0 "$service" 2>/dev/null; do
     printf -v now '%(%s)T' -1
+    echo "$now $(awk '/VmRSS/ {print $2}' "/proc/$service/status")" >> "$out/rss.txt"
     [ -z "$lg" ] && lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
     files=(/proc/"$service"/task/*/stat)
     [ -n "$lg" ] && [ -e "/proc/$lg/stat" ] && files+=("/proc/$lg/stat")
@@ -63,9 +60,9 @@ pids+=($!)
         if ($1 == lg) name = "loadgen"
         gsub(/ /, "_", name)
         print now, name, f[12] + f[13]
-      }' "${files[@]}" 2>/dev/null
+      }' "${files[@]}" >> "$out/cpu.txt" 2>/dev/null
     sleep 5
-  done ) > "$out/cpu.txt" &
+  done ) &
 pids+=($!)
 
 echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s${service_pin:+, lanecastd pinned}"
@@ -102,6 +99,10 @@ print(f"soak: {r['distinct_vehicles']} distinct vehicle ids, {r['sent']} states 
 print(f"soak: p50 {r['latency_ms']['p50']:.2f} ms, p99 {r['latency_ms']['p99']:.2f} ms; per-minute "
       f"p99 (median of its seconds) {', '.join(f'{p:.2f}' for p in per_minute)} ms: "
       f"largest deviation from their median {100 * spread:.1f}%")
+slow = [int(s["t_s"]) for s in timeline if 60 <= s["t_s"] < run_s and s["p99_ms"] > 8.0]
+print(f"soak: {len(slow)} seconds with a p99 above 8 ms (a stall at every swap would show here, "
+      f"not in the per-minute medians){': ' + ', '.join(map(str, slow[:20])) if slow else ''}"
+      f"{' ...' if len(slow) > 20 else ''}")
 print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> "
       f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
       f"{max(kb for _, kb in rss) / 1024:.1f} MiB")
@@ -131,8 +132,8 @@ for m in range(1, run_s // 60):
                      for n in names}))
 shown = [n for n in ("lc-ingest", "lc-worker", "recvUC", "tev", "loadgen") if n in names]
 if rows:
-    print("soak: per minute: vehicles, p99 ms, then CPU per state sent (us): " + ", ".join(
-        f"{n}" for n in shown) + ", lanecastd in all")
+    print("soak: per minute: vehicles, p99 ms, then CPU per state sent (us): " +
+          ", ".join(shown) + ", lanecastd in all")
     for m, us in rows:
         total = sum(v for n, v in us.items() if n != "loadgen")
         print(f"  minute {m}: {fleet.get(m, 0.0):.0f} {p99_of.get(m, float('nan')):.2f}  " +
