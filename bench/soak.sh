@@ -37,11 +37,15 @@ trap cleanup EXIT
 service=$!
 pids+=("$service")
 sleep 1
-( i=0; while true; do sleep "$swap_s"; i=$((i + 1))
-    if [ $((i % 2)) -eq 1 ]; then src="$out/model-b.json"; else src=models/cacc.json; fi
-    cp "$src" "$out/models/.next.tmp" && mv "$out/models/.next.tmp" "$out/models/model.json"
-  done ) &
-pids+=($!)
+# SWAP_S=0: no swaps, the baseline for what they cost.
+if [ "$swap_s" != 0 ]; then
+  ( i=0; while true; do sleep "$swap_s"; i=$((i + 1))
+      if [ $((i % 2)) -eq 1 ]; then src="$out/model-b.json"; else src=models/cacc.json; fi
+      cp "$src" "$out/models/.next.tmp" && mv "$out/models/.next.tmp" "$out/models/model.json"
+      echo "$EPOCHREALTIME" >> "$out/swaps.txt"  # the swap's time, to place it on the timeline
+    done ) &
+  pids+=($!)
+fi
 # Every 5 s: lanecastd's resident memory, and the CPU (clock ticks) of each of its threads and of
 # the load generator in total. A per-minute p99 that climbs while the CPU per state stays flat
 # is lanecastd; one that moves with every thread's CPU per state is the machine. Few processes
@@ -103,6 +107,25 @@ slow = [int(s["t_s"]) for s in timeline if 60 <= s["t_s"] < run_s and s["p99_ms"
 print(f"soak: {len(slow)} seconds with a p99 above 8 ms (a stall at every swap would show here, "
       f"not in the per-minute medians){': ' + ', '.join(map(str, slow[:20])) if slow else ''}"
       f"{' ...' if len(slow) > 20 else ''}")
+# The seconds a swap can touch: the one its file was renamed in (the load starts at once and
+# takes ~0.1 s of CPU) and the next, on the load generator's timeline by its wall-clock start.
+swap_seconds = set()
+try:
+    for l in open(out + "/swaps.txt"):
+        k = int(float(l) - r["start_unix_s"])
+        swap_seconds.update((k, k + 1))
+except FileNotFoundError:
+    pass
+measured = [s for s in timeline if 60 <= s["t_s"] < run_s]
+at_swap = [s["p99_ms"] for s in measured if int(s["t_s"]) in swap_seconds]
+others = [s["p99_ms"] for s in measured if int(s["t_s"]) not in swap_seconds]
+if at_swap and others:
+    slow_at_swap = sum(p > 8.0 for p in at_swap)
+    print(f"soak: per-second p99 in the {len(at_swap)} seconds a swap touches: median "
+          f"{statistics.median(at_swap):.2f} ms, mean {statistics.mean(at_swap):.2f}, "
+          f"{slow_at_swap} above 8 ms; in the other {len(others)}: median "
+          f"{statistics.median(others):.2f} ms, mean {statistics.mean(others):.2f}, "
+          f"{len(slow) - slow_at_swap} above 8 ms")
 print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> "
       f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
       f"{max(kb for _, kb in rss) / 1024:.1f} MiB")

@@ -227,6 +227,7 @@ nlohmann::json LoadgenReport::to_json() const {
       {"out_of_order", out_of_order},
       {"duplicates", duplicates},
       {"seconds", seconds},
+      {"start_unix_s", start_unix_s},
       {"achieved_rate", achieved_rate},
       {"latency_ms",
        {{"p50", p50_ms}, {"p90", p90_ms}, {"p99", p99_ms}, {"p99.9", p999_ms}, {"max", max_ms}}},
@@ -364,6 +365,8 @@ core::Result<LoadgenReport> run_loadgen(
     std::uint64_t deadline_missed_at_start = 0;
     std::uint64_t superseded_at_start = 0;
     const auto start = Clock::now();
+    report.start_unix_s =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     receiver.set_start(start);
     receiver.set_window(warm_frames + 1, total_frames);
     lanecast_VehicleState state{};

@@ -78,6 +78,9 @@ struct LoadgenReport {
   std::uint64_t out_of_order = 0;
   std::uint64_t duplicates = 0;
   double seconds = 0.0;
+  // The wall clock (Unix seconds) at the timeline's second 0, to place events logged elsewhere
+  // (a model swap, a pause) on it.
+  double start_unix_s = 0.0;
   double achieved_rate = 0.0;  // intents per second
   double p50_ms = 0.0, p90_ms = 0.0, p99_ms = 0.0, p999_ms = 0.0, max_ms = 0.0;
   double publish_lag_max_ms = 0.0;            // how far the publisher fell behind its schedule

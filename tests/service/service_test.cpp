@@ -337,8 +337,18 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
     held_up = true;
     std::this_thread::sleep_for(std::chrono::milliseconds(60));
   };
+  const auto unix_now = [] {
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  };
+  const double called_at = unix_now();
   const auto report = clients::run_loadgen(o, hold_up_once);
+  const double returned_at = unix_now();
   ASSERT_TRUE(report.is_ok()) << report.status().message();
+  // Second 0 of the timeline on the wall clock: after the call, and a run's length before its end.
+  EXPECT_GE(report->start_unix_s, called_at);
+  EXPECT_LE(report->start_unix_s, returned_at - o.duration_s);
+  EXPECT_DOUBLE_EQ(report->to_json().at("start_unix_s").get<double>(), report->start_unix_s);
   EXPECT_EQ(report->segments, 1);
   EXPECT_GT(report->expected, 1000U);
   EXPECT_EQ(report->predicted, report->expected);
