@@ -43,8 +43,8 @@ core::Status ModelWatcher::start(const fs::path& path, bool watch,
   }
   thread_ = std::thread([this] {
     name_this_thread("lc-model-watch");
-    // Loads are CPU-heavy: under `chrt` they must not hold the serving threads' core.
-    leave_real_time_scheduling();
+    // Loads are CPU-heavy: they run in the time the serving threads leave.
+    make_this_a_background_thread();
     run();
   });
   return core::Status::ok();

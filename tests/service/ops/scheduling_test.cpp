@@ -1,7 +1,10 @@
 #include "service/ops/scheduling.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <atomic>
 #include <chrono>
@@ -19,6 +22,12 @@ int policy_of_this_thread() {
   sched_param param{};
   pthread_getschedparam(pthread_self(), &policy, &param);
   return policy;
+}
+
+// The calling thread's own nice value (Linux: per thread).
+int nice_of_this_thread() {
+  errno = 0;
+  return getpriority(PRIO_PROCESS, static_cast<id_t>(gettid()));
 }
 
 // Runs the test's thread at SCHED_FIFO 1 while it lives (as under `chrt -f 1`), then restores
@@ -55,6 +64,48 @@ TEST(Scheduling, ARealTimeThreadLeavesForTheNormalPolicyAndANormalOneStays) {
   EXPECT_TRUE(leave_real_time_scheduling());
   EXPECT_EQ(policy_of_this_thread(), SCHED_OTHER);
   EXPECT_FALSE(leave_real_time_scheduling());
+}
+
+TEST(Scheduling, ABackgroundThreadRunsAtTheLowestPriorityAndTheOthersKeepTheirs) {
+  const int before = nice_of_this_thread();
+  ASSERT_LT(before, kBackgroundNice) << "the test needs a process that is not at nice 19";
+  int background_nice = 0;
+  int background_policy = -1;
+  bool set = false;
+  std::thread([&] {
+    set = make_this_a_background_thread();
+    background_nice = nice_of_this_thread();
+    background_policy = policy_of_this_thread();
+  }).join();
+  EXPECT_TRUE(set);
+  EXPECT_EQ(background_nice, kBackgroundNice);
+  EXPECT_EQ(background_policy, SCHED_OTHER);
+  EXPECT_EQ(nice_of_this_thread(), before);
+}
+
+// A model is loaded, self-tested and packed on the watcher's thread: at the lowest priority, so
+// that a load takes only the time the serving threads leave.
+TEST(Scheduling, ModelLoadsRunAtTheLowestPriority) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("lanecast_scheduling_nice_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "model.json") << "{}";
+  std::atomic<int> load_nice{-100};
+  {
+    ModelWatcher watcher;
+    ASSERT_TRUE(watcher
+                    .start(dir / "model.json", false, std::chrono::milliseconds(1),
+                           [&] { load_nice.store(nice_of_this_thread()); })
+                    .ok());
+    watcher.reload();
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (load_nice.load() == -100 && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    watcher.stop();
+  }
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(load_nice.load(), kBackgroundNice);
 }
 
 // A model is loaded, self-tested and packed on the watcher's thread: started from a real-time
