@@ -37,13 +37,21 @@ trap cleanup EXIT
 service=$!
 pids+=("$service")
 sleep 1
-# SWAP_S=0: no swaps, the baseline for what they cost.
+# SWAP_S=0: no swaps, the baseline for what they cost. One long-lived process makes the swaps:
+# a `cp` and an `mv` every swap, processes started beside the load, raised the per-second p99
+# of that second by 1.4-1.8 ms on their own (bench/README.md).
 if [ "$swap_s" != 0 ]; then
-  ( i=0; while true; do sleep "$swap_s"; i=$((i + 1))
-      if [ $((i % 2)) -eq 1 ]; then src="$out/model-b.json"; else src=models/cacc.json; fi
-      cp "$src" "$out/models/.next.tmp" && mv "$out/models/.next.tmp" "$out/models/model.json"
-      echo "$EPOCHREALTIME" >> "$out/swaps.txt"  # the swap's time, to place it on the timeline
-    done ) &
+  python3 - "$out" "$swap_s" <<'PY' &
+import os, shutil, sys, time
+out, period = sys.argv[1], float(sys.argv[2])
+sources = [out + "/model-b.json", "models/cacc.json"]
+with open(out + "/swaps.txt", "a") as log:
+    for i in range(10**9):
+        time.sleep(period)
+        shutil.copyfile(sources[i % 2], out + "/models/.next.tmp")
+        os.replace(out + "/models/.next.tmp", out + "/models/model.json")
+        print(f"{time.time():.6f}", file=log, flush=True)  # to place the swap on the timeline
+PY
   pids+=($!)
 fi
 # Every 5 s: lanecastd's resident memory, and the CPU (clock ticks) of each of its threads and of
