@@ -6,6 +6,7 @@
 # checks, after the warm-up: RSS growth < 5%, zero lost predictions, per-minute p99 within 20% of
 # its median. Figures go to bench/README.md by hand.
 #   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
+# SWAP_S=0: no swaps. DECOY=1: every other swap a decoy (below).
 # PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
 # privilege to set it) and the load generator on vCPU 0.
 set -euo pipefail
@@ -39,18 +40,26 @@ pids+=("$service")
 sleep 1
 # SWAP_S=0: no swaps, the baseline for what they cost. One long-lived process makes the swaps:
 # a `cp` and an `mv` every swap, processes started beside the load, raised the per-second p99
-# of that second by 1.4-1.8 ms on their own (bench/README.md).
+# of that second by 1.4-2.0 ms on their own (bench/README.md). DECOY=1: every other event is a
+# decoy, the same copy and rename into a directory lanecastd does not watch, so that the run
+# holds its own control for what the copy costs without a load.
 if [ "$swap_s" != 0 ]; then
-  python3 - "$out" "$swap_s" <<'PY' &
+  python3 - "$out" "$swap_s" "${DECOY:-0}" <<'PY' &
 import os, shutil, sys, time
-out, period = sys.argv[1], float(sys.argv[2])
+out, period, decoys = sys.argv[1], float(sys.argv[2]), sys.argv[3] == "1"
 sources = [out + "/model-b.json", "models/cacc.json"]
-with open(out + "/swaps.txt", "a") as log:
+os.makedirs(out + "/decoy", exist_ok=True)
+swaps = 0
+with open(out + "/events.txt", "a") as log:
     for i in range(10**9):
         time.sleep(period)
-        shutil.copyfile(sources[i % 2], out + "/models/.next.tmp")
-        os.replace(out + "/models/.next.tmp", out + "/models/model.json")
-        print(f"{time.time():.6f}", file=log, flush=True)  # to place the swap on the timeline
+        decoy = decoys and i % 2 == 1
+        target = out + ("/decoy" if decoy else "/models")
+        shutil.copyfile(sources[swaps % 2], target + "/.next.tmp")
+        os.replace(target + "/.next.tmp", target + "/model.json")
+        swaps += not decoy
+        # The event's time, to place it on the timeline.
+        print(f"{time.time():.6f} {'decoy' if decoy else 'swap'}", file=log, flush=True)
 PY
   pids+=($!)
 fi
@@ -116,15 +125,16 @@ print(f"soak: {len(slow)} seconds with a p99 above 8 ms (a stall at every swap w
       f"not in the per-minute medians){': ' + ', '.join(map(str, slow[:20])) if slow else ''}"
       f"{' ...' if len(slow) > 20 else ''}")
 # The seconds a swap can touch: the one its file was renamed in (the load starts at once and
-# takes ~0.1 s of CPU) and the next, on the load generator's timeline by its wall-clock start.
-swap_seconds = set()
+# takes ~0.3 s) and the next, on the load generator's timeline by its wall-clock start.
+events = {"swap": [], "decoy": []}
 try:
-    for l in open(out + "/swaps.txt"):
-        k = int(float(l) - r["start_unix_s"])
-        swap_seconds.update((k, k + 1))
+    for l in open(out + "/events.txt"):
+        t, kind = l.split()
+        events[kind].append(float(t) - r["start_unix_s"])
 except FileNotFoundError:
     pass
 measured = [s for s in timeline if 60 <= s["t_s"] < run_s]
+swap_seconds = {int(t) + d for t in events["swap"] for d in (0, 1)}
 at_swap = [s["p99_ms"] for s in measured if int(s["t_s"]) in swap_seconds]
 others = [s["p99_ms"] for s in measured if int(s["t_s"]) not in swap_seconds]
 if at_swap and others:
@@ -134,6 +144,15 @@ if at_swap and others:
           f"{slow_at_swap} above 8 ms; in the other {len(others)}: median "
           f"{statistics.median(others):.2f} ms, mean {statistics.mean(others):.2f}, "
           f"{len(slow) - slow_at_swap} above 8 ms")
+p99_at = {int(s["t_s"]): s["p99_ms"] for s in measured}
+for kind, times in events.items():
+    by_offset = []
+    for d in (-1, 0, 1, 2):
+        v = [p99_at[int(t) + d] for t in times if int(t) + d in p99_at]
+        by_offset.append(f"{statistics.median(v):.2f}" if v else "-")
+    if times:
+        print(f"soak: median per-second p99 at -1, 0, +1, +2 s from each {kind} "
+              f"({len(times)}): {', '.join(by_offset)} ms")
 print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> "
       f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
       f"{max(kb for _, kb in rss) / 1024:.1f} MiB")
