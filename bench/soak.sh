@@ -100,6 +100,13 @@ rss = [tuple(map(int, l.split())) for l in open(out + "/rss.txt") if len(l.split
 t0 = rss[0][0]
 after = [kb for t, kb in rss if t - t0 >= 60]  # warm-up: the first minute
 growth = (after[-1] - after[0]) / after[0] if after else float("nan")
+# Each whole minute's lowest and mean sample, to read the growth by: the RSS swings by ~10 MiB
+# with each load (two models held while one replaces the other), so the two samples the target
+# compares mostly tell the phase of the swap cycle they fell in; a leak raises the floor.
+by_minute = {}
+for t, kb in rss:
+    if 60 <= t - t0 < int(sys.argv[3]) * 60:
+        by_minute.setdefault((t - t0) // 60, []).append(kb)
 timeline = r["timeline"]
 # Whole minutes after the warm-up minute: seconds of the run only (the timeline's last entry is
 # the tail after the load stopped, a second with a few late receipts and no input).
@@ -156,6 +163,9 @@ for kind, times in events.items():
 print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> "
       f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
       f"{max(kb for _, kb in rss) / 1024:.1f} MiB")
+print("soak: lanecastd RSS by minute, lowest / mean: " +
+      ", ".join(f"{min(v) / 1024:.1f}/{statistics.mean(v) / 1024:.1f}"
+                for _, v in sorted(by_minute.items())) + " MiB")
 # CPU per state sent, per minute: lanecastd's threads grouped by role, and the load generator.
 ticks = {}  # (unix second, name) -> ticks summed over threads of that name
 for l in open(out + "/cpu.txt"):

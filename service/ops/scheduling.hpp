@@ -29,12 +29,12 @@ inline constexpr int kBackgroundNice = 19;
 // Makes the calling thread a background one: the normal policy (leaving a real-time one) at
 // nice 19. A model load takes ~85 ms of CPU, ~300 ms of wall time on a busy 2-core host; at the
 // serving threads' nice 0 it would take a fair share of their cores meanwhile; at nice 19 its
-// weight is 15 against their 1024, and it runs mostly in the time they leave idle. (On this VM the difference did not show in
-// the p99 of the seconds a swap touches: bench/README.md, "What a swap costs".) Not SCHED_IDLE:
-// a saturated host would starve the load, and it takes locks the serving threads take too (the
-// allocator's, in malloc_trim) while it waits. On Linux a thread's nice value is its own
-// (setpriority on its thread id); raising it back needs privilege, so the thread stays there.
-// Returns whether the nice value was set.
+// weight is 15 against their 1024, and it runs mostly in the time they leave idle. (On this VM
+// the difference did not show in the p99 of the seconds a swap touches: bench/README.md, "What
+// a swap costs".) Not SCHED_IDLE: a saturated host would starve the load, and it takes locks
+// the serving threads take too (the allocator's, in malloc_trim) while it waits. On Linux a
+// thread's nice value is its own (setpriority on its thread id); raising it back needs
+// privilege, so the thread stays there. Returns whether the nice value was set.
 inline bool make_this_a_background_thread() {
   leave_real_time_scheduling();
   return setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), kBackgroundNice) == 0;
