@@ -9,6 +9,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <thread>
 
 #include "service/inference/model_watcher.hpp"
@@ -82,59 +83,46 @@ TEST(Scheduling, ABackgroundThreadRunsAtTheLowestPriorityAndTheOthersKeepTheirs)
   EXPECT_EQ(nice_of_this_thread(), before);
 }
 
-// A model is loaded, self-tested and packed on the watcher's thread: at the lowest priority, so
-// that a load takes only the time the serving threads leave.
-TEST(Scheduling, ModelLoadsRunAtTheLowestPriority) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("lanecast_scheduling_nice_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  std::ofstream(dir / "model.json") << "{}";
-  std::atomic<int> load_nice{-100};
-  {
-    ModelWatcher watcher;
-    ASSERT_TRUE(watcher
-                    .start(dir / "model.json", false, std::chrono::milliseconds(1),
-                           [&] { load_nice.store(nice_of_this_thread()); })
-                    .ok());
-    watcher.reload();
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-    while (load_nice.load() == -100 && std::chrono::steady_clock::now() < give_up) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    watcher.stop();
-  }
-  std::filesystem::remove_all(dir);
-  EXPECT_EQ(load_nice.load(), kBackgroundNice);
-}
+constexpr int kNotSeen = -1000;
 
-// A model is loaded, self-tested and packed on the watcher's thread: started from a real-time
-// process, that thread must not keep the serving threads' real-time policy.
-TEST(Scheduling, ModelLoadsRunUnderTheNormalPolicyInARealTimeProcess) {
+// Starts a model watcher (without inotify), asks it for one reload, and returns what `probe` saw
+// on the thread the load ran on; kNotSeen when no load ran within 5 s.
+int seen_by_a_load(const std::function<int()>& probe) {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("lanecast_scheduling_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "model.json") << "{}";
-  std::atomic<int> load_policy{-1};
+  std::atomic<int> seen{kNotSeen};
   {
-    RealTimeScope real_time;
-    if (!real_time.entered()) {
-      std::filesystem::remove_all(dir);
-      GTEST_SKIP() << "setting SCHED_FIFO needs CAP_SYS_NICE here";
-    }
     ModelWatcher watcher;
-    ASSERT_TRUE(watcher
-                    .start(dir / "model.json", false, std::chrono::milliseconds(1),
-                           [&] { load_policy.store(policy_of_this_thread()); })
-                    .ok());
-    watcher.reload();
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-    while (load_policy.load() == -1 && std::chrono::steady_clock::now() < give_up) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (watcher
+            .start(dir / "model.json", false, std::chrono::milliseconds(1),
+                   [&] { seen.store(probe()); })
+            .ok()) {
+      watcher.reload();
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+      while (seen.load() == kNotSeen && std::chrono::steady_clock::now() < give_up) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      watcher.stop();
     }
-    watcher.stop();
   }
   std::filesystem::remove_all(dir);
-  EXPECT_EQ(load_policy.load(), SCHED_OTHER);
+  return seen.load();
+}
+
+// A model is loaded, self-tested and packed on the watcher's thread: at the lowest priority, so
+// that a load takes only the time the serving threads leave.
+TEST(Scheduling, ModelLoadsRunAtTheLowestPriority) {
+  EXPECT_EQ(seen_by_a_load(nice_of_this_thread), kBackgroundNice);
+}
+
+// Started from a real-time process, the watcher's thread must not keep the serving threads'
+// real-time policy.
+TEST(Scheduling, ModelLoadsRunUnderTheNormalPolicyInARealTimeProcess) {
+  RealTimeScope real_time;
+  if (!real_time.entered()) GTEST_SKIP() << "setting SCHED_FIFO needs CAP_SYS_NICE here";
+  EXPECT_EQ(seen_by_a_load(policy_of_this_thread), SCHED_OTHER);
 }
 
 }  // namespace
