@@ -45,13 +45,13 @@ sleep 1
 # holds its own control for what the copy costs without a load.
 if [ "$swap_s" != 0 ]; then
   python3 - "$out" "$swap_s" "${DECOY:-0}" <<'PY' &
-import os, shutil, sys, time
+import itertools, os, shutil, sys, time
 out, period, decoys = sys.argv[1], float(sys.argv[2]), sys.argv[3] == "1"
 sources = [out + "/model-b.json", "models/cacc.json"]
 os.makedirs(out + "/decoy", exist_ok=True)
 swaps = 0
 with open(out + "/events.txt", "a") as log:
-    for i in range(10**9):
+    for i in itertools.count():
         time.sleep(period)
         decoy = decoys and i % 2 == 1
         target = out + ("/decoy" if decoy else "/models")
@@ -95,6 +95,7 @@ swaps=$(grep -c "swapped in" "$out/lanecastd.log" || true)
 python3 - "$out" "$swaps" "$minutes" <<'PY'
 import json, statistics, sys
 out, swaps = sys.argv[1], int(sys.argv[2])
+run_s = int(sys.argv[3]) * 60
 r = json.load(open(out + "/loadgen.json"))
 rss = [tuple(map(int, l.split())) for l in open(out + "/rss.txt") if len(l.split()) == 2]
 t0 = rss[0][0]
@@ -105,16 +106,15 @@ growth = (after[-1] - after[0]) / after[0] if after else float("nan")
 # compares mostly tell the phase of the swap cycle they fell in; a leak raises the floor.
 by_minute = {}
 for t, kb in rss:
-    if 60 <= t - t0 < int(sys.argv[3]) * 60:
+    if 60 <= t - t0 < run_s:
         by_minute.setdefault((t - t0) // 60, []).append(kb)
 timeline = r["timeline"]
 # Whole minutes after the warm-up minute: seconds of the run only (the timeline's last entry is
 # the tail after the load stopped, a second with a few late receipts and no input).
-run_s = int(sys.argv[3]) * 60
+measured = [s for s in timeline if 60 <= s["t_s"] < run_s]
 minutes = {}
-for s in timeline:
-    if 60 <= s["t_s"] < run_s:
-        minutes.setdefault(int(s["t_s"] // 60), []).append(s)
+for s in measured:
+    minutes.setdefault(int(s["t_s"] // 60), []).append(s)
 p99_of = {m: statistics.median(x["p99_ms"] for x in v) for m, v in minutes.items()}
 per_minute = [p99_of[m] for m in sorted(p99_of)]
 # The simulated fleet's size drifts with its traffic (vehicles enter and leave), and the p99 with it.
@@ -127,7 +127,7 @@ print(f"soak: {r['distinct_vehicles']} distinct vehicle ids, {r['sent']} states 
 print(f"soak: p50 {r['latency_ms']['p50']:.2f} ms, p99 {r['latency_ms']['p99']:.2f} ms; per-minute "
       f"p99 (median of its seconds) {', '.join(f'{p:.2f}' for p in per_minute)} ms: "
       f"largest deviation from their median {100 * spread:.1f}%")
-slow = [int(s["t_s"]) for s in timeline if 60 <= s["t_s"] < run_s and s["p99_ms"] > 8.0]
+slow = [int(s["t_s"]) for s in measured if s["p99_ms"] > 8.0]
 print(f"soak: {len(slow)} seconds with a p99 above 8 ms (a stall at every swap would show here, "
       f"not in the per-minute medians){': ' + ', '.join(map(str, slow[:20])) if slow else ''}"
       f"{' ...' if len(slow) > 20 else ''}")
@@ -140,7 +140,6 @@ try:
         events[kind].append(float(t) - r["start_unix_s"])
 except FileNotFoundError:
     pass
-measured = [s for s in timeline if 60 <= s["t_s"] < run_s]
 swap_seconds = {int(t) + d for t in events["swap"] for d in (0, 1)}
 at_swap = [s["p99_ms"] for s in measured if int(s["t_s"]) in swap_seconds]
 others = [s["p99_ms"] for s in measured if int(s["t_s"]) not in swap_seconds]
