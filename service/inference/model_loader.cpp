@@ -3,11 +3,10 @@
 #include <openssl/evp.h>
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 #include <vector>
 
 #include "core/data/number_text.hpp"
+#include "core/model/scratch_arena.hpp"
 
 namespace lanecast::service {
 
@@ -24,16 +23,19 @@ namespace {
 
 core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements& requirements,
                                    std::int64_t now_unix_ns) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return core::Status::not_found(path.string() + ": cannot open the model file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
-  const std::string sha256 = sha256_hex(text);
-  // Untrusted bytes are never parsed.
-  LANECAST_RETURN_IF_ERROR(requirements.trust.check(path, text, sha256));
-  core::Result<core::ModelDefinition> definition = core::model_from_text(text);
-  if (!definition) return definition.status().with_context(path.string());
+  std::string sha256;
+  core::Result<core::ModelDefinition> definition = [&]() -> core::Result<core::ModelDefinition> {
+    core::ScratchArena arena;  // the file's bytes, unmapped once parsed
+    core::Result<std::string_view> text = core::read_file_into(arena, path);
+    if (!text) return text.status();
+    sha256 = sha256_hex(*text);
+    // Untrusted bytes are never parsed.
+    LANECAST_RETURN_IF_ERROR(requirements.trust.check(path, *text, sha256));
+    core::Result<core::ModelDefinition> parsed = core::model_from_text(*text);
+    if (!parsed) return parsed.status().with_context(path.string());
+    return parsed;
+  }();
+  if (!definition) return definition.status();
   core::Result<std::shared_ptr<const core::Model>> model =
       core::Model::create(std::move(definition.value()));
   if (!model) return model.status().with_context(path.string());
