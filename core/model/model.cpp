@@ -539,8 +539,9 @@ std::string model_to_text(const ModelDefinition& definition) {
 }
 
 Result<ModelDefinition> model_from_text(std::string_view text) {
-  // The tree (~2x the file's size) lives in an arena that is unmapped when this returns.
-  ScratchArena arena;
+  // The tree lives in an arena that is unmapped when this returns. It takes 1.5-2x the bytes of
+  // a model file as lanecast writes them: one block, mapped at once.
+  ScratchArena arena(2 * text.size());
   const Tree& root = arena.make<Tree>(Tree::parse(text, nullptr, /*allow_exceptions=*/false));
   if (root.is_discarded()) {
     ErrorSax sax;

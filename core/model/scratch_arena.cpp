@@ -14,15 +14,18 @@ namespace {
 
 thread_local ScratchArena* current_arena = nullptr;
 
-// The first block holds a small file's tree; each next one doubles, so a tree of n bytes takes
-// O(log n) mappings and leaves at most half of the last block unused.
-constexpr std::size_t kFirstBlock = std::size_t{1} << 20;
+// Blocks double, so n bytes take O(log n) mappings and leave at most half of the last unused
+// (populated all the same: a good first guess saves that).
+constexpr std::size_t kSmallestBlock = std::size_t{64} << 10;
 constexpr std::size_t kAlign = alignof(std::max_align_t);
 constexpr std::size_t kLargest = std::size_t{1} << 40;
 
 }  // namespace
 
-ScratchArena::ScratchArena() : previous_(current_arena) { current_arena = this; }
+ScratchArena::ScratchArena(std::size_t expected_bytes)
+    : first_block_(std::clamp(expected_bytes, kSmallestBlock, kLargest)), previous_(current_arena) {
+  current_arena = this;
+}
 
 ScratchArena::~ScratchArena() {
   for (const Block& b : blocks_) munmap(b.data, b.size);
@@ -42,7 +45,7 @@ void* ScratchArena::allocate(std::size_t bytes) {
   bytes = (std::max<std::size_t>(bytes, 1) + kAlign - 1) & ~(kAlign - 1);
   if (static_cast<std::size_t>(end_ - next_) < bytes) {
     const std::size_t size = std::max(
-        blocks_.empty() ? kFirstBlock : std::min(blocks_.back().size * 2, kLargest), bytes);
+        blocks_.empty() ? first_block_ : std::min(blocks_.back().size * 2, kLargest), bytes);
     blocks_.reserve(blocks_.size() + 1);  // before the mapping, which it must not leak
     // Populated at once: one call instead of a fault per page, which costs microseconds on a VM.
     void* data = mmap(nullptr, size, PROT_READ | PROT_WRITE,

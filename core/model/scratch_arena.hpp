@@ -25,7 +25,8 @@ namespace lanecast::core {
 // arena, the one ScratchAllocator draws from, until it is destroyed; arenas nest.
 class ScratchArena {
  public:
-  ScratchArena();
+  // The first block holds `expected_bytes` (at least 64 KiB); each next one doubles.
+  explicit ScratchArena(std::size_t expected_bytes = 0);
   ~ScratchArena();
   ScratchArena(const ScratchArena&) = delete;
   ScratchArena& operator=(const ScratchArena&) = delete;
@@ -54,6 +55,7 @@ class ScratchArena {
   std::byte* next_ = nullptr;
   std::byte* end_ = nullptr;
   std::size_t mapped_ = 0;
+  std::size_t first_block_;
   ScratchArena* previous_;
 };
 

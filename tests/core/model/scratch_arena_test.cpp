@@ -38,6 +38,16 @@ TEST(ScratchArena, ALargeRequestGetsABlockOfItsOwnAndTheArenaGrows) {
   p[large - 1] = 1;
 }
 
+TEST(ScratchArena, TheExpectedSizeIsMappedAsOneBlock) {
+  const std::size_t expected = std::size_t{3} << 20;
+  ScratchArena arena(expected);
+  arena.allocate(100);
+  const std::size_t mapped = arena.bytes_mapped();
+  EXPECT_GE(mapped, expected);
+  arena.allocate(expected - 4096);
+  EXPECT_EQ(arena.bytes_mapped(), mapped);
+}
+
 TEST(ScratchArena, ArenasNestAndTheOuterIsCurrentAgainAfterward) {
   EXPECT_EQ(ScratchArena::current(), nullptr);
   {
