@@ -3,8 +3,9 @@
 # time (every vehicle takes a new id every --reidentify seconds: hundreds of thousands of distinct
 # ids) and a model hot swap every SWAP_S seconds (CACC <-> CACC copy with another name, so every
 # swap is a real load + self-test + switch). Samples lanecastd's resident memory every 5 s and
-# checks, after the warm-up: RSS growth < 5%, zero lost predictions, per-minute p99 within 20% of
-# its median. Figures go to bench/README.md by hand.
+# checks, after the warm-up: RSS growth < 5% (each minute's lowest sample, the first minute after
+# the warm-up against the last), zero lost predictions, per-minute p99 within 20% of its median.
+# Figures go to bench/README.md by hand.
 #   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
 # SWAP_S=0: no swaps. DECOY=1: every other swap a decoy (below).
 # PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
@@ -101,13 +102,16 @@ rss = [tuple(map(int, l.split())) for l in open(out + "/rss.txt") if len(l.split
 t0 = rss[0][0]
 after = [kb for t, kb in rss if t - t0 >= 60]  # warm-up: the first minute
 growth = (after[-1] - after[0]) / after[0] if after else float("nan")
-# Each whole minute's lowest and mean sample, to read the growth by: the RSS swings by ~10 MiB
-# with each load (two models held while one replaces the other), so the two samples the target
-# compares mostly tell the phase of the swap cycle they fell in; a leak raises the floor.
+# Each whole minute's lowest and mean sample. The RSS rises with each load (two models held while
+# one replaces the other) and falls back, so single samples mostly tell the phase of the swap
+# cycle they fell in; growth raises the floor. The target compares the floors of the first and
+# the last whole minute after the warm-up.
 by_minute = {}
 for t, kb in rss:
     if 60 <= t - t0 < run_s:
         by_minute.setdefault((t - t0) // 60, []).append(kb)
+floors = [min(v) for _, v in sorted(by_minute.items())]
+floor_growth = (floors[-1] - floors[0]) / floors[0] if floors else float("nan")
 timeline = r["timeline"]
 # Whole minutes after the warm-up minute: seconds of the run only (the timeline's last entry is
 # the tail after the load stopped, a second with a few late receipts and no input).
@@ -165,6 +169,8 @@ print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> 
 print("soak: lanecastd RSS by minute, lowest / mean: " +
       ", ".join(f"{min(v) / 1024:.1f}/{statistics.mean(v) / 1024:.1f}"
                 for _, v in sorted(by_minute.items())) + " MiB")
+print(f"soak: lanecastd RSS floor, minute 1 -> {len(floors)}: {floors[0] / 1024:.1f} -> "
+      f"{floors[-1] / 1024:.1f} MiB ({100 * floor_growth:+.1f}%)")
 # CPU per state sent, per minute: lanecastd's threads grouped by role, and the load generator.
 ticks = {}  # (unix second, name) -> ticks summed over threads of that name
 for l in open(out + "/cpu.txt"):
@@ -197,8 +203,8 @@ if rows:
         total = sum(v for n, v in us.items() if n != "loadgen")
         print(f"  minute {m}: {fleet.get(m, 0.0):.0f} {p99_of.get(m, float('nan')):.2f}  " +
               " ".join(f"{us[n]:.2f}" for n in shown) + f"  {total:.2f}")
-ok = growth < 0.05 and r["lost"] == 0 and spread <= 0.20
+ok = floor_growth < 0.05 and r["lost"] == 0 and spread <= 0.20
 print("soak: " + ("PASS" if ok else "FAIL") +
-      " (targets: RSS growth < 5%, zero lost, per-minute p99 within 20%)")
+      " (targets: RSS floor growth < 5%, zero lost, per-minute p99 within 20%)")
 sys.exit(0 if ok else 1)
 PY

@@ -16,7 +16,6 @@ add_library(lanecast_core STATIC
   model/int8_gemm.cpp
   model/lstm_cell.cpp
   model/small_gemm.cpp
-  model/scratch_arena.cpp
   model/model.cpp
   metrics/metrics.cpp
   sim/simulator.cpp

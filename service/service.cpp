@@ -13,6 +13,7 @@
 #include "service/inference/model_watcher.hpp"
 #include "service/inference/worker_pool.hpp"
 #include "service/ops/cpus.hpp"
+#include "service/ops/free_memory.hpp"
 #include "service/ops/http_server.hpp"
 #include "service/ops/logging.hpp"
 #include "service/ops/metrics.hpp"
@@ -264,6 +265,12 @@ Service::Service(ServiceConfig config) : impl_(std::make_unique<Impl>(std::move(
 Service::~Service() { stop(); }
 
 void Service::Impl::load_model(bool initial) {
+  // A load parses a JSON file of several MiB into a tree and frees it again (and the model the
+  // last swap replaced is gone by now): give those pages back, or the heap keeps each swap's
+  // high-water mark as resident memory.
+  struct TrimAfterLoad {
+    ~TrimAfterLoad() { return_free_memory(); }
+  } trim;
   const ModelRequirements requirements{config.session.max_window_frames, trust};
   std::vector<core::Status> passed_over;
   core::Result<ServedModel> next =

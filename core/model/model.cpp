@@ -4,13 +4,10 @@
 #include <cmath>
 
 #include "core/data/highd_io.hpp"
-#include "core/model/scratch_arena.hpp"
 
 namespace lanecast::core {
 
 using nlohmann::json;
-// A model file's tree, read once and thrown away whole (core/model/scratch_arena.hpp).
-using Tree = ScratchJson;
 
 namespace {
 
@@ -18,14 +15,9 @@ namespace {
 // Typed access to a JSON document, with errors that name the path ("layers[1].w_hh") and what
 // was expected there.
 
-std::string type_of(const Tree& j) { return j.type_name(); }
+std::string type_of(const json& j) { return j.type_name(); }
 
-std::string text_of(const Tree& j) {
-  const Tree::string_t& s = j.get_ref<const Tree::string_t&>();
-  return {s.data(), s.size()};
-}
-
-Status expected(const std::string& path, const std::string& what, const Tree* got) {
+Status expected(const std::string& path, const std::string& what, const json* got) {
   std::string message = path + ": expected " + what;
   if (got == nullptr) {
     message += ", but it is missing";
@@ -35,23 +27,23 @@ Status expected(const std::string& path, const std::string& what, const Tree* go
   return Status::parse_error(message);
 }
 
-Result<const Tree*> member(const Tree& object, const std::string& path, const char* key) {
+Result<const json*> member(const json& object, const std::string& path, const char* key) {
   const std::string p = path.empty() ? key : path + "." + key;
   const auto it = object.find(key);
   if (it == object.end()) return Status::parse_error(p + ": missing");
   return &*it;
 }
 
-Status read_string(const Tree& object, const std::string& path, const char* key, std::string& out) {
-  Result<const Tree*> m = member(object, path, key);
+Status read_string(const json& object, const std::string& path, const char* key, std::string& out) {
+  Result<const json*> m = member(object, path, key);
   if (!m) return m.status();
   if (!(*m)->is_string()) return expected(path.empty() ? key : path + "." + key, "a string", *m);
-  out = text_of(**m);
+  out = (*m)->get<std::string>();
   return Status::ok();
 }
 
-Status read_number(const Tree& object, const std::string& path, const char* key, double& out) {
-  Result<const Tree*> m = member(object, path, key);
+Status read_number(const json& object, const std::string& path, const char* key, double& out) {
+  Result<const json*> m = member(object, path, key);
   if (!m) return m.status();
   const std::string p = path.empty() ? key : path + "." + key;
   if (!(*m)->is_number()) return expected(p, "a number", *m);
@@ -60,8 +52,8 @@ Status read_number(const Tree& object, const std::string& path, const char* key,
   return Status::ok();
 }
 
-Status read_int(const Tree& object, const std::string& path, const char* key, int& out) {
-  Result<const Tree*> m = member(object, path, key);
+Status read_int(const json& object, const std::string& path, const char* key, int& out) {
+  Result<const json*> m = member(object, path, key);
   if (!m) return m.status();
   const std::string p = path.empty() ? key : path + "." + key;
   if (!(*m)->is_number_integer()) return expected(p, "an integer", *m);
@@ -72,7 +64,7 @@ Status read_int(const Tree& object, const std::string& path, const char* key, in
   return Status::ok();
 }
 
-Status read_vector(const Tree& j, const std::string& path, Eigen::VectorXf& out) {
+Status read_vector(const json& j, const std::string& path, Eigen::VectorXf& out) {
   if (!j.is_array()) return expected(path, "an array of numbers", &j);
   out.resize(static_cast<Eigen::Index>(j.size()));
   for (std::size_t i = 0; i < j.size(); ++i) {
@@ -87,7 +79,7 @@ Status read_vector(const Tree& j, const std::string& path, Eigen::VectorXf& out)
 }
 
 // A matrix is an array of rows.
-Status read_matrix(const Tree& j, const std::string& path, Eigen::MatrixXf& out) {
+Status read_matrix(const json& j, const std::string& path, Eigen::MatrixXf& out) {
   if (!j.is_array() || j.empty() || !j[0].is_array()) {
     return expected(path, "a non-empty array of rows", &j);
   }
@@ -163,22 +155,23 @@ struct ErrorSax : json::json_sax_t {
   }
 };
 
-Status read_spec(const Tree& j, const std::string& path, FeatureSpec& spec) {
+Status read_spec(const json& j, const std::string& path, FeatureSpec& spec) {
   if (!j.is_object()) return expected(path, "an object", &j);
   LANECAST_RETURN_IF_ERROR(read_string(j, path, "preset", spec.preset));
   auto read_names = [&](const char* key, auto parse, auto& out, const char* what) -> Status {
-    Result<const Tree*> m = member(j, path, key);
+    Result<const json*> m = member(j, path, key);
     if (!m) return m.status();
     const std::string p = path + "." + key;
     if (!(*m)->is_array()) return expected(p, "an array", *m);
     out.clear();
     for (std::size_t i = 0; i < (*m)->size(); ++i) {
-      const Tree& e = (**m)[i];
+      const json& e = (**m)[i];
       const std::string ep = p + "[" + std::to_string(i) + "]";
       if (!e.is_string()) return expected(ep, what, &e);
       typename std::remove_reference_t<decltype(out)>::value_type v{};
-      if (!parse(text_of(e), v)) {
-        return Status::parse_error(ep + ": expected " + what + ", got '" + text_of(e) + "'");
+      if (!parse(e.template get<std::string>(), v)) {
+        return Status::parse_error(ep + ": expected " + what + ", got '" +
+                                   e.template get<std::string>() + "'");
       }
       out.push_back(v);
     }
@@ -222,10 +215,10 @@ json spec_to_json(const FeatureSpec& spec) {
           {"horizon_s", spec.horizon_s}};
 }
 
-Status read_layers(const Tree& root, ModelDefinition& def) {
-  Result<const Tree*> layers_json = member(root, "", "layers");
+Status read_layers(const json& root, ModelDefinition& def) {
+  Result<const json*> layers_json = member(root, "", "layers");
   if (!layers_json) return layers_json.status();
-  const Tree& layers = **layers_json;
+  const json& layers = **layers_json;
   if (!layers.is_array() || layers.size() < 3) {
     return expected("layers", "an array of LSTM layers followed by two dense layers", &layers);
   }
@@ -237,7 +230,7 @@ Status read_layers(const Tree& root, ModelDefinition& def) {
   const std::size_t n = layers.size();
   for (std::size_t i = 0; i < n; ++i) {
     const std::string p = "layers[" + std::to_string(i) + "]";
-    const Tree& layer = layers[i];
+    const json& layer = layers[i];
     if (!layer.is_object()) return expected(p, "an object", &layer);
     std::string type;
     LANECAST_RETURN_IF_ERROR(read_string(layer, p, "type", type));
@@ -272,7 +265,7 @@ Status read_layers(const Tree& root, ModelDefinition& def) {
         return Status::parse_error(p + ".activation: expected the same activation as layers[0]");
       cell_activation = act;
       LstmLayerWeights w;
-      Result<const Tree*> m = member(layer, p, "w_ih");
+      Result<const json*> m = member(layer, p, "w_ih");
       if (!m) return m.status();
       LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w_ih", w.w_ih));
       LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w_ih, 4 * h, i == 0 ? f : h, p + ".w_ih"));
@@ -297,7 +290,7 @@ Status read_layers(const Tree& root, ModelDefinition& def) {
     std::string act;
     LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act));
     DenseWeights w;
-    Result<const Tree*> m = member(layer, p, "w");
+    Result<const json*> m = member(layer, p, "w");
     if (!m) return m.status();
     LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w", w.w));
     m = member(layer, p, "bias");
@@ -329,18 +322,18 @@ Status read_layers(const Tree& root, ModelDefinition& def) {
   return net.validate().with_context("layers");
 }
 
-Status read_vectors(const Tree& root, ModelDefinition& def) {
-  Result<const Tree*> tv = member(root, "", "test_vectors");
+Status read_vectors(const json& root, ModelDefinition& def) {
+  Result<const json*> tv = member(root, "", "test_vectors");
   if (!tv) return tv.status();
-  const Tree& j = **tv;
+  const json& j = **tv;
   if (!j.is_object()) return expected("test_vectors", "an object", &j);
   LANECAST_RETURN_IF_ERROR(read_number(j, "test_vectors", "tolerance", def.test_vectors.tolerance));
   if (!(def.test_vectors.tolerance > 0.0) || def.test_vectors.tolerance > 1e-2) {
     return Status::parse_error("test_vectors.tolerance: expected a value in (0, 0.01]");
   }
-  Result<const Tree*> inputs = member(j, "test_vectors", "inputs");
+  Result<const json*> inputs = member(j, "test_vectors", "inputs");
   if (!inputs) return inputs.status();
-  Result<const Tree*> outputs = member(j, "test_vectors", "outputs");
+  Result<const json*> outputs = member(j, "test_vectors", "outputs");
   if (!outputs) return outputs.status();
   if (!(*inputs)->is_array() || (*inputs)->empty())
     return expected("test_vectors.inputs", "a non-empty array", *inputs);
@@ -539,10 +532,7 @@ std::string model_to_text(const ModelDefinition& definition) {
 }
 
 Result<ModelDefinition> model_from_text(std::string_view text) {
-  // The tree lives in an arena that is unmapped when this returns. It takes 1.5-2x the bytes of
-  // a model file as lanecast writes them: one block, mapped at once.
-  ScratchArena arena(2 * text.size());
-  const Tree& root = arena.make<Tree>(Tree::parse(text, nullptr, /*allow_exceptions=*/false));
+  json root = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (root.is_discarded()) {
     ErrorSax sax;
     json::sax_parse(text, &sax);
@@ -565,17 +555,17 @@ Result<ModelDefinition> model_from_text(std::string_view text) {
   }
   LANECAST_RETURN_IF_ERROR(read_string(root, "", "name", def.name));
   LANECAST_RETURN_IF_ERROR(read_string(root, "", "version", def.version));
-  Result<const Tree*> features = member(root, "", "features");
+  Result<const json*> features = member(root, "", "features");
   if (!features) return features.status();
   LANECAST_RETURN_IF_ERROR(read_spec(**features, "features", def.spec));
 
-  Result<const Tree*> norm = member(root, "", "normalisation");
+  Result<const json*> norm = member(root, "", "normalisation");
   if (!norm) return norm.status();
   if (!(*norm)->is_object()) return expected("normalisation", "an object", *norm);
-  Result<const Tree*> mean = member(**norm, "normalisation", "mean");
+  Result<const json*> mean = member(**norm, "normalisation", "mean");
   if (!mean) return mean.status();
   LANECAST_RETURN_IF_ERROR(read_vector(**mean, "normalisation.mean", def.normalisation.mean));
-  Result<const Tree*> sd = member(**norm, "normalisation", "std");
+  Result<const json*> sd = member(**norm, "normalisation", "std");
   if (!sd) return sd.status();
   LANECAST_RETURN_IF_ERROR(read_vector(**sd, "normalisation.std", def.normalisation.std));
   const Eigen::Index f = def.spec.features_per_frame();
@@ -589,7 +579,7 @@ Result<ModelDefinition> model_from_text(std::string_view text) {
 
   LANECAST_RETURN_IF_ERROR(read_layers(root, def));
 
-  Result<const Tree*> decision = member(root, "", "decision");
+  Result<const json*> decision = member(root, "", "decision");
   if (!decision) return decision.status();
   if (!(*decision)->is_object()) return expected("decision", "an object", *decision);
   LANECAST_RETURN_IF_ERROR(read_number(**decision, "decision", "threshold", def.threshold));
@@ -597,28 +587,20 @@ Result<ModelDefinition> model_from_text(std::string_view text) {
     return Status::parse_error("decision.threshold: expected a probability in (0, 1)");
   }
   for (const char* key : {"provenance", "metrics"}) {
-    Result<const Tree*> m = member(root, "", key);
+    Result<const json*> m = member(root, "", key);
     if (!m) return m.status();
     if (!(*m)->is_object()) return expected(key, "an object", *m);
-    // Kept with the model: copied out of the arena (by text: the two are small).
-    const Tree::string_t kept = (*m)->dump();
-    (std::string_view(key) == "provenance" ? def.provenance : def.metrics) =
-        json::parse(kept.begin(), kept.end());
+    (std::string_view(key) == "provenance" ? def.provenance : def.metrics) = **m;
   }
   LANECAST_RETURN_IF_ERROR(read_vectors(root, def));
   return def;
 }
 
 Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path) {
-  Result<ModelDefinition> def = [&path]() -> Result<ModelDefinition> {
-    ScratchArena arena;  // the file's bytes, unmapped once parsed
-    Result<std::string_view> text = read_file_into(arena, path);
-    if (!text) return text.status();
-    Result<ModelDefinition> parsed = model_from_text(*text);
-    if (!parsed) return parsed.status().with_context(path.string());
-    return parsed;
-  }();
-  if (!def) return def.status();
+  Result<std::string> text = read_file(path);
+  if (!text) return text.status();
+  Result<ModelDefinition> def = model_from_text(*text);
+  if (!def) return def.status().with_context(path.string());
   Result<std::shared_ptr<const Model>> model = Model::create(std::move(*def));
   if (!model) return model.status().with_context(path.string());
   return model;

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <vector>
 
+#include "core/data/highd_io.hpp"
 #include "core/data/number_text.hpp"
-#include "core/model/scratch_arena.hpp"
 
 namespace lanecast::service {
 
@@ -23,19 +23,15 @@ namespace {
 
 core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements& requirements,
                                    std::int64_t now_unix_ns) {
-  std::string sha256;
-  core::Result<core::ModelDefinition> definition = [&]() -> core::Result<core::ModelDefinition> {
-    core::ScratchArena arena;  // the file's bytes, unmapped once parsed
-    core::Result<std::string_view> text = core::read_file_into(arena, path);
-    if (!text) return text.status();
-    sha256 = sha256_hex(*text);
-    // Untrusted bytes are never parsed.
-    LANECAST_RETURN_IF_ERROR(requirements.trust.check(path, *text, sha256));
-    core::Result<core::ModelDefinition> parsed = core::model_from_text(*text);
-    if (!parsed) return parsed.status().with_context(path.string());
-    return parsed;
-  }();
-  if (!definition) return definition.status();
+  // One buffer of the file's size (a stringstream would grow one by doubling, then copy it).
+  core::Result<std::string> file = core::read_file(path);
+  if (!file) return file.status();
+  const std::string& text = file.value();
+  const std::string sha256 = sha256_hex(text);
+  // Untrusted bytes are never parsed.
+  LANECAST_RETURN_IF_ERROR(requirements.trust.check(path, text, sha256));
+  core::Result<core::ModelDefinition> definition = core::model_from_text(text);
+  if (!definition) return definition.status().with_context(path.string());
   core::Result<std::shared_ptr<const core::Model>> model =
       core::Model::create(std::move(definition.value()));
   if (!model) return model.status().with_context(path.string());

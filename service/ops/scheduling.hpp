@@ -32,9 +32,9 @@ inline constexpr int kBackgroundNice = 19;
 // weight is 15 against their 1024, and it runs mostly in the time they leave idle. (On this VM
 // the difference did not show in the p99 of the seconds a swap touches: bench/README.md, "What
 // a swap costs".) Not SCHED_IDLE: a saturated host would starve the load, and it takes locks
-// the serving threads take too (the allocator's, for the model it builds) while it waits. On Linux
-// a thread's nice value is its own (setpriority on its thread id); raising it back needs privilege,
-// so the thread stays there. Returns whether the nice value was set.
+// the serving threads take too (the allocator's, in malloc_trim) while it waits. On Linux a
+// thread's nice value is its own (setpriority on its thread id); raising it back needs
+// privilege, so the thread stays there. Returns whether the nice value was set.
 inline bool make_this_a_background_thread() {
   leave_real_time_scheduling();
   return setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), kBackgroundNice) == 0;

@@ -11,7 +11,6 @@
 
 #include "core/model/lstm.hpp"
 #include "core/model/model.hpp"
-#include "core/model/scratch_arena.hpp"
 #include "core/random.hpp"
 
 #include "tests/support/counting_allocator.hpp"
@@ -105,29 +104,6 @@ TEST(Allocations, AShippedModelPredictsWithoutAllocating) {
           << "batch " << batch << ", BF16";
     }
   }
-}
-
-// A model file's JSON tree is read in a ScratchArena: its nodes, arrays and strings stay off the
-// heap, which would keep their high-water mark resident after the load.
-TEST(Allocations, AModelFilesTreeIsBuiltOffTheHeap) {
-  if (!lanecast::testing::kAllocationsCounted) GTEST_SKIP() << "a sanitizer owns the allocator";
-  ScratchArena text_arena;
-  Result<std::string_view> text =
-      read_file_into(text_arena, std::filesystem::path(LANECAST_MODELS_DIR) / "cacc.json");
-  ASSERT_TRUE(text) << text.status().message();
-  const std::size_t in_the_heap = allocations_of([&] {
-    const nlohmann::json tree = nlohmann::json::parse(*text);
-    EXPECT_TRUE(tree.is_object());
-  });
-  const std::size_t in_an_arena = allocations_of([&] {
-    ScratchArena arena;
-    (void)arena.make<ScratchJson>(ScratchJson::parse(*text));
-  });
-  EXPECT_GT(in_the_heap, 10000U);  // what the arena spares the heap
-  EXPECT_LE(in_an_arena, 32U);     // the arena's list of blocks, the parser's stack (16 seen)
-  // What is left is the model's own: its matrices, its test vectors, the paths of its rows.
-  const std::size_t model = allocations_of([&] { EXPECT_TRUE(model_from_text(*text)); });
-  EXPECT_LT(model, in_the_heap / 4);  // 2,367 seen
 }
 
 }  // namespace
