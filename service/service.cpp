@@ -694,6 +694,8 @@ void Service::Impl::status_loop() {
   std::uint64_t last_windows = 0;
   std::uint64_t last_batches = 0;
   auto last = Clock::now();
+  auto last_trim = last;
+  const auto trim_period = std::chrono::duration<double>(config.service.heap_trim_period_s);
   std::unique_lock lock(status_mutex);
   while (!stopping.load()) {
     status_wake.wait_for(lock, period, [this] { return stopping.load(); });
@@ -703,6 +705,12 @@ void Service::Impl::status_loop() {
     if (period_s > 0.0) {
       publish_status(period_s, last_latency, last_accepted, last_published, last_windows,
                      last_batches);
+    }
+    // Vehicles come and go, and the memory freed with them stays resident in the heap; a model
+    // load trims it, but a service may never load another model (bench/README.md, "Soak").
+    if (trim_period.count() > 0.0 && now - last_trim >= trim_period) {
+      last_trim = now;
+      return_free_memory();
     }
   }
 }

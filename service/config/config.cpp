@@ -46,6 +46,9 @@ const std::map<std::string, std::string>& config_documentation() {
        "per ego: a pause's backlog is served instead of shed); 0: always, at most one per ego "
        "waits"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
+      {"service.heap_trim_period_s",
+       "period of handing the heap's free pages back to the kernel (malloc_trim), which vehicle "
+       "churn otherwise leaves resident; each model load does it too; 0: only then"},
       {"service.housekeeping_period_ms", "ingestion wake-up period (alignment waits, eviction)"},
       {"dds.domain_id", "DDS domain; -1 takes CYCLONEDDS_URI's (else 0)"},
       {"dds.partitions", "input partitions served (road segments; wildcards allowed)"},
@@ -106,7 +109,8 @@ json config_to_json(const ServiceConfig& c) {
         {"supersede", c.service.supersede},
         {"supersede_backlog_ms", c.service.supersede_backlog_ms},
         {"status_period_ms", c.service.status_period_ms},
-        {"housekeeping_period_ms", c.service.housekeeping_period_ms}}},
+        {"housekeeping_period_ms", c.service.housekeeping_period_ms},
+        {"heap_trim_period_s", c.service.heap_trim_period_s}}},
       {"dds",
        {{"domain_id", c.dds.domain_id},
         {"partitions", c.dds.partitions},
@@ -239,6 +243,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "supersede_backlog_ms", c.service.supersede_backlog_ms);
   r.get("service", "status_period_ms", c.service.status_period_ms);
   r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
+  r.get("service", "heap_trim_period_s", c.service.heap_trim_period_s);
   r.get("dds", "domain_id", c.dds.domain_id);
   r.get("dds", "partitions", c.dds.partitions);
   r.get("dds", "intent_partitions", c.dds.intent_partitions);
@@ -288,6 +293,9 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.status_period_ms >= 10.0, "service.status_period_ms", ">= 10");
   r.check(c.service.housekeeping_period_ms >= 0.1 && c.service.housekeeping_period_ms <= 1000.0,
           "service.housekeeping_period_ms", "0.1..1000");
+  r.check(c.service.heap_trim_period_s == 0.0 ||
+              (c.service.heap_trim_period_s >= 1.0 && c.service.heap_trim_period_s <= 86400.0),
+          "service.heap_trim_period_s", "0, or 1..86400");
   r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
   r.check(c.dds.intent_deadline_ms > 0.0, "dds.intent_deadline_ms", "> 0");
   r.check(c.dds.liveliness_lease_ms > 0.0, "dds.liveliness_lease_ms", "> 0");

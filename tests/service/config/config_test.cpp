@@ -86,6 +86,9 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({"--dds.heartbeat_interval_ms=0.1"})
                 .find("dds.heartbeat_interval_ms: expected 0, or 0.2..10000"),
             std::string::npos);
+  EXPECT_NE(message({"--service.heap_trim_period_s=0.5"})
+                .find("service.heap_trim_period_s: expected 0, or 1..86400"),
+            std::string::npos);
   EXPECT_NE(message({"--dds.take_coalesce_us=-1"}).find("dds.take_coalesce_us: expected 0..10000"),
             std::string::npos);
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
