@@ -31,7 +31,7 @@ struct ServiceConfig {
     double supersede_backlog_ms = 100.0;  // ...while this much work is queued (Batcher)
     double status_period_ms = 1000.0;
     double housekeeping_period_ms = 5.0;
-    double heap_trim_period_s = 60.0;  // 0: never (a model load trims all the same)
+    double heap_trim_period_s = 60.0;  // 0: only after model loads
   } service;
   struct Dds {
     int domain_id = -1;                          // -1: CYCLONEDDS_URI's domain, else 0
