@@ -167,10 +167,11 @@ print(f"soak: lanecastd RSS after the first minute {after[0] / 1024:.1f} MiB -> 
       f"{after[-1] / 1024:.1f} MiB at the end ({100 * growth:+.1f}%), peak "
       f"{max(kb for _, kb in rss) / 1024:.1f} MiB")
 print("soak: lanecastd RSS by minute, lowest / mean: " +
-      ", ".join(f"{min(v) / 1024:.1f}/{statistics.mean(v) / 1024:.1f}"
-                for _, v in sorted(by_minute.items())) + " MiB")
-print(f"soak: lanecastd RSS floor, minute 1 -> {len(floors)}: {floors[0] / 1024:.1f} -> "
-      f"{floors[-1] / 1024:.1f} MiB ({100 * floor_growth:+.1f}%)")
+      ", ".join(f"{low / 1024:.1f}/{statistics.mean(v) / 1024:.1f}"
+                for low, (_, v) in zip(floors, sorted(by_minute.items()))) + " MiB")
+if floors:
+    print(f"soak: lanecastd RSS floor, minute 1 -> {len(floors)}: {floors[0] / 1024:.1f} -> "
+          f"{floors[-1] / 1024:.1f} MiB ({100 * floor_growth:+.1f}%)")
 # CPU per state sent, per minute: lanecastd's threads grouped by role, and the load generator.
 ticks = {}  # (unix second, name) -> ticks summed over threads of that name
 for l in open(out + "/cpu.txt"):
