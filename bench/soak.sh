@@ -8,6 +8,8 @@
 # Figures go to bench/README.md by hand.
 #   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
 # SWAP_S=0: no swaps. DECOY=1: every other swap a decoy (below).
+# HEAP=1: also scrape lanecastd's /metrics every 30 s for the resident set and glibc's heap
+# figures (in use, free, mmapped) into out/soak/heap.txt, summarised at the end.
 # PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
 # privilege to set it) and the load generator on vCPU 0.
 set -euo pipefail
@@ -34,11 +36,16 @@ pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
 trap cleanup EXIT
 
-"${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port 0 \
+http_port=0; [ "${HEAP:-0}" = 1 ] && http_port=-1  # -1: a free port, named in the log
+"${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port "$http_port" \
   --log-level info --service.precision=int8 > "$out/lanecastd.log" 2>&1 &
 service=$!
 pids+=("$service")
 sleep 1
+metrics_url=""
+if [ "$http_port" = -1 ]; then
+  metrics_url="http://$(sed -n 's/.* http \([0-9.]*:[0-9]*\), .*/\1/p' "$out/lanecastd.log" | head -n 1)/metrics"
+fi
 # SWAP_S=0: no swaps, the baseline for what they cost. One long-lived process makes the swaps:
 # a `cp` and an `mv` every swap, processes started beside the load, raised the per-second p99
 # of that second by 1.4-2.0 ms on their own (bench/README.md). DECOY=1: every other event is a
@@ -68,10 +75,14 @@ fi
 # the load generator in total. A per-minute p99 that climbs while the CPU per state stays flat
 # is lanecastd; one that moves with every thread's CPU per state is the machine. Few processes
 # per sample: processes started beside the load stall this VM (bench/README.md).
-( lg=""
+( lg=""; tick=0
   while kill -0 "$service" 2>/dev/null; do
     printf -v now '%(%s)T' -1
     echo "$now $(awk '/VmRSS/ {print $2}' "/proc/$service/status")" >> "$out/rss.txt"
+    if [ -n "$metrics_url" ] && [ $((tick++ % 6)) = 0 ]; then
+      curl -s "$metrics_url" | awk -v now="$now" '/^(process_resident_memory|lanecast_heap_)/ {
+          printf "%s %s %s\n", now, $1, $2 }' >> "$out/heap.txt" || true
+    fi
     [ -z "$lg" ] && lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
     files=(/proc/"$service"/task/*/stat)
     [ -n "$lg" ] && [ -e "/proc/$lg/stat" ] && files+=("/proc/$lg/stat")
@@ -172,6 +183,21 @@ print("soak: lanecastd RSS by minute, lowest / mean: " +
 if floors:
     print(f"soak: lanecastd RSS floor, minute 1 -> {len(floors)}: {floors[0] / 1024:.1f} -> "
           f"{floors[-1] / 1024:.1f} MiB ({100 * floor_growth:+.1f}%)")
+# HEAP=1: glibc's figures from /metrics beside the resident set, each minute's first scrape.
+heap = {}  # minute -> {metric: bytes}
+try:
+    for l in open(out + "/heap.txt"):
+        f = l.split()
+        if len(f) == 3:
+            heap.setdefault((int(f[0]) - t0) // 60, {}).setdefault(f[1], float(f[2]))
+except FileNotFoundError:
+    pass
+if heap:
+    print("soak: by minute, MB: resident / heap in use / heap free / mmapped: " + ", ".join(
+        f"{m}: " + "/".join(f"{v.get(k, float('nan')) / 1e6:.1f}" for k in (
+            "process_resident_memory_bytes", "lanecast_heap_in_use_bytes",
+            "lanecast_heap_free_bytes", "lanecast_heap_mmapped_bytes"))
+        for m, v in sorted(heap.items())))
 # CPU per state sent, per minute: lanecastd's threads grouped by role, and the load generator.
 ticks = {}  # (unix second, name) -> ticks summed over threads of that name
 for l in open(out + "/cpu.txt"):

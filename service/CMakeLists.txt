@@ -27,6 +27,7 @@ add_library(lanecast_service STATIC
   inference/model_loader.cpp
   inference/model_trust.cpp
   inference/model_watcher.cpp
+  ops/memory.cpp
   ops/metrics.cpp
   ops/logging.cpp
   ops/http_server.cpp

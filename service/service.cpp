@@ -13,9 +13,9 @@
 #include "service/inference/model_watcher.hpp"
 #include "service/inference/worker_pool.hpp"
 #include "service/ops/cpus.hpp"
-#include "service/ops/free_memory.hpp"
 #include "service/ops/http_server.hpp"
 #include "service/ops/logging.hpp"
+#include "service/ops/memory.hpp"
 #include "service/ops/metrics.hpp"
 #include "service/ops/thread_name.hpp"
 #include "service/session/session_manager.hpp"
@@ -100,6 +100,28 @@ struct Metrics {
           "lanecast_samples_rejected_total", "samples dropped, by reason",
           "reason=\"" + std::string(reject_reason_name(static_cast<RejectReason>(i))) + "\"");
     }
+    // Read at each scrape (update_memory); registered only where they can be read, so that a
+    // figure the platform does not give never shows as a zero.
+    if (resident_bytes()) {
+      resident = &r.gauge("process_resident_memory_bytes", "resident set size of the process");
+    }
+    if (heap_figures()) {
+      heap_in_use = &r.gauge("lanecast_heap_in_use_bytes",
+                             "glibc heap: allocated and not freed, over every arena (mallinfo2)");
+      heap_free = &r.gauge("lanecast_heap_free_bytes",
+                           "glibc heap: free inside the arenas, resident until trimmed");
+      heap_mmapped =
+          &r.gauge("lanecast_heap_mmapped_bytes", "glibc heap: large blocks mapped on their own");
+    }
+  }
+  void update_memory() {
+    if (resident) resident->set(resident_bytes().value_or(0.0));
+    if (heap_in_use) {
+      const HeapFigures h = heap_figures().value_or(HeapFigures{});
+      heap_in_use->set(h.in_use_bytes);
+      heap_free->set(h.free_bytes);
+      heap_mmapped->set(h.mmapped_bytes);
+    }
   }
   Counter& received;
   Counter& accepted;
@@ -138,6 +160,10 @@ struct Metrics {
   Histogram& batch_inference;
   Histogram& batch_publish;
   std::array<Counter*, kNumRejectReasons> rejected{};
+  Gauge* resident = nullptr;
+  Gauge* heap_in_use = nullptr;
+  Gauge* heap_free = nullptr;
+  Gauge* heap_mmapped = nullptr;
 };
 
 // Writes intents to DDS; called from the workers, each with an intent writer of its own (an ego
@@ -769,7 +795,10 @@ bool Service::ready(std::string& reason) const {
   return healthy(reason);
 }
 
-std::string Service::metrics_text() const { return impl_->registry.render_prometheus(); }
+std::string Service::metrics_text() const {
+  impl_->metrics.update_memory();
+  return impl_->registry.render_prometheus();
+}
 int Service::http_port() const { return impl_->http.port(); }
 
 Service::Figures Service::figures() const {

@@ -81,7 +81,7 @@ target_link_libraries(service_alloc_test PRIVATE lanecast_service_test_support l
 
 # The daemon's configuration and its operations (metrics).
 lanecast_test(service_config_test unit service/config/config_test.cpp service/ops/metrics_test.cpp
-  service/ops/cpus_test.cpp service/ops/scheduling_test.cpp)
+  service/ops/cpus_test.cpp service/ops/memory_test.cpp service/ops/scheduling_test.cpp)
 target_link_libraries(service_config_test PRIVATE lanecast_service)
 
 # Signed and pinned model files (keys made with OpenSSL in the test).
