@@ -80,7 +80,7 @@ fi
     printf -v now '%(%s)T' -1
     echo "$now $(awk '/VmRSS/ {print $2}' "/proc/$service/status")" >> "$out/rss.txt"
     if [ -n "$metrics_url" ] && [ $((tick++ % 6)) = 0 ]; then
-      curl -s "$metrics_url" | awk -v now="$now" '/^(process_resident_memory|lanecast_heap_)/ {
+      curl -s "$metrics_url" | awk -v now="$now" '/^(process_resident_memory|lanecast_heap_|lanecast_active_vehicles)/ {
           printf "%s %s %s\n", now, $1, $2 }' >> "$out/heap.txt" || true
     fi
     [ -z "$lg" ] && lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)

@@ -96,7 +96,9 @@ class Receiver {
     constexpr int kMax = 512;
     std::vector<void*> samples(kMax, nullptr);
     std::vector<dds_sample_info_t> infos(kMax);
-    std::unordered_map<std::int32_t, EgoSeen> egos;
+    // By intent instance (one per ego), dropped when lanecastd unregisters it: over a long run
+    // of churning ids the map holds the live egos, not every id ever seen.
+    std::unordered_map<dds_instance_handle_t, EgoSeen> egos;
     const auto deadline_ns = static_cast<std::int64_t>(options_.deadline_ms * 1e6);
     const std::chrono::microseconds coalesce(options_.take_coalesce_us);
     while (!stop_.load()) {
@@ -113,15 +115,25 @@ class Receiver {
             static_cast<int>(std::chrono::duration<double>(now_steady - start_).count());
         for (int k = 0; k < n; ++k) {
           const auto i = static_cast<std::size_t>(k);
-          if (!infos[i].valid_data) continue;
+          const bool gone = infos[i].instance_state != DDS_IST_ALIVE;
+          if (!infos[i].valid_data) {
+            if (gone) egos.erase(infos[i].instance_handle);
+            continue;
+          }
           const auto* intent = static_cast<const lanecast_LaneChangeIntent*>(samples[i]);
-          EgoSeen& ego = egos[intent->ego_id];
-          if (intent->frame == ego.last_frame) {
+          // Its last intent, with the unregistration folded in: checked, then forgotten.
+          const auto seen = egos.try_emplace(infos[i].instance_handle).first;
+          const std::int64_t last_frame = seen->second.last_frame;
+          if (gone) {
+            egos.erase(seen);
+          } else {
+            seen->second.last_frame = std::max(last_frame, intent->frame);
+          }
+          if (intent->frame == last_frame) {
             ++duplicates;
             continue;
           }
-          if (intent->frame < ego.last_frame) ++out_of_order;
-          ego.last_frame = std::max(ego.last_frame, intent->frame);
+          if (intent->frame < last_frame) ++out_of_order;
           if (intent->frame < first_frame_.load() || intent->frame > last_frame_.load()) continue;
           const std::int64_t latency = now - intent->state_written_ns;
           if (latency > deadline_ns) {
