@@ -8,8 +8,8 @@
 # Figures go to bench/README.md by hand.
 #   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
 # SWAP_S=0: no swaps. DECOY=1: every other swap a decoy (below).
-# HEAP=1: also scrape lanecastd's /metrics every 30 s for the resident set and glibc's heap
-# figures (in use, free, mmapped) into out/soak/heap.txt, summarised at the end.
+# HEAP=1: also scrape lanecastd's /metrics every 30 s for the resident set, glibc's heap figures
+# (in use, free, mmapped) and the vehicles held into out/soak/heap.txt, summarised at the end.
 # PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
 # privilege to set it) and the load generator on vCPU 0.
 set -euo pipefail
@@ -193,11 +193,13 @@ try:
 except FileNotFoundError:
     pass
 if heap:
-    print("soak: by minute, MB: resident / heap in use / heap free / mmapped: " + ", ".join(
-        f"{m}: " + "/".join(f"{v.get(k, float('nan')) / 1e6:.1f}" for k in (
-            "process_resident_memory_bytes", "lanecast_heap_in_use_bytes",
-            "lanecast_heap_free_bytes", "lanecast_heap_mmapped_bytes"))
-        for m, v in sorted(heap.items())))
+    print("soak: by minute, vehicles held, then MB: resident / heap in use / heap free / mmapped: "
+          + ", ".join(
+              f"{m}: {v.get('lanecast_active_vehicles', float('nan')):.0f} " + "/".join(
+                  f"{v.get(k, float('nan')) / 1e6:.1f}" for k in (
+                      "process_resident_memory_bytes", "lanecast_heap_in_use_bytes",
+                      "lanecast_heap_free_bytes", "lanecast_heap_mmapped_bytes"))
+              for m, v in sorted(heap.items())))
 # CPU per state sent, per minute: lanecastd's threads grouped by role, and the load generator.
 ticks = {}  # (unix second, name) -> ticks summed over threads of that name
 for l in open(out + "/cpu.txt"):

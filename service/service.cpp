@@ -114,13 +114,13 @@ struct Metrics {
           &r.gauge("lanecast_heap_mmapped_bytes", "glibc heap: large blocks mapped on their own");
     }
   }
+  // A read that fails keeps the last figure rather than showing a zero.
   void update_memory() {
-    if (resident) resident->set(resident_bytes().value_or(0.0));
-    if (heap_in_use) {
-      const HeapFigures h = heap_figures().value_or(HeapFigures{});
-      heap_in_use->set(h.in_use_bytes);
-      heap_free->set(h.free_bytes);
-      heap_mmapped->set(h.mmapped_bytes);
+    if (const std::optional<double> rss = resident_bytes(); resident && rss) resident->set(*rss);
+    if (const std::optional<HeapFigures> h = heap_figures(); heap_in_use && h) {
+      heap_in_use->set(h->in_use_bytes);
+      heap_free->set(h->free_bytes);
+      heap_mmapped->set(h->mmapped_bytes);
     }
   }
   Counter& received;

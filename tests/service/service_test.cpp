@@ -21,6 +21,7 @@
 #include "core/model/model.hpp"
 #include "core/sim/recorder.hpp"
 #include "service/dds/wire.hpp"
+#include "service/ops/memory.hpp"
 #include "tests/service/intent_collector.hpp"
 #include "tests/service/replay_support.hpp"
 
@@ -214,6 +215,14 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
     EXPECT_GT(n, 0.0) << stage;
     EXPECT_LE(n, published) << stage;
     EXPECT_GT(metric_value(m, std::string(stage) + "_sum"), 0.0) << stage;
+  }
+  // The memory gauges, read at the scrape; the heap's only where glibc's figures can be read.
+  EXPECT_GT(metric_value(m, "process_resident_memory_bytes"), 0.0);
+  if (heap_figures()) {
+    EXPECT_GT(metric_value(m, "lanecast_heap_in_use_bytes"), 0.0);
+    EXPECT_GE(metric_value(m, "lanecast_heap_free_bytes"), 0.0);
+  } else {
+    EXPECT_TRUE(std::isnan(metric_value(m, "lanecast_heap_in_use_bytes")));
   }
   const double stages = metric_value(m, "lanecast_step_wait_seconds_sum") +
                         metric_value(m, "lanecast_queue_wait_seconds_sum");
