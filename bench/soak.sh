@@ -12,6 +12,7 @@
 # (in use, free, mmapped) and the vehicles held into out/soak/heap.txt, summarised at the end.
 # PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
 # privilege to set it) and the load generator on vCPU 0.
+# SERVICE_ENV="NAME=VALUE ...": environment for lanecastd alone (e.g. GLIBC_TUNABLES).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -22,6 +23,8 @@ reidentify_s=${5:-2}
 source bench/load_env.sh
 service_pin=(); loadgen_pin=()
 if [ "${PIN:-0}" = 1 ]; then service_pin=(taskset -c 1 chrt -f 1); loadgen_pin=(taskset -c 0); fi
+# shellcheck disable=SC2206  # SERVICE_ENV is a list of NAME=VALUE words
+if [ -n "${SERVICE_ENV:-}" ]; then service_pin=(env ${SERVICE_ENV} "${service_pin[@]}"); fi
 out=out/soak
 rm -rf "$out" && mkdir -p "$out/models"
 cp models/cacc.json "$out/models/model.json"
@@ -98,7 +101,7 @@ fi
   done ) &
 pids+=($!)
 
-echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s${service_pin:+, lanecastd pinned}"
+echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s$( [ "${PIN:-0}" = 1 ] && echo ", lanecastd pinned")${SERVICE_ENV:+, lanecastd with $SERVICE_ENV}"
 "${loadgen_pin[@]}" "$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration $((minutes * 60)) --warmup 30 \
   --domain "$domain" --reidentify "$reidentify_s" --json "$out/loadgen.json" |
   grep -E "^(loadgen|  sent|  achieved|  latency|  lost)" || true

@@ -10,7 +10,6 @@
 #include <mutex>
 #include <thread>
 #include <unordered_map>
-#include <unordered_set>
 
 #include "clients/latency_histogram.hpp"
 #include "core/sim/simulator.hpp"
@@ -38,6 +37,9 @@ struct Segment {
   std::vector<std::int32_t> seen_now;     // ids of the simulator's vehicles now, in its order
   std::vector<std::int32_t> seen_sorted;  // the same, ascending
   std::vector<std::int32_t> left;
+  // Which of the segment's ids (less its base) have been published: one bit each, so that a
+  // soak's millions of ids cost the sender a bit test per state, not a hash set's growth.
+  std::vector<bool> ids_seen;
 };
 
 // What the receiving side keeps per ego.
@@ -368,7 +370,7 @@ core::Result<LoadgenReport> run_loadgen(
     const std::int64_t t0_ns = dds_time();
     // Per vehicle: consecutive frames published (windows become due once it has window_frames).
     std::unordered_map<std::int32_t, int> frames_of;
-    std::unordered_set<std::int32_t> distinct;
+    std::uint64_t distinct = 0;
     std::map<int, std::uint64_t> sent_per_second;
     std::map<int, int> vehicles_per_second;
     std::map<int, double> publish_lag_per_second;
@@ -489,7 +491,13 @@ core::Result<LoadgenReport> run_loadgen(
           s.driving_direction = v.direction;
           dds::sample_to_wire(s, state);
           if (dds_write(writer, &state) < 0) continue;
-          distinct.insert(id);
+          const auto bit = static_cast<std::size_t>(id - base);
+          if (bit >= seg.ids_seen.size())
+            seg.ids_seen.resize(std::max(2 * seg.ids_seen.size(), bit + 1));
+          if (!seg.ids_seen[bit]) {
+            seg.ids_seen[bit] = true;
+            ++distinct;
+          }
           const int frames = ++frames_of[id];
           if (measured) {
             ++report.sent;
@@ -534,7 +542,7 @@ core::Result<LoadgenReport> run_loadgen(
     report.lost = report.expected > report.predicted ? report.expected - report.predicted : 0;
     report.out_of_order = receiver.out_of_order;
     report.duplicates = receiver.duplicates;
-    report.distinct_vehicles = distinct.size();
+    report.distinct_vehicles = distinct;
     report.mean_vehicles =
         measured_frames > 0 ? vehicle_frames / static_cast<double>(measured_frames) : 0.0;
     report.achieved_rate = static_cast<double>(report.predicted) / std::max(report.seconds, 1e-9);

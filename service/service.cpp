@@ -485,6 +485,8 @@ void Service::Impl::ingestion_loop() {
       RateLimitedLog(std::chrono::nanoseconds(ms_to_ns(config.log.reject_log_period_ms))));
   std::uint64_t received = 0;
   std::int64_t last_eviction = steady_now_ns();
+  std::int64_t last_release = last_eviction;
+  const auto release_period_ns = static_cast<std::int64_t>(config.service.heap_trim_period_s * 1e9);
   std::vector<dds_attach_t> triggered(3);
   const std::chrono::microseconds coalesce(config.dds.take_coalesce_us);
 
@@ -584,6 +586,14 @@ void Service::Impl::ingestion_loop() {
       session.evict_silent(now, evicted);
       for (std::int32_t id : evicted) pool->submit_unregister(id, 0);
       metrics.egos.set(static_cast<double>(session.num_active_egos()));
+    }
+    // What a backlog's peak left in the buffer pools goes back to the heap, which the status
+    // loop's trim of the same period hands back to the system.
+    if (release_period_ns > 0 && now - last_release >= release_period_ns) {
+      last_release = now;
+      session.release_idle_spares();
+      pool->release_idle();
+      windows.shrink_to_fit();  // empty here
     }
 
     const SessionCounters& sc = session.counters();

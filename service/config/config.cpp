@@ -47,8 +47,9 @@ const std::map<std::string, std::string>& config_documentation() {
        "waits"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
       {"service.heap_trim_period_s",
-       "period of handing the heap's free pages back to the kernel (malloc_trim; each model load "
-       "does it too); 0: only after loads"},
+       "period of freeing the buffers a past backlog left unused and handing the heap's free "
+       "pages back to the kernel (malloc_trim; each model load does it too); 0: only after "
+       "loads"},
       {"service.housekeeping_period_ms", "ingestion wake-up period (alignment waits, eviction)"},
       {"dds.domain_id", "DDS domain; -1 takes CYCLONEDDS_URI's (else 0)"},
       {"dds.partitions", "input partitions served (road segments; wildcards allowed)"},

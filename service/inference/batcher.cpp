@@ -1,5 +1,7 @@
 #include "service/inference/batcher.hpp"
 
+#include <algorithm>
+#include <bit>
 #include <utility>
 
 namespace lanecast::service {
@@ -30,6 +32,7 @@ QueueEntry& Batcher::emplace_back() {
     head_ = 0;
   }
   ++size_;
+  size_high_ = std::max(size_high_, size_);
   return at(size_ - 1);
 }
 
@@ -47,6 +50,7 @@ void Batcher::index(std::int32_t ego, std::uint64_t seq) {
   }
   EgoIndex::node_type node = std::move(spare_nodes_.back());
   spare_nodes_.pop_back();
+  spare_nodes_low_ = std::min(spare_nodes_low_, spare_nodes_.size());
   node.key() = ego;
   node.mapped() = windows;
   queued_.insert(std::move(node));
@@ -79,6 +83,7 @@ bool Batcher::push_locked(WindowRequest& request, std::chrono::steady_clock::tim
   if (request.scenes.capacity() == 0 && !spare_scenes_.empty()) {
     request.scenes = std::move(spare_scenes_.back());
     spare_scenes_.pop_back();
+    spare_scenes_low_ = std::min(spare_scenes_low_, spare_scenes_.size());
   }
   return false;
 }
@@ -186,6 +191,33 @@ void Batcher::stop() {
     stopping_ = true;
   }
   ready_.notify_all();
+}
+
+void Batcher::release_idle() {
+  std::lock_guard lock(mutex_);
+  spare_scenes_.resize(spare_scenes_.size() - std::min(spare_scenes_low_, spare_scenes_.size()));
+  spare_nodes_.resize(spare_nodes_.size() - std::min(spare_nodes_low_, spare_nodes_.size()));
+  spare_scenes_low_ = spare_scenes_.size();
+  spare_nodes_low_ = spare_nodes_.size();
+  // Twice the longest queue seen, so that a load like the last period's does not grow it again.
+  const std::size_t slots = std::max(kInitialRing, std::bit_ceil(2 * size_high_));
+  if (slots < ring_.size()) {
+    std::vector<QueueEntry> shorter(slots);
+    for (std::size_t i = 0; i < size_; ++i) shorter[i] = std::move(at(i));
+    ring_ = std::move(shorter);
+    head_ = 0;
+  }
+  size_high_ = size_;
+}
+
+std::size_t Batcher::ring_slots() const {
+  std::lock_guard lock(mutex_);
+  return ring_.size();
+}
+
+std::size_t Batcher::spare_buffers() const {
+  std::lock_guard lock(mutex_);
+  return spare_scenes_.size();
 }
 
 std::size_t Batcher::size() const {

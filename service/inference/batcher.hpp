@@ -75,11 +75,18 @@ class Batcher {
   // batches as it needs; what is pushed later waits for a batch as usual.
   void release();
   void stop();
+  // Frees what the queue kept for a peak it no longer sees: the spare buffers and index nodes
+  // that no push needed since the last call, and ring slots beyond twice the longest queue since
+  // then. Called every heap trim period, so a backlog's memory goes back within two.
+  void release_idle();
 
   std::size_t size() const;
   // The time the worker would take to serve what is queued, at the cost per entry of its recent
   // batches (0 before its first batch): what supersede_backlog is compared with.
   std::chrono::nanoseconds backlog() const;
+  // What the queue holds for reuse (release_idle() frees the idle part).
+  std::size_t ring_slots() const;
+  std::size_t spare_buffers() const;
 
  private:
   // An ego's queued windows since its last unregister (by sequence number).
@@ -124,6 +131,10 @@ class Batcher {
   // one after it: their ratio is the time an entry costs now.
   double recent_took_ns_ = 0.0;
   double recent_entries_ = 0.0;
+  // Since the last release_idle(): the fewest spares held and the longest queue.
+  std::size_t spare_scenes_low_ = 0;
+  std::size_t spare_nodes_low_ = 0;
+  std::size_t size_high_ = 0;
 };
 
 }  // namespace lanecast::service

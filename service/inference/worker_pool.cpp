@@ -113,6 +113,11 @@ void WorkerPool::release() {
   for (auto& worker : workers_) worker->queue.release();
 }
 
+void WorkerPool::release_idle() {
+  for (auto& worker : workers_) worker->queue.release_idle();
+  for (std::vector<WindowRequest>& share : staged_) share.shrink_to_fit();  // empty between calls
+}
+
 void WorkerPool::stop() {
   if (stopped_) return;
   stopped_ = true;

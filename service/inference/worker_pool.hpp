@@ -97,6 +97,9 @@ class WorkerPool {
   void submit_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // The producer's input is drained for now: workers take what is queued without waiting.
   void release();
+  // Frees what the queues and the staging buffers kept for a past peak (Batcher::release_idle).
+  // Producer thread only.
+  void release_idle();
   // Drains every queue, then joins the workers. Idempotent.
   void stop();
 

@@ -48,6 +48,12 @@ void SessionManager::recycle(std::vector<core::Scene>&& scenes) {
   spare_scenes_.push_back(std::move(scenes));
 }
 
+void SessionManager::release_idle_spares() {
+  const std::size_t idle = std::min(spare_low_water_, spare_scenes_.size());
+  spare_scenes_.resize(spare_scenes_.size() - idle);
+  spare_low_water_ = spare_scenes_.size();
+}
+
 RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t now_ns) {
   const auto reject = [this](RejectReason reason) {
     ++counters_.rejected[static_cast<int>(reason)];
@@ -331,6 +337,7 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     if (!spare_scenes_.empty()) {
       request.scenes = std::move(spare_scenes_.back());
       spare_scenes_.pop_back();
+      spare_low_water_ = std::min(spare_low_water_, spare_scenes_.size());
     }
     vehicle.scenes.copy_to(request.scenes);
     vehicle.had_window = true;

@@ -76,6 +76,10 @@ class SessionManager {
   // Takes back a window's scenes buffer (one the workers are done with) for a later window, so
   // windows are not allocated one by one. Keeps a bounded number.
   void recycle(std::vector<core::Scene>&& scenes);
+  // Frees the recycled buffers that no window has needed since the last call: what a backlog's
+  // peak left behind. Called every heap trim period, so a burst's memory goes back within two.
+  void release_idle_spares();
+  std::size_t num_spare_windows() const { return spare_scenes_.size(); }
 
   // Closes every step that is complete or has waited long enough, in time order per segment,
   // and hands each resulting window to `sink`.
@@ -156,6 +160,7 @@ class SessionManager {
   std::vector<core::NeighbourSlots> roles_;  // slots in role_vehicles_ and aligned_
   std::vector<Timed> aligned_;
   std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
+  std::size_t spare_low_water_ = 0;  // the fewest spares held since release_idle_spares()
 };
 
 }  // namespace lanecast::service

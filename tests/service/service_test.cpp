@@ -359,6 +359,9 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
   EXPECT_LE(report->start_unix_s, returned_at - o.duration_s);
   EXPECT_DOUBLE_EQ(report->to_json().at("start_unix_s").get<double>(), report->start_unix_s);
   EXPECT_EQ(report->segments, 1);
+  // Ids for life: those on the road, and the few that entered in 5 s.
+  EXPECT_GE(static_cast<double>(report->distinct_vehicles), std::floor(report->mean_vehicles));
+  EXPECT_LE(static_cast<double>(report->distinct_vehicles), 2.0 * report->mean_vehicles);
   EXPECT_GT(report->expected, 1000U);
   EXPECT_EQ(report->predicted, report->expected);
   EXPECT_EQ(report->lost, 0U);

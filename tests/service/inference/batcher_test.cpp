@@ -375,5 +375,42 @@ TEST(Batcher, ASupersededWindowGoesBackToTheProducer) {
   EXPECT_EQ(batch[0].request.source_time_ns, 20);
 }
 
+// After a backlog, the ring and the spare buffers shrink once a whole period has not needed them,
+// and what is queued keeps its order.
+TEST(Batcher, WhatABacklogLeftIsFreedAfterAPeriodThatDidNotNeedIt) {
+  Batcher batcher(8, microseconds(0));
+  std::vector<WindowRequest> bulk;
+  for (std::int32_t ego = 1; ego <= 1000; ++ego) bulk.push_back(with_scenes(ego, 10, 2));
+  batcher.push_all(bulk);
+  EXPECT_EQ(batcher.ring_slots(), 1024U);
+  std::vector<QueueEntry> batch;
+  std::int32_t expected_ego = 1;
+  while (batcher.size() > 10) {  // the ring's head now deep inside it
+    ASSERT_TRUE(batcher.pop_batch(batch));
+    for (const QueueEntry& e : batch) EXPECT_EQ(e.request.ego_id, expected_ego++);
+  }
+  EXPECT_EQ(batcher.spare_buffers(), 32U);  // four batches' worth kept
+  batcher.release_idle();                   // this period had the backlog
+  EXPECT_EQ(batcher.ring_slots(), 1024U);
+  EXPECT_EQ(batcher.spare_buffers(), 32U);
+
+  // A period that took 5 spares and queued 13 windows at most.
+  std::vector<WindowRequest> five;
+  for (std::int32_t ego = 2001; ego <= 2005; ++ego) five.push_back(request(ego, 10));
+  batcher.push_all(five);
+  EXPECT_EQ(batcher.spare_buffers(), 27U);
+  batcher.release_idle();
+  EXPECT_EQ(batcher.ring_slots(), 64U);    // at least the first length
+  EXPECT_EQ(batcher.spare_buffers(), 0U);  // the 27 no push took (the 5 taken are queued)
+  while (batcher.size() > 0) {
+    ASSERT_TRUE(batcher.pop_batch(batch));
+    for (const QueueEntry& e : batch) {
+      EXPECT_EQ(e.request.ego_id, expected_ego);
+      expected_ego = expected_ego == 1000 ? 2001 : expected_ego + 1;
+    }
+  }
+  EXPECT_EQ(expected_ego, 2006);
+}
+
 }  // namespace
 }  // namespace lanecast::service

@@ -94,6 +94,35 @@ TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) { expect_offline_w
 
 TEST(SessionManager, RecycledWindowBuffersGiveTheSameWindows) { expect_offline_windows(true); }
 
+// A backlog's peak leaves many buffers recycled; those no window took for a whole period go.
+TEST(SessionManager, RecycledBuffersNoWindowNeededForAPeriodAreFreed) {
+  SessionOptions options;
+  options.window_frames = 2;
+  SessionManager session(options);
+  const auto recycle = [&session](std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) session.recycle(std::vector<core::Scene>(3));
+  };
+  recycle(50);
+  EXPECT_EQ(session.num_spare_windows(), 50U);
+  session.release_idle_spares();  // they came in this period
+  EXPECT_EQ(session.num_spare_windows(), 50U);
+
+  // The next period's windows take 4 spares and give them back.
+  std::vector<WindowRequest> windows;
+  for (int f = 1; f <= 5; ++f) {
+    const std::int64_t t = f * 40 * kMs;
+    ASSERT_EQ(session.ingest(sample(7, t, 1.2 * f), t), RejectReason::kNone);
+    session.advance(t, [&](WindowRequest&& r) { windows.push_back(std::move(r)); });
+  }
+  ASSERT_EQ(windows.size(), 4U);
+  EXPECT_EQ(session.num_spare_windows(), 46U);
+  for (WindowRequest& w : windows) session.recycle(std::move(w.scenes));
+  session.release_idle_spares();  // 46 stayed unused all period
+  EXPECT_EQ(session.num_spare_windows(), 4U);
+  session.release_idle_spares();
+  EXPECT_EQ(session.num_spare_windows(), 0U);
+}
+
 TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
   SessionOptions options;
   options.window_frames = 1;
