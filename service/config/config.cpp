@@ -50,6 +50,9 @@ const std::map<std::string, std::string>& config_documentation() {
        "period of freeing the buffers a past backlog left unused and handing the heap's free "
        "pages back to the kernel (malloc_trim; each model load does it too); 0: only after "
        "loads"},
+      {"service.heap_arenas",
+       "heaps glibc's malloc may use, for the whole process (M_ARENA_MAX): with one, memory a "
+       "thread frees is there for every thread; 0: glibc's default, eight per CPU"},
       {"service.housekeeping_period_ms", "ingestion wake-up period (alignment waits, eviction)"},
       {"dds.domain_id", "DDS domain; -1 takes CYCLONEDDS_URI's (else 0)"},
       {"dds.partitions", "input partitions served (road segments; wildcards allowed)"},
@@ -111,7 +114,8 @@ json config_to_json(const ServiceConfig& c) {
         {"supersede_backlog_ms", c.service.supersede_backlog_ms},
         {"status_period_ms", c.service.status_period_ms},
         {"housekeeping_period_ms", c.service.housekeeping_period_ms},
-        {"heap_trim_period_s", c.service.heap_trim_period_s}}},
+        {"heap_trim_period_s", c.service.heap_trim_period_s},
+        {"heap_arenas", c.service.heap_arenas}}},
       {"dds",
        {{"domain_id", c.dds.domain_id},
         {"partitions", c.dds.partitions},
@@ -245,6 +249,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "status_period_ms", c.service.status_period_ms);
   r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
   r.get("service", "heap_trim_period_s", c.service.heap_trim_period_s);
+  r.get("service", "heap_arenas", c.service.heap_arenas);
   r.get("dds", "domain_id", c.dds.domain_id);
   r.get("dds", "partitions", c.dds.partitions);
   r.get("dds", "intent_partitions", c.dds.intent_partitions);
@@ -297,6 +302,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.heap_trim_period_s == 0.0 ||
               (c.service.heap_trim_period_s >= 1.0 && c.service.heap_trim_period_s <= 86400.0),
           "service.heap_trim_period_s", "0, or 1..86400");
+  r.check(c.service.heap_arenas >= 0 && c.service.heap_arenas <= 64, "service.heap_arenas",
+          "0..64");
   r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
   r.check(c.dds.intent_deadline_ms > 0.0, "dds.intent_deadline_ms", "> 0");
   r.check(c.dds.liveliness_lease_ms > 0.0, "dds.liveliness_lease_ms", "> 0");

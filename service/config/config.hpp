@@ -32,6 +32,7 @@ struct ServiceConfig {
     double status_period_ms = 1000.0;
     double housekeeping_period_ms = 5.0;
     double heap_trim_period_s = 60.0;  // 0: only after model loads
+    int heap_arenas = 1;               // allocator heaps (glibc M_ARENA_MAX); 0: its default
   } service;
   struct Dds {
     int domain_id = -1;                          // -1: CYCLONEDDS_URI's domain, else 0

@@ -27,6 +27,15 @@ void return_free_memory() {
 #endif
 }
 
+bool limit_heap_arenas(int arenas) {
+#if defined(__GLIBC__) && !defined(LANECAST_SANITIZED_HEAP)
+  return arenas > 0 && mallopt(M_ARENA_MAX, arenas) == 1;
+#else
+  (void)arenas;
+  return false;
+#endif
+}
+
 std::optional<double> resident_bytes() {
   std::ifstream statm("/proc/self/statm");
   double size_pages = 0.0;

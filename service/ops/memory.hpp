@@ -11,6 +11,11 @@ namespace lanecast::service {
 // as resident memory for good, one high-water mark per thread that loaded.
 void return_free_memory();
 
+// Limits the allocator to `arenas` heaps (glibc's M_ARENA_MAX; its default is eight per CPU).
+// Threads that allocate in one heap and free in another leave free memory in each that the
+// others cannot use. Call it before the threads start. False where the allocator is not glibc's.
+bool limit_heap_arenas(int arenas);
+
 // Resident set size in bytes (/proc/self/statm); nothing where that cannot be read.
 std::optional<double> resident_bytes();
 

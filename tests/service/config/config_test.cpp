@@ -89,6 +89,8 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({"--service.heap_trim_period_s=0.5"})
                 .find("service.heap_trim_period_s: expected 0, or 1..86400"),
             std::string::npos);
+  EXPECT_NE(message({"--service.heap_arenas=-1"}).find("service.heap_arenas: expected 0..64"),
+            std::string::npos);
   EXPECT_NE(message({"--dds.take_coalesce_us=-1"}).find("dds.take_coalesce_us: expected 0..10000"),
             std::string::npos);
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
