@@ -12,8 +12,9 @@ namespace lanecast::service {
 void return_free_memory();
 
 // Limits the allocator to `arenas` heaps (glibc's M_ARENA_MAX; its default is eight per CPU).
-// Threads that allocate in one heap and free in another leave free memory in each that the
-// others cannot use. Call it before the threads start. False where the allocator is not glibc's.
+// Each heap keeps what is freed in it for the threads that allocate from it: with several, one
+// heap's free memory is of no use to the others' threads. Call it before the threads start.
+// False where the allocator is not glibc's.
 bool limit_heap_arenas(int arenas);
 
 // Resident set size in bytes (/proc/self/statm); nothing where that cannot be read.
