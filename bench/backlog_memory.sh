@@ -25,7 +25,7 @@ trap cleanup EXIT
 service=$!
 pids+=("$service")
 sleep 1
-metrics_url="http://$(sed -n 's/.* http \([0-9.]*:[0-9]*\), .*/\1/p' "$out/lanecastd.log" | head -n 1)/metrics"
+metrics_url=$(metrics_url_from_log "$out/lanecastd.log")
 "$build/cli/lanecast" loadgen --vehicles 800 --duration 200 --domain "$domain" > "$out/loadgen.log" 2>&1 &
 loadgen=$!
 pids+=("$loadgen")

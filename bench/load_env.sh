@@ -4,3 +4,8 @@
 unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
 export CYCLONEDDS_URI="file://$PWD/deploy/cyclonedds/loopback.xml"
 domain=$((100 + $$ % 100))
+# lanecastd's /metrics address, from the log of a lanecastd started with --http-port -1 (a free
+# port, named in its start-up line).
+metrics_url_from_log() {
+  echo "http://$(sed -n 's/.* http \([0-9.]*:[0-9]*\), .*/\1/p' "$1" | head -n 1)/metrics"
+}

@@ -47,7 +47,7 @@ pids+=("$service")
 sleep 1
 metrics_url=""
 if [ "$http_port" = -1 ]; then
-  metrics_url="http://$(sed -n 's/.* http \([0-9.]*:[0-9]*\), .*/\1/p' "$out/lanecastd.log" | head -n 1)/metrics"
+  metrics_url=$(metrics_url_from_log "$out/lanecastd.log")
 fi
 # SWAP_S=0: no swaps, the baseline for what they cost. One long-lived process makes the swaps:
 # a `cp` and an `mv` every swap, processes started beside the load, raised the per-second p99

@@ -24,13 +24,15 @@ Batcher::Batcher(std::size_t max_batch, std::chrono::microseconds max_delay, boo
       supersede_backlog_(supersede_backlog),
       ring_(kInitialRing) {}
 
+void Batcher::resize_ring(std::size_t slots) {
+  std::vector<QueueEntry> resized(slots);
+  for (std::size_t i = 0; i < size_; ++i) resized[i] = std::move(at(i));
+  ring_ = std::move(resized);
+  head_ = 0;
+}
+
 QueueEntry& Batcher::emplace_back() {
-  if (size_ == ring_.size()) {  // full: twice as long, the entries in order from index 0
-    std::vector<QueueEntry> longer(2 * ring_.size());
-    for (std::size_t i = 0; i < size_; ++i) longer[i] = std::move(at(i));
-    ring_ = std::move(longer);
-    head_ = 0;
-  }
+  if (size_ == ring_.size()) resize_ring(2 * ring_.size());  // full: twice as long
   ++size_;
   size_high_ = std::max(size_high_, size_);
   return at(size_ - 1);
@@ -201,12 +203,7 @@ void Batcher::release_idle() {
   spare_nodes_low_ = spare_nodes_.size();
   // Twice the longest queue seen, so that a load like the last period's does not grow it again.
   const std::size_t slots = std::max(kInitialRing, std::bit_ceil(2 * size_high_));
-  if (slots < ring_.size()) {
-    std::vector<QueueEntry> shorter(slots);
-    for (std::size_t i = 0; i < size_; ++i) shorter[i] = std::move(at(i));
-    ring_ = std::move(shorter);
-    head_ = 0;
-  }
+  if (slots < ring_.size()) resize_ring(slots);
   size_high_ = size_;
 }
 

@@ -102,6 +102,8 @@ class Batcher {
   // The ring, with mutex_ held: the i-th entry from the front, and a new entry at the back.
   QueueEntry& at(std::size_t i) { return ring_[(head_ + i) & (ring_.size() - 1)]; }
   QueueEntry& emplace_back();
+  // A ring `slots` long (>= size_, a power of two) with the queued entries in order from index 0.
+  void resize_ring(std::size_t slots);
   void pop_front();
   // The ego index, with mutex_ held, through a pool of its nodes.
   void index(std::int32_t ego, std::uint64_t seq);  // the ego's first queued window
