@@ -136,9 +136,9 @@ int run_loadgen(const std::vector<std::string>& argv) {
   const auto on_second = [](const clients::LoadgenSecond& s) {
     std::printf(
         "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms"
-        "  (in the service %.3f ms)  publisher lag %.1f ms\n",
+        "  (in the service %.3f ms, in transit %.3f ms)  publisher lag %.1f ms\n",
         s.t_s, s.vehicles, s.sent_per_s, s.intents_per_s, s.p50_ms, s.p99_ms, s.service_p99_ms,
-        s.publish_lag_ms);
+        s.transit_p99_ms, s.publish_lag_ms);
     std::fflush(stdout);
   };
 
@@ -180,11 +180,13 @@ int run_loadgen(const std::vector<std::string>& argv) {
     ChartSeries sent{"states sent/s", "#7f7f7f", {}};
     ChartSeries got{"intents/s", "#2ca02c", {}};
     ChartSeries in_service{"p99 in the service (a period late)", "#ff7f0e", {}};
+    ChartSeries transit{"p99 in transit (both DDS hops)", "#8c564b", {}};
     ChartSeries lag{"publisher lag", "#9467bd", {}};
     for (const clients::LoadgenSecond& s : last.timeline) {
       p50.points.emplace_back(s.t_s, s.p50_ms);
       p99.points.emplace_back(s.t_s, s.p99_ms);
       if (s.service_p99_ms > 0.0) in_service.points.emplace_back(s.t_s, s.service_p99_ms);
+      transit.points.emplace_back(s.t_s, s.transit_p99_ms);
       lag.points.emplace_back(s.t_s, s.publish_lag_ms);
       sent.points.emplace_back(s.t_s, s.sent_per_s);
       got.points.emplace_back(s.t_s, s.intents_per_s);
@@ -199,7 +201,8 @@ int run_loadgen(const std::vector<std::string>& argv) {
     rt.x_label = "time (s)";
     rt.y_label = "per second";
     rt.y_min = 0.0;
-    if (!write_file(prefix_path + "-latency.svg", line_chart({p50, p99, in_service, lag}, lat)) ||
+    if (!write_file(prefix_path + "-latency.svg",
+                    line_chart({p50, p99, in_service, transit, lag}, lat)) ||
         !write_file(prefix_path + "-rate.svg", line_chart({sent, got}, rt))) {
       return fail("loadgen",
                   core::Status::io_error("cannot write the plots " + prefix_path + "-*.svg"));

@@ -80,11 +80,28 @@ class Receiver {
     start_ = start;
   }
 
+  // One second of receipts (by the time they came), as the timeline reports it.
+  struct ReceivedSecond {
+    std::uint64_t intents = 0;
+    double p50_ms = 0.0;
+    double p99_ms = 0.0;
+    double transit_p99_ms = 0.0;
+    double service_p99_ms = 0.0;  // the highest p99 a ServiceStatus reported
+  };
+  // Second s's figures as far as they have come in. mutex_ held.
+  ReceivedSecond second(int s) {
+    ReceivedSecond r = seconds_[s];
+    if (s == open_second_) summarise_open_second(r);
+    return r;
+  }
+  std::vector<int> seconds_received() const {  // mutex_ held
+    std::vector<int> out;
+    for (const auto& entry : seconds_) out.push_back(entry.first);
+    return out;
+  }
+
   std::mutex mutex_;
   LatencyHistogram total;
-  std::map<int, LatencyHistogram> per_second;  // by second since the start
-  std::map<int, std::uint64_t> intents_per_second;
-  std::map<int, double> service_p99_per_second;  // the highest p99 a ServiceStatus reported
   std::uint64_t predicted = 0;
   std::uint64_t late = 0;
   std::uint64_t out_of_order = 0;
@@ -144,8 +161,7 @@ class Receiver {
           }
           ++predicted;
           total.record_ns(latency);
-          per_second[second].record_ns(latency);
-          ++intents_per_second[second];
+          record(second, latency, latency - intent->service_time_ns);
         }
         dds_return_loan(intents_, samples.data(), n);
       }
@@ -159,7 +175,7 @@ class Receiver {
           const auto i = static_cast<std::size_t>(k);
           if (!infos[i].valid_data) continue;
           const auto* s = static_cast<const lanecast_ServiceStatus*>(samples[i]);
-          double& p99 = service_p99_per_second[second];
+          double& p99 = seconds_[second].service_p99_ms;
           p99 = std::max(p99, s->latency_p99_ms);
           last_status = dds::status_to_json(*s);
           status_deadline_missed = s->deadline_missed;
@@ -170,6 +186,30 @@ class Receiver {
     }
   }
 
+  // mutex_ held. Receipt seconds only move on: the open second's histograms are summarised into
+  // its figures when the next begins and reused, so an hour's run holds a few numbers a second
+  // rather than two histograms (~100 KB each) a second.
+  void record(int second, std::int64_t latency_ns, std::int64_t transit_ns) {
+    if (second > open_second_) {
+      if (open_second_ >= 0) summarise_open_second(seconds_[open_second_]);
+      open_latency_.clear();
+      open_transit_.clear();
+      open_second_ = second;
+    }
+    open_latency_.record_ns(latency_ns);
+    open_transit_.record_ns(transit_ns);
+    ++seconds_[open_second_].intents;
+  }
+  void summarise_open_second(ReceivedSecond& r) const {
+    r.p50_ms = open_latency_.quantile_ms(0.5);
+    r.p99_ms = open_latency_.quantile_ms(0.99);
+    r.transit_p99_ms = open_transit_.quantile_ms(0.99);
+  }
+
+  std::map<int, ReceivedSecond> seconds_;  // by second since the start
+  LatencyHistogram open_latency_;
+  LatencyHistogram open_transit_;
+  int open_second_ = -1;
   dds_entity_t intents_;
   dds_entity_t statuses_;
   LoadgenOptions options_;
@@ -226,6 +266,7 @@ nlohmann::json LoadgenReport::to_json() const {
                              {"p50_ms", s.p50_ms},
                              {"p99_ms", s.p99_ms},
                              {"service_p99_ms", s.service_p99_ms},
+                             {"transit_p99_ms", s.transit_p99_ms},
                              {"publish_lag_ms", s.publish_lag_ms},
                              {"vehicles", s.vehicles}});
   }
@@ -388,13 +429,15 @@ core::Result<LoadgenReport> run_loadgen(
     int last_reported_second = -1;
     // Second s of the run, as far as it is known; receiver.mutex_ held.
     const auto second_of = [&](int s) {
+      const Receiver::ReceivedSecond received = receiver.second(s);
       LoadgenSecond line;
       line.t_s = s;
       line.sent_per_s = static_cast<double>(sent_per_second[s]);
-      line.intents_per_s = static_cast<double>(receiver.intents_per_second[s]);
-      line.p50_ms = receiver.per_second[s].quantile_ms(0.5);
-      line.p99_ms = receiver.per_second[s].quantile_ms(0.99);
-      line.service_p99_ms = receiver.service_p99_per_second[s];
+      line.intents_per_s = static_cast<double>(received.intents);
+      line.p50_ms = received.p50_ms;
+      line.p99_ms = received.p99_ms;
+      line.transit_p99_ms = received.transit_p99_ms;
+      line.service_p99_ms = received.service_p99_ms;
       line.publish_lag_ms = publish_lag_per_second[s];
       line.vehicles = vehicles_per_second[s];
       return line;
@@ -558,7 +601,7 @@ core::Result<LoadgenReport> run_loadgen(
     report.service_deadline_missed =
         increase(receiver.status_deadline_missed, deadline_missed_at_start);
     report.service_superseded = increase(receiver.status_superseded, superseded_at_start);
-    for (const auto& [s, h] : receiver.per_second) {
+    for (const int s : receiver.seconds_received()) {
       if (s >= static_cast<int>(options.warmup_s)) report.timeline.push_back(second_of(s));
     }
   } catch (const dds::DdsError& e) {

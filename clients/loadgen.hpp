@@ -56,6 +56,9 @@ struct LoadgenSecond {
   // covers the period before it, so this lags p99_ms by up to a period (1 s by default). Against
   // p99_ms it tells how much of a slow second was spent inside the service.
   double service_p99_ms = 0.0;
+  // The p99 of each intent's latency (p99_ms's) less the receipt-to-write time lanecastd put in
+  // it: the two DDS hops (the state to lanecastd, the intent back) and the waits to take them.
+  double transit_p99_ms = 0.0;
   // How far the publisher fell behind its schedule at worst in this second (0 when it was on
   // time). A slow second with a late publisher too is the machine's, not the service's: the
   // load source and the service stalled together.

@@ -319,8 +319,8 @@ TEST(Service, ALightLoadIsNotHeldBackForAFullerBatch) {
 
 // The load generator the benchmarks use, against the service in this process: a live simulated
 // segment at 25 Hz, every expected intent received in time and in order, and a timeline that
-// has, per second, the client's latency and the one the service reported.
-TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLatencies) {
+// has, per second, the client's latency, the one the service reported and the transit between.
+TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineSplitsTheLatency) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition + "-0", models_dir() + "/cacc.json");
   // Every window kept: after a pause of a loaded test machine longer than two frame periods the
@@ -371,14 +371,23 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineHasBothLate
   ASSERT_GE(report->timeline.size(), 3U);
   int with_service_latency = 0;
   double worst_lag_ms = 0.0;
+  double intents = 0.0;
   for (const clients::LoadgenSecond& second : report->timeline) {
     EXPECT_GE(second.t_s, o.warmup_s);
     with_service_latency += second.service_p99_ms > 0.0;
+    intents += second.intents_per_s;
+    // Each intent's transit is its latency less the service's time, so the p99s keep that order.
+    if (second.intents_per_s > 0.0) {
+      EXPECT_GT(second.transit_p99_ms, 0.0) << "second " << second.t_s;
+      EXPECT_LE(second.transit_p99_ms, second.p99_ms) << "second " << second.t_s;
+    }
     // The run's worst publisher lag covers every second, so no second's can exceed it.
     EXPECT_GE(second.publish_lag_ms, 0.0);
     EXPECT_LE(second.publish_lag_ms, report->publish_lag_max_ms);
     worst_lag_ms = std::max(worst_lag_ms, second.publish_lag_ms);
   }
+  // Every intent in time falls in one second of the timeline: none lost between seconds.
+  EXPECT_EQ(intents, static_cast<double>(report->predicted));
   EXPECT_GE(with_service_latency, 2);  // a ServiceStatus every 200 ms here
   EXPECT_GE(worst_lag_ms, 15.0);       // the hold-up
   service.stop();
