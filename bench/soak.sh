@@ -87,6 +87,7 @@ fi
           printf "%s %s %s\n", now, $1, $2 }' >> "$out/heap.txt" || true
     fi
     [ -z "$lg" ] && lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
+    [ -n "$lg" ] && awk -v now="$now" '/VmRSS/ {print now, $2}' "/proc/$lg/status" >> "$out/loadgen_rss.txt" 2>/dev/null
     files=(/proc/"$service"/task/*/stat)
     [ -n "$lg" ] && [ -e "/proc/$lg/stat" ] && files+=("/proc/$lg/stat")
     # Fields after the name's closing parenthesis: utime and stime are the 12th and 13th.
@@ -235,6 +236,24 @@ if rows:
         total = sum(v for n, v in us.items() if n != "loadgen")
         print(f"  minute {m}: {fleet.get(m, 0.0):.0f} {p99_of.get(m, float('nan')):.2f}  " +
               " ".join(f"{us[n]:.2f}" for n in shown) + f"  {total:.2f}")
+# Where a slow stretch's time went, by 5-minute span: the load generator's p99 (state write to
+# intent receipt), lanecastd's own (receipt to intent write, its ServiceStatus) and the transit
+# between (each intent's latency less lanecastd's time: both DDS hops), medians of their seconds;
+# and the load generator's resident set at the span's end.
+lg_rss = [tuple(map(int, l.split())) for l in open(out + "/loadgen_rss.txt") if len(l.split()) == 2]
+print("soak: by 5 minutes, medians of the seconds' p99, ms: end to end / in lanecastd / in transit; "
+      "the load generator's RSS")
+for start in range(0, run_s, 300):
+    span = [x for x in timeline if start <= x["t_s"] < start + 300]
+    if not span:
+        continue
+    def med(key):
+        v = [x[key] for x in span if x.get(key, 0.0) > 0.0]  # 0: no report that second
+        return statistics.median(v) if v else float("nan")
+    rss_now = [kb for t, kb in lg_rss if t - t0 < start + 300]
+    print(f"  {start // 60:2d}-{start // 60 + 5:2d} min: {med('p99_ms'):.2f} / "
+          f"{med('service_p99_ms'):.2f} / {med('transit_p99_ms'):.2f}; "
+          f"{rss_now[-1] / 1024 if rss_now else float('nan'):.1f} MiB")
 ok = floor_growth < 0.05 and r["lost"] == 0 and spread <= 0.20
 print("soak: " + ("PASS" if ok else "FAIL") +
       " (targets: RSS floor growth < 5%, zero lost, per-minute p99 within 20%)")
