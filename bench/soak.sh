@@ -87,7 +87,7 @@ fi
           printf "%s %s %s\n", now, $1, $2 }' >> "$out/heap.txt" || true
     fi
     [ -z "$lg" ] && lg=$(pgrep -n -f "lanecast loadgen --vehicles" || true)
-    [ -n "$lg" ] && awk -v now="$now" '/VmRSS/ {print now, $2}' "/proc/$lg/status" >> "$out/loadgen_rss.txt" 2>/dev/null
+    [ -n "$lg" ] && { awk -v now="$now" '/VmRSS/ {print now, $2}' "/proc/$lg/status" >> "$out/loadgen_rss.txt" 2>/dev/null || true; }
     files=(/proc/"$service"/task/*/stat)
     [ -n "$lg" ] && [ -e "/proc/$lg/stat" ] && files+=("/proc/$lg/stat")
     # Fields after the name's closing parenthesis: utime and stime are the 12th and 13th.
@@ -240,7 +240,10 @@ if rows:
 # intent receipt), lanecastd's own (receipt to intent write, its ServiceStatus) and the transit
 # between (each intent's latency less lanecastd's time: both DDS hops), medians of their seconds;
 # and the load generator's resident set at the span's end.
-lg_rss = [tuple(map(int, l.split())) for l in open(out + "/loadgen_rss.txt") if len(l.split()) == 2]
+try:
+    lg_rss = [tuple(map(int, l.split())) for l in open(out + "/loadgen_rss.txt") if len(l.split()) == 2]
+except FileNotFoundError:
+    lg_rss = []
 print("soak: by 5 minutes, medians of the seconds' p99, ms: end to end / in lanecastd / in transit; "
       "the load generator's RSS")
 for start in range(0, run_s, 300):
