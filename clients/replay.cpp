@@ -84,7 +84,8 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
         ++report.vehicles;
       }
     }
-    const auto start = Clock::now();
+    const auto began = Clock::now();
+    auto start = began;  // of the schedule; moved on by the time `progress` takes
     auto last_progress = start;
     lanecast_VehicleState state{};
     std::vector<std::uint32_t> ordered;
@@ -130,6 +131,8 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
       if (progress && Clock::now() - last_progress > std::chrono::seconds(1)) {
         last_progress = Clock::now();
         progress(report.frames);
+        // Not made up afterwards in a burst: the schedule resumes where it stood.
+        start += Clock::now() - last_progress;
       }
     }
     for (int id : ending[static_cast<std::size_t>(last)]) {
@@ -138,7 +141,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
       dds_unregister_instance(writer.get(), &state);
     }
     dds_write_flush(writer.get());
-    report.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    report.seconds = std::chrono::duration<double>(Clock::now() - began).count();
     report.samples_per_s = static_cast<double>(report.samples) / std::max(report.seconds, 1e-9);
     if (options.linger_s > 0.0) {
       dds_wait_for_acks(writer.get(), static_cast<dds_duration_t>(options.linger_s * 1e9));

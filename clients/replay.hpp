@@ -43,7 +43,9 @@ struct ReplayReport {
   double max_lag_s = 0.0;  // how far behind the schedule the replay fell at worst
 };
 
-// `progress` (optional) is called about once a second with the frames done so far.
+// `progress` (optional) is called about once a second with the frames done so far. The time it
+// takes pauses the replay: the schedule resumes where it stood (source times stay those of the
+// recording's frames, t0_ns + frame x period), rather than catching up in a burst.
 core::Result<ReplayReport> replay_recording(const core::Recording& recording,
                                             const ReplayOptions& options,
                                             const std::function<void(int)>& progress = {});

@@ -17,6 +17,7 @@ enum class StatusCode {
   kIoError,             // reading or writing failed
   kParseError,          // a file does not follow its format
   kFailedPrecondition,  // the data cannot serve the request (e.g. no lane changes)
+  kCancelled,           // the caller asked for the work to stop before it was done
 };
 
 // The result of an operation that can fail. Cheap to copy when ok.
@@ -38,6 +39,9 @@ class [[nodiscard]] Status {
   }
   static Status failed_precondition(std::string message) {
     return Status(StatusCode::kFailedPrecondition, std::move(message));
+  }
+  static Status cancelled(std::string message) {
+    return Status(StatusCode::kCancelled, std::move(message));
   }
 
   bool is_ok() const { return code_ == StatusCode::kOk; }

@@ -41,6 +41,8 @@ struct Metrics {
                                 "ego windows restarted after a gap in its samples")),
         histories_grown(r.counter("lanecast_histories_grown_total",
                                   "vehicle histories enlarged to hold a backlog's states")),
+        history_overflows(r.counter("lanecast_history_overflows_total",
+                                    "states still needed, dropped from a history at its bound")),
         steps_timed_out(
             r.counter("lanecast_steps_timed_out_total", "time steps closed by the alignment wait")),
         role_disagreements(r.counter("lanecast_role_disagreements_total",
@@ -130,6 +132,7 @@ struct Metrics {
   Counter& windows;
   Counter& window_resets;
   Counter& histories_grown;
+  Counter& history_overflows;
   Counter& steps_timed_out;
   Counter& role_disagreements;
   Counter& superseded;
@@ -297,10 +300,17 @@ void Service::Impl::load_model(bool initial) {
   struct TrimAfterLoad {
     ~TrimAfterLoad() { return_free_memory(); }
   } trim;
-  const ModelRequirements requirements{config.session.max_window_frames, trust};
+  // A stop cancels a load in progress: at background priority on a saturated host, one takes
+  // seconds.
+  const ModelRequirements requirements{config.session.max_window_frames, trust, &stopping};
   std::vector<core::Status> passed_over;
   core::Result<ServedModel> next =
       load_served_model(config.service.model, requirements, dds_time(), &passed_over);
+  if (!next && next.status().code() == core::StatusCode::kCancelled) {
+    log(spdlog::level::info, "model load cancelled, lanecastd is stopping: {}",
+        next.status().message());
+    return;
+  }
   if (next) {
     // Newer files of the directory that are broken: rejected, like a broken single file.
     for (const core::Status& st : passed_over) {
@@ -469,6 +479,14 @@ void Service::Impl::ingestion_loop() {
   std::vector<std::int32_t> evicted;
   std::vector<std::int32_t> departed;
   std::unordered_map<dds_instance_handle_t, std::int32_t> instance_ids;
+  // Vehicles whose writers unregistered them. They leave once a take finds the reader drained:
+  // in a backlog every state still queued for an instance reports it as no longer alive, and a
+  // vehicle that left at the first of them would come back as a new one at the next, its window
+  // lost.
+  std::vector<std::int32_t> unregistered;
+  const auto unregister = [&unregistered](std::int32_t id) {
+    if (unregistered.empty() || unregistered.back() != id) unregistered.push_back(id);
+  };
   // A step's windows go to the workers together, once the session manager has built them all.
   std::vector<WindowRequest> windows;
   const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
@@ -524,11 +542,15 @@ void Service::Impl::ingestion_loop() {
     }
 
     // Vehicle states, in bounded takes so housekeeping keeps its period.
+    bool reader_drained = false;
     for (int round = 0; round < 64; ++round) {
       samples[0] = nullptr;
       const int n = dds_take(state_reader.get(), samples.data(), infos.data(), max_take,
                              static_cast<uint32_t>(max_take));
-      if (n <= 0) break;
+      if (n <= 0) {
+        reader_drained = true;
+        break;
+      }
       const std::int64_t now = steady_now_ns();
       for (int k = 0; k < n; ++k) {
         const auto i = static_cast<std::size_t>(k);
@@ -539,7 +561,7 @@ void Service::Impl::ingestion_loop() {
           if (infos[i].instance_state != DDS_IST_ALIVE) {
             const auto it = instance_ids.find(infos[i].instance_handle);
             if (it != instance_ids.end()) {
-              session.mark_leaving(it->second);
+              unregister(it->second);
               instance_ids.erase(it);
             }
           }
@@ -547,14 +569,19 @@ void Service::Impl::ingestion_loop() {
         }
         ++received;
         if (infos[i].instance_state != DDS_IST_ALIVE) {
-          // Its last sample, with the unregister already folded in: ingested, then it leaves.
+          // One of its last samples, the unregister folded in: ingested, then it leaves.
           instance_ids.erase(infos[i].instance_handle);
         } else {
           instance_ids.try_emplace(infos[i].instance_handle, state->vehicle_id);
+          if (!unregistered.empty()) {  // written again before it left: it stays
+            const auto again =
+                std::find(unregistered.begin(), unregistered.end(), state->vehicle_id);
+            if (again != unregistered.end()) unregistered.erase(again);
+          }
         }
         const VehicleSample sample = dds::sample_from_wire(*state, now, infos[i].source_timestamp);
         const RejectReason reason = session.ingest(sample, now);
-        if (infos[i].instance_state != DDS_IST_ALIVE) session.mark_leaving(state->vehicle_id);
+        if (infos[i].instance_state != DDS_IST_ALIVE) unregister(state->vehicle_id);
         if (reason != RejectReason::kNone) {
           std::uint64_t suppressed = 0;
           if (reject_logs[static_cast<std::size_t>(reason)].allow(Clock::now(), suppressed)) {
@@ -570,7 +597,14 @@ void Service::Impl::ingestion_loop() {
       const bool drained = static_cast<std::size_t>(n) < max_take;
       session.advance(now, submit);
       submit_windows(drained);
-      if (drained) break;
+      if (drained) {
+        reader_drained = true;
+        break;
+      }
+    }
+    if (reader_drained) {
+      for (const std::int32_t id : unregistered) session.mark_leaving(id);
+      unregistered.clear();
     }
 
     const std::int64_t now = steady_now_ns();
@@ -605,6 +639,7 @@ void Service::Impl::ingestion_loop() {
     metrics.windows.set(sc.windows);
     metrics.window_resets.set(sc.window_resets);
     metrics.histories_grown.set(sc.history_grown);
+    metrics.history_overflows.set(sc.history_overflows);
     metrics.steps_timed_out.set(sc.steps_timed_out);
     metrics.role_disagreements.set(sc.role_disagreements);
     metrics.evicted.set(sc.evicted);
@@ -761,8 +796,10 @@ void Service::stop() {
   s.stopping.store(true);
   if (s.guard) dds_set_guardcondition(s.guard.get(), true);
   if (s.ingestion.joinable()) s.ingestion.join();
-  s.watcher.stop();
   if (s.pool) s.pool->stop();  // drains: every queued window is predicted and published
+  // After the drain: a load in progress sees `stopping` and gives up (on a saturated host, at its
+  // background priority, after up to ~0.1 s).
+  s.watcher.stop();
   { std::lock_guard lock(s.status_mutex); }
   s.status_wake.notify_all();
   if (s.status.joinable()) s.status.join();

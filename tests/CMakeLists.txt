@@ -84,8 +84,10 @@ lanecast_test(service_config_test unit service/config/config_test.cpp service/op
   service/ops/cpus_test.cpp service/ops/memory_test.cpp service/ops/scheduling_test.cpp)
 target_link_libraries(service_config_test PRIVATE lanecast_service)
 
-# Signed and pinned model files (keys made with OpenSSL in the test).
-lanecast_test(service_model_test unit service/inference/model_trust_test.cpp)
+# The model loader: directories, cancelled loads, signed and pinned files (keys made with
+# OpenSSL in the test).
+lanecast_test(service_model_test unit service/inference/model_trust_test.cpp
+              service/inference/model_loader_test.cpp)
 target_link_libraries(service_model_test PRIVATE lanecast_service)
 target_compile_definitions(service_model_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 

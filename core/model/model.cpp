@@ -531,8 +531,24 @@ std::string model_to_text(const ModelDefinition& definition) {
   return model_to_json(definition).dump(1) + "\n";
 }
 
-Result<ModelDefinition> model_from_text(std::string_view text) {
-  json root = json::parse(text, nullptr, /*allow_exceptions=*/false);
+Result<ModelDefinition> model_from_text(std::string_view text, const std::atomic<bool>* cancel) {
+  json root;
+  if (cancel == nullptr) {
+    root = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  } else {
+    // The parser's callback sees every value (~5% slower than without one); an exception is the
+    // only way out of it mid-parse, and it unwinds the partial tree.
+    struct Cancelled {};
+    const json::parser_callback_t check = [cancel](int, json::parse_event_t, json&) {
+      if (cancel->load(std::memory_order_relaxed)) throw Cancelled{};
+      return true;
+    };
+    try {
+      root = json::parse(text, check, /*allow_exceptions=*/false);
+    } catch (const Cancelled&) {
+      return Status::cancelled("the model file's parse was cancelled");
+    }
+  }
   if (root.is_discarded()) {
     ErrorSax sax;
     json::sax_parse(text, &sax);

@@ -7,6 +7,7 @@
 // vectors is rejected. A loaded Model is immutable and shared between threads.
 #pragma once
 
+#include <atomic>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -100,7 +101,10 @@ LstmNetwork fold_normalisation(const LstmNetwork& network, const Normalisation& 
 nlohmann::json model_to_json(const ModelDefinition& definition);
 std::string model_to_text(const ModelDefinition& definition);
 // Parses and validates a model file's text; errors name the JSON path and what was expected.
-Result<ModelDefinition> model_from_text(std::string_view text);
+// When `cancel` (optional) becomes true, the parse stops within a few thousand values and
+// returns a kCancelled status: a load on a starved background thread cannot hold up a shutdown.
+Result<ModelDefinition> model_from_text(std::string_view text,
+                                        const std::atomic<bool>* cancel = nullptr);
 // Reads, parses, validates and self-tests a model file.
 Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path);
 Status save_model(const ModelDefinition& definition, const std::filesystem::path& path);

@@ -21,6 +21,14 @@ std::string sha256_hex(std::string_view bytes) {
 
 namespace {
 
+bool cancelled(const ModelRequirements& requirements) {
+  return requirements.cancel != nullptr && requirements.cancel->load();
+}
+
+core::Status cancelled_status(const fs::path& path) {
+  return core::Status::cancelled(path.string() + ": the load was cancelled");
+}
+
 core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements& requirements,
                                    std::int64_t now_unix_ns) {
   // One buffer of the file's size (a stringstream would grow one by doubling, then copy it).
@@ -30,8 +38,10 @@ core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements
   const std::string sha256 = sha256_hex(text);
   // Untrusted bytes are never parsed.
   LANECAST_RETURN_IF_ERROR(requirements.trust.check(path, text, sha256));
-  core::Result<core::ModelDefinition> definition = core::model_from_text(text);
+  if (cancelled(requirements)) return cancelled_status(path);
+  core::Result<core::ModelDefinition> definition = core::model_from_text(text, requirements.cancel);
   if (!definition) return definition.status().with_context(path.string());
+  if (cancelled(requirements)) return cancelled_status(path);
   core::Result<std::shared_ptr<const core::Model>> model =
       core::Model::create(std::move(definition.value()));
   if (!model) return model.status().with_context(path.string());
@@ -80,7 +90,7 @@ core::Result<ServedModel> load_served_model(const fs::path& path,
   std::string errors;
   for (const Candidate& c : candidates) {
     core::Result<ServedModel> served = load_one(c.path, requirements, now_unix_ns);
-    if (served) return served;
+    if (served || served.status().code() == core::StatusCode::kCancelled) return served;
     if (rejected != nullptr) rejected->push_back(served.status());
     errors += (errors.empty() ? "" : "; ") + served.status().message();
   }

@@ -5,6 +5,7 @@
 // or pinned digests configured, it must also pass those (model_trust.hpp).
 #pragma once
 
+#include <atomic>
 #include <filesystem>
 #include <vector>
 
@@ -17,6 +18,9 @@ namespace lanecast::service {
 struct ModelRequirements {
   int max_window_frames = 8;
   ModelTrust trust;  // signature and pin checks, made before the file is parsed
+  // Optional: once true, the load stops at its next step, or within the parse, with a kCancelled
+  // status (a stopping service does not wait for a load its busy host has starved).
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // `rejected` (optional) receives the errors of newer files of a directory that were passed over.

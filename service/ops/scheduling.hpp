@@ -23,18 +23,16 @@ inline bool leave_real_time_scheduling() {
   return pthread_setschedparam(pthread_self(), SCHED_OTHER, &param) == 0;
 }
 
-// The nice value of lanecastd's background jobs: the lowest priority there is.
-inline constexpr int kBackgroundNice = 19;
+// The nice value of lanecastd's background jobs (model loads).
+inline constexpr int kBackgroundNice = 10;
 
 // Makes the calling thread a background one: the normal policy (leaving a real-time one) at
-// nice 19. A model load takes ~85 ms of CPU, ~300 ms of wall time on a busy 2-core host; at the
-// serving threads' nice 0 it would take a fair share of their cores meanwhile; at nice 19 its
-// weight is 15 against their 1024, and it runs mostly in the time they leave idle. (On this VM
-// the difference did not show in the p99 of the seconds a swap touches: bench/README.md, "What
-// a swap costs".) Not SCHED_IDLE: a saturated host would starve the load, and it takes locks
-// the serving threads take too (the allocator's, in malloc_trim) while it waits. On Linux a
-// thread's nice value is its own (setpriority on its thread id); raising it back needs
-// privilege, so the thread stays there. Returns whether the nice value was set.
+// nice 10. A model load takes ~40-85 ms of CPU; at nice 10 its weight is 110 against the serving
+// threads' 1024, so on a saturated host it takes a small share of their time. Not nice 19
+// (weight 15): beside busy threads that starved a load for seconds, and a stop with it
+// (bench/README.md, "A stop during a starved model load"). Not SCHED_IDLE, which starves worse.
+// On Linux a thread's nice value is its own (setpriority on its thread id); lowering it back
+// needs privilege, so the thread stays there. Returns whether the nice value was set.
 inline bool make_this_a_background_thread() {
   leave_real_time_scheduling();
   return setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), kBackgroundNice) == 0;

@@ -101,11 +101,16 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   // the steps that need its older states wait for the others. The history then grows (bounded)
   // rather than drop a state an open step still needs: the newest one at or before the oldest
   // open step's time. close_step() shrinks it back once no other step is open.
-  // (A full history holds at least kHistoryLength states, so history[1] exists.)
-  if (vehicle.history.full() && vehicle.history.capacity() < kMaxHistoryLength &&
-      !segment.steps.empty() && vehicle.history[1].time_ns > segment.steps.begin()->first) {
-    vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
-    ++counters_.history_grown;
+  // (A full history holds at least kHistoryLength states, so history[1] exists.) At its bound
+  // the oldest state goes all the same, counted.
+  if (vehicle.history.full() && !segment.steps.empty() &&
+      vehicle.history[1].time_ns > segment.steps.begin()->first) {
+    if (vehicle.history.capacity() < kMaxHistoryLength) {
+      vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
+      ++counters_.history_grown;
+    } else {
+      ++counters_.history_overflows;
+    }
   }
   Timed timed;
   timed.time_ns = sample.source_time_ns;

@@ -164,9 +164,15 @@ TEST(Failover, TheStandbyTakesOverWithinDeadlinePlusLeaseAndTheRestartedPrimaryT
   for (const testing::ReceivedIntent& r : intents) {
     if (r.intent.ego_id != worst_gap_ego) continue;
     const int k = ordinal[r.writer];
-    if (k != run_writer) timeline += " | w" + std::to_string(k) + " from";
+    // Appended piece by piece: GCC 12 at -O2 warns (-Wrestrict, falsely) on `" " + to_string(n)`.
+    if (k != run_writer) {
+      timeline += " | w";
+      timeline += std::to_string(k);
+      timeline += " from";
+    }
     if (k != run_writer || r.received_wall_ns == worst_gap_end_ns) {
-      timeline += " " + std::to_string(static_cast<long>(rel_ms(r.received_wall_ns)));
+      timeline += ' ';
+      timeline += std::to_string(static_cast<long>(rel_ms(r.received_wall_ns)));
     }
     run_writer = k;
   }

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <thread>
 
@@ -47,10 +48,12 @@ const core::Recording& recording() {
   return r;
 }
 
-std::size_t expected_windows(const core::Recording& r, int frames) {
+// Windows of `frames` frames in a replay of the recording up to `last_frame` (0: the end).
+std::size_t expected_windows(const core::Recording& r, int frames, int last_frame = 0) {
   std::size_t n = 0;
   for (const core::TrackMeta& t : r.tracks) {
-    n += static_cast<std::size_t>(std::max(0, t.final_frame - t.initial_frame + 1 - frames + 1));
+    const int final_frame = last_frame > 0 ? std::min(t.final_frame, last_frame) : t.final_frame;
+    n += static_cast<std::size_t>(std::max(0, final_frame - t.initial_frame + 1 - frames + 1));
   }
   return n;
 }
@@ -93,6 +96,17 @@ double metric_value(const std::string& text, const std::string& name) {
   const std::size_t at = text.find(key);
   if (at == std::string::npos) return std::nan("");
   return std::strtod(text.c_str() + at + key.size(), nullptr);
+}
+
+// Model loads run at nice 10, mostly in the time the serving threads leave: beside other tests
+// on a saturated CI machine (sanitizer builds) one can take seconds. Waits for `done`, up to a
+// minute.
+bool wait_for_model_load(const std::function<bool()>& done) {
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!done() && std::chrono::steady_clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return done();
 }
 
 clients::ReplayOptions replay_options(const std::string& partition, double speed) {
@@ -247,6 +261,44 @@ void write_in_real_time(lanecast::testing::StateWriter& writer, int first_id, in
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(40));
   }
+}
+
+// A replay as fast as the service takes it, in takes of 16 samples: the service lags, so a
+// vehicle's writer has unregistered it (at the end of its track, or the replay's) while its last
+// states still wait in the reader, and every one of them reports the instance as no longer
+// alive. The vehicle leaves after the last of them, not at the first (where it came back as a
+// new vehicle at the next, its windows lost until its window filled again). The first 240 frames
+// only: a backlog within the 256 states a vehicle's history holds at most.
+TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
+  const std::string partition = test_partition();
+  ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
+  config.dds.max_samples_per_take = 16;
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  const core::Recording& rec = recording();
+  constexpr int kLastFrame = 240;
+  clients::ReplayOptions o = replay_options(partition, 0.0);
+  o.last_frame = kLastFrame;
+  const auto report = clients::replay_recording(rec, o);
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  const std::size_t expected = expected_windows(rec, 5, kLastFrame);
+  std::size_t vehicles = 0;
+  for (const core::TrackMeta& t : rec.tracks) vehicles += t.initial_frame <= kLastFrame ? 1 : 0;
+  EXPECT_TRUE(collector.wait_for(expected, 20.0))
+      << collector.count() << " of " << expected << "; windows " << service.figures().windows;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(collector.count(), expected);
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (service.figures().evicted < vehicles && std::chrono::steady_clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(service.figures().evicted, vehicles) << "each vehicle leaves once";
+  const std::string metrics = service.metrics_text();
+  EXPECT_GT(metric_value(metrics, "lanecast_histories_grown_total"), 0.0) << "no backlog was made";
+  EXPECT_EQ(metric_value(metrics, "lanecast_window_resets_total"), 0.0);
+  service.stop();
 }
 
 TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatch) {
@@ -459,7 +511,11 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   const std::string partition = test_partition();
   const fs::path dir = temp_dir();
   install(dir, "a-cacc.json", read_text(models_dir() + "/cacc.json"));
-  Service service(lossless_config(partition, dir.string()));
+  ServiceConfig config = lossless_config(partition, dir.string());
+  // The replay may wait for the swap below (wall-clock silence, not a gap in source time): no
+  // vehicle may be evicted meanwhile.
+  config.session.vehicle_timeout_ms = 60000.0;
+  Service service(config);
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
@@ -469,8 +525,19 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     install(dir, "b-acc.json", read_text(models_dir() + "/acc.json"));
   });
-  const auto report = clients::replay_recording(rec, replay_options(partition, 5.0));
+  // The load can take longer than the replay (wait_for_model_load). Half-way through, the replay
+  // waits for the swap, so that it always lands with windows flowing on both sides of it; then it
+  // resumes on its schedule, source times unchanged.
+  const int halfway = rec.num_frames() / 2;
+  bool waited_for_swap = false;
+  const auto report =
+      clients::replay_recording(rec, replay_options(partition, 5.0), [&](int frames_done) {
+        if (waited_for_swap || frames_done < halfway) return;
+        waited_for_swap = true;
+        wait_for_model_load([&] { return service.figures().model_swaps > 0; });
+      });
   swapper.join();
+  EXPECT_TRUE(waited_for_swap);
   ASSERT_TRUE(report.is_ok()) << report.status().message();
   const std::size_t expected = expected_windows(rec, 5);
   EXPECT_TRUE(collector.wait_for(expected, 20.0))
@@ -504,10 +571,7 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   // A truncated newer file is rejected; acc serves on.
   const std::string acc_text = read_text(models_dir() + "/acc.json");
   install(dir, "c-broken.json", acc_text.substr(0, acc_text.size() / 2));
-  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (service.figures().model_rejects == 0 && std::chrono::steady_clock::now() < t_end) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  wait_for_model_load([&] { return service.figures().model_rejects > 0; });
   // The directory's newest file is broken: rejected; the next one (acc) is unchanged.
   EXPECT_GE(service.figures().model_rejects, 1U);
   EXPECT_EQ(service.figures().model_name, "acc");
@@ -529,10 +593,7 @@ TEST(Service, ABrokenModelFileIsRejectedAndTheOldModelServesOn) {
   nlohmann::json j = nlohmann::json::parse(text);
   j["layers"][3]["bias"][0] = 3.0;  // the test vectors no longer hold
   install(dir, "model.json", j.dump());
-  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (service.figures().model_rejects == 0 && std::chrono::steady_clock::now() < t_end) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  wait_for_model_load([&] { return service.figures().model_rejects > 0; });
   EXPECT_EQ(service.figures().model_rejects, 1U);
   EXPECT_EQ(service.figures().model_name, "cacc");
   // It still serves.
@@ -544,10 +605,7 @@ TEST(Service, ABrokenModelFileIsRejectedAndTheOldModelServesOn) {
   // SIGHUP's path: a valid file, reloaded by hand.
   install(dir, "model.json", read_text(models_dir() + "/acc.json"));
   service.reload_model();
-  const auto t_swap = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (service.figures().model_swaps == 0 && std::chrono::steady_clock::now() < t_swap) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  wait_for_model_load([&] { return service.figures().model_swaps > 0; });
   EXPECT_EQ(service.figures().model_name, "acc");
   service.stop();
   fs::remove_all(dir);

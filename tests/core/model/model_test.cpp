@@ -88,6 +88,24 @@ TEST(ModelFile, SavesAndLoadsFiles) {
   EXPECT_FALSE(load_model(path));
 }
 
+TEST(ModelFile, AParseWithACancelFlagReadsTheSameAndStopsOnceItIsSet) {
+  const ModelDefinition def = small_model();
+  const std::string text = model_to_text(def);
+  std::atomic<bool> cancel{false};
+  Result<ModelDefinition> read = model_from_text(text, &cancel);
+  ASSERT_TRUE(read) << read.status().message();
+  EXPECT_EQ(read->network.lstm[0].w_ih, def.network.lstm[0].w_ih);
+  EXPECT_EQ(read->test_vectors.outputs, def.test_vectors.outputs);
+  // A bad file is still a parse error, not a cancellation.
+  Result<ModelDefinition> truncated = model_from_text(text.substr(0, text.size() / 2), &cancel);
+  ASSERT_FALSE(truncated);
+  EXPECT_EQ(truncated.status().code(), StatusCode::kParseError);
+  cancel.store(true);
+  Result<ModelDefinition> cancelled = model_from_text(text, &cancel);
+  ASSERT_FALSE(cancelled);
+  EXPECT_EQ(cancelled.status().code(), StatusCode::kCancelled);
+}
+
 TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
   const ModelDefinition def = small_model();
   EXPECT_EQ(load_error(text_with(def,

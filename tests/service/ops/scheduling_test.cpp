@@ -66,9 +66,9 @@ TEST(Scheduling, ARealTimeThreadLeavesForTheNormalPolicyAndANormalOneStays) {
   EXPECT_FALSE(leave_real_time_scheduling());
 }
 
-TEST(Scheduling, ABackgroundThreadRunsAtTheLowestPriorityAndTheOthersKeepTheirs) {
+TEST(Scheduling, ABackgroundThreadRunsAtALowerPriorityAndTheOthersKeepTheirs) {
   const int before = nice_of_this_thread();
-  ASSERT_LT(before, kBackgroundNice) << "the test needs a process that is not at nice 19";
+  ASSERT_LT(before, kBackgroundNice) << "the test needs a process below nice 10";
   int background_nice = 0;
   int background_policy = -1;
   bool set = false;
@@ -111,9 +111,9 @@ int seen_by_a_load(const std::function<int()>& probe) {
   return seen.load();
 }
 
-// A model is loaded, self-tested and packed on the watcher's thread: at the lowest priority, so
+// A model is loaded, self-tested and packed on the watcher's thread: at background priority, so
 // that a load takes only the time the serving threads leave.
-TEST(Scheduling, ModelLoadsRunAtTheLowestPriority) {
+TEST(Scheduling, ModelLoadsRunAtBackgroundPriority) {
   EXPECT_EQ(seen_by_a_load(nice_of_this_thread), kBackgroundNice);
 }
 

@@ -183,6 +183,25 @@ TEST(SessionManager, ABacklogTakenInstanceByInstanceLosesNoWindow) {
   EXPECT_EQ(session.counters().window_resets, 0U);
 }
 
+// Beyond its bound (256 states) a vehicle's history drops its oldest state though an open step
+// needs it: counted, and the windows of those steps are lost.
+TEST(SessionManager, ABacklogBeyondTheHistorysBoundIsCounted) {
+  SessionOptions options;
+  options.window_frames = 3;
+  SessionManager session(options);
+  constexpr int kLast = 300;
+  for (std::int32_t id : {1, 2}) {  // each vehicle's whole backlog, no step closed meanwhile
+    for (int f = 1; f <= kLast; ++f) {
+      ASSERT_EQ(session.ingest(sample(id, f * 40 * kMs, 100.0 + 30 * id + f), 0),
+                RejectReason::kNone);
+    }
+  }
+  // Each kept its newest 256 states: frames 1-44 went while their steps were open.
+  EXPECT_EQ(session.counters().history_overflows, 2U * (kLast - 256));
+  // Windows from the third kept frame on (45, 46, 47), for both.
+  EXPECT_EQ(advance_all(session, 0).size(), 2U * (256 - 2));
+}
+
 TEST(SessionManager, StaleNeighboursAreAbsent) {
   SessionOptions options;
   options.window_frames = 1;

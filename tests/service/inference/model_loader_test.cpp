@@ -1,0 +1,76 @@
+// The loader's own behaviour (trust checks have model_trust_test.cpp): which file of a directory
+// serves, and a load that is cancelled.
+#include "service/inference/model_loader.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+namespace lanecast::service {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ModelLoaderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("lanecast_loader_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    std::ifstream in(fs::path(LANECAST_MODELS_DIR) / "acc.json", std::ios::binary);
+    model_text_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    ASSERT_FALSE(model_text_.empty());
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path install(const std::string& name, const std::string& text,
+                   fs::file_time_type::duration age = {}) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p, std::ios::binary) << text;
+    fs::last_write_time(p, fs::last_write_time(p) - age);
+    return p;
+  }
+
+  fs::path dir_;
+  std::string model_text_;
+};
+
+TEST_F(ModelLoaderTest, ADirectoryServesItsNewestValidFileAndReportsTheBrokenNewerOnes) {
+  install("a.json", model_text_, std::chrono::seconds(20));
+  install("b.json", model_text_.substr(0, 1000), std::chrono::seconds(10));
+  install("notes.txt", "not a model");
+  std::vector<core::Status> rejected;
+  core::Result<ServedModel> served = load_served_model(dir_, ModelRequirements{}, 7, &rejected);
+  ASSERT_TRUE(served) << served.status().message();
+  EXPECT_EQ(served.value().path.filename(), "a.json");
+  EXPECT_EQ(served.value().loaded_unix_ns, 7);
+  EXPECT_EQ(served.value().sha256, sha256_hex(model_text_));
+  ASSERT_EQ(rejected.size(), 1U);
+  EXPECT_NE(rejected[0].message().find("b.json"), std::string::npos);
+}
+
+TEST_F(ModelLoaderTest, ACancelledLoadServesNothingAndPassesOverNoFile) {
+  install("a.json", model_text_, std::chrono::seconds(20));
+  install("b.json", model_text_, std::chrono::seconds(10));
+  std::atomic<bool> cancel{false};
+  ModelRequirements requirements;
+  requirements.cancel = &cancel;
+  EXPECT_TRUE(load_served_model(dir_, requirements, 0));  // an unset flag changes nothing
+  cancel.store(true);
+  std::vector<core::Status> rejected;
+  core::Result<ServedModel> served = load_served_model(dir_, requirements, 0, &rejected);
+  ASSERT_FALSE(served);
+  EXPECT_EQ(served.status().code(), core::StatusCode::kCancelled);
+  EXPECT_NE(served.status().message().find("b.json"), std::string::npos);
+  EXPECT_TRUE(rejected.empty()) << "a cancelled load is no verdict on the file";
+  EXPECT_EQ(load_served_model(dir_ / "a.json", requirements, 0).status().code(),
+            core::StatusCode::kCancelled);
+}
+
+}  // namespace
+}  // namespace lanecast::service
