@@ -18,9 +18,6 @@ shift $(($# < 3 ? $# : 3))
 source bench/load_env.sh
 out=out/backlog_memory
 rm -rf "$out" && mkdir -p "$out"
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
-trap cleanup EXIT
 
 "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port -1 \
   --log-level info --service.precision=int8 --service.heap_trim_period_s="$trim_s" "$@" \

@@ -1,4 +1,4 @@
-# Sourced by the load benchmarks (service_load.sh, service_sweep.sh, soak.sh) from the repository
+# Sourced by the load benchmarks (service_load.sh, service_sweep.sh, soak.sh, ...) from the repository
 # root: OpenBLAS picks its kernels for this CPU (some environments force an older core type), DDS
 # stays on loopback, and the run gets a domain of its own.
 unset OPENBLAS_CORETYPE OPENBLAS_L2_SIZE
@@ -9,3 +9,10 @@ domain=$((100 + $$ % 100))
 metrics_url_from_log() {
   echo "http://$(sed -n 's/.* http \([0-9.]*:[0-9]*\), .*/\1/p' "$1" | head -n 1)/metrics"
 }
+# The processes a benchmark starts (it appends their pids): killed when the script exits.
+pids=()
+kill_started_processes() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap kill_started_processes EXIT

@@ -35,9 +35,6 @@ m = json.load(open("models/cacc.json"))
 m["name"] = m["name"] + "-b"
 json.dump(m, open(sys.argv[1] + "/model-b.json", "w"))
 PY
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
-trap cleanup EXIT
 
 http_port=0; [ "${HEAP:-0}" = 1 ] && http_port=-1  # -1: a free port, named in the log
 "${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port "$http_port" \

@@ -20,9 +20,6 @@ delay_s=${4:-0.6}
 source bench/load_env.sh
 out=out/stop_during_load
 rm -rf "$out" && mkdir -p "$out/models"
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
-trap cleanup EXIT
 
 echo "== SIGTERM ${delay_s} s after a new model file, beside $busy busy loops: $runs runs"
 for run in $(seq 1 "$runs"); do
