@@ -479,14 +479,11 @@ void Service::Impl::ingestion_loop() {
   std::vector<std::int32_t> evicted;
   std::vector<std::int32_t> departed;
   std::unordered_map<dds_instance_handle_t, std::int32_t> instance_ids;
-  // Vehicles whose writers unregistered them. They leave once a take finds the reader drained:
-  // in a backlog every state still queued for an instance reports it as no longer alive, and a
-  // vehicle that left at the first of them would come back as a new one at the next, its window
-  // lost.
+  // A vehicle whose writer unregistered it leaves after the last of its queued states: in a
+  // backlog every one of them reports the instance as no longer alive (one that left at the
+  // first came back as a new vehicle at the next, its window lost). When a full take ended on
+  // its states, more may wait: it leaves once a take finds the reader drained.
   std::vector<std::int32_t> unregistered;
-  const auto unregister = [&unregistered](std::int32_t id) {
-    if (unregistered.empty() || unregistered.back() != id) unregistered.push_back(id);
-  };
   // A step's windows go to the workers together, once the session manager has built them all.
   std::vector<WindowRequest> windows;
   const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
@@ -561,7 +558,7 @@ void Service::Impl::ingestion_loop() {
           if (infos[i].instance_state != DDS_IST_ALIVE) {
             const auto it = instance_ids.find(infos[i].instance_handle);
             if (it != instance_ids.end()) {
-              unregister(it->second);
+              session.mark_leaving(it->second);
               instance_ids.erase(it);
             }
           }
@@ -569,7 +566,7 @@ void Service::Impl::ingestion_loop() {
         }
         ++received;
         if (infos[i].instance_state != DDS_IST_ALIVE) {
-          // One of its last samples, the unregister folded in: ingested, then it leaves.
+          // One of its last samples, the unregister folded in: ingested, then it leaves (below).
           instance_ids.erase(infos[i].instance_handle);
         } else {
           instance_ids.try_emplace(infos[i].instance_handle, state->vehicle_id);
@@ -581,7 +578,18 @@ void Service::Impl::ingestion_loop() {
         }
         const VehicleSample sample = dds::sample_from_wire(*state, now, infos[i].source_timestamp);
         const RejectReason reason = session.ingest(sample, now);
-        if (infos[i].instance_state != DDS_IST_ALIVE) unregister(state->vehicle_id);
+        if (infos[i].instance_state != DDS_IST_ALIVE) {
+          // A take returns an instance's samples together: its last one in the take is its last
+          // queued one, unless the take ended there, full.
+          const bool more_follow =
+              k + 1 < n && infos[i + 1].instance_handle == infos[i].instance_handle;
+          const bool cut_short = k + 1 == n && static_cast<std::size_t>(n) == max_take;
+          if (cut_short) {
+            unregistered.push_back(state->vehicle_id);
+          } else if (!more_follow) {
+            session.mark_leaving(state->vehicle_id);
+          }
+        }
         if (reason != RejectReason::kNone) {
           std::uint64_t suppressed = 0;
           if (reject_logs[static_cast<std::size_t>(reason)].allow(Clock::now(), suppressed)) {
