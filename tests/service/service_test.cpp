@@ -263,16 +263,18 @@ void write_in_real_time(lanecast::testing::StateWriter& writer, int first_id, in
   }
 }
 
-// A replay as fast as the service takes it, in takes of 16 samples: the service lags, so a
-// vehicle's writer has unregistered it (at the end of its track, or the replay's) while its last
-// states still wait in the reader, and every one of them reports the instance as no longer
-// alive. The vehicle leaves after the last of them, not at the first (where it came back as a
-// new vehicle at the next, its windows lost until its window filled again). The first 240 frames
-// only: a backlog within the 256 states a vehicle's history holds at most.
+// A replay as fast as the service takes it, into a service held to ~13,000 states a second (takes
+// of 2 samples, 64 a turn, 10 ms before each turn): the service lags, so a vehicle's writer has
+// unregistered it (at the end of its track, or the replay's) while its last states still wait in
+// the reader, and every one of them reports the instance as no longer alive. The vehicle leaves
+// after the last of them, not at the first (where it came back as a new vehicle at the next, its
+// windows lost until its window filled again). The first 240 frames only: a backlog within the
+// 256 states a vehicle's history holds at most.
 TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
   const std::string partition = test_partition();
   ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
-  config.dds.max_samples_per_take = 16;
+  config.dds.max_samples_per_take = 2;
+  config.dds.take_coalesce_us = 10000;
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
