@@ -19,17 +19,14 @@ rest_s=${5:-120}
 source bench/load_env.sh
 out=out/restart_control
 rm -rf "$out" && mkdir -p "$out"
-service=""
-cleanup() { [ -n "$service" ] && kill "$service" 2>/dev/null; wait 2>/dev/null || true; }
-trap cleanup EXIT
-
 start_service() {
   "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port 0 \
     --log-level warn --service.precision=int8 > "$out/lanecastd-$1.log" 2>&1 &
   service=$!
+  pids+=("$service")  # killed on exit (load_env.sh)
   sleep 1
 }
-stop_service() { kill "$service"; wait "$service" || true; service=""; }
+stop_service() { kill "$service"; wait "$service" || true; }
 run() {  # NAME SECONDS
   "$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration "$2" --domain "$domain" \
     --json "$out/$1.json" > "$out/$1.log" 2>&1 || true  # a missed target is a figure here

@@ -11,9 +11,10 @@ If the round trip climbs through the loaded minutes as lanecastd's p99 does over
 """
 import multiprocessing
 import socket
-import statistics
 import sys
 import time
+
+from drift_probes import print_by_minute, probe_by_minute
 
 
 def sender(port, rate, stop_at):
@@ -91,28 +92,17 @@ def main():
     echoer = multiprocessing.Process(target=echo, args=(echo_socket,))
     for p in procs + [echoer]:
         p.start()
-    by_minute = {}
-    end = stop_load + rest * 60
-    while time.monotonic() < end:
-        probe_start = time.monotonic()
-        minute = int((probe_start - start) // 60)
-        by_minute.setdefault(minute, []).append(ping_round_trips_us(echo_socket.getsockname()[1]))
-        time.sleep(max(0.0, 10.0 - (time.monotonic() - probe_start)))
+    echo_port = echo_socket.getsockname()[1]
+    by_minute = probe_by_minute(start, stop_load + rest * 60,
+                                lambda: ping_round_trips_us(echo_port))
     socket.socket(socket.AF_INET, socket.SOCK_DGRAM).sendto(b"stop", echo_socket.getsockname())
     for p in procs + [echoer]:
         p.join()
     received = counts.get()
     print(f"the load: {received} datagrams received in {minutes} min "
           f"({received / (minutes * 60):.0f}/s of {rate}/s sent)")
-    print("minute  phase  ping-pong round trip us: p50 / p99  (medians of the probes)")
-    first = None
-    for minute in sorted(by_minute):
-        p50 = statistics.median(r[0] for r in by_minute[minute])
-        p99 = statistics.median(r[1] for r in by_minute[minute])
-        first = first or (p50, p99)
-        phase = "load" if minute < minutes else "rest"
-        print(f"{minute + 1:6d}  {phase}  {p50:8.1f} ({p50 / first[0] - 1:+6.1%}) / "
-              f"{p99:8.1f} ({p99 / first[1] - 1:+6.1%})")
+    print_by_minute(by_minute, minutes, [("ping-pong round trip us: p50", 1, True),
+                                         ("p99", 1, True)])
 
 
 if __name__ == "__main__":

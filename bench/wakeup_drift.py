@@ -11,10 +11,11 @@ lanecastd's p99 does over a run (bench/README.md) and fall back at rest, the cli
 """
 import multiprocessing
 import re
-import statistics
 import subprocess
 import sys
 import time
+
+from drift_probes import print_by_minute, probe_by_minute
 
 
 def busy(duty, stop_at):
@@ -54,29 +55,13 @@ def main():
     loaders = [multiprocessing.Process(target=busy, args=(duty, stop_load)) for _ in range(load)]
     for p in loaders:
         p.start()
-    by_minute = {}
-    end = stop_load + rest * 60
-    while time.monotonic() < end:
-        probe_start = time.monotonic()
-        minute = int((probe_start - start) // 60)
-        pipe = pipe_us_per_round_trip()
-        p50, p99 = sleep_lateness_us()
-        by_minute.setdefault(minute, []).append((pipe, p50, p99))
-        time.sleep(max(0.0, 10.0 - (time.monotonic() - probe_start)))
+    by_minute = probe_by_minute(start, stop_load + rest * 60,
+                                lambda: (pipe_us_per_round_trip(), *sleep_lateness_us()))
     for p in loaders:
         p.join()
-    print("minute  phase  pipe round trip us  1 ms sleep late by us: p50 / p99"
-          "  (medians of the probes)")
-    first = None
-    for minute in sorted(by_minute):
-        rows = by_minute[minute]
-        pipe = statistics.median(r[0] for r in rows)
-        p50 = statistics.median(r[1] for r in rows)
-        p99 = statistics.median(r[2] for r in rows)
-        first = first or (pipe, p99)
-        phase = "load" if minute < minutes else "rest"
-        print(f"{minute + 1:6d}  {phase}  {pipe:8.2f} ({pipe / first[0] - 1:+6.1%})"
-              f"  {p50:8.1f} / {p99:8.1f} ({p99 / first[1] - 1:+6.1%})")
+    print_by_minute(by_minute, minutes, [("pipe round trip us", 2, True),
+                                         ("1 ms sleep late by us: p50", 1, False),
+                                         ("p99", 1, True)])
 
 
 if __name__ == "__main__":

@@ -1,0 +1,34 @@
+"""Shared by the drift probes (wakeup_drift.py, udp_drift.py): a probe run every PERIOD seconds
+through a loaded phase and a rest, and the per-minute medians of what it measured, printed
+against the first minute."""
+import statistics
+import time
+
+
+def probe_by_minute(start, end, probe, period_s=10.0):
+    """Calls `probe` every period_s until `end` (time.monotonic()); its results by minute."""
+    by_minute = {}
+    while time.monotonic() < end:
+        probe_start = time.monotonic()
+        by_minute.setdefault(int((probe_start - start) // 60), []).append(probe())
+        time.sleep(max(0.0, period_s - (time.monotonic() - probe_start)))
+    return by_minute
+
+
+def print_by_minute(by_minute, loaded_minutes, columns):
+    """columns: (heading, decimals, compare) for each value a probe returns; compare: the change
+    against the first minute too."""
+    print("minute  phase  " + "  |  ".join(c[0] for c in columns) + "  (medians of the probes)")
+    first = None
+    for minute in sorted(by_minute):
+        rows = by_minute[minute]
+        values = [statistics.median(r[i] for r in rows) for i in range(len(columns))]
+        first = first or values
+        cells = []
+        for (_, decimals, compare), value, first_value in zip(columns, values, first):
+            cell = f"{value:8.{decimals}f}"
+            if compare:
+                cell += f" ({value / first_value - 1:+6.1%})"
+            cells.append(cell)
+        phase = "load" if minute < loaded_minutes else "rest"
+        print(f"{minute + 1:6d}  {phase}  " + "  |  ".join(cells))
