@@ -20,6 +20,10 @@
 #include "service/ops/thread_name.hpp"
 #include "service/session/session_manager.hpp"
 
+static_assert(lanecast::service::ServiceConfig::Dds::kMaxReaderDepth ==
+                  lanecast::dds::kMaxQueuedStatesPerVehicle,
+              "a KEEP_LAST reader queues no more of a vehicle's states than a KEEP_ALL one");
+
 namespace lanecast::service {
 namespace {
 
@@ -482,8 +486,15 @@ void Service::Impl::ingestion_loop() {
   // A vehicle whose writer unregistered it leaves after the last of its queued states: in a
   // backlog every one of them reports the instance as no longer alive (one that left at the
   // first came back as a new vehicle at the next, its window lost). When a full take ended on
-  // its states, more may wait: it leaves once a take finds the reader drained.
-  std::vector<std::int32_t> unregistered;
+  // its states, more may wait. A take starts at the oldest instance that holds samples, which is
+  // then the one it was cut short in: the vehicle leaves unless the next take starts with it.
+  // (Waiting for the reader to drain instead held a step open, and the vehicles' histories
+  // overflowed, for as long as a backlog lasted.)
+  struct Unregistered {
+    dds_instance_handle_t instance = 0;
+    std::int32_t vehicle_id = 0;
+  };
+  std::vector<Unregistered> unregistered;
   // A step's windows go to the workers together, once the session manager has built them all.
   std::vector<WindowRequest> windows;
   const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
@@ -549,6 +560,10 @@ void Service::Impl::ingestion_loop() {
         break;
       }
       const std::int64_t now = steady_now_ns();
+      for (const Unregistered& u : unregistered) {
+        if (u.instance != infos[0].instance_handle) session.mark_leaving(u.vehicle_id);
+      }
+      unregistered.clear();  // one the take starts with: its states below decide
       for (int k = 0; k < n; ++k) {
         const auto i = static_cast<std::size_t>(k);
         const auto* state = static_cast<const lanecast_VehicleState*>(samples[i]);
@@ -570,11 +585,6 @@ void Service::Impl::ingestion_loop() {
           instance_ids.erase(infos[i].instance_handle);
         } else {
           instance_ids.try_emplace(infos[i].instance_handle, state->vehicle_id);
-          if (!unregistered.empty()) {  // written again before it left: it stays
-            const auto again =
-                std::find(unregistered.begin(), unregistered.end(), state->vehicle_id);
-            if (again != unregistered.end()) unregistered.erase(again);
-          }
         }
         const VehicleSample sample = dds::sample_from_wire(*state, now, infos[i].source_timestamp);
         const RejectReason reason = session.ingest(sample, now);
@@ -585,7 +595,7 @@ void Service::Impl::ingestion_loop() {
               k + 1 < n && infos[i + 1].instance_handle == infos[i].instance_handle;
           const bool cut_short = k + 1 == n && static_cast<std::size_t>(n) == max_take;
           if (cut_short) {
-            unregistered.push_back(state->vehicle_id);
+            unregistered.push_back({infos[i].instance_handle, state->vehicle_id});
           } else if (!more_follow) {
             session.mark_leaving(state->vehicle_id);
           }
@@ -611,7 +621,7 @@ void Service::Impl::ingestion_loop() {
       }
     }
     if (reader_drained) {
-      for (const std::int32_t id : unregistered) session.mark_leaving(id);
+      for (const Unregistered& u : unregistered) session.mark_leaving(u.vehicle_id);
       unregistered.clear();
     }
 

@@ -60,7 +60,9 @@ const std::map<std::string, std::string>& config_documentation() {
       {"dds.intent_deadline_ms", "DEADLINE offered on LaneChangeIntent, per ego"},
       {"dds.liveliness_lease_ms", "AUTOMATIC liveliness lease of the intent writer"},
       {"dds.ownership_strength", ">= 0: EXCLUSIVE ownership of intents with this strength"},
-      {"dds.reader_depth", "VehicleState reader history per vehicle (KEEP_LAST); 0: KEEP_ALL"},
+      {"dds.reader_depth",
+       "VehicleState reader history per vehicle (KEEP_LAST, up to 128); 0: KEEP_ALL (up to 128 "
+       "per vehicle, 100,000 in all)"},
       {"dds.max_samples_per_take", "samples taken per dds_take"},
       {"dds.take_coalesce_us",
        "wait after a wake-up for states before taking them, so a packet's samples are taken "
@@ -307,7 +309,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
   r.check(c.dds.intent_deadline_ms > 0.0, "dds.intent_deadline_ms", "> 0");
   r.check(c.dds.liveliness_lease_ms > 0.0, "dds.liveliness_lease_ms", "> 0");
-  r.check(c.dds.reader_depth >= 0 && c.dds.reader_depth <= 1024, "dds.reader_depth", "0..1024");
+  r.check(c.dds.reader_depth >= 0 && c.dds.reader_depth <= ServiceConfig::Dds::kMaxReaderDepth,
+          "dds.reader_depth", "0..128");
   r.check(c.dds.max_samples_per_take >= 1 && c.dds.max_samples_per_take <= 65536,
           "dds.max_samples_per_take", "1..65536");
   r.check(c.dds.take_coalesce_us >= 0 && c.dds.take_coalesce_us <= 10000, "dds.take_coalesce_us",

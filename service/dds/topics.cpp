@@ -15,9 +15,9 @@ void vehicle_state_writer_qos(Qos& qos, int depth) {
 }
 void vehicle_state_reader_qos(Qos& qos, int depth) {
   if (depth <= 0) {
-    // KEEP_ALL with a bound: a reliable writer is slowed down instead of samples being replaced.
+    // KEEP_ALL with bounds: a reliable writer is slowed down instead of samples being replaced.
     qos.reliable().keep_all();
-    dds_qset_resource_limits(qos.get(), 100'000, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+    dds_qset_resource_limits(qos.get(), 100'000, DDS_LENGTH_UNLIMITED, kMaxQueuedStatesPerVehicle);
   } else {
     qos.reliable().keep_last(depth);
   }

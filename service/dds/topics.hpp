@@ -16,10 +16,16 @@ inline constexpr const char* kRoadGeometryTopic = "lanecast/RoadGeometry";
 inline constexpr const char* kIntentTopic = "lanecast/LaneChangeIntent";
 inline constexpr const char* kStatusTopic = "lanecast/ServiceStatus";
 
+// A KEEP_ALL reader queues at most this many states of one vehicle. A take returns a vehicle's
+// queued states together, so in a backlog one vehicle's states come in this far ahead of the
+// others' at most; the session's history (256 states at most) must hold that much and the window.
+inline constexpr int kMaxQueuedStatesPerVehicle = 128;
+
 // VehicleState: RELIABLE, VOLATILE, no deadline. Writers KEEP_LAST `depth` per vehicle (1: the
 // newest state wins, as a vehicle's sensors would; 0: KEEP_ALL, for replays that must deliver every
-// frame); readers KEEP_LAST `depth` per vehicle (0: KEEP_ALL up to 100,000 samples, which slows a
-// reliable writer down rather than replacing samples: for replays at full speed).
+// frame); readers KEEP_LAST `depth` per vehicle (0: KEEP_ALL up to 100,000 samples and
+// kMaxQueuedStatesPerVehicle of one vehicle, which slows a reliable writer down rather than
+// replacing samples: for replays at full speed).
 void vehicle_state_writer_qos(Qos& qos, int depth);
 void vehicle_state_reader_qos(Qos& qos, int depth);
 // RoadGeometry: RELIABLE, KEEP_LAST 1, TRANSIENT_LOCAL (a late service still gets the geometry).

@@ -100,7 +100,8 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   // come in before the other vehicles' states of the same times, and outrun its history while
   // the steps that need its older states wait for the others. The history then grows (bounded)
   // rather than drop a state an open step still needs: the newest one at or before the oldest
-  // open step's time. close_step() shrinks it back once no other step is open.
+  // open step's time. close_step() shrinks it back once no other step is open. (The service's
+  // reader queues at most 128 states of a vehicle, so a backlog runs no further ahead.)
   // (A full history holds at least kHistoryLength states, so history[1] exists.) At its bound
   // the oldest state goes all the same, counted.
   if (vehicle.history.full() && !segment.steps.empty() &&

@@ -303,6 +303,37 @@ TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
   service.stop();
 }
 
+// A whole recording written as fast as the writer goes, to a reader that keeps every state
+// (KEEP_ALL): lanecastd's ingestion falls behind by far more states of a vehicle than its history
+// holds. The reader's bound per vehicle makes the reliable writer wait instead, so no state an
+// open step needs is dropped and every window arrives.
+TEST(Service, AWholeRecordingAtFullSpeedLosesNoWindowToTheHistorysBound) {
+  const std::string partition = test_partition();
+  ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
+  // Held to ~13,000 states/s, as in the test above, so that the backlog forms in every build.
+  config.dds.max_samples_per_take = 2;
+  config.dds.take_coalesce_us = 10000;
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  const core::Recording& rec = recording();
+  const auto report = clients::replay_recording(rec, replay_options(partition, 0.0));
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  const std::size_t expected = expected_windows(rec, 5);
+  EXPECT_TRUE(collector.wait_for(expected, 60.0))
+      << collector.count() << " of " << expected << "; windows " << service.figures().windows;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(collector.count(), expected);
+  const std::string metrics = service.metrics_text();
+  EXPECT_EQ(metric_value(metrics, "lanecast_history_overflows_total"), 0.0);
+  EXPECT_EQ(metric_value(metrics, "lanecast_window_resets_total"), 0.0);
+  std::printf("full speed: %zu windows, histories grown %.0f, overflows %.0f\n", expected,
+              metric_value(metrics, "lanecast_histories_grown_total"),
+              metric_value(metrics, "lanecast_history_overflows_total"));
+  service.stop();
+}
+
 TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatch) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");

@@ -93,6 +93,10 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
             std::string::npos);
   EXPECT_NE(message({"--dds.take_coalesce_us=-1"}).find("dds.take_coalesce_us: expected 0..10000"),
             std::string::npos);
+  // Deeper than a vehicle's history can align (service/session): refused.
+  EXPECT_NE(message({"--dds.reader_depth=129"}).find("dds.reader_depth: expected 0..128"),
+            std::string::npos);
+  EXPECT_EQ(message({"--dds.reader_depth=128"}), "ok");
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
             std::string::npos);
   const TempFile bad_json("bad.json", "{\"service\": ");
