@@ -15,9 +15,9 @@ def probe_by_minute(start, end, probe, period_s=10.0):
     return by_minute
 
 
-def print_by_minute(by_minute, loaded_minutes, columns):
+def print_by_minute(by_minute, loaded_minutes, columns, phases=("load", "rest")):
     """columns: (heading, decimals, compare) for each value a probe returns; compare: the change
-    against the first minute too."""
+    against the first minute too. phases: the names of minutes before and after loaded_minutes."""
     print("minute  phase  " + "  |  ".join(c[0] for c in columns) + "  (medians of the probes)")
     first = None
     for minute in sorted(by_minute):
@@ -30,5 +30,5 @@ def print_by_minute(by_minute, loaded_minutes, columns):
             if compare:
                 cell += f" ({value / first_value - 1:+6.1%})"
             cells.append(cell)
-        phase = "load" if minute < loaded_minutes else "rest"
+        phase = phases[0] if minute < loaded_minutes else phases[1]
         print(f"{minute + 1:6d}  {phase}  " + "  |  ".join(cells))
