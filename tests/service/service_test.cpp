@@ -708,10 +708,10 @@ TEST(Service, HttpEndpointsAnswer) {
   EXPECT_FALSE(service.healthy(reason));
 }
 
-// Offered 3x what one worker predicts (measured here, in this run), lanecastd sheds by its one
-// policy (an ego's waiting window is replaced by its newer one), counts and reports it, starves no
-// ego, keeps the latency of what it serves bounded and /healthz answering, and recovers when the
-// load drops.
+// Offered 3x what one worker predicts (measured here, in this run; less in optimised builds,
+// see below), lanecastd sheds by its one policy (an ego's waiting window is replaced by its newer
+// one), counts and reports it, starves no ego, keeps the latency of what it serves bounded and
+// /healthz answering, and recovers when the load drops.
 TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
@@ -720,20 +720,30 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
 
-  // The capacity: batch-1 forwards per second of this model on one thread, measured now.
+  // The capacity: batch-1 forwards per second of this model on one thread, measured now: the
+  // best of five 60 ms rounds, as a test running beside this one can only slow a round down
+  // (an underestimate would offer less than 3x once that test is done).
   const auto model = core::load_model(models_dir() + "/cacc.json").value();
   std::vector<float> window(static_cast<std::size_t>(model->spec().features_per_window()), 0.1F);
   core::LstmWorkspace workspace = model->make_workspace(1);
   float out = 0.0F;
-  int forwards = 0;
-  const auto t_cal = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - t_cal < std::chrono::milliseconds(300)) {
-    model->predict(window.data(), 1, workspace, &out);
-    ++forwards;
+  double capacity_hz = 0.0;
+  for (int round = 0; round < 5; ++round) {
+    int forwards = 0;
+    const auto t_cal = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - t_cal < std::chrono::milliseconds(60)) {
+      model->predict(window.data(), 1, workspace, &out);
+      ++forwards;
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cal).count();
+    capacity_hz = std::max(capacity_hz, forwards / seconds);
   }
-  const double capacity_hz =
-      forwards / std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cal).count();
-  // 3x, at 25 frames/s per vehicle (one window per vehicle and frame).
+  // 3x, at 25 frames/s per vehicle (one window per vehicle and frame), and at most 3,000
+  // vehicles (75,000 states/s from one writer thread). In an optimised build that cap is only
+  // ~1.1x the bare forwards measured here, but a window costs a worker more than its forward
+  // (features, the intent's write): with one worker at batch 1, lanecastd sheds a third of the
+  // windows there too (the check on `superseded` below holds it to over a quarter).
   const int vehicles = std::clamp(static_cast<int>(std::ceil(3.0 * capacity_hz / 25.0)), 30, 3000);
 
   lanecast::testing::IntentCollector collector(test_domain(), partition);
