@@ -263,35 +263,52 @@ void write_in_real_time(lanecast::testing::StateWriter& writer, int first_id, in
   }
 }
 
+// lossless_config, with lanecastd held to ~13,000 states/s (takes of 2 states, 10 ms apart), so
+// that a replay at full speed makes a backlog in every build, the sanitizers' too (a CI run's
+// ASan build with takes of 16 made none: its writer was no faster than the service).
+ServiceConfig backlog_config(const std::string& partition) {
+  ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
+  config.dds.max_samples_per_take = 2;
+  config.dds.take_coalesce_us = 10000;
+  return config;
+}
+
+// Replays the recording's frames up to last_frame (0: all) as fast as the writer goes and checks
+// that an intent arrived for every window. Returns the number of windows.
+std::size_t replay_at_full_speed_expecting_every_window(Service& service,
+                                                        const std::string& partition,
+                                                        int last_frame) {
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  EXPECT_TRUE(collector.wait_for_writer(10.0));
+  clients::ReplayOptions o = replay_options(partition, 0.0);
+  o.last_frame = last_frame;
+  const auto report = clients::replay_recording(recording(), o);
+  EXPECT_TRUE(report.is_ok()) << report.status().message();
+  const std::size_t expected = expected_windows(recording(), 5, last_frame);
+  EXPECT_TRUE(collector.wait_for(expected, 60.0))
+      << collector.count() << " of " << expected << "; windows " << service.figures().windows;
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(collector.count(), expected);
+  return expected;
+}
+
 // A replay as fast as the service takes it, into a service held to ~13,000 states a second (takes
 // of 2 samples, 64 a turn, 10 ms before each turn): the service lags, so a vehicle's writer has
 // unregistered it (at the end of its track, or the replay's) while its last states still wait in
 // the reader, and every one of them reports the instance as no longer alive. The vehicle leaves
 // after the last of them, not at the first (where it came back as a new vehicle at the next, its
-// windows lost until its window filled again). The first 240 frames only: a backlog within the
-// 256 states a vehicle's history holds at most.
+// windows lost until its window filled again). The first 240 frames only, to count the departures
+// in a short run (the next test replays the whole recording).
 TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
   const std::string partition = test_partition();
-  ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
-  config.dds.max_samples_per_take = 2;
-  config.dds.take_coalesce_us = 10000;
-  Service service(config);
+  Service service(backlog_config(partition));
   ASSERT_TRUE(service.start().is_ok());
-  lanecast::testing::IntentCollector collector(test_domain(), partition);
-  ASSERT_TRUE(collector.wait_for_writer(10.0));
-  const core::Recording& rec = recording();
   constexpr int kLastFrame = 240;
-  clients::ReplayOptions o = replay_options(partition, 0.0);
-  o.last_frame = kLastFrame;
-  const auto report = clients::replay_recording(rec, o);
-  ASSERT_TRUE(report.is_ok()) << report.status().message();
-  const std::size_t expected = expected_windows(rec, 5, kLastFrame);
+  replay_at_full_speed_expecting_every_window(service, partition, kLastFrame);
   std::size_t vehicles = 0;
-  for (const core::TrackMeta& t : rec.tracks) vehicles += t.initial_frame <= kLastFrame ? 1 : 0;
-  EXPECT_TRUE(collector.wait_for(expected, 20.0))
-      << collector.count() << " of " << expected << "; windows " << service.figures().windows;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_EQ(collector.count(), expected);
+  for (const core::TrackMeta& t : recording().tracks) {
+    vehicles += t.initial_frame <= kLastFrame ? 1 : 0;
+  }
   const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (service.figures().evicted < vehicles && std::chrono::steady_clock::now() < t_end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -309,22 +326,9 @@ TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
 // open step needs is dropped and every window arrives.
 TEST(Service, AWholeRecordingAtFullSpeedLosesNoWindowToTheHistorysBound) {
   const std::string partition = test_partition();
-  ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
-  // Held to ~13,000 states/s, as in the test above, so that the backlog forms in every build.
-  config.dds.max_samples_per_take = 2;
-  config.dds.take_coalesce_us = 10000;
-  Service service(config);
+  Service service(backlog_config(partition));
   ASSERT_TRUE(service.start().is_ok());
-  lanecast::testing::IntentCollector collector(test_domain(), partition);
-  ASSERT_TRUE(collector.wait_for_writer(10.0));
-  const core::Recording& rec = recording();
-  const auto report = clients::replay_recording(rec, replay_options(partition, 0.0));
-  ASSERT_TRUE(report.is_ok()) << report.status().message();
-  const std::size_t expected = expected_windows(rec, 5);
-  EXPECT_TRUE(collector.wait_for(expected, 60.0))
-      << collector.count() << " of " << expected << "; windows " << service.figures().windows;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_EQ(collector.count(), expected);
+  const std::size_t expected = replay_at_full_speed_expecting_every_window(service, partition, 0);
   const std::string metrics = service.metrics_text();
   EXPECT_EQ(metric_value(metrics, "lanecast_history_overflows_total"), 0.0);
   EXPECT_EQ(metric_value(metrics, "lanecast_window_resets_total"), 0.0);
