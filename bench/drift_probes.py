@@ -2,7 +2,25 @@
 through a loaded phase and a rest, and the per-minute medians of what it measured, printed
 against the first minute."""
 import statistics
+import sys
 import time
+
+
+def arguments(*defaults):
+    """The script's positional arguments, each converted to its default's type; defaults for the
+    missing ones. Exits with a message naming the argument that does not convert."""
+    given = sys.argv[1:]
+    values = []
+    for i, default in enumerate(defaults):
+        if i >= len(given):
+            values.append(default)
+            continue
+        try:
+            values.append(type(default)(given[i]))
+        except ValueError:
+            sys.exit(f"argument {i + 1}: expected {type(default).__name__}, got {given[i]!r} "
+                     f"(see the script's docstring)")
+    return tuple(values)
 
 
 def probe_by_minute(start, end, probe, period_s=10.0):

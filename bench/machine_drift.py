@@ -9,8 +9,9 @@ climb as the service's p99 does over a run (bench/README.md), the climb is the m
 import multiprocessing
 import os
 import statistics
-import sys
 import time
+
+from drift_probes import arguments
 
 
 def unit():
@@ -33,8 +34,7 @@ def worker(cpu, seconds, queue):
 
 
 def main():
-    minutes = int(sys.argv[1]) if len(sys.argv) > 1 else 10
-    processes = int(sys.argv[2]) if len(sys.argv) > 2 else os.cpu_count()
+    minutes, processes = arguments(10, os.cpu_count())
     cpus = sorted(os.sched_getaffinity(0))[:processes]
     queue = multiprocessing.Queue()
     procs = [multiprocessing.Process(target=worker, args=(c, minutes * 60, queue)) for c in cpus]

@@ -12,10 +12,9 @@ stay flat while the soak's p99 climbs, the drift is in lanecast's processes or i
 import multiprocessing
 import socket
 import statistics
-import sys
 import time
 
-from drift_probes import print_by_minute, probe_by_minute
+from drift_probes import arguments, print_by_minute, probe_by_minute
 from machine_drift import unit
 from udp_drift import bound_socket, echo, ping_round_trips_us
 from wakeup_drift import pipe_us_per_round_trip, sleep_lateness_us
@@ -31,7 +30,7 @@ def compute_unit_ms(count=20):
 
 
 def main():
-    minutes = int(sys.argv[1]) if len(sys.argv) > 1 else 14
+    (minutes,) = arguments(14)
     print(f"== generic probes every 10 s for {minutes} min, no load of their own")
     echo_socket = bound_socket()
     echoer = multiprocessing.Process(target=echo, args=(echo_socket,))

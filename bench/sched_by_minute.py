@@ -11,8 +11,9 @@ migrations climb through a run as the soak's p99 does, the scheduler's placement
 import glob
 import re
 import subprocess
-import sys
 import time
+
+from drift_probes import arguments
 
 PROCESSES = {"lanecastd": "service/lanecastd", "loadgen": "lanecast loadgen"}
 
@@ -42,7 +43,7 @@ def read_process(pid):
 
 
 def main():
-    minutes = int(sys.argv[1]) if len(sys.argv) > 1 else 12
+    (minutes,) = arguments(12)
     start = time.monotonic()
     samples = {name: [] for name in PROCESSES}  # (t, pid, totals)
     while time.monotonic() - start < minutes * 60:

@@ -11,10 +11,9 @@ If the round trip climbs through the loaded minutes as lanecastd's p99 does over
 """
 import multiprocessing
 import socket
-import sys
 import time
 
-from drift_probes import print_by_minute, probe_by_minute
+from drift_probes import arguments, print_by_minute, probe_by_minute
 
 
 def sender(port, rate, stop_at):
@@ -75,9 +74,7 @@ def bound_socket():
 
 
 def main():
-    minutes = int(sys.argv[1]) if len(sys.argv) > 1 else 10
-    rest = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    rate = int(sys.argv[3]) if len(sys.argv) > 3 else 50000
+    minutes, rest, rate = arguments(10, 3, 50000)
     print(f"== loopback UDP drift: {rate} datagrams/s of 300 B for {minutes} min, then {rest} min "
           f"idle; 2,000 ping-pongs every 10 s")
     start = time.monotonic()

@@ -12,10 +12,9 @@ lanecastd's p99 does over a run (bench/README.md) and fall back at rest, the cli
 import multiprocessing
 import re
 import subprocess
-import sys
 import time
 
-from drift_probes import print_by_minute, probe_by_minute
+from drift_probes import arguments, print_by_minute, probe_by_minute
 
 
 def busy(duty, stop_at):
@@ -44,10 +43,7 @@ def sleep_lateness_us(count=2000):
 
 
 def main():
-    minutes = int(sys.argv[1]) if len(sys.argv) > 1 else 10
-    rest = int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    load = int(sys.argv[3]) if len(sys.argv) > 3 else 2
-    duty = float(sys.argv[4]) if len(sys.argv) > 4 else 0.65
+    minutes, rest, load, duty = arguments(10, 3, 2, 0.65)
     print(f"== wake-up drift: {load} processes busy {duty:.0%} of every 10 ms for {minutes} min, "
           f"then {rest} min idle; probes every 10 s")
     start = time.monotonic()
