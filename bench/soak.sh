@@ -9,9 +9,10 @@
 #   bash bench/soak.sh [BUILD_DIR] [VEHICLES] [MINUTES] [SWAP_S] [REIDENTIFY_S]
 # SWAP_S=0: no swaps. DECOY=1: every other swap a decoy (below).
 # HEAP=1: also scrape lanecastd's /metrics every 30 s for the resident set, glibc's heap figures
-# (in use, free, mmapped) and the vehicles held into out/soak/heap.txt, summarised at the end.
-# PIN=1: the deployment docs/service.md advises, lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the
-# privilege to set it) and the load generator on vCPU 0.
+# (in use, free, mmapped) and the vehicles held into out/soak/heap.txt, summarised at the end,
+# and every metric at the end of the load into out/soak/metrics-end.txt.
+# PIN=1: lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the privilege to set it) and the load
+# generator on vCPU 0. PIN=2: the same, but lanecastd's second worker on vCPU 0 (below).
 # SERVICE_ENV="NAME=VALUE ...": environment for lanecastd alone (e.g. GLIBC_TUNABLES).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,6 +24,13 @@ reidentify_s=${5:-2}
 source bench/load_env.sh
 service_pin=(); loadgen_pin=()
 if [ "${PIN:-0}" = 1 ]; then service_pin=(taskset -c 1 chrt -f 1); loadgen_pin=(taskset -c 0); fi
+# PIN=2: lanecastd at SCHED_FIFO 1 on both vCPUs, all its threads on vCPU 1 but its second
+# worker, which shares vCPU 0 with the load generator (service.ingest_cpus, service.worker_cpus).
+service_cpus=()
+if [ "${PIN:-0}" = 2 ]; then
+  service_pin=(taskset -c "0,1" chrt -f 1); loadgen_pin=(taskset -c 0)
+  service_cpus=(--service.ingest_cpus=1 "--service.worker_cpus=1,0")
+fi
 # shellcheck disable=SC2206  # SERVICE_ENV is a list of NAME=VALUE words
 if [ -n "${SERVICE_ENV:-}" ]; then service_pin=(env ${SERVICE_ENV} "${service_pin[@]}"); fi
 out=out/soak
@@ -38,7 +46,7 @@ PY
 
 http_port=0; [ "${HEAP:-0}" = 1 ] && http_port=-1  # -1: a free port, named in the log
 "${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port "$http_port" \
-  --log-level info --service.precision=int8 > "$out/lanecastd.log" 2>&1 &
+  --log-level info --service.precision=int8 "${service_cpus[@]}" > "$out/lanecastd.log" 2>&1 &
 service=$!
 pids+=("$service")
 sleep 1
@@ -99,10 +107,12 @@ fi
   done ) &
 pids+=($!)
 
-echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s$( [ "${PIN:-0}" = 1 ] && echo ", lanecastd pinned")${SERVICE_ENV:+, lanecastd with $SERVICE_ENV}"
+echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s$( [ "${PIN:-0}" = 1 ] && echo ", lanecastd pinned")$( [ "${PIN:-0}" = 2 ] && echo ", lanecastd pinned, its second worker beside the load generator")${SERVICE_ENV:+, lanecastd with $SERVICE_ENV}"
 "${loadgen_pin[@]}" "$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration $((minutes * 60)) --warmup 30 \
   --domain "$domain" --reidentify "$reidentify_s" --json "$out/loadgen.json" |
   grep -E "^(loadgen|  sent|  achieved|  latency|  lost)" || true
+# HEAP=1: every counter at the end of the load, to trace where lost predictions went.
+if [ -n "$metrics_url" ]; then curl -s "$metrics_url" > "$out/metrics-end.txt" || true; fi
 kill -TERM "$service"; wait "$service" || true
 swaps=$(grep -c "swapped in" "$out/lanecastd.log" || true)
 python3 - "$out" "$swaps" "$minutes" <<'PY'

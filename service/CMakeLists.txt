@@ -3,7 +3,7 @@
 #  inference/  batcher, worker pool, model store, loader and watcher
 #  dds/        the thin C-API layer, topics and QoS, wire conversions (lanecast_dds, shared with
 #              the clients)
-#  config/ ops/ configuration, metrics, HTTP endpoints, logging
+#  config/ ops/ configuration, metrics, HTTP endpoints, logging, CPU placement
 add_library(lanecast_service_logic STATIC
   session/sample.cpp
   session/validation.cpp
@@ -12,6 +12,7 @@ add_library(lanecast_service_logic STATIC
   inference/model_store.cpp
   inference/sensor_view.cpp
   inference/worker_pool.cpp
+  ops/cpus.cpp
 )
 target_link_libraries(lanecast_service_logic PUBLIC lanecast_core Threads::Threads)
 lanecast_warnings(lanecast_service_logic)

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstring>
 #include <optional>
+#include <span>
 #include <unordered_map>
 #include <vector>
 
@@ -30,6 +32,19 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 dds_duration_t ms_to_ns(double ms) { return static_cast<dds_duration_t>(ms * 1e6); }
+
+// The CPUs a CPU-positions option names among those the process may run on.
+core::Result<std::vector<int>> configured_cpus(const std::string& text, const char* option,
+                                               std::span<const int> allowed) {
+  core::Result<std::vector<int>> positions = parse_cpu_positions(text, option);
+  if (!positions) return positions.status();
+  return cpus_at_positions(positions.value(), allowed, option);
+}
+
+core::Status pin_error(const char* option, std::span<const int> cpus, int error) {
+  return core::Status::io_error(std::string(option) + ": cannot run threads on CPU(s) " +
+                                cpu_list_text(cpus) + ": " + std::strerror(error));
+}
 
 // The service's metrics, registered once.
 struct Metrics {
@@ -361,8 +376,26 @@ core::Status Service::start() {
   if (!s.models.current().model) {
     return core::Status::failed_precondition("no valid model at " + c.service.model);
   }
-  const int workers = c.service.workers > 0 ? c.service.workers : usable_cpus();
+  const std::vector<int> allowed = allowed_cpus();
+  core::Result<std::vector<int>> ingest_cpus =
+      configured_cpus(c.service.ingest_cpus, "service.ingest_cpus", allowed);
+  if (!ingest_cpus) return ingest_cpus.status();
+  core::Result<std::vector<int>> worker_cpus =
+      configured_cpus(c.service.worker_cpus, "service.worker_cpus", allowed);
+  if (!worker_cpus) return worker_cpus.status();
+  const int workers = c.service.workers > 0          ? c.service.workers
+                      : !worker_cpus.value().empty() ? static_cast<int>(worker_cpus.value().size())
+                                                     : usable_cpus();
   try {
+    // Cyclone's threads start with the domain, the first participant, on the creating thread's
+    // CPUs: this thread's, on the ingestion's CPUs for the while.
+    if (const int error = pin_thread(pthread_self(), ingest_cpus.value())) {
+      return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
+    }
+    struct RestoreCpus {
+      const std::vector<int>& cpus;
+      ~RestoreCpus() { pin_thread(pthread_self(), cpus); }
+    } restore{allowed};
     // With write batching the workers flush after each batch, the status thread after each
     // status.
     s.topics = dds::create_topics(c.dds.domain_id, dds::kAllTopics, c.dds.write_batch);
@@ -437,12 +470,20 @@ core::Status Service::start() {
   w.supersede_backlog =
       std::chrono::microseconds(static_cast<std::int64_t>(c.service.supersede_backlog_ms * 1000));
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
+  if (const int error = s.pool->pin_workers(worker_cpus.value())) {
+    stop();
+    return pin_error("service.worker_cpus", worker_cpus.value(), error);
+  }
 
   s.heartbeat_ns.store(steady_now_ns());
   s.ingestion = std::thread([&s] {
     name_this_thread("lc-ingest");
     s.ingestion_loop();
   });
+  if (const int error = pin_thread(s.ingestion.native_handle(), ingest_cpus.value())) {
+    stop();
+    return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
+  }
   s.status = std::thread([&s] {
     name_this_thread("lc-status");
     s.status_loop();
@@ -466,11 +507,13 @@ core::Status Service::start() {
   }
   log(spdlog::level::info,
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
-      "{} ms, http {}, participant {}",
+      "{} ms, http {}, participant {}, CPUs {} (ingestion {}, workers {})",
       c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
       c.service.max_batch, c.dds.intent_deadline_ms,
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
-      dds::guid_text(s.topics.participant.get()));
+      dds::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
+      ingest_cpus.value().empty() ? "any" : cpu_list_text(ingest_cpus.value()),
+      worker_cpus.value().empty() ? "any" : cpu_list_text(worker_cpus.value()));
   return core::Status::ok();
 }
 

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/data/number_text.hpp"
+#include "service/ops/cpus.hpp"
 
 namespace lanecast::service {
 
@@ -32,7 +33,14 @@ const std::map<std::string, std::string>& config_documentation() {
       {"service.model", "model file, or directory whose newest valid *.json is served (required)"},
       {"service.watch_model", "reload the model when its file or directory changes (inotify)"},
       {"service.workers",
-       "inference worker threads; 0: one per CPU the process may run on (its affinity)"},
+       "inference worker threads; 0: one per service.worker_cpus entry if set, else one per CPU "
+       "the process may run on (its affinity)"},
+      {"service.ingest_cpus",
+       "CPUs of the ingestion thread and of Cyclone's threads, as positions among the CPUs the "
+       "process may run on (0: its first; taskset's list syntax, e.g. 1 or 0-1); empty: all"},
+      {"service.worker_cpus",
+       "CPUs of the workers, as positions as for ingest_cpus: worker i runs on the i-th listed "
+       "(cycling), e.g. 1,0; empty: all"},
       {"service.max_batch", "most windows per batched forward"},
       {"service.max_delay_ms", "longest a window waits for its batch to fill"},
       {"service.precision",
@@ -109,6 +117,8 @@ json config_to_json(const ServiceConfig& c) {
         {"model", c.service.model},
         {"watch_model", c.service.watch_model},
         {"workers", c.service.workers},
+        {"ingest_cpus", c.service.ingest_cpus},
+        {"worker_cpus", c.service.worker_cpus},
         {"max_batch", c.service.max_batch},
         {"max_delay_ms", c.service.max_delay_ms},
         {"precision", c.service.precision},
@@ -243,6 +253,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "model", c.service.model);
   r.get("service", "watch_model", c.service.watch_model);
   r.get("service", "workers", c.service.workers);
+  r.get("service", "ingest_cpus", c.service.ingest_cpus);
+  r.get("service", "worker_cpus", c.service.worker_cpus);
   r.get("service", "max_batch", c.service.max_batch);
   r.get("service", "max_delay_ms", c.service.max_delay_ms);
   r.get("service", "precision", c.service.precision);
@@ -293,6 +305,13 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(!c.service.instance.empty() && c.service.instance.size() <= 63, "service.instance",
           "1..63 characters");
   r.check(c.service.workers >= 0 && c.service.workers <= 64, "service.workers", "0..64");
+  for (const auto& [path, text] : {std::pair{"service.ingest_cpus", &c.service.ingest_cpus},
+                                   std::pair{"service.worker_cpus", &c.service.worker_cpus}}) {
+    if (!r.status().is_ok()) break;
+    if (core::Result<std::vector<int>> cpus = parse_cpu_positions(*text, path); !cpus) {
+      return cpus.status();
+    }
+  }
   r.check(c.service.max_batch >= 1 && c.service.max_batch <= 4096, "service.max_batch", "1..4096");
   r.check(c.service.max_delay_ms >= 0.0 && c.service.max_delay_ms <= 1000.0, "service.max_delay_ms",
           "0..1000");

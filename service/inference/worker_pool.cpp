@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <string>
 
+#include "service/ops/cpus.hpp"
 #include "service/ops/thread_name.hpp"
 
 namespace lanecast::service {
@@ -125,6 +126,15 @@ void WorkerPool::stop() {
   for (auto& worker : workers_) {
     if (worker->thread.joinable()) worker->thread.join();
   }
+}
+
+int WorkerPool::pin_workers(std::span<const int> cpus) {
+  if (cpus.empty()) return 0;
+  for (std::size_t i = 0; i < workers_.size(); ++i) {
+    const int cpu = cpus[i % cpus.size()];
+    if (const int error = pin_thread(workers_[i]->thread.native_handle(), {&cpu, 1})) return error;
+  }
+  return 0;
 }
 
 std::size_t WorkerPool::queue_depth() const {

@@ -102,6 +102,9 @@ class WorkerPool {
   void release_idle();
   // Drains every queue, then joins the workers. Idempotent.
   void stop();
+  // Worker i runs on cpus[i % cpus.size()] (none: where the process may). Returns 0 or the first
+  // error number.
+  int pin_workers(std::span<const int> cpus);
 
   std::size_t queue_depth() const;
   std::chrono::nanoseconds queue_backlog() const;  // the longest of the workers' (Batcher)

@@ -22,6 +22,7 @@
 #include "core/model/model.hpp"
 #include "core/sim/recorder.hpp"
 #include "service/dds/wire.hpp"
+#include "service/ops/cpus.hpp"
 #include "service/ops/memory.hpp"
 #include "tests/service/intent_collector.hpp"
 #include "tests/service/replay_support.hpp"
@@ -710,6 +711,60 @@ TEST(Service, HttpEndpointsAnswer) {
             std::string::npos);
   service.stop();
   EXPECT_FALSE(service.healthy(reason));
+}
+
+// The CPUs each of a thread's names may run on, from /proc/self/task/*/status.
+std::multimap<std::string, std::string> thread_cpus() {
+  std::multimap<std::string, std::string> cpus;
+  for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream status(task.path() / "status");
+    std::string line;
+    std::string name;
+    while (std::getline(status, line)) {
+      if (line.rfind("Name:\t", 0) == 0) name = line.substr(6);
+      if (line.rfind("Cpus_allowed_list:\t", 0) == 0) cpus.emplace(name, line.substr(19));
+    }
+  }
+  return cpus;
+}
+
+TEST(Service, RunsItsThreadsOnTheConfiguredCpus) {
+  const std::vector<int> allowed = allowed_cpus();
+  ServiceConfig c = base_config(test_partition(), models_dir() + "/cacc.json");
+  c.service.workers = 0;  // one per listed CPU
+  c.service.ingest_cpus = std::to_string(allowed.size() - 1);
+  c.service.worker_cpus = "0," + std::to_string(allowed.size() - 1);
+  {
+    // The first participant of the process: Cyclone's threads start with it.
+    Service service(c);
+    ASSERT_TRUE(service.start().is_ok());
+    const std::string first = std::to_string(allowed.front());
+    const std::string last = std::to_string(allowed.back());
+    const std::multimap<std::string, std::string> cpus = thread_cpus();
+    const auto only_on = [&](const std::string& name, const std::string& cpu) {
+      const auto [begin, end] = cpus.equal_range(name);
+      EXPECT_NE(begin, end) << "no thread " << name;
+      for (auto it = begin; it != end; ++it) EXPECT_EQ(it->second, cpu) << name;
+    };
+    only_on("lc-ingest", last);
+    only_on("lc-worker-0", first);
+    only_on("lc-worker-1", last);
+    only_on("recvUC", last);  // Cyclone's receive thread
+    only_on("tev", last);     // and its timed events
+    // The threads started after the DDS entities keep the process's CPUs.
+    only_on("lc-status", cpu_list_text(allowed));
+    service.stop();
+  }
+  EXPECT_EQ(allowed_cpus(), allowed);  // the starting thread's CPUs are its own again
+
+  c.service.worker_cpus = std::to_string(allowed.size());
+  Service beyond(c);
+  const core::Status st = beyond.start();
+  EXPECT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("service.worker_cpus: position " + std::to_string(allowed.size()) +
+                              " is beyond the"),
+            std::string::npos)
+      << st.message();
 }
 
 // Offered 3x what one worker predicts (measured here, in this run; less in optimised builds,

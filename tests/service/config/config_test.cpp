@@ -97,6 +97,12 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({"--dds.reader_depth=129"}).find("dds.reader_depth: expected 0..128"),
             std::string::npos);
   EXPECT_EQ(message({"--dds.reader_depth=128"}), "ok");
+  EXPECT_NE(message({"--service.worker_cpus=1,x"})
+                .find("service.worker_cpus: expected CPU positions such as 1, 1,0 or 0-3"),
+            std::string::npos);
+  EXPECT_NE(message({}, {"LANECAST_SERVICE_INGEST_CPUS=3-1"}).find("service.ingest_cpus"),
+            std::string::npos);
+  EXPECT_EQ(message({"--service.ingest_cpus=1", "--service.worker_cpus=1,0"}), "ok");
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
             std::string::npos);
   const TempFile bad_json("bad.json", "{\"service\": ");
