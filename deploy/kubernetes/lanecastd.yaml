@@ -68,6 +68,8 @@ spec:
           # ~0.64 kept on a core of its own. With requests equal to limits in whole CPUs, the
           # kubelet's static CPU manager policy gives the pod exclusive cores; with a limit alone,
           # set --service.workers to it (the default counts the CPUs of the affinity mask).
+          # With exclusive cores, --service.ingest_cpus and --service.worker_cpus place the
+          # ingestion and the workers on them by position (0: the pod's first CPU).
           # The memory limit also bounds the growth per distinct vehicle id (0.8-1.5 KB each with
           # Cyclone DDS 0.10.2, docs/service.md "Memory and vehicle ids"): the pod restarts on it.
           resources:
