@@ -59,6 +59,8 @@ core::Result<std::vector<int>> parse_cpu_positions(std::string_view text, std::s
       return bad(item);
     }
     if (first < 0 || last < first || last >= CPU_SETSIZE) return bad(item);
+    // At most one entry per CPU there can be: a list is never longer than the mask.
+    if (positions.size() + static_cast<std::size_t>(last - first) >= CPU_SETSIZE) return bad(item);
     for (int p = first; p <= last; ++p) positions.push_back(p);
   }
   if (!text.empty() && text.back() == ',') return bad(text);

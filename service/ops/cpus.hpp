@@ -22,7 +22,8 @@ int usable_cpus();
 std::vector<int> allowed_cpus();
 
 // Parses a list of CPU positions in taskset's list syntax, "1", "1,0", "0-3,6", kept in the order
-// written (a range ascending). Empty text: an empty list. Errors name `option`.
+// written (a range ascending), at most 1024 of them. Empty text: an empty list. Errors name
+// `option`.
 core::Result<std::vector<int>> parse_cpu_positions(std::string_view text, std::string_view option);
 
 // The CPUs at `positions` among `allowed` (0: the first allowed CPU). Positions rather than CPU

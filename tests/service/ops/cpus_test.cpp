@@ -39,7 +39,9 @@ TEST(CpuPositions, ParseTasksetsListSyntaxInTheOrderWritten) {
   EXPECT_EQ(parse("1,0"), (std::vector<int>{1, 0}));
   EXPECT_EQ(parse("0-3,6"), (std::vector<int>{0, 1, 2, 3, 6}));
   EXPECT_EQ(parse("2-2"), std::vector<int>{2});
-  for (const char* bad : {"x", "1,", ",1", "1,,2", "3-1", "-1", "1-", " 1", "1024", "0-1024"}) {
+  EXPECT_EQ(parse("0-1023").size(), 1024U);
+  for (const char* bad :
+       {"x", "1,", ",1", "1,,2", "3-1", "-1", "1-", " 1", "1024", "0-1024", "0-1023,0"}) {
     const core::Result<std::vector<int>> r = parse_cpu_positions(bad, "service.worker_cpus");
     ASSERT_FALSE(r.is_ok()) << bad;
     EXPECT_NE(r.status().message().find("service.worker_cpus: expected CPU positions"),
