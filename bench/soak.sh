@@ -14,6 +14,7 @@
 # PIN=1: lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the privilege to set it) and the load
 # generator on vCPU 0. PIN=2: the same, but lanecastd's second worker on vCPU 0 (below).
 # SERVICE_ENV="NAME=VALUE ...": environment for lanecastd alone (e.g. GLIBC_TUNABLES).
+# SERVICE_FLAGS="--key=value ...": more flags for lanecastd (after PIN's: they win).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -44,9 +45,10 @@ m["name"] = m["name"] + "-b"
 json.dump(m, open(sys.argv[1] + "/model-b.json", "w"))
 PY
 
+read -r -a service_flags <<< "${SERVICE_FLAGS:-}"
 http_port=0; [ "${HEAP:-0}" = 1 ] && http_port=-1  # -1: a free port, named in the log
 "${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port "$http_port" \
-  --log-level info --service.precision=int8 "${service_cpus[@]}" > "$out/lanecastd.log" 2>&1 &
+  --log-level info --service.precision=int8 "${service_cpus[@]}" "${service_flags[@]}" > "$out/lanecastd.log" 2>&1 &
 service=$!
 pids+=("$service")
 sleep 1
