@@ -740,7 +740,19 @@ TEST(Service, RunsItsThreadsOnTheConfiguredCpus) {
     ASSERT_TRUE(service.start().is_ok());
     const std::string first = std::to_string(allowed.front());
     const std::string last = std::to_string(allowed.back());
-    const std::multimap<std::string, std::string> cpus = thread_cpus();
+    // Each thread names itself once it runs: on a busy machine, a little after start() returns.
+    const auto all_named = [](const std::multimap<std::string, std::string>& threads) {
+      for (const char* name :
+           {"lc-ingest", "lc-worker-0", "lc-worker-1", "lc-status", "recvUC", "tev"}) {
+        if (threads.count(name) == 0) return false;
+      }
+      return true;
+    };
+    std::multimap<std::string, std::string> cpus = thread_cpus();
+    for (int i = 0; i < 500 && !all_named(cpus); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      cpus = thread_cpus();
+    }
     const auto only_on = [&](const std::string& name, const std::string& cpu) {
       const auto [begin, end] = cpus.equal_range(name);
       EXPECT_NE(begin, end) << "no thread " << name;
