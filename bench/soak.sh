@@ -48,7 +48,8 @@ PY
 read -r -a service_flags <<< "${SERVICE_FLAGS:-}"
 http_port=0; [ "${HEAP:-0}" = 1 ] && http_port=-1  # -1: a free port, named in the log
 "${service_pin[@]}" "$build/service/lanecastd" --model "$out/models/model.json" --domain "$domain" --http-port "$http_port" \
-  --log-level info --service.precision=int8 "${service_cpus[@]}" "${service_flags[@]}" > "$out/lanecastd.log" 2>&1 &
+  --log-level info --service.precision=int8 "${service_cpus[@]}" "${service_flags[@]}" \
+  > "$out/lanecastd.log" 2>&1 &
 service=$!
 pids+=("$service")
 sleep 1
