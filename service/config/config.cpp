@@ -211,6 +211,10 @@ class Reader {
     if (status_.is_ok() && !ok)
       status_ = core::Status::invalid_argument(path + ": expected " + expected);
   }
+  // Keeps a check's own error (its message names the option), unless one came first.
+  void keep(const core::Status& s) {
+    if (status_.is_ok() && !s.is_ok()) status_ = s;
+  }
   const core::Status& status() const { return status_; }
 
  private:
@@ -305,13 +309,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(!c.service.instance.empty() && c.service.instance.size() <= 63, "service.instance",
           "1..63 characters");
   r.check(c.service.workers >= 0 && c.service.workers <= 64, "service.workers", "0..64");
-  for (const auto& [path, text] : {std::pair{"service.ingest_cpus", &c.service.ingest_cpus},
-                                   std::pair{"service.worker_cpus", &c.service.worker_cpus}}) {
-    if (!r.status().is_ok()) break;
-    if (core::Result<std::vector<int>> cpus = parse_cpu_positions(*text, path); !cpus) {
-      return cpus.status();
-    }
-  }
+  r.keep(parse_cpu_positions(c.service.ingest_cpus, "service.ingest_cpus").status());
+  r.keep(parse_cpu_positions(c.service.worker_cpus, "service.worker_cpus").status());
   r.check(c.service.max_batch >= 1 && c.service.max_batch <= 4096, "service.max_batch", "1..4096");
   r.check(c.service.max_delay_ms >= 0.0 && c.service.max_delay_ms <= 1000.0, "service.max_delay_ms",
           "0..1000");

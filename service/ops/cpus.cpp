@@ -28,7 +28,8 @@ std::vector<int> allowed_cpus() {
   std::vector<int> cpus;
   cpu_set_t set;
   if (!calling_thread_mask(set)) {
-    for (int i = 0; i < usable_cpus(); ++i) cpus.push_back(i);
+    const int count = usable_cpus();
+    for (int i = 0; i < count; ++i) cpus.push_back(i);
     return cpus;
   }
   for (std::size_t cpu = 0; cpu < CPU_SETSIZE; ++cpu) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <future>
 #include <thread>
 
 namespace lanecast::service {
@@ -72,12 +73,13 @@ TEST(PinThread, RestrictsTheThreadToTheGivenCpus) {
   ASSERT_FALSE(allowed.empty());
   const int last = allowed.back();
   std::vector<int> seen;
-  std::thread thread([&] {
-    // Pinned from outside before it reads its mask: the main thread joins only after.
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::promise<void> pinned;
+  std::thread thread([&seen, done = pinned.get_future()] {
+    done.wait();  // pinned from outside, then it reads its own mask
     seen = allowed_cpus();
   });
   EXPECT_EQ(pin_thread(thread.native_handle(), std::vector<int>{last}), 0);
+  pinned.set_value();
   thread.join();
   EXPECT_EQ(seen, std::vector<int>{last});
   EXPECT_EQ(pin_thread(pthread_self(), {}), 0);  // none: left as it is
