@@ -13,6 +13,8 @@
 # and every metric at the end of the load into out/soak/metrics-end.txt.
 # PIN=1: lanecastd on vCPU 1 at SCHED_FIFO 1 (needs the privilege to set it) and the load
 # generator on vCPU 0. PIN=2: the same, but lanecastd's second worker on vCPU 0 (below).
+# PIN=3: as PIN=1 without privilege: lanecastd's own options keep its threads on vCPU 1 (one
+# worker), at the normal policy; the load generator on vCPU 0.
 # SERVICE_ENV="NAME=VALUE ...": environment for lanecastd alone (e.g. GLIBC_TUNABLES).
 # SERVICE_FLAGS="--key=value ...": more flags for lanecastd (after PIN's: they win).
 set -euo pipefail
@@ -31,6 +33,10 @@ service_cpus=()
 if [ "${PIN:-0}" = 2 ]; then
   service_pin=(taskset -c "0,1" chrt -f 1); loadgen_pin=(taskset -c 0)
   service_cpus=(--service.ingest_cpus=1 "--service.worker_cpus=1,0")
+fi
+if [ "${PIN:-0}" = 3 ]; then
+  loadgen_pin=(taskset -c 0)
+  service_cpus=(--service.ingest_cpus=1 --service.worker_cpus=1)
 fi
 # shellcheck disable=SC2206  # SERVICE_ENV is a list of NAME=VALUE words
 if [ -n "${SERVICE_ENV:-}" ]; then service_pin=(env ${SERVICE_ENV} "${service_pin[@]}"); fi
@@ -110,7 +116,7 @@ fi
   done ) &
 pids+=($!)
 
-echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s$( [ "${PIN:-0}" = 1 ] && echo ", lanecastd pinned")$( [ "${PIN:-0}" = 2 ] && echo ", lanecastd pinned, its second worker beside the load generator")${SERVICE_ENV:+, lanecastd with $SERVICE_ENV}"
+echo "== soak: $vehicles vehicles, $minutes min, a model swap every $swap_s s, new ids every $reidentify_s s$( [ "${PIN:-0}" = 1 ] && echo ", lanecastd pinned")$( [ "${PIN:-0}" = 2 ] && echo ", lanecastd pinned, its second worker beside the load generator")$( [ "${PIN:-0}" = 3 ] && echo ", lanecastd on vCPU 1 by its options")${SERVICE_ENV:+, lanecastd with $SERVICE_ENV}"
 "${loadgen_pin[@]}" "$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration $((minutes * 60)) --warmup 30 \
   --domain "$domain" --reidentify "$reidentify_s" --json "$out/loadgen.json" |
   grep -E "^(loadgen|  sent|  achieved|  latency|  lost)" || true

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <cstring>
 #include <optional>
 #include <span>
@@ -19,6 +20,7 @@
 #include "service/ops/logging.hpp"
 #include "service/ops/memory.hpp"
 #include "service/ops/metrics.hpp"
+#include "service/ops/scheduling.hpp"
 #include "service/ops/thread_name.hpp"
 #include "service/session/session_manager.hpp"
 
@@ -386,6 +388,21 @@ core::Status Service::start() {
   const int workers = c.service.workers > 0          ? c.service.workers
                       : !worker_cpus.value().empty() ? static_cast<int>(worker_cpus.value().size())
                                                      : usable_cpus();
+  // The serving threads (Cyclone's, the workers, the ingestion) inherit the time slice of the
+  // thread that starts them: this one's, until they run.
+  const auto slice_ns = static_cast<std::uint64_t>(ms_to_ns(c.service.time_slice_ms));
+  TimeSliceScope slice(slice_ns);
+  if (slice.error() != 0) {
+    log(spdlog::level::warn,
+        "service.time_slice_ms: the kernel refused {} ms ({}); serving with "
+        "its default",
+        c.service.time_slice_ms, std::strerror(slice.error()));
+  } else if (slice_ns != 0 && !this_thread_is_real_time() && time_slice_ns() != slice_ns) {
+    log(spdlog::level::warn,
+        "service.time_slice_ms: this kernel does not report custom time "
+        "slices (Linux 6.12 and later do): {} ms has no effect",
+        c.service.time_slice_ms);
+  }
   try {
     // Cyclone's threads start with the domain, the first participant, on the creating thread's
     // CPUs: this thread's, on the ingestion's CPUs for the while.
@@ -484,6 +501,7 @@ core::Status Service::start() {
     stop();
     return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
   }
+  slice.end();  // the status thread, the model watcher's and the HTTP server's: the default
   s.status = std::thread([&s] {
     name_this_thread("lc-status");
     s.status_loop();
@@ -507,13 +525,14 @@ core::Status Service::start() {
   }
   log(spdlog::level::info,
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
-      "{} ms, http {}, participant {}, CPUs {} (ingestion {}, workers {})",
+      "{} ms, http {}, participant {}, CPUs {} (ingestion {}, workers {}), time slice {}",
       c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
       c.service.max_batch, c.dds.intent_deadline_ms,
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
       dds::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
       ingest_cpus.value().empty() ? "any" : cpu_list_text(ingest_cpus.value()),
-      worker_cpus.value().empty() ? "any" : cpu_list_text(worker_cpus.value()));
+      worker_cpus.value().empty() ? "any" : cpu_list_text(worker_cpus.value()),
+      slice_ns == 0 ? std::string("the kernel's") : fmt::format("{} ms", c.service.time_slice_ms));
   return core::Status::ok();
 }
 

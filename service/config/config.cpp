@@ -41,6 +41,10 @@ const std::map<std::string, std::string>& config_documentation() {
       {"service.worker_cpus",
        "CPUs of the workers, as positions as for ingest_cpus: worker i runs on the i-th listed "
        "(cycling), e.g. 1,0; empty: all"},
+      {"service.time_slice_ms",
+       "time slice the kernel gives the serving threads (ingestion, workers, Cyclone's) under the "
+       "normal policy: shorter runs a woken one sooner beside busy threads, with no larger CPU "
+       "share (Linux >= 6.12; no privilege needed); 0.1..100, or 0: the kernel's default"},
       {"service.max_batch", "most windows per batched forward"},
       {"service.max_delay_ms", "longest a window waits for its batch to fill"},
       {"service.precision",
@@ -119,6 +123,7 @@ json config_to_json(const ServiceConfig& c) {
         {"workers", c.service.workers},
         {"ingest_cpus", c.service.ingest_cpus},
         {"worker_cpus", c.service.worker_cpus},
+        {"time_slice_ms", c.service.time_slice_ms},
         {"max_batch", c.service.max_batch},
         {"max_delay_ms", c.service.max_delay_ms},
         {"precision", c.service.precision},
@@ -259,6 +264,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "workers", c.service.workers);
   r.get("service", "ingest_cpus", c.service.ingest_cpus);
   r.get("service", "worker_cpus", c.service.worker_cpus);
+  r.get("service", "time_slice_ms", c.service.time_slice_ms);
   r.get("service", "max_batch", c.service.max_batch);
   r.get("service", "max_delay_ms", c.service.max_delay_ms);
   r.get("service", "precision", c.service.precision);
@@ -311,6 +317,9 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.workers >= 0 && c.service.workers <= 64, "service.workers", "0..64");
   r.keep(parse_cpu_positions(c.service.ingest_cpus, "service.ingest_cpus").status());
   r.keep(parse_cpu_positions(c.service.worker_cpus, "service.worker_cpus").status());
+  r.check(c.service.time_slice_ms == 0.0 ||
+              (c.service.time_slice_ms >= 0.1 && c.service.time_slice_ms <= 100.0),
+          "service.time_slice_ms", "0, or 0.1..100");
   r.check(c.service.max_batch >= 1 && c.service.max_batch <= 4096, "service.max_batch", "1..4096");
   r.check(c.service.max_delay_ms >= 0.0 && c.service.max_delay_ms <= 1000.0, "service.max_delay_ms",
           "0..1000");

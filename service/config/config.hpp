@@ -25,8 +25,9 @@ struct ServiceConfig {
     bool watch_model = true;
     int workers = 0;  // 0: one per worker_cpus entry, else per CPU the process may run on
     // CPU positions among those the process may run on (service/ops/cpus.hpp), empty: all.
-    std::string ingest_cpus;  // the ingestion thread's and Cyclone's threads'
-    std::string worker_cpus;  // worker i on the i-th listed (cycling)
+    std::string ingest_cpus;     // the ingestion thread's and Cyclone's threads'
+    std::string worker_cpus;     // worker i on the i-th listed (cycling)
+    double time_slice_ms = 0.0;  // the serving threads' time slice (EEVDF); 0: the kernel's
     int max_batch = 64;
     double max_delay_ms = 1.0;
     std::string precision = "fp32";       // fp32, bf16 or int8 (where the CPU and the model allow)

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -24,6 +25,7 @@
 #include "service/dds/wire.hpp"
 #include "service/ops/cpus.hpp"
 #include "service/ops/memory.hpp"
+#include "service/ops/scheduling.hpp"
 #include "tests/service/intent_collector.hpp"
 #include "tests/service/replay_support.hpp"
 
@@ -777,6 +779,52 @@ TEST(Service, RunsItsThreadsOnTheConfiguredCpus) {
                               " is beyond the"),
             std::string::npos)
       << st.message();
+}
+
+// The thread ids of each of the process's thread names.
+std::multimap<std::string, pid_t> thread_ids() {
+  std::multimap<std::string, pid_t> ids;
+  for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    ids.emplace(name, static_cast<pid_t>(std::stol(task.path().filename().string())));
+  }
+  return ids;
+}
+
+TEST(Service, GivesItsServingThreadsTheConfiguredTimeSlice) {
+  const std::uint64_t before = time_slice_ns();
+  if (before == 0) GTEST_SKIP() << "this kernel does not report time slices (before 6.12)";
+  ServiceConfig c = base_config(test_partition(), models_dir() + "/cacc.json");
+  c.service.workers = 2;
+  c.service.time_slice_ms = 0.3;
+  Service service(c);
+  ASSERT_TRUE(service.start().is_ok());
+  EXPECT_EQ(time_slice_ns(), before);  // the starting thread's own slice again
+  const std::vector<std::string> serving = {"lc-ingest", "lc-worker-0", "lc-worker-1", "recvUC",
+                                            "tev"};
+  std::multimap<std::string, pid_t> ids = thread_ids();
+  const auto all_named = [&] {
+    for (const std::string& name : serving) {
+      if (ids.count(name) == 0) return false;
+    }
+    return ids.count("lc-status") != 0;
+  };
+  for (int i = 0; i < 500 && !all_named(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ids = thread_ids();
+  }
+  for (const std::string& name : serving) {
+    const auto [begin, end] = ids.equal_range(name);
+    EXPECT_NE(begin, end) << "no thread " << name;
+    for (auto it = begin; it != end; ++it) EXPECT_EQ(time_slice_ns(it->second), 300'000U) << name;
+  }
+  // Started after the serving threads: the kernel's default.
+  const auto [begin, end] = ids.equal_range("lc-status");
+  EXPECT_NE(begin, end);
+  for (auto it = begin; it != end; ++it) EXPECT_EQ(time_slice_ns(it->second), before);
+  service.stop();
 }
 
 // Offered 3x what one worker predicts (measured here, in this run; less in optimised builds,

@@ -103,6 +103,12 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(message({}, {"LANECAST_SERVICE_INGEST_CPUS=3-1"}).find("service.ingest_cpus"),
             std::string::npos);
   EXPECT_EQ(message({"--service.ingest_cpus=1", "--service.worker_cpus=1,0"}), "ok");
+  EXPECT_NE(message({"--service.time_slice_ms=0.05"})
+                .find("service.time_slice_ms: expected 0, or 0.1..100"),
+            std::string::npos);
+  EXPECT_NE(message({}, {"LANECAST_SERVICE_TIME_SLICE_MS=101"}).find("service.time_slice_ms"),
+            std::string::npos);
+  EXPECT_EQ(message({"--service.time_slice_ms=0.1"}), "ok");
   EXPECT_NE(message({"--config", "/nonexistent/lanecastd.json"}).find("cannot open"),
             std::string::npos);
   const TempFile bad_json("bad.json", "{\"service\": ");

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -81,6 +82,61 @@ TEST(Scheduling, ABackgroundThreadRunsAtALowerPriorityAndTheOthersKeepTheirs) {
   EXPECT_EQ(background_nice, kBackgroundNice);
   EXPECT_EQ(background_policy, SCHED_OTHER);
   EXPECT_EQ(nice_of_this_thread(), before);
+}
+
+constexpr std::uint64_t kSliceNs = 300'000;  // not a default of any kernel: 0.75 ms x (1..4)
+
+// Runs `body` on a thread of its own, so that what it asks of the scheduler ends with it.
+void on_a_new_thread(const std::function<void()>& body) { std::thread(body).join(); }
+
+TEST(TimeSlice, AThreadGetsTheSliceItAsksForKeepsItsNiceAndPassesTheSliceOn) {
+  on_a_new_thread([] {
+    const std::uint64_t before = time_slice_ns();
+    if (before == 0) GTEST_SKIP() << "this kernel does not report time slices (before 6.12)";
+    ASSERT_NE(before, kSliceNs);
+    ASSERT_EQ(setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 3), 0);
+    ASSERT_EQ(set_time_slice(kSliceNs), 0);
+    EXPECT_EQ(time_slice_ns(), kSliceNs);
+    EXPECT_EQ(nice_of_this_thread(), 3);
+    std::uint64_t child = 0;
+    on_a_new_thread([&] { child = time_slice_ns(); });
+    EXPECT_EQ(child, kSliceNs);
+    ASSERT_EQ(set_time_slice(0), 0);
+    EXPECT_EQ(time_slice_ns(), before);
+  });
+}
+
+TEST(TimeSlice, AScopeAsksForTheSliceWhileItLives) {
+  on_a_new_thread([] {
+    const std::uint64_t before = time_slice_ns();
+    if (before == 0) GTEST_SKIP() << "this kernel does not report time slices (before 6.12)";
+    {
+      TimeSliceScope none(0);
+      EXPECT_EQ(none.error(), 0);
+      EXPECT_EQ(time_slice_ns(), before);
+    }
+    {
+      TimeSliceScope scope(kSliceNs);
+      EXPECT_EQ(scope.error(), 0);
+      EXPECT_EQ(time_slice_ns(), kSliceNs);
+      scope.end();
+      EXPECT_EQ(time_slice_ns(), before);
+      TimeSliceScope again(kSliceNs);
+    }
+    EXPECT_EQ(time_slice_ns(), before);
+  });
+}
+
+TEST(TimeSlice, ARealTimeThreadIsLeftAlone) {
+  on_a_new_thread([] {
+    RealTimeScope real_time;
+    if (!real_time.entered()) GTEST_SKIP() << "setting SCHED_FIFO needs CAP_SYS_NICE here";
+    EXPECT_TRUE(this_thread_is_real_time());
+    EXPECT_EQ(set_time_slice(kSliceNs), 0);
+    EXPECT_EQ(policy_of_this_thread(), SCHED_FIFO);
+    EXPECT_EQ(time_slice_ns(), 0U);  // none reported for a real-time thread
+  });
+  EXPECT_FALSE(this_thread_is_real_time());
 }
 
 constexpr int kNotSeen = -1000;
