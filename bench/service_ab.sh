@@ -9,16 +9,19 @@
 #   bash bench/service_ab.sh BUILD_A BUILD_B [PAIRS] [VEHICLES] [DURATION_S]
 # Flags for lanecastd from A_FLAGS and B_FLAGS (FLAGS for both), e.g.
 #   FLAGS=--service.precision=int8 bash bench/service_ab.sh /tmp/before/build build/release 10
-# The load generator is BUILD_A's for both sides (LOADGEN=path to choose another).
+# The load generator is BUILD_A's for both sides (LOADGEN=path to choose another). A_PREFIX and
+# B_PREFIX run one side's lanecastd under a command (e.g. "taskset -c 1 chrt -f 1"),
+# LOADGEN_PREFIX the load generator (e.g. "taskset -c 0").
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -ge 2 ] || { sed -n '2,13p' "$0"; exit 2; }
+[ $# -ge 2 ] || { sed -n '2,15p' "$0"; exit 2; }
 build_a=$1
 build_b=$2
 pairs=${3:-6}
 vehicles=${4:-2000}
 duration=${5:-20}
 loadgen=${LOADGEN:-$build_a/cli/lanecast}
+read -r -a loadgen_prefix <<< "${LOADGEN_PREFIX:-}"
 for b in "$build_a" "$build_b"; do
   [ -x "$b/service/lanecastd" ] || { echo "service_ab: no $b/service/lanecastd" >&2; exit 2; }
 done
@@ -33,15 +36,16 @@ thread_cpu() {  # one line per thread: name and utime + stime in clock ticks
   done
 }
 
-run() {  # run NAME BUILD FLAGS...
-  local name=$1 build=$2
-  shift 2
-  "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port "$port" \
+run() {  # run NAME BUILD PREFIX FLAGS...
+  local name=$1 build=$2 prefix
+  read -r -a prefix <<< "$3"
+  shift 3
+  "${prefix[@]}" "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port "$port" \
     --log-level warn "$@" > "$out/$name.log" 2>&1 &
   local service=$!
   sleep 1
   thread_cpu "$service" > "$out/$name.cpu0"
-  "$loadgen" loadgen --vehicles "$vehicles" --duration "$duration" --domain "$domain" \
+  "${loadgen_prefix[@]}" "$loadgen" loadgen --vehicles "$vehicles" --duration "$duration" --domain "$domain" \
     --json "$out/$name.json" > "$out/$name.loadgen.txt" 2>&1 || true
   thread_cpu "$service" > "$out/$name.cpu1"
   curl -sf "localhost:$port/metrics" > "$out/$name.metrics" || true
@@ -50,12 +54,13 @@ run() {  # run NAME BUILD FLAGS...
   echo "  $name: $(grep -E '^  achieved' "$out/$name.loadgen.txt" | sed 's/^ *//')"
 }
 
-echo "== $pairs pairs, $vehicles vehicles, ${duration} s each: A = $build_a ${FLAGS:-} ${A_FLAGS:-}," \
-  "B = $build_b ${FLAGS:-} ${B_FLAGS:-}"
+echo "== $pairs pairs, $vehicles vehicles, ${duration} s each: A = ${A_PREFIX:-}${A_PREFIX:+ }$build_a" \
+  "${FLAGS:-} ${A_FLAGS:-}, B = ${B_PREFIX:-}${B_PREFIX:+ }$build_b ${FLAGS:-} ${B_FLAGS:-}" \
+  "${LOADGEN_PREFIX:+, the load generator under $LOADGEN_PREFIX}"
 for i in $(seq 1 "$pairs"); do
   # shellcheck disable=SC2086  # the flags are words
-  run "$i.a" "$build_a" ${FLAGS:-} ${A_FLAGS:-}
+  run "$i.a" "$build_a" "${A_PREFIX:-}" ${FLAGS:-} ${A_FLAGS:-}
   # shellcheck disable=SC2086
-  run "$i.b" "$build_b" ${FLAGS:-} ${B_FLAGS:-}
+  run "$i.b" "$build_b" "${B_PREFIX:-}" ${FLAGS:-} ${B_FLAGS:-}
 done
 python3 bench/ab_summary.py "$out" "$(getconf CLK_TCK)"

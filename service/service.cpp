@@ -394,13 +394,12 @@ core::Status Service::start() {
   TimeSliceScope slice(slice_ns);
   if (slice.error() != 0) {
     log(spdlog::level::warn,
-        "service.time_slice_ms: the kernel refused {} ms ({}); serving with "
-        "its default",
+        "service.time_slice_ms: the kernel refused {} ms ({}); serving with its default",
         c.service.time_slice_ms, std::strerror(slice.error()));
   } else if (slice_ns != 0 && !this_thread_is_real_time() && time_slice_ns() != slice_ns) {
     log(spdlog::level::warn,
-        "service.time_slice_ms: this kernel does not report custom time "
-        "slices (Linux 6.12 and later do): {} ms has no effect",
+        "service.time_slice_ms: this kernel does not report custom time slices (Linux 6.12 "
+        "and later do): {} ms has no effect",
         c.service.time_slice_ms);
   }
   try {

@@ -84,7 +84,7 @@ TEST(Scheduling, ABackgroundThreadRunsAtALowerPriorityAndTheOthersKeepTheirs) {
   EXPECT_EQ(nice_of_this_thread(), before);
 }
 
-constexpr std::uint64_t kSliceNs = 300'000;  // not a default of any kernel: 0.75 ms x (1..4)
+constexpr std::uint64_t kSliceNs = 300'000;  // below any kernel's default (0.7 ms and up)
 
 // Runs `body` on a thread of its own, so that what it asks of the scheduler ends with it.
 void on_a_new_thread(const std::function<void()>& body) { std::thread(body).join(); }
