@@ -12,6 +12,12 @@
 
 namespace lanecast::service {
 
+// Whether the calling thread runs at a real-time policy (SCHED_FIFO or SCHED_RR).
+inline bool this_thread_is_real_time() {
+  const int policy = sched_getscheduler(0) & ~SCHED_RESET_ON_FORK;
+  return policy == SCHED_FIFO || policy == SCHED_RR;
+}
+
 // Puts the calling thread under the kernel's normal time-sharing policy when it runs at a
 // real-time one (lanecastd started with `chrt -f` or `chrt -r`, as docs/service.md advises).
 // Threads of equal real-time priority do not share a core by time slices: a CPU-heavy
@@ -19,11 +25,8 @@ namespace lanecast::service {
 // until it finished. Under the normal policy it runs only in the time they leave. Lowering a
 // thread's own policy needs no privilege. Returns whether the thread was real-time.
 inline bool leave_real_time_scheduling() {
-  int policy = 0;
-  sched_param param{};
-  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
-  if (policy != SCHED_FIFO && policy != SCHED_RR) return false;
-  param.sched_priority = 0;
+  if (!this_thread_is_real_time()) return false;
+  const sched_param param{};
   return pthread_setschedparam(pthread_self(), SCHED_OTHER, &param) == 0;
 }
 
@@ -42,12 +45,6 @@ inline bool make_this_a_background_thread() {
   return setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), kBackgroundNice) == 0;
 }
 
-// Whether the calling thread runs at a real-time policy (SCHED_FIFO or SCHED_RR).
-inline bool this_thread_is_real_time() {
-  const int policy = sched_getscheduler(0) & ~SCHED_RESET_ON_FORK;
-  return policy == SCHED_FIFO || policy == SCHED_RR;
-}
-
 // The kernel's struct sched_attr, first version (48 bytes). glibc 2.36 has no sched_setattr
 // wrapper, and <linux/sched/types.h> defines a sched_param that clashes with <sched.h>'s.
 struct KernelSchedAttr {
@@ -59,6 +56,8 @@ struct KernelSchedAttr {
   std::uint64_t sched_runtime = 0;  // under the normal policy: the time slice asked for
   std::uint64_t sched_deadline = 0;
   std::uint64_t sched_period = 0;
+  // Under a policy of the fair scheduler, whose slices these are (not a real-time one).
+  bool time_shared() const { return sched_policy == SCHED_OTHER || sched_policy == SCHED_BATCH; }
 };
 static_assert(sizeof(KernelSchedAttr) == 48);
 
@@ -67,8 +66,7 @@ static_assert(sizeof(KernelSchedAttr) == 48);
 inline std::uint64_t time_slice_ns(pid_t thread = 0) {
   KernelSchedAttr attr;
   if (syscall(SYS_sched_getattr, thread, &attr, sizeof attr, 0U) != 0) return 0;
-  if (attr.sched_policy != SCHED_OTHER && attr.sched_policy != SCHED_BATCH) return 0;
-  return attr.sched_runtime;
+  return attr.time_shared() ? attr.sched_runtime : 0;
 }
 
 // Asks the kernel for a time slice of `ns` (0: its default) for the calling thread under the
@@ -79,7 +77,7 @@ inline std::uint64_t time_slice_ns(pid_t thread = 0) {
 inline int set_time_slice(std::uint64_t ns) {
   KernelSchedAttr attr;
   if (syscall(SYS_sched_getattr, 0, &attr, sizeof attr, 0U) != 0) return errno;
-  if (attr.sched_policy != SCHED_OTHER && attr.sched_policy != SCHED_BATCH) return 0;
+  if (!attr.time_shared()) return 0;
   attr.size = sizeof attr;
   attr.sched_flags &= 0x01U;  // SCHED_FLAG_RESET_ON_FORK, the only one kept
   attr.sched_runtime = ns;

@@ -715,19 +715,37 @@ TEST(Service, HttpEndpointsAnswer) {
   EXPECT_FALSE(service.healthy(reason));
 }
 
-// The CPUs each of a thread's names may run on, from /proc/self/task/*/status.
-std::multimap<std::string, std::string> thread_cpus() {
-  std::multimap<std::string, std::string> cpus;
-  for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
-    std::ifstream status(task.path() / "status");
-    std::string line;
-    std::string name;
-    while (std::getline(status, line)) {
-      if (line.rfind("Name:\t", 0) == 0) name = line.substr(6);
-      if (line.rfind("Cpus_allowed_list:\t", 0) == 0) cpus.emplace(name, line.substr(19));
+// One of the process's threads, from /proc/self/task/TID/status.
+struct ThreadSeen {
+  pid_t tid = 0;
+  std::string cpus;  // Cpus_allowed_list
+};
+
+// The process's threads by name, once every one of `names` is there (each thread names itself
+// once it runs: on a busy machine, a little after start() returns), or after 5 s.
+std::multimap<std::string, ThreadSeen> threads_once_named(const std::vector<std::string>& names) {
+  std::multimap<std::string, ThreadSeen> threads;
+  for (int attempt = 0; attempt < 500; ++attempt) {
+    threads.clear();
+    for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
+      std::ifstream status(task.path() / "status");
+      std::string line;
+      std::string name;
+      ThreadSeen seen;
+      seen.tid = static_cast<pid_t>(std::stol(task.path().filename().string()));
+      while (std::getline(status, line)) {
+        if (line.rfind("Name:\t", 0) == 0) name = line.substr(6);
+        if (line.rfind("Cpus_allowed_list:\t", 0) == 0) seen.cpus = line.substr(19);
+      }
+      threads.emplace(name, seen);
     }
+    if (std::all_of(names.begin(), names.end(),
+                    [&](const std::string& n) { return threads.count(n) != 0; })) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  return cpus;
+  return threads;
 }
 
 TEST(Service, RunsItsThreadsOnTheConfiguredCpus) {
@@ -742,23 +760,12 @@ TEST(Service, RunsItsThreadsOnTheConfiguredCpus) {
     ASSERT_TRUE(service.start().is_ok());
     const std::string first = std::to_string(allowed.front());
     const std::string last = std::to_string(allowed.back());
-    // Each thread names itself once it runs: on a busy machine, a little after start() returns.
-    const auto all_named = [](const std::multimap<std::string, std::string>& threads) {
-      for (const char* name :
-           {"lc-ingest", "lc-worker-0", "lc-worker-1", "lc-status", "recvUC", "tev"}) {
-        if (threads.count(name) == 0) return false;
-      }
-      return true;
-    };
-    std::multimap<std::string, std::string> cpus = thread_cpus();
-    for (int i = 0; i < 500 && !all_named(cpus); ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      cpus = thread_cpus();
-    }
+    const std::multimap<std::string, ThreadSeen> threads = threads_once_named(
+        {"lc-ingest", "lc-worker-0", "lc-worker-1", "lc-status", "recvUC", "tev"});
     const auto only_on = [&](const std::string& name, const std::string& cpu) {
-      const auto [begin, end] = cpus.equal_range(name);
+      const auto [begin, end] = threads.equal_range(name);
       EXPECT_NE(begin, end) << "no thread " << name;
-      for (auto it = begin; it != end; ++it) EXPECT_EQ(it->second, cpu) << name;
+      for (auto it = begin; it != end; ++it) EXPECT_EQ(it->second.cpus, cpu) << name;
     };
     only_on("lc-ingest", last);
     only_on("lc-worker-0", first);
@@ -781,18 +788,6 @@ TEST(Service, RunsItsThreadsOnTheConfiguredCpus) {
       << st.message();
 }
 
-// The thread ids of each of the process's thread names.
-std::multimap<std::string, pid_t> thread_ids() {
-  std::multimap<std::string, pid_t> ids;
-  for (const fs::directory_entry& task : fs::directory_iterator("/proc/self/task")) {
-    std::ifstream comm(task.path() / "comm");
-    std::string name;
-    std::getline(comm, name);
-    ids.emplace(name, static_cast<pid_t>(std::stol(task.path().filename().string())));
-  }
-  return ids;
-}
-
 TEST(Service, GivesItsServingThreadsTheConfiguredTimeSlice) {
   const std::uint64_t before = time_slice_ns();
   if (before == 0) GTEST_SKIP() << "this kernel does not report time slices (before 6.12)";
@@ -804,26 +799,20 @@ TEST(Service, GivesItsServingThreadsTheConfiguredTimeSlice) {
   EXPECT_EQ(time_slice_ns(), before);  // the starting thread's own slice again
   const std::vector<std::string> serving = {"lc-ingest", "lc-worker-0", "lc-worker-1", "recvUC",
                                             "tev"};
-  std::multimap<std::string, pid_t> ids = thread_ids();
-  const auto all_named = [&] {
-    for (const std::string& name : serving) {
-      if (ids.count(name) == 0) return false;
-    }
-    return ids.count("lc-status") != 0;
-  };
-  for (int i = 0; i < 500 && !all_named(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    ids = thread_ids();
-  }
+  std::vector<std::string> named = serving;
+  named.push_back("lc-status");
+  const std::multimap<std::string, ThreadSeen> threads = threads_once_named(named);
   for (const std::string& name : serving) {
-    const auto [begin, end] = ids.equal_range(name);
+    const auto [begin, end] = threads.equal_range(name);
     EXPECT_NE(begin, end) << "no thread " << name;
-    for (auto it = begin; it != end; ++it) EXPECT_EQ(time_slice_ns(it->second), 300'000U) << name;
+    for (auto it = begin; it != end; ++it) {
+      EXPECT_EQ(time_slice_ns(it->second.tid), 300'000U) << name;
+    }
   }
   // Started after the serving threads: the kernel's default.
-  const auto [begin, end] = ids.equal_range("lc-status");
+  const auto [begin, end] = threads.equal_range("lc-status");
   EXPECT_NE(begin, end);
-  for (auto it = begin; it != end; ++it) EXPECT_EQ(time_slice_ns(it->second), before);
+  for (auto it = begin; it != end; ++it) EXPECT_EQ(time_slice_ns(it->second.tid), before);
   service.stop();
 }
 
