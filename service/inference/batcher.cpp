@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <utility>
 
 namespace lanecast::service {
@@ -10,9 +11,12 @@ namespace {
 // Spare buffers kept per queue: enough for the batches in flight; more would only hold memory.
 constexpr std::size_t kSpareBatches = 4;
 constexpr std::size_t kInitialRing = 64;
-// How much a batch's cost weighs less than the next one's in the backlog estimate: the last
-// ~8 batches count, so it follows a change of load within milliseconds.
+// How much a batch's CPU time per entry weighs less than the next one's in the backlog estimate:
+// the last ~8 batches count, so it follows a change of batch size or model within milliseconds.
 constexpr double kCostDecay = 7.0 / 8.0;
+// The worker's time over which its share of a CPU is measured: long against a preemption or a
+// catch-up of the threads it shares a CPU with (tens of milliseconds), short against overload.
+constexpr double kShareWindowNs = 1e9;
 
 }  // namespace
 
@@ -129,7 +133,8 @@ void Batcher::push_unregister(std::int32_t ego_id, std::uint32_t segment_id) {
 
 double Batcher::backlog_ns_locked() const {
   if (recent_entries_ == 0.0) return 0.0;  // nothing measured yet
-  return static_cast<double>(size_) * recent_took_ns_ / recent_entries_;
+  const double wall_per_cpu = share_cpu_ns_ > 0.0 ? share_wall_ns_ / share_cpu_ns_ : 1.0;
+  return static_cast<double>(size_) * recent_cpu_ns_ / recent_entries_ * wall_per_cpu;
 }
 
 bool Batcher::backlog_reached_locked() const {
@@ -137,11 +142,18 @@ bool Batcher::backlog_reached_locked() const {
          backlog_ns_locked() >= static_cast<double>(supersede_backlog_.count()) * 1e3;
 }
 
-bool Batcher::pop_batch(std::vector<QueueEntry>& out, std::chrono::nanoseconds out_took) {
+bool Batcher::pop_batch(std::vector<QueueEntry>& out, BatchCost out_took) {
   std::unique_lock lock(mutex_);
-  if (!out.empty() && out_took.count() > 0) {
-    recent_took_ns_ = recent_took_ns_ * kCostDecay + static_cast<double>(out_took.count());
+  if (!out.empty() && out_took.wall.count() > 0) {
+    const auto wall = static_cast<double>(out_took.wall.count());
+    // The two clocks are read a moment apart: CPU time past the wall time is the reading's error.
+    const double cpu =
+        out_took.cpu.count() > 0 ? std::min(static_cast<double>(out_took.cpu.count()), wall) : wall;
+    recent_cpu_ns_ = recent_cpu_ns_ * kCostDecay + cpu;
     recent_entries_ = recent_entries_ * kCostDecay + static_cast<double>(out.size());
+    const double keep = std::exp(-wall / kShareWindowNs);
+    share_wall_ns_ = share_wall_ns_ * keep + wall;
+    share_cpu_ns_ = share_cpu_ns_ * keep + cpu;
   }
   for (QueueEntry& done : out) {
     if (spare_scenes_.size() >= kSpareBatches * max_batch_) break;

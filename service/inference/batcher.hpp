@@ -10,11 +10,13 @@
 // dropped under load, and no ego is starved. With less queued, the newer window queues behind
 // it: a burst of an ego's windows after a short pause (its late frames arrive back to back) is
 // then served rather than shed, and sustained overload, where the backlog stays long, sheds.
-// The backlog is estimated from the worker's own recent batches (time per entry, times entries
-// queued). At most kMaxWaitingPerEgo windows of an ego wait, however short the backlog, so the
-// queue stays bounded by a small multiple of the number of egos.
-// An "unregister" entry closes an ego's stream after its last window. Every ego maps to one
-// worker, so intents of an ego are published in order.
+// The backlog is estimated from the worker's own batches: the entries queued, times the CPU time
+// an entry of its last ~8 batches took, times the wall time per CPU time of its last ~second of
+// work (the share of a CPU it gets). A few batches slowed by other threads or preemption then
+// barely move it, and a worker that gets only part of a CPU for long is estimated slower. At most
+// kMaxWaitingPerEgo windows of an ego wait, however short the backlog, so the queue stays bounded
+// by a small multiple of the number of egos. An "unregister" entry closes an ego's stream after its
+// last window. Every ego maps to one worker, so intents of an ego are published in order.
 //
 // Window buffers circulate instead of being allocated per window: pop_batch() keeps the scenes
 // buffers of the batch it is handed back (bounded), and each push gives one to the request it
@@ -37,6 +39,13 @@
 #include "service/session/window.hpp"
 
 namespace lanecast::service {
+
+// What the worker spent on a batch: wall time, and its own CPU time in that (0: not measured,
+// taken as the wall time).
+struct BatchCost {
+  std::chrono::nanoseconds wall{0};
+  std::chrono::nanoseconds cpu{0};
+};
 
 struct QueueEntry {
   enum class Kind : std::uint8_t { kPredict, kUnregister };
@@ -67,10 +76,9 @@ class Batcher {
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
   // After stop(), returns whatever remains without waiting. What `out` held (the previous batch)
-  // is recycled; `out_took` is how long the worker spent on it (0: not measured), from which the
+  // is recycled; `out_took` is what the worker spent on it (wall 0: not measured), from which the
   // queue's backlog is estimated.
-  bool pop_batch(std::vector<QueueEntry>& out,
-                 std::chrono::nanoseconds out_took = std::chrono::nanoseconds(0));
+  bool pop_batch(std::vector<QueueEntry>& out, BatchCost out_took = {});
   // Ends the wait for a fuller batch: everything queued now is taken without delay, over as many
   // batches as it needs; what is pushed later waits for a batch as usual.
   void release();
@@ -81,8 +89,9 @@ class Batcher {
   void release_idle();
 
   std::size_t size() const;
-  // The time the worker would take to serve what is queued, at the cost per entry of its recent
-  // batches (0 before its first batch): what supersede_backlog is compared with.
+  // The time the worker would take to serve what is queued, at the CPU time per entry of its
+  // recent batches and its recent share of a CPU (0 before its first batch): what
+  // supersede_backlog is compared with.
   std::chrono::nanoseconds backlog() const;
   // What the queue holds for reuse (release_idle() frees the idle part).
   std::size_t ring_slots() const;
@@ -129,10 +138,14 @@ class Batcher {
   bool stopping_ = false;
   std::uint64_t released_until_ = 0;  // entries with a smaller seq were queued before a release()
   std::vector<std::vector<core::Scene>> spare_scenes_;  // buffers of taken batches, for reuse
-  // The worker's time on its recent batches and their entries, each batch weighing 7/8 of the
-  // one after it: their ratio is the time an entry costs now.
-  double recent_took_ns_ = 0.0;
+  // The worker's CPU time on its recent batches and their entries, each batch weighing 7/8 of the
+  // one after it: their ratio is the CPU time an entry costs now.
+  double recent_cpu_ns_ = 0.0;
   double recent_entries_ = 0.0;
+  // Its wall and CPU time over its last ~second of work (kShareWindow): their ratio is how much
+  // longer than its CPU time its work takes on the CPU it shares.
+  double share_wall_ns_ = 0.0;
+  double share_cpu_ns_ = 0.0;
   // Since the last release_idle(): the fewest spares held and the longest queue.
   std::size_t spare_scenes_low_ = 0;
   std::size_t spare_nodes_low_ = 0;

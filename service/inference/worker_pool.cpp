@@ -1,5 +1,7 @@
 #include "service/inference/worker_pool.hpp"
 
+#include <time.h>
+
 #include <algorithm>
 #include <string>
 
@@ -7,6 +9,17 @@
 #include "service/ops/thread_name.hpp"
 
 namespace lanecast::service {
+namespace {
+
+// The calling thread's CPU time: what a batch cost the worker, without the turns of the threads
+// it shares a CPU with (the backlog estimate scales it by the worker's share of a CPU).
+std::int64_t thread_cpu_ns() {
+  timespec ts{};
+  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return 0;  // then the wall time is used
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+}  // namespace
 
 std::string_view precision_name(Precision p) {
   switch (p) {
@@ -158,9 +171,10 @@ void WorkerPool::run(Worker& worker) {
   core::LstmWorkspace workspace;
   const core::Model* workspace_model = nullptr;
 
-  std::chrono::nanoseconds took(0);  // on the previous batch: the queue estimates its backlog
+  BatchCost took;  // of the previous batch: the queue estimates its backlog from it
   while (worker.queue.pop_batch(batch, took)) {
     const std::int64_t taken_ns = steady_now_ns();
+    const std::int64_t taken_cpu_ns = thread_cpu_ns();
     const ServedModel served = models_.current();  // one model for the whole batch
     const core::Model* model = served.model.get();
     runnable.clear();
@@ -273,7 +287,8 @@ void WorkerPool::run(Worker& worker) {
     }
     if (model != nullptr) flush();
     counters_.batches.fetch_add(1, std::memory_order_relaxed);
-    took = std::chrono::nanoseconds(steady_now_ns() - taken_ns);
+    took.wall = std::chrono::nanoseconds(steady_now_ns() - taken_ns);
+    took.cpu = std::chrono::nanoseconds(thread_cpu_ns() - taken_cpu_ns);
   }
 }
 

@@ -60,8 +60,8 @@ TEST(Batcher, AWindowSupersedesOnceTheQueueHoldsSupersedeBacklogOfWork) {
   ASSERT_TRUE(batcher.pop_batch(batch));
   ASSERT_EQ(batch.size(), 2U);
   for (int ego = 1; ego <= 9; ++ego) batcher.push(request(ego, 10));
-  EXPECT_EQ(batcher.backlog(), milliseconds(0));           // nothing measured yet
-  ASSERT_TRUE(batcher.pop_batch(batch, milliseconds(2)));  // the two entries took 2 ms
+  EXPECT_EQ(batcher.backlog(), milliseconds(0));             // nothing measured yet
+  ASSERT_TRUE(batcher.pop_batch(batch, {milliseconds(2)}));  // the two entries took 2 ms
   ASSERT_EQ(batch.size(), 9U);
   for (int ego = 1; ego <= 9; ++ego) EXPECT_FALSE(batcher.push(request(ego, 30)));
   EXPECT_EQ(batcher.backlog(), milliseconds(9));
@@ -71,6 +71,55 @@ TEST(Batcher, AWindowSupersedesOnceTheQueueHoldsSupersedeBacklogOfWork) {
   for (int ego = 3; ego <= 9; ++ego) expected.emplace_back(ego, 30);
   expected.emplace_back(1, 40);
   EXPECT_EQ(next_batch(batcher), expected);
+}
+
+// Runs `batches` batches of `entries` windows (egos 1..entries), each reported to have taken
+// `wall`, `cpu` of it the worker's own; leaves `entries` windows queued.
+void run_batches(Batcher& batcher, int batches, int entries, std::chrono::nanoseconds wall,
+                 std::chrono::nanoseconds cpu) {
+  std::vector<QueueEntry> batch;
+  for (int ego = 1; ego <= entries; ++ego) batcher.push(request(ego, 0));
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  for (int b = 0; b < batches; ++b) {
+    for (int ego = 1; ego <= entries; ++ego) batcher.push(request(ego, b + 1));
+    ASSERT_TRUE(batcher.pop_batch(batch, {wall, cpu}));
+    ASSERT_EQ(batch.size(), static_cast<std::size_t>(entries));
+  }
+  for (int ego = 1; ego <= entries; ++ego) batcher.push(request(ego, batches + 1));
+}
+
+// The backlog counts the worker's CPU time per entry, scaled by its share of a CPU over its last
+// ~second of work: a batch slowed by the threads it shares a CPU with (a catch-up after a pause)
+// or by a preemption barely moves it. (Wall time per entry of the last ~8 batches, as before,
+// would put it at 15 ms: a short backlog taken for a long one, and windows shed.)
+TEST(Batcher, ABatchSlowedByOtherThreadsBarelyMovesTheBacklog) {
+  using std::chrono::milliseconds;
+  Batcher batcher(64, microseconds(0), true, milliseconds(100));
+  run_batches(batcher, 100, 10, milliseconds(10), milliseconds(10));  // 1 ms per entry
+  EXPECT_EQ(batcher.backlog(), milliseconds(10));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  for (int ego = 1; ego <= 10; ++ego) batcher.push(request(ego, 200));
+  ASSERT_TRUE(batcher.pop_batch(batch, {milliseconds(50), milliseconds(10)}));  // 40 ms waited
+  for (int ego = 1; ego <= 10; ++ego) batcher.push(request(ego, 300));
+  EXPECT_GT(batcher.backlog(), milliseconds(10));
+  EXPECT_LT(batcher.backlog(), milliseconds(11));
+}
+
+// A worker that gets half a CPU for long takes twice its CPU time per entry, and the backlog
+// follows within about a second of its work: sustained overload on a shared CPU still sheds.
+TEST(Batcher, AWorkerGivenHalfACpuForLongHasItsBacklogDoubled) {
+  using std::chrono::milliseconds;
+  Batcher batcher(64, microseconds(0), true, milliseconds(100));
+  run_batches(batcher, 200, 10, milliseconds(10), milliseconds(10));
+  EXPECT_EQ(batcher.backlog(), milliseconds(10));
+  Batcher shared(64, microseconds(0), true, milliseconds(100));
+  run_batches(shared, 200, 10, milliseconds(10), milliseconds(10));
+  std::vector<QueueEntry> batch;
+  ASSERT_TRUE(shared.pop_batch(batch));
+  run_batches(shared, 150, 10, milliseconds(20), milliseconds(10));  // 3 s of its work
+  EXPECT_GT(shared.backlog(), milliseconds(18));
+  EXPECT_LE(shared.backlog(), milliseconds(20));
 }
 
 // However short the backlog, at most kMaxWaitingPerEgo windows of an ego wait: a newer one then
