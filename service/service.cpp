@@ -95,7 +95,8 @@ struct Metrics {
         queue_depth(r.gauge("lanecast_queue_depth", "windows waiting for a worker")),
         queue_backlog(r.gauge("lanecast_queue_backlog_seconds",
                               "the longest worker queue's estimated time to serve (entries times "
-                              "their recent cost; compared with service.supersede_backlog_ms)")),
+                              "their recent CPU time, at the worker's share of a CPU; compared "
+                              "with service.supersede_backlog_ms)")),
         pending_steps(r.gauge("lanecast_pending_steps", "time steps waiting for vehicles")),
         readers(r.gauge("lanecast_intent_readers", "matched intent readers")),
         overloaded(r.gauge("lanecast_overloaded",

@@ -142,7 +142,7 @@ class Batcher {
   // one after it: their ratio is the CPU time an entry costs now.
   double recent_cpu_ns_ = 0.0;
   double recent_entries_ = 0.0;
-  // Its wall and CPU time over its last ~second of work (kShareWindow): their ratio is how much
+  // Its wall and CPU time over its last ~second of work (kShareWindowNs): their ratio is how much
   // longer than its CPU time its work takes on the CPU it shares.
   double share_wall_ns_ = 0.0;
   double share_cpu_ns_ = 0.0;
