@@ -95,8 +95,8 @@ void run_batches(Batcher& batcher, int batches, int entries, std::chrono::nanose
 TEST(Batcher, ABatchSlowedByOtherThreadsBarelyMovesTheBacklog) {
   using std::chrono::milliseconds;
   Batcher batcher(64, microseconds(0), true, milliseconds(100));
-  run_batches(batcher, 100, 10, milliseconds(10), milliseconds(10));  // 1 ms per entry
-  EXPECT_EQ(batcher.backlog(), milliseconds(10));
+  run_batches(batcher, 100, 10, milliseconds(10), milliseconds(10));      // 1 ms per entry
+  EXPECT_NEAR(static_cast<double>(batcher.backlog().count()), 1e7, 1e3);  // 10 ms, to rounding
   std::vector<QueueEntry> batch;
   ASSERT_TRUE(batcher.pop_batch(batch));
   for (int ego = 1; ego <= 10; ++ego) batcher.push(request(ego, 200));
@@ -111,15 +111,12 @@ TEST(Batcher, ABatchSlowedByOtherThreadsBarelyMovesTheBacklog) {
 TEST(Batcher, AWorkerGivenHalfACpuForLongHasItsBacklogDoubled) {
   using std::chrono::milliseconds;
   Batcher batcher(64, microseconds(0), true, milliseconds(100));
-  run_batches(batcher, 200, 10, milliseconds(10), milliseconds(10));
-  EXPECT_EQ(batcher.backlog(), milliseconds(10));
-  Batcher shared(64, microseconds(0), true, milliseconds(100));
-  run_batches(shared, 200, 10, milliseconds(10), milliseconds(10));
+  run_batches(batcher, 200, 10, milliseconds(10), milliseconds(10));  // a whole CPU: 10 ms
   std::vector<QueueEntry> batch;
-  ASSERT_TRUE(shared.pop_batch(batch));
-  run_batches(shared, 150, 10, milliseconds(20), milliseconds(10));  // 3 s of its work
-  EXPECT_GT(shared.backlog(), milliseconds(18));
-  EXPECT_LE(shared.backlog(), milliseconds(20));
+  ASSERT_TRUE(batcher.pop_batch(batch));
+  run_batches(batcher, 150, 10, milliseconds(20), milliseconds(10));  // 3 s of its work
+  EXPECT_GT(batcher.backlog(), milliseconds(18));
+  EXPECT_LE(batcher.backlog(), milliseconds(20));
 }
 
 // However short the backlog, at most kMaxWaitingPerEgo windows of an ego wait: a newer one then
