@@ -11,8 +11,8 @@ namespace {
 // Spare buffers kept per queue: enough for the batches in flight; more would only hold memory.
 constexpr std::size_t kSpareBatches = 4;
 constexpr std::size_t kInitialRing = 64;
-// How much a batch's CPU time per entry weighs less than the next one's in the backlog estimate:
-// the last ~8 batches count, so it follows a change of batch size or model within milliseconds.
+// How much a report's CPU time per entry weighs less than the next one's in the backlog estimate:
+// the last ~8 count, so it follows a change of batch size or model within milliseconds.
 constexpr double kCostDecay = 7.0 / 8.0;
 // The worker's time over which its share of a CPU is measured: long against a preemption or a
 // catch-up of the threads it shares a CPU with (tens of milliseconds), short against overload.
@@ -142,15 +142,16 @@ bool Batcher::backlog_reached_locked() const {
          backlog_ns_locked() >= static_cast<double>(supersede_backlog_.count()) * 1e3;
 }
 
-bool Batcher::pop_batch(std::vector<QueueEntry>& out, BatchCost out_took) {
+bool Batcher::pop_batch(std::vector<QueueEntry>& out, WorkerCost work) {
   std::unique_lock lock(mutex_);
-  if (!out.empty() && out_took.wall.count() > 0) {
-    const auto wall = static_cast<double>(out_took.wall.count());
-    // The two clocks are read a moment apart: CPU time past the wall time is the reading's error.
+  if (work.entries > 0 && work.wall.count() > 0) {
+    const auto wall = static_cast<double>(work.wall.count());
+    // The clocks are read a moment apart, and the CPU time holds the worker's turns in this
+    // function: CPU time past the wall time is not time its batches took.
     const double cpu =
-        out_took.cpu.count() > 0 ? std::min(static_cast<double>(out_took.cpu.count()), wall) : wall;
+        work.cpu.count() > 0 ? std::min(static_cast<double>(work.cpu.count()), wall) : wall;
     recent_cpu_ns_ = recent_cpu_ns_ * kCostDecay + cpu;
-    recent_entries_ = recent_entries_ * kCostDecay + static_cast<double>(out.size());
+    recent_entries_ = recent_entries_ * kCostDecay + static_cast<double>(work.entries);
     const double keep = std::exp(-wall / kShareWindowNs);
     share_wall_ns_ = share_wall_ns_ * keep + wall;
     share_cpu_ns_ = share_cpu_ns_ * keep + cpu;

@@ -10,13 +10,14 @@
 // dropped under load, and no ego is starved. With less queued, the newer window queues behind
 // it: a burst of an ego's windows after a short pause (its late frames arrive back to back) is
 // then served rather than shed, and sustained overload, where the backlog stays long, sheds.
-// The backlog is estimated from the worker's own batches: the entries queued, times the CPU time
-// an entry of its last ~8 batches took, times the wall time per CPU time of its last ~second of
-// work (the share of a CPU it gets). A few batches slowed by other threads or preemption then
-// barely move it, and a worker that gets only part of a CPU for long is estimated slower. At most
-// kMaxWaitingPerEgo windows of an ego wait, however short the backlog, so the queue stays bounded
-// by a small multiple of the number of egos. An "unregister" entry closes an ego's stream after its
-// last window. Every ego maps to one worker, so intents of an ego are published in order.
+// The backlog is estimated from what the worker reports of its work: the entries queued, times
+// the CPU time an entry took in its last ~8 reports (~1 ms of work each), times the wall time per
+// CPU time of its last ~second of work (the share of a CPU it gets). A few batches slowed by other
+// threads or preemption then barely move it, and a worker that gets only part of a CPU for long is
+// estimated slower. At most kMaxWaitingPerEgo windows of an ego wait, however short the backlog, so
+// the queue stays bounded by a small multiple of the number of egos. An "unregister" entry closes
+// an ego's stream after its last window. Every ego maps to one worker, so intents of an ego are
+// published in order.
 //
 // Window buffers circulate instead of being allocated per window: pop_batch() keeps the scenes
 // buffers of the batch it is handed back (bounded), and each push gives one to the request it
@@ -40,11 +41,12 @@
 
 namespace lanecast::service {
 
-// What the worker spent on a batch: wall time, and its own CPU time in that (0: not measured,
-// taken as the wall time).
-struct BatchCost {
+// What the worker spent on its batches since it last reported: their wall time, its own CPU time
+// in that (0: not measured, taken as the wall time), and the entries they held.
+struct WorkerCost {
   std::chrono::nanoseconds wall{0};
   std::chrono::nanoseconds cpu{0};
+  std::size_t entries = 0;
 };
 
 struct QueueEntry {
@@ -76,9 +78,9 @@ class Batcher {
   void push_unregister(std::int32_t ego_id, std::uint32_t segment_id);
   // Blocks until a batch is ready (or stop() was called and the queue is empty: returns false).
   // After stop(), returns whatever remains without waiting. What `out` held (the previous batch)
-  // is recycled; `out_took` is what the worker spent on it (wall 0: not measured), from which the
-  // queue's backlog is estimated.
-  bool pop_batch(std::vector<QueueEntry>& out, BatchCost out_took = {});
+  // is recycled. `work` is what the worker did since its last report (none: nothing to report),
+  // from which the queue's backlog is estimated.
+  bool pop_batch(std::vector<QueueEntry>& out, WorkerCost work = {});
   // Ends the wait for a fuller batch: everything queued now is taken without delay, over as many
   // batches as it needs; what is pushed later waits for a batch as usual.
   void release();
@@ -90,7 +92,7 @@ class Batcher {
 
   std::size_t size() const;
   // The time the worker would take to serve what is queued, at the CPU time per entry of its
-  // recent batches and its recent share of a CPU (0 before its first batch): what
+  // recent work and its recent share of a CPU (0 before its first report): what
   // supersede_backlog is compared with.
   std::chrono::nanoseconds backlog() const;
   // What the queue holds for reuse (release_idle() frees the idle part).
@@ -138,8 +140,8 @@ class Batcher {
   bool stopping_ = false;
   std::uint64_t released_until_ = 0;  // entries with a smaller seq were queued before a release()
   std::vector<std::vector<core::Scene>> spare_scenes_;  // buffers of taken batches, for reuse
-  // The worker's CPU time on its recent batches and their entries, each batch weighing 7/8 of the
-  // one after it: their ratio is the CPU time an entry costs now.
+  // The worker's CPU time in its recent reports and their entries, each report weighing 7/8 of
+  // the one after it: their ratio is the CPU time an entry costs now.
   double recent_cpu_ns_ = 0.0;
   double recent_entries_ = 0.0;
   // Its wall and CPU time over its last ~second of work (kShareWindowNs): their ratio is how much

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
 
 #include "service/ops/cpus.hpp"
 #include "service/ops/thread_name.hpp"
@@ -11,13 +12,18 @@
 namespace lanecast::service {
 namespace {
 
-// The calling thread's CPU time: what a batch cost the worker, without the turns of the threads
-// it shares a CPU with (the backlog estimate scales it by the worker's share of a CPU).
+// The calling thread's CPU time: what its batches cost the worker, without the turns of the
+// threads it shares a CPU with (the backlog estimate scales it by the worker's share of a CPU).
 std::int64_t thread_cpu_ns() {
   timespec ts{};
   if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return 0;  // then the wall time is used
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
+
+// How much work the worker reports to its queue at a time. The CPU clock is a system call, ~1.2 us
+// a read on the VM of bench/README.md (50 times the steady clock): read twice per batch it took
+// ~20% of a window's time at batch 1; once per millisecond of work it takes ~0.1%.
+constexpr std::chrono::nanoseconds kCostReportPeriod = std::chrono::milliseconds(1);
 
 }  // namespace
 
@@ -171,10 +177,12 @@ void WorkerPool::run(Worker& worker) {
   core::LstmWorkspace workspace;
   const core::Model* workspace_model = nullptr;
 
-  BatchCost took;  // of the previous batch: the queue estimates its backlog from it
-  while (worker.queue.pop_batch(batch, took)) {
+  WorkerCost report;  // handed to the queue with the next take: it estimates its backlog from it
+  WorkerCost since_report;
+  std::int64_t reported_cpu_ns = thread_cpu_ns();
+  while (worker.queue.pop_batch(batch, report)) {
+    report = {};
     const std::int64_t taken_ns = steady_now_ns();
-    const std::int64_t taken_cpu_ns = thread_cpu_ns();
     const ServedModel served = models_.current();  // one model for the whole batch
     const core::Model* model = served.model.get();
     runnable.clear();
@@ -287,8 +295,14 @@ void WorkerPool::run(Worker& worker) {
     }
     if (model != nullptr) flush();
     counters_.batches.fetch_add(1, std::memory_order_relaxed);
-    took.wall = std::chrono::nanoseconds(steady_now_ns() - taken_ns);
-    took.cpu = std::chrono::nanoseconds(thread_cpu_ns() - taken_cpu_ns);
+    since_report.wall += std::chrono::nanoseconds(steady_now_ns() - taken_ns);
+    since_report.entries += batch.size();
+    if (since_report.wall >= kCostReportPeriod) {
+      const std::int64_t cpu_ns = thread_cpu_ns();
+      since_report.cpu = std::chrono::nanoseconds(cpu_ns - reported_cpu_ns);
+      reported_cpu_ns = cpu_ns;
+      report = std::exchange(since_report, WorkerCost{});
+    }
   }
 }
 

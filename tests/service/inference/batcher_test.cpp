@@ -60,8 +60,8 @@ TEST(Batcher, AWindowSupersedesOnceTheQueueHoldsSupersedeBacklogOfWork) {
   ASSERT_TRUE(batcher.pop_batch(batch));
   ASSERT_EQ(batch.size(), 2U);
   for (int ego = 1; ego <= 9; ++ego) batcher.push(request(ego, 10));
-  EXPECT_EQ(batcher.backlog(), milliseconds(0));             // nothing measured yet
-  ASSERT_TRUE(batcher.pop_batch(batch, {milliseconds(2)}));  // the two entries took 2 ms
+  EXPECT_EQ(batcher.backlog(), milliseconds(0));                    // nothing measured yet
+  ASSERT_TRUE(batcher.pop_batch(batch, {milliseconds(2), {}, 2}));  // two entries took 2 ms
   ASSERT_EQ(batch.size(), 9U);
   for (int ego = 1; ego <= 9; ++ego) EXPECT_FALSE(batcher.push(request(ego, 30)));
   EXPECT_EQ(batcher.backlog(), milliseconds(9));
@@ -82,7 +82,7 @@ void run_batches(Batcher& batcher, int batches, int entries, std::chrono::nanose
   ASSERT_TRUE(batcher.pop_batch(batch));
   for (int b = 0; b < batches; ++b) {
     for (int ego = 1; ego <= entries; ++ego) batcher.push(request(ego, b + 1));
-    ASSERT_TRUE(batcher.pop_batch(batch, {wall, cpu}));
+    ASSERT_TRUE(batcher.pop_batch(batch, {wall, cpu, static_cast<std::size_t>(entries)}));
     ASSERT_EQ(batch.size(), static_cast<std::size_t>(entries));
   }
   for (int ego = 1; ego <= entries; ++ego) batcher.push(request(ego, batches + 1));
@@ -100,7 +100,7 @@ TEST(Batcher, ABatchSlowedByOtherThreadsBarelyMovesTheBacklog) {
   std::vector<QueueEntry> batch;
   ASSERT_TRUE(batcher.pop_batch(batch));
   for (int ego = 1; ego <= 10; ++ego) batcher.push(request(ego, 200));
-  ASSERT_TRUE(batcher.pop_batch(batch, {milliseconds(50), milliseconds(10)}));  // 40 ms waited
+  ASSERT_TRUE(batcher.pop_batch(batch, {milliseconds(50), milliseconds(10), 10}));  // 40 ms waited
   for (int ego = 1; ego <= 10; ++ego) batcher.push(request(ego, 300));
   EXPECT_GT(batcher.backlog(), milliseconds(10));
   EXPECT_LT(batcher.backlog(), milliseconds(11));
