@@ -5,6 +5,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "core/data/lateral_statistics.hpp"
 #include "core/data/statistics.hpp"
 #include "core/roles/lanes.hpp"
 
@@ -48,11 +49,21 @@ void print_statistics(const core::DatasetStatistics& s) {
   row("truck mean speed", pct(s.truck_mean_speed_mps, "m/s"), "~23-24");
   row("time visible", pct(s.visible_time_s, "s"), "median ~13");
   row("minimum time headway", pct(s.min_thw_s, "s"), "median ~1.3 (p10 ~0.5-0.6)");
-  row("lane-change duration", pct(s.lane_change_duration_s, "s"), "median 4-6");
   std::snprintf(b, sizeof b, "%.2f .. %.2f m/s2", s.min_ax_mps2, s.max_ax_mps2);
   row("longitudinal acceleration", b, "within [-8, 3]");
   std::snprintf(b, sizeof b, "%.2f m/s", s.max_abs_vy_mps);
   row("max |lateral speed|", b, "<= 2.5");
+}
+
+void print_lateral_realism(const std::vector<const core::Recording*>& recordings, int vehicles) {
+  const std::vector<core::RealismRow> rows =
+      core::lateral_realism(core::compute_lateral_statistics(recordings), vehicles);
+  std::printf("\nlateral motion against published measurements (docs/simulation.md):\n");
+  for (const core::RealismRow& r : rows) {
+    std::printf("  %-6s %s\n         measured: %s\n         target:   %s  [%s]\n",
+                !r.checked ? "info" : r.within ? "ok" : "OUTSIDE", r.quantity.c_str(),
+                r.measured.c_str(), r.target.c_str(), r.source.c_str());
+  }
 }
 
 }  // namespace
@@ -106,7 +117,9 @@ int run_inspect(const std::vector<std::string>& argv) {
                 s.lane_changes_found == s.lane_changes_declared ? "" : "  (MISMATCH)");
   }
   std::printf("\nall %zu recording(s):\n", all.size());
-  print_statistics(core::compute_statistics(all));
+  const core::DatasetStatistics statistics = core::compute_statistics(all);
+  print_statistics(statistics);
+  print_lateral_realism(all, statistics.vehicles);
   return kExitOk;
 }
 

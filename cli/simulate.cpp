@@ -23,6 +23,12 @@ const std::vector<OptionSpec> kSimulateOptions = {
     {"flow", true, "inflow in vehicles per hour and direction (default: by location, 1700-2700)"},
     {"truck-share", true, "fraction of trucks in the inflow, 0..1 (default: by location, ~0.17)"},
     {"speed-limit", true, "speed limit in km/h, or 'none' (default: by location)"},
+    {"aborted-share", true,
+     "share of started lane changes that turn back before the crossing, 0..0.5 (default 0.05; no "
+     "published rate: sweep it)"},
+    {"fragmented-share", true,
+     "share of completed lane changes that pause part way, 0..1 (default 0.25, as measured on "
+     "NGSIM)"},
     {"warmup", true, "seconds simulated before recording starts (default 200)"},
     {"jobs", true, "recordings simulated in parallel (default 2)"},
     {"force", false, "write into a folder that is not empty"},
@@ -37,8 +43,10 @@ int run_simulate(const std::vector<std::string>& argv) {
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
                                   "Simulates highway traffic (IDM car following, MOBIL lane "
-                                  "changes with keep-right) and writes highD-format "
-                                  "recordings of a 420 m window, like a drone's view.",
+                                  "changes with keep-right, lateral motion calibrated to "
+                                  "published measurements: docs/simulation.md) and writes "
+                                  "highD-format recordings of a 420 m window, like a drone's "
+                                  "view.",
                                   kSimulateOptions)
                           .c_str());
     return kExitOk;
@@ -60,11 +68,16 @@ int run_simulate(const std::vector<std::string>& argv) {
   core::Result<int> lanes = args->integer("lanes", 0, 2, 3);
   core::Result<double> flow = args->number("flow", 0.0, 1.0, 8000.0);
   core::Result<double> trucks = args->number("truck-share", -1.0, 0.0, 1.0);
+  const core::LaneChangeMix mix_defaults;
+  core::Result<double> aborted = args->number("aborted-share", mix_defaults.aborted_share, 0.0, 0.5);
+  core::Result<double> fragmented =
+      args->number("fragmented-share", mix_defaults.fragmented_share, 0.0, 1.0);
   core::Result<double> warmup = args->number("warmup", 200.0, 0.0, 3600.0);
   core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
   for (const core::Status& s :
        {count.status(), first_id.status(), seed.status(), minutes.status(), lanes.status(),
-        flow.status(), trucks.status(), warmup.status(), jobs.status()}) {
+        flow.status(), trucks.status(), aborted.status(), fragmented.status(), warmup.status(),
+        jobs.status()}) {
     if (!s.is_ok()) return fail("simulate", s, kExitUsage);
   }
   double limit_kmh = 0.0;  // 0: by location
@@ -98,6 +111,7 @@ int run_simulate(const std::vector<std::string>& argv) {
     if (*trucks >= 0.0) plan.simulation.truck_share = *trucks;
     if (limit_kmh < 0.0) plan.simulation.speed_limit_mps = -1.0;
     if (limit_kmh > 0.0) plan.simulation.speed_limit_mps = limit_kmh / 3.6;
+    plan.simulation.lane_change_mix = {*aborted, *fragmented};
     if (const core::Status s = plan.validate(); !s.is_ok()) return fail("simulate", s, kExitUsage);
     plans.push_back(plan);
   }

@@ -6,6 +6,7 @@ add_library(lanecast_core STATIC
   data/recording.cpp
   data/highd_io.cpp
   data/statistics.cpp
+  data/lateral_statistics.cpp
   roles/lanes.cpp
   roles/roles.cpp
   features/feature_spec.cpp
@@ -18,6 +19,7 @@ add_library(lanecast_core STATIC
   model/small_gemm.cpp
   model/model.cpp
   metrics/metrics.cpp
+  sim/lateral.cpp
   sim/simulator.cpp
   sim/recorder.cpp
 )

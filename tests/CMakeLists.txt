@@ -27,7 +27,8 @@ add_library(lanecast_test_support STATIC support/recording_builder.cpp)
 target_link_libraries(lanecast_test_support PUBLIC lanecast_core)
 lanecast_warnings(lanecast_test_support)
 
-lanecast_test(core_data_test unit core/data/highd_io_test.cpp core/data/recording_test.cpp)
+lanecast_test(core_data_test unit core/data/highd_io_test.cpp core/data/recording_test.cpp
+              core/data/lateral_statistics_test.cpp)
 lanecast_test(core_roles_test unit core/roles/lanes_test.cpp core/roles/roles_test.cpp)
 lanecast_test(core_features_test unit core/features/feature_spec_test.cpp
               core/features/features_test.cpp core/features/samples_test.cpp)
@@ -47,7 +48,7 @@ target_link_libraries(core_model_alloc_test PRIVATE lanecast_counting_allocator)
 target_compile_definitions(core_model_alloc_test PRIVATE
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
-lanecast_test(core_sim_test unit core/sim/simulator_test.cpp)
+lanecast_test(core_sim_test unit core/sim/simulator_test.cpp core/sim/lateral_test.cpp)
 lanecast_test(core_train_test unit core/train/trainer_test.cpp)
 target_link_libraries(core_train_test PRIVATE lanecast_train)
 # Simulates the whole default dataset once (16 x 17 min, ~10 s on two cores).

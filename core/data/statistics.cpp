@@ -26,30 +26,9 @@ Percentiles percentiles(std::vector<double> values) {
   return p;
 }
 
-double lane_change_duration_s(const Recording& recording, int vehicle_id, int lane_change_frame,
-                              double min_lateral_speed_mps) {
-  const TrackMeta& t = recording.track(vehicle_id);
-  const TrackRow* at = recording.row_at(vehicle_id, lane_change_frame);
-  const TrackRow* before = recording.row_at(vehicle_id, lane_change_frame - 1);
-  if (at == nullptr || before == nullptr) return 0.0;
-  // Image-y direction of the motion: towards the new lane's side.
-  const double sign = at->centre_y_m() >= before->centre_y_m() ? 1.0 : -1.0;
-  auto moving = [&](int f) {
-    const TrackRow* r = recording.row_at(vehicle_id, f);
-    return r != nullptr && r->y_velocity_mps * sign > min_lateral_speed_mps;
-  };
-  int first = lane_change_frame;
-  while (first - 1 >= t.initial_frame && moving(first - 1)) --first;
-  int last = lane_change_frame;
-  while (last + 1 <= t.final_frame && moving(last + 1)) ++last;
-  // Motion cut by the edges of the recorded window cannot be measured.
-  if (first == t.initial_frame || last == t.final_frame) return 0.0;
-  return static_cast<double>(last - first + 1) / recording.meta.frame_rate;
-}
-
 DatasetStatistics compute_statistics(std::span<const Recording* const> recordings) {
   DatasetStatistics s;
-  std::vector<double> car_speed, truck_speed, visible, min_thw, lc_duration;
+  std::vector<double> car_speed, truck_speed, visible, min_thw;
   for (const Recording* r : recordings) {
     ++s.recordings;
     s.duration_s += r->meta.duration_s;
@@ -72,11 +51,7 @@ DatasetStatistics compute_statistics(std::span<const Recording* const> recording
                                  row.x_acceleration_mps2 * (t.driving_direction == 1 ? -1.0 : 1.0));
         s.max_abs_ax_mps2 = std::max(s.max_abs_ax_mps2, std::abs(row.x_acceleration_mps2));
         s.max_abs_vy_mps = std::max(s.max_abs_vy_mps, std::abs(row.y_velocity_mps));
-        if (i > 0 && row.lane_id != rows[i - 1].lane_id) {
-          ++changes;
-          const double d = lane_change_duration_s(*r, t.id, row.frame);
-          if (d > 0.0) lc_duration.push_back(d);
-        }
+        if (i > 0 && row.lane_id != rows[i - 1].lane_id) ++changes;
       }
       s.lane_changes_found += changes;
       if (changes > 0) (truck ? s.trucks_changing : s.cars_changing)++;
@@ -86,7 +61,6 @@ DatasetStatistics compute_statistics(std::span<const Recording* const> recording
   s.truck_mean_speed_mps = percentiles(truck_speed);
   s.visible_time_s = percentiles(visible);
   s.min_thw_s = percentiles(min_thw);
-  s.lane_change_duration_s = percentiles(lc_duration);
   return s;
 }
 

@@ -34,7 +34,6 @@ struct DatasetStatistics {
   Percentiles truck_mean_speed_mps;
   Percentiles visible_time_s;
   Percentiles min_thw_s;               // per vehicle, over vehicles that ever had a leader
-  Percentiles lane_change_duration_s;  // start to end of the lateral motion around each crossing
   double max_abs_ax_mps2 = 0.0;
   double min_ax_mps2 = 0.0;
   double max_ax_mps2 = 0.0;
@@ -53,11 +52,5 @@ struct DatasetStatistics {
 };
 
 DatasetStatistics compute_statistics(std::span<const Recording* const> recordings);
-
-// The duration of the lateral motion of the lane change of `vehicle_id` whose first frame in the
-// new lane is `lane_change_frame`: the frames around it in which the vehicle moves towards the new
-// lane faster than `min_lateral_speed_mps`. 0 when it cannot be measured.
-double lane_change_duration_s(const Recording& recording, int vehicle_id, int lane_change_frame,
-                              double min_lateral_speed_mps = 0.1);
 
 }  // namespace lanecast::core

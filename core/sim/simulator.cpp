@@ -4,7 +4,6 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
-#include <numbers>
 
 namespace lanecast::core {
 
@@ -47,6 +46,12 @@ Status SimulationConfig::validate() const {
     return Status::invalid_argument(
         "road: expected a window of >= 50 m starting >= 200 m after the entry and ending >= 200 m "
         "before the exit of a road of at most 20 km");
+  }
+  const LaneChangeMix& mix = lane_change_mix;
+  if (!(mix.aborted_share >= 0.0 && mix.aborted_share <= 0.5) ||
+      !(mix.fragmented_share >= 0.0 && mix.fragmented_share <= 1.0)) {
+    return Status::invalid_argument(
+        "lane-change mix: expected an aborted share in [0, 0.5] and a fragmented share in [0, 1]");
   }
   return Status::ok();
 }
@@ -101,9 +106,8 @@ Simulator::Driver Simulator::draw_driver(VehicleClass vehicle_class) {
     d.idm.max_accel_mps2 = rng_.uniform(0.4, 0.8);
     d.idm.comfort_decel_mps2 = 1.5;
     d.mobil.politeness = rng_.uniform(0.3, 0.6);
-    d.mobil.threshold_mps2 = rng_.uniform(0.25, 0.35);
-    d.mobil.right_bias_mps2 = rng_.uniform(0.5, 0.8);
-    d.lane_change_median_s = 7.0;
+    d.mobil.threshold_mps2 = rng_.uniform(0.12, 0.3);
+    d.mobil.right_bias_mps2 = rng_.uniform(0.1, 0.25);
   } else {
     d.idm.desired_speed_mps = limit > 0
                                   ? clamp_normal(rng_, limit + 2.0, 3.0, 0.8 * limit, limit + 12.0)
@@ -116,14 +120,9 @@ Simulator::Driver Simulator::draw_driver(VehicleClass vehicle_class) {
     d.mobil.politeness = rng_.uniform(0.1, 0.5);
     d.mobil.threshold_mps2 = rng_.uniform(0.5, 1.0);
     d.mobil.right_bias_mps2 = rng_.uniform(0.1, 0.2);
-    d.lane_change_median_s = 5.8;  // measured from |vy| > 0.1 m/s this is a ~5 s manoeuvre
   }
   d.idm.min_gap_m = 2.0;
-  for (int i = 0; i < 2; ++i) {
-    d.wander_amplitude_m[i] = rng_.uniform(0.02, 0.06);
-    d.wander_omega[i] = 2.0 * std::numbers::pi / rng_.uniform(8.0, 25.0);
-    d.wander_phase[i] = rng_.uniform(0.0, 2.0 * std::numbers::pi);
-  }
+  d.wander = draw_wander(vehicle_class, rng_);
   return d;
 }
 
@@ -266,10 +265,10 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
   if (best < 0) return;
   a.target_lane = best;
   a.change_start_s = now;
-  // Lognormal durations: cars' median 5 s (90% within ~3.5-7.2 s), trucks slower.
-  a.change_duration_s =
-      std::clamp(a.driver.lane_change_median_s * std::exp(0.22 * rng_.normal()), 3.4, 10.0);
+  a.change = draw_lane_change(a.driver.vehicle_class, best > a.lane, me.speed_mps,
+                              config_.lane_change_mix, rng_);
   ++lane_changes_;
+  if (!a.change.reaches_target()) ++lane_changes_aborted_;
 }
 
 void Simulator::arrive(Direction& d) {
@@ -335,6 +334,8 @@ void Simulator::arrive(Direction& d) {
     a.v.s_m = length / 2.0;
     a.v.speed_mps = speed;
     a.lane = a.target_lane = lane;
+    a.keeping = LaneKeeping(driver.wander,
+                            preferred_offset_m(driver.vehicle_class, lane, n, driver.wander), rng_);
     a.entry_time_s = now;
     a.next_decision_s = now + rng_.uniform(0.0, kDecisionPeriod_s);
     update_public(d, a);
@@ -346,29 +347,36 @@ void Simulator::arrive(Direction& d) {
   }
 }
 
+void Simulator::step_lane_keeping(const Direction& d, Agent& a) {
+  const auto n = static_cast<int>(d.occupancy.size());
+  const auto k = static_cast<std::size_t>(a.lane);
+  // The centre keeps clear of the markings by lane keeping alone: only a lane change crosses one.
+  const double limit = (d.marking_d_m[k + 1] - d.marking_d_m[k]) / 2.0 - 0.35;
+  const VehicleClass c = a.driver.vehicle_class;
+  double preferred = preferred_offset_m(c, a.lane, n, a.driver.wander);
+  if (a.target_lane != a.lane) {
+    // Across a lane change the preferred offset moves with the manoeuvre, so the whole motion is
+    // one smooth step (the follower would otherwise lag behind it once in the new lane).
+    const double share = a.change.at(time_s() - a.change_start_s).position;
+    preferred += share * (preferred_offset_m(c, a.target_lane, n, a.driver.wander) - preferred);
+  }
+  a.keeping.step(kDt, preferred, limit, a.target_lane == a.lane, rng_);
+}
+
 void Simulator::update_public(const Direction& d, Agent& a) const {
   SimVehicle& v = a.v;
-  const double t = time_s();
-  // Lateral position from the right edge: the lane centre, the lane change's minimum-jerk profile,
-  // and a slow in-lane wander; velocity and acceleration are their exact derivatives.
-  double lat = lane_centre_d(d, a.lane);
-  double lat_v = 0.0;
-  double lat_a = 0.0;
+  // Lateral position from the right edge (towards the driver's left): the lane centre, the lane
+  // change's profile and the in-lane offset; velocity and acceleration are their derivatives.
+  const Lateral& keep = a.keeping.state();
+  double lat = lane_centre_d(d, a.lane) + keep.position;
+  double lat_v = keep.velocity;
+  double lat_a = keep.acceleration;
   if (a.target_lane != a.lane) {
-    const double width = lane_centre_d(d, a.target_lane) - lat;
-    const double T = a.change_duration_s;
-    const double tau = (t - a.change_start_s) / T;
-    lat += width * min_jerk(tau);
-    lat_v = width * min_jerk_velocity(tau) / T;
-    lat_a = width * min_jerk_acceleration(tau) / (T * T);
-  }
-  for (int i = 0; i < 2; ++i) {
-    const double amp = a.driver.wander_amplitude_m[i];
-    const double w = a.driver.wander_omega[i];
-    const double phase = w * t + a.driver.wander_phase[i];
-    lat += amp * std::sin(phase);
-    lat_v += amp * w * std::cos(phase);
-    lat_a -= amp * w * w * std::sin(phase);
+    const double width = lane_centre_d(d, a.target_lane) - lane_centre_d(d, a.lane);
+    const Lateral c = a.change.at(time_s() - a.change_start_s);
+    lat += width * c.position;
+    lat_v += width * c.velocity;
+    lat_a += width * c.acceleration;
   }
   const double sx = d.number == 1 ? -1.0 : 1.0;
   v.x_m = d.number == 1 ? config_.window_start_m + config_.window_length_m - v.s_m
@@ -391,7 +399,9 @@ void Simulator::step() {
       Agent& a = d.agents[i];
       if (a.target_lane == a.lane && now >= a.next_decision_s) {
         a.next_decision_s = now + rng_.uniform(0.5, 1.5) * kDecisionPeriod_s;
-        if (now - a.last_change_end_s >= kAntiHopping_s && now - a.entry_time_s > 2.0) {
+        // A driver drifting in the lane is not looking for another one.
+        if (now - a.last_change_end_s >= kAntiHopping_s && now - a.entry_time_s > 2.0 &&
+            !a.keeping.drifting()) {
           decide_lane_change(d, i, now);
           if (a.target_lane != a.lane) build_occupancy(d);
         }
@@ -413,8 +423,12 @@ void Simulator::step() {
   const double t = time_s();
   for (Direction& d : dirs_) {
     for (Agent& a : d.agents) {
-      if (a.target_lane != a.lane && t >= a.change_start_s + a.change_duration_s) {
-        a.lane = a.target_lane;
+      if (a.target_lane != a.lane && t >= a.change_start_s + a.change.duration_s()) {
+        if (a.change.reaches_target()) {
+          a.lane = a.target_lane;
+        } else {
+          a.target_lane = a.lane;  // aborted: back in the old lane
+        }
         a.last_change_end_s = t;
       }
     }
@@ -426,7 +440,10 @@ void Simulator::step() {
                    d.agents.end());
     build_occupancy(d);
     arrive(d);
-    for (Agent& a : d.agents) update_public(d, a);
+    for (Agent& a : d.agents) {
+      step_lane_keeping(d, a);
+      update_public(d, a);
+    }
   }
   public_.clear();
   for (const Direction& d : dirs_) {

@@ -1,5 +1,6 @@
 // A microscopic highway simulator: two carriageways of 2 or 3 lanes, drivers with their own IDM and
-// MOBIL parameters, inflow at the road's entry, smooth lateral lane changes. A step API advances
+// MOBIL parameters, inflow at the road's entry, lateral motion calibrated to published measurements
+// (lateral.hpp: log-normal, fragmented and aborted lane changes, lane keeping that wanders). A step API advances
 // every vehicle by one frame (1/25 s); the recorder (recorder.hpp) turns steps into highD-format
 // recordings of a window in the middle of the road, and the load generator drives it live.
 //
@@ -15,6 +16,7 @@
 #include "core/data/recording.hpp"
 #include "core/random.hpp"
 #include "core/roles/lanes.hpp"
+#include "core/sim/lateral.hpp"
 #include "core/sim/traffic_model.hpp"
 #include "core/status.hpp"
 
@@ -28,6 +30,7 @@ struct SimulationConfig {
   double road_length_m = 1400.0;
   double window_start_m = 600.0;  // the recorded window along s, like a drone's view
   double window_length_m = 420.0;
+  LaneChangeMix lane_change_mix;  // aborted and fragmented shares
   std::uint64_t seed = 1;
 
   // Checks every value; errors name the option and the accepted range.
@@ -52,7 +55,7 @@ struct SimVehicle {
   double ax_mps2 = 0.0;
   double ay_mps2 = 0.0;
   int lane_id = 0;  // highD lane id of the box centre
-  bool changing_lane = false;
+  bool changing_lane = false;  // in a lane-change manoeuvre, aborted ones included
 };
 
 class Simulator {
@@ -77,6 +80,7 @@ class Simulator {
   // Counters over the whole run.
   std::uint64_t vehicles_entered() const { return next_id_ - 1; }
   std::uint64_t lane_changes_started() const { return lane_changes_; }
+  std::uint64_t lane_changes_aborted() const { return lane_changes_aborted_; }
   std::uint64_t arrivals_dropped() const { return arrivals_dropped_; }  // the entry was jammed
 
  private:
@@ -84,18 +88,16 @@ class Simulator {
     VehicleClass vehicle_class = VehicleClass::kCar;
     IdmParams idm;
     MobilParams mobil;
-    double lane_change_median_s = 5.0;
-    double wander_amplitude_m[2] = {0.0, 0.0};
-    double wander_omega[2] = {0.0, 0.0};
-    double wander_phase[2] = {0.0, 0.0};
+    WanderParams wander;
   };
   struct Agent {
     SimVehicle v;
     Driver driver;
     int lane = 0;         // lane index from the right (0 = rightmost)
-    int target_lane = 0;  // == lane unless changing
+    int target_lane = 0;  // == lane unless changing (or trying to, for an aborted change)
     double change_start_s = 0.0;
-    double change_duration_s = 0.0;
+    LaneChangeProfile change;
+    LaneKeeping keeping;
     double last_change_end_s = -1e9;
     double next_decision_s = 0.0;
     double entry_time_s = 0.0;
@@ -125,6 +127,7 @@ class Simulator {
   double acceleration(const Direction& d, const Agent& a, std::size_t self) const;
   void decide_lane_change(Direction& d, std::size_t index, double now);
   double lane_centre_d(const Direction& d, int lane) const;
+  void step_lane_keeping(const Direction& d, Agent& a);
   void update_public(const Direction& d, Agent& a) const;
 
   SimulationConfig config_;
@@ -137,6 +140,7 @@ class Simulator {
   std::uint64_t steps_ = 0;
   std::uint64_t next_id_ = 1;
   std::uint64_t lane_changes_ = 0;
+  std::uint64_t lane_changes_aborted_ = 0;
   std::uint64_t arrivals_dropped_ = 0;
 };
 

@@ -1,6 +1,7 @@
 // The realism targets of the simulator, checked on lanecast's default dataset (what
 // `lanecast simulate --out DIR` writes with no other option: 16 recordings of 17 minutes).
-// Targets are highD's published aggregates (shared notes, issue #3); each band says how close.
+// Targets are highD's published aggregates and the lateral-realism table of docs/simulation.md;
+// each band says how close.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,6 +11,7 @@
 #include <unistd.h>
 
 #include "core/data/highd_io.hpp"
+#include "core/data/lateral_statistics.hpp"
 #include "core/data/statistics.hpp"
 #include "core/roles/lanes.hpp"
 #include "core/roles/roles.hpp"
@@ -106,11 +108,19 @@ TEST_F(DefaultDataset, SpeedsLikeHighD) {
   EXPECT_LE(all_roads.truck_mean_speed_mps.p50, 24.5);
 }
 
-TEST_F(DefaultDataset, VisibilityHeadwaysAndLaneChangeDurationsLikeHighD) {
+TEST_F(DefaultDataset, EveryLateralRealismRowWithinItsPublishedBand) {
+  const std::vector<const Recording*> recordings = all();
+  const DatasetStatistics aggregate = compute_statistics(recordings);
+  for (const RealismRow& row :
+       lateral_realism(compute_lateral_statistics(recordings), aggregate.vehicles)) {
+    EXPECT_TRUE(!row.checked || row.within)
+        << row.quantity << "\n  measured: " << row.measured << "\n  target:   " << row.target;
+  }
+}
+
+TEST_F(DefaultDataset, VisibilityAndHeadwaysLikeHighD) {
   const DatasetStatistics s = compute_statistics(all());
   EXPECT_NEAR(s.visible_time_s.p50, 13.0, 1.5);
-  EXPECT_GE(s.lane_change_duration_s.p50, 4.0);
-  EXPECT_LE(s.lane_change_duration_s.p50, 6.0);
   // highD: median ~1.3 s, 10th percentile ~0.5-0.6 s.
   EXPECT_NEAR(s.min_thw_s.p50, 1.3, 0.15);
   EXPECT_GE(s.min_thw_s.p10, 0.45);
@@ -147,7 +157,9 @@ TEST_F(DefaultDataset, LateralVelocityIsTheDerivativeOfTheWrittenPosition) {
       worst = std::max(worst, std::abs(dy - rows[i].y_velocity_mps));
     }
   }
-  EXPECT_LT(worst, 0.06);  // rounding to 0.01 m over 0.4 s, and curvature
+  // Rounding to 0.01 m over 0.4 s (0.025 m/s either way), and the curvature of lateral
+  // accelerations up to ~2 m/s2 in the steepest lane changes.
+  EXPECT_LT(worst, 0.08);
 }
 
 }  // namespace

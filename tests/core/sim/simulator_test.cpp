@@ -66,6 +66,12 @@ TEST(SimulationConfig, RejectsImpossibleParameters) {
   c = {};
   c.road_length_m = 900;
   EXPECT_FALSE(c.validate().is_ok());
+  c = {};
+  c.lane_change_mix.aborted_share = 0.6;
+  EXPECT_FALSE(c.validate().is_ok());
+  c = {};
+  c.lane_change_mix.fragmented_share = -0.1;
+  EXPECT_FALSE(c.validate().is_ok());
   RecordingPlan plan;
   plan.minutes = 0;
   EXPECT_FALSE(simulate_recording(plan));
@@ -108,6 +114,40 @@ TEST(Recorder, IsDeterministicAndSeedsDiffer) {
   const Recording c = *simulate_recording(plan);
   EXPECT_NE(format_tracks(a.rows), format_tracks(c.rows));
 }
+
+// Each vehicle's lane changes over 20 minutes: aborted ones never flip its lane id, completed ones
+// flip it exactly once (no flicker at the marking).
+TEST(Simulator, AbortedChangesKeepTheLaneAndCompletedOnesCrossOnce) {
+  SimulationConfig c;
+  c.seed = 9;
+  c.lane_change_mix.aborted_share = 0.3;
+  Simulator sim(c);
+  std::map<std::uint64_t, std::pair<int, bool>> last;  // lane id, changing
+  std::map<std::uint64_t, int> flips_in_manoeuvre;
+  int flips = 0;
+  for (int i = 0; i < 25 * 60 * 20; ++i) {
+    sim.step();
+    for (const SimVehicle& v : sim.vehicles()) {
+      auto [it, inserted] = last.try_emplace(v.id, v.lane_id, v.changing_lane);
+      if (!inserted && it->second.first != v.lane_id) {
+        ++flips;
+        EXPECT_TRUE(v.changing_lane || it->second.second) << "vehicle " << v.id;
+        EXPECT_EQ(++flips_in_manoeuvre[v.id], 1) << "vehicle " << v.id << " flickered";
+      }
+      if (!v.changing_lane) flips_in_manoeuvre.erase(v.id);
+      it->second = {v.lane_id, v.changing_lane};
+    }
+  }
+  const std::uint64_t completed = sim.lane_changes_started() - sim.lane_changes_aborted();
+  EXPECT_GT(sim.lane_changes_aborted(), 50U);
+  EXPECT_NEAR(static_cast<double>(sim.lane_changes_aborted()) /
+                  static_cast<double>(sim.lane_changes_started()),
+              0.3, 0.05);
+  // Every completed change crosses once (those still under way at the end may not have yet).
+  EXPECT_LE(static_cast<std::uint64_t>(flips), completed);
+  EXPECT_GE(static_cast<std::uint64_t>(flips) + 60, completed);
+}
+
 
 }  // namespace
 }  // namespace lanecast::core
