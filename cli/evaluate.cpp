@@ -113,7 +113,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
     const std::vector<float> scores = score_samples(**model, *set);
     std::vector<int> labels;
     for (const core::SampleInfo& info : set->info) labels.push_back(info.label);
-    const core::BinaryMetrics m = core::binary_metrics(labels, scores, def.threshold);
+    const core::BinaryMetrics m = core::binary_metrics(labels, scores, def.decision.on_threshold);
     nlohmann::json j = metrics_json(m);
     std::printf("%-8s %6zu windows (%zu lane changes): %s\n", set_name, set->size(),
                 set->count_label(1), format_metrics(m).c_str());
@@ -140,7 +140,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
     }
     if (std::string(set_name) == "balanced") {
       for (const auto& [rec, ls] : per) {
-        const core::BinaryMetrics pm = core::binary_metrics(ls.first, ls.second, def.threshold);
+        const core::BinaryMetrics pm = core::binary_metrics(ls.first, ls.second, def.decision.on_threshold);
         j["per_recording"][std::to_string(rec)] = metrics_json(pm);
         std::printf("  recording %02d: %s\n", rec, format_metrics(pm).c_str());
       }

@@ -177,7 +177,7 @@ int run_train(const std::vector<std::string>& argv) {
   def.spec = *spec;
   def.normalisation = trained->normalisation;
   def.network = trained->network;
-  def.threshold = 0.5;
+  def.decision = core::DecisionRule::threshold(0.5);
   std::string command = "lanecast train";
   for (const std::string& a : argv) command += " " + a;
   def.provenance = {
@@ -242,7 +242,7 @@ int run_train(const std::vector<std::string>& argv) {
     std::vector<int> labels;
     for (const core::SampleInfo& info : set->info) labels.push_back(info.label);
     const core::BinaryMetrics m =
-        core::binary_metrics(labels, score_samples(**model, *set), def.threshold);
+        core::binary_metrics(labels, score_samples(**model, *set), def.decision.on_threshold);
     metrics[name] = metrics_json(m);
     std::printf("%s (%zu windows, balanced): %s\n", name, set->size(), format_metrics(m).c_str());
   }

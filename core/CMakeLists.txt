@@ -17,8 +17,10 @@ add_library(lanecast_core STATIC
   model/int8_gemm.cpp
   model/lstm_cell.cpp
   model/small_gemm.cpp
+  model/decision.cpp
   model/model.cpp
   metrics/metrics.cpp
+  metrics/alarms.cpp
   sim/lateral.cpp
   sim/simulator.cpp
   sim/recorder.cpp

@@ -12,6 +12,7 @@ add_library(lanecast_service_logic STATIC
   inference/model_store.cpp
   inference/sensor_view.cpp
   inference/worker_pool.cpp
+  inference/ego_decisions.cpp
   ops/cpus.cpp
 )
 target_link_libraries(lanecast_service_logic PUBLIC lanecast_core Threads::Threads)

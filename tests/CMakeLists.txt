@@ -35,7 +35,7 @@ lanecast_test(core_features_test unit core/features/feature_spec_test.cpp
 lanecast_test(core_model_test unit core/model/lstm_test.cpp core/model/model_test.cpp
               core/model/bf16_gemm_test.cpp core/model/int8_gemm_test.cpp
               core/model/small_gemm_test.cpp
-              core/model/lstm_cell_test.cpp)
+              core/model/lstm_cell_test.cpp core/model/decision_test.cpp)
 target_compile_definitions(core_model_test PRIVATE
   LANECAST_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
@@ -47,7 +47,7 @@ lanecast_test(core_model_alloc_test unit core/model/allocation_test.cpp)
 target_link_libraries(core_model_alloc_test PRIVATE lanecast_counting_allocator)
 target_compile_definitions(core_model_alloc_test PRIVATE
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
-lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp)
+lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp core/metrics/alarms_test.cpp)
 lanecast_test(core_sim_test unit core/sim/simulator_test.cpp core/sim/lateral_test.cpp)
 lanecast_test(core_train_test unit core/train/trainer_test.cpp)
 target_link_libraries(core_train_test PRIVATE lanecast_train)
@@ -74,7 +74,8 @@ lanecast_test(service_session_test unit service/session/ring_test.cpp
               service/session/validation_test.cpp)
 target_link_libraries(service_session_test PRIVATE lanecast_service_test_support)
 lanecast_test(service_inference_test unit service/inference/batcher_test.cpp
-              service/inference/worker_pool_test.cpp service/inference/sensor_view_test.cpp)
+              service/inference/worker_pool_test.cpp service/inference/sensor_view_test.cpp
+              service/inference/ego_decisions_test.cpp)
 target_link_libraries(service_inference_test PRIVATE lanecast_service_test_support)
 target_compile_definitions(service_inference_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_test(service_alloc_test unit service/inference/batcher_allocation_test.cpp)

@@ -215,6 +215,33 @@ json spec_to_json(const FeatureSpec& spec) {
           {"horizon_s", spec.horizon_s}};
 }
 
+// The decision rule: a threshold, and optionally a lower one to end an alarm and k of the last n
+// frames to start one (absent fields give the plain threshold of version-1 files).
+Status read_decision(const json& j, DecisionRule& rule) {
+  LANECAST_RETURN_IF_ERROR(read_number(j, "decision", "threshold", rule.on_threshold));
+  rule.off_threshold = rule.on_threshold;
+  if (j.contains("off_threshold")) {
+    LANECAST_RETURN_IF_ERROR(read_number(j, "decision", "off_threshold", rule.off_threshold));
+  }
+  if (j.contains("k") || j.contains("n")) {
+    LANECAST_RETURN_IF_ERROR(read_int(j, "decision", "k", rule.k));
+    LANECAST_RETURN_IF_ERROR(read_int(j, "decision", "n", rule.n));
+  }
+  if (const Status s = rule.validate(); !s.is_ok()) return Status::parse_error(s.message());
+  return Status::ok();
+}
+
+json decision_to_json(const DecisionRule& rule, bool binary) {
+  json j = {{"classes", binary ? json{"keep", "change"} : json{"keep", "left", "right"}},
+            {"threshold", rule.on_threshold}};
+  if (!rule.is_plain_threshold()) {
+    j["off_threshold"] = rule.off_threshold;
+    j["k"] = rule.k;
+    j["n"] = rule.n;
+  }
+  return j;
+}
+
 Status read_layers(const json& root, ModelDefinition& def) {
   Result<const json*> layers_json = member(root, "", "layers");
   if (!layers_json) return layers_json.status();
@@ -403,9 +430,7 @@ Result<std::shared_ptr<const Model>> Model::create(ModelDefinition definition) {
     return Status::invalid_argument(
         "normalisation: expected finite means and positive standard deviations");
   }
-  if (!(definition.threshold > 0.0 && definition.threshold < 1.0)) {
-    return Status::invalid_argument("decision.threshold: expected a probability in (0, 1)");
-  }
+  LANECAST_RETURN_IF_ERROR(definition.decision.validate());
   std::shared_ptr<const Model> model(new Model(std::move(definition)));
   // Replay the test vectors.
   const TestVectors& tv = model->definition_.test_vectors;
@@ -518,9 +543,7 @@ json model_to_json(const ModelDefinition& def) {
            {{"mean", vector_to_json(def.normalisation.mean)},
             {"std", vector_to_json(def.normalisation.std)}}},
           {"layers", layers},
-          {"decision",
-           {{"classes", binary ? json{"keep", "change"} : json{"keep", "left", "right"}},
-            {"threshold", def.threshold}}},
+          {"decision", decision_to_json(def.decision, binary)},
           {"provenance", def.provenance},
           {"metrics", def.metrics},
           {"test_vectors",
@@ -598,10 +621,7 @@ Result<ModelDefinition> model_from_text(std::string_view text, const std::atomic
   Result<const json*> decision = member(root, "", "decision");
   if (!decision) return decision.status();
   if (!(*decision)->is_object()) return expected("decision", "an object", *decision);
-  LANECAST_RETURN_IF_ERROR(read_number(**decision, "decision", "threshold", def.threshold));
-  if (!(def.threshold > 0.0 && def.threshold < 1.0)) {
-    return Status::parse_error("decision.threshold: expected a probability in (0, 1)");
-  }
+  LANECAST_RETURN_IF_ERROR(read_decision(**decision, def.decision));
   for (const char* key : {"provenance", "metrics"}) {
     Result<const json*> m = member(root, "", key);
     if (!m) return m.status();

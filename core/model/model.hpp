@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/features/feature_spec.hpp"
+#include "core/model/decision.hpp"
 #include "core/model/lstm.hpp"
 #include "core/status.hpp"
 
@@ -43,7 +44,7 @@ struct ModelDefinition {
   FeatureSpec spec;
   Normalisation normalisation;
   LstmNetwork network;
-  double threshold = 0.5;  // P(change) at or above which the decision is "change"
+  DecisionRule decision;  // from an ego's P(change), frame by frame, to its decision
   nlohmann::json provenance = nlohmann::json::object();  // data, split, seed, command, ...
   nlohmann::json metrics = nlohmann::json::object();     // figures measured on held-out data
   TestVectors test_vectors;
@@ -58,7 +59,9 @@ class Model {
   const std::string& name() const { return definition_.name; }
   const std::string& version() const { return definition_.version; }
   const FeatureSpec& spec() const { return definition_.spec; }
-  double threshold() const { return definition_.threshold; }
+  const DecisionRule& decision() const { return definition_.decision; }
+  // P(change) at or above which one window on its own says "change" (the rule's on threshold).
+  double threshold() const { return definition_.decision.on_threshold; }
   Eigen::Index num_outputs() const { return definition_.network.num_outputs(); }
 
   // Probabilities for `batch` raw windows (spec().features_per_window() floats each): batch x

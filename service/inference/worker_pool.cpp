@@ -73,6 +73,7 @@ struct WorkerPool::Worker {
         queue(options.max_batch, options.max_delay, options.supersede, options.supersede_backlog) {}
   std::size_t index;
   Batcher queue;
+  EgoDecisions decisions;  // the worker thread's own
   std::thread thread;
 };
 
@@ -250,7 +251,8 @@ void WorkerPool::run(Worker& worker) {
         intent.source_time_ns = r.source_time_ns;
         intent.frame = r.frame;
         intent.change_probability = model->change_probability(row);
-        intent.change = static_cast<double>(intent.change_probability) >= model->threshold();
+        intent.change = worker.decisions.decide(r.ego_id, model->decision(),
+                                                static_cast<double>(intent.change_probability));
         intent.left_probability = outputs_per_window == 3 ? row[1] : -1.0F;
         intent.right_probability = outputs_per_window == 3 ? row[2] : -1.0F;
         std::uint8_t present = 0;
@@ -275,6 +277,7 @@ void WorkerPool::run(Worker& worker) {
       QueueEntry& entry = batch[i];
       if (entry.kind == QueueEntry::Kind::kUnregister) {
         if (model != nullptr) flush();
+        worker.decisions.forget(entry.request.ego_id);
         sink_.unregister(worker.index, entry.request.ego_id, entry.request.segment_id);
         continue;
       }

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "service/inference/batcher.hpp"
+#include "service/inference/ego_decisions.hpp"
 #include "service/inference/model_store.hpp"
 #include "service/inference/sensor_view.hpp"
 
@@ -26,7 +27,7 @@ struct Intent {
   std::int64_t source_time_ns = 0;
   std::int64_t frame = -1;
   float change_probability = 0.0F;
-  bool change = false;
+  bool change = false;  // the model's decision rule on this ego's probabilities so far
   float left_probability = -1.0F;
   float right_probability = -1.0F;
   std::uint8_t roles_present = 0;

@@ -49,6 +49,17 @@ std::string load_error(const std::string& text) {
   return model ? "" : model.status().message();
 }
 
+TEST(ModelFile, KeepsItsDecisionRule) {
+  ModelDefinition def = small_model();
+  EXPECT_FALSE(model_to_json(def)["decision"].contains("k"));  // a plain threshold, as version 1
+  def.decision = {0.7, 0.4, 3, 5};
+  const nlohmann::json j = model_to_json(def);
+  EXPECT_EQ(j["decision"]["off_threshold"], 0.4);
+  Result<ModelDefinition> back = model_from_text(j.dump());
+  ASSERT_TRUE(back) << back.status().message();
+  EXPECT_EQ(back->decision, def.decision);
+}
+
 TEST(ModelFile, RoundTripsAndReplaysItsTestVectors) {
   for (OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
     const ModelDefinition def = small_model(kind);
@@ -129,6 +140,17 @@ TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
             "features.roles[0]: expected a role (LA, LP, PV, RP, RA, RF, FV, LF), got 'XX'");
   EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["threshold"] = 1.5; })),
             "decision.threshold: expected a probability in (0, 1)");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["k"] = 2; })),
+            "decision.n: missing");
+  EXPECT_EQ(load_error(text_with(def,
+                                 [](nlohmann::json& j) {
+                                   j["decision"]["k"] = 4;
+                                   j["decision"]["n"] = 3;
+                                 })),
+            "decision.k: expected 1..n (3), got 4");
+  EXPECT_EQ(
+      load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["off_threshold"] = 0.9; })),
+      "decision.off_threshold: expected a probability in (0, threshold]");
   EXPECT_EQ(
       load_error(text_with(def, [](nlohmann::json& j) { j["normalisation"]["std"][0] = 0.0; })),
       "normalisation.std: expected positive values");

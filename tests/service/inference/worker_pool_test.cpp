@@ -191,6 +191,30 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   EXPECT_FALSE(unregistered.empty());
 }
 
+// A model that declares hysteresis and k of the last n frames: each intent's decision is that rule
+// replayed over its ego's probabilities in frame order, across both workers.
+TEST(WorkerPool, AppliesTheModelsDecisionRulePerEgo) {
+  core::ModelDefinition def = shipped("cacc.json")->definition();
+  def.decision = {0.6, 0.2, 2, 3};
+  const std::shared_ptr<const core::Model> model = core::Model::create(def).value();
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  const std::vector<Received> received = run(model, model, -1, 2, submitted, before);
+  ASSERT_EQ(received.size(), submitted);
+  std::map<std::int32_t, core::DecisionState> replay;
+  std::size_t changes = 0;
+  std::size_t differ_from_threshold = 0;
+  for (const Received& r : received) {
+    const double p = r.intent.change_probability;
+    const bool expected = replay[r.intent.ego_id].update(def.decision, p);
+    ASSERT_EQ(r.intent.change, expected) << "ego " << r.intent.ego_id << " frame " << r.intent.frame;
+    changes += expected ? 1U : 0U;
+    differ_from_threshold += expected != (p >= 0.6) ? 1U : 0U;
+  }
+  EXPECT_GT(changes, 0U);
+  EXPECT_GT(differ_from_threshold, 0U);  // the rule did more than the threshold would
+}
+
 // On a reduced-precision path the uncertain windows are computed again in FP32 (and counted): well
 // inside the band (where the kernel's error cannot take a window out of it: `surely`, a little
 // wider for INT8, whose error is larger) a probability equals the offline FP32 one, and every

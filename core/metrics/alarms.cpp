@@ -1,0 +1,221 @@
+#include "core/metrics/alarms.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/random.hpp"
+
+namespace lanecast::core {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void append_frame(std::vector<FrameRun>& runs, int frame) {
+  if (!runs.empty() && runs.back().last + 1 == frame) {
+    runs.back().last = frame;
+  } else {
+    runs.push_back({frame, frame});
+  }
+}
+
+double median_of(std::vector<double> values) {
+  if (values.empty()) return kNaN;
+  std::sort(values.begin(), values.end());
+  const std::size_t n = values.size();
+  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+// Alarm runs less than `bridge` frames apart joined into episodes.
+std::vector<FrameRun> episodes_of(const std::vector<FrameRun>& alarms, int bridge) {
+  std::vector<FrameRun> episodes;
+  for (const FrameRun& run : alarms) {
+    if (!episodes.empty() && run.first - episodes.back().last - 1 < bridge) {
+      episodes.back().last = run.last;
+    } else {
+      episodes.push_back(run);
+    }
+  }
+  return episodes;
+}
+
+// The frames of a vehicle's lane-change crossings (first frames in a new lane).
+std::vector<int> crossings_of(const Recording& recording, int vehicle_id) {
+  std::vector<int> crossings;
+  const std::span<const TrackRow> rows = recording.track_rows(vehicle_id);
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].lane_id != rows[i - 1].lane_id) crossings.push_back(rows[i].frame);
+  }
+  return crossings;
+}
+
+double percentile(std::vector<double>& values, double q) {
+  std::sort(values.begin(), values.end());
+  const double pos = q * static_cast<double>(values.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(pos));
+  const std::size_t hi = std::min(lo + 1, values.size() - 1);
+  return values[lo] + (values[hi] - values[lo]) * (pos - static_cast<double>(lo));
+}
+
+Interval interval_of(std::vector<double> values) {
+  std::erase_if(values, [](double v) { return std::isnan(v); });
+  if (values.empty()) return {kNaN, kNaN};
+  return {percentile(values, 0.025), percentile(values, 0.975)};
+}
+
+}  // namespace
+
+AlarmTrack alarm_track(int vehicle_id, int first_frame, std::span<const float> probabilities,
+                       const DecisionRule& rule) {
+  AlarmTrack track;
+  track.vehicle_id = vehicle_id;
+  if (probabilities.empty()) return track;
+  track.served.push_back(
+      {first_frame, first_frame + static_cast<int>(probabilities.size()) - 1});
+  DecisionState state;
+  for (std::size_t i = 0; i < probabilities.size(); ++i) {
+    if (state.update(rule, static_cast<double>(probabilities[i]))) {
+      append_frame(track.alarms, first_frame + static_cast<int>(i));
+    }
+  }
+  return track;
+}
+
+void AlarmTracker::add(int vehicle_id, int frame, bool change) {
+  AlarmTrack& t = tracks_[vehicle_id];
+  if (!t.served.empty() && frame <= t.served.back().last) {
+    ++ignored_;
+    return;
+  }
+  t.vehicle_id = vehicle_id;
+  append_frame(t.served, frame);
+  if (change) append_frame(t.alarms, frame);
+}
+
+std::vector<AlarmTrack> AlarmTracker::tracks() const {
+  std::vector<AlarmTrack> out;
+  out.reserve(tracks_.size());
+  for (const auto& [id, track] : tracks_) out.push_back(track);
+  std::sort(out.begin(), out.end(),
+            [](const AlarmTrack& a, const AlarmTrack& b) { return a.vehicle_id < b.vehicle_id; });
+  return out;
+}
+
+std::size_t AlarmReport::detected() const {
+  return static_cast<std::size_t>(std::count_if(lane_changes.begin(), lane_changes.end(),
+                                                [](const auto& c) { return c.detected; }));
+}
+
+double AlarmReport::recall() const {
+  return lane_changes.empty()
+             ? kNaN
+             : static_cast<double>(detected()) / static_cast<double>(lane_changes.size());
+}
+
+std::vector<double> AlarmReport::leads_s() const {
+  std::vector<double> leads;
+  for (const LaneChangeOutcome& c : lane_changes) {
+    if (c.detected) leads.push_back(c.lead_s);
+  }
+  return leads;
+}
+
+double AlarmReport::median_lead_s() const { return median_of(leads_s()); }
+
+double AlarmReport::false_alarms_per_hour() const {
+  return exposure_hours > 0.0 ? false_alarms / exposure_hours : kNaN;
+}
+
+void AlarmReport::append(const AlarmReport& other) {
+  lane_changes.insert(lane_changes.end(), other.lane_changes.begin(), other.lane_changes.end());
+  vehicles.insert(vehicles.end(), other.vehicles.begin(), other.vehicles.end());
+  episodes += other.episodes;
+  unjudged_episodes += other.unjudged_episodes;
+  false_alarms += other.false_alarms;
+  exposure_hours += other.exposure_hours;
+}
+
+AlarmReport judge_alarms(const Recording& recording, std::span<const AlarmTrack> tracks,
+                         const AlarmOptions& options) {
+  const int fps = recording.meta.frame_rate;
+  auto frames = [fps](double s) { return static_cast<int>(std::lround(s * fps)); };
+  const int bridge = frames(options.bridge_s);
+  const int before = frames(options.before_s);
+  const int after = frames(options.after_s);
+  const int tail = frames(options.unjudged_tail_s);
+  const auto num_tracks = static_cast<int>(recording.tracks.size());
+  AlarmReport report;
+  for (const AlarmTrack& track : tracks) {
+    if (track.served.empty() || track.vehicle_id < 1 || track.vehicle_id > num_tracks) continue;
+    const int last = track.served.back().last;
+    const int judged_until = last - tail;  // episodes starting later are not judged
+    VehicleExposure exposure{recording.meta.id, track.vehicle_id, 0.0, 0};
+    int exposed_frames = 0;
+    for (const FrameRun& run : track.served) {
+      exposed_frames += std::max(0, std::min(run.last, judged_until) - run.first + 1);
+    }
+    exposure.hours = exposed_frames / static_cast<double>(fps) / 3600.0;
+    const std::vector<int> crossings = crossings_of(recording, track.vehicle_id);
+    const std::vector<FrameRun> episodes = episodes_of(track.alarms, bridge);
+    for (const FrameRun& e : episodes) {
+      if (e.first > judged_until) {
+        ++report.unjudged_episodes;
+        continue;
+      }
+      ++report.episodes;
+      const bool near_a_change = std::any_of(crossings.begin(), crossings.end(), [&](int c) {
+        return e.first <= c + after && e.last >= c - before;
+      });
+      if (!near_a_change) ++exposure.false_alarms;
+    }
+    for (const int c : crossings) {
+      if (track.served.front().first > c - before || last < c - 1) continue;  // not served 5 s
+      LaneChangeOutcome outcome{recording.meta.id, track.vehicle_id, c, false, 0.0};
+      for (const FrameRun& e : episodes) {
+        if (e.first <= c - 1 && e.last >= c - before) {
+          outcome.detected = true;
+          outcome.lead_s = std::min(options.lead_cap_s, (c - e.first) / static_cast<double>(fps));
+          break;  // episodes are in order: the first is the earliest warning
+        }
+      }
+      report.lane_changes.push_back(outcome);
+    }
+    report.false_alarms += exposure.false_alarms;
+    report.exposure_hours += exposure.hours;
+    report.vehicles.push_back(exposure);
+  }
+  return report;
+}
+
+AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed, int resamples) {
+  Rng rng(seed);
+  std::vector<double> recall, lead, rate;
+  const std::size_t changes = report.lane_changes.size();
+  const std::size_t vehicles = report.vehicles.size();
+  std::vector<double> leads;
+  for (int r = 0; r < resamples; ++r) {
+    std::size_t detected = 0;
+    leads.clear();
+    for (std::size_t i = 0; i < changes; ++i) {
+      const LaneChangeOutcome& c = report.lane_changes[rng.below(changes)];
+      if (!c.detected) continue;
+      ++detected;
+      leads.push_back(c.lead_s);
+    }
+    recall.push_back(changes ? static_cast<double>(detected) / static_cast<double>(changes)
+                             : kNaN);
+    lead.push_back(median_of(leads));
+    double hours = 0.0;
+    double alarms = 0.0;
+    for (std::size_t i = 0; i < vehicles; ++i) {
+      const VehicleExposure& v = report.vehicles[rng.below(vehicles)];
+      hours += v.hours;
+      alarms += v.false_alarms;
+    }
+    rate.push_back(hours > 0.0 ? alarms / hours : kNaN);
+  }
+  return {interval_of(recall), interval_of(lead), interval_of(rate)};
+}
+
+}  // namespace lanecast::core

@@ -1,0 +1,116 @@
+// Scoring an early warning per alarm, as a user of a served model lives with it (docs/evaluation.md,
+// "Scoring an early warning"), rather than per frame:
+//  - an alarm episode is a maximal run of frames whose decision is "change", runs less than
+//    `bridge_s` apart joined;
+//  - a lane change is detected when an episode covers a frame of the `before_s` before its crossing
+//    (the first frame in the new lane); its lead time is the crossing minus the start of the first
+//    such episode, capped at `lead_cap_s`;
+//  - a false alarm is an episode that overlaps no [crossing - before_s, crossing + after_s] of the
+//    same vehicle;
+//  - an episode that starts in a vehicle's last `unjudged_tail_s` in view is not judged (its
+//    crossing may lie beyond the recording), and that time is not exposure;
+//  - recall is over the lane changes served for the whole `before_s` before their crossing.
+// One implementation for both paths: `lanecast evaluate` builds the tracks from a model's
+// probabilities on every frame, `lanecast monitor` from the intents lanecastd publishes.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <unordered_map>
+#include <vector>
+
+#include "core/data/recording.hpp"
+#include "core/model/decision.hpp"
+
+namespace lanecast::core {
+
+struct AlarmOptions {
+  double bridge_s = 0.5;
+  double before_s = 5.0;
+  double after_s = 1.0;
+  double lead_cap_s = 5.0;
+  double unjudged_tail_s = 5.0;
+};
+
+// Consecutive frames [first, last].
+struct FrameRun {
+  int first = 0;
+  int last = 0;
+};
+
+// What one vehicle was served: the frames it had a decision for, and those that said "change",
+// each as ascending, disjoint runs.
+struct AlarmTrack {
+  int vehicle_id = 0;
+  std::vector<FrameRun> served;
+  std::vector<FrameRun> alarms;
+};
+
+// The track of a vehicle given its probabilities on consecutive frames from `first_frame`, through
+// `rule` (a fresh DecisionState).
+AlarmTrack alarm_track(int vehicle_id, int first_frame, std::span<const float> probabilities,
+                       const DecisionRule& rule);
+
+// Builds tracks from decisions as they come (the live path): frames of a vehicle in increasing
+// order; a frame at or before the vehicle's last one is ignored and counted.
+class AlarmTracker {
+ public:
+  void add(int vehicle_id, int frame, bool change);
+  std::vector<AlarmTrack> tracks() const;  // in order of vehicle id
+  std::uint64_t ignored() const { return ignored_; }
+
+ private:
+  std::unordered_map<int, AlarmTrack> tracks_;
+  std::uint64_t ignored_ = 0;
+};
+
+struct LaneChangeOutcome {
+  int recording_id = 0;
+  int vehicle_id = 0;
+  int crossing_frame = 0;
+  bool detected = false;
+  double lead_s = 0.0;  // when detected
+};
+
+struct VehicleExposure {
+  int recording_id = 0;
+  int vehicle_id = 0;
+  double hours = 0.0;
+  int false_alarms = 0;
+};
+
+struct AlarmReport {
+  std::vector<LaneChangeOutcome> lane_changes;  // those served for the whole before_s
+  std::vector<VehicleExposure> vehicles;        // every vehicle served
+  int episodes = 0;                             // judged
+  int unjudged_episodes = 0;
+  int false_alarms = 0;
+  double exposure_hours = 0.0;
+
+  std::size_t detected() const;
+  double recall() const;          // NaN without lane changes
+  double median_lead_s() const;   // over detected lane changes; NaN when none
+  std::vector<double> leads_s() const;
+  double false_alarms_per_hour() const;  // per vehicle-hour of exposure; NaN without exposure
+  void append(const AlarmReport& other);
+};
+
+// Judges the tracks of one recording against its lane changes.
+AlarmReport judge_alarms(const Recording& recording, std::span<const AlarmTrack> tracks,
+                         const AlarmOptions& options = {});
+
+struct Interval {
+  double low = 0.0;
+  double high = 0.0;
+};
+struct AlarmIntervals {
+  Interval recall;
+  Interval median_lead_s;
+  Interval false_alarms_per_hour;
+};
+// 95% percentile-bootstrap intervals: recall and median lead over lane changes, false alarms per
+// vehicle-hour over vehicles (each resample a ratio of sums). Deterministic for a seed.
+AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed,
+                                   int resamples = 1000);
+
+}  // namespace lanecast::core
