@@ -77,7 +77,7 @@ void BM_SessionIngest(benchmark::State& state) {
   };
   for (auto _ : state) {
     lanecast::service::SessionOptions options;
-    options.window_frames = 5;
+    options.window.frames = 5;
     lanecast::service::SessionManager session(options);
     session_of_sink = &session;
     std::vector<std::int32_t> departed;

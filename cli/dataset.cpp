@@ -5,6 +5,7 @@
 
 #include "cli/common.hpp"
 #include "core/data/highd_io.hpp"
+#include "core/data/number_text.hpp"
 
 namespace lanecast::cli {
 
@@ -16,6 +17,10 @@ void append_data_options(std::vector<OptionSpec>& options) {
   options.push_back({"split-seed", true, "seed of the split (default 1)"});
   options.push_back({"test-fraction", true, "fraction held out for testing (default 0.15)"});
   options.push_back({"validation-fraction", true, "fraction for validation (default 0.15)"});
+  options.push_back({"validation-recordings", true,
+                     "comma list: these recordings for validation (with --test-recordings: the "
+                     "rest train), instead of drawing them by the fractions"});
+  options.push_back({"test-recordings", true, "comma list: these recordings for testing"});
 }
 
 core::Result<std::vector<std::filesystem::path>> data_dirs(const Args& args) {
@@ -25,6 +30,27 @@ core::Result<std::vector<std::filesystem::path>> data_dirs(const Args& args) {
   if (dirs.empty()) return core::Status::invalid_argument("expected --data DIR");
   return dirs;
 }
+
+namespace {
+// A comma list of recording ids (none when the option is absent).
+core::Result<std::vector<int>> id_list(const Args& args, const char* name) {
+  std::vector<int> ids;
+  const std::string text = *args.string(name, "");
+  std::size_t start = 0;
+  while (start < text.size()) {
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const std::string item = text.substr(start, comma - start);
+    int id = 0;
+    if (!core::parse_int(item, id) || id < 1 || id > 9999) {
+      return core::Status::invalid_argument(std::string("--") + name +
+                                            ": expected recording ids 1..9999, got '" + item + "'");
+    }
+    ids.push_back(id);
+    start = comma + 1;
+  }
+  return ids;
+}
+}  // namespace
 
 core::Result<core::SplitOptions> split_options(const Args& args) {
   core::SplitOptions o;
@@ -42,6 +68,17 @@ core::Result<core::SplitOptions> split_options(const Args& args) {
   o.seed = *seed;
   o.test = *test;
   o.validation = *val;
+  for (const auto& [name, list] : {std::pair{"validation-recordings", &o.validation_recordings},
+                                   {"test-recordings", &o.test_recordings}}) {
+    core::Result<std::vector<int>> ids = id_list(args, name);
+    if (!ids) return ids.status();
+    *list = *ids;
+  }
+  if ((!o.test_recordings.empty() || !o.validation_recordings.empty()) &&
+      o.kind != core::SplitKind::kRecording) {
+    return core::Status::invalid_argument(
+        "--validation-recordings and --test-recordings split by recording");
+  }
   o.train = 1.0 - o.test - o.validation;
   if (o.train <= 0.0)
     return core::Status::invalid_argument(
@@ -49,14 +86,57 @@ core::Result<core::SplitOptions> split_options(const Args& args) {
   return o;
 }
 
+void append_sensing_options(std::vector<OptionSpec>& options, const std::string& defaults) {
+  options.push_back({"sensing", true,
+                     "what is sensed of the traffic: ideal, radar (ACC's) or v2v (CACC's "
+                     "messages); docs/sensing.md (default: " + defaults + ")"});
+  options.push_back({"sensing-seed", true, "seed of the sensing noise and losses"});
+}
+
+core::Result<Sensing> sensing_from_args(const Args& args, const Sensing& fallback) {
+  Sensing s = fallback;
+  if (args.has("sensing")) {
+    core::Result<core::SensingProfile> p = core::sensing_profile(*args.string("sensing", ""));
+    if (!p) return core::Status::invalid_argument("--" + p.status().message());
+    s.profile = *p;
+  }
+  core::Result<std::uint64_t> seed = args.seed("sensing-seed", fallback.seed);
+  if (!seed) return seed.status();
+  s.seed = *seed;
+  return s;
+}
+
+core::Result<Sensing> sensing_of_model(const core::ModelDefinition& model) {
+  Sensing s;
+  const auto it = model.provenance.find("sensing");
+  if (it == model.provenance.end() || !it->is_object()) return s;
+  const std::string name = it->value("profile", "ideal");
+  core::Result<core::SensingProfile> p = core::sensing_profile(name);
+  if (!p) return p.status().with_context("provenance.sensing.profile");
+  s.profile = *p;
+  s.seed = it->value("seed", std::uint64_t{1});
+  return s;
+}
+
+void apply_sensing(const Sensing& sensing, std::vector<core::Recording>& recordings,
+                   core::SampleOptions* options) {
+  if (options != nullptr) {
+    options->view_range_m = sensing.profile.range_m;
+    options->view_field_of_view_deg = sensing.profile.field_of_view_deg;
+  }
+  if (sensing.profile.cycle_s == 0.0) return;
+  for (core::Recording& r : recordings) r = core::sense_recording(r, sensing.profile, sensing.seed);
+}
+
 core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dirs,
-                                   const std::vector<int>& only,
-                                   const core::SampleOptions& sample_options,
+                                   const std::vector<int>& only, const Sensing& sensing,
+                                   core::SampleOptions sample_options,
                                    const core::SplitOptions& split) {
   Dataset d;
   core::Result<std::vector<core::Recording>> recordings = core::read_recordings(dirs, only);
   if (!recordings) return recordings.status();
   d.recordings = std::move(*recordings);
+  apply_sensing(sensing, d.recordings, &sample_options);
   std::vector<const core::Recording*> ptrs;
   for (const core::Recording& r : d.recordings) ptrs.push_back(&r);
   core::Result<core::SampleSet> samples = core::extract_samples(ptrs, sample_options);

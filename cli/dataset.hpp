@@ -11,6 +11,7 @@
 #include "core/features/samples.hpp"
 #include "core/metrics/metrics.hpp"
 #include "core/model/model.hpp"
+#include "core/sensing/sensing.hpp"
 #include "core/train/trainer.hpp"
 
 namespace lanecast::cli {
@@ -26,10 +27,29 @@ void append_data_options(std::vector<OptionSpec>& options);
 core::Result<std::vector<std::filesystem::path>> data_dirs(const Args& args);
 core::Result<core::SplitOptions> split_options(const Args& args);
 
-// Reads the recordings and extracts the windows of `sample_options`, then splits them.
+// --sensing ideal|radar|v2v and --sensing-seed S: what the commands see of the recordings.
+struct Sensing {
+  core::SensingProfile profile;
+  std::uint64_t seed = 1;
+  nlohmann::json to_json() const { return {{"profile", profile.name}, {"seed", seed}}; }
+};
+// `defaults` says what applies without the options.
+void append_sensing_options(std::vector<OptionSpec>& options,
+                            const std::string& defaults = "ideal, seed 1");
+// The sensing asked for, else `fallback` (e.g. what a model was trained under).
+core::Result<Sensing> sensing_from_args(const Args& args, const Sensing& fallback = {});
+// The sensing a model file's provenance names (ideal when it names none).
+core::Result<Sensing> sensing_of_model(const core::ModelDefinition& model);
+// Every recording as received under the sensing (core::sense_recording), in place; and the
+// sensor view set in `options`.
+void apply_sensing(const Sensing& sensing, std::vector<core::Recording>& recordings,
+                   core::SampleOptions* options = nullptr);
+
+// Reads the recordings, applies the sensing, extracts the windows of `sample_options`, then
+// splits them.
 core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dirs,
-                                   const std::vector<int>& only,
-                                   const core::SampleOptions& sample_options,
+                                   const std::vector<int>& only, const Sensing& sensing,
+                                   core::SampleOptions sample_options,
                                    const core::SplitOptions& split_options);
 
 // What both experiments read from their options: --out, --quick, --epochs, --seed and the data

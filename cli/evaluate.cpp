@@ -4,6 +4,7 @@
 #include <map>
 #include <set>
 
+#include "cli/alarm_scoring.hpp"
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "cli/dataset.hpp"
@@ -16,7 +17,8 @@ std::vector<float> score_samples(const core::Model& model, const core::SampleSet
 
 namespace {
 
-const std::vector<OptionSpec> kEvaluateOptions = {
+std::vector<OptionSpec> evaluate_options() {
+  std::vector<OptionSpec> o = {
     {"model", true, "model file (required)"},
     {"data", true, "folder of highD-format recordings (repeatable; required)"},
     {"split", true,
@@ -24,10 +26,18 @@ const std::vector<OptionSpec> kEvaluateOptions = {
     {"recording", true, "only this recording id (repeatable; overrides --split)"},
     {"natural-stride", true,
      "lane-keeping windows every this many frames for the natural-ratio set (default 25)"},
+    {"alarms", true,
+     "score alarms on every frame of the recordings (the model's decision rule, per vehicle): "
+     "yes (default) or no"},
+    {"curve", false,
+     "also print recall, median lead and false alarms at 40 thresholds (the rule's shape kept)"},
     {"csv", true, "write every window's score to this CSV file"},
     {"json", true, "write the figures to this JSON file"},
     {"help", false, "show this help"},
 };
+  append_sensing_options(o, "the profile and seed the model was trained under");
+  return o;
+}
 
 std::vector<int> provenance_recordings(const nlohmann::json& provenance, const std::string& part) {
   std::vector<int> ids;
@@ -41,21 +51,144 @@ std::vector<int> provenance_recordings(const nlohmann::json& provenance, const s
   return ids;
 }
 
+// The recordings to evaluate on: the ones given, or a part of the model's own split.
+core::Result<std::vector<int>> evaluation_recordings(const Args& args,
+                                                     const core::ModelDefinition& def,
+                                                     const std::vector<int>& only) {
+  const std::string part = *args.string("split", "test");
+  if (!only.empty() || part == "all") return only;
+  if (part != "test" && part != "validation" && part != "train") {
+    return core::Status::invalid_argument("--split: expected test, validation, train or all, got '" +
+                                          part + "'");
+  }
+  std::vector<int> ids = provenance_recordings(def.provenance, part);
+  if (ids.empty()) {
+    return core::Status::failed_precondition("the model names no " + part +
+                                             " recordings (it was not trained with a split by "
+                                             "recording): give --recording N or --split all");
+  }
+  return ids;
+}
+
+// One window set's figures, overall (and per recording for the balanced set), into `report`.
+void report_window_set(const core::Model& model, const char* name, const core::SampleSet& set,
+                       int stride, double frame_rate, nlohmann::json& report, std::string& csv) {
+  const std::vector<float> scores = score_samples(model, set);
+  std::vector<int> labels;
+  for (const core::SampleInfo& info : set.info) labels.push_back(info.label);
+  const core::BinaryMetrics m = core::binary_metrics(labels, scores, model.threshold());
+  nlohmann::json j = metrics_json(m);
+  std::printf("%-8s %6zu windows (%zu lane changes): %s\n", name, set.size(), set.count_label(1),
+              format_metrics(m).c_str());
+  const bool natural = std::string_view(name) == "natural";
+  if (natural) {
+    const double keep_hours =
+        static_cast<double>(set.count_label(0)) * stride / frame_rate / 3600.0;
+    const double per_hour = keep_hours > 0 ? static_cast<double>(m.confusion.fp) / keep_hours : 0.0;
+    j["false_alarms_per_hour_of_lane_keeping"] = per_hour;
+    std::printf("         false alarms: %.1f per hour of lane keeping (one window per %d frames)\n",
+                per_hour, stride);
+  }
+  std::map<int, std::pair<std::vector<int>, std::vector<float>>> per;
+  for (std::size_t i = 0; i < set.size(); ++i) {
+    per[set.info[i].recording_id].first.push_back(labels[i]);
+    per[set.info[i].recording_id].second.push_back(scores[i]);
+    csv += std::string(name) + "," + std::to_string(set.info[i].recording_id) + "," +
+           std::to_string(set.info[i].vehicle_id) + "," + std::to_string(set.info[i].end_frame) +
+           "," + std::to_string(labels[i]) + ",";
+    core::append_fixed(csv, static_cast<double>(scores[i]), 6);
+    csv += "\n";
+  }
+  for (const auto& [rec, ls] : per) {
+    if (natural) break;
+    const core::BinaryMetrics pm = core::binary_metrics(ls.first, ls.second, model.threshold());
+    j["per_recording"][std::to_string(rec)] = metrics_json(pm);
+    std::printf("  recording %02d: %s\n", rec, format_metrics(pm).c_str());
+  }
+  report[name] = j;
+}
+
+// The paper's windows: balanced, and lane keeping every `stride` frames (the natural ratio).
+core::Status evaluate_windows(const core::Model& model,
+                              const std::vector<const core::Recording*>& recordings,
+                              const core::SampleOptions& balanced, int stride,
+                              nlohmann::json& report, std::string& csv) {
+  core::SampleOptions natural = balanced;
+  natural.keep_stride_frames = stride;
+  core::Result<core::SampleSet> b = core::extract_samples(recordings, balanced);
+  if (!b) return b.status().with_context("the model's features on this data");
+  core::Result<core::SampleSet> n = core::extract_samples(recordings, natural);
+  if (!n) return n.status();
+  const double fps = recordings.front()->meta.frame_rate;
+  report_window_set(model, "balanced", *b, stride, fps, report, csv);
+  report_window_set(model, "natural", *n, stride, fps, report, csv);
+  return core::Status::ok();
+}
+
+// Every frame of every vehicle, as lanecastd serves them: the model's alarms under its decision
+// rule, and the lateral baselines at the same recall.
+nlohmann::json evaluate_alarms(const core::Model& model,
+                               const std::vector<const core::Recording*>& recordings,
+                               const core::SensingProfile& sensing, std::uint64_t seed,
+                               bool curve) {
+  std::vector<RecordingScores> scores;
+  for (const core::Recording* r : recordings) {
+    scores.push_back(model_scores(model, *r, core::RoleSource::kRecorded, sensing.range_m,
+                                  sensing.field_of_view_deg));
+  }
+  const core::AlarmReport report = judge(scores, model.decision());
+  nlohmann::json j = core::alarm_report_json(report, seed);
+  const core::DecisionRule& rule = model.decision();
+  j["rule"] = {{"threshold", rule.on_threshold},
+               {"off_threshold", rule.off_threshold},
+               {"k", rule.k},
+               {"n", rule.n}};
+  std::printf("alarms   every frame (rule: on %.3f, off %.3f, %d of %d frames): %s\n",
+              rule.on_threshold, rule.off_threshold, rule.k, rule.n,
+              core::format_alarm_report(report, seed).c_str());
+  if (curve) {
+    for (const CurvePoint& p : alarm_curve(scores, rule)) {
+      std::printf("         at %.4f: recall %.3f, median lead %.2f s, %.2f false alarms per "
+                  "vehicle-hour\n",
+                  p.threshold, p.recall, p.median_lead_s, p.false_alarms_per_hour);
+      j["curve"].push_back({{"threshold", p.threshold},
+                            {"recall", p.recall},
+                            {"median_lead_s", p.median_lead_s},
+                            {"false_alarms_per_vehicle_hour", p.false_alarms_per_hour}});
+    }
+  }
+  for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
+    std::vector<RecordingScores> base;
+    for (const core::Recording* r : recordings) base.push_back(baseline_scores(b, *r));
+    const core::DecisionRule shape{0.5, 0.5, rule.k, rule.n};
+    const core::DecisionRule at = rule_for_recall(base, shape, report.recall());
+    const core::AlarmReport br = judge(base, at);
+    nlohmann::json bj = core::alarm_report_json(br, seed);
+    bj["threshold"] = baseline_value(at.on_threshold);
+    j["baselines"][baseline_name(b)] = bj;
+    std::printf("         %s at %.3f (the same recall): %s\n", baseline_name(b),
+                baseline_value(at.on_threshold), core::format_alarm_report(br, seed).c_str());
+  }
+  return j;
+}
+
 }  // namespace
 
 int run_evaluate(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast evaluate --model M --data DIR... [--split test|validation|train|all]";
-  core::Result<Args> args = Args::parse(argv, kEvaluateOptions);
+  const std::vector<OptionSpec> options = evaluate_options();
+  core::Result<Args> args = Args::parse(argv, options);
   if (!args) return fail("evaluate", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s",
                 format_help(usage,
-                            "Evaluates a model: accuracy, precision, recall, F1, balanced "
-                            "accuracy, ROC-AUC, confusion matrix, per recording and overall, on "
-                            "balanced windows and at the natural class ratio, and false alarms "
-                            "per hour of lane keeping.",
-                            kEvaluateOptions)
+                            "Evaluates a model: per alarm on every frame (recall, lead time, "
+                            "false alarms per vehicle-hour, beside the lateral baselines), and "
+                            "per window on balanced windows and at the natural class ratio "
+                            "(accuracy, precision, recall, F1, balanced accuracy, ROC-AUC), per "
+                            "recording and overall.",
+                            options)
                     .c_str());
     return kExitOk;
   }
@@ -63,97 +196,54 @@ int run_evaluate(const std::vector<std::string>& argv) {
   core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(*args);
   core::Result<std::vector<int>> only = recording_ids(*args);
   core::Result<int> stride = args->integer("natural-stride", 25, 1, 100000);
+  const std::string alarms = *args->string("alarms", "yes");
   for (const core::Status& s : {dirs.status(), only.status(), stride.status()}) {
     if (!s.is_ok()) return fail("evaluate", s, kExitUsage);
+  }
+  if (alarms != "yes" && alarms != "no") {
+    return fail("evaluate",
+                core::Status::invalid_argument("--alarms: expected yes or no, got '" + alarms + "'"),
+                kExitUsage);
   }
   if (model_path.empty())
     return fail("evaluate", core::Status::invalid_argument("--model FILE is required"), kExitUsage);
   core::Result<std::shared_ptr<const core::Model>> model = core::load_model(model_path);
   if (!model) return fail("evaluate", model.status());
   const core::ModelDefinition& def = (*model)->definition();
+  core::Result<Sensing> trained_under = sensing_of_model(def);
+  if (!trained_under) return fail("evaluate", trained_under.status());
+  core::Result<Sensing> sensing = sensing_from_args(*args, *trained_under);
+  if (!sensing) return fail("evaluate", sensing.status(), kExitUsage);
 
-  // Which recordings: the ones given, or a part of the model's own split.
-  std::vector<int> ids = *only;
-  const std::string part = *args->string("split", "test");
-  if (ids.empty() && part != "all") {
-    if (part != "test" && part != "validation" && part != "train") {
-      return fail("evaluate",
-                  core::Status::invalid_argument(
-                      "--split: expected test, validation, train or all, got '" + part + "'"),
-                  kExitUsage);
-    }
-    ids = provenance_recordings(def.provenance, part);
-    if (ids.empty()) {
-      return fail("evaluate", core::Status::failed_precondition(
-                                  "the model names no " + part +
-                                  " recordings (it was not trained with a split by "
-                                  "recording): give --recording N or --split all"));
-    }
-  }
-  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(*dirs, ids);
+  core::Result<std::vector<int>> ids = evaluation_recordings(*args, def, *only);
+  if (!ids) return fail("evaluate", ids.status(), kExitUsage);
+  core::Result<std::vector<core::Recording>> recordings = core::read_recordings(*dirs, *ids);
   if (!recordings) return fail("evaluate", recordings.status());
-  std::vector<const core::Recording*> ptrs;
-  for (const core::Recording& r : *recordings) ptrs.push_back(&r);
-
-  const std::uint64_t seed = def.provenance.value("seed", std::uint64_t{1});
   core::SampleOptions balanced;
   balanced.spec = def.spec;
-  balanced.seed = seed;
-  core::SampleOptions natural = balanced;
-  natural.keep_stride_frames = *stride;
-  core::Result<core::SampleSet> b = core::extract_samples(ptrs, balanced);
-  if (!b) return fail("evaluate", b.status().with_context("the model's features on this data"));
-  core::Result<core::SampleSet> n = core::extract_samples(ptrs, natural);
-  if (!n) return fail("evaluate", n.status());
+  balanced.seed = def.provenance.value("seed", std::uint64_t{1});
+  apply_sensing(*sensing, *recordings, &balanced);
+  std::vector<const core::Recording*> ptrs;
+  for (const core::Recording& r : *recordings) ptrs.push_back(&r);
+  std::printf("%zu recordings, sensing %s (seed %llu)\n", ptrs.size(),
+              sensing->profile.name.c_str(), static_cast<unsigned long long>(sensing->seed));
 
-  nlohmann::json report = {{"model", def.name}, {"version", def.version}, {"recordings", ids}};
+  nlohmann::json report = {{"model", def.name},
+                           {"version", def.version},
+                           {"recordings", *ids},
+                           {"sensing", sensing->to_json()}};
   std::string csv = "set,recording,vehicle,end_frame,label,score\n";
-  for (const auto& [set_name, set] :
-       {std::pair<const char*, const core::SampleSet*>{"balanced", &*b}, {"natural", &*n}}) {
-    const std::vector<float> scores = score_samples(**model, *set);
-    std::vector<int> labels;
-    for (const core::SampleInfo& info : set->info) labels.push_back(info.label);
-    const core::BinaryMetrics m = core::binary_metrics(labels, scores, def.decision.on_threshold);
-    nlohmann::json j = metrics_json(m);
-    std::printf("%-8s %6zu windows (%zu lane changes): %s\n", set_name, set->size(),
-                set->count_label(1), format_metrics(m).c_str());
-    if (std::string(set_name) == "natural") {
-      const double keep_hours = static_cast<double>(set->count_label(0)) * *stride /
-                                static_cast<double>(recordings->front().meta.frame_rate) / 3600.0;
-      const double per_hour =
-          keep_hours > 0 ? static_cast<double>(m.confusion.fp) / keep_hours : 0.0;
-      j["false_alarms_per_hour_of_lane_keeping"] = per_hour;
-      std::printf(
-          "         false alarms: %.1f per hour of lane keeping (one window per %d frames)\n",
-          per_hour, *stride);
-    }
-    // Per recording.
-    std::map<int, std::pair<std::vector<int>, std::vector<float>>> per;
-    for (std::size_t i = 0; i < set->size(); ++i) {
-      per[set->info[i].recording_id].first.push_back(labels[i]);
-      per[set->info[i].recording_id].second.push_back(scores[i]);
-      csv += std::string(set_name) + "," + std::to_string(set->info[i].recording_id) + "," +
-             std::to_string(set->info[i].vehicle_id) + "," +
-             std::to_string(set->info[i].end_frame) + "," + std::to_string(labels[i]) + ",";
-      core::append_fixed(csv, static_cast<double>(scores[i]), 6);
-      csv += "\n";
-    }
-    if (std::string(set_name) == "balanced") {
-      for (const auto& [rec, ls] : per) {
-        const core::BinaryMetrics pm = core::binary_metrics(ls.first, ls.second, def.decision.on_threshold);
-        j["per_recording"][std::to_string(rec)] = metrics_json(pm);
-        std::printf("  recording %02d: %s\n", rec, format_metrics(pm).c_str());
-      }
-    }
-    report[set_name] = j;
+  if (const core::Status s = evaluate_windows(**model, ptrs, balanced, *stride, report, csv);
+      !s.is_ok()) {
+    return fail("evaluate", s);
   }
-  if (args->has("csv")) {
-    if (const core::Status s = core::write_file(*args->string("csv", ""), csv); !s.is_ok())
-      return fail("evaluate", s);
+  if (alarms == "yes") {
+    report["alarms"] =
+        evaluate_alarms(**model, ptrs, sensing->profile, balanced.seed, args->has("curve"));
   }
-  if (args->has("json")) {
-    if (const core::Status s = core::write_file(*args->string("json", ""), report.dump(1) + "\n");
-        !s.is_ok())
+  for (const auto& [option, text] : {std::pair{"csv", csv}, {"json", report.dump(1) + "\n"}}) {
+    if (!args->has(option)) continue;
+    if (const core::Status s = core::write_file(*args->string(option, ""), text); !s.is_ok())
       return fail("evaluate", s);
   }
   return kExitOk;

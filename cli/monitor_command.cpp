@@ -1,5 +1,6 @@
 // lanecast monitor: watches lanecastd's intents live and, given the recording being replayed,
 // scores them against its real lane changes.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -29,7 +30,26 @@ const std::vector<OptionSpec> kMonitorOptions = {
     {"help", false, "show this help"},
 };
 
+double value_or_nan(const nlohmann::json& j) {
+  return j.is_number() ? j.get<double>() : std::nan("");
+}
+
+void print_alarms(const std::string& model, const nlohmann::json& a) {
+  std::printf(
+      "  %-10s alarms (every intent, the model's decision rule): recall %.3f [%.3f, %.3f] of %d "
+      "lane changes, median lead %.2f s [%.2f, %.2f], %.2f false alarms per vehicle-hour "
+      "[%.2f, %.2f] (%d in %.2f h)\n",
+      model.c_str(), value_or_nan(a["recall"]), value_or_nan(a["recall_ci95"][0]),
+      value_or_nan(a["recall_ci95"][1]), a["lane_changes"].get<int>(),
+      value_or_nan(a["median_lead_s"]), value_or_nan(a["median_lead_s_ci95"][0]),
+      value_or_nan(a["median_lead_s_ci95"][1]), value_or_nan(a["false_alarms_per_vehicle_hour"]),
+      value_or_nan(a["false_alarms_per_vehicle_hour_ci95"][0]),
+      value_or_nan(a["false_alarms_per_vehicle_hour_ci95"][1]), a["false_alarms"].get<int>(),
+      value_or_nan(a["exposure_vehicle_hours"]));
+}
+
 void print_score(const std::string& model, const nlohmann::json& s) {
+  print_alarms(model, s["alarms"]);
   const double tp = s["true_positives"].get<double>();
   const double fp = s["false_positives"].get<double>();
   const double tn = s["true_negatives"].get<double>();

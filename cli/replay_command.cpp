@@ -3,13 +3,15 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "cli/dataset.hpp"
 #include "clients/replay.hpp"
 
 namespace lanecast::cli {
 
 namespace {
 
-const std::vector<OptionSpec> kReplayOptions = {
+std::vector<OptionSpec> replay_options() {
+  std::vector<OptionSpec> o = {
     {"recording", true, "recording id in DIR (default: the first one)"},
     {"speed", true, "1 (real time, default), 10, ... or max"},
     {"partition", true, "DDS partition to publish in (repeatable; default: the default partition)"},
@@ -19,22 +21,27 @@ const std::vector<OptionSpec> kReplayOptions = {
     {"to-frame", true, "last frame (default: the last)"},
     {"wait", true, "seconds to wait for a subscriber before the first frame (default 10)"},
     {"help", false, "show this help"},
-};
+  };
+  append_sensing_options(o);
+  return o;
+}
 
 }  // namespace
 
 int run_replay(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast replay DIR [--recording N] [--speed 1|10|max] [--partition P] [--domain D]";
-  core::Result<Args> args = Args::parse(argv, kReplayOptions);
+  const std::vector<OptionSpec> replay_specs = replay_options();
+  core::Result<Args> args = Args::parse(argv, replay_specs);
   if (!args) return fail("replay", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s", format_help(usage,
                                   "Publishes a highD-format recording (real or simulated) frame by "
                                   "frame as VehicleState samples (box centres, source times on the "
                                   "recording's time axis), with its lane markings as RoadGeometry; "
-                                  "a vehicle is unregistered after its last frame.",
-                                  kReplayOptions)
+                                  "a vehicle is unregistered after its last frame; with "
+                                  "--sensing, the states a receiver would have of it.",
+                                  replay_specs)
                           .c_str());
     return kExitOk;
   }
@@ -72,7 +79,7 @@ int run_replay(const std::vector<std::string>& argv) {
   const std::filesystem::path dir = args->positional()[0];
   int id = 0;
   if (args->has("recording")) {
-    const core::Result<int> r = args->integer("recording", 1, 1, 99);
+    const core::Result<int> r = args->integer("recording", 1, 1, 9999);
     if (!r) return fail("replay", r.status(), kExitUsage);
     id = r.value();
   } else {
@@ -83,8 +90,22 @@ int run_replay(const std::vector<std::string>& argv) {
     }
     id = ids.value().front();
   }
+  const core::Result<Sensing> sensing = sensing_from_args(*args);
+  if (!sensing) return fail("replay", sensing.status(), kExitUsage);
   core::Result<core::Recording> recording = core::read_recording(dir, id);
   if (!recording) return fail("replay", recording.status());
+  if (sensing->profile.cycle_s > 0.0) {
+    *recording = core::sense_recording(*recording, sensing->profile, sensing->seed);
+    std::printf("replay: as sensed by %s (seed %llu)\n", sensing->profile.name.c_str(),
+                static_cast<unsigned long long>(sensing->seed));
+  }
+  if (sensing->profile.limits_view()) {
+    // Which neighbours an ego's own radar sees is the service's sensor view, not the states.
+    std::printf("replay: serve with lanecastd --sensor_view.enabled=true --sensor_view.range_m=%g "
+                "--sensor_view.field_of_view_deg=%g (and the model's preset in "
+                "sensor_view.presets) for the live path to see what the offline one does\n",
+                sensing->profile.range_m, sensing->profile.field_of_view_deg);
+  }
   std::printf("replay: recording %02d (%d frames, %zu vehicles) at %s\n", id,
               recording->num_frames(), recording->tracks.size(),
               options.speed == 0.0 ? "max speed" : (std::to_string(options.speed) + "x").c_str());

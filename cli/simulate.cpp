@@ -19,6 +19,8 @@ const std::vector<OptionSpec> kSimulateOptions = {
     {"first-id", true, "id of the first recording (default 1)"},
     {"seed", true, "seed (default 1); the same seed and options give byte-identical files"},
     {"minutes", true, "recorded minutes per recording (default 17, like highD)"},
+    {"location", true,
+     "simulate every recording at this location, 1..6 (default: the locations in turn by id)"},
     {"lanes", true, "2 or 3 lanes per direction (default: by simulated location)"},
     {"flow", true, "inflow in vehicles per hour and direction (default: by location, 1700-2700)"},
     {"truck-share", true, "fraction of trucks in the inflow, 0..1 (default: by location, ~0.17)"},
@@ -65,6 +67,7 @@ int run_simulate(const std::vector<std::string>& argv) {
   core::Result<int> first_id = args->integer("first-id", 1, 1, 9000);
   core::Result<std::uint64_t> seed = args->seed("seed", 1);
   core::Result<double> minutes = args->number("minutes", 17.0, 0.1, 240.0);
+  core::Result<int> location = args->integer("location", 0, 1, core::kSimulatedLocations);
   core::Result<int> lanes = args->integer("lanes", 0, 2, 3);
   core::Result<double> flow = args->number("flow", 0.0, 1.0, 8000.0);
   core::Result<double> trucks = args->number("truck-share", -1.0, 0.0, 1.0);
@@ -75,7 +78,8 @@ int run_simulate(const std::vector<std::string>& argv) {
   core::Result<double> warmup = args->number("warmup", 200.0, 0.0, 3600.0);
   core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
   for (const core::Status& s :
-       {count.status(), first_id.status(), seed.status(), minutes.status(), lanes.status(),
+       {count.status(), first_id.status(), seed.status(), minutes.status(), location.status(),
+        lanes.status(),
         flow.status(), trucks.status(), aborted.status(), fragmented.status(), warmup.status(),
         jobs.status()}) {
     if (!s.is_ok()) return fail("simulate", s, kExitUsage);
@@ -103,7 +107,9 @@ int run_simulate(const std::vector<std::string>& argv) {
 
   std::vector<core::RecordingPlan> plans;
   for (int k = 0; k < *count; ++k) {
-    core::RecordingPlan plan = core::default_recording_plan(*first_id + k, *seed);
+    const int id = *first_id + k;
+    core::RecordingPlan plan = *location == 0 ? core::default_recording_plan(id, *seed)
+                                              : core::location_recording_plan(id, *location, *seed);
     plan.minutes = *minutes;
     plan.warmup_s = *warmup;
     if (*lanes != 0) plan.simulation.lanes_per_direction = *lanes;

@@ -16,6 +16,8 @@ void append_spec_options(std::vector<OptionSpec>& options) {
   options.push_back({"ego", true, "add the ego's lateral state: comma list of lane_offset,vy,ay"});
   options.push_back({"frames", true, "frames per window (default 5)"});
   options.push_back(
+      {"frame-stride", true, "frames between a window's frames (default 1: consecutive)"});
+  options.push_back(
       {"window-end", true, "at_crossing (default, the paper's Eq. 2) or before_crossing"});
   options.push_back(
       {"horizon", true, "end lane-change windows this many seconds earlier (default 0)"});
@@ -53,13 +55,19 @@ Result<core::FeatureSpec> spec_from_args(const Args& args) {
   for (const std::string& q : split_commas(*args.string("ego", ""))) {
     core::EgoQuantity v{};
     if (!core::parse_ego_quantity(q, v))
-      return Status::invalid_argument("--ego: unknown ego quantity '" + q + "'");
+      return Status::invalid_argument(
+          "--ego: unknown ego quantity '" + q +
+          "' (expected lane_offset, vy, ay, vx, ax, lanes_left or lanes_right)");
     spec->ego_quantities.push_back(v);
     spec->preset = "custom";
   }
   Result<int> frames = args.integer("frames", 5, 1, 250);
   if (!frames) return frames.status();
   spec->frames = *frames;
+  Result<int> stride = args.integer("frame-stride", 1, 1, 25);
+  if (!stride) return stride.status();
+  spec->frame_stride = *stride;
+  if (*stride != 1) spec->preset = "custom";
   Result<double> horizon = args.number("horizon", 0.0, 0.0, 30.0);
   if (!horizon) return horizon.status();
   spec->horizon_s = *horizon;

@@ -21,6 +21,7 @@ add_library(lanecast_core STATIC
   model/model.cpp
   metrics/metrics.cpp
   metrics/alarms.cpp
+  sensing/sensing.cpp
   sim/lateral.cpp
   sim/simulator.cpp
   sim/recorder.cpp

@@ -274,7 +274,7 @@ struct Service::Impl {
   Metrics metrics;
   ModelStore models;
   ModelTrust trust;                   // from trust.*, read once at start
-  std::atomic<int> window_frames{0};  // frames of the current model (read by ingestion)
+  std::atomic<WindowShape> model_window{WindowShape{}};  // the current model's (ingestion reads)
   ModelWatcher watcher;
   HttpServer http;
 
@@ -354,7 +354,7 @@ void Service::Impl::load_model(bool initial) {
   const core::Model& m = *next.value().model;
   // The session builds windows of the new length before the workers switch, so windows in
   // flight stay readable by either model where they can be.
-  window_frames.store(m.spec().frames);
+  model_window.store({m.spec().frames, m.spec().frame_stride});
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
   const std::string fallback = precision_fallback_reason(m, precision);
   log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",
@@ -538,7 +538,7 @@ core::Status Service::start() {
 
 void Service::Impl::ingestion_loop() {
   SessionManager session(config.session_options());
-  session.set_window_frames(window_frames.load());
+  session.set_window(model_window.load());
   const auto max_take = static_cast<std::size_t>(config.dds.max_samples_per_take);
   std::vector<void*> samples(max_take, nullptr);
   std::vector<dds_sample_info_t> infos(max_take);
@@ -585,7 +585,7 @@ void Service::Impl::ingestion_loop() {
     // Let the receive thread finish delivering the packet before the take (config.hpp).
     if (woke > 0 && coalesce.count() > 0) std::this_thread::sleep_for(coalesce);
     heartbeat_ns.store(steady_now_ns(), std::memory_order_relaxed);
-    session.set_window_frames(window_frames.load(std::memory_order_relaxed));
+    session.set_window(model_window.load(std::memory_order_relaxed));
 
     // Road geometry (rare).
     for (;;) {

@@ -10,7 +10,8 @@ namespace lanecast::core {
 namespace {
 constexpr std::array<std::string_view, 9> kQuantityNames = {"dp",  "dv",  "da",  "dx", "dy",
                                                             "dvx", "dvy", "dax", "day"};
-constexpr std::array<std::string_view, 3> kEgoQuantityNames = {"lane_offset", "vy", "ay"};
+constexpr std::array<std::string_view, 7> kEgoQuantityNames = {
+    "lane_offset", "vy", "ay", "vx", "ax", "lanes_left", "lanes_right"};
 constexpr std::array<std::string_view, 2> kMissingNames = {"zeros", "mask"};
 constexpr std::array<std::string_view, 2> kWindowEndNames = {"at_crossing", "before_crossing"};
 
@@ -72,13 +73,24 @@ bool FeatureSpec::uses_acceleration() const {
                      [](Quantity q) {
                        return q == Quantity::kDa || q == Quantity::kDax || q == Quantity::kDay;
                      }) ||
-         std::find(ego_quantities.begin(), ego_quantities.end(), EgoQuantity::kAy) !=
-             ego_quantities.end();
+         std::any_of(ego_quantities.begin(), ego_quantities.end(),
+                     [](EgoQuantity q) { return q == EgoQuantity::kAy || q == EgoQuantity::kAx; });
+}
+
+bool FeatureSpec::needs_lane_geometry() const {
+  return std::any_of(ego_quantities.begin(), ego_quantities.end(), [](EgoQuantity q) {
+    return q == EgoQuantity::kLaneOffset || q == EgoQuantity::kLanesLeft ||
+           q == EgoQuantity::kLanesRight;
+  });
 }
 
 Status FeatureSpec::validate() const {
   if (frames < 1 || frames > 1000) {
     return Status::invalid_argument("frames: expected 1..1000, got " + std::to_string(frames));
+  }
+  if (frame_stride < 1 || frame_stride > 25) {
+    return Status::invalid_argument("frame_stride: expected 1..25, got " +
+                                    std::to_string(frame_stride));
   }
   if (!(horizon_s >= 0.0) || horizon_s > 60.0) {
     return Status::invalid_argument("horizon_s: expected 0..60 seconds, got " +

@@ -19,8 +19,10 @@ namespace lanecast::core {
 // dp = |dx| + |dy|, dv = |dvx| + |dvy|, da = |dax| + |day|. The signed deltas are in the ego's
 // driver frame: x forward, y to the driver's left.
 enum class Quantity : std::uint8_t { kDp, kDv, kDa, kDx, kDy, kDvx, kDvy, kDax, kDay };
-// The ego's own lateral state, in the driver frame (positive to the left).
-enum class EgoQuantity : std::uint8_t { kLaneOffset, kVy, kAy };
+// The ego's own state, in the driver frame (x forward, y positive to the left): lateral offset
+// from its lane's centre, lateral speed and acceleration, forward speed and acceleration, and the
+// number of driving lanes to its left and to its right (0 where the road ends).
+enum class EgoQuantity : std::uint8_t { kLaneOffset, kVy, kAy, kVx, kAx, kLanesLeft, kLanesRight };
 
 // How an absent neighbour is encoded: the paper's zeros, or zeros plus a presence flag per role.
 enum class MissingEncoding : std::uint8_t { kZeros, kMask };
@@ -46,6 +48,9 @@ struct FeatureSpec {
   std::vector<Quantity> quantities;
   std::vector<EgoQuantity> ego_quantities;
   int frames = 5;
+  // The window's frames are this many frames apart: frames x frame_stride frames of history at the
+  // cost of `frames` (1: consecutive frames, as in the paper).
+  int frame_stride = 1;
   MissingEncoding missing = MissingEncoding::kZeros;
   WindowEnd window_end = WindowEnd::kAtCrossing;
   double horizon_s = 0.0;
@@ -54,6 +59,10 @@ struct FeatureSpec {
   // order, then the ego quantities.
   Eigen::Index features_per_frame() const;
   Eigen::Index features_per_window() const { return features_per_frame() * frames; }
+  // Frames from the window's first to its last, both included: (frames - 1) * frame_stride + 1.
+  int span_frames() const { return (frames - 1) * frame_stride + 1; }
+  // The lane geometry is needed (lane offset, lanes to either side).
+  bool needs_lane_geometry() const;
   // Names of one frame's features, e.g. "LA.dp", "LA.present", "ego.vy".
   std::vector<std::string> feature_names() const;
   bool uses_acceleration() const;

@@ -2,6 +2,8 @@
 
 #include <cassert>
 #include <cmath>
+#include <numbers>
+#include <tuple>
 
 namespace lanecast::core {
 
@@ -14,6 +16,35 @@ double lane_offset_left_m(const LaneGeometry& lanes, int lane_id, double centre_
                           int driving_direction) {
   if (!lanes.is_driving_lane(lane_id)) return 0.0;
   return (centre_y_m - lanes.lane_centre_y_m(lane_id)) * left_sign(driving_direction);
+}
+
+std::pair<std::int8_t, std::int8_t> lanes_beside(const LaneGeometry& lanes, int lane_id,
+                                                 int driving_direction) {
+  std::int8_t left = 0;
+  std::int8_t right = 0;
+  if (!lanes.is_driving_lane(lane_id)) return {left, right};
+  for (int l = lanes.left_lane(lane_id, driving_direction); l != 0 && left < 8;
+       l = lanes.left_lane(l, driving_direction)) {
+    ++left;
+  }
+  for (int l = lanes.right_lane(lane_id, driving_direction); l != 0 && right < 8;
+       l = lanes.right_lane(l, driving_direction)) {
+    ++right;
+  }
+  return {left, right};
+}
+
+void limit_to_sensor_view(double range_m, double field_of_view_deg, Scene& scene) {
+  const double half_angle = field_of_view_deg * std::numbers::pi / 360.0;
+  const double fwd = forward_sign(scene.driving_direction);
+  for (auto& neighbour : scene.neighbours) {
+    if (!neighbour) continue;
+    const double ahead_m = (neighbour->x_m - scene.ego.x_m) * fwd;
+    const double lateral_m = std::abs(neighbour->y_m - scene.ego.y_m);
+    const bool visible = ahead_m > 0.0 && std::hypot(ahead_m, lateral_m) <= range_m &&
+                         std::atan2(lateral_m, ahead_m) <= half_angle;
+    if (!visible) neighbour.reset();
+  }
 }
 
 void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> out) {
@@ -79,14 +110,31 @@ void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> 
       case EgoQuantity::kAy:
         value = e.ay_mps2 * left;
         break;
+      case EgoQuantity::kVx:
+        value = e.vx_mps * fwd;
+        break;
+      case EgoQuantity::kAx:
+        value = e.ax_mps2 * fwd;
+        break;
+      case EgoQuantity::kLanesLeft:
+        value = scene.lanes_left;
+        break;
+      case EgoQuantity::kLanesRight:
+        value = scene.lanes_right;
+        break;
     }
     out[k++] = static_cast<float>(value);
   }
   assert(k == out.size());
 }
 
-RecordingScenes::RecordingScenes(const Recording& recording, RoleSource source)
-    : recording_(recording), lanes_(recording.meta), source_(source) {
+RecordingScenes::RecordingScenes(const Recording& recording, RoleSource source,
+                                 double view_range_m, double view_field_of_view_deg)
+    : recording_(recording),
+      lanes_(recording.meta),
+      source_(source),
+      view_range_m_(view_range_m),
+      view_field_of_view_deg_(view_field_of_view_deg) {
   if (source_ == RoleSource::kComputed) {
     computed_.resize(recording.rows.size());
     for (int f = 1; f <= recording.num_frames(); ++f) {
@@ -111,12 +159,15 @@ Scene RecordingScenes::scene(int vehicle_id, int frame) const {
   scene.driving_direction = recording_.track(vehicle_id).driving_direction;
   scene.lane_offset_m =
       lane_offset_left_m(lanes_, row->lane_id, row->centre_y_m(), scene.driving_direction);
+  std::tie(scene.lanes_left, scene.lanes_right) =
+      lanes_beside(lanes_, row->lane_id, scene.driving_direction);
   const NeighbourIds ids = neighbours(row_index);
   for (std::size_t r = 0; r < ids.size(); ++r) {
     if (ids[r] == 0) continue;
     const TrackRow* other = recording_.row_at(ids[r], frame);
     if (other != nullptr) scene.neighbours[r] = kinematics_of(*other);
   }
+  if (view_range_m_ > 0.0) limit_to_sensor_view(view_range_m_, view_field_of_view_deg_, scene);
   return scene;
 }
 
@@ -124,12 +175,12 @@ bool RecordingScenes::encode_window(const FeatureSpec& spec, int vehicle_id, int
                                     std::span<float> out) const {
   assert(static_cast<Eigen::Index>(out.size()) == spec.features_per_window());
   const TrackMeta& track = recording_.track(vehicle_id);
-  const int first = end_frame - spec.frames + 1;
+  const int first = end_frame - spec.span_frames() + 1;
   if (first < track.initial_frame || end_frame > track.final_frame) return false;
   const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
-  for (int f = first; f <= end_frame; ++f) {
-    encode_scene(spec, scene(vehicle_id, f),
-                 out.subspan(static_cast<std::size_t>(f - first) * per_frame, per_frame));
+  for (int t = 0; t < spec.frames; ++t) {
+    encode_scene(spec, scene(vehicle_id, first + t * spec.frame_stride),
+                 out.subspan(static_cast<std::size_t>(t) * per_frame, per_frame));
   }
   return true;
 }

@@ -32,6 +32,9 @@ struct Scene {
   int driving_direction = 2;
   // Ego centre minus its lane's centre, positive towards the driver's left.
   double lane_offset_m = 0.0;
+  // Driving lanes beside the ego's, to the driver's left and right.
+  std::int8_t lanes_left = 0;
+  std::int8_t lanes_right = 0;
   std::array<std::optional<Kinematics>, kNumRoles> neighbours;
 };
 
@@ -44,6 +47,13 @@ inline double left_sign(int driving_direction) { return driving_direction == 1 ?
 // left.
 double lane_offset_left_m(const LaneGeometry& lanes, int lane_id, double centre_y_m,
                           int driving_direction);
+// The driving lanes beside `lane_id` to the driver's left and right.
+std::pair<std::int8_t, std::int8_t> lanes_beside(const LaneGeometry& lanes, int lane_id,
+                                                 int driving_direction);
+
+// Drops the neighbours of `scene` outside a sensor's range and field of view (full opening
+// angle, centred ahead of the ego): what an on-board radar sees.
+void limit_to_sensor_view(double range_m, double field_of_view_deg, Scene& scene);
 
 // Writes one frame of features (spec.features_per_frame() values) into `out`.
 void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> out);
@@ -57,13 +67,16 @@ enum class RoleSource : std::uint8_t {
 // Builds Scenes and feature windows from one recording.
 class RecordingScenes {
  public:
-  RecordingScenes(const Recording& recording, RoleSource source);
+  // With `view_range_m` > 0, each scene holds only the neighbours within that range and field of
+  // view (limit_to_sensor_view).
+  RecordingScenes(const Recording& recording, RoleSource source, double view_range_m = 0.0,
+                  double view_field_of_view_deg = 0.0);
 
   // The scene of `vehicle_id` at `frame`; the vehicle must be present then.
   Scene scene(int vehicle_id, int frame) const;
-  // Encodes the window of spec.frames frames ending at `end_frame` into `out`
-  // (spec.features_per_window() values, frame-major). False when the vehicle is not present over
-  // the whole window.
+  // Encodes the window of spec.frames frames, spec.frame_stride apart, ending at `end_frame` into
+  // `out` (spec.features_per_window() values, frame-major). False when the vehicle is not present
+  // over the whole window.
   bool encode_window(const FeatureSpec& spec, int vehicle_id, int end_frame,
                      std::span<float> out) const;
 
@@ -76,6 +89,8 @@ class RecordingScenes {
   const Recording& recording_;
   LaneGeometry lanes_;
   RoleSource source_;
+  double view_range_m_;
+  double view_field_of_view_deg_;
   std::vector<NeighbourIds> computed_;  // per row, when source_ == kComputed
 };
 

@@ -118,20 +118,79 @@ std::vector<Candidate> draw_keeping(std::vector<Candidate> candidates,
 
 }  // namespace
 
+namespace {
+
+// The early-warning windows of one recording (SampleOptions::warning_horizon_s).
+SampleSet extract_warning_samples(const Recording& recording, const SampleOptions& options) {
+  const FeatureSpec& spec = options.spec;
+  const int fps = recording.meta.frame_rate;
+  const int horizon = static_cast<int>(std::lround(options.warning_horizon_s * fps));
+  const int after = static_cast<int>(std::lround(options.warning_after_s * fps));
+  const int stride = std::max(1, options.keep_stride_frames);
+  std::unordered_map<int, std::vector<LaneChange>> changes;
+  for (const LaneChange& lc : find_lane_changes(recording)) changes[lc.vehicle_id].push_back(lc);
+  const RecordingScenes scenes(recording, options.roles, options.view_range_m,
+                               options.view_field_of_view_deg);
+  SampleSet out;
+  out.spec = spec;
+  std::vector<float> window(out.row_size());
+  for (const TrackMeta& track : recording.tracks) {
+    const std::vector<LaneChange>& own = changes[track.id];
+    const int first_end = track.initial_frame + spec.span_frames() - 1;
+    for (int end = (first_end + stride - 1) / stride * stride; end <= track.final_frame;
+         end += stride) {
+      const LaneChange* next = nullptr;
+      bool just_after = false;
+      for (const LaneChange& lc : own) {
+        if (lc.frame > end && next == nullptr) next = &lc;
+        if (lc.frame <= end && end - lc.frame <= after) just_after = true;
+      }
+      const bool change = next != nullptr && next->frame - end <= horizon;
+      if (just_after || (!change && track.final_frame - end < horizon)) continue;
+      if (!scenes.encode_window(spec, track.id, end, window)) continue;
+      SampleInfo info;
+      info.recording_id = recording.meta.id;
+      info.vehicle_id = track.id;
+      info.end_frame = end;
+      info.label = change ? 1 : 0;
+      info.lane_change_frame = change ? next->frame : 0;
+      info.manoeuvre = change ? next->manoeuvre : Manoeuvre::kKeep;
+      info.end_x_m = recording.row_at(track.id, end)->centre_x_m();
+      out.info.push_back(info);
+      out.features.insert(out.features.end(), window.begin(), window.end());
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 Result<SampleSet> extract_samples(const Recording& recording, const SampleOptions& options) {
   const FeatureSpec& spec = options.spec;
   LANECAST_RETURN_IF_ERROR(spec.validate());
+  if (!(options.warning_horizon_s >= 0.0) || options.warning_horizon_s > 60.0 ||
+      !(options.warning_after_s >= 0.0)) {
+    return Status::invalid_argument(
+        "sample options: expected a warning horizon in [0, 60] s and a time after >= 0");
+  }
+  if (options.warning_horizon_s > 0.0) {
+    if (options.keep_stride_frames < 0) {
+      return Status::invalid_argument("sample options: strides must be >= 0");
+    }
+    return extract_warning_samples(recording, options);
+  }
   if (!(options.keep_per_change >= 0.0) || options.keep_stride_frames < 0 ||
       !(options.keep_clearance_after_s >= 0.0) || !(options.keep_clearance_before_s >= 0.0)) {
     return Status::invalid_argument("sample options: ratios, strides and clearances must be >= 0");
   }
   const int fps = recording.meta.frame_rate;
-  const int n = spec.frames;
+  const int n = spec.span_frames();  // frames from the first of a window to its last
   const int horizon_frames = static_cast<int>(std::lround(spec.horizon_s * fps));
   const int after_frames = static_cast<int>(std::lround(options.keep_clearance_after_s * fps));
   const int before_frames = static_cast<int>(std::lround(options.keep_clearance_before_s * fps));
 
-  const RecordingScenes scenes(recording, options.roles);
+  const RecordingScenes scenes(recording, options.roles, options.view_range_m,
+                               options.view_field_of_view_deg);
   SampleSet out;
   out.spec = spec;
   const std::size_t row_size = out.row_size();
@@ -232,6 +291,12 @@ Result<SampleSet> extract_samples(const std::vector<const Recording*>& recording
     all.append(*one);
   }
   if (all.count_label(1) == 0) {
+    if (options.warning_horizon_s > 0.0) {
+      return Status::failed_precondition("no window of " + std::to_string(options.spec.frames) +
+                                         " frames in the data ends within " +
+                                         std::to_string(options.warning_horizon_s) +
+                                         " s before a crossing");
+    }
     return Status::failed_precondition(
         "no lane change in the data fits a window of " + std::to_string(options.spec.frames) +
         " frames ending " + std::to_string(options.spec.horizon_s) + " s before the crossing");
@@ -249,6 +314,43 @@ bool parse_split_kind(std::string_view name, SplitKind& out) {
   }
   return true;
 }
+
+namespace {
+
+// The split by recording of SplitOptions' explicit lists.
+Result<Split> split_by_listed_recordings(const SampleSet& samples, const std::vector<int>& ids,
+                                         const SplitOptions& options) {
+  const std::set<int> present(ids.begin(), ids.end());
+  const std::set<int> test(options.test_recordings.begin(), options.test_recordings.end());
+  const std::set<int> val(options.validation_recordings.begin(),
+                          options.validation_recordings.end());
+  for (const auto& [name, listed] : {std::pair{"test", &test}, {"validation", &val}}) {
+    for (int id : *listed) {
+      if (!present.count(id)) {
+        return Status::failed_precondition(std::string(name) + " recording " +
+                                           std::to_string(id) + " is not in the data");
+      }
+      if (std::string_view(name) == "test" && val.count(id)) {
+        return Status::invalid_argument("recording " + std::to_string(id) +
+                                        " is listed for both validation and test");
+      }
+    }
+  }
+  Split split;
+  split.test_recordings.assign(test.begin(), test.end());
+  split.validation_recordings.assign(val.begin(), val.end());
+  for (int id : ids) {
+    if (!test.count(id) && !val.count(id)) split.train_recordings.push_back(id);
+  }
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const int r = samples.info[i].recording_id;
+    (test.count(r) ? split.test : val.count(r) ? split.validation : split.train).push_back(i);
+  }
+  if (split.train.empty()) return Status::failed_precondition("the training split is empty");
+  return split;
+}
+
+}  // namespace
 
 Result<Split> split_samples(const SampleSet& samples, const SplitOptions& options) {
   const double sum = options.train + options.validation + options.test;
@@ -269,6 +371,9 @@ Result<Split> split_samples(const SampleSet& samples, const SplitOptions& option
     for (const SampleInfo& s : samples.info) ids.push_back(s.recording_id);
     std::sort(ids.begin(), ids.end());
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    if (!options.test_recordings.empty() || !options.validation_recordings.empty()) {
+      return split_by_listed_recordings(samples, ids, options);
+    }
     const std::size_t n_test = count_of(options.test, ids.size());
     const std::size_t n_val = count_of(options.validation, ids.size());
     if (n_test + n_val >= ids.size()) {

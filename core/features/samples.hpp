@@ -56,6 +56,19 @@ struct SampleOptions {
   double keep_clearance_after_s = 5.0;
   // ...and no lane change this long before it (the lateral motion of a change lasts beyond f_lc).
   double keep_clearance_before_s = 3.0;
+  // When > 0, the early-warning labels instead: every window whose end frame lies on
+  // keep_stride_frames (1 when 0) over every track, at the natural class ratio, labelled 1 when
+  // the vehicle's next crossing comes within this many seconds after the window's end. Windows
+  // ending within warning_after_s after a crossing (where an alarm is neither right nor wrong) and
+  // windows without a crossing ahead that end less than the horizon before the track does (what
+  // follows is out of view) are left out. The paper's options above (spec.window_end,
+  // spec.horizon_s, keep_*) then do not apply.
+  double warning_horizon_s = 0.0;
+  double warning_after_s = 1.0;
+  // A sensor's view (SensingProfile::range_m, field_of_view_deg): with a range > 0, neighbours
+  // outside it are absent from every window.
+  double view_range_m = 0.0;
+  double view_field_of_view_deg = 0.0;
   std::uint64_t seed = 1;
 };
 
@@ -83,6 +96,10 @@ struct SplitOptions {
   double validation = 0.15;
   double test = 0.15;
   std::uint64_t seed = 1;
+  // A split by recording with these exact recordings for validation and test (the rest train),
+  // instead of a seeded draw by the fractions; e.g. a location held out for testing.
+  std::vector<int> validation_recordings;
+  std::vector<int> test_recordings;
 };
 struct Split {
   std::vector<std::size_t> train, validation, test;  // indexes into the SampleSet

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "core/random.hpp"
@@ -11,6 +12,10 @@ namespace lanecast::core {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+nlohmann::json number(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
 
 void append_frame(std::vector<FrameRun>& runs, int frame) {
   if (!runs.empty() && runs.back().last + 1 == frame) {
@@ -216,6 +221,41 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
     rate.push_back(hours > 0.0 ? alarms / hours : kNaN);
   }
   return {interval_of(recall), interval_of(lead), interval_of(rate)};
+}
+
+nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed) {
+  const AlarmIntervals ci = bootstrap_intervals(report, seed);
+  auto interval = [](const Interval& i) {
+    return nlohmann::json{number(i.low), number(i.high)};
+  };
+  return {{"lane_changes", report.lane_changes.size()},
+          {"detected", report.detected()},
+          {"recall", number(report.recall())},
+          {"recall_ci95", interval(ci.recall)},
+          {"median_lead_s", number(report.median_lead_s())},
+          {"median_lead_s_ci95", interval(ci.median_lead_s)},
+          {"leads_s", report.leads_s()},
+          {"episodes", report.episodes},
+          {"unjudged_episodes", report.unjudged_episodes},
+          {"false_alarms", report.false_alarms},
+          {"exposure_vehicle_hours", report.exposure_hours},
+          {"false_alarms_per_vehicle_hour", number(report.false_alarms_per_hour())},
+          {"false_alarms_per_vehicle_hour_ci95", interval(ci.false_alarms_per_hour)}};
+}
+
+std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed) {
+  const AlarmIntervals ci = bootstrap_intervals(report, seed);
+  char b[512];
+  std::snprintf(b, sizeof b,
+                "recall %.3f [%.3f, %.3f] (%zu of %zu lane changes), median lead %.2f s "
+                "[%.2f, %.2f], false alarms %.2f per vehicle-hour [%.2f, %.2f] (%d in %.1f h)",
+                report.recall(), ci.recall.low, ci.recall.high,
+                report.detected(), report.lane_changes.size(), report.median_lead_s(),
+                ci.median_lead_s.low, ci.median_lead_s.high,
+                report.false_alarms_per_hour(), ci.false_alarms_per_hour.low,
+                ci.false_alarms_per_hour.high, report.false_alarms,
+                report.exposure_hours);
+  return b;
 }
 
 }  // namespace lanecast::core

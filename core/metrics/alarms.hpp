@@ -16,8 +16,11 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 #include <unordered_map>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "core/data/recording.hpp"
 #include "core/model/decision.hpp"
@@ -112,5 +115,9 @@ struct AlarmIntervals {
 // vehicle-hour over vehicles (each resample a ratio of sums). Deterministic for a seed.
 AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed,
                                    int resamples = 1000);
+
+// The report's figures with their 95% bootstrap intervals (NaN as null), and as one line.
+nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed);
+std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed);
 
 }  // namespace lanecast::core

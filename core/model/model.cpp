@@ -184,6 +184,9 @@ Status read_spec(const json& j, const std::string& path, FeatureSpec& spec) {
   LANECAST_RETURN_IF_ERROR(read_names("ego", parse_ego_quantity, spec.ego_quantities,
                                       "an ego quantity (lane_offset, vy, ay)"));
   LANECAST_RETURN_IF_ERROR(read_int(j, path, "frames", spec.frames));
+  if (j.contains("frame_stride")) {
+    LANECAST_RETURN_IF_ERROR(read_int(j, path, "frame_stride", spec.frame_stride));
+  }
   std::string name;
   LANECAST_RETURN_IF_ERROR(read_string(j, path, "missing", name));
   if (!parse_missing_encoding(name, spec.missing)) {
@@ -205,14 +208,16 @@ json spec_to_json(const FeatureSpec& spec) {
   for (Quantity q : spec.quantities) quantities.push_back(std::string(quantity_name(q)));
   json ego = json::array();
   for (EgoQuantity q : spec.ego_quantities) ego.push_back(std::string(ego_quantity_name(q)));
-  return {{"preset", spec.preset},
-          {"roles", roles},
-          {"quantities", quantities},
-          {"ego", ego},
-          {"frames", spec.frames},
-          {"missing", std::string(missing_encoding_name(spec.missing))},
-          {"window_end", std::string(window_end_name(spec.window_end))},
-          {"horizon_s", spec.horizon_s}};
+  json j = {{"preset", spec.preset},
+            {"roles", roles},
+            {"quantities", quantities},
+            {"ego", ego},
+            {"frames", spec.frames},
+            {"missing", std::string(missing_encoding_name(spec.missing))},
+            {"window_end", std::string(window_end_name(spec.window_end))},
+            {"horizon_s", spec.horizon_s}};
+  if (spec.frame_stride != 1) j["frame_stride"] = spec.frame_stride;  // version-1 files had none
+  return j;
 }
 
 // The decision rule: a threshold, and optionally a lower one to end an alarm and k of the last n

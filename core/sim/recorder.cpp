@@ -33,13 +33,17 @@ Status RecordingPlan::validate() const {
 }
 
 RecordingPlan default_recording_plan(int id, std::uint64_t seed) {
+  return location_recording_plan(id, (id - 1) % kSimulatedLocations + 1, seed);
+}
+
+RecordingPlan location_recording_plan(int id, int location, std::uint64_t seed) {
   struct Location {
     int lanes;
     double flow;
     double limit_mps;
     double truck_share;
   };
-  static constexpr std::array<Location, 6> kLocations = {{
+  static constexpr std::array<Location, kSimulatedLocations> kLocations = {{
       {3, 2300.0, -1.0, 0.16},
       {2, 1700.0, -1.0, 0.18},
       {3, 2400.0, 120.0 / 3.6, 0.15},
@@ -47,10 +51,10 @@ RecordingPlan default_recording_plan(int id, std::uint64_t seed) {
       {3, 2000.0, -1.0, 0.17},
       {2, 1900.0, 130.0 / 3.6, 0.17},
   }};
-  const Location& l = kLocations[static_cast<std::size_t>((id - 1) % 6)];
+  const Location& l = kLocations[static_cast<std::size_t>(location - 1)];
   RecordingPlan plan;
   plan.recording_id = id;
-  plan.location_id = (id - 1) % 6 + 1;
+  plan.location_id = location;
   plan.simulation.lanes_per_direction = l.lanes;
   plan.simulation.flow_veh_per_hour = l.flow;
   plan.simulation.speed_limit_mps = l.limit_mps;

@@ -27,5 +27,9 @@ Result<Recording> simulate_recording(const RecordingPlan& plan);
 // in lanes, flow and speed limit, like highD's, cycled over the recordings; the seed is derived
 // from `seed` and the id.
 RecordingPlan default_recording_plan(int id, std::uint64_t seed);
+// The same plan at location `location` (1..6) whatever the id: more recordings of one location,
+// e.g. to test on a location held out of training.
+RecordingPlan location_recording_plan(int id, int location, std::uint64_t seed);
+inline constexpr int kSimulatedLocations = 6;
 
 }  // namespace lanecast::core

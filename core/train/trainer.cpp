@@ -35,6 +35,10 @@ Status TrainOptions::validate() const {
     return Status::invalid_argument("dropout: expected a rate in [0, 1)");
   if (patience < 0) return Status::invalid_argument("patience: expected >= 0");
   if (threads < 1 || threads > 256) return Status::invalid_argument("threads: expected 1..256");
+  if (!(positive_weight > 0.0 && positive_weight <= 1000.0))
+    return Status::invalid_argument("positive weight: expected a value in (0, 1000]");
+  if (!(clip_norm >= 0.0 && clip_norm < 1e6))
+    return Status::invalid_argument("clip norm: expected a value >= 0 (0: none)");
   return Status::ok();
 }
 
@@ -202,7 +206,8 @@ std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& net, Eigen::I
 double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
                           LstmNetwork* grads, TrainScratch& s,
-                          const std::vector<Eigen::MatrixXf>* dropout_masks) {
+                          const std::vector<Eigen::MatrixXf>* dropout_masks,
+                          double positive_weight) {
   const Eigen::Index f = net.input_size();
   const Eigen::Index h = net.hidden_size();
   const Eigen::Index b = batch;
@@ -282,10 +287,11 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
     const int y = classes[w];
     if (net.output_kind == OutputKind::kBinary) {
       const auto z = static_cast<double>(s.logits(0, w));
-      loss += std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))) - (y == 1 ? z : 0.0);
+      const double weight = y == 1 ? positive_weight : 1.0;
+      loss += weight * (std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))) - (y == 1 ? z : 0.0));
       const double p = 1.0 / (1.0 + std::exp(-z));
       s.probs(0, w) = static_cast<float>(p);
-      d_logits(0, w) = static_cast<float>((p - y) / static_cast<double>(b));
+      d_logits(0, w) = static_cast<float>(weight * (p - y) / static_cast<double>(b));
     } else {
       const double m = s.logits.col(w).cast<double>().maxCoeff();
       double sum = 0.0;
@@ -385,6 +391,20 @@ LstmNetwork zeros_like(const LstmNetwork& n) {
   return z;
 }
 
+// Scales the gradient down to `limit` where its global norm (over every weight) exceeds it
+// (Keras' clipnorm): one bad batch of a ReLU LSTM cannot throw the weights far.
+template <typename Tensors>
+void clip_to_norm(Tensors& gradients, double limit) {
+  double squares = 0.0;
+  for (const auto& [data, size] : gradients) {
+    squares += Eigen::Map<const Eigen::ArrayXf>(data, size).cast<double>().square().sum();
+  }
+  const double norm = std::sqrt(squares);
+  if (!(norm > limit)) return;
+  const auto scale = static_cast<float>(limit / norm);
+  for (auto& [data, size] : gradients) Eigen::Map<Eigen::ArrayXf>(data, size) *= scale;
+}
+
 struct Evaluation {
   double loss = 0.0;
   double accuracy = 0.0;
@@ -392,7 +412,7 @@ struct Evaluation {
 
 Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
                         const std::vector<float>& features, const std::vector<int>& classes,
-                        TrainScratch& scratch) {
+                        double positive_weight, TrainScratch& scratch) {
   const std::size_t n = classes.size();
   const auto row = static_cast<std::size_t>(net.input_size() * frames);
   constexpr std::size_t kBatch = 256;
@@ -401,7 +421,8 @@ Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
   for (std::size_t start = 0; start < n; start += kBatch) {
     const std::size_t count = std::min(kBatch, n - start);
     loss += loss_and_gradients(net, frames, features.data() + start * row, classes.data() + start,
-                               static_cast<Eigen::Index>(count), 0.0, nullptr, nullptr, scratch) *
+                               static_cast<Eigen::Index>(count), 0.0, nullptr, nullptr, scratch,
+                               nullptr, positive_weight) *
             static_cast<double>(count);
     for (std::size_t w = 0; w < count; ++w) {
       Eigen::Index predicted = 0;
@@ -436,7 +457,8 @@ struct ParallelBatch {
 
   // The batch's mean loss; `grads` receives its gradient.
   double run(const LstmNetwork& net, Eigen::Index frames, const float* windows, const int* classes,
-             std::size_t count, std::size_t row, double dropout, Rng& rng, LstmNetwork& grads) {
+             std::size_t count, std::size_t row, double dropout, double positive_weight, Rng& rng,
+             LstmNetwork& grads) {
     const std::size_t n = std::min(chunks.size(), count);
     active = n;
     const auto b = static_cast<Eigen::Index>(count);
@@ -462,7 +484,8 @@ struct ParallelBatch {
       Chunk& c = chunks[k];
       c.loss = loss_and_gradients(net, frames, windows + c.first * row, classes + c.first,
                                   static_cast<Eigen::Index>(c.count), dropout, nullptr, &c.grads,
-                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr);
+                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr,
+                                  positive_weight);
     };
     {
       std::vector<std::jthread> helpers;
@@ -564,11 +587,12 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
         std::copy_n(train_x.data() + i * row, row, batch_x.data() + k * row);
         batch_y[k] = train_y[i];
       }
-      const double loss = parallel ? parallel->run(net, frames, batch_x.data(), batch_y.data(),
-                                                   count, row, options.dropout, rng, grads)
-                                   : loss_and_gradients(net, frames, batch_x.data(), batch_y.data(),
-                                                        static_cast<Eigen::Index>(count),
-                                                        options.dropout, &rng, &grads, *scratch);
+      const double loss =
+          parallel ? parallel->run(net, frames, batch_x.data(), batch_y.data(), count, row,
+                                   options.dropout, options.positive_weight, rng, grads)
+                   : loss_and_gradients(net, frames, batch_x.data(), batch_y.data(),
+                                        static_cast<Eigen::Index>(count), options.dropout, &rng,
+                                        &grads, *scratch, nullptr, options.positive_weight);
       loss_sum += loss * static_cast<double>(count);
       for (std::size_t w = 0; w < count; ++w) {
         Eigen::Index column = static_cast<Eigen::Index>(w);
@@ -585,6 +609,7 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
       auto weights = tensors(net);
       auto gradients = tensors(grads);
       auto squares = tensors(mean_square);
+      if (options.clip_norm > 0.0) clip_to_norm(gradients, options.clip_norm);
       for (std::size_t t = 0; t < weights.size(); ++t) {
         Eigen::Map<Eigen::ArrayXf> wv(weights[t].first, weights[t].second);
         Eigen::Map<Eigen::ArrayXf> gv(gradients[t].first, gradients[t].second);
@@ -602,7 +627,7 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
     report.validation_loss = kNaN;
     report.validation_accuracy = kNaN;
     if (has_validation) {
-      const Evaluation v = evaluate_set(net, frames, val_x, val_y, *scratch);
+      const Evaluation v = evaluate_set(net, frames, val_x, val_y, options.positive_weight, *scratch);
       report.validation_loss = v.loss;
       report.validation_accuracy = v.accuracy;
       if (v.loss < best_loss) {

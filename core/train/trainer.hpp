@@ -37,6 +37,12 @@ struct TrainOptions {
   // dropout masks are drawn as one thread draws them, so any count gives the one-thread result up
   // to float rounding (1 runs the one-thread path itself, bit for bit reproducible).
   int threads = 1;
+  // Binary models: the weight of a lane-change window's loss (1: none), for training at the
+  // natural class ratio, where lane changes are a few per cent of the windows.
+  double positive_weight = 1.0;
+  // The gradient's global norm is clipped to this (0: never), which keeps ReLU cells trained on
+  // long, imbalanced data from diverging.
+  double clip_norm = 0.0;
   Status validate() const;
 };
 
@@ -89,7 +95,8 @@ float scratch_probability(const TrainScratch& scratch, Eigen::Index w, Eigen::In
 // hold.
 std::vector<bool> relu_pattern(const TrainScratch& scratch);
 
-// The mean loss of a batch of normalised windows and, when `gradients` is given, its gradient with
+// The mean loss of a batch of normalised windows (binary: each lane-change window's weighted by
+// `positive_weight`) and, when `gradients` is given, its gradient with
 // respect to every weight (same shapes as `network`, overwritten). `dropout_rng` null: no dropout.
 // `dropout_masks`, when given, are used instead of drawing: one per LSTM layer, hidden x
 // (frames * batch) in time-major columns (step t, window w at t * batch + w), each entry 0 or
@@ -97,7 +104,8 @@ std::vector<bool> relu_pattern(const TrainScratch& scratch);
 double loss_and_gradients(const LstmNetwork& network, Eigen::Index frames, const float* windows,
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
                           LstmNetwork* gradients, TrainScratch& scratch,
-                          const std::vector<Eigen::MatrixXf>* dropout_masks = nullptr);
+                          const std::vector<Eigen::MatrixXf>* dropout_masks = nullptr,
+                          double positive_weight = 1.0);
 
 // Draws the dropout masks of a batch exactly as loss_and_gradients draws them from `rng`.
 std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& network, Eigen::Index frames,

@@ -84,7 +84,8 @@ const std::map<std::string, std::string>& config_documentation() {
        "Cyclone's writer heartbeat interval, over CYCLONEDDS_URI's (a writer is acknowledged once "
        "it pauses 0.8 of it); 0: as CYCLONEDDS_URI says"},
       {"session.frame_period_ms", "frame period the models were trained at"},
-      {"session.max_window_frames", "longest window a model may need"},
+      {"session.max_window_frames",
+       "longest history a model may need: frames from a window's first to its last"},
       {"session.staleness_ms", "oldest neighbour state extrapolated to an ego's time"},
       {"session.alignment_wait_ms", "longest a time step waits for late vehicles"},
       {"session.vehicle_timeout_ms", "silence after which a vehicle is evicted"},

@@ -61,7 +61,7 @@ struct ServiceConfig {
   } dds;
   struct Session {
     double frame_period_ms = 40.0;
-    int max_window_frames = 8;
+    int max_window_frames = 32;
     double staleness_ms = 200.0;
     double alignment_wait_ms = 20.0;
     double vehicle_timeout_ms = 2000.0;

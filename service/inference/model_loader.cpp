@@ -45,10 +45,10 @@ core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements
   core::Result<std::shared_ptr<const core::Model>> model =
       core::Model::create(std::move(definition.value()));
   if (!model) return model.status().with_context(path.string());
-  const int frames = model.value()->spec().frames;
-  if (frames > requirements.max_window_frames) {
+  const int span = model.value()->spec().span_frames();
+  if (span > requirements.max_window_frames) {
     return core::Status::failed_precondition(
-        path.string() + ": the model reads windows of " + std::to_string(frames) +
+        path.string() + ": the model reads windows spanning " + std::to_string(span) +
         " frames, the service keeps at most " + std::to_string(requirements.max_window_frames) +
         " (session.max_window_frames)");
   }

@@ -286,10 +286,10 @@ void WorkerPool::run(Worker& worker) {
         continue;
       }
       const core::FeatureSpec& spec = model->spec();
-      const bool needs_lanes =
-          std::find(spec.ego_quantities.begin(), spec.ego_quantities.end(),
-                    core::EgoQuantity::kLaneOffset) != spec.ego_quantities.end();
+      const bool needs_lanes = spec.needs_lane_geometry();
+      // A window built for another model's frames (around a swap) it cannot be given.
       if (entry.request.scenes.size() < static_cast<std::size_t>(spec.frames) ||
+          entry.request.stride != spec.frame_stride ||
           (needs_lanes && !entry.request.has_lane_geometry)) {
         counters_.unbuildable.fetch_add(1, std::memory_order_relaxed);
         continue;

@@ -46,6 +46,14 @@ class Ring {
     first_ = 0;
     size_ = keep;
   }
+  // Copies `count` values `stride` apart, ending with the newest, into `out`, oldest first
+  // (size() must be at least (count - 1) * stride + 1).
+  void copy_every_to(std::vector<T>& out, std::size_t count, std::size_t stride) const {
+    if (stride == 1 && count == size_) return copy_to(out);
+    assert(count >= 1 && (count - 1) * stride + 1 <= size_);
+    out.resize(count);
+    for (std::size_t t = 0; t < count; ++t) out[t] = (*this)[size_ - 1 - (count - 1 - t) * stride];
+  }
   // Copies the values into `out`, oldest first, replacing what it held (its capacity is reused,
   // and nothing is constructed when it already has the ring's size).
   void copy_to(std::vector<T>& out) const {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "core/features/features.hpp"
 
@@ -26,7 +27,7 @@ SessionManager::SessionManager(SessionOptions options)
       alignment_wait_ns_(to_ns(options_.alignment_wait_s)),
       timeout_ns_(to_ns(options_.vehicle_timeout_s)),
       frame_period_ns_(to_ns(options_.frame_period_s)) {
-  options_.window_frames = std::clamp(options_.window_frames, 1, options_.max_window_frames);
+  set_window(options_.window);
   options_.predict_every = std::max(options_.predict_every, 1);
   options_.shard_count = std::max(options_.shard_count, 1);
 }
@@ -39,8 +40,10 @@ void SessionManager::set_geometry(std::uint32_t segment_id, core::LaneGeometry l
   segments_[segment_id].lanes = std::move(lanes);
 }
 
-void SessionManager::set_window_frames(int frames) {
-  options_.window_frames = std::clamp(frames, 1, options_.max_window_frames);
+void SessionManager::set_window(WindowShape window) {
+  window.stride = std::clamp(window.stride, 1, options_.max_window_frames);
+  window.frames = std::clamp(window.frames, 1, (options_.max_window_frames - 1) / window.stride + 1);
+  options_.window = window;
 }
 
 void SessionManager::recycle(std::vector<core::Scene>&& scenes) {
@@ -204,7 +207,7 @@ std::size_t SessionManager::num_active_egos() const {
   std::size_t n = 0;
   for (const auto& [id, segment] : segments_) {
     for (const auto& [vid, vehicle] : segment.vehicles) {
-      if (static_cast<int>(vehicle.scenes.size()) >= options_.window_frames) ++n;
+      if (static_cast<int>(vehicle.scenes.size()) >= options_.window.span()) ++n;
     }
   }
   return n;
@@ -309,14 +312,16 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
       ++counters_.window_resets;
     }
     vehicle.last_scene_ns = time_ns;
-    const auto window_frames = static_cast<std::size_t>(options_.window_frames);
-    if (vehicle.scenes.capacity() != window_frames) vehicle.scenes.set_capacity(window_frames);
+    const auto span = static_cast<std::size_t>(options_.window.span());
+    if (vehicle.scenes.capacity() != span) vehicle.scenes.set_capacity(span);
     core::Scene& scene = vehicle.scenes.emplace_back();  // built in place
     scene.ego = ego.kinematics;
     scene.driving_direction = vehicle.driving_direction;
     if (segment.lanes) {
       scene.lane_offset_m = core::lane_offset_left_m(*segment.lanes, ego.lane_id,
                                                      ego.kinematics.y_m, vehicle.driving_direction);
+      std::tie(scene.lanes_left, scene.lanes_right) =
+          core::lanes_beside(*segment.lanes, ego.lane_id, vehicle.driving_direction);
     }
     bool disagrees = false;
     for (std::size_t r = 0; r < neighbours.size(); ++r) {
@@ -328,7 +333,7 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     }
     if (disagrees) ++counters_.role_disagreements;
     ++vehicle.frames_seen;
-    if (static_cast<int>(vehicle.scenes.size()) < options_.window_frames ||
+    if (vehicle.scenes.size() < span ||
         vehicle.frames_seen % options_.predict_every != 0) {
       continue;
     }
@@ -340,12 +345,14 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     request.receive_ns = ego.receive_ns;
     request.written_ns = ego.written_ns;
     request.has_lane_geometry = segment.lanes.has_value();
+    request.stride = options_.window.stride;
     if (!spare_scenes_.empty()) {
       request.scenes = std::move(spare_scenes_.back());
       spare_scenes_.pop_back();
       spare_low_water_ = std::min(spare_low_water_, spare_scenes_.size());
     }
-    vehicle.scenes.copy_to(request.scenes);
+    vehicle.scenes.copy_every_to(request.scenes, static_cast<std::size_t>(options_.window.frames),
+                                 static_cast<std::size_t>(options_.window.stride));
     vehicle.had_window = true;
     ++counters_.windows;
     sink(std::move(request));

@@ -32,8 +32,8 @@ namespace lanecast::service {
 
 struct SessionOptions {
   double frame_period_s = 0.04;      // the models' frame rate (highD: 25 Hz)
-  int window_frames = 5;             // frames per window (set from the served model)
-  int max_window_frames = 8;         // upper bound for window_frames (sizes the per-ego history)
+  WindowShape window;                // what the served model reads (set from its spec)
+  int max_window_frames = 32;        // upper bound for the window's span (the per-ego history)
   double staleness_s = 0.2;          // oldest state that may be extrapolated to a step's time
   double alignment_wait_s = 0.02;    // longest a step waits for late vehicles
   double vehicle_timeout_s = 2.0;    // silence after which a vehicle is evicted
@@ -74,8 +74,8 @@ class SessionManager {
   void take_departed(std::vector<std::int32_t>& out);
   // Lane markings of a segment: validation and lane offsets use them from now on.
   void set_geometry(std::uint32_t segment_id, core::LaneGeometry lanes);
-  // Changes the window length (a model with another spec); clamped to max_window_frames.
-  void set_window_frames(int frames);
+  // Changes the window (a model with another spec); its span clamped to max_window_frames.
+  void set_window(WindowShape window);
   // Takes back a window's scenes buffer (one the workers are done with) for a later window, so
   // windows are not allocated one by one. Keeps a bounded number.
   void recycle(std::vector<core::Scene>&& scenes);
@@ -116,7 +116,7 @@ class SessionManager {
     Ring<Timed> history;  // newest last
     std::int64_t last_receive_ns = 0;
     std::int64_t last_step_ns = -1;  // source time of its last step (decimation)
-    Ring<core::Scene> scenes;        // the window being built, newest last (capacity window_frames)
+    Ring<core::Scene> scenes;        // the window's history, newest last (capacity its span)
     std::int64_t last_scene_ns = -1;
     std::int64_t frames_seen = 0;
     bool had_window = false;

@@ -19,6 +19,14 @@ inline std::int64_t steady_now_ns() {
       .count();
 }
 
+// The frames a model reads: `frames` of them, `stride` frames apart (core::FeatureSpec).
+struct WindowShape {
+  int frames = 5;
+  int stride = 1;
+  int span() const { return (frames - 1) * stride + 1; }  // frames of history it needs
+  bool operator==(const WindowShape&) const = default;
+};
+
 struct WindowRequest {
   std::int32_t ego_id = 0;
   std::uint32_t segment_id = 0;
@@ -28,7 +36,8 @@ struct WindowRequest {
   std::int64_t queued_ns = 0;       // steady clock when it was handed to a worker's queue
   std::int64_t written_ns = 0;      // DDS source timestamp of that state
   bool has_lane_geometry = false;   // lane offsets in the scenes are meaningful
-  std::vector<core::Scene> scenes;  // oldest first, one per frame period
+  std::vector<core::Scene> scenes;  // oldest first, `stride` frames apart
+  int stride = 1;
 };
 
 }  // namespace lanecast::service

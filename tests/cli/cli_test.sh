@@ -25,6 +25,11 @@ check "samples" "$lanecast" samples "$work/data" --features acc --out "$work/acc
 check "train" "$lanecast" train --data "$work/data" --features cacc --epochs 2 --units 16 --out "$work/cacc.json" --quiet
 check "evaluate" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --json "$work/eval.json" --csv "$work/scores.csv"
 grep -q "false alarms" "$work/out.txt" || { echo "FAIL evaluate output"; failures=$((failures + 1)); }
+grep -q "^alarms .*false alarms .* per vehicle-hour" "$work/out.txt" || { echo "FAIL evaluate: no alarm figures"; failures=$((failures + 1)); }
+check "train an early warning under v2v sensing" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 1 --units 8 --sensing v2v --false-alarm-budget 50 --decision-k 2 --decision-n 3 --decision-off 0.5 --validation-recordings 2 --test-recordings 3 --out "$work/warn.json" --quiet
+grep -q "decision rule chosen on validation" "$work/out.txt" || { echo "FAIL train: no rule chosen"; failures=$((failures + 1)); }
+check "evaluate under the model's own sensing" "$lanecast" evaluate --model "$work/warn.json" --data "$work/data" --curve
+grep -q "sensing v2v" "$work/out.txt" && grep -q "the same recall" "$work/out.txt" || { echo "FAIL evaluate: sensing or baselines"; failures=$((failures + 1)); }
 check "experiment paper --quick" "$lanecast" experiment paper --data "$work/data" --out "$work/report" --quick
 for f in README.md results.json figure4.svg roc.svg; do
   [ -s "$work/report/$f" ] || { echo "FAIL report file $f"; failures=$((failures + 1)); }
@@ -48,6 +53,10 @@ refuse "windows longer than any lane change fits" 1 "no lane change" "$lanecast"
 [ ! -e "$work/never.json" ] || { echo "FAIL: a refused train wrote a model"; failures=$((failures + 1)); }
 head -c 2000 "$work/cacc.json" > "$work/truncated.json"
 refuse "truncated model" 1 "not valid JSON" "$lanecast" evaluate --model "$work/truncated.json" --data "$work/data"
+refuse "unknown sensing" 2 "expected ideal, radar or v2v, got 'lidar'" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --sensing lidar
+refuse "a budget without a horizon" 2 "needs --warning-horizon" "$lanecast" train --data "$work/data" --false-alarm-budget 2 --out "$work/never.json"
+refuse "a test recording not in the data" 1 "test recording 9 is not in the data" "$lanecast" train --data "$work/data" --test-recordings 9 --epochs 1 --out "$work/never.json"
+refuse "k above n" 2 "decision-k" "$lanecast" train --data "$work/data" --warning-horizon 3 --decision-k 4 --decision-n 3 --out "$work/never.json"
 
 # The DDS clients' answers to bad input (no network needed: they fail before DDS starts).
 refuse "replay of a missing folder" 1 "not a directory" "$lanecast" replay "$work/nope"

@@ -88,7 +88,7 @@ void run_model(const std::vector<service::WindowRequest>& windows) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   Input in(data, size);
   service::SessionOptions options;
-  options.window_frames = small_model()->spec().frames;
+  options.window.frames = small_model()->spec().frames;
   options.max_vehicles = 64;  // small, so that the capacity path is reached
   service::SessionManager session(options);
   std::vector<service::WindowRequest> windows;
@@ -160,8 +160,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         ids.clear();
         break;
       case 7:  // the served model changes its window length (the session clamps)
-        session.set_window_frames(small_model()->spec().frames + in.take<std::int8_t>() % 3);
-        session.set_window_frames(small_model()->spec().frames);
+        session.set_window({small_model()->spec().frames + in.take<std::int8_t>() % 3, 1 + in.take<std::uint8_t>() % 3});
+        session.set_window({small_model()->spec().frames, 1});
         break;
     }
     if (windows.size() >= 64) {

@@ -11,6 +11,7 @@ namespace {
 struct GradCase {
   Activation activation;
   OutputKind output;
+  double positive_weight = 1.0;  // binary: the weight of lane-change windows' loss
 };
 
 class GradientCheck : public ::testing::TestWithParam<GradCase> {};
@@ -44,7 +45,7 @@ TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
   TrainScratchPtr scratch = make_train_scratch();
   LstmNetwork grads;
   loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr, &grads,
-                     *scratch);
+                     *scratch, nullptr, c.positive_weight);
 
   const std::vector<bool> base_pattern = relu_pattern(*scratch);
   auto check_block = [&](const std::string& name, float* weights, const float* analytic,
@@ -57,11 +58,13 @@ TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
       const float saved = weights[i];
       weights[i] = saved + kEps;
       const double plus = loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch,
-                                             0.0, nullptr, nullptr, *scratch);
+                                             0.0, nullptr, nullptr, *scratch, nullptr,
+                                             c.positive_weight);
       const bool kink_plus = relu_pattern(*scratch) != base_pattern;
       weights[i] = saved - kEps;
       const double minus = loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch,
-                                              0.0, nullptr, nullptr, *scratch);
+                                              0.0, nullptr, nullptr, *scratch, nullptr,
+                                              c.positive_weight);
       const bool kink_minus = relu_pattern(*scratch) != base_pattern;
       weights[i] = saved;
       if (kink_plus ||
@@ -101,6 +104,7 @@ TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
 INSTANTIATE_TEST_SUITE_P(Networks, GradientCheck,
                          ::testing::Values(GradCase{Activation::kTanh, OutputKind::kBinary},
                                            GradCase{Activation::kRelu, OutputKind::kBinary},
+                                           GradCase{Activation::kRelu, OutputKind::kBinary, 7.5},
                                            GradCase{Activation::kTanh, OutputKind::kThreeClass},
                                            GradCase{Activation::kRelu, OutputKind::kThreeClass}));
 

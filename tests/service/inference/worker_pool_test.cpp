@@ -110,7 +110,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   options.precision = precision;
   WorkerPool pool(options, store, sink);
   SessionOptions session_options;
-  session_options.window_frames = first->spec().frames;
+  session_options.window = {first->spec().frames, first->spec().frame_stride};
   SessionManager session(session_options);
   submitted = 0;
   submitted_before_swap = 0;
@@ -189,6 +189,25 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   }
   // Every ego whose track ended (before the last frame) was unregistered after its last intent.
   EXPECT_FALSE(unregistered.empty());
+}
+
+// A model that reads its frames 3 apart: the session keeps the span, the intents still equal the
+// offline prediction of the same (strided) window.
+TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
+  core::ModelDefinition def = shipped("cacc.json")->definition();
+  def.spec.frame_stride = 3;
+  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
+  const std::shared_ptr<const core::Model> model = core::Model::create(def).value();
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  const std::vector<Received> received = run(model, model, -1, 2, submitted, before);
+  ASSERT_EQ(received.size(), submitted);
+  ASSERT_GT(submitted, 500U);
+  const std::vector<float> offline = offline_probabilities(*model, received);
+  for (std::size_t k = 0; k < received.size(); ++k) {
+    ASSERT_NEAR(received[k].intent.change_probability, offline[k], 1e-5)
+        << "ego " << received[k].intent.ego_id << " frame " << received[k].intent.frame;
+  }
 }
 
 // A model that declares hysteresis and k of the last n frames: each intent's decision is that rule

@@ -39,7 +39,7 @@ void expect_offline_windows(bool recycle_buffers) {
   const core::FeatureSpec spec = core::feature_preset("cacc").value();
 
   SessionOptions options;
-  options.window_frames = spec.frames;
+  options.window = {spec.frames, spec.frame_stride};
   SessionManager session(options);
   session.set_geometry(1, core::LaneGeometry(rec.meta));
   std::vector<WindowRequest> windows;
@@ -97,7 +97,7 @@ TEST(SessionManager, RecycledWindowBuffersGiveTheSameWindows) { expect_offline_w
 // A backlog's peak leaves many buffers recycled; those no window took for a whole period go.
 TEST(SessionManager, RecycledBuffersNoWindowNeededForAPeriodAreFreed) {
   SessionOptions options;
-  options.window_frames = 2;
+  options.window.frames = 2;
   SessionManager session(options);
   const auto recycle = [&session](std::size_t n) {
     for (std::size_t i = 0; i < n; ++i) session.recycle(std::vector<core::Scene>(3));
@@ -125,7 +125,7 @@ TEST(SessionManager, RecycledBuffersNoWindowNeededForAPeriodAreFreed) {
 
 TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
   SessionOptions options;
-  options.window_frames = 1;
+  options.window.frames = 1;
   options.alignment_wait_s = 0.02;
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
@@ -152,7 +152,7 @@ TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
 // drop states the open steps still need, every window is there, and it shrinks back afterwards.
 TEST(SessionManager, ABacklogTakenInstanceByInstanceLosesNoWindow) {
   SessionOptions options;
-  options.window_frames = 3;
+  options.window.frames = 3;
   SessionManager session(options);
   std::size_t windows = 0;
   for (int f = 1; f <= 2; ++f) {  // both vehicles' first frames, in time order
@@ -187,7 +187,7 @@ TEST(SessionManager, ABacklogTakenInstanceByInstanceLosesNoWindow) {
 // needs it: counted, and the windows of those steps are lost.
 TEST(SessionManager, ABacklogBeyondTheHistorysBoundIsCounted) {
   SessionOptions options;
-  options.window_frames = 3;
+  options.window.frames = 3;
   SessionManager session(options);
   constexpr int kLast = 300;
   for (std::int32_t id : {1, 2}) {  // each vehicle's whole backlog, no step closed meanwhile
@@ -204,7 +204,7 @@ TEST(SessionManager, ABacklogBeyondTheHistorysBoundIsCounted) {
 
 TEST(SessionManager, StaleNeighboursAreAbsent) {
   SessionOptions options;
-  options.window_frames = 1;
+  options.window.frames = 1;
   options.staleness_s = 0.2;
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);
@@ -229,7 +229,7 @@ TEST(SessionManager, TimeOrderIsCheckedPerVehicle) {
 
 TEST(SessionManager, WindowNeedsConsecutiveFramesAndRestartsAfterAGap) {
   SessionOptions options;
-  options.window_frames = 3;
+  options.window.frames = 3;
   SessionManager session(options);
   std::size_t windows = 0;
   const auto feed = [&](std::int64_t t) {
@@ -253,7 +253,7 @@ TEST(SessionManager, WindowNeedsConsecutiveFramesAndRestartsAfterAGap) {
 // in order, and grows to the new length from there.
 TEST(SessionManager, AChangedWindowLengthKeepsTheNewestFrames) {
   SessionOptions options;
-  options.window_frames = 3;
+  options.window.frames = 3;
   SessionManager session(options);
   std::vector<WindowRequest> windows;
   const auto feed = [&](int frame) {
@@ -269,22 +269,45 @@ TEST(SessionManager, AChangedWindowLengthKeepsTheNewestFrames) {
   ASSERT_EQ(windows.size(), 3U);
   EXPECT_EQ(frames_of(windows.back()), (std::vector<double>{3, 4, 5}));
 
-  session.set_window_frames(5);
+  session.set_window({5, 1});
   feed(6);
   EXPECT_EQ(windows.size(), 3U);  // four frames so far
   feed(7);
   ASSERT_EQ(windows.size(), 4U);
   EXPECT_EQ(frames_of(windows.back()), (std::vector<double>{3, 4, 5, 6, 7}));
 
-  session.set_window_frames(2);
+  session.set_window({2, 1});
   feed(8);
   ASSERT_EQ(windows.size(), 5U);
   EXPECT_EQ(frames_of(windows.back()), (std::vector<double>{7, 8}));
 }
 
+// A model that reads its frames a stride apart: the session keeps the whole span and hands over
+// every stride-th frame, ending with the newest; a span beyond max_window_frames is clamped.
+TEST(SessionManager, AStridedWindowTakesEveryStrideThFrame) {
+  SessionOptions options;
+  options.window = {3, 4};  // frames t-8, t-4, t
+  options.max_window_frames = 12;
+  SessionManager session(options);
+  std::vector<WindowRequest> windows;
+  for (int frame = 1; frame <= 10; ++frame) {
+    ASSERT_EQ(session.ingest(sample(1, frame * 40 * kMs, 100.0 + frame), 0), RejectReason::kNone);
+    for (WindowRequest& w : advance_all(session, 0)) windows.push_back(std::move(w));
+  }
+  ASSERT_EQ(windows.size(), 2U);  // frames 9 and 10 end the first full spans
+  std::vector<double> frames;
+  for (const core::Scene& scene : windows.back().scenes) frames.push_back(scene.ego.x_m - 100.0);
+  EXPECT_EQ(frames, (std::vector<double>{2, 6, 10}));
+  session.set_window({5, 4});  // span 17 > 12: as many frames as fit, 4 apart
+  ASSERT_EQ(session.ingest(sample(1, 11 * 40 * kMs, 111.0), 0), RejectReason::kNone);
+  for (WindowRequest& w : advance_all(session, 0)) windows.push_back(std::move(w));
+  ASSERT_EQ(windows.size(), 3U);
+  EXPECT_EQ(windows.back().scenes.size(), 3U);
+}
+
 TEST(SessionManager, SamplesFasterThanTheFrameRateAreNeighbourStatesOnly) {
   SessionOptions options;
-  options.window_frames = 1;
+  options.window.frames = 1;
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
   ASSERT_EQ(session.ingest(sample(1, 50 * kMs, 100.3), 0), RejectReason::kNone);
@@ -294,7 +317,7 @@ TEST(SessionManager, SamplesFasterThanTheFrameRateAreNeighbourStatesOnly) {
 
 TEST(SessionManager, PredictEveryKthFrameAndOnlyOwnShard) {
   SessionOptions options;
-  options.window_frames = 1;
+  options.window.frames = 1;
   options.predict_every = 2;
   options.shard_count = 2;
   options.shard_index = 1;
@@ -313,7 +336,7 @@ TEST(SessionManager, PredictEveryKthFrameAndOnlyOwnShard) {
 TEST(SessionManager, CapacityRejectsNewVehiclesOnlyAndSilentOnesAreEvicted) {
   SessionOptions options;
   options.max_vehicles = 2;
-  options.window_frames = 1;
+  options.window.frames = 1;
   options.vehicle_timeout_s = 1.0;
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
@@ -330,7 +353,7 @@ TEST(SessionManager, CapacityRejectsNewVehiclesOnlyAndSilentOnesAreEvicted) {
 
 TEST(SessionManager, ReportedIdsThatDisagreeAreCounted) {
   SessionOptions options;
-  options.window_frames = 1;
+  options.window.frames = 1;
   SessionManager session(options);
   VehicleSample ego = sample(1, 40 * kMs, 100.0);
   ego.reported_neighbours[static_cast<std::size_t>(core::Role::kPV)] = 3;  // really 2
@@ -342,7 +365,7 @@ TEST(SessionManager, ReportedIdsThatDisagreeAreCounted) {
 
 TEST(SessionManager, ALeavingVehicleCountsUntilTheStepsOfItsLastSampleHaveClosed) {
   SessionOptions options;
-  options.window_frames = 1;
+  options.window.frames = 1;
   SessionManager session(options);
   ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
   ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 0), RejectReason::kNone);

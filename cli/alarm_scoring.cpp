@@ -1,0 +1,147 @@
+#include "cli/alarm_scoring.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "core/roles/lanes.hpp"
+
+namespace lanecast::cli {
+
+namespace {
+
+constexpr std::size_t kBatch = 512;
+
+// The rule of `shape` at on threshold `on`.
+core::DecisionRule scaled(const core::DecisionRule& shape, double on) {
+  core::DecisionRule rule = shape;
+  rule.on_threshold = on;
+  rule.off_threshold = on * shape.off_threshold / shape.on_threshold;
+  return rule;
+}
+
+}  // namespace
+
+RecordingScores model_scores(const core::Model& model, const core::Recording& recording,
+                             core::RoleSource roles, double view_range_m,
+                             double view_field_of_view_deg) {
+  const core::FeatureSpec& spec = model.spec();
+  const core::RecordingScenes scenes(recording, roles, view_range_m, view_field_of_view_deg);
+  const auto row = static_cast<std::size_t>(spec.features_per_window());
+  const auto outputs = static_cast<std::size_t>(model.num_outputs());
+  core::LstmWorkspace workspace = model.make_workspace(static_cast<Eigen::Index>(kBatch));
+  std::vector<float> windows(kBatch * row);
+  std::vector<float> probabilities(kBatch * outputs);
+  RecordingScores out;
+  out.recording = &recording;
+  for (const core::TrackMeta& track : recording.tracks) {
+    VehicleScores v;
+    v.vehicle_id = track.id;
+    v.first_frame = track.initial_frame + spec.span_frames() - 1;
+    for (int start = v.first_frame; start <= track.final_frame;
+         start += static_cast<int>(kBatch)) {
+      const auto n =
+          static_cast<std::size_t>(std::min<int>(static_cast<int>(kBatch), track.final_frame - start + 1));
+      for (std::size_t i = 0; i < n; ++i) {
+        scenes.encode_window(spec, track.id, start + static_cast<int>(i),
+                             std::span<float>(windows).subspan(i * row, row));
+      }
+      model.predict(windows.data(), static_cast<Eigen::Index>(n), workspace, probabilities.data());
+      for (std::size_t i = 0; i < n; ++i) {
+        v.scores.push_back(model.change_probability(probabilities.data() + i * outputs));
+      }
+    }
+    if (!v.scores.empty()) out.vehicles.push_back(std::move(v));
+  }
+  return out;
+}
+
+const char* baseline_name(Baseline b) {
+  return b == Baseline::kLateralSpeed ? "|lateral speed| threshold"
+                                      : "|lateral offset from lane centre| threshold";
+}
+
+RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording) {
+  constexpr int kWindowFrames = 5;  // served from the same frame as the shipped models' windows
+  const core::LaneGeometry lanes(recording.meta);
+  RecordingScores out;
+  out.recording = &recording;
+  for (const core::TrackMeta& track : recording.tracks) {
+    VehicleScores v;
+    v.vehicle_id = track.id;
+    v.first_frame = track.initial_frame + kWindowFrames - 1;
+    for (const core::TrackRow& r : recording.track_rows(track.id)) {
+      if (r.frame < v.first_frame) continue;
+      const double s =
+          baseline == Baseline::kLateralSpeed
+              ? std::abs(r.y_velocity_mps)
+              : std::abs(core::lane_offset_left_m(lanes, r.lane_id, r.centre_y_m(),
+                                                  track.driving_direction));
+      v.scores.push_back(static_cast<float>(s / (s + 1.0)));
+    }
+    if (!v.scores.empty()) out.vehicles.push_back(std::move(v));
+  }
+  return out;
+}
+
+double baseline_value(double score) { return score / (1.0 - score); }
+
+core::AlarmReport judge(const std::vector<RecordingScores>& scores,
+                        const core::DecisionRule& rule, const core::AlarmOptions& options) {
+  core::AlarmReport report;
+  std::vector<core::AlarmTrack> tracks;
+  for (const RecordingScores& r : scores) {
+    tracks.clear();
+    for (const VehicleScores& v : r.vehicles) {
+      tracks.push_back(core::alarm_track(v.vehicle_id, v.first_frame, v.scores, rule));
+    }
+    report.append(core::judge_alarms(*r.recording, tracks, options));
+  }
+  return report;
+}
+
+core::DecisionRule rule_for_recall(const std::vector<RecordingScores>& scores,
+                                   const core::DecisionRule& shape, double recall) {
+  // Recall falls as the threshold rises (every alarm frame at a higher threshold is one at a
+  // lower): bisect for the highest threshold that keeps it.
+  double lo = 1e-4;
+  double hi = 1.0 - 1e-6;
+  if (!(judge(scores, scaled(shape, lo)).recall() >= recall)) return shape;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (judge(scores, scaled(shape, mid)).recall() >= recall ? lo : hi) = mid;
+  }
+  return scaled(shape, lo);
+}
+
+core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
+                                   const core::DecisionRule& shape, double budget) {
+  // False alarms are not quite monotonic in the threshold (a higher one can split an episode),
+  // so every threshold of a grid on the logit scale is tried.
+  core::DecisionRule best = scaled(shape, 1.0 - 1e-6);
+  double best_recall = -1.0;
+  for (int i = 0; i <= 400; ++i) {
+    const double logit = -7.0 + 14.0 * i / 400.0;
+    const core::DecisionRule rule = scaled(shape, 1.0 / (1.0 + std::exp(-logit)));
+    const core::AlarmReport r = judge(scores, rule);
+    if (!(r.false_alarms_per_hour() <= budget)) continue;
+    if (r.recall() > best_recall) {
+      best_recall = r.recall();
+      best = rule;
+    }
+  }
+  return best;
+}
+
+std::vector<CurvePoint> alarm_curve(const std::vector<RecordingScores>& scores,
+                                    const core::DecisionRule& shape, int points) {
+  std::vector<CurvePoint> curve;
+  for (int i = 0; i < points; ++i) {
+    const double logit = -6.0 + 12.0 * i / (points - 1);
+    const core::DecisionRule rule = scaled(shape, 1.0 / (1.0 + std::exp(-logit)));
+    const core::AlarmReport r = judge(scores, rule);
+    curve.push_back({rule.on_threshold, r.recall(), r.median_lead_s(), r.false_alarms_per_hour()});
+  }
+  return curve;
+}
+
+}  // namespace lanecast::cli
