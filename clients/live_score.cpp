@@ -8,7 +8,7 @@
 namespace lanecast::clients {
 
 LiveScore::LiveScore(const core::Recording& recording, LiveScoreOptions options)
-    : options_(options), frame_rate_(recording.meta.frame_rate) {
+    : recording_(recording), options_(options), frame_rate_(recording.meta.frame_rate) {
   for (const core::LaneChange& c : core::find_lane_changes(recording)) {
     changes_[c.vehicle_id].push_back({c.frame, false, 0});
   }
@@ -16,6 +16,7 @@ LiveScore::LiveScore(const core::Recording& recording, LiveScoreOptions options)
 
 void LiveScore::add(std::int32_t ego_id, std::int64_t frame_number, bool change) {
   const auto frame = static_cast<int>(frame_number);
+  alarms_.add(ego_id, frame, change);
   const auto frames = [this](double s) { return static_cast<int>(std::lround(s * frame_rate_)); };
   bool positive = false;
   bool clear = true;
@@ -89,8 +90,17 @@ double LiveScore::median_lead_time_s() const {
   return leads[leads.size() / 2];
 }
 
+core::AlarmReport LiveScore::alarms() const {
+  const std::vector<core::AlarmTrack> tracks = alarms_.tracks();
+  return core::judge_alarms(recording_, tracks);
+}
+
 nlohmann::json LiveScore::to_json() const {
-  return {{"true_positives", tp_},
+  nlohmann::json alarms = core::alarm_report_json(this->alarms(), 1);
+  alarms.erase("leads_s");
+  alarms["out_of_order_ignored"] = alarms_.ignored();
+  return {{"alarms", alarms},
+          {"true_positives", tp_},
           {"false_positives", fp_},
           {"true_negatives", tn_},
           {"false_negatives", fn_},

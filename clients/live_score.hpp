@@ -6,7 +6,9 @@
 // lane-keeping rule), and not scored otherwise. A lane change counts as detected when an intent
 // says "change" in [f_lc - horizon, f_lc + tolerance]; its lead time is f_lc minus the first such
 // frame. The paper's protocol is scored too: positives only at f_lc itself (the window ending at
-// the crossing), negatives as above.
+// the crossing), negatives as above. And the alarms are scored as `lanecast evaluate` scores them
+// (core/metrics/alarms.hpp: episodes, recall, lead time, false alarms per vehicle-hour), from the
+// decisions the service published.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/data/recording.hpp"
+#include "core/metrics/alarms.hpp"
 
 namespace lanecast::clients {
 
@@ -46,6 +49,8 @@ class LiveScore {
   std::size_t lane_changes_seen() const;  // lane changes of egos that had intents near them
   std::size_t lane_changes_detected() const;
   double median_lead_time_s() const;  // over detected lane changes; 0 when none
+  // The alarm figures of the decisions so far.
+  core::AlarmReport alarms() const;
   nlohmann::json to_json() const;
 
  private:
@@ -54,8 +59,10 @@ class LiveScore {
     bool seen = false;
     int first_alarm = 0;  // 0: none
   };
+  const core::Recording& recording_;
   LiveScoreOptions options_;
   double frame_rate_;
+  core::AlarmTracker alarms_;
   std::map<int, std::vector<Change>> changes_;  // by vehicle
   std::uint64_t tp_ = 0, fp_ = 0, tn_ = 0, fn_ = 0, unscored_ = 0;
   std::uint64_t tp_at_ = 0, fn_at_ = 0;
