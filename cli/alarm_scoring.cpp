@@ -21,16 +21,12 @@ core::DecisionRule scaled(const core::DecisionRule& shape, double on) {
 
 }  // namespace
 
-RecordingScores model_scores(const core::Model& model, const core::Recording& recording,
+RecordingScores frame_scores(const core::Recording& recording, const core::FeatureSpec& spec,
                              core::RoleSource roles, double view_range_m,
-                             double view_field_of_view_deg) {
-  const core::FeatureSpec& spec = model.spec();
+                             double view_field_of_view_deg, const WindowScorer& score) {
   const core::RecordingScenes scenes(recording, roles, view_range_m, view_field_of_view_deg);
   const auto row = static_cast<std::size_t>(spec.features_per_window());
-  const auto outputs = static_cast<std::size_t>(model.num_outputs());
-  core::LstmWorkspace workspace = model.make_workspace(static_cast<Eigen::Index>(kBatch));
   std::vector<float> windows(kBatch * row);
-  std::vector<float> probabilities(kBatch * outputs);
   RecordingScores out;
   out.recording = &recording;
   for (const core::TrackMeta& track : recording.tracks) {
@@ -39,25 +35,50 @@ RecordingScores model_scores(const core::Model& model, const core::Recording& re
     v.first_frame = track.initial_frame + spec.span_frames() - 1;
     for (int start = v.first_frame; start <= track.final_frame;
          start += static_cast<int>(kBatch)) {
-      const auto n =
-          static_cast<std::size_t>(std::min<int>(static_cast<int>(kBatch), track.final_frame - start + 1));
+      const auto n = static_cast<std::size_t>(
+          std::min<int>(static_cast<int>(kBatch), track.final_frame - start + 1));
       for (std::size_t i = 0; i < n; ++i) {
         scenes.encode_window(spec, track.id, start + static_cast<int>(i),
                              std::span<float>(windows).subspan(i * row, row));
       }
-      model.predict(windows.data(), static_cast<Eigen::Index>(n), workspace, probabilities.data());
-      for (std::size_t i = 0; i < n; ++i) {
-        v.scores.push_back(model.change_probability(probabilities.data() + i * outputs));
-      }
+      v.scores.resize(v.scores.size() + n);
+      score(windows.data(), n, v.scores.data() + v.scores.size() - n);
     }
     if (!v.scores.empty()) out.vehicles.push_back(std::move(v));
   }
   return out;
 }
 
+RecordingScores model_scores(const core::Model& model, const core::Recording& recording,
+                             core::RoleSource roles, double view_range_m,
+                             double view_field_of_view_deg) {
+  const auto outputs = static_cast<std::size_t>(model.num_outputs());
+  core::LstmWorkspace workspace = model.make_workspace(static_cast<Eigen::Index>(kBatch));
+  std::vector<float> probabilities(kBatch * outputs);
+  return frame_scores(recording, model.spec(), roles, view_range_m, view_field_of_view_deg,
+                      [&](const float* windows, std::size_t n, float* scores) {
+                        model.predict(windows, static_cast<Eigen::Index>(n), workspace,
+                                      probabilities.data());
+                        for (std::size_t i = 0; i < n; ++i) {
+                          scores[i] = model.change_probability(probabilities.data() + i * outputs);
+                        }
+                      });
+}
+
+std::vector<RecordingScores> scores_of(const core::Model& model,
+                                       const std::vector<const core::Recording*>& recordings,
+                                       const core::SensingProfile& sensing) {
+  std::vector<RecordingScores> scores;
+  for (const core::Recording* r : recordings) {
+    scores.push_back(model_scores(model, *r, core::RoleSource::kRecorded, sensing.range_m,
+                                  sensing.field_of_view_deg));
+  }
+  return scores;
+}
+
 const char* baseline_name(Baseline b) {
-  return b == Baseline::kLateralSpeed ? "|lateral speed| threshold"
-                                      : "|lateral offset from lane centre| threshold";
+  return b == Baseline::kLateralSpeed ? "lateral speed threshold"
+                                      : "lateral offset threshold";
 }
 
 RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording) {
@@ -109,6 +130,22 @@ core::DecisionRule rule_for_recall(const std::vector<RecordingScores>& scores,
   for (int i = 0; i < 40; ++i) {
     const double mid = 0.5 * (lo + hi);
     (judge(scores, scaled(shape, mid)).recall() >= recall ? lo : hi) = mid;
+  }
+  return scaled(shape, lo);
+}
+
+core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,
+                                 const core::DecisionRule& shape, double lead_s) {
+  // The median lead falls as the threshold rises (alarms start later, or not at all).
+  const auto reaches = [&](double on) {
+    return judge(scores, scaled(shape, on)).median_lead_s() >= lead_s;
+  };
+  double lo = 1e-4;
+  double hi = 1.0 - 1e-6;
+  if (!reaches(lo)) return shape;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (reaches(mid) ? lo : hi) = mid;
   }
   return scaled(shape, lo);
 }

@@ -13,6 +13,7 @@
 #include "core/features/features.hpp"
 #include "core/metrics/alarms.hpp"
 #include "core/model/model.hpp"
+#include "core/sensing/sensing.hpp"
 
 namespace lanecast::cli {
 
@@ -26,11 +27,21 @@ struct RecordingScores {
   std::vector<VehicleScores> vehicles;
 };
 
-// The model's P(change) on every frame where its window fits (from each vehicle's frames-th
-// frame on); with `view_range_m` > 0, through a sensor's view (core::limit_to_sensor_view).
+// Scores every frame where a window of `spec` fits (from each vehicle's span-th frame on), from
+// batches of encoded windows; with a view range > 0, through a sensor's view
+// (core::limit_to_sensor_view).
+using WindowScorer = std::function<void(const float* windows, std::size_t count, float* scores)>;
+RecordingScores frame_scores(const core::Recording& recording, const core::FeatureSpec& spec,
+                             core::RoleSource roles, double view_range_m,
+                             double view_field_of_view_deg, const WindowScorer& score);
+// The model's P(change) on every such frame.
 RecordingScores model_scores(const core::Model& model, const core::Recording& recording,
                              core::RoleSource roles, double view_range_m = 0.0,
                              double view_field_of_view_deg = 0.0);
+// The same over several recordings, through the sensing profile's view (recorded roles).
+std::vector<RecordingScores> scores_of(const core::Model& model,
+                                       const std::vector<const core::Recording*>& recordings,
+                                       const core::SensingProfile& sensing);
 
 // A baseline scores each frame from the ego's own lateral state at that frame.
 enum class Baseline : std::uint8_t { kLateralSpeed, kLateralOffset };
@@ -48,6 +59,10 @@ core::AlarmReport judge(const std::vector<RecordingScores>& scores,
 // is at least `recall` (the least false alarms at that recall); shape itself when none reaches it.
 core::DecisionRule rule_for_recall(const std::vector<RecordingScores>& scores,
                                    const core::DecisionRule& shape, double recall);
+// The rule of `shape` with the highest on threshold whose median lead is at least `lead_s` (the
+// least false alarms at that lead); shape itself when none reaches it.
+core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,
+                                 const core::DecisionRule& shape, double lead_s);
 // The rule of `shape` with the highest recall whose false alarms per vehicle-hour stay within
 // `budget` (the lowest such on threshold); the highest threshold tried when none does.
 core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,

@@ -131,11 +131,7 @@ nlohmann::json evaluate_alarms(const core::Model& model,
                                const std::vector<const core::Recording*>& recordings,
                                const core::SensingProfile& sensing, std::uint64_t seed,
                                bool curve) {
-  std::vector<RecordingScores> scores;
-  for (const core::Recording* r : recordings) {
-    scores.push_back(model_scores(model, *r, core::RoleSource::kRecorded, sensing.range_m,
-                                  sensing.field_of_view_deg));
-  }
+  const std::vector<RecordingScores> scores = scores_of(model, recordings, sensing);
   const core::AlarmReport report = judge(scores, model.decision());
   nlohmann::json j = core::alarm_report_json(report, seed);
   const core::DecisionRule& rule = model.decision();

@@ -19,6 +19,7 @@ namespace lanecast::cli {
 
 std::vector<float> score_samples(const core::Model& model, const core::SampleSet& samples);
 int run_experiment_horizon(const std::vector<std::string>& argv);
+int run_experiment_early_warning(const std::vector<std::string>& argv);
 
 namespace {
 
@@ -93,14 +94,18 @@ int run_experiment(const std::vector<std::string>& argv) {
       {"help", false, "show this help"},
   };
   append_data_options(options);
-  const std::string usage = "lanecast experiment paper|horizon --data DIR... --out DIR [--quick]";
+  const std::string usage =
+      "lanecast experiment paper|horizon|early-warning --data DIR... --out DIR [--quick]";
   if (!argv.empty() && argv.front() == "horizon") {
     return run_experiment_horizon(std::vector<std::string>(argv.begin() + 1, argv.end()));
   }
+  if (!argv.empty() && argv.front() == "early-warning") {
+    return run_experiment_early_warning(std::vector<std::string>(argv.begin() + 1, argv.end()));
+  }
   if (argv.empty() || argv.front() != "paper") {
     return fail("experiment",
-                core::Status::invalid_argument(
-                    "expected an experiment name, paper or horizon (usage: " + usage + ")"),
+                core::Status::invalid_argument("expected an experiment name, paper, horizon or "
+                                               "early-warning (usage: " + usage + ")"),
                 kExitUsage);
   }
   const std::vector<std::string> rest(argv.begin() + 1, argv.end());

@@ -10,6 +10,7 @@
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "cli/dataset.hpp"
+#include "cli/logistic.hpp"
 #include "cli/svg.hpp"
 #include "core/data/highd_io.hpp"
 #include "core/model/model.hpp"
@@ -79,58 +80,6 @@ std::vector<float> last_frame_feature(const core::SampleSet& s, std::size_t inde
     out.push_back(absolute ? std::abs(v) : v);
   }
   return out;
-}
-
-// Logistic regression on the last frame's features: full-batch gradient descent with L2, on
-// features normalised with the training part's statistics.
-struct Logistic {
-  Eigen::VectorXd mean, std, w;
-  double b = 0.0;
-  Eigen::VectorXd row(const core::SampleSet& s, std::size_t i) const {
-    const Eigen::Index f = s.spec.features_per_frame();
-    const float* last = s.row(i) + (s.spec.frames - 1) * f;
-    Eigen::VectorXd x(f);
-    for (Eigen::Index k = 0; k < f; ++k) x(k) = (static_cast<double>(last[k]) - mean(k)) / std(k);
-    return x;
-  }
-  std::vector<float> scores(const core::SampleSet& s) const {
-    std::vector<float> out;
-    for (std::size_t i = 0; i < s.size(); ++i)
-      out.push_back(static_cast<float>(1.0 / (1.0 + std::exp(-(w.dot(row(s, i)) + b)))));
-    return out;
-  }
-};
-
-Logistic fit_logistic(const core::SampleSet& train) {
-  const Eigen::Index f = train.spec.features_per_frame();
-  Logistic m;
-  m.mean = Eigen::VectorXd::Zero(f);
-  m.std = Eigen::VectorXd::Ones(f);
-  m.w = Eigen::VectorXd::Zero(f);
-  Eigen::MatrixXd x(f, static_cast<Eigen::Index>(train.size()));
-  for (std::size_t i = 0; i < train.size(); ++i) {
-    const float* last = train.row(i) + (train.spec.frames - 1) * f;
-    for (Eigen::Index k = 0; k < f; ++k)
-      x(k, static_cast<Eigen::Index>(i)) = static_cast<double>(last[k]);
-  }
-  m.mean = x.rowwise().mean();
-  m.std = ((x.colwise() - m.mean).array().square().rowwise().mean()).sqrt().matrix();
-  for (Eigen::Index k = 0; k < f; ++k) {
-    if (m.std(k) < 1e-9) m.std(k) = 1.0;
-  }
-  x = (x.colwise() - m.mean).array().colwise() / m.std.array();
-  Eigen::VectorXd y(x.cols());
-  for (std::size_t i = 0; i < train.size(); ++i)
-    y(static_cast<Eigen::Index>(i)) = train.info[i].label;
-  const double n = static_cast<double>(x.cols());
-  for (int iter = 0; iter < 500; ++iter) {
-    const Eigen::VectorXd z = (m.w.transpose() * x).transpose().array() + m.b;
-    const Eigen::VectorXd p = (1.0 / (1.0 + (-z.array()).exp())).matrix();
-    const Eigen::VectorXd r = p - y;
-    m.w -= 0.5 * (x * r / n + 1e-4 * m.w);
-    m.b -= 0.5 * r.mean();
-  }
-  return m;
 }
 
 struct Row {

@@ -242,17 +242,6 @@ std::vector<const core::Recording*> recordings_of(const std::vector<core::Record
   return out;
 }
 
-std::vector<RecordingScores> scores_of(const core::Model& model,
-                                       const std::vector<const core::Recording*>& recordings,
-                                       const Sensing& sensing) {
-  std::vector<RecordingScores> scores;
-  for (const core::Recording* r : recordings) {
-    scores.push_back(model_scores(model, *r, core::RoleSource::kRecorded, sensing.profile.range_m,
-                                  sensing.profile.field_of_view_deg));
-  }
-  return scores;
-}
-
 // The early warning's decision rule: the shape asked for, its threshold chosen on the validation
 // recordings (every frame) for the false-alarm budget.
 core::Result<core::DecisionRule> choose_decision(const core::Model& model,
@@ -265,7 +254,7 @@ core::Result<core::DecisionRule> choose_decision(const core::Model& model,
         "--false-alarm-budget chooses the threshold on validation recordings: the split has none");
   }
   const core::DecisionRule rule =
-      rule_for_budget(scores_of(model, val, sensing), warning.shape, warning.budget);
+      rule_for_budget(scores_of(model, val, sensing.profile), warning.shape, warning.budget);
   std::printf("decision rule chosen on validation for <= %.2f false alarms per vehicle-hour: on "
               "%.4f, off %.4f, %d of %d frames\n",
               warning.budget, rule.on_threshold, rule.off_threshold, rule.k, rule.n);
@@ -294,7 +283,7 @@ nlohmann::json held_out_metrics(const core::Model& model, const Dataset& data,
         std::string_view(name) == "test" ? data.split.test_recordings
                                          : data.split.validation_recordings;
     const core::AlarmReport report =
-        judge(scores_of(model, recordings_of(data.recordings, ids), sensing), model.decision());
+        judge(scores_of(model, recordings_of(data.recordings, ids), sensing.profile), model.decision());
     metrics[name]["alarms"] = core::alarm_report_json(report, seed);
     metrics[name]["alarms"].erase("leads_s");
     std::printf("%s alarms, every frame: %s\n", name, core::format_alarm_report(report, seed).c_str());

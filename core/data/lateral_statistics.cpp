@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <limits>
 #include <map>
 #include <numeric>
 
+#include "core/data/number_text.hpp"
 #include "core/roles/lanes.hpp"
 
 namespace lanecast::core {
@@ -254,9 +254,11 @@ void add_lane_changes(const Recording& r, const TrackMeta& t, const std::vector<
   }
 }
 
-// Counts aborted-like motions in rows[a..b]: out at kAbortSpeed_mps, back as fast within 6 s.
-void count_aborted_like(const std::vector<double>& v_left, std::size_t a, std::size_t b, int fps,
-                        Accumulator& acc) {
+// The aborted-like motions in v_left[a..b] (lateral speed to the left, per row): out at
+// kAbortSpeed_mps, back as fast within 6 s; as row index spans.
+std::vector<std::pair<std::size_t, std::size_t>> aborted_like_spans(
+    const std::vector<double>& v_left, std::size_t a, std::size_t b, int fps) {
+  std::vector<std::pair<std::size_t, std::size_t>> spans;
   const auto window = static_cast<std::size_t>(frames_of(kAbortReturn_s, fps));
   for (std::size_t f = a; f <= b; ++f) {
     if (std::abs(v_left[f]) < kAbortSpeed_mps) continue;
@@ -264,10 +266,12 @@ void count_aborted_like(const std::vector<double>& v_left, std::size_t a, std::s
     std::size_t g = f + 1;
     while (g <= b && g <= f + window && v_left[g] * side > -kAbortSpeed_mps) ++g;
     if (g > b || g > f + window) continue;
-    ++acc.out.aborted_like;
+    const std::size_t start = f;
     while (g <= b && std::abs(v_left[g]) >= 0.1) ++g;  // past the return
+    spans.emplace_back(start, std::min(g, b));
     f = g;
   }
+  return spans;
 }
 
 // Lane keeping of one track: stretches of kKeepingMin_s in one lane, kKeepingClear_s from any
@@ -293,7 +297,7 @@ void add_lane_keeping(const Recording& r, const LaneGeometry& lanes, const Track
       ++b;
     }
     if (keeping[a] && static_cast<int>(b - a + 1) >= frames_of(kKeepingMin_s, fps)) {
-      count_aborted_like(v_left, a, b, fps, acc);
+      acc.out.aborted_like += static_cast<int>(aborted_like_spans(v_left, a, b, fps).size());
       if (car) {
         const int lane = rows[a].lane_id;
         const double half_width = lanes.lane_width_m(lane) / 2.0;
@@ -360,6 +364,29 @@ void summarise_shape(Accumulator& acc) {
 
 }  // namespace
 
+std::vector<FrameSpan> aborted_like_motions(const Recording& recording, int vehicle_id) {
+  const std::span<const TrackRow> rows = recording.track_rows(vehicle_id);
+  const double left = left_sign(recording.track(vehicle_id).driving_direction);
+  const int clear = frames_of(kKeepingClear_s, recording.meta.frame_rate);
+  std::vector<int> crossings;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].lane_id != rows[i - 1].lane_id) crossings.push_back(rows[i].frame);
+  }
+  std::vector<double> v_left(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const bool near = std::any_of(crossings.begin(), crossings.end(),
+                                  [&](int c) { return std::abs(rows[i].frame - c) <= clear; });
+    v_left[i] = near ? 0.0 : left * rows[i].y_velocity_mps;  // motions near a crossing are its own
+  }
+  std::vector<FrameSpan> out;
+  if (rows.empty()) return out;
+  for (const auto& [a, b] :
+       aborted_like_spans(v_left, 0, rows.size() - 1, recording.meta.frame_rate)) {
+    out.push_back({rows[a].frame, rows[b].frame});
+  }
+  return out;
+}
+
 LateralStatistics compute_lateral_statistics(std::span<const Recording* const> recordings) {
   Accumulator acc;
   for (const Recording* r : recordings) {
@@ -402,19 +429,11 @@ namespace lanecast::core {
 
 namespace {
 
-__attribute__((format(printf, 1, 2))) std::string format(const char* pattern, ...) {
-  char buffer[256];
-  va_list args;
-  va_start(args, pattern);
-  std::vsnprintf(buffer, sizeof buffer, pattern, args);
-  va_end(args);
-  return buffer;
-}
 
 bool in(double value, double lo, double hi) { return value >= lo && value <= hi; }
 
 std::string durations(const DurationSummary& d) {
-  return format("median %.2f s, mean %.2f, p10 %.2f, p90 %.2f (n=%zu, %zu censored)", d.p50_s,
+  return format_text("median %.2f s, mean %.2f, p10 %.2f, p90 %.2f (n=%zu, %zu censored)", d.p50_s,
                 d.mean_s, d.p10_s, d.p90_s, d.count, d.censored);
 }
 
@@ -435,42 +454,42 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
                   "median 6.08 s (5.4-6.8), p10 ~4.8, p90 ~7.8", "same (746 lane changes)", true,
                   truck.count >= kFewest && in(truck.p50_s, 5.4, 6.8)});
   rows.push_back({"duration distribution form",
-                  format("log-normal fit mu %.3f sigma %.3f, Kolmogorov-Smirnov distance %.3f",
+                  format_text("log-normal fit mu %.3f sigma %.3f, Kolmogorov-Smirnov distance %.3f",
                          s.log_mu, s.log_sigma, s.log_normal_ks),
                   "log-normal (distance <= 0.06)", "Wang, Li, Li, J. ITS 2014; highD study above",
                   true, car.count >= kFewest && s.log_normal_ks <= 0.06});
   const double left_gap = s.car_right_duration.p50_s - s.car_left_duration.p50_s;
   rows.push_back({"duration by direction, cars",
-                  format("left median %.2f s (n=%zu), right %.2f s (n=%zu): right %+.2f s",
+                  format_text("left median %.2f s (n=%zu), right %.2f s (n=%zu): right %+.2f s",
                          s.car_left_duration.p50_s, s.car_left_duration.count,
                          s.car_right_duration.p50_s, s.car_right_duration.count, left_gap),
                   "left ~0.5 s shorter (0.2-0.9)", "UMTRI IVBSS field test (5.6 against 6.1 s)",
                   true, in(left_gap, 0.2, 0.9)});
   rows.push_back({"duration spread and tail, cars",
-                  format("SD %.2f s, p99 %.2f s, longest %.2f s (uncensored)",
+                  format_text("SD %.2f s, p99 %.2f s, longest %.2f s (uncensored)",
                          s.car_duration_sd_s, s.car_duration_p99_s, s.car_duration_max_s),
                   "SD ~1.3 s on highD (p10-p90), 2.0 s naturalistic (1.0-2.2); tail to ~12 s "
                   "(p99 <= 12)",
                   "highD study above; Lee, Olsen, Wierwille 2004 (VTTI)", true,
                   in(s.car_duration_sd_s, 1.0, 2.2) && s.car_duration_p99_s <= 12.0});
   rows.push_back({"fragmented lane changes",
-                  format("%.1f %% (%zu of %zu uncensored)", 100.0 * s.fragmented_share(),
+                  format_text("%.1f %% (%zu of %zu uncensored)", 100.0 * s.fragmented_share(),
                          s.fragmented, s.fragmented_judged),
                   "25.4 % (18-33 %)", "Mullakkal-Babu et al., IEEE OJ-ITS 2020 (NGSIM)", true,
                   s.fragmented_judged >= kFewest && in(s.fragmented_share(), 0.18, 0.33)});
   rows.push_back({"peak lateral speed, cars",
-                  format("median %.2f m/s (p10 %.2f, p90 %.2f)", s.peak_speed_mps.p50,
+                  format_text("median %.2f m/s (p10 %.2f, p90 %.2f)", s.peak_speed_mps.p50,
                          s.peak_speed_mps.p10, s.peak_speed_mps.p90),
                   "~1.0-1.7 m/s", "highD study above; minimum-jerk arithmetic", true,
                   in(s.peak_speed_mps.p50, 1.0, 1.7)});
   rows.push_back({"lane keeping: SD of lateral position, cars",
-                  format("median %.3f m over %zu stretches of >= 5 s (p10 %.3f, p90 %.3f)",
+                  format_text("median %.3f m over %zu stretches of >= 5 s (p10 %.3f, p90 %.3f)",
                          s.keeping_sd_m.p50, s.keeping_sd_m.count, s.keeping_sd_m.p10,
                          s.keeping_sd_m.p90),
                   "~0.15-0.25 m", "SDLP literature (Verster & Roth)", true,
                   in(s.keeping_sd_m.p50, 0.15, 0.25)});
   rows.push_back({"lane keeping: lateral speed, cars",
-                  format("root mean square %.3f m/s", s.keeping_speed_rms_mps),
+                  format_text("root mean square %.3f m/s", s.keeping_speed_rms_mps),
                   "no published figure here (position error < 10 cm on highD)", "-", false, true});
   const auto& m = s.keeping_mean_offset_m;
   double widest = 0.0;
@@ -483,24 +502,24 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
     hi = std::max(hi, v);
   }
   rows.push_back({"lane keeping: mean offset by lane, cars",
-                  format("rightmost %+.3f m, middle %+.3f, leftmost %+.3f (to the left +)", m[0],
+                  format_text("rightmost %+.3f m, middle %+.3f, leftmost %+.3f (to the left +)", m[0],
                          m[1], m[2]),
                   "not centred, depends on lane (|offset| >= 0.05 m somewhere, lanes >= 0.05 m "
                   "apart)",
                   "Neis & Beyerer 2024 (German highways)", true, widest >= 0.05 && hi - lo >= 0.05});
   rows.push_back({"lane keeping: excursions, cars",
-                  format("%.2f per vehicle-hour (%d in %.1f h of lane keeping)",
+                  format_text("%.2f per vehicle-hour (%d in %.1f h of lane keeping)",
                          s.excursions_per_hour(), s.excursions, s.keeping_hours),
                   "~0.22 per hour (1 in 5 one-hour drives leaves the lane; 0.05-0.6)",
                   "Verster & Roth, Hum Psychopharmacol 2014", true,
                   s.keeping_hours > 0.0 && in(s.excursions_per_hour(), 0.05, 0.6)});
   rows.push_back({"aborted lane changes (out and back at >= 0.45 m/s, no crossing)",
-                  format("%.1f %% of started (%d)", 100.0 * s.aborted_share(), s.aborted_like),
+                  format_text("%.1f %% of started (%d)", 100.0 * s.aborted_share(), s.aborted_like),
                   "no published rate: a parameter of the simulator (5 % of started)", "-", false,
                   true});
   const double complete = static_cast<double>(s.fragmented_judged);
   rows.push_back({"complete lane changes per vehicle, for scale",
-                  format("%.3f (%.0f of %d vehicles)", vehicles ? complete / vehicles : 0.0,
+                  format_text("%.3f (%.0f of %d vehicles)", vehicles ? complete / vehicles : 0.0,
                          complete, vehicles),
                   "0.051 on highD (5,600 in 110,000 vehicles; 0.03-0.09)",
                   "Krajewski et al., ITSC 2018", true,

@@ -94,6 +94,14 @@ struct LateralStatistics {
 
 LateralStatistics compute_lateral_statistics(std::span<const Recording* const> recordings);
 
+// The aborted-like motions of one vehicle over its whole track (away from its crossings), as
+// [first, last] frames: what an alarm without a crossing may have been set off by.
+struct FrameSpan {
+  int first = 0;
+  int last = 0;
+};
+std::vector<FrameSpan> aborted_like_motions(const Recording& recording, int vehicle_id);
+
 // One row of the lateral-realism table: what was measured, the published target and its source,
 // and whether the measurement lies within the target's band. Rows without a published target
 // (`checked` false) are shown for information.

@@ -1,12 +1,14 @@
-// Number <-> text conversions for the CSV files (exact, locale-free and fast: no iostreams), and
-// bytes as hex for digests and ids.
+// Number <-> text conversions for the CSV files (exact, locale-free and fast: no iostreams), bytes
+// as hex for digests and ids, and printf-style text for reports.
 #pragma once
 
 #include <array>
+#include <cstdarg>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -94,6 +96,16 @@ inline std::string hex_text(const std::uint8_t* bytes, std::size_t size) {
     out += kHex[bytes[i] & 0xF];
   }
   return out;
+}
+
+// printf into a string (reports and tables; at most 1,023 characters).
+__attribute__((format(printf, 1, 2))) inline std::string format_text(const char* pattern, ...) {
+  char buffer[1024];
+  va_list args;
+  va_start(args, pattern);
+  std::vsnprintf(buffer, sizeof buffer, pattern, args);
+  va_end(args);
+  return buffer;
 }
 
 }  // namespace lanecast::core

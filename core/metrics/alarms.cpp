@@ -135,6 +135,8 @@ double AlarmReport::false_alarms_per_hour() const {
 void AlarmReport::append(const AlarmReport& other) {
   lane_changes.insert(lane_changes.end(), other.lane_changes.begin(), other.lane_changes.end());
   vehicles.insert(vehicles.end(), other.vehicles.begin(), other.vehicles.end());
+  false_alarm_episodes.insert(false_alarm_episodes.end(), other.false_alarm_episodes.begin(),
+                              other.false_alarm_episodes.end());
   episodes += other.episodes;
   unjudged_episodes += other.unjudged_episodes;
   false_alarms += other.false_alarms;
@@ -172,7 +174,9 @@ AlarmReport judge_alarms(const Recording& recording, std::span<const AlarmTrack>
       const bool near_a_change = std::any_of(crossings.begin(), crossings.end(), [&](int c) {
         return e.first <= c + after && e.last >= c - before;
       });
-      if (!near_a_change) ++exposure.false_alarms;
+      if (near_a_change) continue;
+      ++exposure.false_alarms;
+      report.false_alarm_episodes.push_back({recording.meta.id, track.vehicle_id, e});
     }
     for (const int c : crossings) {
       if (track.served.front().first > c - before || last < c - 1) continue;  // not served 5 s

@@ -82,8 +82,16 @@ struct VehicleExposure {
   int false_alarms = 0;
 };
 
+// A false alarm: its vehicle and frames.
+struct FalseAlarm {
+  int recording_id = 0;
+  int vehicle_id = 0;
+  FrameRun frames;
+};
+
 struct AlarmReport {
   std::vector<LaneChangeOutcome> lane_changes;  // those served for the whole before_s
+  std::vector<FalseAlarm> false_alarm_episodes;
   std::vector<VehicleExposure> vehicles;        // every vehicle served
   int episodes = 0;                             // judged
   int unjudged_episodes = 0;

@@ -30,7 +30,9 @@ SessionOptions ServiceConfig::session_options() const {
 const std::map<std::string, std::string>& config_documentation() {
   static const std::map<std::string, std::string> docs = {
       {"service.instance", "name of this instance (key of its ServiceStatus)"},
-      {"service.model", "model file, or directory whose newest valid *.json is served (required)"},
+      {"service.model",
+       "model file, or directory whose newest valid *.json is served (default: the shipped "
+       "early warning, models/default.json from the working directory)"},
       {"service.watch_model", "reload the model when its file or directory changes (inotify)"},
       {"service.workers",
        "inference worker threads; 0: one per service.worker_cpus entry if set, else one per CPU "
@@ -527,7 +529,7 @@ core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
 
 std::string config_help() {
   std::ostringstream out;
-  out << "usage: lanecastd --model PATH [--config FILE] [--section.key=VALUE ...] "
+  out << "usage: lanecastd [--model PATH] [--config FILE] [--section.key=VALUE ...] "
          "[--print-config]\n"
          "\nOptions (JSON key / flag --key=VALUE / environment variable, default):\n";
   const json defaults = config_to_json(ServiceConfig{});

@@ -21,7 +21,9 @@ namespace lanecast::service {
 struct ServiceConfig {
   struct Service {
     std::string instance = "lanecastd";
-    std::string model;  // a model file, or a directory whose newest valid model is served
+    // A model file, or a directory whose newest valid model is served; by default the shipped
+    // early warning, relative to the working directory (the image's is /, its models /models).
+    std::string model = "models/default.json";
     bool watch_model = true;
     int workers = 0;  // 0: one per worker_cpus entry, else per CPU the process may run on
     // CPU positions among those the process may run on (service/ops/cpus.hpp), empty: all.

@@ -21,6 +21,8 @@
 #include "clients/replay.hpp"
 #include "core/features/features.hpp"
 #include "core/model/model.hpp"
+#include "core/metrics/alarms.hpp"
+#include "core/sensing/sensing.hpp"
 #include "core/sim/recorder.hpp"
 #include "service/dds/wire.hpp"
 #include "service/ops/cpus.hpp"
@@ -302,6 +304,63 @@ std::size_t replay_at_full_speed_expecting_every_window(Service& service,
 // after the last of them, not at the first (where it came back as a new vehicle at the next, its
 // windows lost until its window filled again). The first 240 frames only, to count the departures
 // in a short run (the next test replays the whole recording).
+// A model that declares hysteresis and k of n, fed a recording as V2V would sense it: the alarms
+// a client scores from the intents equal those `lanecast evaluate` scores offline on the same
+// sensed recording (core/metrics/alarms.hpp, one implementation on both paths).
+TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
+  core::RecordingPlan plan = core::default_recording_plan(1, 31);
+  plan.minutes = 1.0;
+  plan.warmup_s = 60.0;
+  const core::Recording sensed = core::sense_recording(
+      core::simulate_recording(plan).value(), *core::sensing_profile("v2v"), 5);
+  core::ModelDefinition def = core::load_model(models_dir() + "/cacc.json").value()->definition();
+  def.decision = {0.6, 0.3, 2, 3};
+  const fs::path file = fs::temp_directory_path() / (test_partition() + ".json");
+  ASSERT_TRUE(core::save_model(def, file).is_ok());
+  const auto model = core::load_model(file).value();
+
+  const std::string partition = test_partition();
+  Service service(lossless_config(partition, file.string()));
+  ASSERT_TRUE(service.start().is_ok());
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  ASSERT_TRUE(clients::replay_recording(sensed, replay_options(partition, 5.0)).is_ok());
+  const std::size_t expected = expected_windows(sensed, model->spec().frames);
+  ASSERT_TRUE(collector.wait_for(expected, 30.0)) << collector.count() << " of " << expected;
+  core::AlarmTracker live;
+  for (const lanecast::testing::ReceivedIntent& r : collector.intents()) {
+    live.add(r.intent.ego_id, static_cast<int>(r.intent.frame), r.intent.change);
+  }
+  fs::remove(file);
+
+  // Offline: every frame of every vehicle, the same rule.
+  const core::RecordingScenes scenes(sensed, core::RoleSource::kComputed);
+  std::vector<core::AlarmTrack> offline;
+  for (const core::TrackMeta& t : sensed.tracks) {
+    std::vector<testing::WindowEnd> windows;
+    for (int f = t.initial_frame + model->spec().frames - 1; f <= t.final_frame; ++f) {
+      windows.push_back({t.id, f});
+    }
+    if (windows.empty()) continue;
+    const std::vector<float> p = testing::offline_probabilities(*model, scenes, windows);
+    offline.push_back(core::alarm_track(t.id, static_cast<int>(windows.front().frame), p,
+                                        model->decision()));
+  }
+  const core::AlarmReport a = core::judge_alarms(sensed, live.tracks());
+  const core::AlarmReport b = core::judge_alarms(sensed, offline);
+  EXPECT_EQ(live.ignored(), 0U);
+  ASSERT_EQ(a.lane_changes.size(), b.lane_changes.size());
+  for (std::size_t i = 0; i < a.lane_changes.size(); ++i) {
+    EXPECT_EQ(a.lane_changes[i].detected, b.lane_changes[i].detected) << i;
+    EXPECT_EQ(a.lane_changes[i].lead_s, b.lane_changes[i].lead_s) << i;
+  }
+  EXPECT_EQ(a.episodes, b.episodes);
+  EXPECT_EQ(a.false_alarms, b.false_alarms);
+  EXPECT_DOUBLE_EQ(a.exposure_hours, b.exposure_hours);
+  EXPECT_GT(a.episodes, 0);
+  EXPECT_FALSE(a.lane_changes.empty());
+}
+
 TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
   const std::string partition = test_partition();
   Service service(backlog_config(partition));

@@ -119,6 +119,19 @@ TEST(LaneChangeMotion, APauseMakesItFragmentedAndAClippedChangeIsCensored) {
   EXPECT_GT(c.duration_s, 3.0);
 }
 
+TEST(LaneChangeMotion, AnAbortedChangeIsFoundWhereItHappens) {
+  // Out 30% of the way over 2.2 s, back over 2.4 s, starting at 10 s (frame 251): no crossing.
+  const Recording r = one_car(LaneChangeProfile::excursion(2.2, 0.2, 2.4, 0.3), 10.0, 600,
+                              nullptr, 1);
+  ASSERT_EQ(crossing_of(r), 0);
+  const std::vector<FrameSpan> found = aborted_like_motions(r, 1);
+  ASSERT_EQ(found.size(), 1U);
+  EXPECT_GT(found[0].first, 251);
+  EXPECT_LT(found[0].last, 251 + 25 * 5);
+  const Recording still = one_car(LaneChangeProfile::complete(6.0), 1000.0, 600, nullptr, 1);
+  EXPECT_TRUE(aborted_like_motions(still, 1).empty());
+}
+
 TEST(DurationSummary, KaplanMeierOnHandComputedData) {
   // Events at 1, 2, 4; censored at 3 and 5: S(1) = 4/5, S(2) = 3/5, S(4) = 3/5 * 1/2 = 0.3.
   const DurationSummary s =

@@ -74,6 +74,10 @@ TEST(Alarms, FalseAlarmsAreEpisodesAwayFromEveryCrossingOfTheVehicle) {
   EXPECT_EQ(report.vehicles[1].false_alarms, 2);
   EXPECT_NEAR(report.false_alarms_per_hour(), 4.0 / report.exposure_hours, 1e-9);
   EXPECT_FALSE(report.lane_changes[0].detected);  // 100-130 ends long before crossing - 5 s
+  ASSERT_EQ(report.false_alarm_episodes.size(), 4U);
+  EXPECT_EQ(report.false_alarm_episodes[0].vehicle_id, 1);
+  EXPECT_EQ(report.false_alarm_episodes[0].frames.first, 100);
+  EXPECT_EQ(report.false_alarm_episodes[0].frames.last, 130);
 }
 
 TEST(Alarms, ALaneChangeNotServedForTheWhole5sIsNotCounted) {

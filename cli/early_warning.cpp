@@ -1,0 +1,175 @@
+#include "cli/early_warning.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "cli/dataset.hpp"
+#include "cli/logistic.hpp"
+#include "core/data/lateral_statistics.hpp"
+#include "core/features/samples.hpp"
+#include "core/train/trainer.hpp"
+
+namespace lanecast::cli {
+
+std::vector<float> score_samples(const core::Model& model, const core::SampleSet& samples);
+
+namespace {
+
+core::SampleOptions warning_samples(const core::FeatureSpec& spec,
+                                    const core::SensingProfile& sensing,
+                                    const EarlyWarningRecipe& recipe) {
+  core::SampleOptions so;
+  so.spec = spec;
+  so.warning_horizon_s = recipe.horizon_s;
+  so.keep_stride_frames = recipe.stride;
+  so.view_range_m = sensing.range_m;
+  so.view_field_of_view_deg = sensing.field_of_view_deg;
+  return so;
+}
+
+}  // namespace
+
+std::string EarlyWarningRecipe::train_options() const {
+  char b[512];
+  std::snprintf(b, sizeof b,
+                "--warning-horizon %g --stride %d --epochs %d --patience %d --batch %d --lr %g "
+                "--clip-norm %g --activation %s --decision-k %d --decision-n %d --decision-off %g",
+                horizon_s, stride, epochs, patience, batch, learning_rate, clip_norm,
+                activation == core::Activation::kRelu ? "relu" : "tanh", shape.k, shape.n,
+                shape.off_threshold / shape.on_threshold);
+  return b;
+}
+
+core::Result<core::FeatureSpec> early_warning_spec(std::string_view features) {
+  using enum core::Role;
+  using Q = core::Quantity;
+  using E = core::EgoQuantity;
+  core::FeatureSpec spec;
+  if (features == "cacc") {
+    spec.roles = {kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF};
+  } else if (features == "acc") {
+    spec.roles = {kLP, kPV, kRP};
+  } else {
+    return core::Status::invalid_argument("early warning: expected cacc or acc features, got '" +
+                                          std::string(features) + "'");
+  }
+  spec.preset = "custom";
+  spec.quantities = {Q::kDx, Q::kDy, Q::kDvx, Q::kDvy};
+  spec.missing = core::MissingEncoding::kMask;
+  spec.ego_quantities = {E::kLaneOffset, E::kVy, E::kAy, E::kVx, E::kAx, E::kLanesLeft,
+                         E::kLanesRight};
+  LANECAST_RETURN_IF_ERROR(spec.validate());
+  return spec;
+}
+
+std::string early_warning_spec_options(std::string_view features) {
+  return std::string("--features ") + std::string(features) +
+         " --quantities dx,dy,dvx,dvy --mask --ego "
+         "lane_offset,vy,ay,vx,ax,lanes_left,lanes_right";
+}
+
+core::Result<TrainedWarning> train_early_warning(
+    const std::vector<const core::Recording*>& train,
+    const std::vector<const core::Recording*>& validation, const core::FeatureSpec& spec,
+    const core::SensingProfile& sensing, const EarlyWarningRecipe& recipe, int epochs,
+    double budget) {
+  const core::SampleOptions so = warning_samples(spec, sensing, recipe);
+  core::Result<core::SampleSet> train_set = core::extract_samples(train, so);
+  if (!train_set) return train_set.status();
+  core::Result<core::SampleSet> val_set = core::extract_samples(validation, so);
+  if (!val_set) return val_set.status();
+  core::TrainOptions to;
+  to.epochs = epochs;
+  to.patience = recipe.patience;
+  to.batch = recipe.batch;
+  to.learning_rate = recipe.learning_rate;
+  to.clip_norm = recipe.clip_norm;
+  to.activation = recipe.activation;
+  core::Result<core::TrainResult> trained = core::train_network(*train_set, &*val_set, to);
+  if (!trained) return trained.status();
+  core::Result<std::shared_ptr<const core::Model>> model =
+      model_from_training(*trained, spec, val_set->row(0));
+  if (!model) return model.status();
+  core::ModelDefinition def = (*model)->definition();
+  def.decision = rule_for_budget(scores_of(**model, validation, sensing), recipe.shape, budget);
+  model = core::Model::create(std::move(def));
+  if (!model) return model.status();
+  return TrainedWarning{*model, trained->best_epoch};
+}
+
+core::Result<Calibration> calibration_of(const core::Model& model,
+                                         const std::vector<const core::Recording*>& recordings,
+                                         const core::SensingProfile& sensing,
+                                         const EarlyWarningRecipe& recipe) {
+  core::Result<core::SampleSet> set =
+      core::extract_samples(recordings, warning_samples(model.spec(), sensing, recipe));
+  if (!set) return set.status();
+  const std::vector<float> p = score_samples(model, *set);
+  constexpr int kBins = 10;
+  Calibration c;
+  c.bins.resize(kBins);
+  c.windows = p.size();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int b = std::min(kBins - 1, static_cast<int>(p[i] * kBins));
+    ReliabilityBin& bin = c.bins[static_cast<std::size_t>(b)];
+    bin.predicted += p[i];
+    bin.observed += set->info[i].label;
+    ++bin.windows;
+  }
+  for (ReliabilityBin& bin : c.bins) {
+    if (bin.windows == 0) continue;
+    bin.predicted /= static_cast<double>(bin.windows);
+    bin.observed /= static_cast<double>(bin.windows);
+    c.expected_calibration_error += static_cast<double>(bin.windows) /
+                                    static_cast<double>(c.windows) *
+                                    std::abs(bin.observed - bin.predicted);
+  }
+  return c;
+}
+
+int false_alarms_at_aborts(const core::AlarmReport& report,
+                           const std::vector<core::Recording>& truth, double margin_s) {
+  int n = 0;
+  for (const core::FalseAlarm& fa : report.false_alarm_episodes) {
+    const auto r = std::find_if(truth.begin(), truth.end(), [&](const core::Recording& t) {
+      return t.meta.id == fa.recording_id;
+    });
+    if (r == truth.end()) continue;
+    const int margin = static_cast<int>(std::lround(margin_s * r->meta.frame_rate));
+    for (const core::FrameSpan& m : core::aborted_like_motions(*r, fa.vehicle_id)) {
+      if (fa.frames.first <= m.last + margin && fa.frames.last >= m.first - margin) {
+        ++n;
+        break;
+      }
+    }
+  }
+  return n;
+}
+
+core::Result<std::vector<RecordingScores>> logistic_scores(
+    const std::vector<const core::Recording*>& train,
+    const std::vector<const core::Recording*>& test, const core::FeatureSpec& spec,
+    const core::SensingProfile& sensing, const EarlyWarningRecipe& recipe) {
+  core::Result<core::SampleSet> set =
+      core::extract_samples(train, warning_samples(spec, sensing, recipe));
+  if (!set) return set.status();
+  const Logistic lr = fit_logistic(*set);
+  const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
+  const auto per_window = static_cast<std::size_t>(spec.features_per_window());
+  const std::size_t last = per_window - per_frame;
+  std::vector<RecordingScores> out;
+  for (const core::Recording* r : test) {
+    out.push_back(frame_scores(*r, spec, core::RoleSource::kRecorded, sensing.range_m,
+                               sensing.field_of_view_deg,
+                               [&](const float* windows, std::size_t n, float* scores) {
+                                 for (std::size_t i = 0; i < n; ++i) {
+                                   scores[i] = static_cast<float>(
+                                       lr.probability(windows + i * per_window + last));
+                                 }
+                               }));
+  }
+  return out;
+}
+
+}  // namespace lanecast::cli

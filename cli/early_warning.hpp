@@ -1,0 +1,112 @@
+// The early-warning recipe (features, labels, training, decision rule) and what the
+// early-warning experiment measures of it: its alarms beside the baselines', its calibration, and
+// the report it writes (reports/early-warning/). `lanecast train` with the options of
+// EarlyWarningRecipe::train_options() trains the same model as the experiment does.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "cli/alarm_scoring.hpp"
+#include "core/features/feature_spec.hpp"
+#include "core/model/model.hpp"
+#include "core/sensing/sensing.hpp"
+#include "core/status.hpp"
+
+namespace lanecast::cli {
+
+struct EarlyWarningRecipe {
+  double horizon_s = 4.0;  // labels: the vehicle crosses within this
+  int stride = 5;          // a window every this many frames
+  int epochs = 30;
+  int patience = 6;
+  int batch = 128;
+  double learning_rate = 1e-4;
+  double clip_norm = 1.0;
+  core::Activation activation = core::Activation::kRelu;
+  core::DecisionRule shape{0.5, 0.25, 3, 5};  // k of n; off at half the on threshold
+  // The `lanecast train` options of this recipe (features and data aside).
+  std::string train_options() const;
+};
+
+// "cacc": all eight roles; "acc": the three ahead (LP, PV, RP); each with signed dx, dy, dvx, dvy,
+// a presence mask and the ego's lateral and forward state and lanes beside it.
+core::Result<core::FeatureSpec> early_warning_spec(std::string_view features);
+// The feature options of `lanecast train` for it.
+std::string early_warning_spec_options(std::string_view features);
+
+struct TrainedWarning {
+  std::shared_ptr<const core::Model> model;
+  int best_epoch = 0;
+};
+// Trains on the windows of `train` (validation losses from `validation`), then chooses the decision
+// rule's threshold on every frame of `validation` for `budget` false alarms per vehicle-hour.
+core::Result<TrainedWarning> train_early_warning(
+    const std::vector<const core::Recording*>& train,
+    const std::vector<const core::Recording*>& validation, const core::FeatureSpec& spec,
+    const core::SensingProfile& sensing, const EarlyWarningRecipe& recipe, int epochs,
+    double budget);
+
+// How well P(change) is calibrated on the labelled windows (the recipe's labels) of some
+// recordings: ten bins of equal width.
+struct ReliabilityBin {
+  double predicted = 0.0;  // mean P(change) of the bin's windows
+  double observed = 0.0;   // share of them labelled 'change'
+  std::size_t windows = 0;
+};
+struct Calibration {
+  std::vector<ReliabilityBin> bins;
+  double expected_calibration_error = 0.0;
+  std::size_t windows = 0;
+};
+core::Result<Calibration> calibration_of(const core::Model& model,
+                                         const std::vector<const core::Recording*>& recordings,
+                                         const core::SensingProfile& sensing,
+                                         const EarlyWarningRecipe& recipe);
+
+// Logistic regression on the last frame of `spec`'s windows, trained on `train`'s labelled
+// windows, scored on every frame of `test`.
+// How many of `report`'s false alarms overlap, within `margin_s`, an aborted-like motion of the
+// vehicle in its true recording (core::aborted_like_motions).
+int false_alarms_at_aborts(const core::AlarmReport& report,
+                           const std::vector<core::Recording>& truth, double margin_s = 1.0);
+
+core::Result<std::vector<RecordingScores>> logistic_scores(
+    const std::vector<const core::Recording*>& train,
+    const std::vector<const core::Recording*>& test, const core::FeatureSpec& spec,
+    const core::SensingProfile& sensing, const EarlyWarningRecipe& recipe);
+
+// One model of the report and what stood beside it.
+struct ArmResult {
+  std::string name;      // e.g. "CACC, V2V"
+  std::string features;  // "cacc" or "acc"
+  std::string sensing;   // the profile's name
+  core::DecisionRule rule;
+  core::AlarmReport report;
+  int false_alarms_at_aborts = 0;  // of report's, overlapping an aborted-like motion (+-1 s)
+  std::vector<CurvePoint> curve;
+  Calibration calibration;
+  double seconds = 0.0;
+  int best_epoch = 0;
+  // Per baseline: at the model's recall, and at its median lead.
+  std::map<std::string, std::pair<core::AlarmReport, core::AlarmReport>> baselines;
+  std::map<std::string, std::vector<CurvePoint>> baseline_curves;
+};
+
+struct EarlyWarningReport {
+  int held_out_location = 0;
+  std::vector<int> train, validation, test;
+  double budget = 0.0;
+  std::uint64_t seed = 1;
+  std::vector<std::string> data;
+  double seconds = 0.0;
+  EarlyWarningRecipe recipe;
+  std::vector<ArmResult> arms;
+};
+// README.md, results.json and SVG plots into `out`.
+core::Status write_early_warning_report(const EarlyWarningReport& report, const std::string& out);
+
+}  // namespace lanecast::cli

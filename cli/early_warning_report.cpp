@@ -1,0 +1,323 @@
+// The early-warning experiment's report: reports/early-warning/README.md, results.json and plots.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "cli/early_warning.hpp"
+#include "cli/svg.hpp"
+#include "core/data/highd_io.hpp"
+#include "core/data/number_text.hpp"
+
+namespace lanecast::cli {
+
+namespace {
+
+
+std::string ids_text(const std::vector<int>& ids) {
+  std::string s;
+  for (int id : ids) {
+    if (!s.empty()) s += ',';
+    s += std::to_string(id);
+  }
+  return s;
+}
+
+// "0.912 [0.88, 0.94]"
+std::string with_interval(double v, const core::Interval& i, int decimals) {
+  if (!std::isfinite(v)) return "-";
+  return core::format_text("%.*f [%.*f, %.*f]", decimals, v, decimals, i.low, decimals, i.high);
+}
+
+std::string seconds_text(double s) {
+  return std::isfinite(s) ? core::format_text("%.2f s", s) : "-";
+}
+
+std::string ratio_text(double model, double baseline) {
+  if (!(model > 0.0)) return baseline > 0.0 ? "model has none" : "-";
+  return core::format_text("%.1fx", baseline / model);
+}
+
+// The lateral baseline with the fewest false alarms at the model's recall.
+std::string best_lateral(const ArmResult& a) {
+  std::string best;
+  double fewest = INFINITY;
+  for (const auto& [name, reports] : a.baselines) {
+    if (name.find("lateral") == std::string::npos) continue;
+    if (reports.first.false_alarms_per_hour() < fewest) {
+      fewest = reports.first.false_alarms_per_hour();
+      best = name;
+    }
+  }
+  return best;
+}
+
+std::string headline_table(const EarlyWarningReport& r) {
+  std::string t =
+      "| model | sensing | recall [95% CI] | median lead, s [95% CI] | false alarms per "
+      "vehicle-hour [95% CI] | of them at an aborted-like motion | lane changes | "
+      "vehicle-hours | decision rule |\n"
+      "|---|---|---|---|---|---|---|---|---|\n";
+  for (const ArmResult& a : r.arms) {
+    const core::AlarmIntervals ci = core::bootstrap_intervals(a.report, r.seed);
+    t += core::format_text("| %s | %s | %s | %s | %s | %d of %d | %zu | %.1f | on %.3f, off %.3f, %d of %d frames |\n",
+                a.name.c_str(), a.sensing.c_str(),
+                with_interval(a.report.recall(), ci.recall, 3).c_str(),
+                with_interval(a.report.median_lead_s(), ci.median_lead_s, 2).c_str(),
+                with_interval(a.report.false_alarms_per_hour(), ci.false_alarms_per_hour, 2)
+                    .c_str(),
+                a.false_alarms_at_aborts, a.report.false_alarms, a.report.lane_changes.size(), a.report.exposure_hours, a.rule.on_threshold,
+                a.rule.off_threshold, a.rule.k, a.rule.n);
+  }
+  return t;
+}
+
+std::string baseline_table(const EarlyWarningReport& r) {
+  std::string t =
+      "| model | baseline | at the model's recall: false alarms / vehicle-hour, median lead | "
+      "model's advantage | at the model's median lead: false alarms / vehicle-hour, recall | "
+      "model's advantage |\n|---|---|---|---|---|---|\n";
+  for (const ArmResult& a : r.arms) {
+    const double model_fa = a.report.false_alarms_per_hour();
+    for (const auto& [name, reports] : a.baselines) {
+      const auto& [at_recall, at_lead] = reports;
+      t += core::format_text("| %s | %s | %.2f, %s | %s | %.2f, %.3f | %s |\n", a.name.c_str(),
+                  name.c_str(), at_recall.false_alarms_per_hour(),
+                  seconds_text(at_recall.median_lead_s()).c_str(),
+                  ratio_text(model_fa, at_recall.false_alarms_per_hour()).c_str(),
+                  at_lead.false_alarms_per_hour(), at_lead.recall(),
+                  ratio_text(model_fa, at_lead.false_alarms_per_hour()).c_str());
+    }
+  }
+  return t;
+}
+
+std::string calibration_table(const EarlyWarningReport& r) {
+  std::string t = "| model | windows | expected calibration error | predicted -> observed by bin |\n"
+                  "|---|---|---|---|\n";
+  for (const ArmResult& a : r.arms) {
+    std::string bins;
+    for (const ReliabilityBin& b : a.calibration.bins) {
+      if (b.windows == 0) continue;
+      bins += core::format_text("%s%.2f->%.2f", bins.empty() ? "" : ", ", b.predicted, b.observed);
+    }
+    t += core::format_text("| %s | %zu | %.4f | %s |\n", a.name.c_str(), a.calibration.windows,
+                a.calibration.expected_calibration_error, bins.c_str());
+  }
+  return t;
+}
+
+// The goals against the figures.
+std::string goals_table(const EarlyWarningReport& r) {
+  const ArmResult* cacc = nullptr;
+  const ArmResult* acc_radar = nullptr;
+  const ArmResult* cacc_v2v = nullptr;
+  for (const ArmResult& a : r.arms) {
+    if (a.features == "cacc" && a.sensing == "ideal") cacc = &a;
+    if (a.features == "cacc" && a.sensing == "v2v") cacc_v2v = &a;
+    if (a.features == "acc" && a.sensing == "radar") acc_radar = &a;
+  }
+  std::string t = "| goal | measured | met |\n|---|---|---|\n";
+  if (cacc == nullptr) return t;
+  const core::AlarmReport& m = cacc->report;
+  auto row = [&](const std::string& goal, const std::string& measured, bool met) {
+    t += "| " + goal + " | " + measured + " | " + (met ? "yes" : "**no**") + " |\n";
+  };
+  row("recall >= 0.90", core::format_text("%.3f", m.recall()), m.recall() >= 0.90);
+  row("median lead >= 2.5 s", seconds_text(m.median_lead_s()), m.median_lead_s() >= 2.5);
+  row("<= 2 false alarms per vehicle-hour", core::format_text("%.2f", m.false_alarms_per_hour()),
+      m.false_alarms_per_hour() <= 2.0);
+  const std::string lateral = best_lateral(*cacc);
+  if (!lateral.empty()) {
+    const double base = cacc->baselines.at(lateral).first.false_alarms_per_hour();
+    row("at the same recall, >= 5x fewer false alarms than the best lateral baseline",
+        lateral + ": " + ratio_text(m.false_alarms_per_hour(), base),
+        base > 0.0 && m.false_alarms_per_hour() * 5.0 <= base);
+  }
+  if (acc_radar != nullptr && cacc_v2v != nullptr) {
+    const double a = acc_radar->report.false_alarms_per_hour();
+    const double c = cacc_v2v->report.false_alarms_per_hour();
+    row("ACC under radar at most 2x the false alarms of CACC under V2V",
+        core::format_text("%.2f against %.2f", a, c), a <= 2.0 * c);
+  }
+  return t;
+}
+
+ChartSeries curve_series(const std::string& name, const std::string& colour,
+                         const std::vector<CurvePoint>& curve) {
+  ChartSeries s{name, colour, {}};
+  for (const CurvePoint& p : curve) {
+    if (std::isfinite(p.median_lead_s) && p.false_alarms_per_hour > 0.0) {
+      s.points.emplace_back(p.median_lead_s, std::log10(p.false_alarms_per_hour));
+    }
+  }
+  return s;
+}
+
+const std::vector<std::string> kColours = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
+                                           "#8c564b", "#17becf"};
+
+std::string tradeoff_plot(const ArmResult& a) {
+  std::vector<ChartSeries> series = {curve_series(a.name + " (LSTM)", kColours[0], a.curve)};
+  std::size_t c = 1;
+  for (const auto& [name, curve] : a.baseline_curves) {
+    series.push_back(curve_series(name, kColours[c++ % kColours.size()], curve));
+  }
+  ChartOptions o;
+  o.title = a.name + ": false alarms against lead time, thresholds swept (test recordings)";
+  o.x_label = "median lead time (s)";
+  o.y_label = "log10 false alarms per vehicle-hour";
+  o.reference_lines = {{std::log10(2.0), "2 per vehicle-hour"}};
+  return line_chart(series, o);
+}
+
+std::string lead_plot(const EarlyWarningReport& r) {
+  std::vector<ChartSeries> series;
+  std::size_t c = 0;
+  for (const ArmResult& a : r.arms) {
+    std::vector<double> leads = a.report.leads_s();
+    std::sort(leads.begin(), leads.end());
+    ChartSeries s{a.name, kColours[c++ % kColours.size()], {}};
+    for (std::size_t i = 0; i < leads.size(); ++i) {
+      s.points.emplace_back(leads[i], static_cast<double>(i + 1) / static_cast<double>(leads.size()));
+    }
+    series.push_back(std::move(s));
+  }
+  ChartOptions o;
+  o.title = "Lead time of detected lane changes (cumulative share; capped at 5 s)";
+  o.x_label = "lead time before the crossing (s)";
+  o.y_label = "share of detected lane changes";
+  o.y_min = 0.0;
+  o.y_max = 1.0;
+  return line_chart(series, o);
+}
+
+std::string reliability_plot(const EarlyWarningReport& r) {
+  std::vector<ChartSeries> series = {{"perfect calibration", "#999999", {{0, 0}, {1, 1}}}};
+  std::size_t c = 0;
+  for (const ArmResult& a : r.arms) {
+    ChartSeries s{a.name, kColours[c++ % kColours.size()], {}};
+    for (const ReliabilityBin& b : a.calibration.bins) {
+      if (b.windows > 0) s.points.emplace_back(b.predicted, b.observed);
+    }
+    series.push_back(std::move(s));
+  }
+  ChartOptions o;
+  o.title = "Reliability: share of windows that cross within the horizon, by predicted P";
+  o.x_label = "predicted P(crosses within the horizon)";
+  o.y_label = "observed share";
+  o.x_min = o.y_min = 0.0;
+  o.x_max = o.y_max = 1.0;
+  return line_chart(series, o);
+}
+
+nlohmann::json curve_json(const std::vector<CurvePoint>& curve) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const CurvePoint& p : curve) {
+    j.push_back({{"threshold", p.threshold},
+                 {"recall", p.recall},
+                 {"median_lead_s", std::isfinite(p.median_lead_s) ? nlohmann::json(p.median_lead_s)
+                                                                   : nlohmann::json(nullptr)},
+                 {"false_alarms_per_vehicle_hour", p.false_alarms_per_hour}});
+  }
+  return j;
+}
+
+nlohmann::json results_json(const EarlyWarningReport& r) {
+  nlohmann::json arms = nlohmann::json::array();
+  for (const ArmResult& a : r.arms) {
+    nlohmann::json baselines = nlohmann::json::object();
+    for (const auto& [name, reports] : a.baselines) {
+      baselines[name] = {{"at_recall", core::alarm_report_json(reports.first, r.seed)},
+                         {"at_median_lead", core::alarm_report_json(reports.second, r.seed)},
+                         {"curve", curve_json(a.baseline_curves.at(name))}};
+    }
+    nlohmann::json bins = nlohmann::json::array();
+    for (const ReliabilityBin& b : a.calibration.bins) {
+      bins.push_back({{"predicted", b.predicted}, {"observed", b.observed}, {"windows", b.windows}});
+    }
+    arms.push_back({{"name", a.name},
+                    {"features", a.features},
+                    {"sensing", a.sensing},
+                    {"rule",
+                     {{"threshold", a.rule.on_threshold},
+                      {"off_threshold", a.rule.off_threshold},
+                      {"k", a.rule.k},
+                      {"n", a.rule.n}}},
+                    {"alarms", core::alarm_report_json(a.report, r.seed)},
+                    {"false_alarms_at_aborted_like_motions", a.false_alarms_at_aborts},
+                    {"curve", curve_json(a.curve)},
+                    {"calibration",
+                     {{"expected_calibration_error", a.calibration.expected_calibration_error},
+                      {"windows", a.calibration.windows},
+                      {"bins", bins}}},
+                    {"baselines", baselines},
+                    {"training_seconds", a.seconds},
+                    {"best_epoch", a.best_epoch}});
+  }
+  return {{"held_out_location", r.held_out_location},
+          {"recordings", {{"train", r.train}, {"validation", r.validation}, {"test", r.test}}},
+          {"false_alarm_budget", r.budget},
+          {"seed", r.seed},
+          {"data", r.data},
+          {"seconds", r.seconds},
+          {"arms", arms}};
+}
+
+std::string readme(const EarlyWarningReport& r) {
+  std::string data;
+  for (const std::string& d : r.data) data += " --data " + d;
+  std::string s = "# Early warning, scored per alarm\n\nMade by:\n\n```sh\nlanecast experiment "
+                  "early-warning" + data + " --out reports/early-warning\n```\n\n";
+  s += core::format_text(
+      "Data: recordings of simulated location %d held out for testing (%s), validation %s (model "
+      "selection and the decision rule), training %s. Every frame of every test vehicle is served, "
+      "as lanecastd serves it; alarms are scored as docs/evaluation.md defines them: an episode is "
+      "a run of 'change' decisions (gaps under 0.5 s bridged), a lane change is detected when an "
+      "episode covers a frame of the 5 s before its crossing (lead capped at 5 s), a false alarm "
+      "overlaps no [crossing - 5 s, crossing + 1 s] of the vehicle, the last 5 s of a vehicle in "
+      "view are neither judged nor exposure. 95%% bootstrap intervals over lane changes (recall, "
+      "lead) and over vehicles (false alarms).\n\n",
+      r.held_out_location, ids_text(r.test).c_str(), ids_text(r.validation).c_str(),
+      ids_text(r.train).c_str());
+  s += core::format_text(
+      "Recipe: `%s`; the threshold chosen on validation for at most %g false alarms per "
+      "vehicle-hour. Sensing: docs/sensing.md. The run took %.0f s.\n\n",
+      r.recipe.train_options().c_str(), r.budget, r.seconds);
+  s += "## Alarms on the held-out location\n\n" + headline_table(r);
+  s += "\n## The goals\n\n" + goals_table(r);
+  s += "\n## Beside the baselines\n\nEach baseline's threshold is set so that it reaches the "
+       "model's recall (left), or its median lead (right); 'model's advantage' is the "
+       "baseline's false alarms over the model's.\n\n" + baseline_table(r);
+  s += "\n## Calibration\n\nP(change) against the share of windows that cross within the "
+       "horizon, test windows at the natural ratio.\n\n" + calibration_table(r);
+  s += "\n## Plots\n\n- [lead_times.svg](lead_times.svg): lead-time distributions\n"
+       "- [reliability.svg](reliability.svg): calibration\n";
+  for (std::size_t i = 0; i < r.arms.size(); ++i) {
+    s += core::format_text("- [tradeoff_%zu.svg](tradeoff_%zu.svg): %s, false alarms against lead time\n",
+                i + 1, i + 1, r.arms[i].name.c_str());
+  }
+  s += "\nFigures as JSON: results.json.\n";
+  return s;
+}
+
+}  // namespace
+
+core::Status write_early_warning_report(const EarlyWarningReport& report, const std::string& out) {
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) return core::Status::io_error(out + ": " + ec.message());
+  const std::filesystem::path dir(out);
+  LANECAST_RETURN_IF_ERROR(core::write_file(dir / "README.md", readme(report)));
+  LANECAST_RETURN_IF_ERROR(
+      core::write_file(dir / "results.json", results_json(report).dump(1) + "\n"));
+  LANECAST_RETURN_IF_ERROR(core::write_file(dir / "lead_times.svg", lead_plot(report)));
+  LANECAST_RETURN_IF_ERROR(core::write_file(dir / "reliability.svg", reliability_plot(report)));
+  for (std::size_t i = 0; i < report.arms.size(); ++i) {
+    LANECAST_RETURN_IF_ERROR(core::write_file(
+        dir / ("tradeoff_" + std::to_string(i + 1) + ".svg"), tradeoff_plot(report.arms[i])));
+  }
+  return core::Status::ok();
+}
+
+}  // namespace lanecast::cli

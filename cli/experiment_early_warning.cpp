@@ -1,0 +1,240 @@
+// lanecast experiment early-warning --data DIR... --out reports/early-warning: early warnings
+// scored as a fleet operator lives with them, per alarm on every frame of recordings of a location
+// the models never saw (docs/evaluation.md, "Scoring an early warning"). CACC and ACC feature sets
+// under ideal sensing and under what each would sense (V2V messages, radar), beside the lateral
+// baselines and logistic regression at the same recall and at the same median lead; bootstrap
+// intervals, lead-time distributions, the false-alarm trade-off and calibration.
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "cli/alarm_scoring.hpp"
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "cli/dataset.hpp"
+#include "cli/early_warning.hpp"
+#include "cli/svg.hpp"
+#include "core/data/highd_io.hpp"
+
+namespace lanecast::cli {
+
+std::vector<float> score_samples(const core::Model& model, const core::SampleSet& samples);
+
+namespace {
+
+// Recordings by part: the held-out location's for testing, the last recording of each of up to
+// three other locations for validation (model selection, the decision rule), the rest for
+// training.
+struct Parts {
+  std::vector<int> train, validation, test;
+};
+
+core::Result<Parts> split_by_location(const std::vector<core::Recording>& recordings,
+                                      int held_out) {
+  Parts parts;
+  std::map<int, std::vector<int>> by_location;
+  for (const core::Recording& r : recordings) {
+    (r.meta.location_id == held_out ? parts.test : by_location[r.meta.location_id])
+        .push_back(r.meta.id);
+  }
+  std::size_t others = 0;
+  for (const auto& [location, ids] : by_location) others += ids.size();
+  for (auto& [location, ids] : by_location) {
+    if (parts.validation.size() == 3 || others <= parts.validation.size() + 1) break;
+    parts.validation.push_back(ids.back());
+    ids.pop_back();
+  }
+  for (const auto& [location, ids] : by_location) {
+    parts.train.insert(parts.train.end(), ids.begin(), ids.end());
+  }
+  if (parts.test.empty() || parts.validation.empty() || parts.train.empty()) {
+    return core::Status::failed_precondition(
+        "early-warning experiment: location " + std::to_string(held_out) +
+        " must have recordings, and the other locations enough to train and validate on");
+  }
+  return parts;
+}
+
+std::vector<const core::Recording*> pick(const std::vector<core::Recording>& all,
+                                         const std::vector<int>& ids) {
+  std::vector<const core::Recording*> out;
+  for (const core::Recording& r : all) {
+    if (std::find(ids.begin(), ids.end(), r.meta.id) != ids.end()) out.push_back(&r);
+  }
+  return out;
+}
+
+// One model of the report: a feature set under a sensing profile.
+struct Arm {
+  std::string name;  // e.g. "CACC, V2V"
+  std::string features;
+  std::string sensing;
+};
+
+struct Context {
+  std::map<std::string, std::vector<core::Recording>> sensed;  // by profile
+  Parts parts;
+  EarlyWarningRecipe recipe;
+  double budget = 2.0;
+  std::uint64_t seed = 1;
+};
+
+const std::vector<core::Recording>& sensed(Context& c, const std::vector<core::Recording>& truth,
+                                           const std::string& profile) {
+  auto it = c.sensed.find(profile);
+  if (it != c.sensed.end()) return it->second;
+  std::vector<core::Recording> copy = truth;
+  Sensing s;
+  s.profile = *core::sensing_profile(profile);
+  s.seed = c.seed;
+  apply_sensing(s, copy);
+  return c.sensed.emplace(profile, std::move(copy)).first->second;
+}
+
+std::vector<RecordingScores> baseline_scores_of(Baseline b,
+                                                const std::vector<const core::Recording*>& rs) {
+  std::vector<RecordingScores> out;
+  for (const core::Recording* r : rs) out.push_back(baseline_scores(b, *r));
+  return out;
+}
+
+// Each baseline at the model's recall and at its median lead, and its trade-off curve.
+void score_baselines(const std::vector<const core::Recording*>& test,
+                     const std::vector<RecordingScores>& logistic, ArmResult& result) {
+  std::map<std::string, std::vector<RecordingScores>> all;
+  for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
+    all[baseline_name(b)] = baseline_scores_of(b, test);
+  }
+  all["logistic regression (last frame)"] = logistic;
+  const core::DecisionRule shape{0.5, 0.5, result.rule.k, result.rule.n};
+  for (const auto& [name, scores] : all) {
+    const core::AlarmReport at_recall =
+        judge(scores, rule_for_recall(scores, shape, result.report.recall()));
+    const core::AlarmReport at_lead =
+        judge(scores, rule_for_lead(scores, shape, result.report.median_lead_s()));
+    result.baselines[name] = {at_recall, at_lead};
+    result.baseline_curves[name] = alarm_curve(scores, shape);
+  }
+}
+
+core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& truth,
+                                const Arm& arm, int epochs) {
+  ArmResult result;
+  result.name = arm.name;
+  result.features = arm.features;
+  result.sensing = arm.sensing;
+  const std::vector<core::Recording>& recordings = sensed(c, truth, arm.sensing);
+  const core::SensingProfile profile = *core::sensing_profile(arm.sensing);
+  core::Result<core::FeatureSpec> spec = early_warning_spec(arm.features);
+  if (!spec) return spec.status();
+  const auto started = std::chrono::steady_clock::now();
+  core::Result<TrainedWarning> trained =
+      train_early_warning(pick(recordings, c.parts.train), pick(recordings, c.parts.validation),
+                          *spec, profile, c.recipe, epochs, c.budget);
+  if (!trained) return trained.status();
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  result.best_epoch = trained->best_epoch;
+  result.rule = trained->model->decision();
+  const std::vector<const core::Recording*> test = pick(recordings, c.parts.test);
+  const std::vector<RecordingScores> scores = scores_of(*trained->model, test, profile);
+  result.report = judge(scores, result.rule);
+  result.false_alarms_at_aborts = false_alarms_at_aborts(result.report, truth);
+  result.curve = alarm_curve(scores, result.rule);
+  core::Result<Calibration> calibration =
+      calibration_of(*trained->model, test, profile, c.recipe);
+  if (!calibration) return calibration.status();
+  result.calibration = *calibration;
+  core::Result<std::vector<RecordingScores>> logistic = logistic_scores(
+      pick(recordings, c.parts.train), test, *spec, profile, c.recipe);
+  if (!logistic) return logistic.status();
+  score_baselines(test, *logistic, result);
+  std::printf("%-14s %s (rule on %.3f, %d of %d; %.0f s, best epoch %d)\n", result.name.c_str(),
+              core::format_alarm_report(result.report, c.seed).c_str(), result.rule.on_threshold,
+              result.rule.k, result.rule.n, result.seconds, result.best_epoch);
+  std::fflush(stdout);
+  return result;
+}
+
+}  // namespace
+
+int run_experiment_early_warning(const std::vector<std::string>& argv) {
+  std::vector<OptionSpec> options = {
+      {"out", true, "folder for the report (required)"},
+      {"hold-out-location", true, "the simulated location tested on, 1..6 (default 1)"},
+      {"budget", true,
+       "false alarms per vehicle-hour the decision rule is chosen for, on validation (default 2)"},
+      {"quick", false, "a small profile for CI: 1 epoch, ideal sensing only"},
+      {"epochs", true, "maximum epochs per model (default: the recipe's)"},
+      {"seed", true, "seed (default 1)"},
+      {"help", false, "show this help"},
+  };
+  append_data_options(options);
+  core::Result<Args> args = Args::parse(argv, options);
+  const std::string usage =
+      "lanecast experiment early-warning --data DIR... --out DIR [--hold-out-location L]";
+  if (!args) return fail("experiment", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s",
+                format_help(usage,
+                            "Early warnings scored per alarm on every frame of a held-out "
+                            "location: CACC and ACC features under ideal, V2V and radar sensing, "
+                            "beside lateral baselines and logistic regression.",
+                            options)
+                    .c_str());
+    return kExitOk;
+  }
+  const EarlyWarningRecipe recipe;
+  core::Result<ExperimentInputs> in = experiment_inputs(*args, recipe.epochs, 1);
+  core::Result<int> location = args->integer("hold-out-location", 1, 1, 6);
+  core::Result<double> budget = args->number("budget", 2.0, 0.0, 10000.0);
+  for (const core::Status& s : {in.status(), location.status(), budget.status()}) {
+    if (!s.is_ok()) return fail("experiment", s, kExitUsage);
+  }
+  Context c;
+  c.recipe = recipe;
+  c.budget = *budget;
+  c.seed = in->seed;
+  core::Result<Parts> parts = split_by_location(in->recordings, *location);
+  if (!parts) return fail("experiment", parts.status());
+  c.parts = *parts;
+  static constexpr std::array<std::array<const char*, 3>, 4> kArms = {{
+      {"CACC, ideal", "cacc", "ideal"},
+      {"CACC, V2V", "cacc", "v2v"},
+      {"ACC, ideal", "acc", "ideal"},
+      {"ACC, radar", "acc", "radar"},
+  }};
+  std::vector<Arm> arms;
+  for (std::size_t i = 0; i < (in->quick ? 1 : kArms.size()); ++i) {
+    arms.push_back({kArms[i][0], kArms[i][1], kArms[i][2]});
+  }
+  const auto started = std::chrono::steady_clock::now();
+  std::vector<ArmResult> results;
+  for (const Arm& arm : arms) {
+    core::Result<ArmResult> r = run_arm(c, in->recordings, arm, in->epochs);
+    if (!r) return fail("experiment", r.status().with_context(arm.name));
+    results.push_back(std::move(*r));
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  EarlyWarningReport report;
+  report.held_out_location = *location;
+  report.train = c.parts.train;
+  report.validation = c.parts.validation;
+  report.test = c.parts.test;
+  report.budget = c.budget;
+  report.seed = c.seed;
+  for (const auto& d : in->dirs) report.data.push_back(d.string());
+  report.seconds = seconds;
+  report.recipe = recipe;
+  report.arms = std::move(results);
+  if (const core::Status s = write_early_warning_report(report, in->out); !s.is_ok()) {
+    return fail("experiment", s);
+  }
+  std::printf("wrote %s/README.md, results.json and plots (%.0f s)\n", in->out.c_str(), seconds);
+  return kExitOk;
+}
+
+}  // namespace lanecast::cli
