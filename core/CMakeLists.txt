@@ -5,6 +5,7 @@
 add_library(lanecast_core STATIC
   data/recording.cpp
   data/highd_io.cpp
+  data/file_read.cpp
   data/statistics.cpp
   data/lateral_statistics.cpp
   roles/lanes.cpp

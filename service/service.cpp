@@ -324,7 +324,9 @@ void Service::Impl::load_model(bool initial) {
   } trim;
   // A stop cancels a load in progress: at background priority on a saturated host, one takes
   // seconds.
-  const ModelRequirements requirements{config.session.max_window_frames, trust, &stopping};
+  const ModelRequirements requirements{
+      config.session.max_window_frames,
+      static_cast<std::uint64_t>(config.service.max_model_mib) * core::kMiB, trust, &stopping};
   std::vector<core::Status> passed_over;
   core::Result<ServedModel> next =
       load_served_model(config.service.model, requirements, dds_time(), &passed_over);

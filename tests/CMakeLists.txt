@@ -28,7 +28,7 @@ target_link_libraries(lanecast_test_support PUBLIC lanecast_core)
 lanecast_warnings(lanecast_test_support)
 
 lanecast_test(core_data_test unit core/data/highd_io_test.cpp core/data/recording_test.cpp
-              core/data/lateral_statistics_test.cpp)
+              core/data/lateral_statistics_test.cpp core/data/file_read_test.cpp)
 lanecast_test(core_roles_test unit core/roles/lanes_test.cpp core/roles/roles_test.cpp)
 lanecast_test(core_features_test unit core/features/feature_spec_test.cpp
               core/features/features_test.cpp core/features/samples_test.cpp)

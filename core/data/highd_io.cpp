@@ -12,6 +12,7 @@
 #include <map>
 #include <system_error>
 
+#include "core/data/file_read.hpp"
 #include "core/data/number_text.hpp"
 
 #ifdef __linux__
@@ -258,7 +259,8 @@ template <typename Row, std::size_t N>
 Status parse_table(std::string_view text, std::string_view file_name,
                    const std::array<Column<Row>, N>& columns, std::vector<Row>& out) {
   out.clear();
-  std::size_t pos = 0;
+  // A UTF-8 byte-order mark (some spreadsheet tools write one) is not part of the first name.
+  std::size_t pos = text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
   std::size_t line_number = 0;
   auto next_line = [&](std::string_view& line) {
     if (pos >= text.size()) return false;
@@ -410,24 +412,6 @@ std::string recording_prefix(int id) {
 
 // -----------------------------------------------------------------------------------------------
 
-// Asks the kernel to back a large, still untouched buffer with transparent huge pages: filling a
-// 60 MB row vector otherwise costs ~15,000 page faults, which took most of a tracks file's read
-// time.
-static void advise_huge_pages(void* data, std::size_t bytes) {
-#ifdef __linux__
-  constexpr std::uintptr_t kPage = 4096;
-  const auto begin = (reinterpret_cast<std::uintptr_t>(data) + kPage - 1) & ~(kPage - 1);
-  const auto end = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kPage - 1);
-  if (end > begin + (2U << 20)) {
-    // NOLINTNEXTLINE(performance-no-int-to-ptr): page-aligning an address is the point here
-    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);  // advice only
-  }
-#else
-  (void)data;
-  (void)bytes;
-#endif
-}
-
 RecordingFiles recording_files(const std::filesystem::path& dir, int id) {
   const std::string prefix = recording_prefix(id);
   return {dir / (prefix + "_recordingMeta.csv"), dir / (prefix + "_tracksMeta.csv"),
@@ -460,26 +444,7 @@ Result<std::vector<int>> list_recordings(const std::filesystem::path& dir) {
 }
 
 Result<std::string> read_file(const std::filesystem::path& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) {
-    return Status::not_found(path.string() + ": cannot open: " + std::strerror(errno));
-  }
-  // One buffer of the file's size (a tracks file is ~50 MB), then whatever else it still holds.
-  std::string text;
-  std::error_code ec;
-  const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  if (!ec && size > 0 && size < (std::uintmax_t{1} << 34)) {
-    text.resize(static_cast<std::size_t>(size));
-    advise_huge_pages(text.data(), text.size());
-    text.resize(std::fread(text.data(), 1, text.size(), f));
-  }
-  char buffer[1 << 16];
-  std::size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
-  const bool failed = std::ferror(f) != 0;
-  std::fclose(f);
-  if (failed) return Status::io_error(path.string() + ": read failed");
-  return text;
+  return read_regular_file(path, kRecordingFileLimit);
 }
 
 Status write_file(const std::filesystem::path& path, std::string_view text) {
@@ -508,10 +473,10 @@ Result<RecordingMeta> parse_recording_meta(std::string_view text, std::string_vi
                                std::to_string(rows.size()));
   }
   RecordingMeta& meta = rows.front();
-  if (meta.frame_rate <= 0) {
+  if (meta.frame_rate <= 0 || meta.frame_rate > 1000) {
     return Status::parse_error(std::string(file_name) +
-                               ":2: column 'frameRate': expected a positive integer, got " +
-                               std::to_string(meta.frame_rate));
+                               ":2: column 'frameRate': expected frames per second in 1..1000, "
+                               "got " + std::to_string(meta.frame_rate));
   }
   if (meta.upper_lane_markings_m.size() < 2 || meta.lower_lane_markings_m.size() < 2) {
     return Status::parse_error(std::string(file_name) +
@@ -549,10 +514,11 @@ Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> 
   const int num_bands =
       static_cast<int>(meta.upper_lane_markings_m.size() + meta.lower_lane_markings_m.size()) + 1;
   // The last frame a recording can hold; highD's duration is frames / frameRate.
-  const int max_frame =
-      meta.duration_s > 0.0
-          ? static_cast<int>(std::ceil(meta.duration_s * meta.frame_rate - 1e-6)) + 1
-          : std::numeric_limits<int>::max();
+  // (Computed in double: a huge duration must not overflow the int.)
+  const double last_frame = std::ceil(meta.duration_s * meta.frame_rate - 1e-6) + 1.0;
+  const int max_frame = meta.duration_s > 0.0 && last_frame < std::numeric_limits<int>::max()
+                            ? static_cast<int>(last_frame)
+                            : std::numeric_limits<int>::max();
 
   int cars = 0;
   int trucks = 0;

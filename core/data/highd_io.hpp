@@ -54,7 +54,7 @@ std::string format_tracks(const std::vector<TrackRow>& rows);
 // Writes the three files of `recording` (named by recording.meta.id) into `dir`, which must exist.
 Status write_recording(const Recording& recording, const std::filesystem::path& dir);
 
-// Reads a whole file into memory.
+// Reads a whole regular file of at most kRecordingFileLimit bytes (read_regular_file).
 Result<std::string> read_file(const std::filesystem::path& path);
 // Writes `text` to `path` (through a temporary file renamed into place).
 Status write_file(const std::filesystem::path& path, std::string_view text);

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 
+#include "core/data/file_read.hpp"
 #include "core/data/highd_io.hpp"
 
 namespace lanecast::core {
@@ -560,6 +561,8 @@ std::string model_to_text(const ModelDefinition& definition) {
 }
 
 Result<ModelDefinition> model_from_text(std::string_view text, const std::atomic<bool>* cancel) {
+  // Nothing parses a tree deeper than a model's own (copying one recurses).
+  LANECAST_RETURN_IF_ERROR(check_json_depth(text));
   json root;
   if (cancel == nullptr) {
     root = json::parse(text, nullptr, /*allow_exceptions=*/false);
@@ -637,8 +640,9 @@ Result<ModelDefinition> model_from_text(std::string_view text, const std::atomic
   return def;
 }
 
-Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path) {
-  Result<std::string> text = read_file(path);
+Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path,
+                                               std::uint64_t max_bytes) {
+  Result<std::string> text = read_regular_file(path, max_bytes, "the model file limit");
   if (!text) return text.status();
   Result<ModelDefinition> def = model_from_text(*text);
   if (!def) return def.status().with_context(path.string());

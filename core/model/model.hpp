@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/data/file_read.hpp"
 #include "core/features/feature_spec.hpp"
 #include "core/model/decision.hpp"
 #include "core/model/lstm.hpp"
@@ -103,13 +104,15 @@ LstmNetwork fold_normalisation(const LstmNetwork& network, const Normalisation& 
 // The JSON text of a model definition.
 nlohmann::json model_to_json(const ModelDefinition& definition);
 std::string model_to_text(const ModelDefinition& definition);
-// Parses and validates a model file's text; errors name the JSON path and what was expected.
+// Parses and validates a model file's text (nested at most kJsonDepthLimit deep); errors name the
+// JSON path and what was expected.
 // When `cancel` (optional) becomes true, the parse stops within a few thousand values and
 // returns a kCancelled status: a load on a starved background thread cannot hold up a shutdown.
 Result<ModelDefinition> model_from_text(std::string_view text,
                                         const std::atomic<bool>* cancel = nullptr);
-// Reads, parses, validates and self-tests a model file.
-Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path);
+// Reads (a regular file of at most `max_bytes`), parses, validates and self-tests a model file.
+Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path,
+                                               std::uint64_t max_bytes = kModelFileLimit);
 Status save_model(const ModelDefinition& definition, const std::filesystem::path& path);
 
 // Computes test vectors for `definition` from the given raw windows with the fast path (to be

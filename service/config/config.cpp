@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/data/file_read.hpp"
 #include "core/data/number_text.hpp"
 #include "service/ops/cpus.hpp"
 
@@ -60,6 +61,7 @@ const std::map<std::string, std::string>& config_documentation() {
        "per ego: a pause's backlog is served instead of shed); 0: always, at most one per ego "
        "waits"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
+      {"service.max_model_mib", "model files larger than this many MiB are refused unread"},
       {"service.heap_trim_period_s",
        "period of freeing the buffers a past backlog left unused and handing the heap's free "
        "pages back to the kernel (malloc_trim; each model load does it too); 0: only after "
@@ -135,6 +137,7 @@ json config_to_json(const ServiceConfig& c) {
         {"status_period_ms", c.service.status_period_ms},
         {"housekeeping_period_ms", c.service.housekeeping_period_ms},
         {"heap_trim_period_s", c.service.heap_trim_period_s},
+        {"max_model_mib", c.service.max_model_mib},
         {"heap_arenas", c.service.heap_arenas}}},
       {"dds",
        {{"domain_id", c.dds.domain_id},
@@ -276,6 +279,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "status_period_ms", c.service.status_period_ms);
   r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
   r.get("service", "heap_trim_period_s", c.service.heap_trim_period_s);
+  r.get("service", "max_model_mib", c.service.max_model_mib);
   r.get("service", "heap_arenas", c.service.heap_arenas);
   r.get("dds", "domain_id", c.dds.domain_id);
   r.get("dds", "partitions", c.dds.partitions);
@@ -334,6 +338,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.heap_trim_period_s == 0.0 ||
               (c.service.heap_trim_period_s >= 1.0 && c.service.heap_trim_period_s <= 86400.0),
           "service.heap_trim_period_s", "0, or 1..86400");
+  r.check(c.service.max_model_mib >= 1 && c.service.max_model_mib <= 4096,
+          "service.max_model_mib", "1..4096");
   r.check(c.service.heap_arenas >= 0 && c.service.heap_arenas <= 64, "service.heap_arenas",
           "0..64");
   r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
@@ -450,6 +456,15 @@ core::Status set_option(json& merged, const std::string& path, const std::string
 
 }  // namespace
 
+core::Result<json> parse_config_text(std::string_view text, const std::string& name) {
+  // A merge of a deep tree recurses: refuse one before parsing it.
+  if (core::Status s = core::check_json_depth(text); !s) return s.with_context(name);
+  json parsed = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (parsed.is_discarded()) return core::Status::parse_error(name + ": not valid JSON");
+  if (core::Status s = check_known_keys(parsed); !s) return s.with_context(name);
+  return parsed;
+}
+
 core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
                                         const std::vector<std::string>& environment) {
   ConfigRequest request;
@@ -463,14 +478,11 @@ core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
       return core::Status::invalid_argument("--config: expected a file name");
     }
     if (file.empty()) continue;
-    std::ifstream in(file);
-    if (!in) return core::Status::not_found(file + ": cannot open the config file");
-    std::stringstream text;
-    text << in.rdbuf();
-    const json parsed = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
-    if (parsed.is_discarded()) return core::Status::parse_error(file + ": not valid JSON");
-    if (core::Status s = check_known_keys(parsed); !s) return s.with_context(file);
-    merged.merge_patch(parsed);
+    const core::Result<std::string> text = core::read_regular_file(file, core::kConfigFileLimit);
+    if (!text) return text.status().with_context("the config file");
+    const core::Result<json> parsed = parse_config_text(*text, file);
+    if (!parsed) return parsed.status();
+    merged.merge_patch(*parsed);
   }
   const json defaults = config_to_json(ServiceConfig{});
   for (const auto& [section, values] : defaults.items()) {

@@ -38,6 +38,7 @@ struct ServiceConfig {
     double status_period_ms = 1000.0;
     double housekeeping_period_ms = 5.0;
     double heap_trim_period_s = 60.0;  // 0: only after model loads
+    int max_model_mib = 64;            // a model file larger than this is not read
     int heap_arenas = 1;               // allocator heaps (glibc M_ARENA_MAX); 0: its default
   } service;
   struct Dds {
@@ -98,6 +99,9 @@ const std::map<std::string, std::string>& config_documentation();
 nlohmann::json config_to_json(const ServiceConfig& config);
 // Reads a config from JSON; unknown keys and wrong types are errors naming the key.
 core::Result<ServiceConfig> config_from_json(const nlohmann::json& json);
+// A config file's text as JSON (its sections and keys known, nested at most
+// core::kJsonDepthLimit deep); errors name `name`.
+core::Result<nlohmann::json> parse_config_text(std::string_view text, const std::string& name);
 
 struct ConfigRequest {
   ServiceConfig config;

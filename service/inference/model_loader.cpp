@@ -31,8 +31,9 @@ core::Status cancelled_status(const fs::path& path) {
 
 core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements& requirements,
                                    std::int64_t now_unix_ns) {
-  // One buffer of the file's size (a stringstream would grow one by doubling, then copy it).
-  core::Result<std::string> file = core::read_file(path);
+  // A regular file within the limit, in one buffer of its size.
+  core::Result<std::string> file =
+      core::read_regular_file(path, requirements.max_model_bytes, "service.max_model_mib");
   if (!file) return file.status();
   const std::string& text = file.value();
   const std::string sha256 = sha256_hex(text);

@@ -11,6 +11,8 @@
 #include <iterator>
 #include <vector>
 
+#include "core/data/file_read.hpp"
+
 namespace lanecast::service {
 
 namespace fs = std::filesystem;
@@ -24,10 +26,10 @@ struct ModelTrust::Key {
 namespace {
 
 bool read_file(const fs::path& path, std::string& out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  out.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  return !in.bad();
+  core::Result<std::string> text = core::read_regular_file(path, core::kKeyFileLimit);
+  if (!text) return false;
+  out = std::move(*text);
+  return true;
 }
 
 bool is_sha256_hex(const std::string& s) {

@@ -1,5 +1,5 @@
 // libFuzzer target: lanecastd's configuration. The input is read twice: as a JSON config file
-// (config_from_json) and as command-line flags, one per line (load_config; --config is skipped,
+// (parse_config_text, merged over the defaults, config_from_json) and as command-line flags, one per line (load_config; --config is skipped,
 // as it would read a file). Either ends in a config or a Status, never a crash; a config that
 // loads must print and load again to the same config.
 #include <cstdint>
@@ -14,9 +14,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   namespace service = lanecast::service;
   const std::string text(reinterpret_cast<const char*>(data), size);
 
-  const nlohmann::json parsed = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (!parsed.is_discarded()) {
-    lanecast::core::Result<service::ServiceConfig> config = service::config_from_json(parsed);
+  // As a config file is read: checked (depth, known keys), merged over the defaults, loaded.
+  const lanecast::core::Result<nlohmann::json> parsed = service::parse_config_text(text, "input");
+  if (parsed) {
+    nlohmann::json merged = service::config_to_json(service::ServiceConfig{});
+    merged.merge_patch(*parsed);
+    lanecast::core::Result<service::ServiceConfig> config = service::config_from_json(merged);
     if (config) {
       const nlohmann::json printed = service::config_to_json(config.value());
       lanecast::core::Result<service::ServiceConfig> again = service::config_from_json(printed);

@@ -189,6 +189,20 @@ TEST(HighdIoErrors, TruncatedRow) {
       << r.status().message();
 }
 
+TEST(HighdIo, AByteOrderMarkBeforeTheHeaderIsSkipped) {
+  const std::string with_bom = "\xEF\xBB\xBF" + std::string(kTracksMetaText);
+  Result<std::vector<TrackMeta>> r = parse_tracks_meta(with_bom, "t.csv");
+  ASSERT_TRUE(r) << r.status().message();
+  EXPECT_EQ(*r, *parse_tracks_meta(kTracksMetaText, "t.csv"));
+}
+
+TEST(HighdIoErrors, AnImpossibleFrameRateIsNamed) {
+  std::string meta(kRecordingMetaText);
+  meta.replace(meta.find(",25,"), 4, ",1000000000,");
+  EXPECT_EQ(parse_recording_meta(meta, "m.csv").status().message(),
+            "m.csv:2: column 'frameRate': expected frames per second in 1..1000, got 1000000000");
+}
+
 TEST(HighdIoErrors, BadClassAndMarkings) {
   std::string text(kTracksMetaText);
   text.replace(text.find("Car"), 3, "Bus");

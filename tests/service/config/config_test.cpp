@@ -6,6 +6,8 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace lanecast::service {
 namespace {
@@ -120,6 +122,29 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
   EXPECT_NE(
       message({"--config", wrong_type.path()}).find("dds.partitions: expected an array of strings"),
       std::string::npos);
+}
+
+// A config file nested 300,000 deep (merging it recursed until the stack overflowed), a FIFO and
+// /dev/zero are refused before anything is parsed.
+TEST(Config, ADeepFileAFifoAndADeviceAreRefusedUnparsed) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("lanecast_config_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path deep = dir / "deep.json";
+  std::ofstream(deep) << "{\"service\": " << std::string(300000, '[') << std::string(300000, ']')
+                      << "}";
+  EXPECT_EQ(load_config({"--config", deep.string()}, {}).status().message(),
+            deep.string() + ": JSON nested deeper than 64 levels at byte 75");
+  const fs::path fifo = dir / "fifo.json";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(load_config({"--config", fifo.string()}, {}).status().message().find(
+                "expected a regular file, got a FIFO"),
+            std::string::npos);
+  EXPECT_NE(load_config({"--config", "/dev/zero"}, {}).status().message().find(
+                "expected a regular file, got a character device"),
+            std::string::npos);
+  fs::remove_all(dir);
 }
 
 TEST(Config, TrustSettingsComeFromTheFileTheEnvironmentAndFlags) {

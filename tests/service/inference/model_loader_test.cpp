@@ -9,6 +9,9 @@
 #include <fstream>
 #include <iterator>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 namespace lanecast::service {
 namespace {
 
@@ -70,6 +73,25 @@ TEST_F(ModelLoaderTest, ACancelledLoadServesNothingAndPassesOverNoFile) {
   EXPECT_TRUE(rejected.empty()) << "a cancelled load is no verdict on the file";
   EXPECT_EQ(load_served_model(dir_ / "a.json", requirements, 0).status().code(),
             core::StatusCode::kCancelled);
+}
+
+// Files that are not what they claim are refused with a message, quickly and without blocking:
+// a FIFO (nothing writes it), a link to /dev/zero (it never ends), a file over the size limit.
+TEST_F(ModelLoaderTest, AFifoADeviceAndAnOversizedFileAreRefusedUnread) {
+  const fs::path fifo = dir_ / "fifo.json";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(load_served_model(fifo, ModelRequirements{}, 0).status().message(),
+            fifo.string() + ": expected a regular file, got a FIFO");
+  fs::create_symlink("/dev/zero", dir_ / "zero.json");
+  EXPECT_EQ(load_served_model(dir_ / "zero.json", ModelRequirements{}, 0).status().message(),
+            (dir_ / "zero.json").string() + ": expected a regular file, got a character device");
+  const fs::path big = install("big.json", model_text_);
+  ModelRequirements small;
+  small.max_model_bytes = 1000;
+  EXPECT_NE(load_served_model(big, small, 0).status().message().find(
+                "more than the limit of 1000 bytes (service.max_model_mib)"),
+            std::string::npos);
+  EXPECT_TRUE(load_served_model(big, ModelRequirements{}, 0));
 }
 
 }  // namespace

@@ -89,7 +89,7 @@ class ModelTrustTest : public ::testing::Test {
   }
   core::Result<ServedModel> load(const fs::path& p, const ModelTrust& trust,
                                  std::vector<core::Status>* rejected = nullptr) {
-    return load_served_model(p, ModelRequirements{8, trust}, 0, rejected);
+    return load_served_model(p, ModelRequirements{8, core::kModelFileLimit, trust}, 0, rejected);
   }
 
   fs::path dir_;
