@@ -113,7 +113,7 @@ core::Result<Calibration> calibration_of(const core::Model& model,
   for (std::size_t i = 0; i < p.size(); ++i) {
     const int b = std::min(kBins - 1, static_cast<int>(p[i] * kBins));
     ReliabilityBin& bin = c.bins[static_cast<std::size_t>(b)];
-    bin.predicted += p[i];
+    bin.predicted += static_cast<double>(p[i]);
     bin.observed += set->info[i].label;
     ++bin.windows;
   }
