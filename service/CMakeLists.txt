@@ -36,7 +36,7 @@ add_library(lanecast_service STATIC
   service.cpp
 )
 target_link_libraries(lanecast_service PUBLIC lanecast_dds lanecast_service_logic spdlog::spdlog
-                      PkgConfig::HTTPLIB OpenSSL::Crypto)
+                      OpenSSL::Crypto)
 lanecast_warnings(lanecast_service)
 lanecast_precompile(lanecast_service <spdlog/spdlog.h>)
 # In a unity build (the sanitizer stages of scripts/test), service.cpp's Impl, whose members have

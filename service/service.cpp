@@ -275,6 +275,9 @@ struct Service::Impl {
   ModelStore models;
   ModelTrust trust;                   // from trust.*, read once at start
   std::atomic<WindowShape> model_window{WindowShape{}};  // the current model's (ingestion reads)
+  // Model files passed over and counted (path, modification time): loads run on the watcher's
+  // thread, the first before it starts.
+  std::set<std::pair<std::string, std::int64_t>> counted_rejects;
   ModelWatcher watcher;
   HttpServer http;
 
@@ -327,20 +330,22 @@ void Service::Impl::load_model(bool initial) {
   const ModelRequirements requirements{
       config.session.max_window_frames,
       static_cast<std::uint64_t>(config.service.max_model_mib) * core::kMiB, trust, &stopping};
-  std::vector<core::Status> passed_over;
+  std::vector<RejectedFile> passed_over;
   core::Result<ServedModel> next =
       load_served_model(config.service.model, requirements, dds_time(), &passed_over);
+  // A file passed over is counted and logged once, not again at every later load.
+  for (const RejectedFile& file : passed_over) {
+    if (!counted_rejects.insert({file.path.string(), file.modified.time_since_epoch().count()})
+             .second) {
+      continue;
+    }
+    metrics.model_rejects.add();
+    log(spdlog::level::warn, "model file passed over: {}", file.status.message());
+  }
   if (!next && next.status().code() == core::StatusCode::kCancelled) {
     log(spdlog::level::info, "model load cancelled, lanecastd is stopping: {}",
         next.status().message());
     return;
-  }
-  if (next) {
-    // Newer files of the directory that are broken: rejected, like a broken single file.
-    for (const core::Status& st : passed_over) {
-      metrics.model_rejects.add();
-      log(spdlog::level::warn, "model rejected, passed over: {}", st.message());
-    }
   }
   if (!next) {
     metrics.model_rejects.add();

@@ -84,7 +84,8 @@ target_link_libraries(service_alloc_test PRIVATE lanecast_service_test_support l
 
 # The daemon's configuration and its operations (metrics).
 lanecast_test(service_config_test unit service/config/config_test.cpp service/ops/metrics_test.cpp
-  service/ops/cpus_test.cpp service/ops/memory_test.cpp service/ops/scheduling_test.cpp)
+  service/ops/cpus_test.cpp service/ops/memory_test.cpp service/ops/scheduling_test.cpp
+  service/ops/http_server_test.cpp)
 target_link_libraries(service_config_test PRIVATE lanecast_service)
 
 # The model loader: directories, cancelled loads, signed and pinned files (keys made with
@@ -113,8 +114,9 @@ add_dependencies(service_dds_test write_batch_probe)
 gtest_discover_tests(service_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
   ENVIRONMENT "${loopback_dds}")
 lanecast_test_binary(service_test service/service_test.cpp)
+# cpp-httplib's client queries the service's endpoints as a scraper would.
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
-                      lanecast_service_test_support)
+                      lanecast_service_test_support PkgConfig::HTTPLIB)
 target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 # One label: gtest_discover_tests flattens a list value into separate properties. Its keywords
 # (DISCOVERY_TIMEOUT) go before PROPERTIES: after it, they end the property list silently.

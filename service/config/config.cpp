@@ -343,8 +343,11 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.heap_arenas >= 0 && c.service.heap_arenas <= 64, "service.heap_arenas",
           "0..64");
   r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
-  r.check(c.dds.intent_deadline_ms > 0.0, "dds.intent_deadline_ms", "> 0");
-  r.check(c.dds.liveliness_lease_ms > 0.0, "dds.liveliness_lease_ms", "> 0");
+  // DDS durations: beyond ~24 days they overflow Cyclone's nanosecond times ("Bad Parameter").
+  r.check(c.dds.intent_deadline_ms > 0.0 && c.dds.intent_deadline_ms <= 1e9,
+          "dds.intent_deadline_ms", "0..1e9 (exclusive of 0)");
+  r.check(c.dds.liveliness_lease_ms > 0.0 && c.dds.liveliness_lease_ms <= 1e9,
+          "dds.liveliness_lease_ms", "0..1e9 (exclusive of 0)");
   r.check(c.dds.reader_depth >= 0 && c.dds.reader_depth <= ServiceConfig::Dds::kMaxReaderDepth,
           "dds.reader_depth", "0..128");
   r.check(c.dds.max_samples_per_take >= 1 && c.dds.max_samples_per_take <= 65536,
@@ -354,17 +357,34 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.dds.heartbeat_interval_ms == 0.0 ||
               (c.dds.heartbeat_interval_ms >= 0.2 && c.dds.heartbeat_interval_ms <= 10000.0),
           "dds.heartbeat_interval_ms", "0, or 0.2..10000");
-  r.check(c.session.frame_period_ms > 0.0, "session.frame_period_ms", "> 0");
+  // The models' frame period: 1 ms (1 kHz) to 1 s; highD's is 40 ms.
+  r.check(c.session.frame_period_ms >= 1.0 && c.session.frame_period_ms <= 1000.0,
+          "session.frame_period_ms", "1..1000");
   r.check(c.session.max_window_frames >= 1 && c.session.max_window_frames <= 256,
           "session.max_window_frames", "1..256");
-  r.check(c.session.staleness_ms >= 0.0, "session.staleness_ms", ">= 0");
-  r.check(c.session.alignment_wait_ms >= 0.0, "session.alignment_wait_ms", ">= 0");
-  r.check(c.session.vehicle_timeout_ms > 0.0, "session.vehicle_timeout_ms", "> 0");
+  r.check(c.session.staleness_ms >= 0.0 && c.session.staleness_ms <= 60000.0,
+          "session.staleness_ms", "0..60000");
+  r.check(c.session.alignment_wait_ms >= 0.0 && c.session.alignment_wait_ms <= 60000.0,
+          "session.alignment_wait_ms", "0..60000");
+  r.check(c.session.vehicle_timeout_ms > 0.0 && c.session.vehicle_timeout_ms <= 3.6e6,
+          "session.vehicle_timeout_ms", "0..3600000 (exclusive of 0)");
   r.check(c.session.max_vehicles >= 1, "session.max_vehicles", ">= 1");
   r.check(c.session.predict_every >= 1, "session.predict_every", ">= 1");
   r.check(c.session.shard_count >= 1, "session.shard_count", ">= 1");
   r.check(c.session.shard_index >= 0 && c.session.shard_index < c.session.shard_count,
           "session.shard_index", "0..shard_count-1");
+  // Sample validation: a limit below a plausible highway vehicle's would reject every sample.
+  const ValidationLimits& v = c.validation;
+  r.check(v.max_abs_position_m >= 100.0 && v.max_abs_position_m <= 1e7,
+          "validation.max_abs_position_m", "100..1e7");
+  r.check(v.max_speed_mps >= 10.0 && v.max_speed_mps <= 200.0, "validation.max_speed_mps",
+          "10..200");
+  r.check(v.max_acceleration_mps2 >= 5.0 && v.max_acceleration_mps2 <= 200.0,
+          "validation.max_acceleration_mps2", "5..200");
+  r.check(v.max_length_m >= 5.0 && v.max_length_m <= 100.0, "validation.max_length_m",
+          "5..100");
+  r.check(v.max_width_m >= 2.0 && v.max_width_m <= 10.0, "validation.max_width_m", "2..10");
+  r.check(v.max_lane_id >= 1 && v.max_lane_id <= 255, "validation.max_lane_id", "1..255");
   r.check(c.sensor_view.range_m > 0.0, "sensor_view.range_m", "> 0");
   r.check(c.sensor_view.field_of_view_deg > 0.0 && c.sensor_view.field_of_view_deg <= 360.0,
           "sensor_view.field_of_view_deg", "0..360");
@@ -456,6 +476,41 @@ core::Status set_option(json& merged, const std::string& path, const std::string
 
 }  // namespace
 
+namespace {
+
+// The options' LANECAST_* variables. One named like an option of a known section but matching
+// none (a misspelling, or an option that no longer exists) is refused as an unknown key is;
+// other LANECAST_* variables belong to other tools and are left alone.
+core::Status apply_environment(const std::vector<std::string>& environment, json& merged) {
+  const json defaults = config_to_json(ServiceConfig{});
+  std::map<std::string, std::string> options;  // variable name -> option path
+  for (const auto& [section, values] : defaults.items()) {
+    for (const auto& [key, value] : values.items()) {
+      options[env_name(section + "." + key)] = section + "." + key;
+    }
+  }
+  for (const std::string& entry : environment) {
+    const std::string name = entry.substr(0, entry.find('='));
+    if (entry.find('=') == std::string::npos) continue;
+    const auto it = options.find(name);
+    if (it == options.end()) {
+      for (const auto& [section, values] : defaults.items()) {
+        if (name.rfind(env_name(section) + "_", 0) == 0) {
+          return core::Status::invalid_argument(
+              "environment variable " + name + ": no such option (the " + section +
+              " section's are listed by --help)");
+        }
+      }
+      continue;
+    }
+    LANECAST_RETURN_IF_ERROR(
+        set_option(merged, it->second, entry.substr(name.size() + 1), name, false));
+  }
+  return core::Status::ok();
+}
+
+}  // namespace
+
 core::Result<json> parse_config_text(std::string_view text, const std::string& name) {
   // A merge of a deep tree recurses: refuse one before parsing it.
   if (core::Status s = core::check_json_depth(text); !s) return s.with_context(name);
@@ -484,18 +539,7 @@ core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
     if (!parsed) return parsed.status();
     merged.merge_patch(*parsed);
   }
-  const json defaults = config_to_json(ServiceConfig{});
-  for (const auto& [section, values] : defaults.items()) {
-    for (const auto& [key, value] : values.items()) {
-      const std::string path = section + "." + key;
-      const std::string name = env_name(path) + "=";
-      for (const std::string& entry : environment) {
-        if (entry.rfind(name, 0) != 0) continue;
-        LANECAST_RETURN_IF_ERROR(
-            set_option(merged, path, entry.substr(name.size()), env_name(path), false));
-      }
-    }
-  }
+  LANECAST_RETURN_IF_ERROR(apply_environment(environment, merged));
   std::map<std::string, bool> appended;  // list flags given several times accumulate
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& arg = args[i];

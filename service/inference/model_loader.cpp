@@ -66,9 +66,12 @@ core::Result<ServedModel> load_one(const fs::path& path, const ModelRequirements
 core::Result<ServedModel> load_served_model(const fs::path& path,
                                             const ModelRequirements& requirements,
                                             std::int64_t now_unix_ns,
-                                            std::vector<core::Status>* rejected) {
+                                            std::vector<RejectedFile>* rejected) {
   std::error_code ec;
   if (!fs::is_directory(path, ec)) return load_one(path, requirements, now_unix_ns);
+  const auto reject = [&](RejectedFile file) {
+    if (rejected != nullptr) rejected->push_back(std::move(file));
+  };
 
   struct Candidate {
     fs::file_time_type modified;
@@ -78,8 +81,17 @@ core::Result<ServedModel> load_served_model(const fs::path& path,
   for (const fs::directory_entry& entry : fs::directory_iterator(path, ec)) {
     const std::string name = entry.path().filename().string();
     if (name.empty() || name[0] == '.' || entry.path().extension() != ".json") continue;
-    if (!entry.is_regular_file(ec)) continue;  // follows symlinks
-    candidates.push_back({entry.last_write_time(ec), entry.path()});
+    // An entry that cannot be read is skipped and reported, not taken for a listing failure.
+    std::error_code entry_ec;
+    const bool regular = entry.is_regular_file(entry_ec);  // follows symlinks
+    const fs::file_time_type modified = entry.last_write_time(entry_ec);
+    if (entry_ec) {
+      reject({entry.path(), {},
+              core::Status::not_found(entry.path().string() + ": cannot be read (" +
+                                      entry_ec.message() + "), skipped")});
+      continue;
+    }
+    if (regular) candidates.push_back({modified, entry.path()});
   }
   if (ec) return core::Status::io_error(path.string() + ": cannot list the model directory");
   if (candidates.empty()) {
@@ -92,7 +104,7 @@ core::Result<ServedModel> load_served_model(const fs::path& path,
   for (const Candidate& c : candidates) {
     core::Result<ServedModel> served = load_one(c.path, requirements, now_unix_ns);
     if (served || served.status().code() == core::StatusCode::kCancelled) return served;
-    if (rejected != nullptr) rejected->push_back(served.status());
+    reject({c.path, c.modified, served.status()});
     errors += (errors.empty() ? "" : "; ") + served.status().message();
   }
   return core::Status::failed_precondition(path.string() + ": no valid model (" + errors + ")");

@@ -24,11 +24,19 @@ struct ModelRequirements {
   const std::atomic<bool>* cancel = nullptr;
 };
 
-// `rejected` (optional) receives the errors of newer files of a directory that were passed over.
+// A file of a model directory that was passed over, and why.
+struct RejectedFile {
+  std::filesystem::path path;
+  std::filesystem::file_time_type modified{};  // the file's (default for a dangling link)
+  core::Status status;
+};
+// `rejected` (optional) receives the files of a directory that were passed over: newer files that
+// do not load, and *.json entries that cannot be read at all (a link to nothing), which are
+// skipped wherever they sort.
 core::Result<ServedModel> load_served_model(const std::filesystem::path& path,
                                             const ModelRequirements& requirements,
                                             std::int64_t now_unix_ns,
-                                            std::vector<core::Status>* rejected = nullptr);
+                                            std::vector<RejectedFile>* rejected = nullptr);
 
 // Lower-case hex SHA-256 of `bytes`.
 std::string sha256_hex(std::string_view bytes);

@@ -1,6 +1,10 @@
 // The HTTP endpoints containers and Prometheus use: /healthz (the process works: its ingestion
-// loop is turning), /readyz (a model is loaded and DDS is up), /metrics (Prometheus text). Served
-// by cpp-httplib on its own threads; binds to loopback unless configured otherwise.
+// loop is turning), /readyz (a model is loaded and DDS is up), /metrics (Prometheus text). GET
+// and HEAD, one request per connection. One thread serves every connection without blocking
+// (poll), and each connection has 2 s for its whole exchange, so slow or stalled clients cannot
+// hold the endpoints: a probe is answered beside them. At most 256 connections, 64 from one
+// address; more are closed at once. The port is bound exclusively (no SO_REUSEPORT): a second
+// process on it fails to start. Binds to loopback unless configured otherwise.
 #pragma once
 
 #include <functional>

@@ -124,6 +124,29 @@ TEST(Config, BadInputNamesTheOptionAndWhatWasExpected) {
       std::string::npos);
 }
 
+// Values that would start a service unable to serve are refused at start, naming the option:
+// every sample rejected, every frame lost, a DDS duration Cyclone cannot hold; and a misspelt
+// option in the environment is refused as an unknown flag is.
+TEST(Config, SettingsThatCannotWorkAreRefusedAtStart) {
+  const auto message = [](const std::vector<std::string>& args,
+                          const std::vector<std::string>& env = {}) {
+    const core::Result<ConfigRequest> r = load_config(args, env);
+    return r.is_ok() ? std::string("ok") : r.status().message();
+  };
+  EXPECT_NE(message({"--validation.max_speed_mps=-1"})
+                .find("validation.max_speed_mps: expected 10..200"),
+            std::string::npos);
+  EXPECT_NE(message({"--session.frame_period_ms=1e-9"})
+                .find("session.frame_period_ms: expected 1..1000"),
+            std::string::npos);
+  EXPECT_NE(message({"--dds.intent_deadline_ms=1e300"}).find("dds.intent_deadline_ms"),
+            std::string::npos);
+  EXPECT_EQ(message({}, {"LANECAST_SERVICE_WORKRS=2"}),
+            "environment variable LANECAST_SERVICE_WORKRS: no such option (the service "
+            "section's are listed by --help)");
+  EXPECT_EQ(message({}, {"LANECAST_DATA=data/sim", "LANECAST_SERVICE_WORKERS=2"}), "ok");
+}
+
 // A config file nested 300,000 deep (merging it recursed until the stack overflowed), a FIFO and
 // /dev/zero are refused before anything is parsed.
 TEST(Config, ADeepFileAFifoAndADeviceAreRefusedUnparsed) {

@@ -47,14 +47,31 @@ TEST_F(ModelLoaderTest, ADirectoryServesItsNewestValidFileAndReportsTheBrokenNew
   install("a.json", model_text_, std::chrono::seconds(20));
   install("b.json", model_text_.substr(0, 1000), std::chrono::seconds(10));
   install("notes.txt", "not a model");
-  std::vector<core::Status> rejected;
+  std::vector<RejectedFile> rejected;
   core::Result<ServedModel> served = load_served_model(dir_, ModelRequirements{}, 7, &rejected);
   ASSERT_TRUE(served) << served.status().message();
   EXPECT_EQ(served.value().path.filename(), "a.json");
   EXPECT_EQ(served.value().loaded_unix_ns, 7);
   EXPECT_EQ(served.value().sha256, sha256_hex(model_text_));
   ASSERT_EQ(rejected.size(), 1U);
-  EXPECT_NE(rejected[0].message().find("b.json"), std::string::npos);
+  EXPECT_EQ(rejected[0].path.filename(), "b.json");
+  EXPECT_NE(rejected[0].status.message().find("b.json"), std::string::npos);
+}
+
+// A *.json link to nothing, wherever it sorts, is skipped and reported; it neither hides the
+// newest good file nor is taken for a directory that cannot be listed.
+TEST_F(ModelLoaderTest, ADanglingLinkIsSkippedAndTheNewestGoodFileServes) {
+  install("a.json", model_text_, std::chrono::seconds(20));
+  fs::create_symlink(dir_ / "gone.json", dir_ / "zz.json");
+  fs::create_symlink(dir_ / "gone.json", dir_ / "00.json");
+  std::vector<RejectedFile> rejected;
+  core::Result<ServedModel> served = load_served_model(dir_, ModelRequirements{}, 0, &rejected);
+  ASSERT_TRUE(served) << served.status().message();
+  EXPECT_EQ(served.value().path.filename(), "a.json");
+  ASSERT_EQ(rejected.size(), 2U);
+  for (const RejectedFile& r : rejected) {
+    EXPECT_NE(r.status.message().find("cannot be read"), std::string::npos) << r.status.message();
+  }
 }
 
 TEST_F(ModelLoaderTest, ACancelledLoadServesNothingAndPassesOverNoFile) {
@@ -65,7 +82,7 @@ TEST_F(ModelLoaderTest, ACancelledLoadServesNothingAndPassesOverNoFile) {
   requirements.cancel = &cancel;
   EXPECT_TRUE(load_served_model(dir_, requirements, 0));  // an unset flag changes nothing
   cancel.store(true);
-  std::vector<core::Status> rejected;
+  std::vector<RejectedFile> rejected;
   core::Result<ServedModel> served = load_served_model(dir_, requirements, 0, &rejected);
   ASSERT_FALSE(served);
   EXPECT_EQ(served.status().code(), core::StatusCode::kCancelled);

@@ -88,7 +88,7 @@ class ModelTrustTest : public ::testing::Test {
     return trust.is_ok() ? trust.value() : ModelTrust();
   }
   core::Result<ServedModel> load(const fs::path& p, const ModelTrust& trust,
-                                 std::vector<core::Status>* rejected = nullptr) {
+                                 std::vector<RejectedFile>* rejected = nullptr) {
     return load_served_model(p, ModelRequirements{8, core::kModelFileLimit, trust}, 0, rejected);
   }
 
@@ -198,12 +198,12 @@ TEST_F(ModelTrustTest, ADirectoryServesItsNewestSignedModelAndPassesOverUnsigned
   const fs::path signed_model = install("a-signed.json", model_text_, key.get());
   const fs::path unsigned_model = install("b-unsigned.json", model_text_, nullptr);
   fs::last_write_time(unsigned_model, fs::last_write_time(signed_model) + std::chrono::seconds(5));
-  std::vector<core::Status> rejected;
+  std::vector<RejectedFile> rejected;
   core::Result<ServedModel> served = load(dir_ / "models", trust, &rejected);
   ASSERT_TRUE(served.is_ok()) << served.status().message();
   EXPECT_EQ(served.value().path.filename(), "a-signed.json");
   ASSERT_EQ(rejected.size(), 1U);
-  EXPECT_NE(rejected[0].message().find("b-unsigned.json"), std::string::npos);
+  EXPECT_NE(rejected[0].status.message().find("b-unsigned.json"), std::string::npos);
 }
 
 // The commands docs/service.md gives for signing work with the loader as they are written.
