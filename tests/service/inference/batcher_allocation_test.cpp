@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "service/inference/batcher.hpp"
+#include "service/inference/ego_decisions.hpp"
 #include "tests/support/counting_allocator.hpp"
 
 namespace lanecast::service {
@@ -48,6 +49,28 @@ TEST(Allocations, TheBatcherAllocatesNothingPerWindowInSteadyState) {
               for (int i = 0; i < 50; ++i) step.run();
             }),
             0U);
+}
+
+// The decision rule per ego: once an ego's node exists, its windows allocate nothing; an ego that
+// leaves hands its node to the next new one.
+TEST(Allocations, TheDecisionRuleAllocatesNothingPerWindowOrForANewEgoInSteadyState) {
+  if (!lanecast::testing::kAllocationsCounted) GTEST_SKIP() << "a sanitizer owns the allocator";
+  EgoDecisions decisions;
+  const core::DecisionRule rule{0.6, 0.3, 3, 5};
+  std::int32_t next_id = 1;
+  const auto cycle = [&] {
+    for (std::int32_t ego = next_id; ego < next_id + 100; ++ego) {
+      for (int frame = 0; frame < 5; ++frame) (void)decisions.decide(ego, rule, 0.1 * frame);
+    }
+    for (std::int32_t ego = next_id; ego < next_id + 100; ++ego) decisions.forget(ego);
+    next_id += 100;  // new ids every time, as a fleet renews them
+  };
+  for (int i = 0; i < 3; ++i) cycle();
+  EXPECT_EQ(allocations_of([&] {
+              for (int i = 0; i < 20; ++i) cycle();
+            }),
+            0U);
+  EXPECT_GT(allocations_of([&] { (void)EgoDecisions().decide(1, rule, 0.5); }), 0U);
 }
 
 TEST(Allocations, TheCounterSeesTheBatchersFirstAllocations) {
