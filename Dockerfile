@@ -42,4 +42,4 @@ EXPOSE 9464
 HEALTHCHECK --interval=10s --timeout=2s --start-period=10s --retries=3 \
   CMD curl -fsS http://127.0.0.1:9464/healthz || exit 1
 ENTRYPOINT ["/usr/local/bin/lanecastd"]
-CMD ["--model", "/models/cacc.json", "--http.address=0.0.0.0"]
+CMD ["--model", "/models/default.json", "--http.address=0.0.0.0"]

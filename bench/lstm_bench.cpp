@@ -112,9 +112,11 @@ BENCHMARK(BM_LstmForwardInt8)
 // A shipped model on the windows of a simulated recording it was not trained on (as the test
 // Bf16.KeepsTheShippedModelsDecisions), in batches of 256: FP32 (mode 0), the BF16 kernel alone
 // (mode 1) and the BF16 path as Model::predict_bf16 runs it, uncertain windows recomputed in FP32
-// (mode 2); the INT8 kernel alone (mode 3) and as Model::predict_int8 runs it (mode 4). How many
-// windows are uncertain depends on the model: see bench/README.md.
-constexpr const char* kShippedModels[] = {"cacc.json", "acc.json", "cacc_signed_ego_2s.json"};
+// (mode 2); the INT8 kernel alone (mode 3) and as Model::predict_int8 runs it (mode 4; not for
+// default.json, whose tanh cells the INT8 path does not take). How many windows are uncertain
+// depends on the model: see bench/README.md.
+constexpr const char* kShippedModels[] = {"cacc.json", "acc.json", "cacc_signed_ego_2s.json",
+                                          "default.json"};
 
 struct ShippedWindows {
   std::shared_ptr<const lanecast::core::Model> model;
@@ -162,7 +164,7 @@ void BM_ShippedModel(benchmark::State& state) {
     return;
   }
   if (mode >= 3 && !shipped.model->has_int8()) {
-    state.SkipWithError("this CPU has no AVX512-VNNI");
+    state.SkipWithError("no INT8 path: this CPU has no AVX512-VNNI or the cells are not ReLU");
     return;
   }
   const lanecast::core::Model& model = *shipped.model;
@@ -192,7 +194,7 @@ void BM_ShippedModel(benchmark::State& state) {
 
 BENCHMARK(BM_ShippedModel)
     ->ArgNames({"model", "mode"})
-    ->ArgsProduct({{0, 1, 2}, {0, 1, 2, 3, 4}})
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2, 3, 4}})
     ->Unit(benchmark::kMicrosecond);
 
 // The recurrence's product at small batches, C (512 x n) += W_hh (512 x 128) * H (128 x n): the

@@ -18,15 +18,17 @@
 
 namespace lanecast::cli {
 
+// Chosen on the validation recordings of the default data (2026-12-23): tanh cells trained more
+// steadily than the paper's ReLU ones on natural-ratio windows, at a lower loss.
 struct EarlyWarningRecipe {
   double horizon_s = 4.0;  // labels: the vehicle crosses within this
-  int stride = 5;          // a window every this many frames
+  int stride = 10;         // a window every this many frames
   int epochs = 30;
-  int patience = 6;
+  int patience = 5;
   int batch = 128;
-  double learning_rate = 1e-4;
+  double learning_rate = 3e-4;
   double clip_norm = 1.0;
-  core::Activation activation = core::Activation::kRelu;
+  core::Activation activation = core::Activation::kTanh;
   core::DecisionRule shape{0.5, 0.25, 3, 5};  // k of n; off at half the on threshold
   // The `lanecast train` options of this recipe (features and data aside).
   std::string train_options() const;

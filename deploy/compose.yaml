@@ -8,7 +8,7 @@ services:
       context: ..
       dockerfile: Dockerfile
     image: lanecast:latest
-    command: ["--model", "/models", "--http.address=0.0.0.0", "--instance", "compose"]
+    command: ["--model", "/models/default.json", "--http.address=0.0.0.0", "--instance", "compose"]
     volumes:
       - ../models:/models:ro
     environment:
@@ -19,7 +19,7 @@ services:
     image: lanecast:latest
     depends_on: [lanecastd]
     entrypoint: ["/usr/local/bin/lanecast"]
-    command: ["replay", "/data", "--recording", "12", "--speed", "10", "--wait", "60"]
+    command: ["replay", "/data", "--recording", "13", "--speed", "10", "--wait", "60"]
     volumes:
       - ../data/sim:/data:ro
     environment:
@@ -28,7 +28,7 @@ services:
     image: lanecast:latest
     depends_on: [lanecastd]
     entrypoint: ["/usr/local/bin/lanecast"]
-    command: ["monitor", "--recording", "/data/12", "--idle-exit", "5", "--wait", "120"]
+    command: ["monitor", "--recording", "/data/13", "--idle-exit", "5", "--wait", "120"]
     volumes:
       - ../data/sim:/data:ro
     environment:
