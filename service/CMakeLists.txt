@@ -20,7 +20,7 @@ lanecast_warnings(lanecast_service_logic)
 lanecast_precompile(lanecast_service_logic)
 
 find_package(OpenSSL REQUIRED)
-add_library(lanecast_dds STATIC dds/dds.cpp dds/topics.cpp dds/wire.cpp)
+add_library(lanecast_dds STATIC dds/dds.cpp dds/topics.cpp dds/wire.cpp dds/instance_peers.cpp)
 target_link_libraries(lanecast_dds PUBLIC lanecast_idl lanecast_service_logic CycloneDDS::ddsc)
 lanecast_warnings(lanecast_dds)
 

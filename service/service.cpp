@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <optional>
@@ -10,6 +11,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "service/dds/instance_peers.hpp"
 #include "service/dds/topics.hpp"
 #include "service/dds/wire.hpp"
 #include "service/inference/model_loader.hpp"
@@ -89,6 +91,9 @@ struct Metrics {
                                "intent readers refused for incompatible QoS")),
         model_swaps(r.counter("lanecast_model_swaps_total", "models swapped in")),
         model_rejects(r.counter("lanecast_model_rejects_total", "model files rejected")),
+        duplicates_seen(r.counter("lanecast_duplicate_instances_seen_total",
+                                  "services seen publishing this instance name on these "
+                                  "partitions, not as a primary/standby pair")),
         batches(r.counter("lanecast_batches_total", "batched forwards")),
         vehicles(r.gauge("lanecast_active_vehicles", "vehicles held")),
         egos(r.gauge("lanecast_active_egos", "vehicles with a full window")),
@@ -99,6 +104,9 @@ struct Metrics {
                               "with service.supersede_backlog_ms)")),
         pending_steps(r.gauge("lanecast_pending_steps", "time steps waiting for vehicles")),
         readers(r.gauge("lanecast_intent_readers", "matched intent readers")),
+        duplicates(r.gauge("lanecast_duplicate_instances",
+                           "services publishing this instance name on these partitions now, not "
+                           "as a primary/standby pair (clients get their intents too)")),
         overloaded(r.gauge("lanecast_overloaded",
                            "1 when windows were shed (superseded) in the last status period")),
         model_loaded(r.gauge("lanecast_model_loaded_timestamp_seconds",
@@ -169,6 +177,7 @@ struct Metrics {
   Counter& incompatible;
   Counter& model_swaps;
   Counter& model_rejects;
+  Counter& duplicates_seen;
   Counter& batches;
   Gauge& vehicles;
   Gauge& egos;
@@ -176,6 +185,7 @@ struct Metrics {
   Gauge& queue_backlog;
   Gauge& pending_steps;
   Gauge& readers;
+  Gauge& duplicates;
   Gauge& overloaded;
   Gauge& model_loaded;
   Histogram& latency;
@@ -288,6 +298,7 @@ struct Service::Impl {
   dds::Entity geometry_reader;
   std::vector<dds::Entity> intent_writers;  // one per worker
   dds::Entity status_writer;
+  std::unique_ptr<dds::InstancePeers> peers;  // status thread, once started
   dds::Entity waitset;
   dds::Entity guard;
   std::unique_ptr<DdsIntentSink> sink;
@@ -310,6 +321,11 @@ struct Service::Impl {
   // Reads the intent writers' DDS statuses (deadline misses, incompatible readers, matches) into
   // the metrics.
   void poll_intent_writer() const;
+  // At start: another service under this instance name, on these partitions, refuses the start
+  // unless the two are a primary/standby pair.
+  core::Status check_instance_name();
+  // While serving: such services are logged once each, counted and shown as a gauge.
+  void watch_instance_name();
   void publish_status(double period_s, Histogram::Snapshot& last_latency,
                       std::uint64_t& last_accepted, std::uint64_t& last_published,
                       std::uint64_t& last_windows, std::uint64_t& last_batches);
@@ -373,6 +389,56 @@ void Service::Impl::load_model(bool initial) {
   if (current.model) metrics.model_swaps.add();
 }
 
+namespace {
+// The partitions of this service's intents and status.
+const std::vector<std::string>& output_partitions(const ServiceConfig& c) {
+  return c.dds.intent_partitions.empty() ? c.dds.partitions : c.dds.intent_partitions;
+}
+}  // namespace
+
+core::Status Service::Impl::check_instance_name() {
+  const ServiceConfig& c = config;
+  peers = std::make_unique<dds::InstancePeers>(topics.participant.get(), topics.status.get(),
+                                               output_partitions(c), c.service.instance);
+  const auto wait = std::chrono::milliseconds(std::llround(c.service.duplicate_check_ms));
+  for (const dds::InstancePeer& peer : peers->wait_for_peers(wait)) {
+    if (dds::may_share_instance_name(c.dds.ownership_strength, peer.ownership_strength)) {
+      log(spdlog::level::info,
+          "service.instance '{}' is also served by participant {} (ownership strength {}, this "
+          "one {}): a primary/standby pair",
+          c.service.instance, peer.participant, peer.ownership_strength,
+          c.dds.ownership_strength);
+      continue;
+    }
+    return core::Status::failed_precondition(fmt::format(
+        "service.instance: another service named '{}' already publishes on partitions [{}] "
+        "(participant {}, model '{}', ownership strength {}, this one {}): its clients would "
+        "get every intent twice. Give this one another name, or run the two as primary and "
+        "standby with distinct dds.ownership_strength values >= 0",
+        c.service.instance, fmt::join(output_partitions(c), ","), peer.participant,
+        peer.model_name, peer.ownership_strength, c.dds.ownership_strength));
+  }
+  return core::Status::ok();
+}
+
+void Service::Impl::watch_instance_name() {
+  const int own = config.dds.ownership_strength;
+  for (const dds::InstancePeer& peer : peers->poll()) {
+    if (dds::may_share_instance_name(own, peer.ownership_strength)) continue;
+    metrics.duplicates_seen.add();
+    log(spdlog::level::err,
+        "service.instance '{}' is also published by participant {} (model '{}', ownership "
+        "strength {}, this one {}): clients get intents from both",
+        config.service.instance, peer.participant, peer.model_name, peer.ownership_strength,
+        own);
+  }
+  const std::vector<dds::InstancePeer> now = peers->current();
+  metrics.duplicates.set(static_cast<double>(std::count_if(
+      now.begin(), now.end(), [own](const dds::InstancePeer& peer) {
+        return !dds::may_share_instance_name(own, peer.ownership_strength);
+      })));
+}
+
 core::Status Service::start() {
   Impl& s = *impl_;
   const ServiceConfig& c = s.config;
@@ -431,8 +497,12 @@ core::Status Service::start() {
     }
     {
       dds::Qos q;
-      q.partitions(c.dds.intent_partitions.empty() ? c.dds.partitions : c.dds.intent_partitions);
+      q.partitions(output_partitions(c));
       s.publisher = dds::Entity(dds_create_publisher(p, q.get(), nullptr), "create publisher");
+    }
+    if (core::Status st = s.check_instance_name(); !st) {
+      stop();
+      return st;
     }
     {
       dds::Qos q;
@@ -467,6 +537,7 @@ core::Status Service::start() {
       s.status_writer =
           dds::Entity(dds_create_writer(s.publisher.get(), s.topics.status.get(), q.get(), nullptr),
                       "create ServiceStatus writer");
+      s.peers->ignore_writer(s.status_writer.get());
     }
     s.waitset = dds::Entity(dds_create_waitset(p), "create waitset");
     s.guard = dds::Entity(dds_create_guardcondition(p), "create guard condition");
@@ -746,6 +817,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
                                    std::uint64_t& last_accepted, std::uint64_t& last_published,
                                    std::uint64_t& last_windows, std::uint64_t& last_batches) {
   poll_intent_writer();
+  watch_instance_name();
   const WorkerCounters& wc = pool->counters();
   metrics.superseded.set(wc.superseded.load());
   metrics.recomputed_fp32.set(wc.recomputed_fp32.load());
@@ -814,6 +886,8 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.model_loaded_ns = served.loaded_unix_ns;
   st.model_swaps = metrics.model_swaps.value();
   st.model_rejects = metrics.model_rejects.value();
+  st.ownership_strength = config.dds.ownership_strength;
+  st.duplicate_instances = static_cast<std::uint32_t>(metrics.duplicates.value());
   dds_write(status_writer.get(), &st);
   dds_write_flush(status_writer.get());
 }
@@ -953,6 +1027,8 @@ Service::Figures Service::figures() const {
   f.unregistered = s.metrics.unregistered.value();
   f.role_disagreements = s.metrics.role_disagreements.value();
   f.vehicles = static_cast<std::size_t>(s.metrics.vehicles.value());
+  f.duplicate_instances = static_cast<std::size_t>(s.metrics.duplicates.value());
+  f.duplicate_instances_seen = s.metrics.duplicates_seen.value();
   if (s.dds_up.load()) s.poll_intent_writer();  // else: the last figures polled
   f.deadline_missed = s.metrics.deadline_missed.value();
   f.incompatible_readers = s.metrics.incompatible.value();

@@ -4,9 +4,10 @@
 //    silent vehicles.
 //  - workers (service.workers): their Batcher queues, workspaces and feature buffers; they take
 //    the current model per batch and write intents (Cyclone writers are thread-safe).
-//  - status (one): ServiceStatus samples and the DDS status polls.
+//  - status (one): ServiceStatus samples, the DDS status polls and the watch for other services
+//    under this instance name.
 //  - model watcher (one): reads, checks and swaps in new model files.
-//  - HTTP (cpp-httplib's): /healthz, /readyz, /metrics, reading atomics only.
+//  - HTTP (one, service/ops/http_server): /healthz, /readyz, /metrics, reading atomics only.
 #pragma once
 
 #include <atomic>
@@ -58,6 +59,8 @@ class Service {
     std::uint64_t role_disagreements = 0;
     std::uint64_t unbuildable = 0;
     std::size_t vehicles = 0;
+    std::size_t duplicate_instances = 0;  // now (see lanecast_duplicate_instances)
+    std::uint64_t duplicate_instances_seen = 0;
     std::string model_name;
     std::string model_version;
   };

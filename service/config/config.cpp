@@ -61,6 +61,11 @@ const std::map<std::string, std::string>& config_documentation() {
        "per ego: a pause's backlog is served instead of shed); 0: always, at most one per ego "
        "waits"},
       {"service.status_period_ms", "period of ServiceStatus samples"},
+      {"service.duplicate_check_ms",
+       "at start, how long to listen for another service publishing its ServiceStatus under "
+       "this service.instance on these partitions (found: the start is refused unless both are "
+       "a primary/standby pair, EXCLUSIVE with distinct dds.ownership_strength); 0: no wait, "
+       "a duplicate is still detected while serving"},
       {"service.max_model_mib", "model files larger than this many MiB are refused unread"},
       {"service.heap_trim_period_s",
        "period of freeing the buffers a past backlog left unused and handing the heap's free "
@@ -135,6 +140,7 @@ json config_to_json(const ServiceConfig& c) {
         {"supersede", c.service.supersede},
         {"supersede_backlog_ms", c.service.supersede_backlog_ms},
         {"status_period_ms", c.service.status_period_ms},
+        {"duplicate_check_ms", c.service.duplicate_check_ms},
         {"housekeeping_period_ms", c.service.housekeeping_period_ms},
         {"heap_trim_period_s", c.service.heap_trim_period_s},
         {"max_model_mib", c.service.max_model_mib},
@@ -277,6 +283,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("service", "supersede", c.service.supersede);
   r.get("service", "supersede_backlog_ms", c.service.supersede_backlog_ms);
   r.get("service", "status_period_ms", c.service.status_period_ms);
+  r.get("service", "duplicate_check_ms", c.service.duplicate_check_ms);
   r.get("service", "housekeeping_period_ms", c.service.housekeeping_period_ms);
   r.get("service", "heap_trim_period_s", c.service.heap_trim_period_s);
   r.get("service", "max_model_mib", c.service.max_model_mib);
@@ -333,6 +340,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.supersede_backlog_ms >= 0.0 && c.service.supersede_backlog_ms <= 1000.0,
           "service.supersede_backlog_ms", "0..1000");
   r.check(c.service.status_period_ms >= 10.0, "service.status_period_ms", ">= 10");
+  r.check(c.service.duplicate_check_ms >= 0.0 && c.service.duplicate_check_ms <= 60000.0,
+          "service.duplicate_check_ms", "0..60000");
   r.check(c.service.housekeeping_period_ms >= 0.1 && c.service.housekeeping_period_ms <= 1000.0,
           "service.housekeeping_period_ms", "0.1..1000");
   r.check(c.service.heap_trim_period_s == 0.0 ||

@@ -36,6 +36,8 @@ struct ServiceConfig {
     bool supersede = true;                // a newer window of an ego replaces its queued one...
     double supersede_backlog_ms = 100.0;  // ...while this much work is queued (Batcher)
     double status_period_ms = 1000.0;
+    // At start, how long to listen for another service's ServiceStatus under this name.
+    double duplicate_check_ms = 1000.0;
     double housekeeping_period_ms = 5.0;
     double heap_trim_period_s = 60.0;  // 0: only after model loads
     int max_model_mib = 64;            // a model file larger than this is not read

@@ -125,7 +125,9 @@ nlohmann::json status_to_json(const lanecast_ServiceStatus& s) {
           {"windows_unbuildable", s.windows_unbuildable},
           {"model", std::string(s.model_name) + " " + s.model_version},
           {"model_swaps", s.model_swaps},
-          {"model_rejects", s.model_rejects}};
+          {"model_rejects", s.model_rejects},
+          {"ownership_strength", s.ownership_strength},
+          {"duplicate_instances", s.duplicate_instances}};
 }
 
 void intent_to_wire(const service::Intent& intent, std::int64_t service_time_ns,

@@ -72,6 +72,8 @@ ServiceConfig base_config(const std::string& partition, const std::string& model
   c.dds.domain_id = test_domain();
   c.dds.partitions = {partition};
   c.http.port = -1;  // any free port
+  // Each test has a partition of its own: no other service can have this name there.
+  c.service.duplicate_check_ms = 0.0;
   return c;
 }
 
@@ -726,6 +728,71 @@ TEST(Service, TwoInstancesOnTwoPartitionsServeOnlyTheirOwnTraffic) {
   EXPECT_GT(service_a.figures().published, 0U);
   EXPECT_EQ(service_b.figures().accepted, 0U);
   EXPECT_EQ(on_b.count(), 0U);
+}
+
+// Polls `done` until it holds, up to `seconds`.
+bool wait_until(const std::function<bool()>& done, double seconds) {
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > t_end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
+ServiceConfig named_config(const std::string& partition, int ownership_strength,
+                           double duplicate_check_ms) {
+  ServiceConfig c = base_config(partition, models_dir() + "/cacc.json");
+  c.service.instance = "twin";
+  c.dds.ownership_strength = ownership_strength;
+  c.service.duplicate_check_ms = duplicate_check_ms;  // ends early once a peer's status is in
+  return c;
+}
+
+TEST(Service, ASecondServiceUnderTheSameNameIsRefusedUnlessTheTwoAreAPrimaryStandbyPair) {
+  const std::string partition = test_partition();
+  Service primary(named_config(partition, 10, 0.0));
+  ASSERT_TRUE(primary.start().is_ok());
+  for (const int strength : {-1, 10}) {  // SHARED; EXCLUSIVE with the same strength
+    Service second(named_config(partition, strength, 10'000.0));
+    const core::Status st = second.start();
+    ASSERT_FALSE(st.is_ok()) << "strength " << strength;
+    EXPECT_NE(st.message().find("service.instance: another service named 'twin'"),
+              std::string::npos)
+        << st.message();
+    EXPECT_NE(st.message().find(partition), std::string::npos) << st.message();
+  }
+  Service standby(named_config(partition, 5, 10'000.0));
+  ASSERT_TRUE(standby.start().is_ok());
+  // Another name on the partition, or the same name on another partition, is no duplicate.
+  ServiceConfig other = named_config(partition, -1, 2'000.0);
+  other.service.instance = "other";
+  Service elsewhere_named(other);
+  EXPECT_TRUE(elsewhere_named.start().is_ok());
+  Service elsewhere(named_config(partition + "-b", -1, 2'000.0));
+  EXPECT_TRUE(elsewhere.start().is_ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // three status periods
+  for (const Service* s : {&primary, &standby, &elsewhere_named, &elsewhere}) {
+    EXPECT_EQ(s->figures().duplicate_instances_seen, 0U);
+  }
+}
+
+// Two services that started together, neither waiting: each finds the other while serving,
+// logs and counts it, and the gauge goes back to zero when the other stops.
+TEST(Service, ADuplicateThatStartedUnseenIsDetectedWhileServing) {
+  const std::string partition = test_partition();
+  Service first(named_config(partition, -1, 0.0));
+  Service second(named_config(partition, -1, 0.0));
+  ASSERT_TRUE(first.start().is_ok());
+  ASSERT_TRUE(second.start().is_ok());
+  for (const Service* s : {&first, &second}) {
+    EXPECT_TRUE(wait_until([s] { return s->figures().duplicate_instances == 1; }, 20.0));
+    EXPECT_EQ(s->figures().duplicate_instances_seen, 1U);
+  }
+  EXPECT_EQ(metric_value(first.metrics_text(), "lanecast_duplicate_instances"), 1.0);
+  second.stop();
+  EXPECT_TRUE(wait_until([&first] { return first.figures().duplicate_instances == 0; }, 20.0));
+  EXPECT_EQ(first.figures().duplicate_instances_seen, 1U);
 }
 
 TEST(Service, StopsGracefullyUnderLoadPublishingWhatWasPending) {
