@@ -29,6 +29,11 @@ const std::vector<OptionSpec> kLoadgenOptions = {
     {"seed", true, "simulation seed (default 1)"},
     {"reidentify", true,
      "every vehicle takes a new id every this many seconds (churn; default 0: never)"},
+    {"flood-ids-per-s", true,
+     "besides the fleet, this many new vehicle ids per second that send one state each and "
+     "fall silent, into the first segment (tests the service's session.new_vehicles_per_s)"},
+    {"flood-start", true, "seconds after the start at which the flood begins (default 10)"},
+    {"flood-duration", true, "seconds the flood lasts (default 2)"},
     {"max-p99-ms", true, "fail (exit 1) when the p99 latency exceeds this"},
     {"min-rate", true, "fail (exit 1) when fewer intents per second arrive"},
     {"sweep", false, "ramp the fleet (--vehicles is the start) until a target is missed"},
@@ -45,7 +50,8 @@ void print_report(const clients::LoadgenReport& r) {
       "out of order %llu, duplicates %llu\n"
       "  achieved %.0f predictions/s; latency state write -> intent receipt: p50 %.3f ms, p90 "
       "%.3f, p99 %.3f, p99.9 %.3f, max %.3f\n"
-      "  publisher lag max %.1f ms; service: deadline misses %llu, superseded %llu\n",
+      "  publisher lag max %.1f ms; service: deadline misses %llu, superseded %llu; flood: %llu "
+      "new ids sent\n",
       r.segments, r.mean_vehicles, static_cast<unsigned long long>(r.distinct_vehicles), r.seconds,
       static_cast<unsigned long long>(r.sent), static_cast<unsigned long long>(r.expected),
       static_cast<unsigned long long>(r.predicted), static_cast<unsigned long long>(r.lost),
@@ -53,7 +59,8 @@ void print_report(const clients::LoadgenReport& r) {
       static_cast<unsigned long long>(r.duplicates), r.achieved_rate, r.p50_ms, r.p90_ms, r.p99_ms,
       r.p999_ms, r.max_ms, r.publish_lag_max_ms,
       static_cast<unsigned long long>(r.service_deadline_missed),
-      static_cast<unsigned long long>(r.service_superseded));
+      static_cast<unsigned long long>(r.service_superseded),
+      static_cast<unsigned long long>(r.flood_sent));
 }
 
 bool write_file(const std::string& path, const std::string& text) {
@@ -104,11 +111,15 @@ int run_loadgen(const std::vector<std::string>& argv) {
   const auto max_p99 = args->number("max-p99-ms", 0.0, 0.0, 1e6);
   const auto min_rate = args->number("min-rate", 0.0, 0.0, 1e9);
   const auto step = args->integer("sweep-step", 500, 1, 100000);
+  const auto flood_rate = args->number("flood-ids-per-s", 0.0, 0.0, 1e6);
+  const auto flood_start = args->number("flood-start", 10.0, 0.0, 86400.0);
+  const auto flood_duration = args->number("flood-duration", 2.0, 0.0, 86400.0);
   for (const core::Status& s :
        {vehicles.status(), rate.status(), duration.status(), warmup.status(), ramp.status(),
         partitions.status(), prefix.status(), domain.status(), deadline.status(), frames.status(),
         coalesce.status(), flow.status(), seed.status(), reidentify.status(), max_p99.status(),
-        min_rate.status(), step.status()}) {
+        min_rate.status(), step.status(), flood_rate.status(), flood_start.status(),
+        flood_duration.status()}) {
     if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
   }
   o.vehicles = vehicles.value();
@@ -126,6 +137,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
   o.flow_veh_per_hour = flow.value();
   o.seed = seed.value();
   o.reidentify_s = reidentify.value();
+  o.flood = {flood_rate.value(), flood_start.value(), flood_duration.value()};
 
   const auto holds = [&](const clients::LoadgenReport& r) {
     bool ok = r.lost == 0 && r.out_of_order == 0 && r.service_deadline_missed == 0;

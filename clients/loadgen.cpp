@@ -249,6 +249,12 @@ core::Status validate(const LoadgenOptions& o) {
     return core::Status::invalid_argument(
         "reidentify: expected 0 or >= 0.5 s (an id must live long enough for a window)");
   }
+  if (!(o.flood.ids_per_s >= 0.0 && o.flood.ids_per_s <= 1e6)) {
+    return core::Status::invalid_argument("flood: expected 0..1000000 ids per second");
+  }
+  if (!(o.flood.start_s >= 0.0 && o.flood.duration_s >= 0.0)) {
+    return core::Status::invalid_argument("flood start and duration: expected >= 0 s");
+  }
   if (!(o.ramp_s >= 0.0 && o.ramp_s < o.duration_s)) {
     return core::Status::invalid_argument("ramp: expected 0 <= ramp < duration");
   }
@@ -281,6 +287,7 @@ nlohmann::json LoadgenReport::to_json() const {
       {"lost", lost},
       {"out_of_order", out_of_order},
       {"duplicates", duplicates},
+      {"flood_sent", flood_sent},
       {"seconds", seconds},
       {"start_unix_s", start_unix_s},
       {"achieved_rate", achieved_rate},
@@ -327,6 +334,7 @@ core::Result<LoadgenReport> run_loadgen(
           dds_create_writer(publishers.back().get(), topics.road_geometry.get(), gq.get(), nullptr),
           "RoadGeometry writer");
     }
+    IdFlood flood(options.flood, publishers.front().get(), topics.vehicle_state.get());
     dds::Qos sq;
     sq.partitions(names);
     dds::Entity subscriber(dds_create_subscriber(participant, sq.get(), nullptr), "subscriber");
@@ -549,6 +557,10 @@ core::Result<LoadgenReport> run_loadgen(
           }
         }
         dds_write_flush(writer);
+        if (k == 0) {
+          flood.write_frame(t_s, t0_ns + f * kFramePeriodNs + phase_ns, kFramePeriodNs,
+                            seg.segment_id, vs);
+        }
         seg.present.swap(seg.seen_sorted);
         vehicles_now += static_cast<int>(vs.size());
       }
@@ -585,6 +597,7 @@ core::Result<LoadgenReport> run_loadgen(
     report.lost = report.expected > report.predicted ? report.expected - report.predicted : 0;
     report.out_of_order = receiver.out_of_order;
     report.duplicates = receiver.duplicates;
+    report.flood_sent = flood.sent();
     report.distinct_vehicles = distinct;
     report.mean_vehicles =
         measured_frames > 0 ? vehicle_frames / static_cast<double>(measured_frames) : 0.0;

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "clients/id_flood.hpp"
 #include "core/status.hpp"
 
 namespace lanecast::clients {
@@ -43,6 +44,9 @@ struct LoadgenOptions {
   // After a wake-up for intents the receiver waits this long before taking them, so a packet's
   // intents are taken together (as lanecastd's dds.take_coalesce_us). The figures include it.
   int take_coalesce_us = 50;
+  // New ids that send one state each and fall silent, into the first segment (clients/id_flood):
+  // the fleet's figures then tell what such a source costs the vehicles the service knows.
+  IdFloodOptions flood;
 };
 
 struct LoadgenSecond {
@@ -80,6 +84,7 @@ struct LoadgenReport {
   std::uint64_t lost = 0;       // expected - predicted
   std::uint64_t out_of_order = 0;
   std::uint64_t duplicates = 0;
+  std::uint64_t flood_sent = 0;  // states of the flood's new ids
   double seconds = 0.0;
   // The wall clock (Unix seconds) at the timeline's second 0, to place events logged elsewhere
   // (a model swap, a pause) on it.

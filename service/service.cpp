@@ -68,6 +68,9 @@ struct Metrics {
                                     "states still needed, dropped from a history at its bound")),
         steps_timed_out(
             r.counter("lanecast_steps_timed_out_total", "time steps closed by the alignment wait")),
+        newcomers_missed(r.counter("lanecast_steps_without_newcomers_total",
+                                   "time steps closed by the newcomer wait without the state "
+                                   "of a vehicle that had sent one")),
         role_disagreements(r.counter("lanecast_role_disagreements_total",
                                      "reported neighbour ids differing from computed roles")),
         superseded(r.counter("lanecast_windows_superseded_total",
@@ -164,6 +167,7 @@ struct Metrics {
   Counter& histories_grown;
   Counter& history_overflows;
   Counter& steps_timed_out;
+  Counter& newcomers_missed;
   Counter& role_disagreements;
   Counter& superseded;
   Counter& recomputed_fp32;
@@ -728,6 +732,10 @@ void Service::Impl::ingestion_loop() {
         }
         const VehicleSample sample = dds::sample_from_wire(*state, now, infos[i].source_timestamp);
         const RejectReason reason = session.ingest(sample, now);
+        // A refused new id is not kept (a flood of them would stay in the map for good).
+        if (reason != RejectReason::kNone && !session.holds(state->vehicle_id)) {
+          instance_ids.erase(infos[i].instance_handle);
+        }
         if (infos[i].instance_state != DDS_IST_ALIVE) {
           // A take returns an instance's samples together: its last one in the take is its last
           // queued one, unless the take ended there, full.
@@ -777,6 +785,13 @@ void Service::Impl::ingestion_loop() {
       evicted.clear();
       session.evict_silent(now, evicted);
       for (std::int32_t id : evicted) pool->submit_unregister(id, 0);
+      // Vehicles evicted while their writers keep them registered (silent ones).
+      if (instance_ids.size() > session.num_vehicles() + 64) {
+        std::erase_if(instance_ids, [&session](const auto& entry) {
+          return !session.holds(entry.second);
+        });
+        shrink_if_sparse(instance_ids);
+      }
       metrics.egos.set(static_cast<double>(session.num_active_egos()));
     }
     // What a backlog's peak left in the buffer pools goes back to the heap, which the status
@@ -799,6 +814,7 @@ void Service::Impl::ingestion_loop() {
     metrics.histories_grown.set(sc.history_grown);
     metrics.history_overflows.set(sc.history_overflows);
     metrics.steps_timed_out.set(sc.steps_timed_out);
+    metrics.newcomers_missed.set(sc.newcomers_missed);
     metrics.role_disagreements.set(sc.role_disagreements);
     metrics.evicted.set(sc.evicted);
     metrics.vehicles.set(static_cast<double>(session.num_vehicles()));
@@ -867,6 +883,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.rejected_time_backwards = rejected(RejectReason::kTimeBackwards);
   st.rejected_time_duplicate = rejected(RejectReason::kTimeDuplicate);
   st.rejected_capacity = rejected(RejectReason::kCapacity);
+  st.rejected_admission = rejected(RejectReason::kAdmission);
   st.superseded = metrics.superseded.value();
   st.superseded_rate_hz = static_cast<double>(st.superseded - last_superseded) / period_s;
   st.overloaded = st.superseded > last_superseded;

@@ -166,6 +166,60 @@ void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<Neighbo
   }
 }
 
+void compute_role_slots_of(std::span<const RoleVehicle> vehicles,
+                           std::span<const std::size_t> egos, std::span<NeighbourSlots> out) {
+  assert(vehicles.size() == out.size());
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // (along, id, slot) for the same lane, (distance, id, slot) beside: the orders
+  // compute_role_slots breaks ties by.
+  using Candidate = std::tuple<double, int, std::int32_t>;
+  for (const std::size_t e : egos) {
+    const RoleVehicle& ego = vehicles[e];
+    const double s = along(ego);
+    const int left = ego.driving_direction == 1 ? ego.lane_id + 1 : ego.lane_id - 1;
+    const int right = ego.driving_direction == 1 ? ego.lane_id - 1 : ego.lane_id + 1;
+    Candidate ahead{kInf, 0, kNoSlot};
+    Candidate behind{-kInf, 0, kNoSlot};  // the largest (along, id) behind
+    std::array<Candidate, kNumRoles> beside;
+    beside.fill({kInf, 0, kNoSlot});
+    for (std::size_t j = 0; j < vehicles.size(); ++j) {
+      const RoleVehicle& other = vehicles[j];
+      if (other.driving_direction != ego.driving_direction) continue;
+      const double a = along(other);
+      const Candidate candidate{a, other.id, static_cast<std::int32_t>(j)};
+      if (other.lane_id == ego.lane_id) {
+        if (a > s) ahead = std::min(ahead, candidate);
+        if (a < s) behind = std::max(behind, candidate);
+        continue;
+      }
+      if (other.lane_id != left && other.lane_id != right) continue;
+      const bool is_left = other.lane_id == left;
+      const double ds = a - s;
+      const double half_lengths = (other.length_m + ego.length_m) / 2.0;
+      Role role = Role::kLA;
+      double distance = 0.0;
+      if (std::abs(ds) < half_lengths) {
+        role = is_left ? Role::kLA : Role::kRA;
+        distance = std::abs(ds);
+      } else if (ds > 0.0) {
+        role = is_left ? Role::kLP : Role::kRP;
+        distance = ds - half_lengths;
+      } else {
+        role = is_left ? Role::kLF : Role::kRF;
+        distance = -ds - half_lengths;
+      }
+      Candidate& best = beside[idx(role)];
+      best = std::min(best, Candidate{distance, other.id, static_cast<std::int32_t>(j)});
+    }
+    NeighbourSlots& slots = out[e];
+    for (const Role role : {Role::kLA, Role::kLP, Role::kLF, Role::kRA, Role::kRP, Role::kRF}) {
+      slots[idx(role)] = std::get<2>(beside[idx(role)]);
+    }
+    slots[idx(Role::kPV)] = std::get<2>(ahead);
+    slots[idx(Role::kFV)] = std::get<2>(behind);
+  }
+}
+
 std::vector<NeighbourIds> compute_roles_in_frame(const Recording& recording, int frame) {
   const std::span<const std::uint32_t> rows = recording.frame_row_indexes(frame);
   std::vector<RoleVehicle> vehicles;

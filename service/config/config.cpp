@@ -19,8 +19,11 @@ SessionOptions ServiceConfig::session_options() const {
   o.max_window_frames = session.max_window_frames;
   o.staleness_s = session.staleness_ms / 1000.0;
   o.alignment_wait_s = session.alignment_wait_ms / 1000.0;
+  o.newcomer_wait_s = session.newcomer_wait_ms / 1000.0;
   o.vehicle_timeout_s = session.vehicle_timeout_ms / 1000.0;
   o.max_vehicles = static_cast<std::size_t>(session.max_vehicles);
+  o.new_vehicles_per_s = session.new_vehicles_per_s;
+  o.new_vehicle_burst = session.new_vehicle_burst;
   o.predict_every = session.predict_every;
   o.shard_count = session.shard_count;
   o.shard_index = session.shard_index;
@@ -97,8 +100,18 @@ const std::map<std::string, std::string>& config_documentation() {
        "longest history a model may need: frames from a window's first to its last"},
       {"session.staleness_ms", "oldest neighbour state extrapolated to an ego's time"},
       {"session.alignment_wait_ms", "longest a time step waits for late vehicles"},
+      {"session.newcomer_wait_ms",
+       "longest a time step waits, once every other vehicle is in, for a newcomer (a vehicle "
+       "with one state so far): a new id that fell silent holds the segment's steps no longer"},
       {"session.vehicle_timeout_ms", "silence after which a vehicle is evicted"},
       {"session.max_vehicles", "vehicles held at most; new ones beyond are rejected"},
+      {"session.new_vehicles_per_s",
+       "budget of new vehicle ids per second (beyond it they are rejected, reason "
+       "\"admission\", and admitted once the budget refills): a flood of new ids cannot crowd "
+       "out the known fleet; 0: no budget"},
+      {"session.new_vehicle_burst",
+       "new ids admitted at once before the per-second budget applies (a restart with a whole "
+       "fleet at once: set it to the fleet's size)"},
       {"session.predict_every", "a prediction every k-th frame of an ego"},
       {"session.shard_count", "ego shards inside the partitions (hash of the id)"},
       {"session.shard_index", "the shard this instance predicts, 0..shard_count-1"},
@@ -162,8 +175,11 @@ json config_to_json(const ServiceConfig& c) {
         {"max_window_frames", c.session.max_window_frames},
         {"staleness_ms", c.session.staleness_ms},
         {"alignment_wait_ms", c.session.alignment_wait_ms},
+        {"newcomer_wait_ms", c.session.newcomer_wait_ms},
         {"vehicle_timeout_ms", c.session.vehicle_timeout_ms},
         {"max_vehicles", c.session.max_vehicles},
+        {"new_vehicles_per_s", c.session.new_vehicles_per_s},
+        {"new_vehicle_burst", c.session.new_vehicle_burst},
         {"predict_every", c.session.predict_every},
         {"shard_count", c.session.shard_count},
         {"shard_index", c.session.shard_index}}},
@@ -303,8 +319,11 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.get("session", "max_window_frames", c.session.max_window_frames);
   r.get("session", "staleness_ms", c.session.staleness_ms);
   r.get("session", "alignment_wait_ms", c.session.alignment_wait_ms);
+  r.get("session", "newcomer_wait_ms", c.session.newcomer_wait_ms);
   r.get("session", "vehicle_timeout_ms", c.session.vehicle_timeout_ms);
   r.get("session", "max_vehicles", c.session.max_vehicles);
+  r.get("session", "new_vehicles_per_s", c.session.new_vehicles_per_s);
+  r.get("session", "new_vehicle_burst", c.session.new_vehicle_burst);
   r.get("session", "predict_every", c.session.predict_every);
   r.get("session", "shard_count", c.session.shard_count);
   r.get("session", "shard_index", c.session.shard_index);
@@ -377,7 +396,13 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
           "session.alignment_wait_ms", "0..60000");
   r.check(c.session.vehicle_timeout_ms > 0.0 && c.session.vehicle_timeout_ms <= 3.6e6,
           "session.vehicle_timeout_ms", "0..3600000 (exclusive of 0)");
+  r.check(c.session.newcomer_wait_ms >= 0.0 && c.session.newcomer_wait_ms <= 60000.0,
+          "session.newcomer_wait_ms", "0..60000");
   r.check(c.session.max_vehicles >= 1, "session.max_vehicles", ">= 1");
+  r.check(c.session.new_vehicles_per_s >= 0.0 && c.session.new_vehicles_per_s <= 1e7,
+          "session.new_vehicles_per_s", "0..10000000");
+  r.check(c.session.new_vehicle_burst >= 1.0 && c.session.new_vehicle_burst <= 1e7,
+          "session.new_vehicle_burst", "1..10000000");
   r.check(c.session.predict_every >= 1, "session.predict_every", ">= 1");
   r.check(c.session.shard_count >= 1, "session.shard_count", ">= 1");
   r.check(c.session.shard_index >= 0 && c.session.shard_index < c.session.shard_count,

@@ -69,8 +69,11 @@ struct ServiceConfig {
     int max_window_frames = 32;
     double staleness_ms = 200.0;
     double alignment_wait_ms = 20.0;
+    double newcomer_wait_ms = 2.0;
     double vehicle_timeout_ms = 2000.0;
     int max_vehicles = 20000;
+    double new_vehicles_per_s = 1000.0;
+    double new_vehicle_burst = 2000.0;
     int predict_every = 1;
     int shard_count = 1;
     int shard_index = 0;

@@ -22,6 +22,8 @@ std::string_view reject_reason_name(RejectReason reason) {
       return "time_duplicate";
     case RejectReason::kCapacity:
       return "capacity";
+    case RejectReason::kAdmission:
+      return "admission";
   }
   return "unknown";
 }

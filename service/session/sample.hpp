@@ -41,8 +41,9 @@ enum class RejectReason : std::uint8_t {
   kTimeBackwards,  // older than the vehicle's last accepted sample
   kTimeDuplicate,  // same source time as the vehicle's last accepted sample
   kCapacity,       // a new vehicle while the session already holds max_vehicles
+  kAdmission,      // a new vehicle beyond the budget of new ids (session.new_vehicles_per_s)
 };
-inline constexpr int kNumRejectReasons = 9;
+inline constexpr int kNumRejectReasons = 10;
 
 std::string_view reject_reason_name(RejectReason reason);
 

@@ -25,6 +25,8 @@ SessionManager::SessionManager(SessionOptions options)
     : options_(std::move(options)),
       staleness_ns_(to_ns(options_.staleness_s)),
       alignment_wait_ns_(to_ns(options_.alignment_wait_s)),
+      newcomer_wait_ns_(to_ns(options_.newcomer_wait_s)),
+      admission_(options_.new_vehicles_per_s, options_.new_vehicle_burst),
       timeout_ns_(to_ns(options_.vehicle_timeout_s)),
       frame_period_ns_(to_ns(options_.frame_period_s)) {
   set_window(options_.window);
@@ -81,6 +83,9 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   }
   if (known == vehicle_segment_.end() && vehicle_segment_.size() >= options_.max_vehicles) {
     return reject(RejectReason::kCapacity);
+  }
+  if (known == vehicle_segment_.end() && !admission_.admit(now_ns)) {
+    return reject(RejectReason::kAdmission);
   }
   if (segment_it == segments_.end()) segment_it = segments_.try_emplace(sample.segment_id).first;
   Segment& segment = segment_it->second;
@@ -186,15 +191,27 @@ void SessionManager::remove_departed(Segment& segment) {
 }
 
 void SessionManager::evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos) {
+  const std::uint64_t evicted_before = counters_.evicted;
   for (auto& [segment_id, segment] : segments_) {
     for (auto it = segment.vehicles.begin(); it != segment.vehicles.end();) {
-      if (now_ns - it->second.last_receive_ns > timeout_ns_) {
+      if (now_ns - it->second.last_receive_ns > timeout_ns_ || outlived(segment, it->second)) {
         it = erase_vehicle(segment, it, evicted_egos);
       } else {
         ++it;
       }
     }
+    if (counters_.evicted != evicted_before) shrink_if_sparse(segment.vehicles);
   }
+  if (counters_.evicted != evicted_before) shrink_if_sparse(vehicle_segment_);
+}
+
+bool SessionManager::outlived(const Segment& segment, const Vehicle& vehicle) const {
+  if (vehicle.history.size() != 1 || vehicle.had_window) return false;
+  // In the segment's source time: past staleness its state counts in no later step, a frame
+  // more and its next state would have come, and no open step is old enough to take it.
+  const std::int64_t usable_until = vehicle.history.back().time_ns + staleness_ns_;
+  const bool step_may_use = !segment.steps.empty() && segment.steps.begin()->first <= usable_until;
+  return segment.latest_ns > usable_until + frame_period_ns_ && !step_may_use;
 }
 
 std::size_t SessionManager::num_pending_steps() const {
@@ -213,15 +230,20 @@ std::size_t SessionManager::num_active_egos() const {
   return n;
 }
 
-bool SessionManager::step_complete(const Segment& segment, std::int64_t time_ns) const {
+SessionManager::StepState SessionManager::step_state(const Segment& segment,
+                                                     std::int64_t time_ns) const {
+  bool newcomers_missing = false;
   for (const auto& [id, vehicle] : segment.vehicles) {
     if (vehicle.history.empty() || vehicle.leaving) continue;  // a leaving one reports no more
     const std::int64_t latest = vehicle.history.back().time_ns;
     // A vehicle that has not reported up to the step's time blocks it, unless its latest state
     // is too old to count at that time anyway.
-    if (latest < time_ns && latest >= time_ns - staleness_ns_) return false;
+    if (latest < time_ns && latest >= time_ns - staleness_ns_) {
+      if (vehicle.history.size() > 1) return StepState::kWaiting;
+      newcomers_missing = true;
+    }
   }
-  return true;
+  return newcomers_missing ? StepState::kNewcomersMissing : StepState::kComplete;
 }
 
 std::optional<SessionManager::Timed> SessionManager::state_at(const Vehicle& vehicle,
@@ -249,11 +271,20 @@ void SessionManager::advance(std::int64_t now_ns,
   for (auto& [segment_id, segment] : segments_) {
     while (!segment.steps.empty()) {
       const auto first = segment.steps.begin();
-      const bool complete = (segment.closed_any || segment.latest_ns > first->first) &&
-                            step_complete(segment, first->first);
-      if (!complete && now_ns - first->second.opened_ns < alignment_wait_ns_) break;
-      if (!complete) ++counters_.steps_timed_out;
-      close_step(segment_id, segment, first->first, first->second, sink);
+      Step& step = first->second;
+      // Until a step has closed or a later sample came, the segment's vehicles are not known.
+      const StepState state = segment.closed_any || segment.latest_ns > first->first
+                                  ? step_state(segment, first->first)
+                                  : StepState::kWaiting;
+      bool close = state == StepState::kComplete;
+      if (state == StepState::kNewcomersMissing) {
+        if (step.rest_in_ns < 0) step.rest_in_ns = now_ns;
+        close = now_ns - step.rest_in_ns >= newcomer_wait_ns_;
+        if (close) ++counters_.newcomers_missed;
+      }
+      if (!close && now_ns - step.opened_ns < alignment_wait_ns_) break;
+      if (!close) ++counters_.steps_timed_out;
+      close_step(segment_id, segment, first->first, step, sink);
       segment.closed_any = true;
       segment.steps.erase(first);
     }
@@ -297,7 +328,20 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     aligned_.push_back(*state);
   }
   roles_.resize(role_vehicles_.size());
-  core::compute_role_slots(role_vehicles_, roles_);
+  // A step few vehicles reported at (a new vehicle's own time) needs the roles of those few
+  // only: one pass over the others per ego, rather than sorting the segment.
+  ego_slots_.clear();
+  for (const std::int32_t ego_id : step.egos) {
+    const auto it = segment.vehicles.find(ego_id);
+    if (it != segment.vehicles.end() && it->second.aligned_slot >= 0) {
+      ego_slots_.push_back(static_cast<std::size_t>(it->second.aligned_slot));
+    }
+  }
+  if (ego_slots_.size() * 8 < role_vehicles_.size()) {
+    core::compute_role_slots_of(role_vehicles_, ego_slots_, roles_);
+  } else {
+    core::compute_role_slots(role_vehicles_, roles_);
+  }
 
   for (const std::int32_t ego_id : step.egos) {
     const auto vehicle_it = segment.vehicles.find(ego_id);

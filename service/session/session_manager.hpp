@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "core/roles/lanes.hpp"
+#include "service/session/admission.hpp"
 #include "service/session/ring.hpp"
 #include "service/session/sample.hpp"
 #include "service/session/validation.hpp"
@@ -36,8 +37,14 @@ struct SessionOptions {
   int max_window_frames = 32;        // upper bound for the window's span (the per-ego history)
   double staleness_s = 0.2;          // oldest state that may be extrapolated to a step's time
   double alignment_wait_s = 0.02;    // longest a step waits for late vehicles
+  // ... and for a newcomer (one sample so far) once every other vehicle has reported: a source
+  // writes a frame's states together, and a new id that sent one state and fell silent must not
+  // hold every step for the whole alignment wait.
+  double newcomer_wait_s = 0.002;
   double vehicle_timeout_s = 2.0;    // silence after which a vehicle is evicted
   std::size_t max_vehicles = 20000;  // over all segments; new vehicles beyond it are rejected
+  double new_vehicles_per_s = 1000.0;  // the budget of new ids (AdmissionBudget); 0: none
+  double new_vehicle_burst = 2000.0;
   int predict_every = 1;             // a window every k-th frame of an ego
   int shard_count = 1;               // egos are predicted only where id mod shard_count ==
   int shard_index = 0;               //   shard_index (all vehicles are still neighbours)
@@ -52,6 +59,7 @@ struct SessionCounters {
   std::uint64_t role_disagreements = 0;  // reported neighbour ids that differ from computed ones
   std::uint64_t steps_closed = 0;
   std::uint64_t steps_timed_out = 0;  // closed by alignment_wait rather than by completeness
+  std::uint64_t newcomers_missed = 0;  // closed by newcomer_wait without a newcomer's state
   std::uint64_t windows = 0;          // requests emitted
   std::uint64_t evicted = 0;
   std::uint64_t history_grown = 0;  // a vehicle's history enlarged to hold a backlog's states
@@ -59,6 +67,13 @@ struct SessionCounters {
   // of more than kMaxHistoryLength states of one vehicle): its windows of those steps are lost.
   std::uint64_t history_overflows = 0;
 };
+
+// A hash map that once held many more entries than now gives the memory of its buckets back
+// (an unordered_map keeps them until rehashed): after a flood of ids, say.
+template <typename Map>
+void shrink_if_sparse(Map& map) {
+  if (map.bucket_count() > 64 && map.bucket_count() > 8 * map.size()) map.rehash(0);
+}
 
 class SessionManager {
  public:
@@ -89,12 +104,14 @@ class SessionManager {
   void advance(std::int64_t now_ns, const std::function<void(WindowRequest&&)>& sink);
   // Closes every pending step regardless of completeness (shutdown).
   void flush(const std::function<void(WindowRequest&&)>& sink);
-  // Evicts vehicles silent for longer than vehicle_timeout; appends the ids of evicted egos that
-  // had a window (whose intent instances exist) to `evicted_egos`.
+  // Evicts vehicles silent for longer than vehicle_timeout, and newcomers (one state) that no
+  // step can use any more (outlived); appends the ids of evicted egos that had a window (whose intent instances exist) to
+  // `evicted_egos`.
   void evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos);
 
   const SessionCounters& counters() const { return counters_; }
   std::size_t num_vehicles() const { return vehicle_segment_.size(); }
+  bool holds(std::int32_t vehicle_id) const { return vehicle_segment_.contains(vehicle_id); }
   std::size_t num_pending_steps() const;
   // Vehicles whose window is full.
   std::size_t num_active_egos() const;
@@ -125,6 +142,7 @@ class SessionManager {
   };
   struct Step {
     std::int64_t opened_ns = 0;      // service clock when its first sample arrived
+    std::int64_t rest_in_ns = -1;    // ... when only newcomers were missing (-1: not yet)
     std::vector<std::int32_t> egos;  // vehicles with a sample at exactly this time
   };
   using VehicleMap = std::unordered_map<std::int32_t, Vehicle>;
@@ -142,7 +160,12 @@ class SessionManager {
   VehicleMap::iterator erase_vehicle(Segment& segment, VehicleMap::iterator it,
                                      std::vector<std::int32_t>& egos);
 
-  bool step_complete(const Segment& segment, std::int64_t time_ns) const;
+  // A newcomer whose one state is older, in the segment's source time, than any step can take
+  // (staleness and a frame), with no open step old enough: a new id that sent one state and fell
+  // silent, forgotten long before the vehicle timeout (a flood of them is not held for it).
+  bool outlived(const Segment& segment, const Vehicle& vehicle) const;
+  enum class StepState : std::uint8_t { kWaiting, kNewcomersMissing, kComplete };
+  StepState step_state(const Segment& segment, std::int64_t time_ns) const;
   void close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
                   const Step& step, const std::function<void(WindowRequest&&)>& sink);
   // The vehicle's state at `time_ns`, or nothing when it is absent then.
@@ -152,6 +175,8 @@ class SessionManager {
   SessionOptions options_;
   std::int64_t staleness_ns_;
   std::int64_t alignment_wait_ns_;
+  std::int64_t newcomer_wait_ns_;
+  AdmissionBudget admission_;
   std::int64_t timeout_ns_;
   std::int64_t frame_period_ns_;
   std::map<std::uint32_t, Segment> segments_;
@@ -161,6 +186,7 @@ class SessionManager {
   // Scratch of close_step, kept to avoid allocation per step.
   std::vector<core::RoleVehicle> role_vehicles_;
   std::vector<core::NeighbourSlots> roles_;  // slots in role_vehicles_ and aligned_
+  std::vector<std::size_t> ego_slots_;        // the step's egos' slots
   std::vector<Timed> aligned_;
   std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
   std::size_t spare_low_water_ = 0;  // the fewest spares held since release_idle_spares()

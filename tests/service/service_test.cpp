@@ -90,11 +90,22 @@ ServiceConfig lossless_config(const std::string& partition, const std::string& m
   // the step without the late vehicles, whose states are then extrapolated: a window that
   // rightly differs from the offline one. Steps of a complete replay close on completeness.
   c.session.alignment_wait_ms = 1000.0;
+  c.session.newcomer_wait_ms = 1000.0;  // the same for a vehicle's second state
   // Nor the intent deadline: one stall of a sanitizer build of 200 ms (the default) would count a
   // miss for every live ego. Two seconds still catch a departed ego whose instance was left
   // registered, as the replays run for tens of seconds (the misses have their own test).
   c.dds.intent_deadline_ms = 2000.0;
   return c;
+}
+
+// Polls `done` until it holds, up to `seconds`.
+bool wait_until(const std::function<bool()>& done, double seconds) {
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > t_end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
 }
 
 // A sample's value in /metrics text ("name value" lines); NaN when absent.
@@ -546,6 +557,47 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineSplitsTheLa
   service.stop();
 }
 
+// A flood of new ids, each sending one state and falling silent, into the fleet's segment: the
+// ids beyond the budget are refused and counted, those admitted are forgotten within a fraction
+// of a second, and the fleet loses nothing.
+TEST(Service, AFloodOfNewIdsIsRefusedBeyondTheBudgetAndTheFleetLosesNothing) {
+  const std::string partition = test_partition();
+  ServiceConfig config = base_config(partition + "-0", models_dir() + "/cacc.json");
+  config.service.supersede = false;  // every window kept: the count is what is tested
+  config.session.new_vehicles_per_s = 500.0;
+  config.session.new_vehicle_burst = 200.0;
+  Service service(config);
+  ASSERT_TRUE(service.start().is_ok());
+  clients::LoadgenOptions o;
+  o.vehicles = 30;
+  o.segment_length_m = 1000.0;
+  o.duration_s = 6.0;
+  o.warmup_s = 1.0;
+  o.domain_id = test_domain();
+  o.partition_prefix = partition;
+  o.deadline_ms = 1000.0;  // sanitizer builds on a loaded machine: loss, not speed
+  o.flood = {10'000.0, 2.0, 1.0};
+  std::size_t most_held = 0;
+  const auto report = clients::run_loadgen(o, [&](const clients::LoadgenSecond&) {
+    most_held = std::max(most_held, service.figures().vehicles);
+  });
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  EXPECT_EQ(report->flood_sent, 10'000U);
+  EXPECT_GT(report->expected, 500U);
+  EXPECT_EQ(report->lost, 0U);
+  EXPECT_EQ(report->out_of_order, 0U);
+  const Service::Figures f = service.figures();
+  // At most the burst and a second's budget get in (and the fleet's own newcomers).
+  const std::uint64_t refused = f.rejected[static_cast<int>(RejectReason::kAdmission)];
+  EXPECT_GE(refused, 10'000U - 200U - 500U - 100U);
+  EXPECT_LE(most_held, 30U + 200U + 500U + 100U);
+  // The admitted flood is forgotten once the fleet's time has passed its one state.
+  EXPECT_TRUE(wait_until([&service] { return service.figures().vehicles == 0; }, 10.0))
+      << service.figures().vehicles << " vehicles held";
+  EXPECT_GE(f.evicted, 10'000U - refused);
+  service.stop();
+}
+
 TEST(Service, BadSamplesAreDroppedAndCountedByReasonAndTheRestIsServed) {
   const std::string partition = test_partition();
   Service service(base_config(partition, models_dir() + "/cacc.json"));
@@ -728,16 +780,6 @@ TEST(Service, TwoInstancesOnTwoPartitionsServeOnlyTheirOwnTraffic) {
   EXPECT_GT(service_a.figures().published, 0U);
   EXPECT_EQ(service_b.figures().accepted, 0U);
   EXPECT_EQ(on_b.count(), 0U);
-}
-
-// Polls `done` until it holds, up to `seconds`.
-bool wait_until(const std::function<bool()>& done, double seconds) {
-  const auto t_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > t_end) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return true;
 }
 
 ServiceConfig named_config(const std::string& partition, int ownership_strength,
@@ -951,6 +993,7 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
   config.service.workers = 1;
   config.service.max_batch = 1;  // one forward per window: the capacity is the batch-1 rate
+  config.session.new_vehicle_burst = 4000.0;  // the whole fleet starts at once
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
 

@@ -1,5 +1,8 @@
 #include "core/roles/roles.hpp"
 
+#include <algorithm>
+#include <random>
+
 #include <gtest/gtest.h>
 
 #include "tests/support/recording_builder.hpp"
@@ -150,6 +153,45 @@ TEST(Roles, ReproducesTheSeedPapersTableOne) {
   EXPECT_EQ(role(a, Role::kLP), 46);
   EXPECT_EQ(role(a, Role::kLF), 49);
   EXPECT_EQ(role(a, Role::kLA) + role(a, Role::kRP) + role(a, Role::kRA) + role(a, Role::kRF), 0);
+}
+
+// The per-ego pass gives compute_role_slots' slots for every ego, on random traffic with ties:
+// positions on a coarse grid (equal distances), shared centres, trucks and cars, both directions.
+TEST(Roles, RolesOfSelectedEgosEqualTheWholeFramesRoles) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> grid(0, 60);
+  std::uniform_int_distribution<int> lane(2, 7);  // direction 1: lanes 2-4, direction 2: 5-7
+  std::uniform_int_distribution<int> id_gap(1, 3);
+  int checked = 0;
+  for (int scene = 0; scene < 200; ++scene) {
+    std::vector<RoleVehicle> vehicles;
+    const int n = 1 + scene % 40;
+    int id = 0;
+    for (int i = 0; i < n; ++i) {
+      RoleVehicle v;
+      id += id_gap(rng);
+      v.id = id;
+      v.centre_x_m = 2.5 * grid(rng);
+      v.length_m = i % 5 == 0 ? 16.0 : 4.5;
+      v.lane_id = lane(rng);
+      v.driving_direction = v.lane_id <= 4 ? 1 : 2;
+      vehicles.push_back(v);
+    }
+    std::shuffle(vehicles.begin(), vehicles.end(), rng);
+    std::vector<NeighbourSlots> whole(vehicles.size());
+    compute_role_slots(vehicles, whole);
+    std::vector<std::size_t> egos;
+    for (std::size_t i = 0; i < vehicles.size(); i += static_cast<std::size_t>(1 + scene % 3)) {
+      egos.push_back(i);
+    }
+    std::vector<NeighbourSlots> selected(vehicles.size());
+    compute_role_slots_of(vehicles, egos, selected);
+    for (const std::size_t e : egos) {
+      EXPECT_EQ(selected[e], whole[e]) << "scene " << scene << ", vehicle " << vehicles[e].id;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 1500);
 }
 
 // Twelve vehicles on two lanes each way, entering one by one, one of them changing lane; the

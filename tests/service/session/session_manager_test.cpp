@@ -134,16 +134,110 @@ TEST(SessionManager, StepWaitsForEveryLiveVehicleThenForTheAlignmentWait) {
   EXPECT_TRUE(advance_all(session, 10 * kMs).empty());
   // ...for a later sample (or the alignment wait).
   ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 101.2), 10 * kMs), RejectReason::kNone);
-  EXPECT_EQ(advance_all(session, 10 * kMs).size(), 2U);
+  ASSERT_EQ(session.ingest(sample(2, 80 * kMs, 131.2), 10 * kMs), RejectReason::kNone);
+  EXPECT_EQ(advance_all(session, 10 * kMs).size(), 4U);
   // Only vehicle 1 reported the next frame: that step waits for vehicle 2...
+  ASSERT_EQ(session.ingest(sample(1, 120 * kMs, 102.4), 15 * kMs), RejectReason::kNone);
   EXPECT_TRUE(advance_all(session, 20 * kMs).empty());
+  EXPECT_TRUE(advance_all(session, 34 * kMs).empty());
   // ...until the wait is over; vehicle 2 is then extrapolated to the step's time as PV.
-  const std::vector<WindowRequest> late = advance_all(session, 31 * kMs);
+  const std::vector<WindowRequest> late = advance_all(session, 36 * kMs);
   ASSERT_EQ(late.size(), 1U);
   const auto& pv = late[0].scenes.back().neighbours[static_cast<std::size_t>(core::Role::kPV)];
   ASSERT_TRUE(pv.has_value());
-  EXPECT_NEAR(pv->x_m, 130.0 + 30.0 * 0.04, 1e-9);
+  EXPECT_NEAR(pv->x_m, 131.2 + 30.0 * 0.04, 1e-9);
   EXPECT_EQ(session.counters().steps_timed_out, 1U);
+}
+
+// A newcomer (one state so far) is waited for only newcomer_wait once the others are in: a frame's
+// states come together, and a new id that sent one state and fell silent (a flood of them)
+// must not hold every step of the segment for the whole alignment wait.
+TEST(SessionManager, ANewcomerHoldsAStepOnlyForTheNewcomerWait) {
+  SessionOptions options;
+  options.window.frames = 1;
+  options.alignment_wait_s = 0.02;
+  options.newcomer_wait_s = 0.002;
+  SessionManager session(options);
+  const auto pv_of = [](const WindowRequest& w) {
+    return w.scenes.back().neighbours[static_cast<std::size_t>(core::Role::kPV)];
+  };
+  ASSERT_EQ(session.ingest(sample(1, 40 * kMs, 100.0), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(1, 80 * kMs, 101.2), 0), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 80 * kMs, 130.0), 0), RejectReason::kNone);  // new
+  EXPECT_EQ(advance_all(session, 0).size(), 3U);
+  // Vehicle 2's second state comes within the newcomer wait: the step has its exact state.
+  ASSERT_EQ(session.ingest(sample(1, 120 * kMs, 102.4), 10 * kMs), RejectReason::kNone);
+  EXPECT_TRUE(advance_all(session, 10 * kMs).empty());
+  ASSERT_EQ(session.ingest(sample(2, 120 * kMs, 131.0), 11 * kMs), RejectReason::kNone);
+  std::vector<WindowRequest> windows = advance_all(session, 11 * kMs);
+  ASSERT_EQ(windows.size(), 2U);
+  const auto& ego1 = windows[0].ego_id == 1 ? windows[0] : windows[1];
+  ASSERT_TRUE(pv_of(ego1).has_value());
+  EXPECT_DOUBLE_EQ(pv_of(ego1)->x_m, 131.0);
+  // Vehicle 3 sends one state and falls silent: the next step waits 2 ms for it, not 20.
+  ASSERT_EQ(session.ingest(sample(1, 160 * kMs, 103.6), 20 * kMs), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 160 * kMs, 132.2), 20 * kMs), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(3, 160 * kMs, 160.0), 20 * kMs), RejectReason::kNone);
+  EXPECT_EQ(advance_all(session, 20 * kMs).size(), 3U);
+  ASSERT_EQ(session.ingest(sample(1, 200 * kMs, 104.8), 30 * kMs), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(2, 200 * kMs, 133.4), 30 * kMs), RejectReason::kNone);
+  EXPECT_TRUE(advance_all(session, 30 * kMs).empty());
+  EXPECT_TRUE(advance_all(session, 31 * kMs).empty());
+  windows = advance_all(session, 32 * kMs);
+  ASSERT_EQ(windows.size(), 2U);
+  const auto& ego2 = windows[0].ego_id == 2 ? windows[0] : windows[1];
+  ASSERT_TRUE(pv_of(ego2).has_value());
+  EXPECT_NEAR(pv_of(ego2)->x_m, 160.0 + 30.0 * 0.04, 1e-9);  // extrapolated
+  EXPECT_EQ(session.counters().newcomers_missed, 1U);
+  EXPECT_EQ(session.counters().steps_timed_out, 0U);
+}
+
+// A new id that sent one state and fell silent is forgotten once, in the segment's source time,
+// no step can use its state (staleness and a frame), not after the vehicle timeout: a flood of
+// them is not held for seconds. An established vehicle waits for the timeout as before.
+TEST(SessionManager, ANewcomerThatFellSilentIsForgottenOnceNoStepCanUseIt) {
+  SessionOptions options;
+  options.window.frames = 5;  // vehicle 2 never has a window
+  options.staleness_s = 0.2;
+  options.vehicle_timeout_s = 2.0;
+  SessionManager session(options);
+  std::vector<std::int32_t> evicted;
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 40 * kMs), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(3, 40 * kMs, 160.0, 6), 40 * kMs), RejectReason::kNone);
+  ASSERT_EQ(session.ingest(sample(3, 80 * kMs, 161.2, 6), 80 * kMs), RejectReason::kNone);
+  for (int f = 1; f <= 10; ++f) {
+    const std::int64_t t = f * 40 * kMs;
+    ASSERT_EQ(session.ingest(sample(1, t, 100.0 + 1.2 * f), t), RejectReason::kNone);
+    advance_all(session, t);
+    session.evict_silent(t, evicted);
+    // Vehicle 2's state (40 ms) counts up to 240 ms; at 320 ms a frame more has passed.
+    EXPECT_EQ(session.holds(2), t < 320 * kMs) << "at " << t / kMs << " ms";
+    EXPECT_TRUE(session.holds(3));  // two states: the vehicle timeout applies
+  }
+  EXPECT_EQ(session.counters().evicted, 1U);
+  EXPECT_TRUE(evicted.empty());  // it never had a window, so no intent instance to unregister
+}
+
+// New ids beyond the budget are rejected, counted as "admission", while the vehicles already
+// held are served as before; the budget refills with time.
+TEST(SessionManager, NewIdsBeyondTheBudgetAreRejectedAndKnownOnesServed) {
+  SessionOptions options;
+  options.new_vehicles_per_s = 100.0;
+  options.new_vehicle_burst = 3.0;
+  SessionManager session(options);
+  for (std::int32_t id = 1; id <= 3; ++id) {
+    ASSERT_EQ(session.ingest(sample(id, 40 * kMs, 100.0 + 20 * id), 0), RejectReason::kNone);
+  }
+  EXPECT_EQ(session.ingest(sample(4, 40 * kMs, 190.0), 0), RejectReason::kAdmission);
+  for (std::int32_t id = 1; id <= 3; ++id) {
+    EXPECT_EQ(session.ingest(sample(id, 80 * kMs, 101.2 + 20 * id), 1 * kMs), RejectReason::kNone);
+  }
+  EXPECT_EQ(session.ingest(sample(4, 80 * kMs, 191.2), 1 * kMs), RejectReason::kAdmission);
+  // 10 ms later one token has come back: vehicle 4 is admitted, vehicle 5 not yet.
+  EXPECT_EQ(session.ingest(sample(4, 120 * kMs, 192.4), 10 * kMs), RejectReason::kNone);
+  EXPECT_EQ(session.ingest(sample(5, 120 * kMs, 230.0), 10 * kMs), RejectReason::kAdmission);
+  EXPECT_EQ(session.counters().rejected[static_cast<int>(RejectReason::kAdmission)], 3U);
+  EXPECT_EQ(session.num_vehicles(), 4U);
 }
 
 // A DDS take returns its samples instance by instance: after a stall, a take may hold one
@@ -394,6 +488,7 @@ TEST(SessionManager, ALeavingVehicleCountsUntilTheStepsOfItsLastSampleHaveClosed
 TEST(SessionManager, ChurnOfManyThousandsOfIdsKeepsMemoryFlat) {
   SessionOptions options;
   options.vehicle_timeout_s = 0.2;
+  options.new_vehicles_per_s = 0.0;  // 1000 new ids at once, every second: churn, not a flood
   SessionManager session(options);
   const auto resident_kb = [] {
     long pages = 0;
