@@ -9,12 +9,12 @@
 #include <vector>
 
 #include "core/sim/recorder.hpp"
-#include "service/session/sample.hpp"
+#include "service/session/reject_reason.hpp"
 #include "service/session/session_manager.hpp"
 
 namespace {
 
-using lanecast::service::VehicleSample;
+using lanecast::wire::VehicleSample;
 
 struct Frames {
   std::vector<std::vector<VehicleSample>> samples;  // per frame
@@ -44,8 +44,7 @@ Frames make_frames(int segment) {
     std::vector<VehicleSample>& samples = out.samples.emplace_back();
     for (const std::uint32_t index : rec.frame_row_indexes(frame)) {
       const lanecast::core::TrackRow& row = rec.rows[index];
-      samples.push_back(
-          lanecast::service::sample_from_track_row(rec, row, row.frame * period_ns, 1));
+      samples.push_back(lanecast::wire::sample_from_track_row(rec, row, row.frame * period_ns, 1));
     }
     out.total += samples.size();
     std::vector<std::int32_t>& ended = out.ended.emplace_back();

@@ -33,8 +33,7 @@ RecordingScores frame_scores(const core::Recording& recording, const core::Featu
     VehicleScores v;
     v.vehicle_id = track.id;
     v.first_frame = track.initial_frame + spec.span_frames() - 1;
-    for (int start = v.first_frame; start <= track.final_frame;
-         start += static_cast<int>(kBatch)) {
+    for (int start = v.first_frame; start <= track.final_frame; start += static_cast<int>(kBatch)) {
       const auto n = static_cast<std::size_t>(
           std::min<int>(static_cast<int>(kBatch), track.final_frame - start + 1));
       for (std::size_t i = 0; i < n; ++i) {
@@ -77,8 +76,7 @@ std::vector<RecordingScores> scores_of(const core::Model& model,
 }
 
 const char* baseline_name(Baseline b) {
-  return b == Baseline::kLateralSpeed ? "lateral speed threshold"
-                                      : "lateral offset threshold";
+  return b == Baseline::kLateralSpeed ? "lateral speed threshold" : "lateral offset threshold";
 }
 
 RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording) {
@@ -92,11 +90,10 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
     v.first_frame = track.initial_frame + kWindowFrames - 1;
     for (const core::TrackRow& r : recording.track_rows(track.id)) {
       if (r.frame < v.first_frame) continue;
-      const double s =
-          baseline == Baseline::kLateralSpeed
-              ? std::abs(r.y_velocity_mps)
-              : std::abs(core::lane_offset_left_m(lanes, r.lane_id, r.centre_y_m(),
-                                                  track.driving_direction));
+      const double s = baseline == Baseline::kLateralSpeed
+                           ? std::abs(r.y_velocity_mps)
+                           : std::abs(core::lane_offset_left_m(lanes, r.lane_id, r.centre_y_m(),
+                                                               track.driving_direction));
       v.scores.push_back(static_cast<float>(s / (s + 1.0)));
     }
     if (!v.scores.empty()) out.vehicles.push_back(std::move(v));
@@ -106,8 +103,8 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
 
 double baseline_value(double score) { return score / (1.0 - score); }
 
-core::AlarmReport judge(const std::vector<RecordingScores>& scores,
-                        const core::DecisionRule& rule, const core::AlarmOptions& options) {
+core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::DecisionRule& rule,
+                        const core::AlarmOptions& options) {
   core::AlarmReport report;
   std::vector<core::AlarmTrack> tracks;
   for (const RecordingScores& r : scores) {

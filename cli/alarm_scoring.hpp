@@ -52,8 +52,8 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
 double baseline_value(double score);
 
 // The alarm figures of `scores` under `rule`, over every recording.
-core::AlarmReport judge(const std::vector<RecordingScores>& scores,
-                        const core::DecisionRule& rule, const core::AlarmOptions& options = {});
+core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::DecisionRule& rule,
+                        const core::AlarmOptions& options = {});
 
 // The rule of `shape` (its k, n and off / on ratio) with the highest on threshold whose recall
 // is at least `recall` (the least false alarms at that recall); shape itself when none reaches it.

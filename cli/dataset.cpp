@@ -89,7 +89,8 @@ core::Result<core::SplitOptions> split_options(const Args& args) {
 void append_sensing_options(std::vector<OptionSpec>& options, const std::string& defaults) {
   options.push_back({"sensing", true,
                      "what is sensed of the traffic: ideal, radar (ACC's) or v2v (CACC's "
-                     "messages); docs/sensing.md (default: " + defaults + ")"});
+                     "messages); docs/sensing.md (default: " +
+                         defaults + ")"});
   options.push_back({"sensing-seed", true, "seed of the sensing noise and losses"});
 }
 

@@ -57,8 +57,8 @@ core::Result<core::FeatureSpec> early_warning_spec(std::string_view features) {
   spec.preset = "custom";
   spec.quantities = {Q::kDx, Q::kDy, Q::kDvx, Q::kDvy};
   spec.missing = core::MissingEncoding::kMask;
-  spec.ego_quantities = {E::kLaneOffset, E::kVy, E::kAy, E::kVx, E::kAx, E::kLanesLeft,
-                         E::kLanesRight};
+  spec.ego_quantities = {E::kLaneOffset, E::kVy,        E::kAy,        E::kVx,
+                         E::kAx,         E::kLanesLeft, E::kLanesRight};
   LANECAST_RETURN_IF_ERROR(spec.validate());
   return spec;
 }
@@ -160,14 +160,13 @@ core::Result<std::vector<RecordingScores>> logistic_scores(
   const std::size_t last = per_window - per_frame;
   std::vector<RecordingScores> out;
   for (const core::Recording* r : test) {
-    out.push_back(frame_scores(*r, spec, core::RoleSource::kRecorded, sensing.range_m,
-                               sensing.field_of_view_deg,
-                               [&](const float* windows, std::size_t n, float* scores) {
-                                 for (std::size_t i = 0; i < n; ++i) {
-                                   scores[i] = static_cast<float>(
-                                       lr.probability(windows + i * per_window + last));
-                                 }
-                               }));
+    out.push_back(frame_scores(
+        *r, spec, core::RoleSource::kRecorded, sensing.range_m, sensing.field_of_view_deg,
+        [&](const float* windows, std::size_t n, float* scores) {
+          for (std::size_t i = 0; i < n; ++i) {
+            scores[i] = static_cast<float>(lr.probability(windows + i * per_window + last));
+          }
+        }));
   }
   return out;
 }

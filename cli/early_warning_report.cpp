@@ -13,7 +13,6 @@ namespace lanecast::cli {
 
 namespace {
 
-
 std::string ids_text(const std::vector<int>& ids) {
   std::string s;
   for (int id : ids) {
@@ -60,14 +59,13 @@ std::string headline_table(const EarlyWarningReport& r) {
       "|---|---|---|---|---|---|---|---|---|\n";
   for (const ArmResult& a : r.arms) {
     const core::AlarmIntervals ci = core::bootstrap_intervals(a.report, r.seed);
-    t += core::format_text("| %s | %s | %s | %s | %s | %d of %d | %zu | %.1f | on %.3f, off %.3f, %d of %d frames |\n",
-                a.name.c_str(), a.sensing.c_str(),
-                with_interval(a.report.recall(), ci.recall, 3).c_str(),
-                with_interval(a.report.median_lead_s(), ci.median_lead_s, 2).c_str(),
-                with_interval(a.report.false_alarms_per_hour(), ci.false_alarms_per_hour, 2)
-                    .c_str(),
-                a.false_alarms_at_aborts, a.report.false_alarms, a.report.lane_changes.size(), a.report.exposure_hours, a.rule.on_threshold,
-                a.rule.off_threshold, a.rule.k, a.rule.n);
+    t += core::format_text(
+        "| %s | %s | %s | %s | %s | %d of %d | %zu | %.1f | on %.3f, off %.3f, %d of %d frames |\n",
+        a.name.c_str(), a.sensing.c_str(), with_interval(a.report.recall(), ci.recall, 3).c_str(),
+        with_interval(a.report.median_lead_s(), ci.median_lead_s, 2).c_str(),
+        with_interval(a.report.false_alarms_per_hour(), ci.false_alarms_per_hour, 2).c_str(),
+        a.false_alarms_at_aborts, a.report.false_alarms, a.report.lane_changes.size(),
+        a.report.exposure_hours, a.rule.on_threshold, a.rule.off_threshold, a.rule.k, a.rule.n);
   }
   return t;
 }
@@ -82,19 +80,20 @@ std::string baseline_table(const EarlyWarningReport& r) {
     for (const auto& [name, reports] : a.baselines) {
       const auto& [at_recall, at_lead] = reports;
       t += core::format_text("| %s | %s | %.2f, %s | %s | %.2f, %.3f | %s |\n", a.name.c_str(),
-                  name.c_str(), at_recall.false_alarms_per_hour(),
-                  seconds_text(at_recall.median_lead_s()).c_str(),
-                  ratio_text(model_fa, at_recall.false_alarms_per_hour()).c_str(),
-                  at_lead.false_alarms_per_hour(), at_lead.recall(),
-                  ratio_text(model_fa, at_lead.false_alarms_per_hour()).c_str());
+                             name.c_str(), at_recall.false_alarms_per_hour(),
+                             seconds_text(at_recall.median_lead_s()).c_str(),
+                             ratio_text(model_fa, at_recall.false_alarms_per_hour()).c_str(),
+                             at_lead.false_alarms_per_hour(), at_lead.recall(),
+                             ratio_text(model_fa, at_lead.false_alarms_per_hour()).c_str());
     }
   }
   return t;
 }
 
 std::string calibration_table(const EarlyWarningReport& r) {
-  std::string t = "| model | windows | expected calibration error | predicted -> observed by bin |\n"
-                  "|---|---|---|---|\n";
+  std::string t =
+      "| model | windows | expected calibration error | predicted -> observed by bin |\n"
+      "|---|---|---|---|\n";
   for (const ArmResult& a : r.arms) {
     std::string bins;
     for (const ReliabilityBin& b : a.calibration.bins) {
@@ -102,7 +101,7 @@ std::string calibration_table(const EarlyWarningReport& r) {
       bins += core::format_text("%s%.2f->%.2f", bins.empty() ? "" : ", ", b.predicted, b.observed);
     }
     t += core::format_text("| %s | %zu | %.4f | %s |\n", a.name.c_str(), a.calibration.windows,
-                a.calibration.expected_calibration_error, bins.c_str());
+                           a.calibration.expected_calibration_error, bins.c_str());
   }
   return t;
 }
@@ -154,8 +153,8 @@ ChartSeries curve_series(const std::string& name, const std::string& colour,
   return s;
 }
 
-const std::vector<std::string> kColours = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e",
-                                           "#8c564b", "#17becf"};
+const std::vector<std::string> kColours = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
+                                           "#ff7f0e", "#8c564b", "#17becf"};
 
 std::string tradeoff_plot(const ArmResult& a) {
   std::vector<ChartSeries> series = {curve_series(a.name + " (LSTM)", kColours[0], a.curve)};
@@ -179,7 +178,8 @@ std::string lead_plot(const EarlyWarningReport& r) {
     std::sort(leads.begin(), leads.end());
     ChartSeries s{a.name, kColours[c++ % kColours.size()], {}};
     for (std::size_t i = 0; i < leads.size(); ++i) {
-      s.points.emplace_back(leads[i], static_cast<double>(i + 1) / static_cast<double>(leads.size()));
+      s.points.emplace_back(leads[i],
+                            static_cast<double>(i + 1) / static_cast<double>(leads.size()));
     }
     series.push_back(std::move(s));
   }
@@ -217,7 +217,7 @@ nlohmann::json curve_json(const std::vector<CurvePoint>& curve) {
     j.push_back({{"threshold", p.threshold},
                  {"recall", p.recall},
                  {"median_lead_s", std::isfinite(p.median_lead_s) ? nlohmann::json(p.median_lead_s)
-                                                                   : nlohmann::json(nullptr)},
+                                                                  : nlohmann::json(nullptr)},
                  {"false_alarms_per_vehicle_hour", p.false_alarms_per_hour}});
   }
   return j;
@@ -234,7 +234,8 @@ nlohmann::json results_json(const EarlyWarningReport& r) {
     }
     nlohmann::json bins = nlohmann::json::array();
     for (const ReliabilityBin& b : a.calibration.bins) {
-      bins.push_back({{"predicted", b.predicted}, {"observed", b.observed}, {"windows", b.windows}});
+      bins.push_back(
+          {{"predicted", b.predicted}, {"observed", b.observed}, {"windows", b.windows}});
     }
     arms.push_back({{"name", a.name},
                     {"features", a.features},
@@ -267,8 +268,10 @@ nlohmann::json results_json(const EarlyWarningReport& r) {
 std::string readme(const EarlyWarningReport& r) {
   std::string data;
   for (const std::string& d : r.data) data += " --data " + d;
-  std::string s = "# Early warning, scored per alarm\n\nMade by:\n\n```sh\nlanecast experiment "
-                  "early-warning" + data + " --out reports/early-warning\n```\n\n";
+  std::string s =
+      "# Early warning, scored per alarm\n\nMade by:\n\n```sh\nlanecast experiment "
+      "early-warning" +
+      data + " --out reports/early-warning\n```\n\n";
   s += core::format_text(
       "Data: recordings of simulated location %d held out for testing (%s), validation %s (model "
       "selection and the decision rule), training %s. Every frame of every test vehicle is served, "
@@ -288,14 +291,17 @@ std::string readme(const EarlyWarningReport& r) {
   s += "\n## The goals\n\n" + goals_table(r);
   s += "\n## Beside the baselines\n\nEach baseline's threshold is set so that it reaches the "
        "model's recall (left), or its median lead (right); 'model's advantage' is the "
-       "baseline's false alarms over the model's.\n\n" + baseline_table(r);
+       "baseline's false alarms over the model's.\n\n" +
+       baseline_table(r);
   s += "\n## Calibration\n\nP(change) against the share of windows that cross within the "
-       "horizon, test windows at the natural ratio.\n\n" + calibration_table(r);
+       "horizon, test windows at the natural ratio.\n\n" +
+       calibration_table(r);
   s += "\n## Plots\n\n- [lead_times.svg](lead_times.svg): lead-time distributions\n"
        "- [reliability.svg](reliability.svg): calibration\n";
   for (std::size_t i = 0; i < r.arms.size(); ++i) {
-    s += core::format_text("- [tradeoff_%zu.svg](tradeoff_%zu.svg): %s, false alarms against lead time\n",
-                i + 1, i + 1, r.arms[i].name.c_str());
+    s += core::format_text(
+        "- [tradeoff_%zu.svg](tradeoff_%zu.svg): %s, false alarms against lead time\n", i + 1,
+        i + 1, r.arms[i].name.c_str());
   }
   s += "\nFigures as JSON: results.json.\n";
   return s;
@@ -314,8 +320,8 @@ core::Status write_early_warning_report(const EarlyWarningReport& report, const 
   LANECAST_RETURN_IF_ERROR(core::write_file(dir / "lead_times.svg", lead_plot(report)));
   LANECAST_RETURN_IF_ERROR(core::write_file(dir / "reliability.svg", reliability_plot(report)));
   for (std::size_t i = 0; i < report.arms.size(); ++i) {
-    LANECAST_RETURN_IF_ERROR(core::write_file(
-        dir / ("tradeoff_" + std::to_string(i + 1) + ".svg"), tradeoff_plot(report.arms[i])));
+    LANECAST_RETURN_IF_ERROR(core::write_file(dir / ("tradeoff_" + std::to_string(i + 1) + ".svg"),
+                                              tradeoff_plot(report.arms[i])));
   }
   return core::Status::ok();
 }

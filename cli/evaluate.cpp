@@ -19,22 +19,22 @@ namespace {
 
 std::vector<OptionSpec> evaluate_options() {
   std::vector<OptionSpec> o = {
-    {"model", true, "model file (required)"},
-    {"data", true, "folder of highD-format recordings (repeatable; required)"},
-    {"split", true,
-     "test (default: the recordings the model's training held out), validation, train, or all"},
-    {"recording", true, "only this recording id (repeatable; overrides --split)"},
-    {"natural-stride", true,
-     "lane-keeping windows every this many frames for the natural-ratio set (default 25)"},
-    {"alarms", true,
-     "score alarms on every frame of the recordings (the model's decision rule, per vehicle): "
-     "yes (default) or no"},
-    {"curve", false,
-     "also print recall, median lead and false alarms at 40 thresholds (the rule's shape kept)"},
-    {"csv", true, "write every window's score to this CSV file"},
-    {"json", true, "write the figures to this JSON file"},
-    {"help", false, "show this help"},
-};
+      {"model", true, "model file (required)"},
+      {"data", true, "folder of highD-format recordings (repeatable; required)"},
+      {"split", true,
+       "test (default: the recordings the model's training held out), validation, train, or all"},
+      {"recording", true, "only this recording id (repeatable; overrides --split)"},
+      {"natural-stride", true,
+       "lane-keeping windows every this many frames for the natural-ratio set (default 25)"},
+      {"alarms", true,
+       "score alarms on every frame of the recordings (the model's decision rule, per vehicle): "
+       "yes (default) or no"},
+      {"curve", false,
+       "also print recall, median lead and false alarms at 40 thresholds (the rule's shape kept)"},
+      {"csv", true, "write every window's score to this CSV file"},
+      {"json", true, "write the figures to this JSON file"},
+      {"help", false, "show this help"},
+  };
   append_sensing_options(o, "the profile and seed the model was trained under");
   return o;
 }
@@ -58,8 +58,8 @@ core::Result<std::vector<int>> evaluation_recordings(const Args& args,
   const std::string part = *args.string("split", "test");
   if (!only.empty() || part == "all") return only;
   if (part != "test" && part != "validation" && part != "train") {
-    return core::Status::invalid_argument("--split: expected test, validation, train or all, got '" +
-                                          part + "'");
+    return core::Status::invalid_argument(
+        "--split: expected test, validation, train or all, got '" + part + "'");
   }
   std::vector<int> ids = provenance_recordings(def.provenance, part);
   if (ids.empty()) {
@@ -144,9 +144,10 @@ nlohmann::json evaluate_alarms(const core::Model& model,
               core::format_alarm_report(report, seed).c_str());
   if (curve) {
     for (const CurvePoint& p : alarm_curve(scores, rule)) {
-      std::printf("         at %.4f: recall %.3f, median lead %.2f s, %.2f false alarms per "
-                  "vehicle-hour\n",
-                  p.threshold, p.recall, p.median_lead_s, p.false_alarms_per_hour);
+      std::printf(
+          "         at %.4f: recall %.3f, median lead %.2f s, %.2f false alarms per "
+          "vehicle-hour\n",
+          p.threshold, p.recall, p.median_lead_s, p.false_alarms_per_hour);
       j["curve"].push_back({{"threshold", p.threshold},
                             {"recall", p.recall},
                             {"median_lead_s", p.median_lead_s},
@@ -197,9 +198,10 @@ int run_evaluate(const std::vector<std::string>& argv) {
     if (!s.is_ok()) return fail("evaluate", s, kExitUsage);
   }
   if (alarms != "yes" && alarms != "no") {
-    return fail("evaluate",
-                core::Status::invalid_argument("--alarms: expected yes or no, got '" + alarms + "'"),
-                kExitUsage);
+    return fail(
+        "evaluate",
+        core::Status::invalid_argument("--alarms: expected yes or no, got '" + alarms + "'"),
+        kExitUsage);
   }
   if (model_path.empty())
     return fail("evaluate", core::Status::invalid_argument("--model FILE is required"), kExitUsage);

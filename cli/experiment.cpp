@@ -105,7 +105,8 @@ int run_experiment(const std::vector<std::string>& argv) {
   if (argv.empty() || argv.front() != "paper") {
     return fail("experiment",
                 core::Status::invalid_argument("expected an experiment name, paper, horizon or "
-                                               "early-warning (usage: " + usage + ")"),
+                                               "early-warning (usage: " +
+                                               usage + ")"),
                 kExitUsage);
   }
   const std::vector<std::string> rest(argv.begin() + 1, argv.end());

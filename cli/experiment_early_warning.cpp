@@ -143,12 +143,11 @@ core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& 
   result.report = judge(scores, result.rule);
   result.false_alarms_at_aborts = false_alarms_at_aborts(result.report, truth);
   result.curve = alarm_curve(scores, result.rule);
-  core::Result<Calibration> calibration =
-      calibration_of(*trained->model, test, profile, c.recipe);
+  core::Result<Calibration> calibration = calibration_of(*trained->model, test, profile, c.recipe);
   if (!calibration) return calibration.status();
   result.calibration = *calibration;
-  core::Result<std::vector<RecordingScores>> logistic = logistic_scores(
-      pick(recordings, c.parts.train), test, *spec, profile, c.recipe);
+  core::Result<std::vector<RecordingScores>> logistic =
+      logistic_scores(pick(recordings, c.parts.train), test, *spec, profile, c.recipe);
   if (!logistic) return logistic.status();
   score_baselines(test, *logistic, result);
   std::printf("%-14s %s (rule on %.3f, %d of %d; %.0f s, best epoch %d)\n", result.name.c_str(),

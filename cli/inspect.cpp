@@ -61,8 +61,10 @@ void print_lateral_realism(const std::vector<const core::Recording*>& recordings
   std::printf("\nlateral motion against published measurements (docs/simulation.md):\n");
   for (const core::RealismRow& r : rows) {
     std::printf("  %-6s %s\n         measured: %s\n         target:   %s  [%s]\n",
-                !r.checked ? "info" : r.within ? "ok" : "OUTSIDE", r.quantity.c_str(),
-                r.measured.c_str(), r.target.c_str(), r.source.c_str());
+                !r.checked ? "info"
+                : r.within ? "ok"
+                           : "OUTSIDE",
+                r.quantity.c_str(), r.measured.c_str(), r.target.c_str(), r.source.c_str());
   }
 }
 

@@ -115,11 +115,11 @@ int run_loadgen(const std::vector<std::string>& argv) {
   const auto flood_start = args->number("flood-start", 10.0, 0.0, 86400.0);
   const auto flood_duration = args->number("flood-duration", 2.0, 0.0, 86400.0);
   for (const core::Status& s :
-       {vehicles.status(), rate.status(), duration.status(), warmup.status(), ramp.status(),
-        partitions.status(), prefix.status(), domain.status(), deadline.status(), frames.status(),
-        coalesce.status(), flow.status(), seed.status(), reidentify.status(), max_p99.status(),
-        min_rate.status(), step.status(), flood_rate.status(), flood_start.status(),
-        flood_duration.status()}) {
+       {vehicles.status(), rate.status(),       duration.status(),    warmup.status(),
+        ramp.status(),     partitions.status(), prefix.status(),      domain.status(),
+        deadline.status(), frames.status(),     coalesce.status(),    flow.status(),
+        seed.status(),     reidentify.status(), max_p99.status(),     min_rate.status(),
+        step.status(),     flood_rate.status(), flood_start.status(), flood_duration.status()}) {
     if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
   }
   o.vehicles = vehicles.value();

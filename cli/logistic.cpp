@@ -53,5 +53,4 @@ Logistic fit_logistic(const core::SampleSet& train) {
   return m;
 }
 
-
 }  // namespace lanecast::cli

@@ -12,15 +12,16 @@ namespace {
 
 std::vector<OptionSpec> replay_options() {
   std::vector<OptionSpec> o = {
-    {"recording", true, "recording id in DIR (default: the first one)"},
-    {"speed", true, "1 (real time, default), 10, ... or max"},
-    {"partition", true, "DDS partition to publish in (repeatable; default: the default partition)"},
-    {"domain", true, "DDS domain id (default: CYCLONEDDS_URI's, else 0)"},
-    {"segment", true, "road segment id of the samples (default 1)"},
-    {"from-frame", true, "first frame (default 1)"},
-    {"to-frame", true, "last frame (default: the last)"},
-    {"wait", true, "seconds to wait for a subscriber before the first frame (default 10)"},
-    {"help", false, "show this help"},
+      {"recording", true, "recording id in DIR (default: the first one)"},
+      {"speed", true, "1 (real time, default), 10, ... or max"},
+      {"partition", true,
+       "DDS partition to publish in (repeatable; default: the default partition)"},
+      {"domain", true, "DDS domain id (default: CYCLONEDDS_URI's, else 0)"},
+      {"segment", true, "road segment id of the samples (default 1)"},
+      {"from-frame", true, "first frame (default 1)"},
+      {"to-frame", true, "last frame (default: the last)"},
+      {"wait", true, "seconds to wait for a subscriber before the first frame (default 10)"},
+      {"help", false, "show this help"},
   };
   append_sensing_options(o);
   return o;
@@ -101,10 +102,11 @@ int run_replay(const std::vector<std::string>& argv) {
   }
   if (sensing->profile.limits_view()) {
     // Which neighbours an ego's own radar sees is the service's sensor view, not the states.
-    std::printf("replay: serve with lanecastd --sensor_view.enabled=true --sensor_view.range_m=%g "
-                "--sensor_view.field_of_view_deg=%g (and the model's preset in "
-                "sensor_view.presets) for the live path to see what the offline one does\n",
-                sensing->profile.range_m, sensing->profile.field_of_view_deg);
+    std::printf(
+        "replay: serve with lanecastd --sensor_view.enabled=true --sensor_view.range_m=%g "
+        "--sensor_view.field_of_view_deg=%g (and the model's preset in "
+        "sensor_view.presets) for the live path to see what the offline one does\n",
+        sensing->profile.range_m, sensing->profile.field_of_view_deg);
   }
   std::printf("replay: recording %02d (%d frames, %zu vehicles) at %s\n", id,
               recording->num_frames(), recording->tracks.size(),

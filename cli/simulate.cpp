@@ -72,16 +72,16 @@ int run_simulate(const std::vector<std::string>& argv) {
   core::Result<double> flow = args->number("flow", 0.0, 1.0, 8000.0);
   core::Result<double> trucks = args->number("truck-share", -1.0, 0.0, 1.0);
   const core::LaneChangeMix mix_defaults;
-  core::Result<double> aborted = args->number("aborted-share", mix_defaults.aborted_share, 0.0, 0.5);
+  core::Result<double> aborted =
+      args->number("aborted-share", mix_defaults.aborted_share, 0.0, 0.5);
   core::Result<double> fragmented =
       args->number("fragmented-share", mix_defaults.fragmented_share, 0.0, 1.0);
   core::Result<double> warmup = args->number("warmup", 200.0, 0.0, 3600.0);
   core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
   for (const core::Status& s :
        {count.status(), first_id.status(), seed.status(), minutes.status(), location.status(),
-        lanes.status(),
-        flow.status(), trucks.status(), aborted.status(), fragmented.status(), warmup.status(),
-        jobs.status()}) {
+        lanes.status(), flow.status(), trucks.status(), aborted.status(), fragmented.status(),
+        warmup.status(), jobs.status()}) {
     if (!s.is_ok()) return fail("simulate", s, kExitUsage);
   }
   double limit_kmh = 0.0;  // 0: by location

@@ -255,9 +255,10 @@ core::Result<core::DecisionRule> choose_decision(const core::Model& model,
   }
   const core::DecisionRule rule =
       rule_for_budget(scores_of(model, val, sensing.profile), warning.shape, warning.budget);
-  std::printf("decision rule chosen on validation for <= %.2f false alarms per vehicle-hour: on "
-              "%.4f, off %.4f, %d of %d frames\n",
-              warning.budget, rule.on_threshold, rule.off_threshold, rule.k, rule.n);
+  std::printf(
+      "decision rule chosen on validation for <= %.2f false alarms per vehicle-hour: on "
+      "%.4f, off %.4f, %d of %d frames\n",
+      warning.budget, rule.on_threshold, rule.off_threshold, rule.k, rule.n);
   return rule;
 }
 
@@ -279,14 +280,15 @@ nlohmann::json held_out_metrics(const core::Model& model, const Dataset& data,
     std::printf("%s (%zu windows, %s): %s\n", name, set->size(),
                 warning ? "natural ratio" : "balanced", format_metrics(m).c_str());
     if (!warning) continue;
-    const std::vector<int>& ids =
-        std::string_view(name) == "test" ? data.split.test_recordings
-                                         : data.split.validation_recordings;
-    const core::AlarmReport report =
-        judge(scores_of(model, recordings_of(data.recordings, ids), sensing.profile), model.decision());
+    const std::vector<int>& ids = std::string_view(name) == "test"
+                                      ? data.split.test_recordings
+                                      : data.split.validation_recordings;
+    const core::AlarmReport report = judge(
+        scores_of(model, recordings_of(data.recordings, ids), sensing.profile), model.decision());
     metrics[name]["alarms"] = core::alarm_report_json(report, seed);
     metrics[name]["alarms"].erase("leads_s");
-    std::printf("%s alarms, every frame: %s\n", name, core::format_alarm_report(report, seed).c_str());
+    std::printf("%s alarms, every frame: %s\n", name,
+                core::format_alarm_report(report, seed).c_str());
   }
   return metrics;
 }
@@ -366,8 +368,8 @@ int run_train(const std::vector<std::string>& argv) {
       spec->preset.c_str(), spec->features_per_frame(), spec->frames, to->lstm_layers,
       static_cast<int>(to->units), to->activation == core::Activation::kRelu ? "relu" : "tanh",
       static_cast<int>(to->dense_units),
-      to->output == core::OutputKind::kThreeClass ? "softmax(3)" : "sigmoid", to->epochs,
-      to->batch, to->learning_rate, to->dropout);
+      to->output == core::OutputKind::kThreeClass ? "softmax(3)" : "sigmoid", to->epochs, to->batch,
+      to->learning_rate, to->dropout);
 
   double train_s = 0.0;
   std::size_t windows_seen = 0;
@@ -382,7 +384,8 @@ int run_train(const std::vector<std::string>& argv) {
   def.normalisation = trained->normalisation;
   def.network = trained->network;
   def.decision = core::DecisionRule::threshold(0.5);
-  def.provenance = provenance_of(argv, *dirs, *split, data->split, *to, *trained, *warning, train_s);
+  def.provenance =
+      provenance_of(argv, *dirs, *split, data->split, *to, *trained, *warning, train_s);
   def.provenance["sensing"] = sensing->to_json();
   const core::SampleSet& vector_source = test.size() > 0         ? test
                                          : validation.size() > 0 ? validation
@@ -392,9 +395,9 @@ int run_train(const std::vector<std::string>& argv) {
     return fail("train", s);
   core::Result<std::shared_ptr<const core::Model>> model = core::Model::create(def);
   if (!model) return fail("train", model.status());
-  core::Result<core::DecisionRule> rule = choose_decision(
-      **model, recordings_of(data->recordings, data->split.validation_recordings), *sensing,
-      *warning);
+  core::Result<core::DecisionRule> rule =
+      choose_decision(**model, recordings_of(data->recordings, data->split.validation_recordings),
+                      *sensing, *warning);
   if (!rule) return fail("train", rule.status());
   def.decision = *rule;
   model = core::Model::create(def);

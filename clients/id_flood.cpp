@@ -1,6 +1,6 @@
 #include "clients/id_flood.hpp"
 
-#include "service/dds/wire.hpp"
+#include "wire/conversions.hpp"
 
 namespace lanecast::clients {
 namespace {
@@ -13,9 +13,9 @@ constexpr std::int32_t kFloodIdBase = 2'100'000'000;
 IdFlood::IdFlood(const IdFloodOptions& options, dds_entity_t publisher, dds_entity_t topic)
     : options_(options) {
   if (options_.ids_per_s <= 0.0) return;
-  dds::Qos q;
-  dds::vehicle_state_writer_qos(q, 1);
-  writer_ = dds::Entity(dds_create_writer(publisher, topic, q.get(), nullptr), "flood writer");
+  wire::Qos q;
+  wire::vehicle_state_writer_qos(q, 1);
+  writer_ = wire::Entity(dds_create_writer(publisher, topic, q.get(), nullptr), "flood writer");
 }
 
 void IdFlood::write_frame(double t_s, std::int64_t frame_time_ns, std::int64_t frame_period_ns,
@@ -30,7 +30,7 @@ void IdFlood::write_frame(double t_s, std::int64_t frame_time_ns, std::int64_t f
   lanecast_VehicleState state{};
   for (std::int64_t i = 0; i < count; ++i) {
     const core::SimVehicle& v = vehicles[static_cast<std::size_t>(sent_ % vehicles.size())];
-    service::VehicleSample s;
+    wire::VehicleSample s;
     s.vehicle_id = kFloodIdBase + static_cast<std::int32_t>(sent_ % 40'000'000);
     s.source_time_ns = frame_time_ns + 1 + i * (frame_period_ns - 1) / count;
     s.segment_id = segment_id;
@@ -44,7 +44,7 @@ void IdFlood::write_frame(double t_s, std::int64_t frame_time_ns, std::int64_t f
     s.width_m = v.width_m;
     s.lane_id = v.lane_id;
     s.driving_direction = v.direction;
-    dds::sample_to_wire(s, state);
+    wire::sample_to_wire(s, state);
     if (dds_write(writer_.get(), &state) >= 0) ++sent_;
   }
   dds_write_flush(writer_.get());

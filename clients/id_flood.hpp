@@ -7,13 +7,13 @@
 #include <span>
 
 #include "core/sim/simulator.hpp"
-#include "service/dds/topics.hpp"
+#include "wire/topics.hpp"
 
 namespace lanecast::clients {
 
 struct IdFloodOptions {
-  double ids_per_s = 0.0;   // 0: no flood
-  double start_s = 0.0;     // after the load generator's start
+  double ids_per_s = 0.0;  // 0: no flood
+  double start_s = 0.0;    // after the load generator's start
   double duration_s = 0.0;
 };
 
@@ -31,7 +31,7 @@ class IdFlood {
 
  private:
   IdFloodOptions options_;
-  dds::Entity writer_;
+  wire::Entity writer_;
   double owed_ = 0.0;  // ids due but not yet written (a frame's share is fractional)
   std::uint64_t sent_ = 0;
 };

@@ -1,5 +1,7 @@
 #include "clients/loadgen.hpp"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -13,9 +15,8 @@
 
 #include "clients/latency_histogram.hpp"
 #include "core/sim/simulator.hpp"
-#include "service/dds/topics.hpp"
-#include "service/dds/wire.hpp"
-#include "service/ops/thread_name.hpp"
+#include "wire/conversions.hpp"
+#include "wire/topics.hpp"
 
 namespace lanecast::clients {
 
@@ -53,13 +54,13 @@ class Receiver {
   Receiver(dds_entity_t intent_reader, dds_entity_t status_reader, dds_entity_t participant,
            const LoadgenOptions& options)
       : intents_(intent_reader), statuses_(status_reader), options_(options) {
-    waitset_ = dds::Entity(dds_create_waitset(participant), "create waitset");
-    guard_ = dds::Entity(dds_create_guardcondition(participant), "create guard");
-    dds::check(dds_waitset_attach(waitset_.get(), guard_.get(), 0), "attach guard");
-    dds::check(dds_set_status_mask(intents_, DDS_DATA_AVAILABLE_STATUS), "status mask");
-    dds::check(dds_waitset_attach(waitset_.get(), intents_, 1), "attach intents");
+    waitset_ = wire::Entity(dds_create_waitset(participant), "create waitset");
+    guard_ = wire::Entity(dds_create_guardcondition(participant), "create guard");
+    wire::check(dds_waitset_attach(waitset_.get(), guard_.get(), 0), "attach guard");
+    wire::check(dds_set_status_mask(intents_, DDS_DATA_AVAILABLE_STATUS), "status mask");
+    wire::check(dds_waitset_attach(waitset_.get(), intents_, 1), "attach intents");
     thread_ = std::thread([this] {
-      service::name_this_thread("lg-receive");
+      pthread_setname_np(pthread_self(), "lg-receive");  // as top -H and perf show it
       run();
     });
   }
@@ -177,7 +178,7 @@ class Receiver {
           const auto* s = static_cast<const lanecast_ServiceStatus*>(samples[i]);
           double& p99 = seconds_[second].service_p99_ms;
           p99 = std::max(p99, s->latency_p99_ms);
-          last_status = dds::status_to_json(*s);
+          last_status = wire::status_to_json(*s);
           status_deadline_missed = s->deadline_missed;
           status_superseded = s->superseded;
         }
@@ -213,8 +214,8 @@ class Receiver {
   dds_entity_t intents_;
   dds_entity_t statuses_;
   LoadgenOptions options_;
-  dds::Entity waitset_;
-  dds::Entity guard_;
+  wire::Entity waitset_;
+  wire::Entity guard_;
   std::atomic<bool> stop_{false};
   std::atomic<std::int64_t> first_frame_{std::numeric_limits<std::int64_t>::max()};
   std::atomic<std::int64_t> last_frame_{std::numeric_limits<std::int64_t>::max()};
@@ -306,7 +307,7 @@ core::Result<LoadgenReport> run_loadgen(
   LoadgenReport report;
   try {
     // Write batching: a segment's frame goes out in few packets (flushed per frame).
-    dds::Topics topics = dds::create_topics(options.domain_id, dds::kAllTopics, true);
+    wire::Topics topics = wire::create_topics(options.domain_id, wire::kAllTopics, true);
     const dds_entity_t participant = topics.participant.get();
     std::vector<std::string> names;
     if (options.partitions == 1 && options.partition_prefix.empty()) {
@@ -316,36 +317,36 @@ core::Result<LoadgenReport> run_loadgen(
         names.push_back(options.partition_prefix + "-" + std::to_string(i));
       }
     }
-    std::vector<dds::Entity> publishers;
-    std::vector<dds::Entity> writers;
-    std::vector<dds::Entity> geometry_writers;
+    std::vector<wire::Entity> publishers;
+    std::vector<wire::Entity> writers;
+    std::vector<wire::Entity> geometry_writers;
     for (const std::string& name : names) {
-      dds::Qos pq;
+      wire::Qos pq;
       pq.partitions({name});
       publishers.emplace_back(dds_create_publisher(participant, pq.get(), nullptr), "publisher");
-      dds::Qos wq;
-      dds::vehicle_state_writer_qos(wq, 1);
+      wire::Qos wq;
+      wire::vehicle_state_writer_qos(wq, 1);
       writers.emplace_back(
           dds_create_writer(publishers.back().get(), topics.vehicle_state.get(), wq.get(), nullptr),
           "VehicleState writer");
-      dds::Qos gq;
-      dds::road_geometry_qos(gq);
+      wire::Qos gq;
+      wire::road_geometry_qos(gq);
       geometry_writers.emplace_back(
           dds_create_writer(publishers.back().get(), topics.road_geometry.get(), gq.get(), nullptr),
           "RoadGeometry writer");
     }
     IdFlood flood(options.flood, publishers.front().get(), topics.vehicle_state.get());
-    dds::Qos sq;
+    wire::Qos sq;
     sq.partitions(names);
-    dds::Entity subscriber(dds_create_subscriber(participant, sq.get(), nullptr), "subscriber");
-    dds::Qos iq;
-    dds::intent_reader_qos(iq, 4, 0);
-    dds::Entity intent_reader(
+    wire::Entity subscriber(dds_create_subscriber(participant, sq.get(), nullptr), "subscriber");
+    wire::Qos iq;
+    wire::intent_reader_qos(iq, 4, 0);
+    wire::Entity intent_reader(
         dds_create_reader(subscriber.get(), topics.intent.get(), iq.get(), nullptr),
         "intent reader");
-    dds::Qos stq;
-    dds::status_qos(stq);
-    dds::Entity status_reader(
+    wire::Qos stq;
+    wire::status_qos(stq);
+    wire::Entity status_reader(
         dds_create_reader(subscriber.get(), topics.status.get(), stq.get(), nullptr),
         "status reader");
 
@@ -401,7 +402,7 @@ core::Result<LoadgenReport> run_loadgen(
       meta.upper_lane_markings_m = sim.upper_markings_m();
       meta.lower_lane_markings_m = sim.lower_markings_m();
       lanecast_RoadGeometry g{};
-      if (dds::geometry_to_wire(segments[k].segment_id, meta, g)) {
+      if (wire::geometry_to_wire(segments[k].segment_id, meta, g)) {
         dds_write(geometry_writers[segments[k].partition].get(), &g);
         dds_write_flush(geometry_writers[segments[k].partition].get());
       }
@@ -525,7 +526,7 @@ core::Result<LoadgenReport> run_loadgen(
         for (const std::size_t i : order) {
           const core::SimVehicle& v = vs[i];
           const std::int32_t id = seg.seen_now[i];
-          service::VehicleSample s;
+          wire::VehicleSample s;
           s.vehicle_id = id;
           s.source_time_ns = t0_ns + f * kFramePeriodNs + phase_ns;
           s.frame = f;
@@ -540,7 +541,7 @@ core::Result<LoadgenReport> run_loadgen(
           s.width_m = v.width_m;
           s.lane_id = v.lane_id;
           s.driving_direction = v.direction;
-          dds::sample_to_wire(s, state);
+          wire::sample_to_wire(s, state);
           if (dds_write(writer, &state) < 0) continue;
           const auto bit = static_cast<std::size_t>(id - base);
           if (bit >= seg.ids_seen.size())
@@ -586,7 +587,7 @@ core::Result<LoadgenReport> run_loadgen(
         dds_unregister_instance(writers[seg.partition].get(), &state);
       }
     }
-    for (const dds::Entity& w : writers) dds_write_flush(w.get());
+    for (const wire::Entity& w : writers) dds_write_flush(w.get());
     std::this_thread::sleep_for(
         std::chrono::duration<double, std::milli>(options.deadline_ms + 1200.0));
     receiver.stop();
@@ -617,7 +618,7 @@ core::Result<LoadgenReport> run_loadgen(
     for (const int s : receiver.seconds_received()) {
       if (s >= static_cast<int>(options.warmup_s)) report.timeline.push_back(second_of(s));
     }
-  } catch (const dds::DdsError& e) {
+  } catch (const wire::DdsError& e) {
     return core::Status::io_error(std::string("DDS: ") + e.what());
   }
   return report;

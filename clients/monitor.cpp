@@ -7,8 +7,8 @@
 #include <unordered_map>
 
 #include "clients/latency_histogram.hpp"
-#include "service/dds/topics.hpp"
-#include "service/dds/wire.hpp"
+#include "wire/conversions.hpp"
+#include "wire/topics.hpp"
 
 namespace lanecast::clients {
 
@@ -45,19 +45,19 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
   }
   MonitorReport report;
   try {
-    dds::Topics topics = dds::create_topics(options.domain_id, dds::kOutputTopics);
-    dds::Qos sq;
+    wire::Topics topics = wire::create_topics(options.domain_id, wire::kOutputTopics);
+    wire::Qos sq;
     sq.partitions(options.partitions);
-    dds::Entity subscriber(dds_create_subscriber(topics.participant.get(), sq.get(), nullptr),
-                           "create subscriber");
-    dds::Qos iq;
-    dds::intent_reader_qos(iq, 8, static_cast<std::int64_t>(options.requested_deadline_ms * 1e6),
-                           options.exclusive);
-    dds::Entity reader(dds_create_reader(subscriber.get(), topics.intent.get(), iq.get(), nullptr),
-                       "create intent reader");
-    dds::Qos stq;
-    dds::status_qos(stq);
-    dds::Entity status_reader(
+    wire::Entity subscriber(dds_create_subscriber(topics.participant.get(), sq.get(), nullptr),
+                            "create subscriber");
+    wire::Qos iq;
+    wire::intent_reader_qos(iq, 8, static_cast<std::int64_t>(options.requested_deadline_ms * 1e6),
+                            options.exclusive);
+    wire::Entity reader(dds_create_reader(subscriber.get(), topics.intent.get(), iq.get(), nullptr),
+                        "create intent reader");
+    wire::Qos stq;
+    wire::status_qos(stq);
+    wire::Entity status_reader(
         dds_create_reader(subscriber.get(), topics.status.get(), stq.get(), nullptr),
         "create status reader");
 
@@ -152,7 +152,7 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
         const auto i = static_cast<std::size_t>(k);
         if (infos[i].valid_data) {
           report.service_status =
-              dds::status_to_json(*static_cast<const lanecast_ServiceStatus*>(samples[i]));
+              wire::status_to_json(*static_cast<const lanecast_ServiceStatus*>(samples[i]));
         }
       }
       if (ns > 0) dds_return_loan(status_reader.get(), samples.data(), ns);
@@ -186,7 +186,7 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
     report.service_p50_ms = service.quantile_ms(0.5);
     report.service_p99_ms = service.quantile_ms(0.99);
     for (const auto& [model, score] : scores) report.scores[model] = score->to_json();
-  } catch (const dds::DdsError& e) {
+  } catch (const wire::DdsError& e) {
     return core::Status::io_error(std::string("DDS: ") + e.what());
   }
   return report;

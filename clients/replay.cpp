@@ -4,8 +4,8 @@
 #include <cmath>
 #include <thread>
 
-#include "service/dds/topics.hpp"
-#include "service/dds/wire.hpp"
+#include "wire/conversions.hpp"
+#include "wire/topics.hpp"
 
 namespace lanecast::clients {
 
@@ -41,28 +41,28 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
   ReplayReport report;
   try {
     // Write batching: a frame goes out in few packets (flushed below).
-    dds::Topics topics = dds::create_topics(options.domain_id, dds::kInputTopics, true);
-    dds::Qos pq;
+    wire::Topics topics = wire::create_topics(options.domain_id, wire::kInputTopics, true);
+    wire::Qos pq;
     pq.partitions(options.partitions);
-    dds::Entity publisher(dds_create_publisher(topics.participant.get(), pq.get(), nullptr),
-                          "create publisher");
-    dds::Qos sq;
-    dds::vehicle_state_writer_qos(sq, 0);  // KEEP_ALL: every frame reaches the service
-    dds::Entity writer(
+    wire::Entity publisher(dds_create_publisher(topics.participant.get(), pq.get(), nullptr),
+                           "create publisher");
+    wire::Qos sq;
+    wire::vehicle_state_writer_qos(sq, 0);  // KEEP_ALL: every frame reaches the service
+    wire::Entity writer(
         dds_create_writer(publisher.get(), topics.vehicle_state.get(), sq.get(), nullptr),
         "create VehicleState writer");
-    dds::Qos gq;
-    dds::road_geometry_qos(gq);
-    dds::Entity geometry_writer(
+    wire::Qos gq;
+    wire::road_geometry_qos(gq);
+    wire::Entity geometry_writer(
         dds_create_writer(publisher.get(), topics.road_geometry.get(), gq.get(), nullptr),
         "create RoadGeometry writer");
 
     lanecast_RoadGeometry geometry{};
-    if (!dds::geometry_to_wire(options.segment_id, recording.meta, geometry)) {
+    if (!wire::geometry_to_wire(options.segment_id, recording.meta, geometry)) {
       return core::Status::invalid_argument(
           "the recording has more than 8 lane markings per carriageway");
     }
-    dds::check(dds_write(geometry_writer.get(), &geometry), "write RoadGeometry");
+    wire::check(dds_write(geometry_writer.get(), &geometry), "write RoadGeometry");
     dds_write_flush(geometry_writer.get());
     if (options.wait_for_reader_s > 0.0 &&
         !wait_for_match(writer.get(), options.wait_for_reader_s)) {
@@ -118,12 +118,12 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
       }
       for (const std::uint32_t index : ordered) {
         const core::TrackRow& row = recording.rows[index];
-        dds::sample_to_wire(
-            service::sample_from_track_row(recording, row,
-                                           report.t0_ns + static_cast<std::int64_t>(f) * period_ns,
-                                           options.segment_id),
+        wire::sample_to_wire(
+            wire::sample_from_track_row(recording, row,
+                                        report.t0_ns + static_cast<std::int64_t>(f) * period_ns,
+                                        options.segment_id),
             state);
-        dds::check(dds_write(writer.get(), &state), "write VehicleState");
+        wire::check(dds_write(writer.get(), &state), "write VehicleState");
         ++report.samples;
       }
       dds_write_flush(writer.get());
@@ -146,7 +146,7 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
     if (options.linger_s > 0.0) {
       dds_wait_for_acks(writer.get(), static_cast<dds_duration_t>(options.linger_s * 1e9));
     }
-  } catch (const dds::DdsError& e) {
+  } catch (const wire::DdsError& e) {
     return core::Status::io_error(std::string("DDS: ") + e.what());
   }
   return report;

@@ -27,3 +27,24 @@ function(lanecast_check_core_deps target)
   endforeach()
   message(STATUS "lanecast: ${target} links only: ${closure}")
 endfunction()
+
+# The wire layer and the clients sit beside the service, not on it: their link closure holds none
+# of the service's libraries and their sources include nothing from service/.
+function(lanecast_check_beside_service target source_dir)
+  set(closure "")
+  _lanecast_collect_links(${target} closure)
+  foreach(lib IN LISTS closure)
+    if(lib MATCHES "^lanecast_service")
+      message(FATAL_ERROR "${target} must not link '${lib}': it sits beside the service")
+    endif()
+  endforeach()
+  file(GLOB_RECURSE sources "${source_dir}/*.cpp" "${source_dir}/*.hpp" "${source_dir}/*.c"
+       "${source_dir}/*.h")
+  foreach(file IN LISTS sources)
+    file(STRINGS "${file}" includes REGEX "^#include \"service/")
+    if(includes)
+      message(FATAL_ERROR "${file} includes the service's code (${includes}): ${target} sits "
+                          "beside the service")
+    endif()
+  endforeach()
+endfunction()

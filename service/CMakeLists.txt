@@ -1,11 +1,10 @@
 # lanecast_service: everything of the daemon but main(); lanecastd: the daemon.
 #  session/    the live world and its windows (no DDS: unit-tested and fuzzed without a network)
 #  inference/  batcher, worker pool, model store, loader and watcher
-#  dds/        the thin C-API layer, topics and QoS, wire conversions (lanecast_dds, shared with
-#              the clients)
+#  dds/        the service's own DDS parts (the layer it shares with the clients is wire/)
 #  config/ ops/ configuration, metrics, HTTP endpoints, logging, CPU placement
 add_library(lanecast_service_logic STATIC
-  session/sample.cpp
+  session/reject_reason.cpp
   session/validation.cpp
   session/session_manager.cpp
   inference/batcher.cpp
@@ -15,14 +14,11 @@ add_library(lanecast_service_logic STATIC
   inference/ego_decisions.cpp
   ops/cpus.cpp
 )
-target_link_libraries(lanecast_service_logic PUBLIC lanecast_core Threads::Threads)
+target_link_libraries(lanecast_service_logic PUBLIC lanecast_wire_types lanecast_core Threads::Threads)
 lanecast_warnings(lanecast_service_logic)
 lanecast_precompile(lanecast_service_logic)
 
 find_package(OpenSSL REQUIRED)
-add_library(lanecast_dds STATIC dds/dds.cpp dds/topics.cpp dds/wire.cpp dds/instance_peers.cpp)
-target_link_libraries(lanecast_dds PUBLIC lanecast_idl lanecast_service_logic CycloneDDS::ddsc)
-lanecast_warnings(lanecast_dds)
 
 add_library(lanecast_service STATIC
   config/config.cpp
@@ -33,9 +29,10 @@ add_library(lanecast_service STATIC
   ops/metrics.cpp
   ops/logging.cpp
   ops/http_server.cpp
+  dds/instance_peers.cpp
   service.cpp
 )
-target_link_libraries(lanecast_service PUBLIC lanecast_dds lanecast_service_logic spdlog::spdlog
+target_link_libraries(lanecast_service PUBLIC lanecast_wire lanecast_service_logic spdlog::spdlog
                       OpenSSL::Crypto)
 lanecast_warnings(lanecast_service)
 lanecast_precompile(lanecast_service <spdlog/spdlog.h>)

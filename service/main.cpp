@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "service/config/config.hpp"
-#include "service/dds/topics.hpp"
 #include "service/ops/logging.hpp"
 #include "service/ops/memory.hpp"
 #include "service/service.hpp"
+#include "wire/topics.hpp"
 
 extern char** environ;
 
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   const ServiceConfig& config = request.value().config;
   setup_logging(config.log.level, config.log.json);
   // Read by Cyclone when the service creates its domain; no other thread runs yet.
-  lanecast::dds::set_heartbeat_interval_in_environment(config.dds.heartbeat_interval_ms);
+  lanecast::wire::set_heartbeat_interval_in_environment(config.dds.heartbeat_interval_ms);
   // Before any thread allocates (bench/README.md, "A backlog's memory given back; one heap").
   if (config.service.heap_arenas > 0 && !limit_heap_arenas(config.service.heap_arenas)) {
     log(spdlog::level::info, "service.heap_arenas: not applied (the allocator is not glibc's)");

@@ -12,8 +12,6 @@
 #include <vector>
 
 #include "service/dds/instance_peers.hpp"
-#include "service/dds/topics.hpp"
-#include "service/dds/wire.hpp"
 #include "service/inference/model_loader.hpp"
 #include "service/inference/model_watcher.hpp"
 #include "service/inference/worker_pool.hpp"
@@ -25,9 +23,11 @@
 #include "service/ops/scheduling.hpp"
 #include "service/ops/thread_name.hpp"
 #include "service/session/session_manager.hpp"
+#include "wire/conversions.hpp"
+#include "wire/topics.hpp"
 
 static_assert(lanecast::service::ServiceConfig::Dds::kMaxReaderDepth ==
-                  lanecast::dds::kMaxQueuedStatesPerVehicle,
+                  lanecast::wire::kMaxQueuedStatesPerVehicle,
               "a KEEP_LAST reader queues no more of a vehicle's states than a KEEP_ALL one");
 
 namespace lanecast::service {
@@ -212,8 +212,8 @@ struct Metrics {
 // samples together should two threads ever share a worker index.
 class DdsIntentSink : public IntentSink {
  public:
-  DdsIntentSink(const std::vector<dds::Entity>& writers, Metrics& metrics) : metrics_(metrics) {
-    for (const dds::Entity& w : writers) writers_.push_back(std::make_unique<Writer>(w.get()));
+  DdsIntentSink(const std::vector<wire::Entity>& writers, Metrics& metrics) : metrics_(metrics) {
+    for (const wire::Entity& w : writers) writers_.push_back(std::make_unique<Writer>(w.get()));
   }
   void publish(std::size_t worker, std::span<const Intent> intents) override {
     Writer& w = *writers_[worker % writers_.size()];
@@ -222,7 +222,7 @@ class DdsIntentSink : public IntentSink {
     std::uint64_t errors = 0;
     for (const Intent& intent : intents) {
       const std::int64_t now = steady_now_ns();
-      dds::intent_to_wire(intent, now - intent.receive_ns, message);
+      wire::intent_to_wire(intent, now - intent.receive_ns, message);
       if (dds_write_ts(w.writer, &message, intent.source_time_ns) < 0) ++errors;
     }
     dds_write_flush(w.writer);
@@ -287,7 +287,7 @@ struct Service::Impl {
   MetricsRegistry registry;
   Metrics metrics;
   ModelStore models;
-  ModelTrust trust;                   // from trust.*, read once at start
+  ModelTrust trust;                                      // from trust.*, read once at start
   std::atomic<WindowShape> model_window{WindowShape{}};  // the current model's (ingestion reads)
   // Model files passed over and counted (path, modification time): loads run on the watcher's
   // thread, the first before it starts.
@@ -295,16 +295,16 @@ struct Service::Impl {
   ModelWatcher watcher;
   HttpServer http;
 
-  dds::Topics topics;
-  dds::Entity subscriber;
-  dds::Entity publisher;
-  dds::Entity state_reader;
-  dds::Entity geometry_reader;
-  std::vector<dds::Entity> intent_writers;  // one per worker
-  dds::Entity status_writer;
-  std::unique_ptr<dds::InstancePeers> peers;  // status thread, once started
-  dds::Entity waitset;
-  dds::Entity guard;
+  wire::Topics topics;
+  wire::Entity subscriber;
+  wire::Entity publisher;
+  wire::Entity state_reader;
+  wire::Entity geometry_reader;
+  std::vector<wire::Entity> intent_writers;  // one per worker
+  wire::Entity status_writer;
+  std::unique_ptr<wire::InstancePeers> peers;  // status thread, once started
+  wire::Entity waitset;
+  wire::Entity guard;
   std::unique_ptr<DdsIntentSink> sink;
   std::unique_ptr<WorkerPool> pool;
 
@@ -402,16 +402,15 @@ const std::vector<std::string>& output_partitions(const ServiceConfig& c) {
 
 core::Status Service::Impl::check_instance_name() {
   const ServiceConfig& c = config;
-  peers = std::make_unique<dds::InstancePeers>(topics.participant.get(), topics.status.get(),
-                                               output_partitions(c), c.service.instance);
+  peers = std::make_unique<wire::InstancePeers>(topics.participant.get(), topics.status.get(),
+                                                output_partitions(c), c.service.instance);
   const auto wait = std::chrono::milliseconds(std::llround(c.service.duplicate_check_ms));
-  for (const dds::InstancePeer& peer : peers->wait_for_peers(wait)) {
-    if (dds::may_share_instance_name(c.dds.ownership_strength, peer.ownership_strength)) {
+  for (const wire::InstancePeer& peer : peers->wait_for_peers(wait)) {
+    if (wire::may_share_instance_name(c.dds.ownership_strength, peer.ownership_strength)) {
       log(spdlog::level::info,
           "service.instance '{}' is also served by participant {} (ownership strength {}, this "
           "one {}): a primary/standby pair",
-          c.service.instance, peer.participant, peer.ownership_strength,
-          c.dds.ownership_strength);
+          c.service.instance, peer.participant, peer.ownership_strength, c.dds.ownership_strength);
       continue;
     }
     return core::Status::failed_precondition(fmt::format(
@@ -419,27 +418,26 @@ core::Status Service::Impl::check_instance_name() {
         "(participant {}, model '{}', ownership strength {}, this one {}): its clients would "
         "get every intent twice. Give this one another name, or run the two as primary and "
         "standby with distinct dds.ownership_strength values >= 0",
-        c.service.instance, fmt::join(output_partitions(c), ","), peer.participant,
-        peer.model_name, peer.ownership_strength, c.dds.ownership_strength));
+        c.service.instance, fmt::join(output_partitions(c), ","), peer.participant, peer.model_name,
+        peer.ownership_strength, c.dds.ownership_strength));
   }
   return core::Status::ok();
 }
 
 void Service::Impl::watch_instance_name() {
   const int own = config.dds.ownership_strength;
-  for (const dds::InstancePeer& peer : peers->poll()) {
-    if (dds::may_share_instance_name(own, peer.ownership_strength)) continue;
+  for (const wire::InstancePeer& peer : peers->poll()) {
+    if (wire::may_share_instance_name(own, peer.ownership_strength)) continue;
     metrics.duplicates_seen.add();
     log(spdlog::level::err,
         "service.instance '{}' is also published by participant {} (model '{}', ownership "
         "strength {}, this one {}): clients get intents from both",
-        config.service.instance, peer.participant, peer.model_name, peer.ownership_strength,
-        own);
+        config.service.instance, peer.participant, peer.model_name, peer.ownership_strength, own);
   }
-  const std::vector<dds::InstancePeer> now = peers->current();
-  metrics.duplicates.set(static_cast<double>(std::count_if(
-      now.begin(), now.end(), [own](const dds::InstancePeer& peer) {
-        return !dds::may_share_instance_name(own, peer.ownership_strength);
+  const std::vector<wire::InstancePeer> now = peers->current();
+  metrics.duplicates.set(static_cast<double>(
+      std::count_if(now.begin(), now.end(), [own](const wire::InstancePeer& peer) {
+        return !wire::may_share_instance_name(own, peer.ownership_strength);
       })));
 }
 
@@ -492,43 +490,43 @@ core::Status Service::start() {
     } restore{allowed};
     // With write batching the workers flush after each batch, the status thread after each
     // status.
-    s.topics = dds::create_topics(c.dds.domain_id, dds::kAllTopics, c.dds.write_batch);
+    s.topics = wire::create_topics(c.dds.domain_id, wire::kAllTopics, c.dds.write_batch);
     const dds_entity_t p = s.topics.participant.get();
     {
-      dds::Qos q;
+      wire::Qos q;
       q.partitions(c.dds.partitions);
-      s.subscriber = dds::Entity(dds_create_subscriber(p, q.get(), nullptr), "create subscriber");
+      s.subscriber = wire::Entity(dds_create_subscriber(p, q.get(), nullptr), "create subscriber");
     }
     {
-      dds::Qos q;
+      wire::Qos q;
       q.partitions(output_partitions(c));
-      s.publisher = dds::Entity(dds_create_publisher(p, q.get(), nullptr), "create publisher");
+      s.publisher = wire::Entity(dds_create_publisher(p, q.get(), nullptr), "create publisher");
     }
     if (core::Status st = s.check_instance_name(); !st) {
       stop();
       return st;
     }
     {
-      dds::Qos q;
-      dds::vehicle_state_reader_qos(q, c.dds.reader_depth);  // 0: KEEP_ALL, bounded
-      s.state_reader = dds::Entity(
+      wire::Qos q;
+      wire::vehicle_state_reader_qos(q, c.dds.reader_depth);  // 0: KEEP_ALL, bounded
+      s.state_reader = wire::Entity(
           dds_create_reader(s.subscriber.get(), s.topics.vehicle_state.get(), q.get(), nullptr),
           "create VehicleState reader");
     }
     {
-      dds::Qos q;
-      dds::road_geometry_qos(q);
-      s.geometry_reader = dds::Entity(
+      wire::Qos q;
+      wire::road_geometry_qos(q);
+      s.geometry_reader = wire::Entity(
           dds_create_reader(s.subscriber.get(), s.topics.road_geometry.get(), q.get(), nullptr),
           "create RoadGeometry reader");
     }
     {
-      dds::Qos q;
-      dds::IntentQos intent;
+      wire::Qos q;
+      wire::IntentQos intent;
       intent.deadline_ns = ms_to_ns(c.dds.intent_deadline_ms);
       intent.liveliness_lease_ns = ms_to_ns(c.dds.liveliness_lease_ms);
       intent.ownership_strength = c.dds.ownership_strength;
-      dds::intent_writer_qos(q, intent);
+      wire::intent_writer_qos(q, intent);
       for (int i = 0; i < workers; ++i) {
         s.intent_writers.emplace_back(
             dds_create_writer(s.publisher.get(), s.topics.intent.get(), q.get(), nullptr),
@@ -536,24 +534,24 @@ core::Status Service::start() {
       }
     }
     {
-      dds::Qos q;
-      dds::status_qos(q);
-      s.status_writer =
-          dds::Entity(dds_create_writer(s.publisher.get(), s.topics.status.get(), q.get(), nullptr),
-                      "create ServiceStatus writer");
+      wire::Qos q;
+      wire::status_qos(q);
+      s.status_writer = wire::Entity(
+          dds_create_writer(s.publisher.get(), s.topics.status.get(), q.get(), nullptr),
+          "create ServiceStatus writer");
       s.peers->ignore_writer(s.status_writer.get());
     }
-    s.waitset = dds::Entity(dds_create_waitset(p), "create waitset");
-    s.guard = dds::Entity(dds_create_guardcondition(p), "create guard condition");
-    dds::check(dds_waitset_attach(s.waitset.get(), s.guard.get(), 0), "attach guard condition");
-    dds::check(dds_waitset_attach(s.waitset.get(), s.state_reader.get(), 0), "attach reader");
-    dds::check(dds_set_status_mask(s.state_reader.get(), DDS_DATA_AVAILABLE_STATUS),
-               "set reader status mask");
-    dds::check(dds_waitset_attach(s.waitset.get(), s.geometry_reader.get(), 0),
-               "attach geometry reader");
-    dds::check(dds_set_status_mask(s.geometry_reader.get(), DDS_DATA_AVAILABLE_STATUS),
-               "set geometry reader status mask");
-  } catch (const dds::DdsError& e) {
+    s.waitset = wire::Entity(dds_create_waitset(p), "create waitset");
+    s.guard = wire::Entity(dds_create_guardcondition(p), "create guard condition");
+    wire::check(dds_waitset_attach(s.waitset.get(), s.guard.get(), 0), "attach guard condition");
+    wire::check(dds_waitset_attach(s.waitset.get(), s.state_reader.get(), 0), "attach reader");
+    wire::check(dds_set_status_mask(s.state_reader.get(), DDS_DATA_AVAILABLE_STATUS),
+                "set reader status mask");
+    wire::check(dds_waitset_attach(s.waitset.get(), s.geometry_reader.get(), 0),
+                "attach geometry reader");
+    wire::check(dds_set_status_mask(s.geometry_reader.get(), DDS_DATA_AVAILABLE_STATUS),
+                "set geometry reader status mask");
+  } catch (const wire::DdsError& e) {
     return core::Status::io_error(std::string("DDS: ") + e.what());
   }
   s.dds_up.store(true);
@@ -611,7 +609,7 @@ core::Status Service::start() {
       c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
       c.service.max_batch, c.dds.intent_deadline_ms,
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
-      dds::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
+      wire::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
       ingest_cpus.value().empty() ? "any" : cpu_list_text(ingest_cpus.value()),
       worker_cpus.value().empty() ? "any" : cpu_list_text(worker_cpus.value()),
       slice_ns == 0 ? std::string("the kernel's") : fmt::format("{} ms", c.service.time_slice_ms));
@@ -679,7 +677,7 @@ void Service::Impl::ingestion_loop() {
         if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
         const auto* g =
             static_cast<const lanecast_RoadGeometry*>(samples[static_cast<std::size_t>(i)]);
-        core::Result<core::LaneGeometry> lanes = dds::geometry_from_wire(*g);
+        core::Result<core::LaneGeometry> lanes = wire::geometry_from_wire(*g);
         if (!lanes) {
           metrics.geometry_rejected.add();
           log(spdlog::level::warn, "RoadGeometry of segment {} rejected: {}", g->segment_id,
@@ -730,7 +728,7 @@ void Service::Impl::ingestion_loop() {
         } else {
           instance_ids.try_emplace(infos[i].instance_handle, state->vehicle_id);
         }
-        const VehicleSample sample = dds::sample_from_wire(*state, now, infos[i].source_timestamp);
+        const VehicleSample sample = wire::sample_from_wire(*state, now, infos[i].source_timestamp);
         const RejectReason reason = session.ingest(sample, now);
         // A refused new id is not kept (a flood of them would stay in the map for good).
         if (reason != RejectReason::kNone && !session.holds(state->vehicle_id)) {
@@ -787,9 +785,8 @@ void Service::Impl::ingestion_loop() {
       for (std::int32_t id : evicted) pool->submit_unregister(id, 0);
       // Vehicles evicted while their writers keep them registered (silent ones).
       if (instance_ids.size() > session.num_vehicles() + 64) {
-        std::erase_if(instance_ids, [&session](const auto& entry) {
-          return !session.holds(entry.second);
-        });
+        std::erase_if(instance_ids,
+                      [&session](const auto& entry) { return !session.holds(entry.second); });
         shrink_if_sparse(instance_ids);
       }
       metrics.egos.set(static_cast<double>(session.num_active_egos()));
@@ -849,7 +846,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   const ServedModel served = models.current();
 
   lanecast_ServiceStatus st{};
-  dds::copy_text(config.service.instance, st.instance);
+  wire::copy_text(config.service.instance, st.instance);
   st.time_ns = dds_time();
   st.active_vehicles = static_cast<std::uint32_t>(metrics.vehicles.value());
   st.active_egos = static_cast<std::uint32_t>(metrics.egos.value());
@@ -897,8 +894,8 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.intent_readers = static_cast<std::uint32_t>(metrics.readers.value());
   st.incompatible_intent_readers = static_cast<std::uint32_t>(metrics.incompatible.value());
   if (served.model) {
-    dds::copy_text(served.model->name(), st.model_name);
-    dds::copy_text(served.model->version(), st.model_version);
+    wire::copy_text(served.model->name(), st.model_name);
+    wire::copy_text(served.model->version(), st.model_version);
   }
   st.model_loaded_ns = served.loaded_unix_ns;
   st.model_swaps = metrics.model_swaps.value();
@@ -915,7 +912,7 @@ void Service::Impl::poll_intent_writer() const {
   std::uint64_t missed = 0;
   std::uint32_t refused = 0;
   std::optional<std::uint32_t> readers;
-  for (const dds::Entity& writer : intent_writers) {
+  for (const wire::Entity& writer : intent_writers) {
     dds_offered_deadline_missed_status_t deadline{};
     if (dds_get_offered_deadline_missed_status(writer.get(), &deadline) >= 0) {
       missed += deadline.total_count;

@@ -19,7 +19,7 @@
 
 #include "core/status.hpp"
 #include "service/config/config.hpp"
-#include "service/session/sample.hpp"
+#include "service/session/reject_reason.hpp"
 
 namespace lanecast::service {
 

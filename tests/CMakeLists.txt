@@ -98,20 +98,20 @@ target_compile_definitions(service_model_test PRIVATE LANECAST_MODELS_DIR="${PRO
 # The service over real DDS on loopback (a domain per process, a partition per test).
 set(loopback_dds "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
 add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
-target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_dds)
+target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_wire)
 target_include_directories(lanecast_dds_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 lanecast_warnings(lanecast_dds_test_support)
 
 # The shared DDS set-up across processes (a probe writer in a process of its own).
-add_executable(write_batch_probe service/dds/write_batch_probe.cpp)
-target_link_libraries(write_batch_probe PRIVATE lanecast_dds)
+add_executable(write_batch_probe wire/write_batch_probe.cpp)
+target_link_libraries(write_batch_probe PRIVATE lanecast_wire)
 target_include_directories(write_batch_probe PRIVATE ${PROJECT_SOURCE_DIR})
 lanecast_warnings(write_batch_probe)
-lanecast_test_binary(service_dds_test service/dds/topics_test.cpp)
-target_link_libraries(service_dds_test PRIVATE lanecast_dds)
-target_compile_definitions(service_dds_test PRIVATE WRITE_BATCH_PROBE="$<TARGET_FILE:write_batch_probe>")
-add_dependencies(service_dds_test write_batch_probe)
-gtest_discover_tests(service_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
+lanecast_test_binary(wire_test wire/topics_test.cpp)
+target_link_libraries(wire_test PRIVATE lanecast_wire)
+target_compile_definitions(wire_test PRIVATE WRITE_BATCH_PROBE="$<TARGET_FILE:write_batch_probe>")
+add_dependencies(wire_test write_batch_probe)
+gtest_discover_tests(wire_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
   ENVIRONMENT "${loopback_dds}")
 lanecast_test_binary(service_test service/service_test.cpp)
 # cpp-httplib's client queries the service's endpoints as a scraper would.

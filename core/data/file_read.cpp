@@ -66,8 +66,7 @@ Result<std::string> read_regular_file(const std::filesystem::path& path, std::ui
     return Status::io_error(name + ": cannot stat: " + std::strerror(errno));
   }
   if (!S_ISREG(st.st_mode)) {
-    return Status::invalid_argument(name + ": expected a regular file, got " +
-                                    kind_of(st.st_mode));
+    return Status::invalid_argument(name + ": expected a regular file, got " + kind_of(st.st_mode));
   }
   const auto size = static_cast<std::uint64_t>(st.st_size);
   if (size > max_bytes) {

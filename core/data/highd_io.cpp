@@ -476,7 +476,8 @@ Result<RecordingMeta> parse_recording_meta(std::string_view text, std::string_vi
   if (meta.frame_rate <= 0 || meta.frame_rate > 1000) {
     return Status::parse_error(std::string(file_name) +
                                ":2: column 'frameRate': expected frames per second in 1..1000, "
-                               "got " + std::to_string(meta.frame_rate));
+                               "got " +
+                               std::to_string(meta.frame_rate));
   }
   if (meta.upper_lane_markings_m.size() < 2 || meta.lower_lane_markings_m.size() < 2) {
     return Status::parse_error(std::string(file_name) +

@@ -14,16 +14,16 @@ namespace lanecast::core {
 
 namespace {
 
-constexpr double kFitWindow_s = 9.0;         // samples this far from the crossing, at most
-constexpr double kPauseLow = 0.25;           // of the peak: the speed in a fragment's pause
-constexpr double kPauseHigh = 0.45;          // of the peak: the motion on both sides of it
+constexpr double kFitWindow_s = 9.0;  // samples this far from the crossing, at most
+constexpr double kPauseLow = 0.25;    // of the peak: the speed in a fragment's pause
+constexpr double kPauseHigh = 0.45;   // of the peak: the motion on both sides of it
 constexpr double kPauseMin_s = 0.3;
-constexpr double kPauseSearch_s = 2.0;       // beyond the fitted step
-constexpr double kKeepingClear_s = 7.0;      // lane keeping: this far from any crossing
-constexpr double kKeepingMin_s = 5.0;        // and this long
-constexpr double kDriftSpeed_mps = 0.6;      // an excursion slower than this is a drift
+constexpr double kPauseSearch_s = 2.0;   // beyond the fitted step
+constexpr double kKeepingClear_s = 7.0;  // lane keeping: this far from any crossing
+constexpr double kKeepingMin_s = 5.0;    // and this long
+constexpr double kDriftSpeed_mps = 0.6;  // an excursion slower than this is a drift
 constexpr double kDriftLookback_s = 3.0;
-constexpr double kAbortSpeed_mps = 0.45;     // an aborted change moves out and back this fast
+constexpr double kAbortSpeed_mps = 0.45;  // an aborted change moves out and back this fast
 constexpr double kAbortReturn_s = 6.0;
 
 int frames_of(double seconds, int fps) { return static_cast<int>(std::lround(seconds * fps)); }
@@ -307,7 +307,8 @@ void add_lane_keeping(const Recording& r, const LaneGeometry& lanes, const Track
           acc.keeping_speed_squares += v_left[i] * v_left[i];
         }
         acc.keeping_frames += offset.size();
-        const double mean = std::accumulate(offset.begin(), offset.end(), 0.0) / static_cast<double>(offset.size());
+        const double mean =
+            std::accumulate(offset.begin(), offset.end(), 0.0) / static_cast<double>(offset.size());
         double var = 0.0;
         for (double o : offset) var += (o - mean) * (o - mean);
         acc.keeping_sd.push_back(std::sqrt(var / static_cast<double>(offset.size())));
@@ -323,9 +324,10 @@ void add_lane_keeping(const Recording& r, const LaneGeometry& lanes, const Track
           if (!outside || !was_inside) continue;
           const double side = offset[i] > 0.0 ? 1.0 : -1.0;
           double peak = 0.0;
-          const std::size_t from = i >= static_cast<std::size_t>(frames_of(kDriftLookback_s, fps))
-                                       ? i - static_cast<std::size_t>(frames_of(kDriftLookback_s, fps))
-                                       : 0;
+          const std::size_t from =
+              i >= static_cast<std::size_t>(frames_of(kDriftLookback_s, fps))
+                  ? i - static_cast<std::size_t>(frames_of(kDriftLookback_s, fps))
+                  : 0;
           for (std::size_t k = from; k <= i; ++k) peak = std::max(peak, side * v_left[a + k]);
           if (peak < kDriftSpeed_mps) ++acc.out.excursions;
         }
@@ -358,7 +360,7 @@ void summarise_shape(Accumulator& acc) {
   for (std::size_t i = 0; i < logs.size(); ++i) {
     const double f = normal_cdf((logs[i] - s.log_mu) / s.log_sigma);
     s.log_normal_ks = std::max({s.log_normal_ks, std::abs(f - static_cast<double>(i + 1) / n),
-                                  std::abs(f - static_cast<double>(i) / n)});
+                                std::abs(f - static_cast<double>(i) / n)});
   }
 }
 
@@ -416,9 +418,8 @@ LateralStatistics compute_lateral_statistics(std::span<const Recording* const> r
   for (int lane = 0; lane < 3; ++lane) {
     const auto it = acc.offset_by_lane.find(lane);
     s.keeping_mean_offset_m[static_cast<std::size_t>(lane)] =
-        it == acc.offset_by_lane.end()
-            ? std::nan("")
-            : it->second.first / static_cast<double>(it->second.second);
+        it == acc.offset_by_lane.end() ? std::nan("")
+                                       : it->second.first / static_cast<double>(it->second.second);
   }
   return s;
 }
@@ -429,12 +430,11 @@ namespace lanecast::core {
 
 namespace {
 
-
 bool in(double value, double lo, double hi) { return value >= lo && value <= hi; }
 
 std::string durations(const DurationSummary& d) {
   return format_text("median %.2f s, mean %.2f, p10 %.2f, p90 %.2f (n=%zu, %zu censored)", d.p50_s,
-                d.mean_s, d.p10_s, d.p90_s, d.count, d.censored);
+                     d.mean_s, d.p10_s, d.p90_s, d.count, d.censored);
 }
 
 }  // namespace
@@ -455,37 +455,37 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
                   truck.count >= kFewest && in(truck.p50_s, 5.4, 6.8)});
   rows.push_back({"duration distribution form",
                   format_text("log-normal fit mu %.3f sigma %.3f, Kolmogorov-Smirnov distance %.3f",
-                         s.log_mu, s.log_sigma, s.log_normal_ks),
+                              s.log_mu, s.log_sigma, s.log_normal_ks),
                   "log-normal (distance <= 0.06)", "Wang, Li, Li, J. ITS 2014; highD study above",
                   true, car.count >= kFewest && s.log_normal_ks <= 0.06});
   const double left_gap = s.car_right_duration.p50_s - s.car_left_duration.p50_s;
   rows.push_back({"duration by direction, cars",
                   format_text("left median %.2f s (n=%zu), right %.2f s (n=%zu): right %+.2f s",
-                         s.car_left_duration.p50_s, s.car_left_duration.count,
-                         s.car_right_duration.p50_s, s.car_right_duration.count, left_gap),
+                              s.car_left_duration.p50_s, s.car_left_duration.count,
+                              s.car_right_duration.p50_s, s.car_right_duration.count, left_gap),
                   "left ~0.5 s shorter (0.2-0.9)", "UMTRI IVBSS field test (5.6 against 6.1 s)",
                   true, in(left_gap, 0.2, 0.9)});
   rows.push_back({"duration spread and tail, cars",
                   format_text("SD %.2f s, p99 %.2f s, longest %.2f s (uncensored)",
-                         s.car_duration_sd_s, s.car_duration_p99_s, s.car_duration_max_s),
+                              s.car_duration_sd_s, s.car_duration_p99_s, s.car_duration_max_s),
                   "SD ~1.3 s on highD (p10-p90), 2.0 s naturalistic (1.0-2.2); tail to ~12 s "
                   "(p99 <= 12)",
                   "highD study above; Lee, Olsen, Wierwille 2004 (VTTI)", true,
                   in(s.car_duration_sd_s, 1.0, 2.2) && s.car_duration_p99_s <= 12.0});
   rows.push_back({"fragmented lane changes",
                   format_text("%.1f %% (%zu of %zu uncensored)", 100.0 * s.fragmented_share(),
-                         s.fragmented, s.fragmented_judged),
+                              s.fragmented, s.fragmented_judged),
                   "25.4 % (18-33 %)", "Mullakkal-Babu et al., IEEE OJ-ITS 2020 (NGSIM)", true,
                   s.fragmented_judged >= kFewest && in(s.fragmented_share(), 0.18, 0.33)});
   rows.push_back({"peak lateral speed, cars",
                   format_text("median %.2f m/s (p10 %.2f, p90 %.2f)", s.peak_speed_mps.p50,
-                         s.peak_speed_mps.p10, s.peak_speed_mps.p90),
+                              s.peak_speed_mps.p10, s.peak_speed_mps.p90),
                   "~1.0-1.7 m/s", "highD study above; minimum-jerk arithmetic", true,
                   in(s.peak_speed_mps.p50, 1.0, 1.7)});
   rows.push_back({"lane keeping: SD of lateral position, cars",
                   format_text("median %.3f m over %zu stretches of >= 5 s (p10 %.3f, p90 %.3f)",
-                         s.keeping_sd_m.p50, s.keeping_sd_m.count, s.keeping_sd_m.p10,
-                         s.keeping_sd_m.p90),
+                              s.keeping_sd_m.p50, s.keeping_sd_m.count, s.keeping_sd_m.p10,
+                              s.keeping_sd_m.p90),
                   "~0.15-0.25 m", "SDLP literature (Verster & Roth)", true,
                   in(s.keeping_sd_m.p50, 0.15, 0.25)});
   rows.push_back({"lane keeping: lateral speed, cars",
@@ -502,14 +502,15 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
     hi = std::max(hi, v);
   }
   rows.push_back({"lane keeping: mean offset by lane, cars",
-                  format_text("rightmost %+.3f m, middle %+.3f, leftmost %+.3f (to the left +)", m[0],
-                         m[1], m[2]),
+                  format_text("rightmost %+.3f m, middle %+.3f, leftmost %+.3f (to the left +)",
+                              m[0], m[1], m[2]),
                   "not centred, depends on lane (|offset| >= 0.05 m somewhere, lanes >= 0.05 m "
                   "apart)",
-                  "Neis & Beyerer 2024 (German highways)", true, widest >= 0.05 && hi - lo >= 0.05});
+                  "Neis & Beyerer 2024 (German highways)", true,
+                  widest >= 0.05 && hi - lo >= 0.05});
   rows.push_back({"lane keeping: excursions, cars",
                   format_text("%.2f per vehicle-hour (%d in %.1f h of lane keeping)",
-                         s.excursions_per_hour(), s.excursions, s.keeping_hours),
+                              s.excursions_per_hour(), s.excursions, s.keeping_hours),
                   "~0.22 per hour (1 in 5 one-hour drives leaves the lane; 0.05-0.6)",
                   "Verster & Roth, Hum Psychopharmacol 2014", true,
                   s.keeping_hours > 0.0 && in(s.excursions_per_hour(), 0.05, 0.6)});
@@ -520,7 +521,7 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
   const double complete = static_cast<double>(s.fragmented_judged);
   rows.push_back({"complete lane changes per vehicle, for scale",
                   format_text("%.3f (%.0f of %d vehicles)", vehicles ? complete / vehicles : 0.0,
-                         complete, vehicles),
+                              complete, vehicles),
                   "0.051 on highD (5,600 in 110,000 vehicles; 0.03-0.09)",
                   "Krajewski et al., ITSC 2018", true,
                   vehicles > 0 && in(complete / vehicles, 0.03, 0.09)});

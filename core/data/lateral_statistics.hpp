@@ -84,7 +84,9 @@ struct LateralStatistics {
                ? static_cast<double>(fragmented) / static_cast<double>(fragmented_judged)
                : 0.0;
   }
-  double excursions_per_hour() const { return keeping_hours > 0 ? excursions / keeping_hours : 0.0; }
+  double excursions_per_hour() const {
+    return keeping_hours > 0 ? excursions / keeping_hours : 0.0;
+  }
   // Of lane changes started (crossed or aborted).
   double aborted_share() const {
     const int started = lane_changes + aborted_like;

@@ -3,9 +3,9 @@
 #pragma once
 
 #include <array>
-#include <cstdarg>
 #include <charconv>
 #include <cmath>
+#include <cstdarg>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>

@@ -33,7 +33,7 @@ struct DatasetStatistics {
   Percentiles car_mean_speed_mps;
   Percentiles truck_mean_speed_mps;
   Percentiles visible_time_s;
-  Percentiles min_thw_s;               // per vehicle, over vehicles that ever had a leader
+  Percentiles min_thw_s;  // per vehicle, over vehicles that ever had a leader
   double max_abs_ax_mps2 = 0.0;
   double min_ax_mps2 = 0.0;
   double max_ax_mps2 = 0.0;

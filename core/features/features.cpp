@@ -128,8 +128,8 @@ void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> 
   assert(k == out.size());
 }
 
-RecordingScenes::RecordingScenes(const Recording& recording, RoleSource source,
-                                 double view_range_m, double view_field_of_view_deg)
+RecordingScenes::RecordingScenes(const Recording& recording, RoleSource source, double view_range_m,
+                                 double view_field_of_view_deg)
     : recording_(recording),
       lanes_(recording.meta),
       source_(source),

@@ -327,8 +327,8 @@ Result<Split> split_by_listed_recordings(const SampleSet& samples, const std::ve
   for (const auto& [name, listed] : {std::pair{"test", &test}, {"validation", &val}}) {
     for (int id : *listed) {
       if (!present.count(id)) {
-        return Status::failed_precondition(std::string(name) + " recording " +
-                                           std::to_string(id) + " is not in the data");
+        return Status::failed_precondition(std::string(name) + " recording " + std::to_string(id) +
+                                           " is not in the data");
       }
       if (std::string_view(name) == "test" && val.count(id)) {
         return Status::invalid_argument("recording " + std::to_string(id) +

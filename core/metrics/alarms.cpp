@@ -76,8 +76,7 @@ AlarmTrack alarm_track(int vehicle_id, int first_frame, std::span<const float> p
   AlarmTrack track;
   track.vehicle_id = vehicle_id;
   if (probabilities.empty()) return track;
-  track.served.push_back(
-      {first_frame, first_frame + static_cast<int>(probabilities.size()) - 1});
+  track.served.push_back({first_frame, first_frame + static_cast<int>(probabilities.size()) - 1});
   DecisionState state;
   for (std::size_t i = 0; i < probabilities.size(); ++i) {
     if (state.update(rule, static_cast<double>(probabilities[i]))) {
@@ -212,8 +211,7 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
       ++detected;
       leads.push_back(c.lead_s);
     }
-    recall.push_back(changes ? static_cast<double>(detected) / static_cast<double>(changes)
-                             : kNaN);
+    recall.push_back(changes ? static_cast<double>(detected) / static_cast<double>(changes) : kNaN);
     lead.push_back(median_of(leads));
     double hours = 0.0;
     double alarms = 0.0;
@@ -229,9 +227,7 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
 
 nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed) {
   const AlarmIntervals ci = bootstrap_intervals(report, seed);
-  auto interval = [](const Interval& i) {
-    return nlohmann::json{number(i.low), number(i.high)};
-  };
+  auto interval = [](const Interval& i) { return nlohmann::json{number(i.low), number(i.high)}; };
   return {{"lane_changes", report.lane_changes.size()},
           {"detected", report.detected()},
           {"recall", number(report.recall())},
@@ -253,12 +249,10 @@ std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed) {
   std::snprintf(b, sizeof b,
                 "recall %.3f [%.3f, %.3f] (%zu of %zu lane changes), median lead %.2f s "
                 "[%.2f, %.2f], false alarms %.2f per vehicle-hour [%.2f, %.2f] (%d in %.1f h)",
-                report.recall(), ci.recall.low, ci.recall.high,
-                report.detected(), report.lane_changes.size(), report.median_lead_s(),
-                ci.median_lead_s.low, ci.median_lead_s.high,
-                report.false_alarms_per_hour(), ci.false_alarms_per_hour.low,
-                ci.false_alarms_per_hour.high, report.false_alarms,
-                report.exposure_hours);
+                report.recall(), ci.recall.low, ci.recall.high, report.detected(),
+                report.lane_changes.size(), report.median_lead_s(), ci.median_lead_s.low,
+                ci.median_lead_s.high, report.false_alarms_per_hour(), ci.false_alarms_per_hour.low,
+                ci.false_alarms_per_hour.high, report.false_alarms, report.exposure_hours);
   return b;
 }
 

@@ -1,5 +1,5 @@
-// Scoring an early warning per alarm, as a user of a served model lives with it (docs/evaluation.md,
-// "Scoring an early warning"), rather than per frame:
+// Scoring an early warning per alarm, as a user of a served model lives with it
+// (docs/evaluation.md, "Scoring an early warning"), rather than per frame:
 //  - an alarm episode is a maximal run of frames whose decision is "change", runs less than
 //    `bridge_s` apart joined;
 //  - a lane change is detected when an episode covers a frame of the `before_s` before its crossing
@@ -92,15 +92,15 @@ struct FalseAlarm {
 struct AlarmReport {
   std::vector<LaneChangeOutcome> lane_changes;  // those served for the whole before_s
   std::vector<FalseAlarm> false_alarm_episodes;
-  std::vector<VehicleExposure> vehicles;        // every vehicle served
-  int episodes = 0;                             // judged
+  std::vector<VehicleExposure> vehicles;  // every vehicle served
+  int episodes = 0;                       // judged
   int unjudged_episodes = 0;
   int false_alarms = 0;
   double exposure_hours = 0.0;
 
   std::size_t detected() const;
-  double recall() const;          // NaN without lane changes
-  double median_lead_s() const;   // over detected lane changes; NaN when none
+  double recall() const;         // NaN without lane changes
+  double median_lead_s() const;  // over detected lane changes; NaN when none
   std::vector<double> leads_s() const;
   double false_alarms_per_hour() const;  // per vehicle-hour of exposure; NaN without exposure
   void append(const AlarmReport& other);

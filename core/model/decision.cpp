@@ -17,8 +17,8 @@ Status DecisionRule::validate() const {
                                     " frames, got " + std::to_string(n));
   }
   if (k < 1 || k > n) {
-    return Status::invalid_argument("decision.k: expected 1..n (" + std::to_string(n) +
-                                    "), got " + std::to_string(k));
+    return Status::invalid_argument("decision.k: expected 1..n (" + std::to_string(n) + "), got " +
+                                    std::to_string(k));
   }
   return Status::ok();
 }

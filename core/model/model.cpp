@@ -641,7 +641,7 @@ Result<ModelDefinition> model_from_text(std::string_view text, const std::atomic
 }
 
 Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path,
-                                               std::uint64_t max_bytes) {
+                                                std::uint64_t max_bytes) {
   Result<std::string> text = read_regular_file(path, max_bytes, "the model file limit");
   if (!text) return text.status();
   Result<ModelDefinition> def = model_from_text(*text);

@@ -112,7 +112,7 @@ Result<ModelDefinition> model_from_text(std::string_view text,
                                         const std::atomic<bool>* cancel = nullptr);
 // Reads (a regular file of at most `max_bytes`), parses, validates and self-tests a model file.
 Result<std::shared_ptr<const Model>> load_model(const std::filesystem::path& path,
-                                               std::uint64_t max_bytes = kModelFileLimit);
+                                                std::uint64_t max_bytes = kModelFileLimit);
 Status save_model(const ModelDefinition& definition, const std::filesystem::path& path);
 
 // Computes test vectors for `definition` from the given raw windows with the fast path (to be

@@ -166,8 +166,8 @@ void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<Neighbo
   }
 }
 
-void compute_role_slots_of(std::span<const RoleVehicle> vehicles,
-                           std::span<const std::size_t> egos, std::span<NeighbourSlots> out) {
+void compute_role_slots_of(std::span<const RoleVehicle> vehicles, std::span<const std::size_t> egos,
+                           std::span<NeighbourSlots> out) {
   assert(vehicles.size() == out.size());
   constexpr double kInf = std::numeric_limits<double>::infinity();
   // (along, id, slot) for the same lane, (distance, id, slot) beside: the orders

@@ -59,8 +59,8 @@ void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<Neighbo
 // The same roles for the vehicles at positions `egos` only (the other entries of `out` are left
 // as they were), by one pass over `vehicles` per ego: cheaper than compute_role_slots when the
 // egos are few among many vehicles (a time step only a new vehicle reported at).
-void compute_role_slots_of(std::span<const RoleVehicle> vehicles,
-                           std::span<const std::size_t> egos, std::span<NeighbourSlots> out);
+void compute_role_slots_of(std::span<const RoleVehicle> vehicles, std::span<const std::size_t> egos,
+                           std::span<NeighbourSlots> out);
 
 // The roles of every vehicle present in `frame` of `recording`, in the order of
 // recording.frame_row_indexes(frame).

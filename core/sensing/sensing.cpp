@@ -67,8 +67,8 @@ std::vector<Message> messages_of(const Recording& r, const TrackMeta& t, const S
   // A track shorter than the first cycle still has its one measurement, at its last frame.
   const double end_s = std::max(t.final_frame * dt, start_s + p.cycle_s);
   for (double at = start_s + rng.uniform(0.0, p.cycle_s); at <= end_s + 1e-9; at += p.cycle_s) {
-    const int frame = std::clamp(static_cast<int>(std::lround(at * fps)), t.initial_frame,
-                                 t.final_frame);
+    const int frame =
+        std::clamp(static_cast<int>(std::lround(at * fps)), t.initial_frame, t.final_frame);
     const bool delivered = rng.uniform() < p.delivery;
     Message m;
     m.frame = frame;
@@ -110,7 +110,8 @@ Status SensingProfile::validate() const {
   if (!(latency_s >= 0.0 && latency_s <= 1.0) || !(latency_jitter_s >= 0.0) ||
       (cycle_s > 0.0 && latency_jitter_s >= cycle_s / 2.0) || latency_jitter_s > latency_s) {
     return Status::invalid_argument(
-        "sensing " + name + ": expected a latency in [0, 1] s, its jitter below it and below half "
+        "sensing " + name +
+        ": expected a latency in [0, 1] s, its jitter below it and below half "
         "a cycle");
   }
   if (!(delivery > 0.0 && delivery <= 1.0)) {
@@ -216,7 +217,8 @@ Recording sense_recording(const Recording& truth, const SensingProfile& profile,
   for (int f = 1; f <= out.num_frames(); ++f) {
     const std::span<const std::uint32_t> rows = out.frame_row_indexes(f);
     const std::vector<NeighbourIds> ids = compute_roles_in_frame(out, f);
-    for (std::size_t i = 0; i < rows.size(); ++i) set_recorded_neighbours(out.rows[rows[i]], ids[i]);
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      set_recorded_neighbours(out.rows[rows[i]], ids[i]);
   }
   return out;
 }

@@ -50,8 +50,8 @@ LaneChangeProfile LaneChangeProfile::fragmented(double moving_s, double pause_at
   p.duration_s_ = moving_s + pause_s;
   // Each fragment's time grows with the square root of its distance: the short one is not a
   // jerk, and both keep lateral accelerations alike.
-  const double first = moving_s * std::sqrt(pause_at) /
-                       (std::sqrt(pause_at) + std::sqrt(1.0 - pause_at));
+  const double first =
+      moving_s * std::sqrt(pause_at) / (std::sqrt(pause_at) + std::sqrt(1.0 - pause_at));
   p.segments_[0] = {0.0, first, 0.0, pause_at};
   p.segments_[1] = {first + pause_s, moving_s - first, pause_at, 1.0};
   p.segments_used_ = 2;
@@ -174,8 +174,8 @@ void LaneKeeping::step(double dt_s, double preferred_m, double limit_m, bool may
     drift_.shape =
         LaneChangeProfile::excursion(out, rng.uniform(0.5, 3.0), out * rng.uniform(0.8, 1.4), 1.0);
   }
-  const double drift = drift_.active ? drift_.amplitude_m * drift_.shape.at(drift_.elapsed_s).position
-                                     : 0.0;
+  const double drift =
+      drift_.active ? drift_.amplitude_m * drift_.shape.at(drift_.elapsed_s).position : 0.0;
   // The target saturates smoothly at the limit and is smoothed once more, so the driver's lateral
   // acceleration is continuous; a critically damped follower never overshoots a bounded target,
   // so the centre stays within the limit too.

@@ -63,7 +63,7 @@ class LaneChangeProfile {
 
 // The shares of the manoeuvres a simulation draws.
 struct LaneChangeMix {
-  double aborted_share = 0.05;  // of started lane changes (no published rate: a parameter)
+  double aborted_share = 0.05;     // of started lane changes (no published rate: a parameter)
   double fragmented_share = 0.25;  // of completed ones (NGSIM: 25.4%)
 };
 
@@ -77,9 +77,9 @@ LaneChangeProfile draw_lane_change(VehicleClass vehicle_class, bool to_left, dou
 
 // A driver's in-lane wander parameters (drawn once per driver).
 struct WanderParams {
-  double sigma_m = 0.18;          // standard deviation of the random target offset
-  double time_constant_s = 4.0;   // its correlation time
-  double bandwidth_rad_s = 1.5;   // how fast the driver follows the target (critically damped)
+  double sigma_m = 0.18;           // standard deviation of the random target offset
+  double time_constant_s = 4.0;    // its correlation time
+  double bandwidth_rad_s = 1.5;    // how fast the driver follows the target (critically damped)
   double drift_interval_s = 80.0;  // mean time between drifts towards a marking
   double preferred_style_m = 0.0;  // the driver's own bias, added to the lane's preferred offset
 };
@@ -108,7 +108,7 @@ class LaneKeeping {
   struct Drift {
     bool active = false;
     double elapsed_s = 0.0;
-    LaneChangeProfile shape;  // out, hold and back, of peak 1
+    LaneChangeProfile shape;   // out, hold and back, of peak 1
     double amplitude_m = 0.0;  // signed: positive to the left
   };
   WanderParams params_;

@@ -1,8 +1,9 @@
 // A microscopic highway simulator: two carriageways of 2 or 3 lanes, drivers with their own IDM and
 // MOBIL parameters, inflow at the road's entry, lateral motion calibrated to published measurements
-// (lateral.hpp: log-normal, fragmented and aborted lane changes, lane keeping that wanders). A step API advances
-// every vehicle by one frame (1/25 s); the recorder (recorder.hpp) turns steps into highD-format
-// recordings of a window in the middle of the road, and the load generator drives it live.
+// (lateral.hpp: log-normal, fragmented and aborted lane changes, lane keeping that wanders). A step
+// API advances every vehicle by one frame (1/25 s); the recorder (recorder.hpp) turns steps into
+// highD-format recordings of a window in the middle of the road, and the load generator drives it
+// live.
 //
 // Road frame: each direction has its own longitudinal coordinate s from its entry (0) to its exit
 // (road_length_m). Vehicle states are also given in highD's image axes relative to the recorded
@@ -54,7 +55,7 @@ struct SimVehicle {
   double vy_mps = 0.0;
   double ax_mps2 = 0.0;
   double ay_mps2 = 0.0;
-  int lane_id = 0;  // highD lane id of the box centre
+  int lane_id = 0;             // highD lane id of the box centre
   bool changing_lane = false;  // in a lane-change manoeuvre, aborted ones included
 };
 

@@ -484,8 +484,7 @@ struct ParallelBatch {
       Chunk& c = chunks[k];
       c.loss = loss_and_gradients(net, frames, windows + c.first * row, classes + c.first,
                                   static_cast<Eigen::Index>(c.count), dropout, nullptr, &c.grads,
-                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr,
-                                  positive_weight);
+                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr, positive_weight);
     };
     {
       std::vector<std::jthread> helpers;
@@ -627,7 +626,8 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
     report.validation_loss = kNaN;
     report.validation_accuracy = kNaN;
     if (has_validation) {
-      const Evaluation v = evaluate_set(net, frames, val_x, val_y, options.positive_weight, *scratch);
+      const Evaluation v =
+          evaluate_set(net, frames, val_x, val_y, options.positive_weight, *scratch);
       report.validation_loss = v.loss;
       report.validation_accuracy = v.accuracy;
       if (v.loss < best_loss) {

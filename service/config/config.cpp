@@ -366,8 +366,8 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
   r.check(c.service.heap_trim_period_s == 0.0 ||
               (c.service.heap_trim_period_s >= 1.0 && c.service.heap_trim_period_s <= 86400.0),
           "service.heap_trim_period_s", "0, or 1..86400");
-  r.check(c.service.max_model_mib >= 1 && c.service.max_model_mib <= 4096,
-          "service.max_model_mib", "1..4096");
+  r.check(c.service.max_model_mib >= 1 && c.service.max_model_mib <= 4096, "service.max_model_mib",
+          "1..4096");
   r.check(c.service.heap_arenas >= 0 && c.service.heap_arenas <= 64, "service.heap_arenas",
           "0..64");
   r.check(c.dds.domain_id >= -1 && c.dds.domain_id <= 230, "dds.domain_id", "-1..230");
@@ -415,8 +415,7 @@ core::Result<ServiceConfig> config_from_json(const json& j) {
           "10..200");
   r.check(v.max_acceleration_mps2 >= 5.0 && v.max_acceleration_mps2 <= 200.0,
           "validation.max_acceleration_mps2", "5..200");
-  r.check(v.max_length_m >= 5.0 && v.max_length_m <= 100.0, "validation.max_length_m",
-          "5..100");
+  r.check(v.max_length_m >= 5.0 && v.max_length_m <= 100.0, "validation.max_length_m", "5..100");
   r.check(v.max_width_m >= 2.0 && v.max_width_m <= 10.0, "validation.max_width_m", "2..10");
   r.check(v.max_lane_id >= 1 && v.max_lane_id <= 255, "validation.max_lane_id", "1..255");
   r.check(c.sensor_view.range_m > 0.0, "sensor_view.range_m", "> 0");
@@ -530,9 +529,9 @@ core::Status apply_environment(const std::vector<std::string>& environment, json
     if (it == options.end()) {
       for (const auto& [section, values] : defaults.items()) {
         if (name.rfind(env_name(section) + "_", 0) == 0) {
-          return core::Status::invalid_argument(
-              "environment variable " + name + ": no such option (the " + section +
-              " section's are listed by --help)");
+          return core::Status::invalid_argument("environment variable " + name +
+                                                ": no such option (the " + section +
+                                                " section's are listed by --help)");
         }
       }
       continue;

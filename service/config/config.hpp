@@ -50,7 +50,7 @@ struct ServiceConfig {
     double intent_deadline_ms = 200.0;
     double liveliness_lease_ms = 1000.0;
     int ownership_strength = -1;  // >= 0: EXCLUSIVE ownership with this strength
-    // KEEP_LAST depth per vehicle; 0: KEEP_ALL, up to dds::kMaxQueuedStatesPerVehicle. At most
+    // KEEP_LAST depth per vehicle; 0: KEEP_ALL, up to wire::kMaxQueuedStatesPerVehicle. At most
     // that many too: a vehicle's queued states must fit in its history (service/session).
     int reader_depth = 8;
     static constexpr int kMaxReaderDepth = 128;

@@ -6,14 +6,15 @@
 
 #include "core/data/number_text.hpp"
 
-namespace lanecast::dds {
+namespace lanecast::wire {
 namespace {
 
 // The GUID of the participant of a matched writer, or "?".
 std::string writer_participant(dds_entity_t reader, dds_instance_handle_t writer) {
   dds_builtintopic_endpoint_t* endpoint = dds_get_matched_publication_data(reader, writer);
   if (endpoint == nullptr) return "?";
-  std::string text = core::hex_text(endpoint->participant_key.v, sizeof endpoint->participant_key.v);
+  std::string text =
+      core::hex_text(endpoint->participant_key.v, sizeof endpoint->participant_key.v);
   dds_builtintopic_free_endpoint(endpoint);
   return text;
 }
@@ -117,4 +118,4 @@ std::vector<InstancePeer> InstancePeers::current() const {
   return out;
 }
 
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire

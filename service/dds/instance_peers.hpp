@@ -9,9 +9,9 @@
 #include <unordered_map>
 #include <vector>
 
-#include "service/dds/topics.hpp"
+#include "wire/topics.hpp"
 
-namespace lanecast::dds {
+namespace lanecast::wire {
 
 struct InstancePeer {
   dds_instance_handle_t writer = 0;  // its ServiceStatus writer
@@ -50,4 +50,4 @@ class InstancePeers {
   std::unordered_map<dds_instance_handle_t, InstancePeer> peers_;
 };
 
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire

@@ -86,7 +86,8 @@ core::Result<ServedModel> load_served_model(const fs::path& path,
     const bool regular = entry.is_regular_file(entry_ec);  // follows symlinks
     const fs::file_time_type modified = entry.last_write_time(entry_ec);
     if (entry_ec) {
-      reject({entry.path(), {},
+      reject({entry.path(),
+              {},
               core::Status::not_found(entry.path().string() + ": cannot be read (" +
                                       entry_ec.message() + "), skipped")});
       continue;

@@ -18,28 +18,11 @@
 #include "service/inference/ego_decisions.hpp"
 #include "service/inference/model_store.hpp"
 #include "service/inference/sensor_view.hpp"
+#include "wire/intent.hpp"
 
 namespace lanecast::service {
 
-struct Intent {
-  std::int32_t ego_id = 0;
-  std::uint32_t segment_id = 0;
-  std::int64_t source_time_ns = 0;
-  std::int64_t frame = -1;
-  float change_probability = 0.0F;
-  bool change = false;  // the model's decision rule on this ego's probabilities so far
-  float left_probability = -1.0F;
-  float right_probability = -1.0F;
-  std::uint8_t roles_present = 0;
-  std::int64_t receive_ns = 0;
-  std::int64_t written_ns = 0;
-  // Steady clock at the stages (for the per-stage latencies): the window joined a worker's
-  // queue; its batch was taken by the worker; the batch's forward was done.
-  std::int64_t queued_ns = 0;
-  std::int64_t batch_taken_ns = 0;
-  std::int64_t batch_inferred_ns = 0;
-  const core::Model* model = nullptr;  // valid during the publish call
-};
+using wire::Intent;
 
 // Where intents go (DDS in the service, a vector in tests). Called from worker threads, each
 // passing its index (0..workers-1; an ego's intents and its unregistration always come from the

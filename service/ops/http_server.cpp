@@ -23,9 +23,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr std::size_t kMaxConnections = 256;
-constexpr std::size_t kMaxPerPeer = 64;       // one host cannot take every slot
+constexpr std::size_t kMaxPerPeer = 64;         // one host cannot take every slot
 constexpr std::size_t kMaxRequestBytes = 8192;  // the request line and headers
-constexpr auto kConnectionDeadline = std::chrono::seconds(2);  // to send a request, and take the answer
+constexpr auto kConnectionDeadline =
+    std::chrono::seconds(2);  // to send a request, and take the answer
 
 struct Connection {
   int fd = -1;
@@ -39,20 +40,28 @@ struct Connection {
 
 std::string status_text(int status) {
   switch (status) {
-    case 200: return "OK";
-    case 400: return "Bad Request";
-    case 404: return "Not Found";
-    case 405: return "Method Not Allowed";
-    case 431: return "Request Header Fields Too Large";
-    case 503: return "Service Unavailable";
-    default: return "Error";
+    case 200:
+      return "OK";
+    case 400:
+      return "Bad Request";
+    case 404:
+      return "Not Found";
+    case 405:
+      return "Method Not Allowed";
+    case 431:
+      return "Request Header Fields Too Large";
+    case 503:
+      return "Service Unavailable";
+    default:
+      return "Error";
   }
 }
 
 std::string response(int status, const std::string& type, const std::string& body, bool head) {
   std::string r = "HTTP/1.1 " + std::to_string(status) + " " + status_text(status) +
-                  "\r\nContent-Type: " + type + "\r\nContent-Length: " +
-                  std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
+                  "\r\nContent-Type: " + type +
+                  "\r\nContent-Length: " + std::to_string(body.size()) +
+                  "\r\nConnection: close\r\n\r\n";
   if (!head) r += body;
   return r;
 }
@@ -222,11 +231,9 @@ core::Status HttpServer::start(const std::string& address, int port, HttpHandler
   if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || ::listen(fd, 128) != 0) {
     const std::string why = std::strerror(errno);
     ::close(fd);
-    return core::Status::io_error("http: cannot bind " + address + ":" + std::to_string(port) +
-                                  ": " + why +
-                                  (why == std::strerror(EADDRINUSE)
-                                       ? " (another lanecastd? choose another http.port)"
-                                       : ""));
+    return core::Status::io_error(
+        "http: cannot bind " + address + ":" + std::to_string(port) + ": " + why +
+        (why == std::strerror(EADDRINUSE) ? " (another lanecastd? choose another http.port)" : ""));
   }
   socklen_t len = sizeof addr;
   ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);

@@ -19,7 +19,8 @@ class AdmissionBudget {
   bool admit(std::int64_t now_ns) {
     if (per_second_ <= 0.0) return true;
     if (last_ns_ >= 0 && now_ns > last_ns_) {
-      tokens_ = std::min(burst_, tokens_ + per_second_ * static_cast<double>(now_ns - last_ns_) * 1e-9);
+      tokens_ =
+          std::min(burst_, tokens_ + per_second_ * static_cast<double>(now_ns - last_ns_) * 1e-9);
     }
     last_ns_ = std::max(last_ns_, now_ns);
     if (tokens_ < 1.0) return false;

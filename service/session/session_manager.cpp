@@ -44,7 +44,8 @@ void SessionManager::set_geometry(std::uint32_t segment_id, core::LaneGeometry l
 
 void SessionManager::set_window(WindowShape window) {
   window.stride = std::clamp(window.stride, 1, options_.max_window_frames);
-  window.frames = std::clamp(window.frames, 1, (options_.max_window_frames - 1) / window.stride + 1);
+  window.frames =
+      std::clamp(window.frames, 1, (options_.max_window_frames - 1) / window.stride + 1);
   options_.window = window;
 }
 
@@ -377,8 +378,7 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     }
     if (disagrees) ++counters_.role_disagreements;
     ++vehicle.frames_seen;
-    if (vehicle.scenes.size() < span ||
-        vehicle.frames_seen % options_.predict_every != 0) {
+    if (vehicle.scenes.size() < span || vehicle.frames_seen % options_.predict_every != 0) {
       continue;
     }
     WindowRequest request;

@@ -24,30 +24,30 @@
 
 #include "core/roles/lanes.hpp"
 #include "service/session/admission.hpp"
+#include "service/session/reject_reason.hpp"
 #include "service/session/ring.hpp"
-#include "service/session/sample.hpp"
 #include "service/session/validation.hpp"
 #include "service/session/window.hpp"
 
 namespace lanecast::service {
 
 struct SessionOptions {
-  double frame_period_s = 0.04;      // the models' frame rate (highD: 25 Hz)
-  WindowShape window;                // what the served model reads (set from its spec)
-  int max_window_frames = 32;        // upper bound for the window's span (the per-ego history)
-  double staleness_s = 0.2;          // oldest state that may be extrapolated to a step's time
-  double alignment_wait_s = 0.02;    // longest a step waits for late vehicles
+  double frame_period_s = 0.04;    // the models' frame rate (highD: 25 Hz)
+  WindowShape window;              // what the served model reads (set from its spec)
+  int max_window_frames = 32;      // upper bound for the window's span (the per-ego history)
+  double staleness_s = 0.2;        // oldest state that may be extrapolated to a step's time
+  double alignment_wait_s = 0.02;  // longest a step waits for late vehicles
   // ... and for a newcomer (one sample so far) once every other vehicle has reported: a source
   // writes a frame's states together, and a new id that sent one state and fell silent must not
   // hold every step for the whole alignment wait.
   double newcomer_wait_s = 0.002;
-  double vehicle_timeout_s = 2.0;    // silence after which a vehicle is evicted
-  std::size_t max_vehicles = 20000;  // over all segments; new vehicles beyond it are rejected
+  double vehicle_timeout_s = 2.0;      // silence after which a vehicle is evicted
+  std::size_t max_vehicles = 20000;    // over all segments; new vehicles beyond it are rejected
   double new_vehicles_per_s = 1000.0;  // the budget of new ids (AdmissionBudget); 0: none
   double new_vehicle_burst = 2000.0;
-  int predict_every = 1;             // a window every k-th frame of an ego
-  int shard_count = 1;               // egos are predicted only where id mod shard_count ==
-  int shard_index = 0;               //   shard_index (all vehicles are still neighbours)
+  int predict_every = 1;  // a window every k-th frame of an ego
+  int shard_count = 1;    // egos are predicted only where id mod shard_count ==
+  int shard_index = 0;    //   shard_index (all vehicles are still neighbours)
   ValidationLimits limits;
 };
 
@@ -58,9 +58,9 @@ struct SessionCounters {
   std::uint64_t window_resets = 0;       // an ego's window restarted after a gap in its samples
   std::uint64_t role_disagreements = 0;  // reported neighbour ids that differ from computed ones
   std::uint64_t steps_closed = 0;
-  std::uint64_t steps_timed_out = 0;  // closed by alignment_wait rather than by completeness
+  std::uint64_t steps_timed_out = 0;   // closed by alignment_wait rather than by completeness
   std::uint64_t newcomers_missed = 0;  // closed by newcomer_wait without a newcomer's state
-  std::uint64_t windows = 0;          // requests emitted
+  std::uint64_t windows = 0;           // requests emitted
   std::uint64_t evicted = 0;
   std::uint64_t history_grown = 0;  // a vehicle's history enlarged to hold a backlog's states
   // States an open step still needed, dropped from a vehicle's history at its bound (a backlog
@@ -105,8 +105,8 @@ class SessionManager {
   // Closes every pending step regardless of completeness (shutdown).
   void flush(const std::function<void(WindowRequest&&)>& sink);
   // Evicts vehicles silent for longer than vehicle_timeout, and newcomers (one state) that no
-  // step can use any more (outlived); appends the ids of evicted egos that had a window (whose intent instances exist) to
-  // `evicted_egos`.
+  // step can use any more (outlived); appends the ids of evicted egos that had a window (whose
+  // intent instances exist) to `evicted_egos`.
   void evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos);
 
   const SessionCounters& counters() const { return counters_; }
@@ -186,7 +186,7 @@ class SessionManager {
   // Scratch of close_step, kept to avoid allocation per step.
   std::vector<core::RoleVehicle> role_vehicles_;
   std::vector<core::NeighbourSlots> roles_;  // slots in role_vehicles_ and aligned_
-  std::vector<std::size_t> ego_slots_;        // the step's egos' slots
+  std::vector<std::size_t> ego_slots_;       // the step's egos' slots
   std::vector<Timed> aligned_;
   std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
   std::size_t spare_low_water_ = 0;  // the fewest spares held since release_idle_spares()

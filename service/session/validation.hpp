@@ -3,7 +3,7 @@
 #pragma once
 
 #include "core/roles/lanes.hpp"
-#include "service/session/sample.hpp"
+#include "service/session/reject_reason.hpp"
 
 namespace lanecast::service {
 

@@ -37,6 +37,6 @@ lanecast_fuzzer(fuzz_service_config fuzz_service_config.cpp PERCENT_OF_RUNS 40)
 target_link_libraries(fuzz_service_config PRIVATE lanecast_service)
 
 lanecast_fuzzer(fuzz_vehicle_samples fuzz_vehicle_samples.cpp)
-target_link_libraries(fuzz_vehicle_samples PRIVATE lanecast_dds lanecast_service_logic)
+target_link_libraries(fuzz_vehicle_samples PRIVATE lanecast_wire lanecast_service_logic)
 target_compile_definitions(fuzz_vehicle_samples PRIVATE
   LANECAST_FUZZ_MODEL="${PROJECT_SOURCE_DIR}/tests/data/pytorch_lstm.json")

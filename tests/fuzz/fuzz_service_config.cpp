@@ -1,7 +1,7 @@
 // libFuzzer target: lanecastd's configuration. The input is read twice: as a JSON config file
-// (parse_config_text, merged over the defaults, config_from_json) and as command-line flags, one per line (load_config; --config is skipped,
-// as it would read a file). Either ends in a config or a Status, never a crash; a config that
-// loads must print and load again to the same config.
+// (parse_config_text, merged over the defaults, config_from_json) and as command-line flags, one
+// per line (load_config; --config is skipped, as it would read a file). Either ends in a config or
+// a Status, never a crash; a config that loads must print and load again to the same config.
 #include <cstdint>
 #include <cstdlib>
 #include <sstream>

@@ -12,8 +12,8 @@
 
 #include "core/data/highd_io.hpp"
 #include "core/model/model.hpp"
-#include "service/dds/wire.hpp"
 #include "service/session/session_manager.hpp"
+#include "wire/conversions.hpp"
 
 namespace {
 
@@ -117,8 +117,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         state.lane_id = in.take<std::int8_t>();
         state.driving_direction = in.take<std::uint8_t>() % 4;
         for (auto& n : state.reported_neighbours) n = in.take<std::int8_t>();
-        const service::VehicleSample sample =
-            lanecast::dds::sample_from_wire(state, now_ns, state.source_time_ns);
+        const wire::VehicleSample sample =
+            lanecast::wire::sample_from_wire(state, now_ns, state.source_time_ns);
         session.ingest(sample, now_ns);
         break;
       }
@@ -134,7 +134,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         state.width_m = 1.8;
         state.lane_id = 2 + in.take<std::uint8_t>() % 3;
         state.driving_direction = 2;
-        session.ingest(lanecast::dds::sample_from_wire(state, now_ns, state.source_time_ns),
+        session.ingest(lanecast::wire::sample_from_wire(state, now_ns, state.source_time_ns),
                        now_ns);
         break;
       }
@@ -145,7 +145,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         for (auto& m : geometry.lower_lane_markings_m) m = in.take<double>();
         geometry.num_upper_markings = in.take<std::uint8_t>() % 10;
         geometry.num_lower_markings = in.take<std::uint8_t>() % 10;
-        core::Result<core::LaneGeometry> lanes = lanecast::dds::geometry_from_wire(geometry);
+        core::Result<core::LaneGeometry> lanes = lanecast::wire::geometry_from_wire(geometry);
         if (lanes) session.set_geometry(geometry.segment_id, std::move(lanes.value()));
         break;
       }
@@ -160,7 +160,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         ids.clear();
         break;
       case 7:  // the served model changes its window length (the session clamps)
-        session.set_window({small_model()->spec().frames + in.take<std::int8_t>() % 3, 1 + in.take<std::uint8_t>() % 3});
+        session.set_window({small_model()->spec().frames + in.take<std::int8_t>() % 3,
+                            1 + in.take<std::uint8_t>() % 3});
         session.set_window({small_model()->spec().frames, 1});
         break;
     }

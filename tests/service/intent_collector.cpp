@@ -2,19 +2,19 @@
 
 #include <chrono>
 
-#include "service/dds/wire.hpp"
+#include "wire/conversions.hpp"
 
 namespace lanecast::testing {
 
 StateWriter::StateWriter(int domain_id, const std::string& partition, int depth)
-    : topics_(dds::create_topics(domain_id)) {
-  dds::Qos pq;
+    : topics_(wire::create_topics(domain_id)) {
+  wire::Qos pq;
   pq.partitions({partition});
-  publisher_ = dds::Entity(dds_create_publisher(topics_.participant.get(), pq.get(), nullptr),
-                           "create publisher");
-  dds::Qos wq;
-  dds::vehicle_state_writer_qos(wq, depth);
-  writer_ = dds::Entity(
+  publisher_ = wire::Entity(dds_create_publisher(topics_.participant.get(), pq.get(), nullptr),
+                            "create publisher");
+  wire::Qos wq;
+  wire::vehicle_state_writer_qos(wq, depth);
+  writer_ = wire::Entity(
       dds_create_writer(publisher_.get(), topics_.vehicle_state.get(), wq.get(), nullptr),
       "create VehicleState writer");
 }
@@ -31,9 +31,9 @@ bool StateWriter::wait_for_reader(double timeout_s) {
   return false;
 }
 
-dds_return_t StateWriter::write(const service::VehicleSample& sample) {
+dds_return_t StateWriter::write(const wire::VehicleSample& sample) {
   lanecast_VehicleState w{};
-  dds::sample_to_wire(sample, w);
+  wire::sample_to_wire(sample, w);
   const dds_return_t rc = dds_write(writer_.get(), &w);
   dds_write_flush(writer_.get());
   return rc;
@@ -41,23 +41,23 @@ dds_return_t StateWriter::write(const service::VehicleSample& sample) {
 
 IntentCollector::IntentCollector(int domain_id, const std::string& partition,
                                  std::int64_t requested_deadline_ns, bool exclusive)
-    : topics_(dds::create_topics(domain_id)) {
-  dds::Qos pq;
+    : topics_(wire::create_topics(domain_id)) {
+  wire::Qos pq;
   pq.partitions({partition});
-  subscriber_ = dds::Entity(dds_create_subscriber(topics_.participant.get(), pq.get(), nullptr),
-                            "create subscriber");
-  dds::Qos rq;
-  dds::intent_reader_qos(rq, 1, requested_deadline_ns, exclusive);
+  subscriber_ = wire::Entity(dds_create_subscriber(topics_.participant.get(), pq.get(), nullptr),
+                             "create subscriber");
+  wire::Qos rq;
+  wire::intent_reader_qos(rq, 1, requested_deadline_ns, exclusive);
   dds_qset_history(rq.get(), DDS_HISTORY_KEEP_ALL, 0);  // a test keeps every intent
   reader_ =
-      dds::Entity(dds_create_reader(subscriber_.get(), topics_.intent.get(), rq.get(), nullptr),
-                  "create intent reader");
-  dds::Qos sq;
-  dds::status_qos(sq);
+      wire::Entity(dds_create_reader(subscriber_.get(), topics_.intent.get(), rq.get(), nullptr),
+                   "create intent reader");
+  wire::Qos sq;
+  wire::status_qos(sq);
   dds_qset_history(sq.get(), DDS_HISTORY_KEEP_ALL, 0);
   status_reader_ =
-      dds::Entity(dds_create_reader(subscriber_.get(), topics_.status.get(), sq.get(), nullptr),
-                  "create status reader");
+      wire::Entity(dds_create_reader(subscriber_.get(), topics_.status.get(), sq.get(), nullptr),
+                   "create status reader");
   thread_ = std::thread([this] { run(); });
 }
 

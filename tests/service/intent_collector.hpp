@@ -8,8 +8,8 @@
 #include <thread>
 #include <vector>
 
-#include "service/dds/topics.hpp"
-#include "service/session/sample.hpp"
+#include "service/session/reject_reason.hpp"
+#include "wire/topics.hpp"
 
 namespace lanecast::testing {
 
@@ -24,15 +24,15 @@ struct ReceivedIntent {
 // under test enables write batching process-wide).
 class StateWriter {
  public:
-  // depth: the writer's KEEP_LAST depth (0: KEEP_ALL), as dds::vehicle_state_writer_qos.
+  // depth: the writer's KEEP_LAST depth (0: KEEP_ALL), as wire::vehicle_state_writer_qos.
   StateWriter(int domain_id, const std::string& partition, int depth);
   bool wait_for_reader(double timeout_s);
-  dds_return_t write(const service::VehicleSample& sample);
+  dds_return_t write(const wire::VehicleSample& sample);
 
  private:
-  dds::Topics topics_;
-  dds::Entity publisher_;
-  dds::Entity writer_;
+  wire::Topics topics_;
+  wire::Entity publisher_;
+  wire::Entity writer_;
 };
 
 class IntentCollector {
@@ -54,10 +54,10 @@ class IntentCollector {
 
  private:
   void run();
-  dds::Topics topics_;
-  dds::Entity subscriber_;
-  dds::Entity reader_;
-  dds::Entity status_reader_;
+  wire::Topics topics_;
+  wire::Entity subscriber_;
+  wire::Entity reader_;
+  wire::Entity status_reader_;
   std::atomic<bool> stop_{false};
   std::mutex mutex_;
   std::vector<ReceivedIntent> intents_;

@@ -31,7 +31,7 @@ void replay_frames(const core::Recording& recording,
     ended.clear();
     for (const std::uint32_t index : recording.frame_row_indexes(f)) {
       const core::TrackRow& row = recording.rows[index];
-      samples.push_back(sample_from_track_row(recording, row, row.frame * period_ns, 1));
+      samples.push_back(wire::sample_from_track_row(recording, row, row.frame * period_ns, 1));
     }
     for (const core::TrackMeta& track : recording.tracks) {
       if (track.final_frame == f - 1) ended.push_back(track.id);

@@ -9,7 +9,7 @@
 #include "core/data/recording.hpp"
 #include "core/features/features.hpp"
 #include "core/model/model.hpp"
-#include "service/session/sample.hpp"
+#include "service/session/reject_reason.hpp"
 
 namespace lanecast::service::testing {
 

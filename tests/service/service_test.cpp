@@ -20,16 +20,16 @@
 #include "clients/loadgen.hpp"
 #include "clients/replay.hpp"
 #include "core/features/features.hpp"
-#include "core/model/model.hpp"
 #include "core/metrics/alarms.hpp"
+#include "core/model/model.hpp"
 #include "core/sensing/sensing.hpp"
 #include "core/sim/recorder.hpp"
-#include "service/dds/wire.hpp"
 #include "service/ops/cpus.hpp"
 #include "service/ops/memory.hpp"
 #include "service/ops/scheduling.hpp"
 #include "tests/service/intent_collector.hpp"
 #include "tests/service/replay_support.hpp"
+#include "wire/conversions.hpp"
 
 namespace lanecast::service {
 namespace {
@@ -324,8 +324,8 @@ TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
   core::RecordingPlan plan = core::default_recording_plan(1, 31);
   plan.minutes = 1.0;
   plan.warmup_s = 60.0;
-  const core::Recording sensed = core::sense_recording(
-      core::simulate_recording(plan).value(), *core::sensing_profile("v2v"), 5);
+  const core::Recording sensed = core::sense_recording(core::simulate_recording(plan).value(),
+                                                       *core::sensing_profile("v2v"), 5);
   core::ModelDefinition def = core::load_model(models_dir() + "/cacc.json").value()->definition();
   def.decision = {0.6, 0.3, 2, 3};
   const fs::path file = fs::temp_directory_path() / (test_partition() + ".json");
@@ -356,8 +356,8 @@ TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
     }
     if (windows.empty()) continue;
     const std::vector<float> p = testing::offline_probabilities(*model, scenes, windows);
-    offline.push_back(core::alarm_track(t.id, static_cast<int>(windows.front().frame), p,
-                                        model->decision()));
+    offline.push_back(
+        core::alarm_track(t.id, static_cast<int>(windows.front().frame), p, model->decision()));
   }
   const core::AlarmReport a = core::judge_alarms(sensed, live.tracks());
   const core::AlarmReport b = core::judge_alarms(sensed, offline);

@@ -48,16 +48,18 @@ TEST_F(FileRead, RefusesWhatIsNotARegularFileWithoutBlocking) {
   EXPECT_EQ(read_regular_file(dir_, 100).status().message(),
             dir_.string() + ": expected a regular file, got a directory");
   fs::create_symlink(dir_ / "nowhere", dir_ / "dangling.json");
-  EXPECT_NE(read_regular_file(dir_ / "dangling.json", 100).status().message().find(
-                "cannot open: No such file or directory"),
+  EXPECT_NE(read_regular_file(dir_ / "dangling.json", 100)
+                .status()
+                .message()
+                .find("cannot open: No such file or directory"),
             std::string::npos);
 }
 
 TEST_F(FileRead, RefusesAFileOverTheLimitBeforeReadingIt) {
   const fs::path big = write("big.json", std::string(1000, ' '));
-  EXPECT_EQ(read_regular_file(big, 999, "service.max_model_mib").status().message(),
-            big.string() +
-                ": 1000 bytes, more than the limit of 999 bytes (service.max_model_mib)");
+  EXPECT_EQ(
+      read_regular_file(big, 999, "service.max_model_mib").status().message(),
+      big.string() + ": 1000 bytes, more than the limit of 999 bytes (service.max_model_mib)");
   EXPECT_TRUE(read_regular_file(big, 1000));
 }
 
@@ -71,8 +73,8 @@ TEST(JsonDepth, CountsNestingOutsideStrings) {
 // A model whose provenance is a 300,000-deep array (3.4 MB) crashed the loader with a stack
 // overflow in the copy of the tree: it is now refused before it is parsed.
 TEST(JsonDepth, ADeepModelIsRefusedBeforeParsing) {
-  const std::string deep = "{\"provenance\": " + std::string(300000, '[') +
-                           std::string(300000, ']') + "}";
+  const std::string deep =
+      "{\"provenance\": " + std::string(300000, '[') + std::string(300000, ']') + "}";
   EXPECT_EQ(model_from_text(deep).status().message(),
             "JSON nested deeper than 64 levels at byte 78");
 }

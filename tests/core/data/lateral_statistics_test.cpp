@@ -121,8 +121,8 @@ TEST(LaneChangeMotion, APauseMakesItFragmentedAndAClippedChangeIsCensored) {
 
 TEST(LaneChangeMotion, AnAbortedChangeIsFoundWhereItHappens) {
   // Out 30% of the way over 2.2 s, back over 2.4 s, starting at 10 s (frame 251): no crossing.
-  const Recording r = one_car(LaneChangeProfile::excursion(2.2, 0.2, 2.4, 0.3), 10.0, 600,
-                              nullptr, 1);
+  const Recording r =
+      one_car(LaneChangeProfile::excursion(2.2, 0.2, 2.4, 0.3), 10.0, 600, nullptr, 1);
   ASSERT_EQ(crossing_of(r), 0);
   const std::vector<FrameSpan> found = aborted_like_motions(r, 1);
   ASSERT_EQ(found.size(), 1U);

@@ -15,8 +15,7 @@ void expect_derivatives(const LaneChangeProfile& p) {
   for (double t = 0.05; t < p.duration_s() - 0.05; t += 0.05) {
     const Lateral a = p.at(t);
     EXPECT_NEAR(a.velocity, (p.at(t + h).position - p.at(t - h).position) / (2 * h), 1e-5) << t;
-    EXPECT_NEAR(a.acceleration, (p.at(t + h).velocity - p.at(t - h).velocity) / (2 * h), 1e-3)
-        << t;
+    EXPECT_NEAR(a.acceleration, (p.at(t + h).velocity - p.at(t - h).velocity) / (2 * h), 1e-3) << t;
   }
 }
 

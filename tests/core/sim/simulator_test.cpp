@@ -148,6 +148,5 @@ TEST(Simulator, AbortedChangesKeepTheLaneAndCompletedOnesCrossOnce) {
   EXPECT_GE(static_cast<std::uint64_t>(flips) + 60, completed);
 }
 
-
 }  // namespace
 }  // namespace lanecast::core

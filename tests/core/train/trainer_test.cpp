@@ -57,14 +57,14 @@ TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
     for (Eigen::Index i = 0; i < size; ++i) {
       const float saved = weights[i];
       weights[i] = saved + kEps;
-      const double plus = loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch,
-                                             0.0, nullptr, nullptr, *scratch, nullptr,
-                                             c.positive_weight);
+      const double plus =
+          loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
+                             nullptr, *scratch, nullptr, c.positive_weight);
       const bool kink_plus = relu_pattern(*scratch) != base_pattern;
       weights[i] = saved - kEps;
-      const double minus = loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch,
-                                              0.0, nullptr, nullptr, *scratch, nullptr,
-                                              c.positive_weight);
+      const double minus =
+          loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
+                             nullptr, *scratch, nullptr, c.positive_weight);
       const bool kink_minus = relu_pattern(*scratch) != base_pattern;
       weights[i] = saved;
       if (kink_plus ||

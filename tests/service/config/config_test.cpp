@@ -133,12 +133,12 @@ TEST(Config, SettingsThatCannotWorkAreRefusedAtStart) {
     const core::Result<ConfigRequest> r = load_config(args, env);
     return r.is_ok() ? std::string("ok") : r.status().message();
   };
-  EXPECT_NE(message({"--validation.max_speed_mps=-1"})
-                .find("validation.max_speed_mps: expected 10..200"),
-            std::string::npos);
-  EXPECT_NE(message({"--session.frame_period_ms=1e-9"})
-                .find("session.frame_period_ms: expected 1..1000"),
-            std::string::npos);
+  EXPECT_NE(
+      message({"--validation.max_speed_mps=-1"}).find("validation.max_speed_mps: expected 10..200"),
+      std::string::npos);
+  EXPECT_NE(
+      message({"--session.frame_period_ms=1e-9"}).find("session.frame_period_ms: expected 1..1000"),
+      std::string::npos);
   EXPECT_NE(message({"--dds.intent_deadline_ms=1e300"}).find("dds.intent_deadline_ms"),
             std::string::npos);
   EXPECT_EQ(message({}, {"LANECAST_SERVICE_WORKRS=2"}),
@@ -161,11 +161,15 @@ TEST(Config, ADeepFileAFifoAndADeviceAreRefusedUnparsed) {
             deep.string() + ": JSON nested deeper than 64 levels at byte 75");
   const fs::path fifo = dir / "fifo.json";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  EXPECT_NE(load_config({"--config", fifo.string()}, {}).status().message().find(
-                "expected a regular file, got a FIFO"),
+  EXPECT_NE(load_config({"--config", fifo.string()}, {})
+                .status()
+                .message()
+                .find("expected a regular file, got a FIFO"),
             std::string::npos);
-  EXPECT_NE(load_config({"--config", "/dev/zero"}, {}).status().message().find(
-                "expected a regular file, got a character device"),
+  EXPECT_NE(load_config({"--config", "/dev/zero"}, {})
+                .status()
+                .message()
+                .find("expected a regular file, got a character device"),
             std::string::npos);
   fs::remove_all(dir);
 }

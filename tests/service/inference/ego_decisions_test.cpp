@@ -16,7 +16,7 @@ TEST(EgoDecisions, KeepsAStatePerEgoAndForgetsEndedOnes) {
   d.forget(1);
   EXPECT_EQ(d.egos(), 1U);
   EXPECT_FALSE(d.decide(1, rule, 0.5));  // a new stream of ego 1 starts afresh
-  d.forget(42);                           // unknown: nothing happens
+  d.forget(42);                          // unknown: nothing happens
   EXPECT_EQ(d.egos(), 2U);
 }
 

@@ -105,8 +105,10 @@ TEST_F(ModelLoaderTest, AFifoADeviceAndAnOversizedFileAreRefusedUnread) {
   const fs::path big = install("big.json", model_text_);
   ModelRequirements small;
   small.max_model_bytes = 1000;
-  EXPECT_NE(load_served_model(big, small, 0).status().message().find(
-                "more than the limit of 1000 bytes (service.max_model_mib)"),
+  EXPECT_NE(load_served_model(big, small, 0)
+                .status()
+                .message()
+                .find("more than the limit of 1000 bytes (service.max_model_mib)"),
             std::string::npos);
   EXPECT_TRUE(load_served_model(big, ModelRequirements{}, 0));
 }

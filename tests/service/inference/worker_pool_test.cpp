@@ -226,7 +226,8 @@ TEST(WorkerPool, AppliesTheModelsDecisionRulePerEgo) {
   for (const Received& r : received) {
     const double p = r.intent.change_probability;
     const bool expected = replay[r.intent.ego_id].update(def.decision, p);
-    ASSERT_EQ(r.intent.change, expected) << "ego " << r.intent.ego_id << " frame " << r.intent.frame;
+    ASSERT_EQ(r.intent.change, expected)
+        << "ego " << r.intent.ego_id << " frame " << r.intent.frame;
     changes += expected ? 1U : 0U;
     differ_from_threshold += expected != (p >= 0.6) ? 1U : 0U;
   }

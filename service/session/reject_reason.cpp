@@ -1,4 +1,4 @@
-#include "service/session/sample.hpp"
+#include "service/session/reject_reason.hpp"
 
 namespace lanecast::service {
 
@@ -26,26 +26,6 @@ std::string_view reject_reason_name(RejectReason reason) {
       return "admission";
   }
   return "unknown";
-}
-
-VehicleSample sample_from_track_row(const core::Recording& recording, const core::TrackRow& row,
-                                    std::int64_t source_time_ns, std::uint32_t segment_id) {
-  VehicleSample s;
-  s.vehicle_id = row.id;
-  s.source_time_ns = source_time_ns;
-  s.frame = row.frame;
-  s.segment_id = segment_id;
-  s.x_m = row.centre_x_m();
-  s.y_m = row.centre_y_m();
-  s.vx_mps = row.x_velocity_mps;
-  s.vy_mps = row.y_velocity_mps;
-  s.ax_mps2 = row.x_acceleration_mps2;
-  s.ay_mps2 = row.y_acceleration_mps2;
-  s.length_m = row.width_m;
-  s.width_m = row.height_m;
-  s.lane_id = row.lane_id;
-  s.driving_direction = recording.track(row.id).driving_direction;
-  return s;
 }
 
 }  // namespace lanecast::service

@@ -1,4 +1,4 @@
-// The DDS set-up the service and the clients share (service/dds/topics.hpp), across processes.
+// The DDS set-up the service and the clients share (wire/topics.hpp), across processes.
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -14,11 +14,11 @@
 
 #include <gtest/gtest.h>
 
-#include "service/dds/topics.hpp"
+#include "wire/topics.hpp"
 
 extern char** environ;
 
-namespace lanecast::dds {
+namespace lanecast::wire {
 namespace {
 
 constexpr int kHoldMs = 600;
@@ -118,4 +118,4 @@ TEST(Topics, TheHeartbeatIntervalIsAppendedToCyclonesConfigurationAndWins) {
 }
 
 }  // namespace
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire

@@ -1,14 +1,16 @@
-#include "service/dds/wire.hpp"
+#include "wire/conversions.hpp"
 
 #include <cmath>
 #include <string>
 #include <vector>
 
-namespace lanecast::dds {
+#include "core/model/model.hpp"
 
-service::VehicleSample sample_from_wire(const lanecast_VehicleState& state, std::int64_t receive_ns,
-                                        std::int64_t written_ns) {
-  service::VehicleSample s;
+namespace lanecast::wire {
+
+VehicleSample sample_from_wire(const lanecast_VehicleState& state, std::int64_t receive_ns,
+                               std::int64_t written_ns) {
+  VehicleSample s;
   s.vehicle_id = state.vehicle_id;
   s.source_time_ns = state.source_time_ns;
   s.frame = state.frame;
@@ -31,7 +33,7 @@ service::VehicleSample sample_from_wire(const lanecast_VehicleState& state, std:
   return s;
 }
 
-void sample_to_wire(const service::VehicleSample& s, lanecast_VehicleState& state) {
+void sample_to_wire(const VehicleSample& s, lanecast_VehicleState& state) {
   state.vehicle_id = s.vehicle_id;
   state.source_time_ns = s.source_time_ns;
   state.frame = s.frame;
@@ -130,7 +132,7 @@ nlohmann::json status_to_json(const lanecast_ServiceStatus& s) {
           {"duplicate_instances", s.duplicate_instances}};
 }
 
-void intent_to_wire(const service::Intent& intent, std::int64_t service_time_ns,
+void intent_to_wire(const Intent& intent, std::int64_t service_time_ns,
                     lanecast_LaneChangeIntent& out) {
   out.ego_id = intent.ego_id;
   out.segment_id = intent.segment_id;
@@ -148,4 +150,4 @@ void intent_to_wire(const service::Intent& intent, std::int64_t service_time_ns,
   out.service_time_ns = service_time_ns;
 }
 
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire

@@ -1,8 +1,8 @@
-#include "service/dds/dds.hpp"
+#include "wire/dds.hpp"
 
 #include "core/data/number_text.hpp"
 
-namespace lanecast::dds {
+namespace lanecast::wire {
 
 DdsError::DdsError(const std::string& what, dds_return_t code)
     : std::runtime_error(what + ": " + error_text(code)), code_(code) {}
@@ -70,4 +70,4 @@ std::string guid_text(dds_entity_t entity) {
   return core::hex_text(guid.v, sizeof(guid.v));
 }
 
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire

@@ -1,14 +1,13 @@
-// A vehicle state as the service holds it once it has left the wire, and why one gets rejected.
+// A vehicle state as lanecast holds it once it has left the wire (VehicleState in
+// idl/lanecast.idl): what sources publish and the service validates and ingests.
 #pragma once
 
-#include <array>
 #include <cstdint>
-#include <string_view>
 
 #include "core/data/recording.hpp"
 #include "core/roles/roles.hpp"
 
-namespace lanecast::service {
+namespace lanecast::wire {
 
 struct VehicleSample {
   std::int32_t vehicle_id = 0;
@@ -30,26 +29,9 @@ struct VehicleSample {
   std::int64_t written_ns = 0;               // DDS source timestamp of the sample (writer's clock)
 };
 
-// Why a sample was dropped. Every reason has a counter in ServiceStatus and /metrics.
-enum class RejectReason : std::uint8_t {
-  kNone,
-  kZeroId,         // vehicle id <= 0
-  kNonFinite,      // a NaN or infinite number
-  kOutOfRange,     // a magnitude no road vehicle has (speed, acceleration, size, position, time)
-  kUnknownLane,    // lane id not a driving lane of the segment
-  kBadDirection,   // driving direction not 1 or 2, or not the direction of its lane
-  kTimeBackwards,  // older than the vehicle's last accepted sample
-  kTimeDuplicate,  // same source time as the vehicle's last accepted sample
-  kCapacity,       // a new vehicle while the session already holds max_vehicles
-  kAdmission,      // a new vehicle beyond the budget of new ids (session.new_vehicles_per_s)
-};
-inline constexpr int kNumRejectReasons = 10;
-
-std::string_view reject_reason_name(RejectReason reason);
-
 // A highD row as a sample: top-left corner -> box centre, highD's width/height -> length/width,
 // the track's driving direction. Used by replays of recordings.
 VehicleSample sample_from_track_row(const core::Recording& recording, const core::TrackRow& row,
                                     std::int64_t source_time_ns, std::uint32_t segment_id);
 
-}  // namespace lanecast::service
+}  // namespace lanecast::wire

@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-namespace lanecast::dds {
+namespace lanecast::wire {
 
 class DdsError : public std::runtime_error {
  public:
@@ -79,4 +79,4 @@ class Qos {
 // The entity's GUID as 32 hex digits (logs: which participant a peer sees).
 std::string guid_text(dds_entity_t entity);
 
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire

@@ -1,10 +1,10 @@
-#include "service/dds/topics.hpp"
+#include "wire/topics.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
-namespace lanecast::dds {
+namespace lanecast::wire {
 
 void vehicle_state_writer_qos(Qos& qos, int depth) {
   if (depth <= 0) {
@@ -88,4 +88,4 @@ void set_heartbeat_interval_in_environment(double interval_ms) {
   setenv("CYCLONEDDS_URI", effective.c_str(), 1);
 }
 
-}  // namespace lanecast::dds
+}  // namespace lanecast::wire
