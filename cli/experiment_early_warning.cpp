@@ -27,13 +27,13 @@ namespace {
 // Recordings by part: the held-out location's for testing, the last recording of each of up to
 // three other locations for validation (model selection, the decision rule), the rest for
 // training.
-struct Parts {
+struct RecordingParts {
   std::vector<int> train, validation, test;
 };
 
-core::Result<Parts> split_by_location(const std::vector<core::Recording>& recordings,
-                                      int held_out) {
-  Parts parts;
+core::Result<RecordingParts> split_by_location(const std::vector<core::Recording>& recordings,
+                                               int held_out) {
+  RecordingParts parts;
   std::map<int, std::vector<int>> by_location;
   for (const core::Recording& r : recordings) {
     (r.meta.location_id == held_out ? parts.test : by_location[r.meta.location_id])
@@ -75,7 +75,7 @@ struct Arm {
 
 struct Context {
   std::map<std::string, std::vector<core::Recording>> sensed;  // by profile
-  Parts parts;
+  RecordingParts parts;
   EarlyWarningRecipe recipe;
   double budget = 2.0;
   std::uint64_t seed = 1;
@@ -196,7 +196,7 @@ int run_experiment_early_warning(const std::vector<std::string>& argv) {
   c.recipe = recipe;
   c.budget = *budget;
   c.seed = in->seed;
-  core::Result<Parts> parts = split_by_location(in->recordings, *location);
+  core::Result<RecordingParts> parts = split_by_location(in->recordings, *location);
   if (!parts) return fail("experiment", parts.status());
   c.parts = *parts;
   static constexpr std::array<std::array<const char*, 3>, 4> kArms = {{

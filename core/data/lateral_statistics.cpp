@@ -28,9 +28,6 @@ constexpr double kAbortReturn_s = 6.0;
 
 int frames_of(double seconds, int fps) { return static_cast<int>(std::lround(seconds * fps)); }
 
-// Image-y is the driver's left in direction 1 (towards -x), the right in direction 2.
-double left_sign(int driving_direction) { return driving_direction == 1 ? 1.0 : -1.0; }
-
 // The minimum-jerk step from 0 to 1 over tau in [0, 1].
 double step_shape(double tau) {
   tau = std::clamp(tau, 0.0, 1.0);

@@ -58,6 +58,11 @@ struct TrackMeta {
   bool operator==(const TrackMeta&) const = default;
 };
 
+// +1 in direction 2 (towards +x), -1 in direction 1: multiplies image-x into "forward".
+inline double forward_sign(int driving_direction) { return driving_direction == 1 ? -1.0 : 1.0; }
+// Multiplies image-y into "to the driver's left" (direction 1's left is +y).
+inline double left_sign(int driving_direction) { return driving_direction == 1 ? 1.0 : -1.0; }
+
 // NN_tracks.csv (one row per vehicle per frame).
 struct TrackRow {
   int frame = 0;

@@ -38,11 +38,6 @@ struct Scene {
   std::array<std::optional<Kinematics>, kNumRoles> neighbours;
 };
 
-// +1 in direction 2 (towards +x), -1 in direction 1: multiplies image-x into "forward".
-inline double forward_sign(int driving_direction) { return driving_direction == 1 ? -1.0 : 1.0; }
-// Multiplies image-y into "to the driver's left" (direction 1's left is +y).
-inline double left_sign(int driving_direction) { return driving_direction == 1 ? 1.0 : -1.0; }
-
 // The lateral offset of a centre at `centre_y_m` from the centre of `lane_id`, positive to the
 // left.
 double lane_offset_left_m(const LaneGeometry& lanes, int lane_id, double centre_y_m,

@@ -11,7 +11,7 @@ namespace lanecast::core {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kNoFigure = std::numeric_limits<double>::quiet_NaN();
 
 nlohmann::json number(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
@@ -26,7 +26,7 @@ void append_frame(std::vector<FrameRun>& runs, int frame) {
 }
 
 double median_of(std::vector<double> values) {
-  if (values.empty()) return kNaN;
+  if (values.empty()) return kNoFigure;
   std::sort(values.begin(), values.end());
   const std::size_t n = values.size();
   return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
@@ -65,7 +65,7 @@ double percentile(std::vector<double>& values, double q) {
 
 Interval interval_of(std::vector<double> values) {
   std::erase_if(values, [](double v) { return std::isnan(v); });
-  if (values.empty()) return {kNaN, kNaN};
+  if (values.empty()) return {kNoFigure, kNoFigure};
   return {percentile(values, 0.025), percentile(values, 0.975)};
 }
 
@@ -113,7 +113,7 @@ std::size_t AlarmReport::detected() const {
 
 double AlarmReport::recall() const {
   return lane_changes.empty()
-             ? kNaN
+             ? kNoFigure
              : static_cast<double>(detected()) / static_cast<double>(lane_changes.size());
 }
 
@@ -128,7 +128,7 @@ std::vector<double> AlarmReport::leads_s() const {
 double AlarmReport::median_lead_s() const { return median_of(leads_s()); }
 
 double AlarmReport::false_alarms_per_hour() const {
-  return exposure_hours > 0.0 ? false_alarms / exposure_hours : kNaN;
+  return exposure_hours > 0.0 ? false_alarms / exposure_hours : kNoFigure;
 }
 
 void AlarmReport::append(const AlarmReport& other) {
@@ -211,7 +211,8 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
       ++detected;
       leads.push_back(c.lead_s);
     }
-    recall.push_back(changes ? static_cast<double>(detected) / static_cast<double>(changes) : kNaN);
+    recall.push_back(changes ? static_cast<double>(detected) / static_cast<double>(changes)
+                             : kNoFigure);
     lead.push_back(median_of(leads));
     double hours = 0.0;
     double alarms = 0.0;
@@ -220,7 +221,7 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
       hours += v.hours;
       alarms += v.false_alarms;
     }
-    rate.push_back(hours > 0.0 ? alarms / hours : kNaN);
+    rate.push_back(hours > 0.0 ? alarms / hours : kNoFigure);
   }
   return {interval_of(recall), interval_of(lead), interval_of(rate)};
 }

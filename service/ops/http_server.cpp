@@ -28,16 +28,6 @@ constexpr std::size_t kMaxRequestBytes = 8192;  // the request line and headers
 constexpr auto kConnectionDeadline =
     std::chrono::seconds(2);  // to send a request, and take the answer
 
-struct Connection {
-  int fd = -1;
-  std::uint32_t peer = 0;  // IPv4 address
-  Clock::time_point deadline;
-  std::string in;
-  std::string out;
-  std::size_t sent = 0;
-  bool answered = false;
-};
-
 std::string status_text(int status) {
   switch (status) {
     case 200:
@@ -69,6 +59,16 @@ std::string response(int status, const std::string& type, const std::string& bod
 }  // namespace
 
 struct HttpServer::Impl {
+  struct Connection {
+    int fd = -1;
+    std::uint32_t peer = 0;  // IPv4 address
+    Clock::time_point deadline;
+    std::string in;
+    std::string out;
+    std::size_t sent = 0;
+    bool answered = false;
+  };
+
   HttpHandlers handlers;
   int listen_fd = -1;
   int wake[2] = {-1, -1};  // a pipe: stop() writes, the loop wakes
@@ -258,7 +258,7 @@ void HttpServer::stop() {
   const char byte = 1;
   [[maybe_unused]] const ssize_t n = ::write(impl_->wake[1], &byte, 1);
   thread_.join();
-  for (Connection& c : impl_->connections) ::close(c.fd);
+  for (Impl::Connection& c : impl_->connections) ::close(c.fd);
   impl_->connections.clear();
   for (int fd : {impl_->listen_fd, impl_->wake[0], impl_->wake[1]}) {
     if (fd >= 0) ::close(fd);
