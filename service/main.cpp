@@ -41,9 +41,9 @@ int main(int argc, char** argv) {
     return 0;
   }
   const ServiceConfig& config = request.value().config;
-  setup_logging(config.log.level, config.log.json);
+  setup_logging(std::string(log_level_name(config.log.level)), config.log.json);
   // Read by Cyclone when the service creates its domain; no other thread runs yet.
-  lanecast::wire::set_heartbeat_interval_in_environment(config.dds.heartbeat_interval_ms);
+  lanecast::wire::set_heartbeat_interval_in_environment(config.dds.heartbeat_interval_ms.count());
   // Before any thread allocates (bench/README.md, "A backlog's memory given back; one heap").
   if (config.service.heap_arenas > 0 && !limit_heap_arenas(config.service.heap_arenas)) {
     log(spdlog::level::info, "service.heap_arenas: not applied (the allocator is not glibc's)");

@@ -26,8 +26,7 @@
 #include "wire/conversions.hpp"
 #include "wire/topics.hpp"
 
-static_assert(lanecast::service::ServiceConfig::Dds::kMaxReaderDepth ==
-                  lanecast::wire::kMaxQueuedStatesPerVehicle,
+static_assert(lanecast::service::kMaxReaderDepth == lanecast::wire::kMaxQueuedStatesPerVehicle,
               "a KEEP_LAST reader queues no more of a vehicle's states than a KEEP_ALL one");
 
 namespace lanecast::service {
@@ -35,7 +34,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-dds_duration_t ms_to_ns(double ms) { return static_cast<dds_duration_t>(ms * 1e6); }
+template <typename Duration>
+dds_duration_t to_ns(Duration d) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(d).count();
+}
 
 // The CPUs a CPU-positions option names among those the process may run on.
 core::Result<std::vector<int>> configured_cpus(const std::string& text, const char* option,
@@ -278,17 +280,24 @@ class DdsIntentSink : public IntentSink {
 }  // namespace
 
 struct Service::Impl {
-  explicit Impl(ServiceConfig c) : config(std::move(c)), metrics(registry) {
-    parse_precision(config.service.precision, precision);  // validated with the configuration
-  }
+  explicit Impl(ServiceConfig c) : config(std::move(c)), metrics(registry) {}
 
   ServiceConfig config;
-  Precision precision = Precision::kFp32;  // config.service.precision
+  Precision precision = config.service.precision;
   MetricsRegistry registry;
   Metrics metrics;
   ModelStore models;
-  ModelTrust trust;                                      // from trust.*, read once at start
-  std::atomic<WindowShape> model_window{WindowShape{}};  // the current model's (ingestion reads)
+  ModelTrust trust;  // from trust.*, read once at start
+  // The current model's window shape, frames and stride packed (ingestion reads): a plain
+  // integer, lock-free with every compiler (a struct may need libatomic).
+  std::atomic<std::uint64_t> model_window{pack(WindowShape{})};
+  static std::uint64_t pack(WindowShape w) {
+    return static_cast<std::uint32_t>(w.frames) |
+           (std::uint64_t{static_cast<std::uint32_t>(w.stride)} << 32U);
+  }
+  static WindowShape unpack(std::uint64_t v) {
+    return {static_cast<int>(v & 0xFFFFFFFFU), static_cast<int>(v >> 32U)};
+  }
   // Model files passed over and counted (path, modification time): loads run on the watcher's
   // thread, the first before it starts.
   std::set<std::pair<std::string, std::int64_t>> counted_rejects;
@@ -381,7 +390,7 @@ void Service::Impl::load_model(bool initial) {
   const core::Model& m = *next.value().model;
   // The session builds windows of the new length before the workers switch, so windows in
   // flight stay readable by either model where they can be.
-  model_window.store({m.spec().frames, m.spec().frame_stride});
+  model_window.store(pack({m.spec().frames, m.spec().frame_stride}));
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
   const std::string fallback = precision_fallback_reason(m, precision);
   log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",
@@ -404,7 +413,8 @@ core::Status Service::Impl::check_instance_name() {
   const ServiceConfig& c = config;
   peers = std::make_unique<wire::InstancePeers>(topics.participant.get(), topics.status.get(),
                                                 output_partitions(c), c.service.instance);
-  const auto wait = std::chrono::milliseconds(std::llround(c.service.duplicate_check_ms));
+  const auto wait =
+      std::chrono::duration_cast<std::chrono::milliseconds>(c.service.duplicate_check_ms);
   for (const wire::InstancePeer& peer : peers->wait_for_peers(wait)) {
     if (wire::may_share_instance_name(c.dds.ownership_strength, peer.ownership_strength)) {
       log(spdlog::level::info,
@@ -466,17 +476,17 @@ core::Status Service::start() {
                                                      : usable_cpus();
   // The serving threads (Cyclone's, the workers, the ingestion) inherit the time slice of the
   // thread that starts them: this one's, until they run.
-  const auto slice_ns = static_cast<std::uint64_t>(ms_to_ns(c.service.time_slice_ms));
+  const auto slice_ns = static_cast<std::uint64_t>(to_ns(c.service.time_slice_ms));
   TimeSliceScope slice(slice_ns);
   if (slice.error() != 0) {
     log(spdlog::level::warn,
         "service.time_slice_ms: the kernel refused {} ms ({}); serving with its default",
-        c.service.time_slice_ms, std::strerror(slice.error()));
+        c.service.time_slice_ms.count(), std::strerror(slice.error()));
   } else if (slice_ns != 0 && !this_thread_is_real_time() && time_slice_ns() != slice_ns) {
     log(spdlog::level::warn,
         "service.time_slice_ms: this kernel does not report custom time slices (Linux 6.12 "
         "and later do): {} ms has no effect",
-        c.service.time_slice_ms);
+        c.service.time_slice_ms.count());
   }
   try {
     // Cyclone's threads start with the domain, the first participant, on the creating thread's
@@ -523,8 +533,8 @@ core::Status Service::start() {
     {
       wire::Qos q;
       wire::IntentQos intent;
-      intent.deadline_ns = ms_to_ns(c.dds.intent_deadline_ms);
-      intent.liveliness_lease_ns = ms_to_ns(c.dds.liveliness_lease_ms);
+      intent.deadline_ns = to_ns(c.dds.intent_deadline_ms);
+      intent.liveliness_lease_ns = to_ns(c.dds.liveliness_lease_ms);
       intent.ownership_strength = c.dds.ownership_strength;
       wire::intent_writer_qos(q, intent);
       for (int i = 0; i < workers; ++i) {
@@ -560,12 +570,12 @@ core::Status Service::start() {
   WorkerOptions w;
   w.workers = workers;
   w.max_batch = static_cast<std::size_t>(c.service.max_batch);
-  w.max_delay = std::chrono::microseconds(static_cast<std::int64_t>(c.service.max_delay_ms * 1000));
-  w.sensor_view = c.sensor_view;
+  w.max_delay = std::chrono::duration_cast<std::chrono::microseconds>(c.service.max_delay_ms);
+  w.sensor_view = c.sensor_view_options();
   w.precision = s.precision;
   w.supersede = c.service.supersede;
   w.supersede_backlog =
-      std::chrono::microseconds(static_cast<std::int64_t>(c.service.supersede_backlog_ms * 1000));
+      std::chrono::duration_cast<std::chrono::microseconds>(c.service.supersede_backlog_ms);
   s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
   if (const int error = s.pool->pin_workers(worker_cpus.value())) {
     stop();
@@ -607,18 +617,19 @@ core::Status Service::start() {
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
       "{} ms, http {}, participant {}, CPUs {} (ingestion {}, workers {}), time slice {}",
       c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
-      c.service.max_batch, c.dds.intent_deadline_ms,
+      c.service.max_batch, c.dds.intent_deadline_ms.count(),
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
       wire::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
       ingest_cpus.value().empty() ? "any" : cpu_list_text(ingest_cpus.value()),
       worker_cpus.value().empty() ? "any" : cpu_list_text(worker_cpus.value()),
-      slice_ns == 0 ? std::string("the kernel's") : fmt::format("{} ms", c.service.time_slice_ms));
+      slice_ns == 0 ? std::string("the kernel's")
+                    : fmt::format("{} ms", c.service.time_slice_ms.count()));
   return core::Status::ok();
 }
 
 void Service::Impl::ingestion_loop() {
   SessionManager session(config.session_options());
-  session.set_window(model_window.load());
+  session.set_window(unpack(model_window.load()));
   const auto max_take = static_cast<std::size_t>(config.dds.max_samples_per_take);
   std::vector<void*> samples(max_take, nullptr);
   std::vector<dds_sample_info_t> infos(max_take);
@@ -647,16 +658,17 @@ void Service::Impl::ingestion_loop() {
     for (WindowRequest& spent : windows) session.recycle(std::move(spent.scenes));
     windows.clear();
   };
-  const auto period = static_cast<dds_duration_t>(config.service.housekeeping_period_ms * 1e6);
+  const auto period = to_ns(config.service.housekeeping_period_ms);
   std::vector<RateLimitedLog> reject_logs(
       kNumRejectReasons,
-      RateLimitedLog(std::chrono::nanoseconds(ms_to_ns(config.log.reject_log_period_ms))));
+      RateLimitedLog(std::chrono::nanoseconds(to_ns(config.log.reject_log_period_ms))));
   std::uint64_t received = 0;
   std::int64_t last_eviction = steady_now_ns();
   std::int64_t last_release = last_eviction;
-  const auto release_period_ns = static_cast<std::int64_t>(config.service.heap_trim_period_s * 1e9);
+  const auto release_period_ns = to_ns(config.service.heap_trim_period_s);
   std::vector<dds_attach_t> triggered(3);
-  const std::chrono::microseconds coalesce(config.dds.take_coalesce_us);
+  const auto coalesce =
+      std::chrono::duration_cast<std::chrono::microseconds>(config.dds.take_coalesce_us);
 
   while (!stopping.load(std::memory_order_relaxed)) {
     const dds_return_t woke =
@@ -665,7 +677,7 @@ void Service::Impl::ingestion_loop() {
     // Let the receive thread finish delivering the packet before the take (config.hpp).
     if (woke > 0 && coalesce.count() > 0) std::this_thread::sleep_for(coalesce);
     heartbeat_ns.store(steady_now_ns(), std::memory_order_relaxed);
-    session.set_window(model_window.load(std::memory_order_relaxed));
+    session.set_window(unpack(model_window.load(std::memory_order_relaxed)));
 
     // Road geometry (rare).
     for (;;) {
@@ -932,8 +944,8 @@ void Service::Impl::poll_intent_writer() const {
 }
 
 void Service::Impl::status_loop() {
-  const auto period = std::chrono::microseconds(
-      static_cast<std::int64_t>(config.service.status_period_ms * 1000.0));
+  const auto period =
+      std::chrono::duration_cast<std::chrono::microseconds>(config.service.status_period_ms);
   Histogram::Snapshot last_latency;
   std::uint64_t last_accepted = 0;
   std::uint64_t last_published = 0;
@@ -941,7 +953,7 @@ void Service::Impl::status_loop() {
   std::uint64_t last_batches = 0;
   auto last = Clock::now();
   auto last_trim = last;
-  const auto trim_period = std::chrono::duration<double>(config.service.heap_trim_period_s);
+  const Seconds trim_period = config.service.heap_trim_period_s;
   std::unique_lock lock(status_mutex);
   while (!stopping.load()) {
     status_wake.wait_for(lock, period, [this] { return stopping.load(); });

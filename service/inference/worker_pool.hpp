@@ -53,7 +53,7 @@ struct WorkerOptions {
   SensorView sensor_view;
   Precision precision = Precision::kFp32;  // where the CPU and the model allow it
   bool supersede = true;                   // see Batcher
-  std::chrono::microseconds supersede_backlog{0};
+  std::chrono::microseconds supersede_backlog{100'000};  // service.supersede_backlog_ms
 };
 
 struct WorkerCounters {

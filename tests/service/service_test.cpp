@@ -68,12 +68,12 @@ ServiceConfig base_config(const std::string& partition, const std::string& model
   c.service.instance = "test";
   c.service.model = model;
   c.service.workers = 2;
-  c.service.status_period_ms = 200.0;
+  c.service.status_period_ms = Millis(200.0);
   c.dds.domain_id = test_domain();
   c.dds.partitions = {partition};
   c.http.port = -1;  // any free port
   // Each test has a partition of its own: no other service can have this name there.
-  c.service.duplicate_check_ms = 0.0;
+  c.service.duplicate_check_ms = Millis(0.0);
   return c;
 }
 
@@ -89,12 +89,12 @@ ServiceConfig lossless_config(const std::string& partition, const std::string& m
   // busy test machine (sanitizer builds on two cores) between the packets of one frame closes
   // the step without the late vehicles, whose states are then extrapolated: a window that
   // rightly differs from the offline one. Steps of a complete replay close on completeness.
-  c.session.alignment_wait_ms = 1000.0;
-  c.session.newcomer_wait_ms = 1000.0;  // the same for a vehicle's second state
+  c.session.alignment_wait_ms = Millis(1000.0);
+  c.session.newcomer_wait_ms = Millis(1000.0);  // the same for a vehicle's second state
   // Nor the intent deadline: one stall of a sanitizer build of 200 ms (the default) would count a
   // miss for every live ego. Two seconds still catch a departed ego whose instance was left
   // registered, as the replays run for tens of seconds (the misses have their own test).
-  c.dds.intent_deadline_ms = 2000.0;
+  c.dds.intent_deadline_ms = Millis(2000.0);
   return c;
 }
 
@@ -287,7 +287,7 @@ void write_in_real_time(lanecast::testing::StateWriter& writer, int first_id, in
 ServiceConfig backlog_config(const std::string& partition) {
   ServiceConfig config = lossless_config(partition, models_dir() + "/cacc.json");
   config.dds.max_samples_per_take = 2;
-  config.dds.take_coalesce_us = 10000;
+  config.dds.take_coalesce_us = Micros(10000);
   return config;
 }
 
@@ -418,8 +418,8 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
   // 400 ms: ten frame periods, so the steady phase below counts no miss unless an ego's intents
   // stop for longer than a stall of a sanitizer build on a loaded machine.
-  config.dds.intent_deadline_ms = 400.0;
-  config.session.vehicle_timeout_ms = 1500.0;
+  config.dds.intent_deadline_ms = Millis(400.0);
+  config.session.vehicle_timeout_ms = Millis(1500.0);
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
@@ -465,7 +465,7 @@ TEST(Service, ALightLoadIsNotHeldBackForAFullerBatch) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
   config.service.max_batch = 64;
-  config.service.max_delay_ms = 1000.0;
+  config.service.max_delay_ms = Millis(1000.0);
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
@@ -667,7 +667,7 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
   ServiceConfig config = lossless_config(partition, dir.string());
   // The replay may wait for the swap below (wall-clock silence, not a gap in source time): no
   // vehicle may be evicted meanwhile.
-  config.session.vehicle_timeout_ms = 60000.0;
+  config.session.vehicle_timeout_ms = Millis(60000.0);
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
   lanecast::testing::IntentCollector collector(test_domain(), partition);
@@ -787,7 +787,8 @@ ServiceConfig named_config(const std::string& partition, int ownership_strength,
   ServiceConfig c = base_config(partition, models_dir() + "/cacc.json");
   c.service.instance = "twin";
   c.dds.ownership_strength = ownership_strength;
-  c.service.duplicate_check_ms = duplicate_check_ms;  // ends early once a peer's status is in
+  c.service.duplicate_check_ms =
+      Millis(duplicate_check_ms);  // ends early once a peer's status is in
   return c;
 }
 
@@ -961,7 +962,7 @@ TEST(Service, GivesItsServingThreadsTheConfiguredTimeSlice) {
   if (before == 0) GTEST_SKIP() << "this kernel does not report time slices (before 6.12)";
   ServiceConfig c = base_config(test_partition(), models_dir() + "/cacc.json");
   c.service.workers = 2;
-  c.service.time_slice_ms = 0.3;
+  c.service.time_slice_ms = Millis(0.3);
   Service service(c);
   ASSERT_TRUE(service.start().is_ok());
   EXPECT_EQ(time_slice_ns(), before);  // the starting thread's own slice again

@@ -2,8 +2,13 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <set>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -39,16 +44,76 @@ TEST(Config, DefaultsRoundTripThroughJson) {
   EXPECT_EQ(config_to_json(c.value()), config_to_json(ServiceConfig{}));
 }
 
-TEST(Config, EveryOptionIsDocumentedAndEveryDocumentedOptionExists) {
+TEST(Config, EveryOptionIsDocumentedOnceAndItsJsonKeyIsItsPath) {
   const nlohmann::json j = config_to_json(ServiceConfig{});
-  std::size_t options = 0;
-  for (const auto& [section, values] : j.items()) {
-    for (const auto& [key, value] : values.items()) {
-      ++options;
-      EXPECT_EQ(config_documentation().count(section + "." + key), 1U) << section << "." << key;
+  std::set<std::string> paths;
+  for (const OptionInfo& o : config_options()) {
+    EXPECT_TRUE(paths.insert(o.path).second) << o.path;
+    EXPECT_FALSE(o.doc.empty()) << o.path;
+    const std::string section = o.path.substr(0, o.path.find('.'));
+    EXPECT_EQ(j[section][o.path.substr(section.size() + 1)], o.default_value) << o.path;
+  }
+  std::size_t in_json = 0;
+  for (const auto& [section, values] : j.items()) in_json += values.size();
+  EXPECT_EQ(in_json, config_options().size());
+}
+
+// Every bounded option: its default within, a value past either end refused by a message naming
+// the option and what it expected, on the command line as in a file.
+TEST(Config, EveryBoundedOptionRefusesValuesPastItsBoundsNamingItself) {
+  for (const OptionInfo& o : config_options()) {
+    if (o.bounds.kind != Bounds::Kind::kRange) continue;
+    EXPECT_TRUE(o.bounds.admits(o.default_value.get<double>())) << o.path;
+    const double span = o.bounds.hi - o.bounds.lo;
+    for (const double bad :
+         {o.bounds.hi + std::max(1.0, span), o.bounds.lo - std::max(1.0, span)}) {
+      if (o.bounds.or_zero && bad == 0.0) continue;
+      std::ostringstream text;
+      text << std::setprecision(17)
+           << (o.default_value.is_number_integer() ? std::round(bad) : bad);
+      const core::Result<ConfigRequest> r = load_config({"--" + o.path + "=" + text.str()}, {});
+      ASSERT_FALSE(r.is_ok()) << o.path << " = " << text.str();
+      EXPECT_NE(r.status().message().find(o.path + ": expected"), std::string::npos)
+          << r.status().message();
     }
   }
-  EXPECT_EQ(config_documentation().size(), options);
+}
+
+// The components' option structs keep defaults for their own tests; they must be lanecastd's.
+TEST(Config, TheComponentsDefaultsAreTheConfigs) {
+  const ServiceConfig config;
+  const SessionOptions from_config = config.session_options();
+  const SessionOptions session;
+  EXPECT_EQ(session.frame_period_s, from_config.frame_period_s);
+  EXPECT_EQ(session.max_window_frames, from_config.max_window_frames);
+  EXPECT_EQ(session.staleness_s, from_config.staleness_s);
+  EXPECT_EQ(session.alignment_wait_s, from_config.alignment_wait_s);
+  EXPECT_EQ(session.newcomer_wait_s, from_config.newcomer_wait_s);
+  EXPECT_EQ(session.vehicle_timeout_s, from_config.vehicle_timeout_s);
+  EXPECT_EQ(session.max_vehicles, from_config.max_vehicles);
+  EXPECT_EQ(session.new_vehicles_per_s, from_config.new_vehicles_per_s);
+  EXPECT_EQ(session.new_vehicle_burst, from_config.new_vehicle_burst);
+  EXPECT_EQ(session.predict_every, from_config.predict_every);
+  EXPECT_EQ(session.shard_count, from_config.shard_count);
+  EXPECT_EQ(session.shard_index, from_config.shard_index);
+  const ValidationLimits limits = config.validation_limits();
+  EXPECT_EQ(session.limits.max_abs_position_m, limits.max_abs_position_m);
+  EXPECT_EQ(session.limits.max_speed_mps, limits.max_speed_mps);
+  EXPECT_EQ(session.limits.max_acceleration_mps2, limits.max_acceleration_mps2);
+  EXPECT_EQ(session.limits.max_length_m, limits.max_length_m);
+  EXPECT_EQ(session.limits.max_width_m, limits.max_width_m);
+  EXPECT_EQ(session.limits.max_lane_id, limits.max_lane_id);
+  const SensorView view = config.sensor_view_options();
+  EXPECT_EQ(SensorView{}.enabled, view.enabled);
+  EXPECT_EQ(SensorView{}.range_m, view.range_m);
+  EXPECT_EQ(SensorView{}.field_of_view_deg, view.field_of_view_deg);
+  EXPECT_EQ(SensorView{}.presets, view.presets);
+  const WorkerOptions workers;
+  EXPECT_EQ(workers.max_batch, static_cast<std::size_t>(config.service.max_batch));
+  EXPECT_EQ(workers.max_delay, config.service.max_delay_ms);
+  EXPECT_EQ(workers.precision, config.service.precision);
+  EXPECT_EQ(workers.supersede, config.service.supersede);
+  EXPECT_EQ(workers.supersede_backlog, config.service.supersede_backlog_ms);
 }
 
 TEST(Config, FlagsBeatTheEnvironmentWhichBeatsTheFile) {

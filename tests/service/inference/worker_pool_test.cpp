@@ -374,6 +374,7 @@ TEST(WorkerPool, UnderOverloadItShedsOldWindowsStarvesNoEgoAndStaysBounded) {
   WorkerOptions options;
   options.workers = 1;
   options.max_batch = 8;
+  options.supersede_backlog = std::chrono::microseconds(0);  // every newer window supersedes
   WorkerPool pool(options, store, sink);
   constexpr int kEgos = 40;
   constexpr int kFrames = 60;
