@@ -51,8 +51,8 @@ struct WorkerOptions {
   std::size_t max_batch = 64;
   std::chrono::microseconds max_delay{1000};
   SensorView sensor_view;
-  Precision precision = Precision::kFp32;  // where the CPU and the model allow it
-  bool supersede = true;                   // see Batcher
+  Precision precision = Precision::kFp32;                // where the CPU and the model allow it
+  bool supersede = true;                                 // see Batcher
   std::chrono::microseconds supersede_backlog{100'000};  // service.supersede_backlog_ms
 };
 
