@@ -9,7 +9,7 @@ namespace lanecast::cli {
 
 namespace {
 
-constexpr std::size_t kBatch = 512;
+constexpr std::size_t kFramesPerForward = 512;
 
 // The rule of `shape` at on threshold `on`.
 core::DecisionRule scaled(const core::DecisionRule& shape, double on) {
@@ -26,16 +26,17 @@ RecordingScores frame_scores(const core::Recording& recording, const core::Featu
                              double view_field_of_view_deg, const WindowScorer& score) {
   const core::RecordingScenes scenes(recording, roles, view_range_m, view_field_of_view_deg);
   const auto row = static_cast<std::size_t>(spec.features_per_window());
-  std::vector<float> windows(kBatch * row);
+  std::vector<float> windows(kFramesPerForward * row);
   RecordingScores out;
   out.recording = &recording;
   for (const core::TrackMeta& track : recording.tracks) {
     VehicleScores v;
     v.vehicle_id = track.id;
     v.first_frame = track.initial_frame + spec.span_frames() - 1;
-    for (int start = v.first_frame; start <= track.final_frame; start += static_cast<int>(kBatch)) {
+    for (int start = v.first_frame; start <= track.final_frame;
+         start += static_cast<int>(kFramesPerForward)) {
       const auto n = static_cast<std::size_t>(
-          std::min<int>(static_cast<int>(kBatch), track.final_frame - start + 1));
+          std::min<int>(static_cast<int>(kFramesPerForward), track.final_frame - start + 1));
       for (std::size_t i = 0; i < n; ++i) {
         scenes.encode_window(spec, track.id, start + static_cast<int>(i),
                              std::span<float>(windows).subspan(i * row, row));
@@ -52,8 +53,9 @@ RecordingScores model_scores(const core::Model& model, const core::Recording& re
                              core::RoleSource roles, double view_range_m,
                              double view_field_of_view_deg) {
   const auto outputs = static_cast<std::size_t>(model.num_outputs());
-  core::LstmWorkspace workspace = model.make_workspace(static_cast<Eigen::Index>(kBatch));
-  std::vector<float> probabilities(kBatch * outputs);
+  core::LstmWorkspace workspace =
+      model.make_workspace(static_cast<Eigen::Index>(kFramesPerForward));
+  std::vector<float> probabilities(kFramesPerForward * outputs);
   return frame_scores(recording, model.spec(), roles, view_range_m, view_field_of_view_deg,
                       [&](const float* windows, std::size_t n, float* scores) {
                         model.predict(windows, static_cast<Eigen::Index>(n), workspace,

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 
 #include "cli/early_warning.hpp"
@@ -40,7 +41,7 @@ std::string ratio_text(double model, double baseline) {
 // The lateral baseline with the fewest false alarms at the model's recall.
 std::string best_lateral(const ArmResult& a) {
   std::string best;
-  double fewest = INFINITY;
+  double fewest = std::numeric_limits<double>::infinity();
   for (const auto& [name, reports] : a.baselines) {
     if (name.find("lateral") == std::string::npos) continue;
     if (reports.first.false_alarms_per_hour() < fewest) {

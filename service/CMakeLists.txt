@@ -1,6 +1,7 @@
 # lanecast_service: everything of the daemon but main(); lanecastd: the daemon.
 #  session/    the live world and its windows (no DDS: unit-tested and fuzzed without a network)
 #  inference/  batcher, worker pool, model store, loader and watcher
+#  ingestion/  the ingestion thread: takes, instance lifecycle, windows to the workers
 #  dds/        the service's own DDS parts (the layer it shares with the clients is wire/)
 #  config/ ops/ configuration, metrics, HTTP endpoints, logging, CPU placement
 add_library(lanecast_service_logic STATIC
@@ -27,9 +28,13 @@ add_library(lanecast_service STATIC
   inference/model_watcher.cpp
   ops/memory.cpp
   ops/metrics.cpp
+  ops/service_metrics.cpp
   ops/logging.cpp
   ops/http_server.cpp
   dds/instance_peers.cpp
+  ingestion/instance_lifecycle.cpp
+  ingestion/ingestion.cpp
+  intent_writer.cpp
   service.cpp
 )
 target_link_libraries(lanecast_service PUBLIC lanecast_wire lanecast_service_logic spdlog::spdlog

@@ -8,19 +8,21 @@
 #include <cstring>
 #include <optional>
 #include <span>
-#include <unordered_map>
 #include <vector>
 
 #include "service/dds/instance_peers.hpp"
 #include "service/inference/model_loader.hpp"
 #include "service/inference/model_watcher.hpp"
 #include "service/inference/worker_pool.hpp"
+#include "service/ingestion/ingestion.hpp"
+#include "service/intent_writer.hpp"
 #include "service/ops/cpus.hpp"
 #include "service/ops/http_server.hpp"
 #include "service/ops/logging.hpp"
 #include "service/ops/memory.hpp"
 #include "service/ops/metrics.hpp"
 #include "service/ops/scheduling.hpp"
+#include "service/ops/service_metrics.hpp"
 #include "service/ops/thread_name.hpp"
 #include "service/session/session_manager.hpp"
 #include "wire/conversions.hpp"
@@ -47,236 +49,26 @@ core::Result<std::vector<int>> configured_cpus(const std::string& text, const ch
   return cpus_at_positions(positions.value(), allowed, option);
 }
 
+void warn_unless_applied(const TimeSliceScope& slice, Millis asked) {
+  const auto slice_ns = static_cast<std::uint64_t>(to_ns(asked));
+  if (slice.error() != 0) {
+    log(spdlog::level::warn,
+        "service.time_slice_ms: the kernel refused {} ms ({}); serving with its default",
+        asked.count(), std::strerror(slice.error()));
+  } else if (slice_ns != 0 && !this_thread_is_real_time() && time_slice_ns() != slice_ns) {
+    log(spdlog::level::warn,
+        "service.time_slice_ms: this kernel does not report custom time slices (Linux 6.12 "
+        "and later do): {} ms has no effect",
+        asked.count());
+  }
+}
+
 core::Status pin_error(const char* option, std::span<const int> cpus, int error) {
   return core::Status::io_error(std::string(option) + ": cannot run threads on CPU(s) " +
                                 cpu_list_text(cpus) + ": " + std::strerror(error));
 }
 
 // The service's metrics, registered once.
-struct Metrics {
-  explicit Metrics(MetricsRegistry& r)
-      : received(r.counter("lanecast_samples_received_total", "VehicleState samples taken")),
-        accepted(r.counter("lanecast_samples_accepted_total", "samples that passed validation")),
-        decimated(r.counter("lanecast_samples_decimated_total",
-                            "samples faster than the frame rate (neighbour states only)")),
-        geometry_rejected(r.counter("lanecast_geometry_rejected_total",
-                                    "RoadGeometry samples with invalid markings")),
-        windows(r.counter("lanecast_windows_total", "windows built by the session manager")),
-        window_resets(r.counter("lanecast_window_resets_total",
-                                "ego windows restarted after a gap in its samples")),
-        histories_grown(r.counter("lanecast_histories_grown_total",
-                                  "vehicle histories enlarged to hold a backlog's states")),
-        history_overflows(r.counter("lanecast_history_overflows_total",
-                                    "states still needed, dropped from a history at its bound")),
-        steps_timed_out(
-            r.counter("lanecast_steps_timed_out_total", "time steps closed by the alignment wait")),
-        newcomers_missed(r.counter("lanecast_steps_without_newcomers_total",
-                                   "time steps closed by the newcomer wait without the state "
-                                   "of a vehicle that had sent one")),
-        role_disagreements(r.counter("lanecast_role_disagreements_total",
-                                     "reported neighbour ids differing from computed roles")),
-        superseded(r.counter("lanecast_windows_superseded_total",
-                             "windows replaced by a newer one of the same ego before inference")),
-        recomputed_fp32(
-            r.counter("lanecast_windows_recomputed_fp32_total",
-                      "uncertain windows the BF16 or INT8 path computed again in FP32")),
-        unbuildable(r.counter("lanecast_windows_unbuildable_total",
-                              "windows the current model could not be given")),
-        no_model(r.counter("lanecast_windows_without_model_total",
-                           "windows that arrived before any model was loaded")),
-        published(r.counter("lanecast_intents_published_total", "intents written")),
-        publish_errors(r.counter("lanecast_intent_write_errors_total", "failed intent writes")),
-        unregistered(r.counter("lanecast_intent_instances_unregistered_total",
-                               "intent instances unregistered (egos gone)")),
-        evicted(
-            r.counter("lanecast_vehicles_evicted_total", "vehicles removed (silent or disposed)")),
-        deadline_missed(r.counter("lanecast_intent_deadline_missed_total",
-                                  "offered-deadline misses of the intent writer")),
-        incompatible(r.counter("lanecast_intent_incompatible_qos_total",
-                               "intent readers refused for incompatible QoS")),
-        model_swaps(r.counter("lanecast_model_swaps_total", "models swapped in")),
-        model_rejects(r.counter("lanecast_model_rejects_total", "model files rejected")),
-        duplicates_seen(r.counter("lanecast_duplicate_instances_seen_total",
-                                  "services seen publishing this instance name on these "
-                                  "partitions, not as a primary/standby pair")),
-        batches(r.counter("lanecast_batches_total", "batched forwards")),
-        vehicles(r.gauge("lanecast_active_vehicles", "vehicles held")),
-        egos(r.gauge("lanecast_active_egos", "vehicles with a full window")),
-        queue_depth(r.gauge("lanecast_queue_depth", "windows waiting for a worker")),
-        queue_backlog(r.gauge("lanecast_queue_backlog_seconds",
-                              "the longest worker queue's estimated time to serve (entries times "
-                              "their recent CPU time, at the worker's share of a CPU; compared "
-                              "with service.supersede_backlog_ms)")),
-        pending_steps(r.gauge("lanecast_pending_steps", "time steps waiting for vehicles")),
-        readers(r.gauge("lanecast_intent_readers", "matched intent readers")),
-        duplicates(r.gauge("lanecast_duplicate_instances",
-                           "services publishing this instance name on these partitions now, not "
-                           "as a primary/standby pair (clients get their intents too)")),
-        overloaded(r.gauge("lanecast_overloaded",
-                           "1 when windows were shed (superseded) in the last status period")),
-        model_loaded(r.gauge("lanecast_model_loaded_timestamp_seconds",
-                             "wall clock of the current model's load")),
-        latency(r.histogram("lanecast_receive_to_publish_seconds",
-                            "receipt of an ego's state to the write of its intent")),
-        end_to_end(r.histogram("lanecast_state_write_to_publish_seconds",
-                               "DDS source timestamp of the ego's state to the write of its "
-                               "intent (writer clock; meaningful with synchronised clocks)")),
-        step_wait(r.histogram("lanecast_step_wait_seconds",
-                              "receipt of an ego's state to its window joining a worker's queue "
-                              "(the wait for the segment's other vehicles, and the window's "
-                              "assembly)")),
-        queue_wait(r.histogram("lanecast_queue_wait_seconds",
-                               "a window's wait in its worker's queue until its batch is taken")),
-        batch_inference(r.histogram("lanecast_batch_inference_seconds",
-                                    "a batch's feature encoding and forward, per batch")),
-        batch_publish(r.histogram("lanecast_batch_publish_seconds",
-                                  "the end of a batch's forward to its intents written and "
-                                  "flushed, per batch")) {
-    for (int i = 1; i < kNumRejectReasons; ++i) {
-      rejected[static_cast<std::size_t>(i)] = &r.counter(
-          "lanecast_samples_rejected_total", "samples dropped, by reason",
-          "reason=\"" + std::string(reject_reason_name(static_cast<RejectReason>(i))) + "\"");
-    }
-    // Read at each scrape (update_memory); registered only where they can be read, so that a
-    // figure the platform does not give never shows as a zero.
-    if (resident_bytes()) {
-      resident = &r.gauge("process_resident_memory_bytes", "resident set size of the process");
-    }
-    if (heap_figures()) {
-      heap_in_use = &r.gauge("lanecast_heap_in_use_bytes",
-                             "glibc heap: allocated and not freed, over every arena (mallinfo2)");
-      heap_free = &r.gauge("lanecast_heap_free_bytes",
-                           "glibc heap: free inside the arenas, resident until trimmed");
-      heap_mmapped =
-          &r.gauge("lanecast_heap_mmapped_bytes", "glibc heap: large blocks mapped on their own");
-    }
-  }
-  // A read that fails keeps the last figure rather than showing a zero.
-  void update_memory() {
-    if (const std::optional<double> rss = resident_bytes(); resident && rss) resident->set(*rss);
-    if (const std::optional<HeapFigures> h = heap_figures(); heap_in_use && h) {
-      heap_in_use->set(h->in_use_bytes);
-      heap_free->set(h->free_bytes);
-      heap_mmapped->set(h->mmapped_bytes);
-    }
-  }
-  Counter& received;
-  Counter& accepted;
-  Counter& decimated;
-  Counter& geometry_rejected;
-  Counter& windows;
-  Counter& window_resets;
-  Counter& histories_grown;
-  Counter& history_overflows;
-  Counter& steps_timed_out;
-  Counter& newcomers_missed;
-  Counter& role_disagreements;
-  Counter& superseded;
-  Counter& recomputed_fp32;
-  Counter& unbuildable;
-  Counter& no_model;
-  Counter& published;
-  Counter& publish_errors;
-  Counter& unregistered;
-  Counter& evicted;
-  Counter& deadline_missed;
-  Counter& incompatible;
-  Counter& model_swaps;
-  Counter& model_rejects;
-  Counter& duplicates_seen;
-  Counter& batches;
-  Gauge& vehicles;
-  Gauge& egos;
-  Gauge& queue_depth;
-  Gauge& queue_backlog;
-  Gauge& pending_steps;
-  Gauge& readers;
-  Gauge& duplicates;
-  Gauge& overloaded;
-  Gauge& model_loaded;
-  Histogram& latency;
-  Histogram& end_to_end;
-  Histogram& step_wait;
-  Histogram& queue_wait;
-  Histogram& batch_inference;
-  Histogram& batch_publish;
-  std::array<Counter*, kNumRejectReasons> rejected{};
-  Gauge* resident = nullptr;
-  Gauge* heap_in_use = nullptr;
-  Gauge* heap_free = nullptr;
-  Gauge* heap_mmapped = nullptr;
-};
-
-// Writes intents to DDS; called from the workers, each with an intent writer of its own (an ego
-// always goes through the same worker, so through the same writer, and its intents stay in
-// order), so no worker waits for another's write and flush. A batch is written and flushed
-// under its writer's lock: only that worker takes it (uncontended), and it keeps a batch's
-// samples together should two threads ever share a worker index.
-class DdsIntentSink : public IntentSink {
- public:
-  DdsIntentSink(const std::vector<wire::Entity>& writers, Metrics& metrics) : metrics_(metrics) {
-    for (const wire::Entity& w : writers) writers_.push_back(std::make_unique<Writer>(w.get()));
-  }
-  void publish(std::size_t worker, std::span<const Intent> intents) override {
-    Writer& w = *writers_[worker % writers_.size()];
-    std::lock_guard lock(w.mutex);
-    lanecast_LaneChangeIntent message{};
-    std::uint64_t errors = 0;
-    for (const Intent& intent : intents) {
-      const std::int64_t now = steady_now_ns();
-      wire::intent_to_wire(intent, now - intent.receive_ns, message);
-      if (dds_write_ts(w.writer, &message, intent.source_time_ns) < 0) ++errors;
-    }
-    dds_write_flush(w.writer);
-    // Latency up to the flush: when the batch left the process.
-    const std::int64_t sent = steady_now_ns();
-    const std::int64_t sent_wall = dds_time();  // the wall clock of DDS source timestamps
-    const auto seconds = [](std::int64_t from_ns, std::int64_t to_ns) {
-      return static_cast<double>(to_ns - from_ns) * 1e-9;
-    };
-    // The metrics are shared by the workers: added once per batch.
-    for (const Intent& intent : intents) {
-      w.latency.observe(seconds(intent.receive_ns, sent));
-      if (intent.written_ns > 0) {
-        w.end_to_end.observe(static_cast<double>(sent_wall - intent.written_ns) * 1e-9);
-      }
-      w.step_wait.observe(seconds(intent.receive_ns, intent.queued_ns));
-      w.queue_wait.observe(seconds(intent.queued_ns, intent.batch_taken_ns));
-    }
-    w.latency.add_to(metrics_.latency);
-    w.end_to_end.add_to(metrics_.end_to_end);
-    w.step_wait.add_to(metrics_.step_wait);
-    w.queue_wait.add_to(metrics_.queue_wait);
-    if (errors > 0) metrics_.publish_errors.add(errors);
-    if (intents.size() > errors) metrics_.published.add(intents.size() - errors);
-    if (!intents.empty()) {
-      const Intent& first = intents.front();
-      metrics_.batch_inference.observe(seconds(first.batch_taken_ns, first.batch_inferred_ns));
-      metrics_.batch_publish.observe(seconds(first.batch_inferred_ns, sent));
-    }
-  }
-  void unregister(std::size_t worker, std::int32_t ego_id, std::uint32_t segment_id) override {
-    Writer& w = *writers_[worker % writers_.size()];
-    lanecast_LaneChangeIntent key{};
-    key.ego_id = ego_id;
-    key.segment_id = segment_id;
-    std::lock_guard lock(w.mutex);
-    if (dds_unregister_instance(w.writer, &key) >= 0) metrics_.unregistered.add();
-    dds_write_flush(w.writer);
-  }
-
- private:
-  struct Writer {
-    explicit Writer(dds_entity_t w) : writer(w) {}
-    dds_entity_t writer;
-    std::mutex mutex;
-    // A batch's latencies, with mutex held.
-    HistogramTally latency, end_to_end, step_wait, queue_wait;
-  };
-  std::vector<std::unique_ptr<Writer>> writers_;
-  Metrics& metrics_;
-};
-
 }  // namespace
 
 struct Service::Impl {
@@ -285,19 +77,12 @@ struct Service::Impl {
   ServiceConfig config;
   Precision precision = config.service.precision;
   MetricsRegistry registry;
-  Metrics metrics;
+  ServiceMetrics metrics;
   ModelStore models;
   ModelTrust trust;  // from trust.*, read once at start
   // The current model's window shape, frames and stride packed (ingestion reads): a plain
   // integer, lock-free with every compiler (a struct may need libatomic).
-  std::atomic<std::uint64_t> model_window{pack(WindowShape{})};
-  static std::uint64_t pack(WindowShape w) {
-    return static_cast<std::uint32_t>(w.frames) |
-           (std::uint64_t{static_cast<std::uint32_t>(w.stride)} << 32U);
-  }
-  static WindowShape unpack(std::uint64_t v) {
-    return {static_cast<int>(v & 0xFFFFFFFFU), static_cast<int>(v >> 32U)};
-  }
+  std::atomic<std::uint64_t> model_window{Ingestion::pack_window(WindowShape{})};
   // Model files passed over and counted (path, modification time): loads run on the watcher's
   // thread, the first before it starts.
   std::set<std::pair<std::string, std::int64_t>> counted_rejects;
@@ -314,7 +99,7 @@ struct Service::Impl {
   std::unique_ptr<wire::InstancePeers> peers;  // status thread, once started
   wire::Entity waitset;
   wire::Entity guard;
-  std::unique_ptr<DdsIntentSink> sink;
+  std::unique_ptr<IntentWriter> sink;
   std::unique_ptr<WorkerPool> pool;
 
   std::thread ingestion;
@@ -328,6 +113,10 @@ struct Service::Impl {
   std::mutex stop_mutex;
   std::uint64_t last_superseded = 0;  // status thread only
 
+  // The first model, checked against the trust settings (read here, once).
+  core::Status load_first_model();
+  core::Status create_entities(int workers);
+  WorkerOptions worker_options(int workers) const;
   void ingestion_loop();
   void status_loop();
   void load_model(bool initial);
@@ -390,7 +179,7 @@ void Service::Impl::load_model(bool initial) {
   const core::Model& m = *next.value().model;
   // The session builds windows of the new length before the workers switch, so windows in
   // flight stay readable by either model where they can be.
-  model_window.store(pack({m.spec().frames, m.spec().frame_stride}));
+  model_window.store(Ingestion::pack_window({m.spec().frames, m.spec().frame_stride}));
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
   const std::string fallback = precision_fallback_reason(m, precision);
   log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",
@@ -438,66 +227,41 @@ void Service::Impl::watch_instance_name() {
   const int own = config.dds.ownership_strength;
   for (const wire::InstancePeer& peer : peers->poll()) {
     if (wire::may_share_instance_name(own, peer.ownership_strength)) continue;
-    metrics.duplicates_seen.add();
+    metrics.duplicate_instances_seen.add();
     log(spdlog::level::err,
         "service.instance '{}' is also published by participant {} (model '{}', ownership "
         "strength {}, this one {}): clients get intents from both",
         config.service.instance, peer.participant, peer.model_name, peer.ownership_strength, own);
   }
   const std::vector<wire::InstancePeer> now = peers->current();
-  metrics.duplicates.set(static_cast<double>(
+  metrics.duplicate_instances.set(static_cast<double>(
       std::count_if(now.begin(), now.end(), [own](const wire::InstancePeer& peer) {
         return !wire::may_share_instance_name(own, peer.ownership_strength);
       })));
 }
 
-core::Status Service::start() {
-  Impl& s = *impl_;
-  const ServiceConfig& c = s.config;
-  if (c.service.model.empty()) {
+core::Status Service::Impl::load_first_model() {
+  if (config.service.model.empty()) {
     return core::Status::invalid_argument("service.model: a model file or directory is required");
   }
-  core::Result<ModelTrust> trust = ModelTrust::create(c.trust.public_key, c.trust.pinned_sha256);
-  if (!trust) return trust.status();
-  s.trust = std::move(trust.value());
-  s.load_model(true);
-  if (!s.models.current().model) {
-    return core::Status::failed_precondition("no valid model at " + c.service.model);
+  core::Result<ModelTrust> made =
+      ModelTrust::create(config.trust.public_key, config.trust.pinned_sha256);
+  if (!made) return made.status();
+  trust = std::move(made.value());
+  load_model(true);
+  if (!models.current().model) {
+    return core::Status::failed_precondition("no valid model at " + config.service.model);
   }
-  const std::vector<int> allowed = allowed_cpus();
-  core::Result<std::vector<int>> ingest_cpus =
-      configured_cpus(c.service.ingest_cpus, "service.ingest_cpus", allowed);
-  if (!ingest_cpus) return ingest_cpus.status();
-  core::Result<std::vector<int>> worker_cpus =
-      configured_cpus(c.service.worker_cpus, "service.worker_cpus", allowed);
-  if (!worker_cpus) return worker_cpus.status();
-  const int workers = c.service.workers > 0          ? c.service.workers
-                      : !worker_cpus.value().empty() ? static_cast<int>(worker_cpus.value().size())
-                                                     : usable_cpus();
-  // The serving threads (Cyclone's, the workers, the ingestion) inherit the time slice of the
-  // thread that starts them: this one's, until they run.
-  const auto slice_ns = static_cast<std::uint64_t>(to_ns(c.service.time_slice_ms));
-  TimeSliceScope slice(slice_ns);
-  if (slice.error() != 0) {
-    log(spdlog::level::warn,
-        "service.time_slice_ms: the kernel refused {} ms ({}); serving with its default",
-        c.service.time_slice_ms.count(), std::strerror(slice.error()));
-  } else if (slice_ns != 0 && !this_thread_is_real_time() && time_slice_ns() != slice_ns) {
-    log(spdlog::level::warn,
-        "service.time_slice_ms: this kernel does not report custom time slices (Linux 6.12 "
-        "and later do): {} ms has no effect",
-        c.service.time_slice_ms.count());
-  }
+  return core::Status::ok();
+}
+
+// The DDS entities: topics, the subscriber and publisher on their partitions, the readers, an
+// intent writer per worker, the status writer and the ingestion's waitset. A service already
+// serving under this instance name refuses the start first.
+core::Status Service::Impl::create_entities(int workers) {
+  const ServiceConfig& c = config;
+  Impl& s = *this;
   try {
-    // Cyclone's threads start with the domain, the first participant, on the creating thread's
-    // CPUs: this thread's, on the ingestion's CPUs for the while.
-    if (const int error = pin_thread(pthread_self(), ingest_cpus.value())) {
-      return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
-    }
-    struct RestoreCpus {
-      const std::vector<int>& cpus;
-      ~RestoreCpus() { pin_thread(pthread_self(), cpus); }
-    } restore{allowed};
     // With write batching the workers flush after each batch, the status thread after each
     // status.
     s.topics = wire::create_topics(c.dds.domain_id, wire::kAllTopics, c.dds.write_batch);
@@ -512,10 +276,7 @@ core::Status Service::start() {
       q.partitions(output_partitions(c));
       s.publisher = wire::Entity(dds_create_publisher(p, q.get(), nullptr), "create publisher");
     }
-    if (core::Status st = s.check_instance_name(); !st) {
-      stop();
-      return st;
-    }
+    LANECAST_RETURN_IF_ERROR(s.check_instance_name());
     {
       wire::Qos q;
       wire::vehicle_state_reader_qos(q, c.dds.reader_depth);  // 0: KEEP_ALL, bounded
@@ -564,19 +325,61 @@ core::Status Service::start() {
   } catch (const wire::DdsError& e) {
     return core::Status::io_error(std::string("DDS: ") + e.what());
   }
-  s.dds_up.store(true);
+  return core::Status::ok();
+}
 
-  s.sink = std::make_unique<DdsIntentSink>(s.intent_writers, s.metrics);
+WorkerOptions Service::Impl::worker_options(int workers) const {
+  const ServiceConfig& c = config;
   WorkerOptions w;
   w.workers = workers;
   w.max_batch = static_cast<std::size_t>(c.service.max_batch);
   w.max_delay = std::chrono::duration_cast<std::chrono::microseconds>(c.service.max_delay_ms);
   w.sensor_view = c.sensor_view_options();
-  w.precision = s.precision;
+  w.precision = precision;
   w.supersede = c.service.supersede;
   w.supersede_backlog =
       std::chrono::duration_cast<std::chrono::microseconds>(c.service.supersede_backlog_ms);
-  s.pool = std::make_unique<WorkerPool>(w, s.models, *s.sink);
+  return w;
+}
+
+core::Status Service::start() {
+  Impl& s = *impl_;
+  const ServiceConfig& c = s.config;
+  LANECAST_RETURN_IF_ERROR(s.load_first_model());
+  const std::vector<int> allowed = allowed_cpus();
+  core::Result<std::vector<int>> ingest_cpus =
+      configured_cpus(c.service.ingest_cpus, "service.ingest_cpus", allowed);
+  if (!ingest_cpus) return ingest_cpus.status();
+  core::Result<std::vector<int>> worker_cpus =
+      configured_cpus(c.service.worker_cpus, "service.worker_cpus", allowed);
+  if (!worker_cpus) return worker_cpus.status();
+  const int workers = c.service.workers > 0          ? c.service.workers
+                      : !worker_cpus.value().empty() ? static_cast<int>(worker_cpus.value().size())
+                                                     : usable_cpus();
+  // The serving threads (Cyclone's, the workers, the ingestion) inherit the time slice of the
+  // thread that starts them: this one's, until they run.
+  const auto slice_ns = static_cast<std::uint64_t>(to_ns(c.service.time_slice_ms));
+  TimeSliceScope slice(slice_ns);
+  warn_unless_applied(slice, c.service.time_slice_ms);
+  {
+    // Cyclone's threads start with the domain, the first participant, on the creating thread's
+    // CPUs: this thread's, on the ingestion's CPUs for the while.
+    if (const int error = pin_thread(pthread_self(), ingest_cpus.value())) {
+      return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
+    }
+    struct RestoreCpus {
+      const std::vector<int>& cpus;
+      ~RestoreCpus() { pin_thread(pthread_self(), cpus); }
+    } restore{allowed};
+    if (core::Status st = s.create_entities(workers); !st) {
+      stop();
+      return st;
+    }
+  }
+  s.dds_up.store(true);
+
+  s.sink = std::make_unique<IntentWriter>(s.intent_writers, s.metrics);
+  s.pool = std::make_unique<WorkerPool>(s.worker_options(workers), s.models, *s.sink);
   if (const int error = s.pool->pin_workers(worker_cpus.value())) {
     stop();
     return pin_error("service.worker_cpus", worker_cpus.value(), error);
@@ -616,7 +419,7 @@ core::Status Service::start() {
   log(spdlog::level::info,
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
       "{} ms, http {}, participant {}, CPUs {} (ingestion {}, workers {}), time slice {}",
-      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), w.workers,
+      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), workers,
       c.service.max_batch, c.dds.intent_deadline_ms.count(),
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
       wire::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
@@ -628,214 +431,9 @@ core::Status Service::start() {
 }
 
 void Service::Impl::ingestion_loop() {
-  SessionManager session(config.session_options());
-  session.set_window(unpack(model_window.load()));
-  const auto max_take = static_cast<std::size_t>(config.dds.max_samples_per_take);
-  std::vector<void*> samples(max_take, nullptr);
-  std::vector<dds_sample_info_t> infos(max_take);
-  std::vector<std::int32_t> evicted;
-  std::vector<std::int32_t> departed;
-  std::unordered_map<dds_instance_handle_t, std::int32_t> instance_ids;
-  // A vehicle whose writer unregistered it leaves after the last of its queued states: in a
-  // backlog every one of them reports the instance as no longer alive (one that left at the
-  // first came back as a new vehicle at the next, its window lost). When a full take ended on
-  // its states, more may wait. A take starts at the oldest instance that holds samples, which is
-  // then the one it was cut short in: the vehicle leaves unless the next take starts with it.
-  // (Waiting for the reader to drain instead held a step open, and the vehicles' histories
-  // overflowed, for as long as a backlog lasted.)
-  struct Unregistered {
-    dds_instance_handle_t instance = 0;
-    std::int32_t vehicle_id = 0;
-  };
-  std::vector<Unregistered> unregistered;
-  // A step's windows go to the workers together, once the session manager has built them all.
-  std::vector<WindowRequest> windows;
-  const auto submit = [&windows](WindowRequest&& r) { windows.push_back(std::move(r)); };
-  // Hands the step's windows to the workers; their buffers come back for the next windows.
-  // `drained`: the input is drained for now, so no window waits for a fuller batch.
-  const auto submit_windows = [&](bool drained) {
-    pool->submit_all(windows, drained);
-    for (WindowRequest& spent : windows) session.recycle(std::move(spent.scenes));
-    windows.clear();
-  };
-  const auto period = to_ns(config.service.housekeeping_period_ms);
-  std::vector<RateLimitedLog> reject_logs(
-      kNumRejectReasons,
-      RateLimitedLog(std::chrono::nanoseconds(to_ns(config.log.reject_log_period_ms))));
-  std::uint64_t received = 0;
-  std::int64_t last_eviction = steady_now_ns();
-  std::int64_t last_release = last_eviction;
-  const auto release_period_ns = to_ns(config.service.heap_trim_period_s);
-  std::vector<dds_attach_t> triggered(3);
-  const auto coalesce =
-      std::chrono::duration_cast<std::chrono::microseconds>(config.dds.take_coalesce_us);
-
-  while (!stopping.load(std::memory_order_relaxed)) {
-    const dds_return_t woke =
-        dds_waitset_wait(waitset.get(), triggered.data(), triggered.size(), period);
-    if (stopping.load(std::memory_order_relaxed)) break;
-    // Let the receive thread finish delivering the packet before the take (config.hpp).
-    if (woke > 0 && coalesce.count() > 0) std::this_thread::sleep_for(coalesce);
-    heartbeat_ns.store(steady_now_ns(), std::memory_order_relaxed);
-    session.set_window(unpack(model_window.load(std::memory_order_relaxed)));
-
-    // Road geometry (rare).
-    for (;;) {
-      samples[0] = nullptr;
-      const int n = dds_take(geometry_reader.get(), samples.data(), infos.data(), max_take,
-                             static_cast<uint32_t>(max_take));
-      if (n <= 0) break;
-      for (int i = 0; i < n; ++i) {
-        if (!infos[static_cast<std::size_t>(i)].valid_data) continue;
-        const auto* g =
-            static_cast<const lanecast_RoadGeometry*>(samples[static_cast<std::size_t>(i)]);
-        core::Result<core::LaneGeometry> lanes = wire::geometry_from_wire(*g);
-        if (!lanes) {
-          metrics.geometry_rejected.add();
-          log(spdlog::level::warn, "RoadGeometry of segment {} rejected: {}", g->segment_id,
-              lanes.status().message());
-          continue;
-        }
-        log(spdlog::level::info, "geometry of segment {}: {} + {} lanes", g->segment_id,
-            lanes.value().lanes_per_direction(1), lanes.value().lanes_per_direction(2));
-        session.set_geometry(g->segment_id, std::move(lanes.value()));
-      }
-      dds_return_loan(geometry_reader.get(), samples.data(), n);
-    }
-
-    // Vehicle states, in bounded takes so housekeeping keeps its period.
-    bool reader_drained = false;
-    for (int round = 0; round < 64; ++round) {
-      samples[0] = nullptr;
-      const int n = dds_take(state_reader.get(), samples.data(), infos.data(), max_take,
-                             static_cast<uint32_t>(max_take));
-      if (n <= 0) {
-        reader_drained = true;
-        break;
-      }
-      const std::int64_t now = steady_now_ns();
-      for (const Unregistered& u : unregistered) {
-        if (u.instance != infos[0].instance_handle) session.mark_leaving(u.vehicle_id);
-      }
-      unregistered.clear();  // one the take starts with: its states below decide
-      for (int k = 0; k < n; ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        const auto* state = static_cast<const lanecast_VehicleState*>(samples[i]);
-        if (!infos[i].valid_data) {
-          // The vehicle's writer disposed or unregistered it: it has left. (Invalid samples do
-          // not carry the key reliably: the instance handle tells which vehicle it was.)
-          if (infos[i].instance_state != DDS_IST_ALIVE) {
-            const auto it = instance_ids.find(infos[i].instance_handle);
-            if (it != instance_ids.end()) {
-              session.mark_leaving(it->second);
-              instance_ids.erase(it);
-            }
-          }
-          continue;
-        }
-        ++received;
-        if (infos[i].instance_state != DDS_IST_ALIVE) {
-          // One of its last samples, the unregister folded in: ingested, then it leaves (below).
-          instance_ids.erase(infos[i].instance_handle);
-        } else {
-          instance_ids.try_emplace(infos[i].instance_handle, state->vehicle_id);
-        }
-        const VehicleSample sample = wire::sample_from_wire(*state, now, infos[i].source_timestamp);
-        const RejectReason reason = session.ingest(sample, now);
-        // A refused new id is not kept (a flood of them would stay in the map for good).
-        if (reason != RejectReason::kNone && !session.holds(state->vehicle_id)) {
-          instance_ids.erase(infos[i].instance_handle);
-        }
-        if (infos[i].instance_state != DDS_IST_ALIVE) {
-          // A take returns an instance's samples together: its last one in the take is its last
-          // queued one, unless the take ended there, full.
-          const bool more_follow =
-              k + 1 < n && infos[i + 1].instance_handle == infos[i].instance_handle;
-          const bool cut_short = k + 1 == n && static_cast<std::size_t>(n) == max_take;
-          if (cut_short) {
-            unregistered.push_back({infos[i].instance_handle, state->vehicle_id});
-          } else if (!more_follow) {
-            session.mark_leaving(state->vehicle_id);
-          }
-        }
-        if (reason != RejectReason::kNone) {
-          std::uint64_t suppressed = 0;
-          if (reject_logs[static_cast<std::size_t>(reason)].allow(Clock::now(), suppressed)) {
-            log(spdlog::level::warn,
-                "dropped VehicleState of vehicle {} (segment {}, source time {} ns): {}{}",
-                state->vehicle_id, state->segment_id, state->source_time_ns,
-                reject_reason_name(reason),
-                suppressed > 0 ? fmt::format(" ({} more since the last line)", suppressed) : "");
-          }
-        }
-      }
-      dds_return_loan(state_reader.get(), samples.data(), n);
-      const bool drained = static_cast<std::size_t>(n) < max_take;
-      session.advance(now, submit);
-      submit_windows(drained);
-      if (drained) {
-        reader_drained = true;
-        break;
-      }
-    }
-    if (reader_drained) {
-      for (const Unregistered& u : unregistered) session.mark_leaving(u.vehicle_id);
-      unregistered.clear();
-    }
-
-    const std::int64_t now = steady_now_ns();
-    session.advance(now, submit);
-    submit_windows(true);
-    departed.clear();
-    session.take_departed(departed);
-    for (std::int32_t id : departed) pool->submit_unregister(id, 0);
-    pool->release();  // the unregisters too
-    if (now - last_eviction > 100'000'000) {
-      last_eviction = now;
-      evicted.clear();
-      session.evict_silent(now, evicted);
-      for (std::int32_t id : evicted) pool->submit_unregister(id, 0);
-      // Vehicles evicted while their writers keep them registered (silent ones).
-      if (instance_ids.size() > session.num_vehicles() + 64) {
-        std::erase_if(instance_ids,
-                      [&session](const auto& entry) { return !session.holds(entry.second); });
-        shrink_if_sparse(instance_ids);
-      }
-      metrics.egos.set(static_cast<double>(session.num_active_egos()));
-    }
-    // What a backlog's peak left in the buffer pools goes back to the heap, which the status
-    // loop's trim of the same period hands back to the system.
-    if (release_period_ns > 0 && now - last_release >= release_period_ns) {
-      last_release = now;
-      session.release_idle_spares();
-      pool->release_idle();
-      windows.shrink_to_fit();  // empty here
-    }
-
-    const SessionCounters& sc = session.counters();
-    metrics.received.set(received);
-    metrics.accepted.set(sc.accepted);
-    for (int r = 1; r < kNumRejectReasons; ++r)
-      metrics.rejected[static_cast<std::size_t>(r)]->set(sc.rejected[r]);
-    metrics.decimated.set(sc.decimated);
-    metrics.windows.set(sc.windows);
-    metrics.window_resets.set(sc.window_resets);
-    metrics.histories_grown.set(sc.history_grown);
-    metrics.history_overflows.set(sc.history_overflows);
-    metrics.steps_timed_out.set(sc.steps_timed_out);
-    metrics.newcomers_missed.set(sc.newcomers_missed);
-    metrics.role_disagreements.set(sc.role_disagreements);
-    metrics.evicted.set(sc.evicted);
-    metrics.vehicles.set(static_cast<double>(session.num_vehicles()));
-    metrics.pending_steps.set(static_cast<double>(session.num_pending_steps()));
-  }
-  // Intake has stopped: close what is pending so its windows are predicted too.
-  session.flush(submit);
-  submit_windows(true);
-  departed.clear();
-  session.take_departed(departed);
-  for (std::int32_t id : departed) pool->submit_unregister(id, 0);
-  metrics.windows.set(session.counters().windows);
+  Ingestion work(config, {waitset.get(), state_reader.get(), geometry_reader.get()}, *pool,
+                 metrics);
+  work.run(stopping, heartbeat_ns, model_window);
 }
 
 void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_latency,
@@ -844,11 +442,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   poll_intent_writer();
   watch_instance_name();
   const WorkerCounters& wc = pool->counters();
-  metrics.superseded.set(wc.superseded.load());
-  metrics.recomputed_fp32.set(wc.recomputed_fp32.load());
-  metrics.unbuildable.set(wc.unbuildable.load());
-  metrics.no_model.set(wc.no_model.load());
-  metrics.batches.set(wc.batches.load());
+  metrics.copy(wc);
   metrics.queue_depth.set(static_cast<double>(pool->queue_depth()));
   metrics.queue_backlog.set(std::chrono::duration<double>(pool->queue_backlog()).count());
 
@@ -904,7 +498,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.evicted = metrics.evicted.value();
   st.windows_unbuildable = metrics.unbuildable.value() + metrics.no_model.value();
   st.intent_readers = static_cast<std::uint32_t>(metrics.readers.value());
-  st.incompatible_intent_readers = static_cast<std::uint32_t>(metrics.incompatible.value());
+  st.incompatible_intent_readers = static_cast<std::uint32_t>(metrics.incompatible_readers.value());
   if (served.model) {
     wire::copy_text(served.model->name(), st.model_name);
     wire::copy_text(served.model->version(), st.model_version);
@@ -913,7 +507,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.model_swaps = metrics.model_swaps.value();
   st.model_rejects = metrics.model_rejects.value();
   st.ownership_strength = config.dds.ownership_strength;
-  st.duplicate_instances = static_cast<std::uint32_t>(metrics.duplicates.value());
+  st.duplicate_instances = static_cast<std::uint32_t>(metrics.duplicate_instances.value());
   dds_write(status_writer.get(), &st);
   dds_write_flush(status_writer.get());
 }
@@ -939,7 +533,7 @@ void Service::Impl::poll_intent_writer() const {
     }
   }
   metrics.deadline_missed.set(missed);
-  metrics.incompatible.set(refused);
+  metrics.incompatible_readers.set(refused);
   if (readers) metrics.readers.set(*readers);
 }
 
@@ -965,7 +559,7 @@ void Service::Impl::status_loop() {
                      last_batches);
     }
     // Vehicles come and go, and the memory freed with them stays resident in the heap; a model
-    // load trims it, but a service may never load another model (bench/README.md, "Soak").
+    // load trims it, but a service may never load another model (bench/README.md).
     if (trim_period.count() > 0.0 && now - last_trim >= trim_period) {
       last_trim = now;
       return_free_memory();
@@ -1036,28 +630,11 @@ std::string Service::metrics_text() const {
 int Service::http_port() const { return impl_->http.port(); }
 
 Service::Figures Service::figures() const {
-  const Impl& s = *impl_;
+  Impl& s = *impl_;
+  if (s.pool) s.metrics.copy(s.pool->counters());  // else: the status thread's last copy
+  if (s.dds_up.load()) s.poll_intent_writer();     // else: the last figures polled
   Figures f;
-  f.accepted = s.metrics.accepted.value();
-  for (int r = 1; r < kNumRejectReasons; ++r) {
-    f.rejected[r] = s.metrics.rejected[static_cast<std::size_t>(r)]->value();
-  }
-  f.windows = s.metrics.windows.value();
-  f.published = s.metrics.published.value();
-  f.steps_timed_out = s.metrics.steps_timed_out.value();
-  if (s.pool) f.superseded = s.pool->counters().superseded.load();
-  if (s.pool) f.unbuildable = s.pool->counters().unbuildable.load();
-  f.model_swaps = s.metrics.model_swaps.value();
-  f.model_rejects = s.metrics.model_rejects.value();
-  f.evicted = s.metrics.evicted.value();
-  f.unregistered = s.metrics.unregistered.value();
-  f.role_disagreements = s.metrics.role_disagreements.value();
-  f.vehicles = static_cast<std::size_t>(s.metrics.vehicles.value());
-  f.duplicate_instances = static_cast<std::size_t>(s.metrics.duplicates.value());
-  f.duplicate_instances_seen = s.metrics.duplicates_seen.value();
-  if (s.dds_up.load()) s.poll_intent_writer();  // else: the last figures polled
-  f.deadline_missed = s.metrics.deadline_missed.value();
-  f.incompatible_readers = s.metrics.incompatible.value();
+  static_cast<MetricValues&>(f) = s.metrics.values();
   const ServedModel served = s.models.current();
   if (served.model) {
     f.model_name = served.model->name();

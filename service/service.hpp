@@ -19,7 +19,7 @@
 
 #include "core/status.hpp"
 #include "service/config/config.hpp"
-#include "service/session/reject_reason.hpp"
+#include "service/ops/service_metrics.hpp"
 
 namespace lanecast::service {
 
@@ -43,24 +43,8 @@ class Service {
   std::string metrics_text() const;
   int http_port() const;
 
-  struct Figures {
-    std::uint64_t accepted = 0;
-    std::uint64_t rejected[kNumRejectReasons] = {};  // by RejectReason
-    std::uint64_t windows = 0;                       // built by the session manager
-    std::uint64_t published = 0;
-    std::uint64_t steps_timed_out = 0;
-    std::uint64_t superseded = 0;
-    std::uint64_t deadline_missed = 0;
-    std::uint64_t incompatible_readers = 0;
-    std::uint64_t model_swaps = 0;
-    std::uint64_t model_rejects = 0;
-    std::uint64_t evicted = 0;
-    std::uint64_t unregistered = 0;
-    std::uint64_t role_disagreements = 0;
-    std::uint64_t unbuildable = 0;
-    std::size_t vehicles = 0;
-    std::size_t duplicate_instances = 0;  // now (see lanecast_duplicate_instances)
-    std::uint64_t duplicate_instances_seen = 0;
+  // Every counter and gauge (service/ops/service_metrics.hpp), and the model served.
+  struct Figures : MetricValues {
     std::string model_name;
     std::string model_version;
   };

@@ -117,7 +117,7 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
       vehicle.history[1].time_ns > segment.steps.begin()->first) {
     if (vehicle.history.capacity() < kMaxHistoryLength) {
       vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
-      ++counters_.history_grown;
+      ++counters_.histories_grown;
     } else {
       ++counters_.history_overflows;
     }

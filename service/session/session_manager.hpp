@@ -62,7 +62,7 @@ struct SessionCounters {
   std::uint64_t newcomers_missed = 0;  // closed by newcomer_wait without a newcomer's state
   std::uint64_t windows = 0;           // requests emitted
   std::uint64_t evicted = 0;
-  std::uint64_t history_grown = 0;  // a vehicle's history enlarged to hold a backlog's states
+  std::uint64_t histories_grown = 0;  // a vehicle's history enlarged to hold a backlog's states
   // States an open step still needed, dropped from a vehicle's history at its bound (a backlog
   // of more than kMaxHistoryLength states of one vehicle): its windows of those steps are lost.
   std::uint64_t history_overflows = 0;

@@ -117,7 +117,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         state.lane_id = in.take<std::int8_t>();
         state.driving_direction = in.take<std::uint8_t>() % 4;
         for (auto& n : state.reported_neighbours) n = in.take<std::int8_t>();
-        const wire::VehicleSample sample =
+        const lanecast::wire::VehicleSample sample =
             lanecast::wire::sample_from_wire(state, now_ns, state.source_time_ns);
         session.ingest(sample, now_ns);
         break;

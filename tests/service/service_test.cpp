@@ -577,7 +577,7 @@ TEST(Service, AFloodOfNewIdsIsRefusedBeyondTheBudgetAndTheFleetLosesNothing) {
   o.partition_prefix = partition;
   o.deadline_ms = 1000.0;  // sanitizer builds on a loaded machine: loss, not speed
   o.flood = {10'000.0, 2.0, 1.0};
-  std::size_t most_held = 0;
+  double most_held = 0;
   const auto report = clients::run_loadgen(o, [&](const clients::LoadgenSecond&) {
     most_held = std::max(most_held, service.figures().vehicles);
   });

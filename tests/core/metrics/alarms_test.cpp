@@ -95,7 +95,7 @@ TEST(Alarms, TheLiveTrackerAndTheOfflineTrackAgree) {
   AlarmTracker live;
   DecisionState state;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    live.add(1, 5 + static_cast<int>(i), state.update(rule, p[i]));
+    live.add(1, 5 + static_cast<int>(i), state.update(rule, static_cast<double>(p[i])));
   }
   live.add(1, 700, true);  // an old frame again: ignored
   EXPECT_EQ(live.ignored(), 1U);

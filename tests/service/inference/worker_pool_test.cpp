@@ -224,7 +224,7 @@ TEST(WorkerPool, AppliesTheModelsDecisionRulePerEgo) {
   std::size_t changes = 0;
   std::size_t differ_from_threshold = 0;
   for (const Received& r : received) {
-    const double p = r.intent.change_probability;
+    const double p = static_cast<double>(r.intent.change_probability);
     const bool expected = replay[r.intent.ego_id].update(def.decision, p);
     ASSERT_EQ(r.intent.change, expected)
         << "ego " << r.intent.ego_id << " frame " << r.intent.frame;

@@ -267,7 +267,7 @@ TEST(SessionManager, ABacklogTakenInstanceByInstanceLosesNoWindow) {
   // A window at every frame from the third on, for both.
   EXPECT_EQ(windows, 2U * (kLast - 2));
   EXPECT_EQ(session.counters().window_resets, 0U);
-  EXPECT_GT(session.counters().history_grown, 0U);
+  EXPECT_GT(session.counters().histories_grown, 0U);
   // Back to the usual history: the next frames still make windows.
   for (std::int32_t id : {1, 2}) {
     ASSERT_EQ(session.ingest(sample(id, (kLast + 1) * 40 * kMs, 200.0 + id), 0),
