@@ -14,7 +14,3 @@ target_link_libraries(train_bench PRIVATE lanecast_train)
 lanecast_bench(session_bench session_bench.cpp)
 target_link_libraries(session_bench PRIVATE lanecast_service_logic)
 
-# Not a Google Benchmark: the memory of a writer over many instances (bench/README.md, "Soak").
-add_executable(writer_instance_growth writer_instance_growth.cpp)
-target_link_libraries(writer_instance_growth PRIVATE lanecast_idl CycloneDDS::ddsc)
-lanecast_warnings(writer_instance_growth)

@@ -2,12 +2,9 @@
 # What a backlog leaves in lanecastd's memory: 800 vehicles (ids for life), lanecastd stopped
 # (SIGSTOP) for STALL_S at 60 s so that its input piles up, then served on for two minutes more.
 # /metrics every 5 s: the vehicles held, the resident set, glibc's heap in use and free, and the
-# heap in use less 5.4 KB per vehicle held (bench/README.md, "An hour of id churn"), so that the
+# heap in use less 5.4 KB per vehicle held (what a vehicle costs under id churn), so that the
 # fleet's drift does not hide what the backlog left. TRIM_S is service.heap_trim_period_s: the
 # period at which lanecastd frees the pools a backlog filled (0: never) and trims the heap.
-# FREELIST=1: the stall is a gdb attach instead (bench/cyclone_freelist.py, ~0.7-1 s), which reads
-# how many freed samples Cyclone keeps for reuse then, and again at the end: what of the heap in
-# use is Cyclone's freelist rather than lanecastd's.
 #   bash bench/backlog_memory.sh [BUILD_DIR] [TRIM_S] [STALL_S] [EXTRA LANECASTD FLAGS...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,27 +26,16 @@ metrics_url=$(metrics_url_from_log "$out/lanecastd.log")
 "$build/cli/lanecast" loadgen --vehicles 800 --duration 200 --domain "$domain" > "$out/loadgen.log" 2>&1 &
 loadgen=$!
 pids+=("$loadgen")
-probe_freelist() {
-  local start=$EPOCHREALTIME line
-  line=$(gdb -batch -ex "source bench/cyclone_freelist.py" -p "$service" 2>&1 | grep "^cyclone freelist")
-  echo "t=$1 s: $line (lanecastd stopped $(awk -v a="$start" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.2f", b - a }') s)"
-}
-stall="for $stall_s s"; [ "${FREELIST:-0}" = 1 ] && stall="by gdb"
-echo "== backlog memory: 800 vehicles, lanecastd stopped $stall at 60 s, trim period $trim_s s"
+echo "== backlog memory: 800 vehicles, lanecastd stopped for $stall_s s at 60 s, trim period $trim_s s"
 for i in $(seq 0 44); do
   t=$((i * 5))
   curl -s "$metrics_url" | awk -v t="$t" '/^(process_resident_memory_bytes|lanecast_heap_in_use_bytes|lanecast_heap_free_bytes|lanecast_active_vehicles) / {
       printf "%s %s %s\n", t, $1, $2 }' >> "$out/metrics.txt" || true
   if [ "$t" = 60 ]; then
-    if [ "${FREELIST:-0}" = 1 ]; then
-      probe_freelist "$t" | tee -a "$out/freelist.txt"
-    else
-      kill -STOP "$service"; sleep "$stall_s"; kill -CONT "$service"
-    fi
+    kill -STOP "$service"; sleep "$stall_s"; kill -CONT "$service"
   fi
   sleep 5
 done
-[ "${FREELIST:-0}" = 1 ] && probe_freelist end | tee -a "$out/freelist.txt"
 wait "$loadgen" || true  # a stall loses intents: the load generator reports it and fails
 tail -n 4 "$out/loadgen.log"
 
