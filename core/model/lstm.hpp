@@ -141,8 +141,8 @@ std::string bf16_unavailable_reason(const LstmNetwork& network);
 // sigmoid is steepest: so the windows with any output probability strictly between `refine_band`
 // and 1 - `refine_band` (the uncertain ones) are computed again in FP32. With the default band a
 // probability's difference from lstm_forward is then at most ~0.02 times the logit's
-// (bench/README.md has the measured figures); the cost grows with the share of uncertain windows,
-// and a band of 0 turns the recomputation off. `panels`, when given, are
+// (Bf16.KeepsTheShippedModelsDecisions prints the measured ones); the cost grows with the share of
+// uncertain windows, and a band of 0 turns the recomputation off. `panels`, when given, are
 // pack_for_small_batches(network), for the recomputation. Returns how many windows were recomputed.
 inline constexpr float kBf16RefineBand = 0.02F;
 Eigen::Index lstm_forward_bf16(const LstmNetwork& network, const LstmBf16Weights& packed,
@@ -167,8 +167,10 @@ struct LstmInt8Weights {
 std::optional<LstmInt8Weights> pack_for_int8(const LstmNetwork& network);
 std::string int8_unavailable_reason(const LstmNetwork& network);
 // As lstm_forward_bf16, with the same recomputation in FP32 of the windows with an output
-// strictly between `refine_band` and 1 - `refine_band` (bench/README.md has the measured errors).
-inline constexpr float kInt8RefineBand = 0.02F;
+// strictly between `refine_band` and 1 - `refine_band`. INT8 moves a logit further than BF16 (the
+// shipped CACC model: a window of FP32 0.055 at 0.015), hence its narrower band; the measured
+// differences are Int8.KeepsTheShippedModelsDecisions's output.
+inline constexpr float kInt8RefineBand = 0.01F;
 Eigen::Index lstm_forward_int8(const LstmNetwork& network, const LstmInt8Weights& packed,
                                Eigen::Index frames, const float* windows, Eigen::Index batch,
                                LstmWorkspace& workspace, float* probabilities,

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Checks the deployment files without a container engine: they parse (YAML, XML), every file
-they reference exists, the Dockerfile runs the README's set-up and test commands and builds for
-the documented ISA baseline, and the manifests carry what the service needs (probes on its
-endpoints, CYCLONEDDS_URI, the model volume, a non-root user)."""
+"""Checks the deployment files without a container engine (scripts/test-image runs the image in
+one): they parse (YAML, XML), every file they reference exists, the Dockerfile builds lean (no
+test suite, sources after the package layer, a .dockerignore) for the documented ISA baseline,
+and the manifests carry what the service needs (probes on its endpoints, CYCLONEDDS_URI, a model
+directory holding the shipped models, workers from the CPU limit, the restricted security
+level)."""
 import pathlib
 import re
 import sys
@@ -22,8 +24,14 @@ def check(ok, what):
 
 readme = (root / "README.md").read_text()
 dockerfile = (root / "Dockerfile").read_text()
-check("bash scripts/setup" in dockerfile and "bash scripts/test" in dockerfile,
-      "Dockerfile's build stage runs the README's set-up and test commands")
+run_lines = [l for l in dockerfile.splitlines() if not l.lstrip().startswith("#")]
+check(not any(re.search(r"scripts/(test|setup)\b", l) for l in run_lines),
+      "Dockerfile's build stage installs build dependencies only and runs no test suite")
+check(dockerfile.find("apt-get install") < dockerfile.find("COPY . ."),
+      "Dockerfile copies the sources after the package layer")
+dockerignore = (root / ".dockerignore").read_text().split()
+check({".git", "build*/", "data/", "out/"} <= set(dockerignore),
+      ".dockerignore leaves out git, local builds, recordings and scratch")
 check("bash scripts/test" in readme and "bash scripts/demo" in readme,
       "README names the test and demo commands")
 check("-march=native" not in dockerfile and "LANECAST_ARCH=x86-64-v3" in dockerfile,
@@ -77,10 +85,26 @@ check(container["livenessProbe"]["httpGet"]["path"] == "/healthz"
 env = {e["name"] for e in container.get("env", [])}
 check({"CYCLONEDDS_URI", "POD_NAMESPACE"} <= env, "the pod sets CYCLONEDDS_URI and POD_NAMESPACE")
 check("${HOSTNAME##*-}" in " ".join(container["args"]), "the pod ordinal chooses the partition")
-check(sts["template"]["spec"]["securityContext"].get("runAsNonRoot") is True, "pods run as non-root")
-check(any(v.get("configMap", {}).get("name") == "lanecast-model" for v in sts["template"]["spec"]["volumes"]),
-      "the model directory comes from a ConfigMap")
-check("requests" in container["resources"] and "limits" in container["resources"], "resources are sized")
+pod = sts["template"]["spec"]
+check(pod["securityContext"].get("runAsNonRoot") is True
+      and pod["securityContext"].get("seccompProfile", {}).get("type") == "RuntimeDefault",
+      "pods run as non-root with the runtime's seccomp profile")
+for c in pod["containers"] + pod.get("initContainers", []):
+    sc = c.get("securityContext", {})
+    check(sc.get("allowPrivilegeEscalation") is False and sc.get("capabilities", {}).get("drop") == ["ALL"],
+          f"container {c['name']}: no privilege escalation, no capabilities (restricted level)")
+    check(":" in c["image"] and "imagePullPolicy" in c, f"container {c['name']}: explicit image and pull policy")
+init = " ".join(" ".join(c["command"]) for c in pod.get("initContainers", []))
+check("cp /models/" in init and any("emptyDir" in v for v in pod["volumes"]),
+      "the model directory holds the image's shipped models, writable for hot swaps")
+check(container["resources"]["requests"] == container["resources"]["limits"],
+      "requests equal limits (Guaranteed; exclusive cores with the static CPU manager)")
+workers = [e for e in container.get("env", []) if e["name"] == "LANECAST_SERVICE_WORKERS"]
+check(bool(workers) and workers[0]["valueFrom"]["resourceFieldRef"]["resource"] == "limits.cpu",
+      "workers follow the CPU limit")
+for name in ("replay", "monitor"):
+    check(services[name].get("healthcheck", {}).get("disable") is True,
+          f"compose {name}: the image's lanecastd health check disabled")
 
 # lanecastd accepts every flag the manifests and compose file give it.
 print(f"{len(failures)} failed")

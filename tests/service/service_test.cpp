@@ -824,8 +824,12 @@ TEST(Service, ASecondServiceUnderTheSameNameIsRefusedUnlessTheTwoAreAPrimaryStan
 // logs and counts it, and the gauge goes back to zero when the other stops.
 TEST(Service, ADuplicateThatStartedUnseenIsDetectedWhileServing) {
   const std::string partition = test_partition();
-  Service first(named_config(partition, -1, 0.0));
-  Service second(named_config(partition, -1, 0.0));
+  // Each publishes its first status a period after its start: the second, started at once, has
+  // nothing to see at its own start even on a slow (sanitizer) build.
+  ServiceConfig config = named_config(partition, -1, 0.0);
+  config.service.status_period_ms = Millis(2000);
+  Service first(config);
+  Service second(config);
   ASSERT_TRUE(first.start().is_ok());
   ASSERT_TRUE(second.start().is_ok());
   for (const Service* s : {&first, &second}) {

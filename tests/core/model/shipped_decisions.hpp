@@ -70,15 +70,16 @@ inline void expect_shipped_decisions_kept(const char* path, float band,
       same += (fp32[i] >= 0.5F) == (reduced[i] >= 0.5F) ? 1U : 0U;
     }
     std::sort(diff.begin(), diff.end());
-    // The kernels alone miss 1e-2 on the ReLU models (BF16 1.7e-2, INT8 4.0e-2 for CACC, at
-    // probabilities of 0.15-0.6, where the sigmoid is steep); recomputing the uncertain windows in
-    // FP32 leaves the near-saturated ones' ~1e-3. CACC's windows are mostly certain (~3%
-    // recomputed); the 2 s horizon model's are not (~half).
+    // The kernels alone miss 1e-2 on the ReLU models (BF16 1.7e-2, INT8 up to 1.3e-1 for CACC,
+    // where the sigmoid is steep); recomputing the uncertain windows in FP32 leaves the
+    // near-saturated ones' ~1e-3. INT8's band is the narrower (0.01): at 0.02 one CACC window of
+    // FP32 0.055 came out of the INT8 kernel at 0.015, unrecomputed. CACC's windows are mostly
+    // certain (6-11% recomputed); the 2 s horizon model's are not (~half).
     EXPECT_LE(diff.back(), 1e-2F);
     EXPECT_GE(static_cast<double>(same) / static_cast<double>(fp32.size()), 0.999)
         << same << " of " << fp32.size() << " decisions kept";
     if (std::string_view(file) == "cacc.json") {
-      EXPECT_LT(recomputed, n / 10);
+      EXPECT_LT(recomputed, n / 8);
     }
     std::printf(
         "%s: %s vs FP32 on %zu windows: %zu decisions kept, difference p50 %.1e p99 %.1e "
