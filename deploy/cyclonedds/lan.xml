@@ -23,7 +23,7 @@
            writer that never pauses for 80 ms (the default 100 ms) is never acknowledged, so the last
            sample and the unregistration of every instance that has gone stay in its history: memory
            that grows with every distinct vehicle id. At 2 ms the intent writer is acknowledged many
-           times a second even at 2,000 vehicles (bench/README.md, "Soak"). -->
+           times a second even at 2,000 vehicles (docs/service.md, "The intent writer's history"). -->
       <HeartbeatInterval min="1 ms" minsched="1 ms">2 ms</HeartbeatInterval>
     </Internal>
   </Domain>

@@ -1,13 +1,13 @@
 # lanecastd on Kubernetes: a StatefulSet whose pod ordinal N chooses the partition it serves
 # (segment-N: road segment N's sources publish there), a headless Service giving each pod a stable
 # DNS name for DDS unicast discovery (deploy/cyclonedds/kubernetes.xml), probes on the HTTP
-# endpoints, and the model directory from a ConfigMap, hot-swapped when the ConfigMap changes
-# (the kubelet swaps the mounted "..data" link; lanecastd's inotify watch sees it).
-#
-# A ConfigMap holds at most 1 MiB: models up to ~64 LSTM units fit (`lanecast train --units 64`);
-# the shipped 128-unit models (3.7-3.9 MB) do not: mount them from the image's /models or a volume
-# instead (replace the model volume below).
-#   kubectl create configmap lanecast-model --from-file=model.json=MODEL.json
+# endpoints, and a model directory the pod can hot-swap: an emptyDir that an init container
+# fills with the image's shipped models (models/default.json is served). A new model is a file
+# written into it: `kubectl cp new.json lanecastd-0:/models/new.json.tmp` then `kubectl exec
+# lanecastd-0 -- mv /models/new.json.tmp /models/new.json` (the newest valid file is served).
+# (A ConfigMap holds at most 1 MiB, less than any shipped model, 3.7-4.1 MB.)
+#   podman save localhost/lanecast:latest | <load it on the nodes, or push it to your registry
+#     and change `image:` below>
 #   kubectl create configmap lanecast-cyclonedds --from-file=../cyclonedds/kubernetes.xml
 #   kubectl apply -f lanecastd.yaml
 apiVersion: v1
@@ -36,19 +36,40 @@ metadata:
 spec:
   serviceName: lanecastd
   replicas: 3
-  podManagementPolicy: Parallel
+  # One at a time: Cyclone resolves its peers' names once, at start, and a pod started while an
+  # earlier one had no address yet would not find it. Each pod resolves the earlier ones and
+  # announces itself to them, which makes it known both ways.
+  podManagementPolicy: OrderedReady
   selector:
     matchLabels: {app: lanecastd}
   template:
     metadata:
       labels: {app: lanecastd, lanecast-dds: "true"}
     spec:
+      # The "restricted" Pod Security level: non-root, no privilege escalation, no capabilities,
+      # the runtime's default seccomp profile.
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
+      initContainers:
+        - name: models
+          image: localhost/lanecast:latest
+          imagePullPolicy: IfNotPresent
+          command: ["/bin/sh", "-c", "cp /models/*.json /served-models/"]
+          securityContext: &restricted
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities: {drop: [ALL]}
+          volumeMounts:
+            - {name: models, mountPath: /served-models}
       containers:
         - name: lanecastd
-          image: lanecast:latest
+          image: localhost/lanecast:latest
+          imagePullPolicy: IfNotPresent
+          securityContext: *restricted
           # The pod ordinal (the hostname's suffix) chooses the partition.
           command: ["/bin/sh", "-c"]
           args:
@@ -59,22 +80,25 @@ spec:
               valueFrom: {fieldRef: {fieldPath: metadata.namespace}}
             - name: CYCLONEDDS_URI
               value: file:///etc/lanecast/cyclonedds-k8s/kubernetes.xml
+            # A worker per CPU of the limit: by default lanecastd counts the CPUs it may run on,
+            # the node's, and more workers than the quota would be throttled.
+            - name: LANECAST_SERVICE_WORKERS
+              valueFrom: {resourceFieldRef: {resource: limits.cpu, divisor: "1"}}
           ports:
             - {name: http, containerPort: 9464, protocol: TCP}
             - {name: dds-discovery, containerPort: 7410, protocol: UDP}
             - {name: dds-data, containerPort: 7411, protocol: UDP}
-          # Sized from the load test (bench/README.md): at 2,000 vehicles at 25 Hz (~52,600
-          # predictions/s) lanecastd used ~0.8 of a core on its INT8 path (--service.precision=int8),
-          # ~0.64 kept on a core of its own. With requests equal to limits in whole CPUs, the
-          # kubelet's static CPU manager policy gives the pod exclusive cores; with a limit alone,
-          # set --service.workers to it (the default counts the CPUs of the affinity mask).
-          # With exclusive cores, --service.ingest_cpus and --service.worker_cpus place the
-          # ingestion and the workers on them by position (0: the pod's first CPU).
-          # The memory limit also bounds the growth per distinct vehicle id (0.8-1.5 KB each with
-          # Cyclone DDS 0.10.2, docs/service.md "Memory and vehicle ids"): the pod restarts on it.
+          # Sized from the load tests (bench/README.md): at 2,000 vehicles at 25 Hz (~52,600
+          # predictions/s) lanecastd used ~0.8 of a core on the INT8 path of models/cacc.json
+          # (--service.precision=int8); the default model serves on the FP32 path, about twice the
+          # inference. Requests equal to limits in whole CPUs: the Guaranteed class, and with the
+          # kubelet's static CPU manager policy, cores of its own (--service.ingest_cpus and
+          # --service.worker_cpus then place the threads on them by position). Memory: the image
+          # runs the fixed Cyclone 0.10.5, with which the resident set stayed within 35-41 MiB
+          # over an hour of 2,000 vehicles and 3.9 million distinct ids.
           resources:
-            requests: {cpu: "1", memory: 256Mi}
-            limits: {cpu: "2", memory: 512Mi}
+            requests: {cpu: "2", memory: 256Mi}
+            limits: {cpu: "2", memory: 256Mi}
           livenessProbe:
             httpGet: {path: /healthz, port: http}
             periodSeconds: 10
@@ -83,11 +107,11 @@ spec:
             httpGet: {path: /readyz, port: http}
             periodSeconds: 5
           volumeMounts:
-            - {name: model, mountPath: /models, readOnly: true}
+            - {name: models, mountPath: /models}
             - {name: cyclonedds, mountPath: /etc/lanecast/cyclonedds-k8s, readOnly: true}
       volumes:
-        - name: model
-          configMap: {name: lanecast-model}
+        - name: models
+          emptyDir: {sizeLimit: 256Mi}
         - name: cyclonedds
           configMap: {name: lanecast-cyclonedds}
 ---
