@@ -21,8 +21,11 @@ services:
   replay:
     image: ${LANECAST_IMAGE:-lanecast:latest}
     depends_on: [lanecastd]
-    entrypoint: ["/usr/local/bin/lanecast"]
-    command: ["replay", "/data", "--recording", "13", "--speed", "10", "--wait", "60"]
+    # The replay, then idle: Compose ends an `up --exit-code-from monitor` when any container
+    # exits, and the monitor scores the last intents for a few seconds after the replay's end.
+    entrypoint: ["/bin/sh", "-c"]
+    command: ["/usr/local/bin/lanecast replay /data --recording 13 --speed 10 --wait 60 && exec sleep 600"]
+    stop_grace_period: 1s
     healthcheck:
       disable: true  # the image's check is lanecastd's /healthz
     volumes:

@@ -70,4 +70,28 @@ std::string guid_text(dds_entity_t entity) {
   return core::hex_text(guid.v, sizeof(guid.v));
 }
 
+bool wait_for_reader(dds_entity_t writer, std::chrono::nanoseconds timeout) {
+  const auto matched = [writer] {
+    dds_publication_matched_status_t st{};
+    return dds_get_publication_matched_status(writer, &st) >= 0 && st.current_count > 0;
+  };
+  if (matched()) return true;
+  const dds_entity_t participant = dds_get_participant(writer);
+  Entity waitset(dds_create_waitset(participant), "create waitset");
+  uint32_t mask = 0;
+  check(dds_get_status_mask(writer, &mask), "get writer status mask");
+  check(dds_set_status_mask(writer, mask | DDS_PUBLICATION_MATCHED_STATUS),
+        "set writer status mask");
+  check(dds_waitset_attach(waitset.get(), writer, 0), "attach writer");
+  const dds_time_t end = dds_time() + timeout.count();
+  bool found = matched();  // a match between the first look and the attach
+  while (!found && dds_time() < end) {
+    dds_waitset_wait_until(waitset.get(), nullptr, 0, end);
+    found = matched();  // reading the status resets it, so the next wait blocks again
+  }
+  dds_waitset_detach(waitset.get(), writer);
+  dds_set_status_mask(writer, mask);
+  return found;
+}
+
 }  // namespace lanecast::wire

@@ -4,6 +4,7 @@
 
 #include <dds/dds.h>
 
+#include <chrono>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -78,5 +79,9 @@ class Qos {
 
 // The entity's GUID as 32 hex digits (logs: which participant a peer sees).
 std::string guid_text(dds_entity_t entity);
+
+// Waits until `writer` has matched a reader (woken by its PUBLICATION_MATCHED status, not by
+// polling), or `timeout` passed; true when matched.
+bool wait_for_reader(dds_entity_t writer, std::chrono::nanoseconds timeout);
 
 }  // namespace lanecast::wire

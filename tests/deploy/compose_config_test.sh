@@ -12,7 +12,7 @@ echo "ok   deploy/compose.yaml is a valid Compose file"
 
 broken=$(mktemp --suffix .yaml)  # relative paths still resolve in --project-directory
 trap 'rm -f "$broken"' EXIT
-sed 's/^    image: lanecast:latest$/    image: lanecast:latest\n    restrat: always/' "$compose" >"$broken"
+sed 's/^\(    image: .*\)$/\1\n    restrat: always/' "$compose" >"$broken"
 if grep -q restrat "$broken" && ! docker-compose --project-directory "$root/deploy" -f "$broken" \
   config -q 2>/dev/null; then
   echo "ok   a copy with a misspelt option (restrat) is rejected"
