@@ -30,20 +30,9 @@ void IdFlood::write_frame(double t_s, std::int64_t frame_time_ns, std::int64_t f
   lanecast_VehicleState state{};
   for (std::int64_t i = 0; i < count; ++i) {
     const core::SimVehicle& v = vehicles[static_cast<std::size_t>(sent_ % vehicles.size())];
-    wire::VehicleSample s;
-    s.vehicle_id = kFloodIdBase + static_cast<std::int32_t>(sent_ % 40'000'000);
-    s.source_time_ns = frame_time_ns + 1 + i * (frame_period_ns - 1) / count;
-    s.segment_id = segment_id;
-    s.x_m = v.x_m;
-    s.y_m = v.y_m;
-    s.vx_mps = v.vx_mps;
-    s.vy_mps = v.vy_mps;
-    s.ax_mps2 = v.ax_mps2;
-    s.ay_mps2 = v.ay_mps2;
-    s.length_m = v.length_m;
-    s.width_m = v.width_m;
-    s.lane_id = v.lane_id;
-    s.driving_direction = v.direction;
+    const wire::VehicleSample s = wire::sample_from_sim_vehicle(
+        v, kFloodIdBase + static_cast<std::int32_t>(sent_ % 40'000'000),
+        frame_time_ns + 1 + i * (frame_period_ns - 1) / count, segment_id);
     wire::sample_to_wire(s, state);
     if (dds_write(writer_.get(), &state) >= 0) ++sent_;
   }

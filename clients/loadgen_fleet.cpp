@@ -132,21 +132,8 @@ void LoadgenFleet::write_state(Segment& seg, std::size_t i, std::int64_t f,
                                std::int64_t source_time_ns, bool measured, dds_entity_t writer) {
   const core::SimVehicle& v = seg.sim->vehicles()[i];
   const std::int32_t id = seg.seen_now[i];
-  wire::VehicleSample s;
-  s.vehicle_id = id;
-  s.source_time_ns = source_time_ns;
+  wire::VehicleSample s = wire::sample_from_sim_vehicle(v, id, source_time_ns, seg.segment_id);
   s.frame = f;
-  s.segment_id = seg.segment_id;
-  s.x_m = v.x_m;
-  s.y_m = v.y_m;
-  s.vx_mps = v.vx_mps;
-  s.vy_mps = v.vy_mps;
-  s.ax_mps2 = v.ax_mps2;
-  s.ay_mps2 = v.ay_mps2;
-  s.length_m = v.length_m;
-  s.width_m = v.width_m;
-  s.lane_id = v.lane_id;
-  s.driving_direction = v.direction;
   wire::sample_to_wire(s, state_);
   if (dds_write(writer, &state_) < 0) return;
   const auto bit =

@@ -22,4 +22,23 @@ VehicleSample sample_from_track_row(const core::Recording& recording, const core
   return s;
 }
 
+VehicleSample sample_from_sim_vehicle(const core::SimVehicle& v, std::int32_t vehicle_id,
+                                      std::int64_t source_time_ns, std::uint32_t segment_id) {
+  VehicleSample s;
+  s.vehicle_id = vehicle_id;
+  s.source_time_ns = source_time_ns;
+  s.segment_id = segment_id;
+  s.x_m = v.x_m;
+  s.y_m = v.y_m;
+  s.vx_mps = v.vx_mps;
+  s.vy_mps = v.vy_mps;
+  s.ax_mps2 = v.ax_mps2;
+  s.ay_mps2 = v.ay_mps2;
+  s.length_m = v.length_m;
+  s.width_m = v.width_m;
+  s.lane_id = v.lane_id;
+  s.driving_direction = v.direction;
+  return s;
+}
+
 }  // namespace lanecast::wire

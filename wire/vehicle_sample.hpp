@@ -6,6 +6,7 @@
 
 #include "core/data/recording.hpp"
 #include "core/roles/roles.hpp"
+#include "core/sim/simulator.hpp"
 
 namespace lanecast::wire {
 
@@ -33,5 +34,10 @@ struct VehicleSample {
 // the track's driving direction. Used by replays of recordings.
 VehicleSample sample_from_track_row(const core::Recording& recording, const core::TrackRow& row,
                                     std::int64_t source_time_ns, std::uint32_t segment_id);
+
+// A simulated vehicle's state (box centre already) as a sample of `vehicle_id`: the load
+// generator's fleet and its floods of new ids.
+VehicleSample sample_from_sim_vehicle(const core::SimVehicle& v, std::int32_t vehicle_id,
+                                      std::int64_t source_time_ns, std::uint32_t segment_id);
 
 }  // namespace lanecast::wire
