@@ -56,7 +56,8 @@ void Ingestion::run(const std::atomic<bool>& stopping, std::atomic<std::int64_t>
     heartbeat_ns.store(steady_now_ns(), std::memory_order_relaxed);
     session_.set_window(unpack_window(window.load(std::memory_order_relaxed)));
     take_geometry();
-    if (take_states()) {
+    reader_drained_ = take_states();
+    if (reader_drained_) {
       instances_.reader_drained(leaving_);
       mark_leaving();
     }
@@ -164,7 +165,7 @@ void Ingestion::housekeeping(std::int64_t now) {
   if (now - last_eviction_ns_ > kEvictionPeriodNs) {
     last_eviction_ns_ = now;
     gone_.clear();
-    session_.evict_silent(now, gone_);
+    session_.evict_silent(now, gone_, reader_drained_);
     for (std::int32_t id : gone_) pool_.submit_unregister(id, 0);
     instances_.prune(session_.num_vehicles(),
                      [this](std::int32_t id) { return session_.holds(id); });

@@ -69,6 +69,7 @@ class Ingestion {
   std::vector<WindowRequest> windows_;       // a step's, handed to the workers together
   std::vector<RateLimitedLog> reject_logs_;  // by RejectReason
   std::uint64_t received_ = 0;
+  bool reader_drained_ = true;  // at the last wake-up
   std::int64_t last_eviction_ns_ = 0;
   std::int64_t last_release_ns_ = 0;
 };

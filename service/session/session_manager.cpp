@@ -191,11 +191,13 @@ void SessionManager::remove_departed(Segment& segment) {
   }
 }
 
-void SessionManager::evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos) {
+void SessionManager::evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos,
+                                  bool input_drained) {
   const std::uint64_t evicted_before = counters_.evicted;
   for (auto& [segment_id, segment] : segments_) {
     for (auto it = segment.vehicles.begin(); it != segment.vehicles.end();) {
-      if (now_ns - it->second.last_receive_ns > timeout_ns_ || outlived(segment, it->second)) {
+      if (now_ns - it->second.last_receive_ns > timeout_ns_ ||
+          (input_drained && outlived(segment, it->second))) {
         it = erase_vehicle(segment, it, evicted_egos);
       } else {
         ++it;

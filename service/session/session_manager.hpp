@@ -106,8 +106,12 @@ class SessionManager {
   void flush(const std::function<void(WindowRequest&&)>& sink);
   // Evicts vehicles silent for longer than vehicle_timeout, and newcomers (one state) that no
   // step can use any more (outlived); appends the ids of evicted egos that had a window (whose
-  // intent instances exist) to `evicted_egos`.
-  void evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos);
+  // intent instances exist) to `evicted_egos`. `input_drained`: every state received so far has
+  // been ingested. In a backlog a newcomer's next states may still wait in the reader behind
+  // other vehicles' (a take returns an instance's states together), while those moved the
+  // segment's time on: newcomers are then left to the timeout.
+  void evict_silent(std::int64_t now_ns, std::vector<std::int32_t>& evicted_egos,
+                    bool input_drained = true);
 
   const SessionCounters& counters() const { return counters_; }
   std::size_t num_vehicles() const { return vehicle_segment_.size(); }

@@ -218,6 +218,30 @@ TEST(SessionManager, ANewcomerThatFellSilentIsForgottenOnceNoStepCanUseIt) {
   EXPECT_TRUE(evicted.empty());  // it never had a window, so no intent instance to unregister
 }
 
+// In a backlog the newcomer's next state may wait in the reader behind other vehicles' states,
+// which moved the segment's time on: it is kept (until the timeout), and forgotten once the input
+// is drained.
+TEST(SessionManager, ANewcomerIsNotForgottenWhileTheInputIsBacklogged) {
+  SessionOptions options;
+  options.window.frames = 5;
+  options.staleness_s = 0.2;
+  options.vehicle_timeout_s = 2.0;
+  SessionManager session(options);
+  std::vector<std::int32_t> evicted;
+  ASSERT_EQ(session.ingest(sample(2, 40 * kMs, 130.0), 40 * kMs), RejectReason::kNone);
+  for (int f = 1; f <= 10; ++f) {  // vehicle 1's queued states, taken first
+    const std::int64_t t = f * 40 * kMs;
+    ASSERT_EQ(session.ingest(sample(1, t, 100.0 + 1.2 * f), 40 * kMs), RejectReason::kNone);
+  }
+  advance_all(session, 400 * kMs);
+  session.evict_silent(400 * kMs, evicted, /*input_drained=*/false);
+  EXPECT_TRUE(session.holds(2));
+  ASSERT_EQ(session.ingest(sample(2, 80 * kMs, 131.2), 400 * kMs), RejectReason::kNone);
+  EXPECT_EQ(session.counters().evicted, 0U);
+  session.evict_silent(400 * kMs, evicted, /*input_drained=*/true);
+  EXPECT_TRUE(session.holds(2));  // two states now: the timeout applies
+}
+
 // New ids beyond the budget are rejected, counted as "admission", while the vehicles already
 // held are served as before; the budget refills with time.
 TEST(SessionManager, NewIdsBeyondTheBudgetAreRejectedAndKnownOnesServed) {
