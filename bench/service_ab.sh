@@ -11,7 +11,8 @@
 #   FLAGS=--service.precision=int8 bash bench/service_ab.sh /tmp/before/build build/release 10
 # The load generator is BUILD_A's for both sides (LOADGEN=path to choose another). A_PREFIX and
 # B_PREFIX run one side's lanecastd under a command (e.g. "taskset -c 1 chrt -f 1"),
-# LOADGEN_PREFIX the load generator (e.g. "taskset -c 0").
+# LOADGEN_PREFIX the load generator (e.g. "taskset -c 0"). A_MODEL and B_MODEL choose each side's
+# model (default models/cacc.json).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { sed -n '2,15p' "$0"; exit 2; }
@@ -36,11 +37,11 @@ thread_cpu() {  # one line per thread: name and utime + stime in clock ticks
   done
 }
 
-run() {  # run NAME BUILD PREFIX FLAGS...
-  local name=$1 build=$2 prefix
-  read -r -a prefix <<< "$3"
-  shift 3
-  "${prefix[@]}" "$build/service/lanecastd" --model models/cacc.json --domain "$domain" --http-port "$port" \
+run() {  # run NAME BUILD MODEL PREFIX FLAGS...
+  local name=$1 build=$2 model=$3 prefix
+  read -r -a prefix <<< "$4"
+  shift 4
+  "${prefix[@]}" "$build/service/lanecastd" --model "$model" --domain "$domain" --http-port "$port" \
     --log-level warn "$@" > "$out/$name.log" 2>&1 &
   local service=$!
   sleep 1
@@ -55,12 +56,13 @@ run() {  # run NAME BUILD PREFIX FLAGS...
 }
 
 echo "== $pairs pairs, $vehicles vehicles, ${duration} s each: A = ${A_PREFIX:-}${A_PREFIX:+ }$build_a" \
-  "${FLAGS:-} ${A_FLAGS:-}, B = ${B_PREFIX:-}${B_PREFIX:+ }$build_b ${FLAGS:-} ${B_FLAGS:-}" \
+  "${A_MODEL:-models/cacc.json} ${FLAGS:-} ${A_FLAGS:-}, B = ${B_PREFIX:-}${B_PREFIX:+ }$build_b" \
+  "${B_MODEL:-models/cacc.json} ${FLAGS:-} ${B_FLAGS:-}" \
   "${LOADGEN_PREFIX:+, the load generator under $LOADGEN_PREFIX}"
 for i in $(seq 1 "$pairs"); do
   # shellcheck disable=SC2086  # the flags are words
-  run "$i.a" "$build_a" "${A_PREFIX:-}" ${FLAGS:-} ${A_FLAGS:-}
+  run "$i.a" "$build_a" "${A_MODEL:-models/cacc.json}" "${A_PREFIX:-}" ${FLAGS:-} ${A_FLAGS:-}
   # shellcheck disable=SC2086
-  run "$i.b" "$build_b" "${B_PREFIX:-}" ${FLAGS:-} ${B_FLAGS:-}
+  run "$i.b" "$build_b" "${B_MODEL:-models/cacc.json}" "${B_PREFIX:-}" ${FLAGS:-} ${B_FLAGS:-}
 done
 python3 bench/ab_summary.py "$out" "$(getconf CLK_TCK)"

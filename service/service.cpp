@@ -36,11 +36,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-template <typename Duration>
-dds_duration_t to_ns(Duration d) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(d).count();
-}
-
 // The CPUs a CPU-positions option names among those the process may run on.
 core::Result<std::vector<int>> configured_cpus(const std::string& text, const char* option,
                                                std::span<const int> allowed) {

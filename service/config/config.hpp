@@ -25,6 +25,11 @@ namespace lanecast::service {
 using Millis = std::chrono::duration<double, std::milli>;
 using Micros = std::chrono::duration<double, std::micro>;
 using Seconds = std::chrono::duration<double>;
+// A duration option in whole nanoseconds, as DDS and the clocks take it.
+template <typename Duration>
+std::int64_t to_ns(Duration d) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(d).count();
+}
 using Strings = std::vector<std::string>;
 enum class LogLevel : std::uint8_t { kTrace, kDebug, kInfo, kWarn, kError, kCritical, kOff };
 std::string_view log_level_name(LogLevel level);  // "trace" ... "off", as spdlog names them

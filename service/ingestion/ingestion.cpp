@@ -7,15 +7,6 @@
 
 namespace lanecast::service {
 
-namespace {
-
-template <typename Duration>
-std::int64_t to_ns(Duration d) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(d).count();
-}
-
-}  // namespace
-
 Ingestion::Ingestion(const ServiceConfig& config, IngestionReaders readers, WorkerPool& pool,
                      ServiceMetrics& metrics)
     : config_(config),

@@ -108,6 +108,18 @@ bool wait_until(const std::function<bool()>& done, double seconds) {
   return true;
 }
 
+// True once `sent` samples are all taken and nothing of them is in flight: no time step waits for
+// vehicles, every window built was published or counted as not served, and `collector` holds every
+// intent published. From then on no more intents can come for what was sent, so a test can count
+// what arrived without sleeping for "long enough".
+bool settled(const Service& service, std::uint64_t sent,
+             lanecast::testing::IntentCollector& collector) {
+  const Service::Figures f = service.figures();
+  return f.received >= sent && f.pending_steps == 0.0 &&
+         f.published + f.publish_errors + f.superseded + f.unbuildable + f.no_model == f.windows &&
+         collector.count() == f.published;
+}
+
 // A sample's value in /metrics text ("name value" lines); NaN when absent.
 double metric_value(const std::string& text, const std::string& name) {
   const std::string key = "\n" + name + " ";
@@ -178,7 +190,7 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
       << collector.count() << " of " << expected << "; windows " << service.figures().windows
       << ", published " << service.figures().published << ", superseded "
       << service.figures().superseded << ", timed-out steps " << service.figures().steps_timed_out;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // nothing more may come
+  ASSERT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 10.0));
   const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   ASSERT_EQ(intents.size(), expected);
 
@@ -305,7 +317,7 @@ std::size_t replay_at_full_speed_expecting_every_window(Service& service,
   const std::size_t expected = expected_windows(recording(), 5, last_frame);
   EXPECT_TRUE(collector.wait_for(expected, 60.0))
       << collector.count() << " of " << expected << "; windows " << service.figures().windows;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 10.0));
   EXPECT_EQ(collector.count(), expected);
   return expected;
 }
@@ -443,16 +455,19 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   // Now vehicles that go silent without unregistering: the deadline is missed until eviction.
   lanecast::testing::StateWriter writer(test_domain(), partition, 1);
   const std::size_t before = collector.count();
+  const std::uint64_t unregistered_before = service.figures().unregistered;
   write_in_real_time(writer, 9001, 8, 77);
   ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
-  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  const std::uint64_t missed = service.figures().deadline_missed;
-  EXPECT_GE(missed, 3U);  // each of the three silent egos missed at least once
-  // After eviction (1.5 s of silence) their instances are unregistered and misses stop.
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const std::uint64_t settled = service.figures().deadline_missed;
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  EXPECT_EQ(service.figures().deadline_missed, settled);
+  // Each of the three silent egos misses at least once before its eviction (1.5 s of silence).
+  EXPECT_TRUE(wait_until([&] { return service.figures().deadline_missed >= 3; }, 5.0))
+      << service.figures().deadline_missed;
+  // Evicted, their instances are unregistered; from then on no deadline of theirs can be missed,
+  // which one and a half deadlines without a new miss show.
+  ASSERT_TRUE(
+      wait_until([&] { return service.figures().unregistered >= unregistered_before + 3; }, 10.0));
+  const std::uint64_t misses = service.figures().deadline_missed;
+  std::this_thread::sleep_for(config.dds.intent_deadline_ms * 1.5);
+  EXPECT_EQ(service.figures().deadline_missed, misses);
   EXPECT_GE(service.figures().evicted, 3U);
   service.stop();
 }
@@ -643,7 +658,7 @@ TEST(Service, BadSamplesAreDroppedAndCountedByReasonAndTheRestIsServed) {
   }
   write(good(1, 6));                        // a duplicate
   ASSERT_TRUE(collector.wait_for(2, 5.0));  // vehicle 1's windows at frames 5 and 6
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(wait_until([&] { return settled(service, 13, collector); }, 5.0));  // 6 + 6 + 1 sent
   const Service::Figures f = service.figures();
   EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kZeroId)], 1U);
   EXPECT_EQ(f.rejected[static_cast<int>(RejectReason::kNonFinite)], 1U);
@@ -699,7 +714,7 @@ TEST(Service, HotSwapDuringReplayLosesNothingAndABadFileLeavesTheOldModelServing
       << service.figures().published << ", superseded " << service.figures().superseded
       << ", timed-out steps " << service.figures().steps_timed_out << ", evicted "
       << service.figures().evicted << ", unbuildable " << service.figures().unbuildable;
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 10.0));
   const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   EXPECT_EQ(intents.size(), expected);
   // Per ego: cacc then acc, never back, and no frame skipped.
@@ -774,8 +789,10 @@ TEST(Service, TwoInstancesOnTwoPartitionsServeOnlyTheirOwnTraffic) {
   lanecast::testing::IntentCollector on_b(test_domain(), b);
   clients::ReplayOptions o = replay_options(a, 20.0);
   o.last_frame = 200;
-  ASSERT_TRUE(clients::replay_recording(recording(), o).is_ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto report = clients::replay_recording(recording(), o);
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  // B's reader would have had the samples as soon as A's: once A has taken them all, count.
+  ASSERT_TRUE(wait_until([&] { return service_a.figures().received >= report->samples; }, 10.0));
   EXPECT_GT(service_a.figures().accepted, 0U);
   EXPECT_GT(service_a.figures().published, 0U);
   EXPECT_EQ(service_b.figures().accepted, 0U);
@@ -814,7 +831,8 @@ TEST(Service, ASecondServiceUnderTheSameNameIsRefusedUnlessTheTwoAreAPrimaryStan
   EXPECT_TRUE(elsewhere_named.start().is_ok());
   Service elsewhere(named_config(partition + "-b", -1, 2'000.0));
   EXPECT_TRUE(elsewhere.start().is_ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // three status periods
+  // No duplicate over three status periods, each service having read the others' statuses.
+  std::this_thread::sleep_for(other.service.status_period_ms * 3);
   for (const Service* s : {&primary, &standby, &elsewhere_named, &elsewhere}) {
     EXPECT_EQ(s->figures().duplicate_instances_seen, 0U);
   }
