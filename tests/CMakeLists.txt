@@ -153,6 +153,15 @@ add_test(NAME deploy_compose
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/compose_config_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy_compose PROPERTIES LABELS unit)
 
+# A Fast DDS client reads lanecastd's intents (when the Fast DDS client is built).
+if(TARGET intent_subscriber_fastdds)
+  add_test(NAME fastdds_interop
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/clients/fastdds_interop_test.sh
+                   $<TARGET_FILE:lanecastd> $<TARGET_FILE:lanecast>
+                   $<TARGET_FILE:intent_subscriber_fastdds> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(fastdds_interop PROPERTIES LABELS integration TIMEOUT 180)
+endif()
+
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.
 lanecast_test_binary(service_failover_test service/failover_test.cpp)
 target_link_libraries(service_failover_test PRIVATE lanecast_clients lanecast_dds_test_support)

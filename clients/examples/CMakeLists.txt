@@ -4,3 +4,26 @@ target_link_libraries(intent_subscriber PRIVATE lanecast_idl)
 add_executable(intent_subscriber_cpp intent_subscriber.cpp)
 target_link_libraries(intent_subscriber_cpp PRIVATE lanecast_idl)
 lanecast_warnings(intent_subscriber_cpp)
+
+# The same client on eProsima Fast DDS, its types generated from idl/lanecast.idl by fastddsgen.
+# Built when Debian's libfastrtps-dev and fastddsgen are installed (scripts/test installs them);
+# tests/interop/ runs it against lanecastd.
+find_package(fastrtps QUIET)
+find_program(LANECAST_FASTDDSGEN fastddsgen)
+if(fastrtps_FOUND AND LANECAST_FASTDDSGEN)
+  set(generated ${CMAKE_CURRENT_BINARY_DIR}/fastdds_types)
+  set(generated_sources ${generated}/lanecast.cxx ${generated}/lanecastPubSubTypes.cxx)
+  add_custom_command(
+    OUTPUT ${generated_sources} ${generated}/lanecast.h ${generated}/lanecastPubSubTypes.h
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${generated}
+    COMMAND ${LANECAST_FASTDDSGEN} -replace -d ${generated} ${PROJECT_SOURCE_DIR}/idl/lanecast.idl
+    DEPENDS ${PROJECT_SOURCE_DIR}/idl/lanecast.idl
+    COMMENT "fastddsgen idl/lanecast.idl")
+  add_executable(intent_subscriber_fastdds fastdds/intent_subscriber_fastdds.cpp ${generated_sources})
+  set_source_files_properties(${generated_sources} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+  target_include_directories(intent_subscriber_fastdds SYSTEM PRIVATE ${generated})
+  target_link_libraries(intent_subscriber_fastdds PRIVATE fastrtps fastcdr)
+  lanecast_warnings(intent_subscriber_fastdds)
+else()
+  message(STATUS "Fast DDS client not built: needs libfastrtps-dev and fastddsgen")
+endif()

@@ -1,0 +1,215 @@
+// A lanecast client on eProsima Fast DDS (types generated from idl/lanecast.idl by fastddsgen):
+// reads LaneChangeIntent from lanecastd, which runs on Cyclone DDS, over standard RTPS. Counts
+// intents per decision and ego, checks every field a client relies on, prints a line a second and a
+// summary at the end.
+//
+//   intent_subscriber_fastdds [--domain D] [--partition P] [--seconds S] [--until N]
+//
+// --until N ends once N intents have arrived (or at --seconds, default 10); SIGINT or SIGTERM end
+// it early, with the summary. Exit code 0 when every
+// intent read was well formed, 1 when one was not, 2 on bad usage or when DDS cannot be set up.
+// Transports and discovery come from Fast DDS's XML profiles (FASTRTPS_DEFAULT_PROFILES_FILE), e.g.
+// deploy/fastdds/loopback.xml beside Cyclone's deploy/cyclonedds/loopback.xml.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <set>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "lanecastPubSubTypes.h"
+
+namespace fdds = eprosima::fastdds::dds;
+
+namespace {
+
+std::atomic<bool> stopping{false};
+extern "C" void on_stop_signal(int) { stopping = true; }
+
+struct Options {
+  unsigned domain = 0;
+  std::string partition;
+  double seconds = 10.0;
+  long until = 0;  // 0: run for `seconds`
+};
+
+bool parse_number(const char* text, double min, double max, double& out) {
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !(v >= min && v <= max)) return false;
+  out = v;
+  return true;
+}
+
+// Returns false (after printing why) on a bad argument.
+bool parse_options(int argc, char** argv, Options& o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string name = argv[i];
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "%s: expected a value\n", name.c_str());
+      return false;
+    }
+    const char* value = argv[++i];
+    double v = 0.0;
+    if (name == "--domain" && parse_number(value, 0, 232, v)) {
+      o.domain = static_cast<unsigned>(v);
+    } else if (name == "--partition") {
+      o.partition = value;
+    } else if (name == "--seconds" && parse_number(value, 0.1, 86400, v)) {
+      o.seconds = v;
+    } else if (name == "--until" && parse_number(value, 1, 1e12, v)) {
+      o.until = static_cast<long>(v);
+    } else {
+      std::fprintf(stderr,
+                   "%s %s: expected --domain 0..232, --partition NAME, --seconds 0.1..86400 or "
+                   "--until N >= 1\n",
+                   name.c_str(), value);
+      return false;
+    }
+  }
+  return true;
+}
+
+// What a client relies on: a positive ego id, a probability in [0, 1], directional probabilities
+// in [0, 1] or -1, a model name.
+bool well_formed(const lanecast::LaneChangeIntent& i) {
+  const auto probability = [](float p) { return std::isfinite(p) && p >= 0.0F && p <= 1.0F; };
+  const auto directional = [&](float p) { return p == -1.0F || probability(p); };
+  return i.ego_id() > 0 && probability(i.change_probability()) &&
+         directional(i.left_probability()) && directional(i.right_probability()) &&
+         i.model_name().size() > 0;
+}
+
+struct Counts {
+  long keep = 0;
+  long change = 0;
+  long malformed = 0;
+  long not_alive = 0;  // instances lanecastd unregistered (egos gone)
+  std::set<int> egos;
+  std::string model;
+  long total() const { return keep + change + malformed; }
+};
+
+// Says on stderr when lanecastd is discovered and matched, and why a match is refused: a client
+// that only counted zeros would leave its user guessing.
+class Watcher : public fdds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(
+      fdds::DomainParticipant*,
+      eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    if (info.status == eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
+      std::fprintf(stderr, "discovered participant %s\n", info.info.m_participantName.c_str());
+    }
+  }
+  void on_subscription_matched(fdds::DataReader*,
+                               const fdds::SubscriptionMatchedStatus& status) override {
+    std::fprintf(stderr, "LaneChangeIntent writers matched: %d\n", status.current_count);
+  }
+  void on_requested_incompatible_qos(fdds::DataReader*,
+                                     const fdds::RequestedIncompatibleQosStatus& status) override {
+    std::fprintf(stderr, "a LaneChangeIntent writer offers incompatible QoS (policy id %u)\n",
+                 static_cast<unsigned>(status.last_policy_id));
+  }
+};
+
+void take_all(fdds::DataReader& reader, Counts& c) {
+  lanecast::LaneChangeIntent intent;
+  fdds::SampleInfo info;
+  while (reader.take_next_sample(&intent, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) {
+      ++c.not_alive;
+      continue;
+    }
+    if (!well_formed(intent)) {
+      if (c.malformed++ == 0) {
+        std::fprintf(stderr, "malformed intent: ego %d, P %g, left %g, right %g\n", intent.ego_id(),
+                     static_cast<double>(intent.change_probability()),
+                     static_cast<double>(intent.left_probability()),
+                     static_cast<double>(intent.right_probability()));
+      }
+      continue;
+    }
+    (intent.change() ? c.change : c.keep) += 1;
+    c.egos.insert(intent.ego_id());
+    c.model = intent.model_name().to_string();
+  }
+}
+
+void print_counts(const char* what, const Counts& c) {
+  std::printf(
+      "%s: %ld intents (%ld keep, %ld change, %ld malformed) of %zu egos, %ld unregistered%s%s\n",
+      what, c.total(), c.keep, c.change, c.malformed, c.egos.size(), c.not_alive,
+      c.model.empty() ? "" : ", model ", c.model.c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  if (!parse_options(argc, argv, o)) return 2;
+
+  fdds::DomainParticipantFactory* factory = fdds::DomainParticipantFactory::get_instance();
+  Watcher watcher;
+  fdds::DomainParticipant* participant =
+      factory->create_participant(o.domain, fdds::PARTICIPANT_QOS_DEFAULT, &watcher);
+  if (participant == nullptr) {
+    std::fprintf(stderr, "cannot create a participant on domain %u\n", o.domain);
+    return 2;
+  }
+  fdds::TypeSupport type(new lanecast::LaneChangeIntentPubSubType());
+  type.register_type(participant);
+  fdds::Topic* topic = participant->create_topic("lanecast/LaneChangeIntent", type.get_type_name(),
+                                                 fdds::TOPIC_QOS_DEFAULT);
+  fdds::SubscriberQos subscriber_qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+  subscriber_qos.partition().push_back(o.partition.c_str());
+  fdds::Subscriber* subscriber = participant->create_subscriber(subscriber_qos);
+  // Reliable and KEEP_ALL: every intent lanecastd writes is delivered, so counts can be compared.
+  fdds::DataReaderQos reader_qos = fdds::DATAREADER_QOS_DEFAULT;
+  reader_qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  reader_qos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+  // Fast DDS's defaults hold 10 instances (egos) and 5,000 samples; a fleet has thousands of egos.
+  reader_qos.resource_limits().max_instances = fdds::LENGTH_UNLIMITED;
+  reader_qos.resource_limits().max_samples = fdds::LENGTH_UNLIMITED;
+  reader_qos.resource_limits().max_samples_per_instance = fdds::LENGTH_UNLIMITED;
+  reader_qos.endpoint().history_memory_policy =
+      eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  fdds::DataReader* reader =
+      topic && subscriber ? subscriber->create_datareader(topic, reader_qos) : nullptr;
+  if (reader == nullptr) {
+    std::fprintf(stderr, "cannot create the LaneChangeIntent reader\n");
+    return 2;
+  }
+
+  Counts counts;
+  const auto start = std::chrono::steady_clock::now();
+  const auto end = start + std::chrono::duration<double>(o.seconds);
+  auto next_line = start + std::chrono::seconds(1);
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  while (!stopping && std::chrono::steady_clock::now() < end &&
+         (o.until == 0 || counts.total() < o.until)) {
+    reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100'000'000));
+    take_all(*reader, counts);
+    if (std::chrono::steady_clock::now() >= next_line) {
+      next_line += std::chrono::seconds(1);
+      print_counts("so far", counts);
+    }
+  }
+  print_counts("received", counts);
+  participant->delete_contained_entities();
+  factory->delete_participant(participant);
+  return counts.malformed == 0 ? 0 : 1;
+}

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# A Fast DDS client reads lanecastd's intents (Cyclone DDS) over loopback, with the shipped
+# profiles of both (deploy/cyclonedds/loopback.xml, deploy/fastdds/loopback.xml): a simulated
+# minute is replayed at 10x, and the Fast DDS reader must receive intents of every ego lanecastd
+# served, each well formed, every ego's unregistration, and at least 95% of the intents published:
+# the intent writer keeps the last intent of each ego (KEEP_LAST 1), so a reader that falls behind
+# (a sanitizer build on a loaded machine) gets each ego's latest rather than all (on a quiet machine
+# it receives every one).
+# usage: fastdds_interop_test.sh LANECASTD LANECAST SUBSCRIBER SOURCE_DIR
+set -euo pipefail
+lanecastd=$1 lanecast=$2 subscriber=$3 src=$4
+work=$(mktemp -d)
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true
+            rm -rf "$work"; }
+trap cleanup EXIT
+fail() { echo "fastdds_interop: FAILED: $*"; for f in "$work"/*.log; do echo "== $f"; tail -20 "$f"; done
+         exit 1; }
+export CYCLONEDDS_URI="file://$src/deploy/cyclonedds/loopback.xml"
+export FASTRTPS_DEFAULT_PROFILES_FILE="$src/deploy/fastdds/loopback.xml"
+domain=$(( 120 + $$ % 80 ))
+partition="fastdds-$$"
+port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+metric() {  # value of a counter from lanecastd's /metrics
+  python3 - "$port" "$1" <<'PY'
+import sys, urllib.request
+text = urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/metrics", timeout=5).read().decode()
+print(int(sum(float(l.split()[-1]) for l in text.splitlines() if l.startswith(sys.argv[2] + " "))))
+PY
+}
+# Polls a shell condition every 0.1 s, up to $1 seconds.
+wait_until() { local limit=$1; shift; for _ in $(seq $(( limit * 10 ))); do eval "$*" && return 0
+               sleep 0.1; done; return 1; }
+
+"$lanecast" simulate --out "$work/data" --recordings 1 --minutes 1 --seed 11 >/dev/null
+"$lanecastd" --model "$src/models/default.json" --domain "$domain" --partition "$partition" \
+  --http-port "$port" --log-level warn > "$work/lanecastd.log" 2>&1 &
+pids+=($!)
+wait_until 20 'metric lanecast_intents_published_total >/dev/null 2>&1' || fail "lanecastd did not answer"
+# Under AddressSanitizer: Fast DDS 2.9 deletes its statistics reader through a base class of another
+# size at teardown (new-delete-type-mismatch inside libfastrtps, not in the client's code).
+ASAN_OPTIONS="${ASAN_OPTIONS:-}${ASAN_OPTIONS:+:}new_delete_type_mismatch=0" \
+  "$subscriber" --domain "$domain" --partition "$partition" --seconds 600 > "$work/subscriber.log" 2>&1 &
+subscriber_pid=$!
+pids+=($subscriber_pid)
+wait_until 20 'grep -q "LaneChangeIntent writers matched" "$work/subscriber.log"' ||
+  fail "the Fast DDS reader matched no lanecastd writer"
+wait_until 20 '[ "$(metric lanecast_intent_readers)" -ge 1 ]' || fail "lanecastd matched no reader"
+
+"$lanecast" replay "$work/data" --speed 10 --domain "$domain" --partition "$partition" \
+  > "$work/replay.log" 2>&1 || fail "the replay failed"
+# Every vehicle leaves at the end of its track: once lanecastd holds none, it has published every
+# intent of this replay and unregistered every ego's instance.
+wait_until 30 '[ "$(metric lanecast_active_vehicles)" -eq 0 ] && [ "$(metric lanecast_vehicles_evicted_total)" -gt 0 ]' ||
+  fail "lanecastd still holds $(metric lanecast_active_vehicles) vehicles"
+published=$(metric lanecast_intents_published_total)
+egos=$(metric lanecast_intent_instances_unregistered_total)
+[ "$published" -gt 0 ] || fail "lanecastd published nothing"
+wait_until 10 'grep -q "so far: $published intents .*, $egos unregistered" "$work/subscriber.log"' || true
+kill -INT "$subscriber_pid"
+status=0
+wait "$subscriber_pid" || status=$?
+summary=$(grep "^received:" "$work/subscriber.log" || true)
+echo "fastdds_interop: lanecastd published $published intents of $egos egos; Fast DDS $summary"
+[ "$status" -eq 0 ] || fail "the subscriber exited with $status (a malformed intent, or no DDS)"
+[[ "$summary" =~ ^received:\ ([0-9]+)\ intents\ \(.*,\ 0\ malformed\)\ of\ $egos\ egos,\ $egos\ unregistered,\ model\ early-warning$ ]] ||
+  fail "expected intents of every ego and every unregistration ($egos), none malformed"
+received=${BASH_REMATCH[1]}
+[ $(( received * 100 )) -ge $(( published * 95 )) ] && [ "$received" -le "$published" ] ||
+  fail "received $received of $published intents"
+echo "fastdds_interop: passed"
