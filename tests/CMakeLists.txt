@@ -153,12 +153,13 @@ add_test(NAME deploy_compose
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/compose_config_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy_compose PROPERTIES LABELS unit)
 
-# A Fast DDS client reads lanecastd's intents (when the Fast DDS client is built).
+# Fast DDS clients read lanecastd's intents and feed it states (when the Fast DDS examples are built).
 if(TARGET intent_subscriber_fastdds)
   add_test(NAME fastdds_interop
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/clients/fastdds_interop_test.sh
                    $<TARGET_FILE:lanecastd> $<TARGET_FILE:lanecast>
-                   $<TARGET_FILE:intent_subscriber_fastdds> ${PROJECT_SOURCE_DIR})
+                   $<TARGET_FILE:intent_subscriber_fastdds> $<TARGET_FILE:state_publisher_fastdds>
+                   ${PROJECT_SOURCE_DIR})
   set_tests_properties(fastdds_interop PROPERTIES LABELS integration TIMEOUT 180)
 endif()
 

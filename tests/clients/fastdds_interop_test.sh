@@ -5,10 +5,11 @@
 # served, each well formed, every ego's unregistration, and at least 95% of the intents published:
 # the intent writer keeps the last intent of each ego (KEEP_LAST 1), so a reader that falls behind
 # (a sanitizer build on a loaded machine) gets each ego's latest rather than all (on a quiet machine
-# it receives every one).
-# usage: fastdds_interop_test.sh LANECASTD LANECAST SUBSCRIBER SOURCE_DIR
+# it receives every one). Then the reverse: a Fast DDS source's platoon (state_publisher_fastdds)
+# must be accepted sample for sample, served, and its vehicles' departures seen.
+# usage: fastdds_interop_test.sh LANECASTD LANECAST SUBSCRIBER PUBLISHER SOURCE_DIR
 set -euo pipefail
-lanecastd=$1 lanecast=$2 subscriber=$3 src=$4
+lanecastd=$1 lanecast=$2 subscriber=$3 publisher=$4 src=$5
 work=$(mktemp -d)
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true
@@ -68,4 +69,23 @@ echo "fastdds_interop: lanecastd published $published intents of $egos egos; Fas
 received=${BASH_REMATCH[1]}
 [ $(( received * 100 )) -ge $(( published * 95 )) ] && [ "$received" -le "$published" ] ||
   fail "received $received of $published intents"
+echo "fastdds_interop: lanecastd -> Fast DDS passed"
+
+accepted_before=$(metric lanecast_samples_accepted_total)
+intents_before=$(( $(metric lanecast_intents_published_total) + $(metric lanecast_windows_superseded_total) ))
+egos_before=$(metric lanecast_intent_instances_unregistered_total)
+ASAN_OPTIONS="${ASAN_OPTIONS:-}${ASAN_OPTIONS:+:}new_delete_type_mismatch=0" \
+  "$publisher" --domain "$domain" --partition "$partition" --vehicles 30 --seconds 2 \
+  > "$work/publisher.log" 2>&1 || fail "the Fast DDS publisher failed"
+grep -q "^wrote 1500 VehicleState samples of 30 vehicles over 50 frames, 0 failed" "$work/publisher.log" ||
+  fail "the Fast DDS publisher did not write its 1,500 samples"
+# 30 vehicles x 50 frames; an intent from each vehicle's 5th frame on (the model's window).
+wait_until 20 '[ "$(metric lanecast_intent_instances_unregistered_total)" -ge $(( egos_before + 30 )) ]' ||
+  fail "lanecastd did not see the 30 Fast DDS vehicles leave"
+accepted=$(( $(metric lanecast_samples_accepted_total) - accepted_before ))
+# (a window shed under a backlog is counted as superseded instead of published)
+intents=$(( $(metric lanecast_intents_published_total) + $(metric lanecast_windows_superseded_total) - intents_before ))
+echo "fastdds_interop: a Fast DDS source wrote 1500 samples; lanecastd accepted $accepted and published (or shed) $intents intents"
+[ "$accepted" -eq 1500 ] || fail "lanecastd accepted $accepted of the 1,500 Fast DDS samples"
+[ "$intents" -eq $(( 30 * 46 )) ] || fail "lanecastd published $intents intents, expected $(( 30 * 46 ))"
 echo "fastdds_interop: passed"
