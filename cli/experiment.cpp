@@ -19,6 +19,7 @@ namespace lanecast::cli {
 
 std::vector<float> score_samples(const core::Model& model, const core::SampleSet& samples);
 int run_experiment_horizon(const std::vector<std::string>& argv);
+int run_experiment_abort_sweep(const std::vector<std::string>& argv);
 int run_experiment_early_warning(const std::vector<std::string>& argv);
 
 namespace {
@@ -95,17 +96,20 @@ int run_experiment(const std::vector<std::string>& argv) {
   };
   append_data_options(options);
   const std::string usage =
-      "lanecast experiment paper|horizon|early-warning --data DIR... --out DIR [--quick]";
+      "lanecast experiment paper|horizon|early-warning|abort-sweep ... --out DIR [--quick]";
   if (!argv.empty() && argv.front() == "horizon") {
     return run_experiment_horizon(std::vector<std::string>(argv.begin() + 1, argv.end()));
+  }
+  if (!argv.empty() && argv.front() == "abort-sweep") {
+    return run_experiment_abort_sweep(std::vector<std::string>(argv.begin() + 1, argv.end()));
   }
   if (!argv.empty() && argv.front() == "early-warning") {
     return run_experiment_early_warning(std::vector<std::string>(argv.begin() + 1, argv.end()));
   }
   if (argv.empty() || argv.front() != "paper") {
     return fail("experiment",
-                core::Status::invalid_argument("expected an experiment name, paper, horizon or "
-                                               "early-warning (usage: " +
+                core::Status::invalid_argument("expected an experiment name, paper, horizon, "
+                                               "early-warning or abort-sweep (usage: " +
                                                usage + ")"),
                 kExitUsage);
   }

@@ -36,6 +36,9 @@ for f in README.md results.json figure4.svg roc.svg; do
 done
 check "experiment horizon --quick" "$lanecast" experiment horizon --data "$work/data" --out "$work/horizon" --quick
 [ -s "$work/horizon/README.md" ] && [ -s "$work/horizon/auc_vs_tau.svg" ] || { echo "FAIL horizon report"; failures=$((failures + 1)); }
+check "experiment abort-sweep" "$lanecast" experiment abort-sweep --model "$work/warn.json" --out "$work/sweep" --recordings 1 --minutes 1 --aborted-share 0 --aborted-share 0.2
+grep -q "^| 20% | " "$work/sweep/README.md" && [ -s "$work/sweep/results.json" ] || { echo "FAIL abort-sweep report"; failures=$((failures + 1)); }
+refuse "an aborted share past 0.5" 2 "aborted-share: expected a share in 0..0.5, got '0.7'" "$lanecast" experiment abort-sweep --model "$work/warn.json" --out "$work/never" --aborted-share 0.7
 check "plot a frame" "$lanecast" plot "$work/data" --recording 1 --frame 50 --out "$work/scene.svg"
 check "plot a track" "$lanecast" plot "$work/data" --recording 1 --track 3 --out "$work/track.svg"
 
