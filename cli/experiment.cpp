@@ -84,75 +84,22 @@ std::string seconds(double v) {
   return b;
 }
 
-}  // namespace
+using Tables = std::vector<std::pair<std::string, std::vector<Config>>>;
 
-int run_experiment(const std::vector<std::string>& argv) {
-  std::vector<OptionSpec> options = {
-      {"out", true, "folder for the report (required)"},
-      {"quick", false, "a small profile for CI: 2 epochs, Figure 4 at 1, 3, 5 and 8 frames"},
-      {"epochs", true, "epochs per configuration (default 100, the paper's; --quick: 2)"},
-      {"seed", true, "seed of training and lane-keeping draws (default 1)"},
-      {"help", false, "show this help"},
-  };
-  append_data_options(options);
-  const std::string usage =
-      "lanecast experiment paper|horizon|early-warning|abort-sweep ... --out DIR [--quick]";
-  if (!argv.empty() && argv.front() == "horizon") {
-    return run_experiment_horizon(std::vector<std::string>(argv.begin() + 1, argv.end()));
-  }
-  if (!argv.empty() && argv.front() == "abort-sweep") {
-    return run_experiment_abort_sweep(std::vector<std::string>(argv.begin() + 1, argv.end()));
-  }
-  if (!argv.empty() && argv.front() == "early-warning") {
-    return run_experiment_early_warning(std::vector<std::string>(argv.begin() + 1, argv.end()));
-  }
-  if (argv.empty() || argv.front() != "paper") {
-    return fail("experiment",
-                core::Status::invalid_argument("expected an experiment name, paper, horizon, "
-                                               "early-warning or abort-sweep (usage: " +
-                                               usage + ")"),
-                kExitUsage);
-  }
-  const std::vector<std::string> rest(argv.begin() + 1, argv.end());
-  core::Result<Args> args = Args::parse(rest, options);
-  if (!args) return fail("experiment", args.status(), kExitUsage);
-  if (args->has("help")) {
-    std::printf("%s",
-                format_help(usage,
-                            "Reproduces the seed paper's Tables III, IV and V, Figure 4 and "
-                            "the ACC vs CACC comparison with its protocol (windows of n frames "
-                            "ending at the lane-change frame, balanced lane keeping, 2 x LSTM "
-                            "with ReLU, dropout 0.2, RMSprop, batch 32).",
-                            options)
-                    .c_str());
-    return kExitOk;
-  }
-  core::Result<ExperimentInputs> in = experiment_inputs(*args, 100, 2);
-  if (!in) return fail("experiment", in.status(), kExitUsage);
-  const bool quick = in->quick;
-  const std::string& out = in->out;
-  const std::vector<core::Recording>* recordings = &in->recordings;
-  const std::vector<const core::Recording*> ptrs = in->pointers();
-  const core::SplitOptions* split = &in->split;
-  const std::vector<std::filesystem::path>* dirs = &in->dirs;
-  const int* epochs = &in->epochs;
-  const std::uint64_t* seed = &in->seed;
-
+// The paper's tables and Figure 4, each configuration with the paper's figures beside it.
+Tables paper_tables(bool quick) {
   using enum core::Role;
   using Q = core::Quantity;
   const std::vector<core::Role> all8 = {kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF};
   const std::vector<Q> dpdvda = {Q::kDp, Q::kDv, Q::kDa};
-  std::vector<std::pair<std::string, std::vector<Config>>> tables;
-  {
-    std::vector<Config> t3;
-    const std::map<int, PaperFigures> paper = {
-        {8, {90.47, 95.33, 85.43}},  {16, {91.49, 96.33, 86.03}},  {32, {91.74, 96.11, 87.23}},
-        {64, {91.15, 95.98, 85.79}}, {128, {92.43, 96.87, 87.96}}, {256, {91.97, 96.21, 87.14}}};
-    t3.reserve(paper.size());
-    for (const auto& [units, figures] : paper)
-      t3.push_back({std::to_string(units), spec_of(all8, dpdvda, 5), units, figures});
-    tables.emplace_back("Table III: LSTM units (CACC features)", t3);
-  }
+  Tables tables;
+  std::vector<Config> t3;
+  const std::map<int, PaperFigures> paper = {
+      {8, {90.47, 95.33, 85.43}},  {16, {91.49, 96.33, 86.03}},  {32, {91.74, 96.11, 87.23}},
+      {64, {91.15, 95.98, 85.79}}, {128, {92.43, 96.87, 87.96}}, {256, {91.97, 96.21, 87.14}}};
+  for (const auto& [units, figures] : paper)
+    t3.push_back({std::to_string(units), spec_of(all8, dpdvda, 5), units, figures});
+  tables.emplace_back("Table III: LSTM units (CACC features)", t3);
   tables.emplace_back(
       "Table IV: vehicles' information (all eight vehicles)",
       std::vector<Config>{
@@ -181,35 +128,38 @@ int run_experiment(const std::vector<std::string>& argv) {
                                            spec_of(all8, dpdvda, 5),
                                            128,
                                            {92.43, 96.87, 87.96}}});
-  {
-    std::vector<Config> f4;
-    const std::vector<int> frames =
-        quick ? std::vector<int>{1, 3, 5, 8}
-              : std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-    f4.reserve(frames.size());
-    for (int n : frames) f4.push_back({std::to_string(n), spec_of(all8, dpdvda, n), 128, {}});
-    tables.emplace_back("Figure 4: frame set size (CACC features)", f4);
+  std::vector<Config> f4;
+  const std::vector<int> frames =
+      quick ? std::vector<int>{1, 3, 5, 8}
+            : std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+  for (int n : frames) f4.push_back({std::to_string(n), spec_of(all8, dpdvda, n), 128, {}});
+  tables.emplace_back("Figure 4: frame set size (CACC features)", f4);
+  return tables;
+}
+
+// Trains and tests each distinct configuration once (the tables share some): windows of its
+// spec, split as asked, trained, scored on the test part at a 0.5 threshold.
+class PaperRuns {
+ public:
+  explicit PaperRuns(const ExperimentInputs& in) : in_(in), recordings_(in.pointers()) {
+    train_options_.epochs = in.epochs;
+    train_options_.seed = in.seed;
   }
 
-  core::TrainOptions to;
-  to.epochs = *epochs;
-  to.seed = *seed;
-  std::map<std::string, Outcome> done;
-  const auto started = std::chrono::steady_clock::now();
-  auto run = [&](const Config& c) -> core::Result<Outcome> {
+  core::Result<Outcome> run(const Config& c) {
     const std::string key = key_of(c);
-    if (const auto it = done.find(key); it != done.end()) return it->second;
+    if (const auto it = done_.find(key); it != done_.end()) return it->second;
     core::SampleOptions so;
     so.spec = c.spec;
-    so.seed = *seed;
-    core::Result<core::SampleSet> samples = core::extract_samples(ptrs, so);
+    so.seed = in_.seed;
+    core::Result<core::SampleSet> samples = core::extract_samples(recordings_, so);
     if (!samples) return samples.status();
-    core::Result<core::Split> s = core::split_samples(*samples, *split);
+    core::Result<core::Split> s = core::split_samples(*samples, in_.split);
     if (!s) return s.status();
     const core::SampleSet train = samples->subset(s->train);
     const core::SampleSet val = samples->subset(s->validation);
     const core::SampleSet test = samples->subset(s->test);
-    core::TrainOptions o = to;
+    core::TrainOptions o = train_options_;
     o.units = c.units;
     const auto t0 = std::chrono::steady_clock::now();
     core::Result<core::TrainResult> trained =
@@ -229,26 +179,37 @@ int run_experiment(const std::vector<std::string>& argv) {
     const std::vector<float> scores = score_samples(**model, eval);
     outcome.test = core::binary_metrics(labels, scores, 0.5);
     outcome.roc = core::roc_curve(labels, scores);
+    print(c, outcome);
+    done_[key] = outcome;
+    return outcome;
+  }
+
+  const Outcome& outcome(const Config& c) const { return done_.at(key_of(c)); }
+  std::size_t trainings() const { return done_.size(); }
+
+ private:
+  static void print(const Config& c, const Outcome& o) {
     std::printf("  %-48s accuracy %6s%%  precision %6s%%  recall %6s%%  (%.1f s, best epoch %d)\n",
                 (c.label + " [" + std::to_string(c.units) + " units, " +
                  std::to_string(c.spec.frames) + " frames]")
                     .c_str(),
-                pct(outcome.test.accuracy).c_str(), pct(outcome.test.precision).c_str(),
-                pct(outcome.test.recall).c_str(), outcome.seconds, outcome.best_epoch);
+                pct(o.test.accuracy).c_str(), pct(o.test.precision).c_str(),
+                pct(o.test.recall).c_str(), o.seconds, o.best_epoch);
     std::fflush(stdout);
-    done[key] = outcome;
-    return outcome;
-  };
+  }
 
-  std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) return fail("experiment", core::Status::io_error(out + ": " + ec.message()));
+  const ExperimentInputs& in_;
+  std::vector<const core::Recording*> recordings_;
+  core::TrainOptions train_options_;
+  std::map<std::string, Outcome> done_;
+};
+
+// The report's opening: the command, the data and the protocol.
+std::string paper_preamble(const std::vector<std::string>& argv, const ExperimentInputs& in) {
   std::string command = "lanecast experiment";
   for (const std::string& a : argv) command += " " + a;
-  std::string md = "# The seed paper's experiments on lanecast data\n\nMade by:\n\n```sh\n" +
-                   command + "\n```\n\n";
   std::size_t lane_changes = 0;
-  for (const core::Recording& r : *recordings) {
+  for (const core::Recording& r : in.recordings) {
     for (const core::TrackMeta& t : r.tracks)
       lane_changes += static_cast<std::size_t>(t.num_lane_changes);
   }
@@ -261,12 +222,107 @@ int run_experiment(const std::vector<std::string>& argv) {
       "epoch with the best validation loss is kept. Split by %s (train / validation / test "
       "%.2f / %.2f / %.2f, seed %llu); figures are on the test part. Times are ours on one "
       "core of this machine; the paper's on its hardware.\n\n",
-      recordings->size(), dirs->front().string().c_str(), lane_changes, *epochs,
-      split->kind == core::SplitKind::kRecording ? "recording" : "window", split->train,
-      split->validation, split->test, static_cast<unsigned long long>(split->seed));
-  md += b;
-  md += "Matrix products: " + core::gemm_backend_description() +
-        " (the trained weights depend on which kernels ran).\n\n";
+      in.recordings.size(), in.dirs.front().string().c_str(), lane_changes, in.epochs,
+      in.split.kind == core::SplitKind::kRecording ? "recording" : "window", in.split.train,
+      in.split.validation, in.split.test, static_cast<unsigned long long>(in.split.seed));
+  return "# The seed paper's experiments on lanecast data\n\nMade by:\n\n```sh\n" + command +
+         "\n```\n\n" + b + "Matrix products: " + core::gemm_backend_description() +
+         " (the trained weights depend on which kernels ran).\n\n";
+}
+
+std::string table_row(const Config& c, const Outcome& o) {
+  return "| " + c.label + " | " + pct(o.test.accuracy) + " | " + pct(o.test.precision) + " | " +
+         pct(o.test.recall) + " | " + paper_pct(c.paper.accuracy) + " | " +
+         paper_pct(c.paper.precision) + " | " + paper_pct(c.paper.recall) + " | " +
+         seconds(o.seconds) + " | " + seconds(c.paper.seconds) + " |\n";
+}
+
+nlohmann::json outcome_json(const Config& c, const Outcome& o) {
+  return {{"units", c.units},
+          {"frames", c.spec.frames},
+          {"test", metrics_json(o.test)},
+          {"seconds", o.seconds},
+          {"best_epoch", o.best_epoch},
+          {"train_windows", o.train_windows},
+          {"test_windows", o.test_windows}};
+}
+
+// Figure 4: test accuracy against the frames per window.
+std::string figure4_svg(const std::vector<Config>& figure4, const PaperRuns& runs) {
+  ChartSeries accuracy{"lanecast, accuracy (%)", "#0072b2", {}};
+  for (const Config& c : figure4) {
+    accuracy.points.emplace_back(c.spec.frames, 100.0 * runs.outcome(c).test.accuracy);
+  }
+  ChartOptions o;
+  o.title = "Figure 4: accuracy against frame set size (CACC features)";
+  o.x_label = "frames per window";
+  o.y_label = "test accuracy (%)";
+  o.reference_lines = {{92.43, "paper, 5 frames: 92.43%"}};
+  return line_chart({accuracy}, o);
+}
+
+// The ROC curves of ACC and CACC on their test windows.
+std::string roc_svg(const std::vector<Config>& acc_vs_cacc, const PaperRuns& runs) {
+  std::vector<ChartSeries> roc;
+  const char* colours[] = {"#d55e00", "#0072b2"};
+  for (std::size_t i = 0; i < acc_vs_cacc.size(); ++i) {
+    ChartSeries s{acc_vs_cacc[i].label.substr(0, acc_vs_cacc[i].label.find(':')), colours[i], {}};
+    for (const core::RocPoint& p : runs.outcome(acc_vs_cacc[i]).roc)
+      s.points.emplace_back(p.false_positive_rate, p.true_positive_rate);
+    roc.push_back(s);
+  }
+  ChartOptions o;
+  o.title = "ROC on the test windows: ACC vs CACC";
+  o.x_label = "false positive rate";
+  o.y_label = "true positive rate";
+  o.x_min = o.y_min = 0.0;
+  o.x_max = o.y_max = 1.0;
+  return line_chart(roc, o);
+}
+
+constexpr const char* kReadingThePaperFigures =
+    "## Reading these figures\n\nThe paper's window ends at the crossing: its last frame already "
+    "holds the new lane's neighbours (highD's ids switch at f_lc) and every dp includes |dy|, "
+    "which grows as the ego drifts towards the marking. That is late detection more than "
+    "prediction, and on simulated lane changes, which are cleaner than real ones, it is close to "
+    "perfect for every feature set, including the preceding vehicles alone. The balanced test set "
+    "also hides how often lane keeping is flagged: see `lanecast evaluate` for the natural class "
+    "ratio and false alarms per hour, and the horizon experiment for prediction before the "
+    "crossing.\n";
+
+int run_experiment_paper(const std::vector<std::string>& argv) {
+  std::vector<OptionSpec> options = {
+      {"out", true, "folder for the report (required)"},
+      {"quick", false, "a small profile for CI: 2 epochs, Figure 4 at 1, 3, 5 and 8 frames"},
+      {"epochs", true, "epochs per configuration (default 100, the paper's; --quick: 2)"},
+      {"seed", true, "seed of training and lane-keeping draws (default 1)"},
+      {"help", false, "show this help"},
+  };
+  append_data_options(options);
+  core::Result<Args> args =
+      Args::parse(std::vector<std::string>(argv.begin() + 1, argv.end()), options);
+  if (!args) return fail("experiment", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s",
+                format_help("lanecast experiment paper --data DIR... --out DIR [--quick]",
+                            "Reproduces the seed paper's Tables III, IV and V, Figure 4 and "
+                            "the ACC vs CACC comparison with its protocol (windows of n frames "
+                            "ending at the lane-change frame, balanced lane keeping, 2 x LSTM "
+                            "with ReLU, dropout 0.2, RMSprop, batch 32).",
+                            options)
+                    .c_str());
+    return kExitOk;
+  }
+  core::Result<ExperimentInputs> in = experiment_inputs(*args, 100, 2);
+  if (!in) return fail("experiment", in.status(), kExitUsage);
+  std::error_code ec;
+  std::filesystem::create_directories(in->out, ec);
+  if (ec) return fail("experiment", core::Status::io_error(in->out + ": " + ec.message()));
+
+  const auto started = std::chrono::steady_clock::now();
+  const Tables tables = paper_tables(in->quick);
+  PaperRuns runs(*in);
+  std::string md = paper_preamble(argv, *in);
   nlohmann::json results = nlohmann::json::object();
   for (const auto& [title, configs] : tables) {
     std::printf("%s\n", title.c_str());
@@ -275,80 +331,51 @@ int run_experiment(const std::vector<std::string>& argv) {
           "| paper recall | training time (s) | paper time (s) "
           "|\n|---|---|---|---|---|---|---|---|---|\n";
     for (const Config& c : configs) {
-      core::Result<Outcome> o = run(c);
+      core::Result<Outcome> o = runs.run(c);
       if (!o) return fail("experiment", o.status().with_context(title + ", " + c.label));
-      md += "| " + c.label + " | " + pct(o->test.accuracy) + " | " + pct(o->test.precision) +
-            " | " + pct(o->test.recall) + " | " + paper_pct(c.paper.accuracy) + " | " +
-            paper_pct(c.paper.precision) + " | " + paper_pct(c.paper.recall) + " | " +
-            seconds(o->seconds) + " | " + seconds(c.paper.seconds) + " |\n";
-      results[title][c.label] = {{"units", c.units},
-                                 {"frames", c.spec.frames},
-                                 {"test", metrics_json(o->test)},
-                                 {"seconds", o->seconds},
-                                 {"best_epoch", o->best_epoch},
-                                 {"train_windows", o->train_windows},
-                                 {"test_windows", o->test_windows}};
+      md += table_row(c, *o);
+      results[title][c.label] = outcome_json(c, *o);
     }
     md += "\n";
   }
-
-  // Figure 4 and the ROC curves of ACC and CACC.
-  ChartSeries acc_curve{"lanecast, accuracy (%)", "#0072b2", {}};
-  for (const Config& c : tables.back().second) {
-    acc_curve.points.emplace_back(c.spec.frames, 100.0 * done[key_of(c)].test.accuracy);
-  }
-  ChartOptions fig4;
-  fig4.title = "Figure 4: accuracy against frame set size (CACC features)";
-  fig4.x_label = "frames per window";
-  fig4.y_label = "test accuracy (%)";
-  fig4.reference_lines = {{92.43, "paper, 5 frames: 92.43%"}};
-  std::vector<ChartSeries> roc;
-  const auto& acc_vs_cacc = tables[3].second;
-  const char* colours[] = {"#d55e00", "#0072b2"};
-  for (std::size_t i = 0; i < acc_vs_cacc.size(); ++i) {
-    ChartSeries s{acc_vs_cacc[i].label.substr(0, acc_vs_cacc[i].label.find(':')), colours[i], {}};
-    for (const core::RocPoint& p : done[key_of(acc_vs_cacc[i])].roc)
-      s.points.emplace_back(p.false_positive_rate, p.true_positive_rate);
-    roc.push_back(s);
-  }
-  ChartOptions roc_options;
-  roc_options.title = "ROC on the test windows: ACC vs CACC";
-  roc_options.x_label = "false positive rate";
-  roc_options.y_label = "true positive rate";
-  roc_options.x_min = roc_options.y_min = 0.0;
-  roc_options.x_max = roc_options.y_max = 1.0;
   const double total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  char b[256];
   std::snprintf(
       b, sizeof b,
       "Plots: [figure4.svg](figure4.svg), [roc.svg](roc.svg). Figures as JSON: results.json. "
       "The whole run took %.0f s (%zu distinct trainings).\n\n",
-      total_s, done.size());
-  md += b;
-  md +=
-      "## Reading these figures\n\nThe paper's window ends at the crossing: its last frame already "
-      "holds the new lane's neighbours (highD's ids switch at f_lc) and every dp includes |dy|, "
-      "which "
-      "grows as the ego drifts towards the marking. That is late detection more than prediction, "
-      "and "
-      "on simulated lane changes, which are cleaner than real ones, it is close to perfect for "
-      "every "
-      "feature set, including the preceding vehicles alone. The balanced test set also hides how "
-      "often lane keeping is flagged: see `lanecast evaluate` for the natural class ratio and "
-      "false "
-      "alarms per hour, and the horizon experiment for prediction before the crossing.\n";
+      total_s, runs.trainings());
+  md += std::string(b) + kReadingThePaperFigures;
   for (const auto& [name, text] : {std::pair<std::string, std::string>{"README.md", md},
                                    {"results.json", results.dump(1) + "\n"},
-                                   {"figure4.svg", line_chart({acc_curve}, fig4)},
-                                   {"roc.svg", line_chart(roc, roc_options)}}) {
-    if (const core::Status s = core::write_file(std::filesystem::path(out) / name, text);
+                                   {"figure4.svg", figure4_svg(tables.back().second, runs)},
+                                   {"roc.svg", roc_svg(tables[3].second, runs)}}) {
+    if (const core::Status s = core::write_file(std::filesystem::path(in->out) / name, text);
         !s.is_ok()) {
       return fail("experiment", s);
     }
   }
-  std::printf("wrote %s/README.md, results.json, figure4.svg, roc.svg (%.0f s)\n", out.c_str(),
+  std::printf("wrote %s/README.md, results.json, figure4.svg, roc.svg (%.0f s)\n", in->out.c_str(),
               total_s);
   return kExitOk;
+}
+
+}  // namespace
+
+int run_experiment(const std::vector<std::string>& argv) {
+  const std::string name = argv.empty() ? "" : argv.front();
+  const std::vector<std::string> rest(argv.begin() + (argv.empty() ? 0 : 1), argv.end());
+  if (name == "paper") return run_experiment_paper(argv);
+  if (name == "horizon") return run_experiment_horizon(rest);
+  if (name == "early-warning") return run_experiment_early_warning(rest);
+  if (name == "abort-sweep") return run_experiment_abort_sweep(rest);
+  return fail("experiment",
+              core::Status::invalid_argument(
+                  "expected an experiment name, paper, horizon, early-warning or abort-sweep "
+                  "(usage: lanecast experiment paper|horizon|early-warning|abort-sweep ... --out "
+                  "DIR)"),
+              kExitUsage);
 }
 
 }  // namespace lanecast::cli

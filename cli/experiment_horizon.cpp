@@ -132,6 +132,242 @@ double mean_lead_time(const core::Model& model,
   return count ? sum / count : std::numeric_limits<double>::quiet_NaN();
 }
 
+// The feature sets: the paper's CACC; the richer one (signed deltas, presence mask, the ego's own
+// lateral state), on whose windows the baselines and the three-class LSTM also run; the ego's
+// lateral state alone.
+struct FeatureSets {
+  core::FeatureSpec paper = *core::feature_preset("cacc");
+  core::FeatureSpec rich;
+  core::FeatureSpec ego;
+  FeatureSets() {
+    rich.preset = "cacc-signed-ego";
+    rich.roles = {kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF};
+    rich.quantities = {Q::kDx, Q::kDy, Q::kDvx, Q::kDvy};
+    rich.missing = core::MissingEncoding::kMask;
+    rich.ego_quantities = {E::kLaneOffset, E::kVy, E::kAy};
+    ego.preset = "ego-lateral";
+    ego.ego_quantities = {E::kLaneOffset, E::kVy, E::kAy};
+  }
+};
+
+core::Result<std::shared_ptr<const core::Model>> train_lstm(const Parts& p, core::OutputKind kind,
+                                                            const core::FeatureSpec& spec,
+                                                            core::TrainOptions options) {
+  options.output = kind;
+  core::Result<core::TrainResult> t = core::train_network(p.train, &p.validation, options);
+  if (!t) return t.status();
+  return model_from_training(*t, spec, p.test.row(0));
+}
+
+// The lateral thresholds (chosen on validation) and logistic regression, on the rich spec's
+// windows (they hold the ego's lateral state as the last three features of a frame).
+std::vector<Row> baseline_rows(const Parts& p, const core::FeatureSpec& spec) {
+  const std::size_t f = static_cast<std::size_t>(spec.features_per_frame());
+  std::vector<Row> rows;
+  for (const auto& [name, index] :
+       {std::pair<std::string, std::size_t>{"|lateral velocity| threshold (last frame)", f - 2},
+        {"|lateral offset from lane centre| threshold (last frame)", f - 3}}) {
+    const double t =
+        best_threshold(labels_of(p.validation), last_frame_feature(p.validation, index, true));
+    Row b;
+    b.method = name;
+    b.test = core::binary_metrics(labels_of(p.test), last_frame_feature(p.test, index, true), t);
+    rows.push_back(b);
+  }
+  const Logistic lr = fit_logistic(p.train);
+  Row l;
+  l.method = "logistic regression (last frame, same features)";
+  l.test = core::binary_metrics(labels_of(p.test), lr.scores(p.test), 0.5);
+  rows.push_back(l);
+  return rows;
+}
+
+// Three classes: keep / left / right, with left and right in each driver's frame.
+core::Result<Row> three_class_row(const Parts& p, const core::FeatureSpec& spec,
+                                  const core::TrainOptions& options) {
+  core::Result<std::shared_ptr<const core::Model>> three =
+      train_lstm(p, core::OutputKind::kThreeClass, spec, options);
+  if (!three) return three.status();
+  core::LstmWorkspace ws = (*three)->make_workspace(256);
+  std::vector<int> truth;
+  std::vector<int> predicted;
+  std::vector<float> change;
+  std::vector<float> out(3);
+  for (std::size_t i = 0; i < p.test.size(); ++i) {
+    (*three)->predict(p.test.row(i), 1, ws, out.data());
+    truth.push_back(core::sample_class(p.test.info[i], core::OutputKind::kThreeClass));
+    predicted.push_back(static_cast<int>(std::max_element(out.begin(), out.end()) - out.begin()));
+    change.push_back(1.0F - out[0]);
+  }
+  const core::MultiClassMetrics mc = core::multiclass_metrics(truth, predicted, 3);
+  Row row;
+  row.method = "LSTM, three classes (keep/left/right), same features";
+  row.test = core::binary_metrics(labels_of(p.test), change, 0.5);
+  row.macro_f1 = mc.macro_f1;
+  row.class_f1 = mc.f1;
+  return row;
+}
+
+// Every method's row for windows ending `tau` before the crossing.
+core::Result<std::vector<Row>> rows_at(double tau, const ExperimentInputs& in,
+                                       const core::Split& which,
+                                       const core::TrainOptions& options) {
+  const FeatureSets sets;
+  const std::vector<const core::Recording*> recordings = in.pointers();
+  std::vector<Row> rows;
+  for (const core::FeatureSpec* base : {&sets.paper, &sets.rich, &sets.ego}) {
+    core::FeatureSpec spec = *base;
+    spec.horizon_s = tau;
+    core::Result<Parts> p = make_parts(recordings, spec, in.split, in.seed);
+    if (!p) return p.status().with_context("tau " + std::to_string(tau));
+    core::Result<std::shared_ptr<const core::Model>> model =
+        train_lstm(*p, core::OutputKind::kBinary, spec, options);
+    if (!model) return model.status();
+    Row row;
+    row.method = "LSTM, " + std::string(base == &sets.paper  ? "the paper's CACC features"
+                                        : base == &sets.rich ? "signed deltas + mask + ego lateral"
+                                                             : "ego lateral only (ablation)");
+    row.test = core::binary_metrics(labels_of(p->test), score_samples(**model, p->test), 0.5);
+    if (base != &sets.rich) {
+      rows.push_back(row);
+      continue;
+    }
+    row.lead_time_s = mean_lead_time(**model, recordings, which.test_recordings);
+    rows.push_back(row);
+    for (Row& b : baseline_rows(*p, spec)) rows.push_back(std::move(b));
+    core::Result<Row> three = three_class_row(*p, spec, options);
+    if (!three) return three.status();
+    rows.push_back(*three);
+  }
+  return rows;
+}
+
+nlohmann::json row_json(const Row& r) {
+  const auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
+  return {{"test", metrics_json(r.test)},
+          {"macro_f1", finite_or_null(r.macro_f1)},
+          {"class_f1", r.class_f1},
+          {"mean_lead_time_s", finite_or_null(r.lead_time_s)}};
+}
+
+void print_row(const Row& r) {
+  std::printf("  %-60s accuracy %s  F1 %s  AUC %s%s\n", r.method.c_str(),
+              (fmt(100 * r.test.accuracy, 2) + "%").c_str(), fmt(r.test.f1).c_str(),
+              fmt(r.test.roc_auc).c_str(),
+              std::isfinite(r.macro_f1) ? ("  macro-F1 " + fmt(r.macro_f1)).c_str() : "");
+}
+
+using Results = std::map<double, std::vector<Row>>;  // by tau
+
+// One table per metric: a row per method, a column per tau.
+std::string metric_tables(const std::vector<double>& taus, const Results& results) {
+  std::string md;
+  const std::vector<Row>& first = results.begin()->second;
+  for (const std::string metric : {"accuracy", "F1", "ROC-AUC"}) {
+    md += "## Test " + metric + " against tau\n\n| method |";
+    for (double tau : taus) md += " tau " + fmt(tau, 1) + " s |";
+    md += "\n|---|";
+    for (std::size_t i = 0; i < taus.size(); ++i) md += "---|";
+    md += "\n";
+    for (std::size_t m = 0; m < first.size(); ++m) {
+      md += "| " + first[m].method + " |";
+      for (double tau : taus) {
+        const core::BinaryMetrics& t = results.at(tau)[m].test;
+        const double v = metric == "accuracy" ? 100 * t.accuracy
+                         : metric == "F1"     ? t.f1
+                                              : t.roc_auc;
+        md += ' ';
+        md += fmt(v, metric == "accuracy" ? 2 : 3);
+        md += " |";
+      }
+      md += "\n";
+    }
+    md += "\n";
+  }
+  return md;
+}
+
+std::string three_class_table(const std::vector<double>& taus, const Results& results) {
+  std::string md =
+      "## Three classes (keep / left / right)\n\n| tau (s) | macro-F1 | F1 keep | F1 left | F1 "
+      "right |\n|---|---|---|---|---|\n";
+  for (double tau : taus) {
+    for (const Row& r : results.at(tau)) {
+      if (r.class_f1.size() != 3) continue;
+      md += "| " + fmt(tau, 1) + " | " + fmt(r.macro_f1) + " | " + fmt(r.class_f1[0]) + " | " +
+            fmt(r.class_f1[1]) + " | " + fmt(r.class_f1[2]) + " |\n";
+    }
+  }
+  return md;
+}
+
+std::string lead_time_table(const std::vector<double>& taus, const Results& results) {
+  std::string md =
+      "\n## Mean prediction time before the crossing\n\nFor the LSTM on signed deltas + mask + ego "
+      "lateral state trained at each tau: over the test recordings' lane changes, the earliest "
+      "time before the crossing from which its decision stays \"change\" up to the crossing "
+      "(windows ending at every frame from 5 s before).\n\n| trained at tau (s) | mean prediction "
+      "time (s) |\n|---|---|\n";
+  for (double tau : taus) {
+    for (const Row& r : results.at(tau)) {
+      if (std::isfinite(r.lead_time_s))
+        md += "| " + fmt(tau, 1) + " | " + fmt(r.lead_time_s, 2) + " |\n";
+    }
+  }
+  return md;
+}
+
+std::string horizon_preamble(const std::vector<std::string>& argv, const ExperimentInputs& in,
+                             const core::Split& which) {
+  std::string md =
+      "# Predicting lane changes before the crossing\n\nMade by:\n\n```sh\nlanecast experiment "
+      "horizon";
+  for (const std::string& a : argv) md += " " + a;
+  md += "\n```\n\n";
+  char b[640];
+  std::snprintf(
+      b, sizeof b,
+      "Data: %zu recordings, split by recording (train %zu, validation %zu, test %zu recordings); "
+      "lane-change windows of 5 frames end tau before the first frame in the new lane; lane "
+      "keeping balanced 1:1, drawn at least 5 s before any lane change. LSTMs: 2 x 128 (ReLU), at "
+      "most %d epochs, early stopping on validation loss; baseline thresholds are chosen on "
+      "validation (best balanced accuracy); everything is reported on the test recordings.\n\n",
+      in.recordings.size(), which.train_recordings.size(), which.validation_recordings.size(),
+      which.test_recordings.size(), in.epochs);
+  return md + b + "Matrix products: " + core::gemm_backend_description() +
+         " (the trained weights depend on which kernels ran).\n\n";
+}
+
+std::string auc_chart(const std::vector<double>& taus, const Results& results) {
+  std::vector<ChartSeries> series;
+  const char* colours[] = {"#0072b2", "#d55e00", "#009e73", "#cc79a7",
+                           "#e69f00", "#56b4e9", "#000000"};
+  const std::vector<Row>& first = results.begin()->second;
+  for (std::size_t m = 0; m < first.size(); ++m) {
+    ChartSeries s{first[m].method, colours[m % 7], {}};
+    for (double tau : taus) s.points.emplace_back(tau, results.at(tau)[m].test.roc_auc);
+    series.push_back(s);
+  }
+  ChartOptions chart;
+  chart.title = "Test ROC-AUC against the horizon";
+  chart.x_label = "tau: seconds between the window's end and the crossing";
+  chart.y_label = "ROC-AUC";
+  chart.width = 900;
+  chart.y_max = 1.0;
+  return line_chart(series, chart);
+}
+
+// Which recordings the split puts in each part (the same for every spec: it splits by recording).
+core::Result<core::Split> recording_split(const ExperimentInputs& in) {
+  core::SampleOptions so;
+  so.spec = *core::feature_preset("acc");
+  core::Result<core::SampleSet> s = core::extract_samples(in.pointers(), so);
+  if (!s) return s.status();
+  return core::split_samples(*s, in.split);
+}
+
 }  // namespace
 
 int run_experiment_horizon(const std::vector<std::string>& argv) {
@@ -161,240 +397,55 @@ int run_experiment_horizon(const std::vector<std::string>& argv) {
   }
   core::Result<ExperimentInputs> in = experiment_inputs(*args, 60, 3);
   if (!in) return fail("experiment", in.status(), kExitUsage);
-  const bool quick = in->quick;
-  const std::string& out = in->out;
-  const std::vector<core::Recording>* recordings = &in->recordings;
-  const core::SplitOptions* split = &in->split;
-  const int* epochs = &in->epochs;
-  const std::uint64_t* seed = &in->seed;
-  if (split->kind != core::SplitKind::kRecording) {
+  if (in->split.kind != core::SplitKind::kRecording) {
     return fail("experiment",
                 core::Status::invalid_argument("the horizon experiment splits by recording"),
                 kExitUsage);
   }
-  const std::vector<const core::Recording*> ptrs = in->pointers();
-  core::Result<core::Split> which = [&]() -> core::Result<core::Split> {
-    core::SampleOptions so;
-    so.spec = *core::feature_preset("acc");
-    core::Result<core::SampleSet> s = core::extract_samples(ptrs, so);
-    if (!s) return s.status();
-    return core::split_samples(*s, *split);
-  }();
+  core::Result<core::Split> which = recording_split(*in);
   if (!which) return fail("experiment", which.status());
 
   const std::vector<double> taus =
-      quick ? std::vector<double>{0.0, 1.0} : std::vector<double>{0.0, 0.2, 0.5, 1.0, 2.0, 3.0};
-  const std::vector<core::Role> all8 = {kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF};
-  // The feature sets: the paper's CACC; the richer one (signed deltas, presence mask, the ego's own
-  // lateral state); the ego's lateral state alone.
-  core::FeatureSpec paper = *core::feature_preset("cacc");
-  core::FeatureSpec rich;
-  rich.preset = "cacc-signed-ego";
-  rich.roles = all8;
-  rich.quantities = {Q::kDx, Q::kDy, Q::kDvx, Q::kDvy};
-  rich.missing = core::MissingEncoding::kMask;
-  rich.ego_quantities = {E::kLaneOffset, E::kVy, E::kAy};
-  core::FeatureSpec ego;
-  ego.preset = "ego-lateral";
-  ego.ego_quantities = {E::kLaneOffset, E::kVy, E::kAy};
-
-  core::TrainOptions to;
-  to.epochs = *epochs;
-  to.patience = quick ? 0 : 8;
-  to.seed = *seed;
+      in->quick ? std::vector<double>{0.0, 1.0} : std::vector<double>{0.0, 0.2, 0.5, 1.0, 2.0, 3.0};
+  core::TrainOptions train_options;
+  train_options.epochs = in->epochs;
+  train_options.patience = in->quick ? 0 : 8;
+  train_options.seed = in->seed;
   const auto started = std::chrono::steady_clock::now();
-  std::map<double, std::vector<Row>> results;
+  Results results;
   nlohmann::json json = nlohmann::json::object();
-
-  auto train_lstm =
-      [&](const Parts& p, core::OutputKind kind,
-          const core::FeatureSpec& spec) -> core::Result<std::shared_ptr<const core::Model>> {
-    core::TrainOptions o = to;
-    o.output = kind;
-    core::Result<core::TrainResult> t = core::train_network(p.train, &p.validation, o);
-    if (!t) return t.status();
-    return model_from_training(*t, spec, p.test.row(0));
-  };
-
   for (double tau : taus) {
     std::printf("tau = %.1f s\n", tau);
-    std::vector<Row>& rows = results[tau];
-    for (const core::FeatureSpec* base : {&paper, &rich, &ego}) {
-      core::FeatureSpec spec = *base;
-      spec.horizon_s = tau;
-      core::Result<Parts> p = make_parts(ptrs, spec, *split, *seed);
-      if (!p) return fail("experiment", p.status().with_context("tau " + std::to_string(tau)));
-      core::Result<std::shared_ptr<const core::Model>> model =
-          train_lstm(*p, core::OutputKind::kBinary, spec);
-      if (!model) return fail("experiment", model.status());
-      Row row;
-      row.method = "LSTM, " + std::string(base == &paper  ? "the paper's CACC features"
-                                          : base == &rich ? "signed deltas + mask + ego lateral"
-                                                          : "ego lateral only (ablation)");
-      row.test = core::binary_metrics(labels_of(p->test), score_samples(**model, p->test), 0.5);
-      if (base == &rich) row.lead_time_s = mean_lead_time(**model, ptrs, which->test_recordings);
-      rows.push_back(row);
-      if (base == &rich) {
-        // The baselines, on the rich spec's windows (it holds the ego's lateral state).
-        const std::size_t f = static_cast<std::size_t>(spec.features_per_frame());
-        const std::size_t offset_index = f - 3;
-        const std::size_t vy_index = f - 2;
-        for (const auto& [name, index] :
-             {std::pair<std::string, std::size_t>{"|lateral velocity| threshold (last frame)",
-                                                  vy_index},
-              {"|lateral offset from lane centre| threshold (last frame)", offset_index}}) {
-          const double t = best_threshold(labels_of(p->validation),
-                                          last_frame_feature(p->validation, index, true));
-          Row b;
-          b.method = name;
-          b.test =
-              core::binary_metrics(labels_of(p->test), last_frame_feature(p->test, index, true), t);
-          rows.push_back(b);
-        }
-        const Logistic lr = fit_logistic(p->train);
-        Row l;
-        l.method = "logistic regression (last frame, same features)";
-        l.test = core::binary_metrics(labels_of(p->test), lr.scores(p->test), 0.5);
-        rows.push_back(l);
-        // Three classes: keep / left / right, with left and right in each driver's frame.
-        core::Result<std::shared_ptr<const core::Model>> three =
-            train_lstm(*p, core::OutputKind::kThreeClass, spec);
-        if (!three) return fail("experiment", three.status());
-        core::LstmWorkspace ws = (*three)->make_workspace(256);
-        std::vector<int> truth;
-        std::vector<int> predicted;
-        std::vector<float> change;
-        std::vector<float> outp(3);
-        for (std::size_t i = 0; i < p->test.size(); ++i) {
-          (*three)->predict(p->test.row(i), 1, ws, outp.data());
-          truth.push_back(core::sample_class(p->test.info[i], core::OutputKind::kThreeClass));
-          predicted.push_back(
-              static_cast<int>(std::max_element(outp.begin(), outp.end()) - outp.begin()));
-          change.push_back(1.0F - outp[0]);
-        }
-        const core::MultiClassMetrics mc = core::multiclass_metrics(truth, predicted, 3);
-        Row t3;
-        t3.method = "LSTM, three classes (keep/left/right), same features";
-        t3.test = core::binary_metrics(labels_of(p->test), change, 0.5);
-        t3.macro_f1 = mc.macro_f1;
-        t3.class_f1 = mc.f1;
-        rows.push_back(t3);
-      }
-    }
-    for (const Row& r : rows) {
-      std::printf("  %-60s accuracy %s  F1 %s  AUC %s%s\n", r.method.c_str(),
-                  (fmt(100 * r.test.accuracy, 2) + "%").c_str(), fmt(r.test.f1).c_str(),
-                  fmt(r.test.roc_auc).c_str(),
-                  std::isfinite(r.macro_f1) ? ("  macro-F1 " + fmt(r.macro_f1)).c_str() : "");
-      json[fmt(tau, 1)][r.method] = {
-          {"test", metrics_json(r.test)},
-          {"macro_f1",
-           std::isfinite(r.macro_f1) ? nlohmann::json(r.macro_f1) : nlohmann::json(nullptr)},
-          {"class_f1", r.class_f1},
-          {"mean_lead_time_s",
-           std::isfinite(r.lead_time_s) ? nlohmann::json(r.lead_time_s) : nlohmann::json(nullptr)}};
+    core::Result<std::vector<Row>> rows = rows_at(tau, *in, *which, train_options);
+    if (!rows) return fail("experiment", rows.status());
+    for (const Row& r : *rows) {
+      print_row(r);
+      json[fmt(tau, 1)][r.method] = row_json(r);
     }
     std::fflush(stdout);
+    results[tau] = std::move(*rows);
   }
 
-  // Report.
-  std::string command = "lanecast experiment";
-  for (const std::string& a : argv) command += " " + a;
-  std::string md =
-      "# Predicting lane changes before the crossing\n\nMade by:\n\n```sh\nlanecast experiment "
-      "horizon";
-  for (const std::string& a : argv) md += " " + a;
-  md += "\n```\n\n";
-  char b[640];
-  std::snprintf(
-      b, sizeof b,
-      "Data: %zu recordings, split by recording (train %zu, validation %zu, test %zu recordings); "
-      "lane-change windows of 5 frames end tau before the first frame in the new lane; lane "
-      "keeping balanced 1:1, drawn at least 5 s before any lane change. LSTMs: 2 x 128 (ReLU), at "
-      "most %d epochs, early stopping on validation loss; baseline thresholds are chosen on "
-      "validation (best balanced accuracy); everything is reported on the test recordings.\n\n",
-      recordings->size(), which->train_recordings.size(), which->validation_recordings.size(),
-      which->test_recordings.size(), *epochs);
-  md += b;
-  md += "Matrix products: " + core::gemm_backend_description() +
-        " (the trained weights depend on which kernels ran).\n\n";
-  std::vector<std::string> methods;
-  for (const Row& r : results.begin()->second) methods.push_back(r.method);
-  for (const char* metric : {"accuracy", "F1", "ROC-AUC"}) {
-    md += std::string("## Test ") + metric + " against tau\n\n| method |";
-    for (double tau : taus) md += " tau " + fmt(tau, 1) + " s |";
-    md += "\n|---|";
-    for (std::size_t i = 0; i < taus.size(); ++i) md += "---|";
-    md += "\n";
-    for (std::size_t m = 0; m < methods.size(); ++m) {
-      md += "| " + methods[m] + " |";
-      for (double tau : taus) {
-        const core::BinaryMetrics& t = results[tau][m].test;
-        const double v = std::string(metric) == "accuracy" ? 100 * t.accuracy
-                         : std::string(metric) == "F1"     ? t.f1
-                                                           : t.roc_auc;
-        md += " " + fmt(v, std::string(metric) == "accuracy" ? 2 : 3) + " |";
-      }
-      md += "\n";
-    }
-    md += "\n";
-  }
-  md +=
-      "## Three classes (keep / left / right)\n\n| tau (s) | macro-F1 | F1 keep | F1 left | F1 "
-      "right |\n|---|---|---|---|---|\n";
-  for (double tau : taus) {
-    for (const Row& r : results[tau]) {
-      if (r.class_f1.size() == 3) {
-        md += "| " + fmt(tau, 1) + " | " + fmt(r.macro_f1) + " | " + fmt(r.class_f1[0]) + " | " +
-              fmt(r.class_f1[1]) + " | " + fmt(r.class_f1[2]) + " |\n";
-      }
-    }
-  }
-  md +=
-      "\n## Mean prediction time before the crossing\n\nFor the LSTM on signed deltas + mask + ego "
-      "lateral "
-      "state trained at each tau: over the test recordings' lane changes, the earliest time before "
-      "the "
-      "crossing from which its decision stays \"change\" up to the crossing (windows ending at "
-      "every "
-      "frame from 5 s before).\n\n| trained at tau (s) | mean prediction time (s) |\n|---|---|\n";
-  for (double tau : taus) {
-    for (const Row& r : results[tau]) {
-      if (std::isfinite(r.lead_time_s))
-        md += "| " + fmt(tau, 1) + " | " + fmt(r.lead_time_s, 2) + " |\n";
-    }
-  }
-  std::vector<ChartSeries> series;
-  const char* colours[] = {"#0072b2", "#d55e00", "#009e73", "#cc79a7",
-                           "#e69f00", "#56b4e9", "#000000"};
-  for (std::size_t m = 0; m < methods.size(); ++m) {
-    ChartSeries s{methods[m], colours[m % 7], {}};
-    for (double tau : taus) s.points.emplace_back(tau, results[tau][m].test.roc_auc);
-    series.push_back(s);
-  }
-  ChartOptions chart;
-  chart.title = "Test ROC-AUC against the horizon";
-  chart.x_label = "tau: seconds between the window's end and the crossing";
-  chart.y_label = "ROC-AUC";
-  chart.width = 900;
-  chart.y_max = 1.0;
   const double total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  char b[160];
   std::snprintf(b, sizeof b,
                 "\nPlot: [auc_vs_tau.svg](auc_vs_tau.svg). Figures as JSON: results.json. The run "
                 "took %.0f s.\n",
                 total_s);
-  md += b;
+  const std::string md = horizon_preamble(argv, *in, *which) + metric_tables(taus, results) +
+                         three_class_table(taus, results) + lead_time_table(taus, results) + b;
   std::error_code ec;
-  std::filesystem::create_directories(out, ec);
+  std::filesystem::create_directories(in->out, ec);
   for (const auto& [name, text] : {std::pair<std::string, std::string>{"README.md", md},
                                    {"results.json", json.dump(1) + "\n"},
-                                   {"auc_vs_tau.svg", line_chart(series, chart)}}) {
-    if (const core::Status s = core::write_file(std::filesystem::path(out) / name, text);
+                                   {"auc_vs_tau.svg", auc_chart(taus, results)}}) {
+    if (const core::Status s = core::write_file(std::filesystem::path(in->out) / name, text);
         !s.is_ok())
       return fail("experiment", s);
   }
-  std::printf("wrote %s/README.md, results.json, auc_vs_tau.svg (%.0f s)\n", out.c_str(), total_s);
+  std::printf("wrote %s/README.md, results.json, auc_vs_tau.svg (%.0f s)\n", in->out.c_str(),
+              total_s);
   return kExitOk;
 }
 
