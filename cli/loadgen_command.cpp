@@ -1,11 +1,13 @@
 // lanecast loadgen: a live simulated fleet against lanecastd, measured.
 #include <cstdio>
-#include <fstream>
+#include <string>
+#include <vector>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "cli/svg.hpp"
 #include "clients/loadgen.hpp"
+#include "core/data/highd_io.hpp"
 
 namespace lanecast::cli {
 
@@ -63,10 +65,106 @@ void print_report(const clients::LoadgenReport& r) {
       static_cast<unsigned long long>(r.flood_sent));
 }
 
-bool write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  return static_cast<bool>(out);
+core::Result<clients::LoadgenOptions> loadgen_options(const Args& args) {
+  const auto vehicles = args.integer("vehicles", 2000, 1, 200000);
+  const auto rate = args.number("rate", 25.0, 1.0, 1000.0);
+  const auto duration = args.number("duration", 30.0, 1.0, 86400.0);
+  const auto warmup = args.number("warmup", 3.0, 0.0, 3600.0);
+  const auto ramp = args.number("ramp", 0.0, 0.0, 3600.0);
+  const auto partitions = args.integer("partitions", 1, 1, 200);
+  const auto prefix = args.string("partition-prefix", "");
+  const auto domain = args.integer("domain", -1, -1, 230);
+  const auto deadline = args.number("deadline", 200.0, 1.0, 60000.0);
+  const auto frames = args.integer("window-frames", 5, 1, 256);
+  const auto coalesce = args.integer("take-coalesce", 50, 0, 10000);
+  const auto flow = args.number("flow", 3000.0, 100.0, 8000.0);
+  const auto seed = args.seed("seed", 1);
+  const auto reidentify = args.number("reidentify", 0.0, 0.0, 86400.0);
+  const auto flood_rate = args.number("flood-ids-per-s", 0.0, 0.0, 1e6);
+  const auto flood_start = args.number("flood-start", 10.0, 0.0, 86400.0);
+  const auto flood_duration = args.number("flood-duration", 2.0, 0.0, 86400.0);
+  for (const core::Status& s :
+       {vehicles.status(), rate.status(), duration.status(), warmup.status(), ramp.status(),
+        partitions.status(), prefix.status(), domain.status(), deadline.status(), frames.status(),
+        coalesce.status(), flow.status(), seed.status(), reidentify.status(), flood_rate.status(),
+        flood_start.status(), flood_duration.status()}) {
+    if (!s.is_ok()) return s;
+  }
+  clients::LoadgenOptions o;
+  o.vehicles = vehicles.value();
+  o.rate_hz = rate.value();
+  o.duration_s = duration.value();
+  o.warmup_s = warmup.value();
+  o.ramp_s = ramp.value();
+  o.partitions = partitions.value();
+  o.partition_prefix = prefix.value();
+  if (o.partitions > 1 && o.partition_prefix.empty()) o.partition_prefix = "segment";
+  o.domain_id = domain.value();
+  o.deadline_ms = deadline.value();
+  o.window_frames = frames.value();
+  o.take_coalesce_us = coalesce.value();
+  o.flow_veh_per_hour = flow.value();
+  o.seed = seed.value();
+  o.reidentify_s = reidentify.value();
+  o.flood = {flood_rate.value(), flood_start.value(), flood_duration.value()};
+  return o;
+}
+
+// What a run must hold: nothing lost, out of order or late by the service's deadline, and the
+// latency and rate asked for (0: not asked).
+struct Targets {
+  double max_p99_ms = 0.0;
+  double min_rate = 0.0;
+  bool held_by(const clients::LoadgenReport& r) const {
+    return r.lost == 0 && r.out_of_order == 0 && r.service_deadline_missed == 0 &&
+           (max_p99_ms <= 0.0 || r.p99_ms <= max_p99_ms) &&
+           (min_rate <= 0.0 || r.achieved_rate >= min_rate);
+  }
+};
+
+void print_second(const clients::LoadgenSecond& s) {
+  std::printf(
+      "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms"
+      "  (in the service %.3f ms, in transit %.3f ms)  publisher lag %.1f ms\n",
+      s.t_s, s.vehicles, s.sent_per_s, s.intents_per_s, s.p50_ms, s.p99_ms, s.service_p99_ms,
+      s.transit_p99_ms, s.publish_lag_ms);
+  std::fflush(stdout);
+}
+
+// PREFIX-latency.svg and PREFIX-rate.svg of a run's seconds.
+core::Status write_plots(const std::string& prefix, const std::vector<clients::LoadgenSecond>& t) {
+  ChartSeries p50{"p50", "#1f77b4", {}};
+  ChartSeries p99{"p99", "#d62728", {}};
+  ChartSeries sent{"states sent/s", "#7f7f7f", {}};
+  ChartSeries got{"intents/s", "#2ca02c", {}};
+  ChartSeries in_service{"p99 in the service (a period late)", "#ff7f0e", {}};
+  ChartSeries transit{"p99 in transit (both DDS hops)", "#8c564b", {}};
+  ChartSeries lag{"publisher lag", "#9467bd", {}};
+  for (const clients::LoadgenSecond& s : t) {
+    p50.points.emplace_back(s.t_s, s.p50_ms);
+    p99.points.emplace_back(s.t_s, s.p99_ms);
+    if (s.service_p99_ms > 0.0) in_service.points.emplace_back(s.t_s, s.service_p99_ms);
+    transit.points.emplace_back(s.t_s, s.transit_p99_ms);
+    lag.points.emplace_back(s.t_s, s.publish_lag_ms);
+    sent.points.emplace_back(s.t_s, s.sent_per_s);
+    got.points.emplace_back(s.t_s, s.intents_per_s);
+  }
+  ChartOptions latency;
+  latency.title = "latency, state write to intent receipt";
+  latency.x_label = "time (s)";
+  latency.y_label = "ms";
+  latency.y_min = 0.0;
+  ChartOptions rates;
+  rates.title = "rates";
+  rates.x_label = "time (s)";
+  rates.y_label = "per second";
+  rates.y_min = 0.0;
+  if (core::Status s = core::write_file(prefix + "-latency.svg",
+                                        line_chart({p50, p99, in_service, transit, lag}, latency));
+      !s.is_ok()) {
+    return s;
+  }
+  return core::write_file(prefix + "-rate.svg", line_chart({sent, got}, rates));
 }
 
 }  // namespace
@@ -93,131 +191,48 @@ int run_loadgen(const std::vector<std::string>& argv) {
         core::Status::invalid_argument("unexpected argument '" + args->positional()[0] + "'"),
         kExitUsage);
   }
-  clients::LoadgenOptions o;
-  const auto vehicles = args->integer("vehicles", 2000, 1, 200000);
-  const auto rate = args->number("rate", 25.0, 1.0, 1000.0);
-  const auto duration = args->number("duration", 30.0, 1.0, 86400.0);
-  const auto warmup = args->number("warmup", 3.0, 0.0, 3600.0);
-  const auto ramp = args->number("ramp", 0.0, 0.0, 3600.0);
-  const auto partitions = args->integer("partitions", 1, 1, 200);
-  const auto prefix = args->string("partition-prefix", "");
-  const auto domain = args->integer("domain", -1, -1, 230);
-  const auto deadline = args->number("deadline", 200.0, 1.0, 60000.0);
-  const auto frames = args->integer("window-frames", 5, 1, 256);
-  const auto coalesce = args->integer("take-coalesce", 50, 0, 10000);
-  const auto flow = args->number("flow", 3000.0, 100.0, 8000.0);
-  const auto seed = args->seed("seed", 1);
-  const auto reidentify = args->number("reidentify", 0.0, 0.0, 86400.0);
+  core::Result<clients::LoadgenOptions> o = loadgen_options(*args);
   const auto max_p99 = args->number("max-p99-ms", 0.0, 0.0, 1e6);
   const auto min_rate = args->number("min-rate", 0.0, 0.0, 1e9);
   const auto step = args->integer("sweep-step", 500, 1, 100000);
-  const auto flood_rate = args->number("flood-ids-per-s", 0.0, 0.0, 1e6);
-  const auto flood_start = args->number("flood-start", 10.0, 0.0, 86400.0);
-  const auto flood_duration = args->number("flood-duration", 2.0, 0.0, 86400.0);
-  for (const core::Status& s :
-       {vehicles.status(), rate.status(),       duration.status(),    warmup.status(),
-        ramp.status(),     partitions.status(), prefix.status(),      domain.status(),
-        deadline.status(), frames.status(),     coalesce.status(),    flow.status(),
-        seed.status(),     reidentify.status(), max_p99.status(),     min_rate.status(),
-        step.status(),     flood_rate.status(), flood_start.status(), flood_duration.status()}) {
+  for (const core::Status& s : {o.status(), max_p99.status(), min_rate.status(), step.status()}) {
     if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
   }
-  o.vehicles = vehicles.value();
-  o.rate_hz = rate.value();
-  o.duration_s = duration.value();
-  o.warmup_s = warmup.value();
-  o.ramp_s = ramp.value();
-  o.partitions = partitions.value();
-  o.partition_prefix = prefix.value();
-  if (o.partitions > 1 && o.partition_prefix.empty()) o.partition_prefix = "segment";
-  o.domain_id = domain.value();
-  o.deadline_ms = deadline.value();
-  o.window_frames = frames.value();
-  o.take_coalesce_us = coalesce.value();
-  o.flow_veh_per_hour = flow.value();
-  o.seed = seed.value();
-  o.reidentify_s = reidentify.value();
-  o.flood = {flood_rate.value(), flood_start.value(), flood_duration.value()};
+  const Targets targets{*max_p99, *min_rate};
+  const bool sweep = args->has("sweep");
 
-  const auto holds = [&](const clients::LoadgenReport& r) {
-    bool ok = r.lost == 0 && r.out_of_order == 0 && r.service_deadline_missed == 0;
-    if (max_p99.value() > 0.0 && r.p99_ms > max_p99.value()) ok = false;
-    if (min_rate.value() > 0.0 && r.achieved_rate < min_rate.value()) ok = false;
-    return ok;
-  };
-  const auto on_second = [](const clients::LoadgenSecond& s) {
-    std::printf(
-        "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms"
-        "  (in the service %.3f ms, in transit %.3f ms)  publisher lag %.1f ms\n",
-        s.t_s, s.vehicles, s.sent_per_s, s.intents_per_s, s.p50_ms, s.p99_ms, s.service_p99_ms,
-        s.transit_p99_ms, s.publish_lag_ms);
-    std::fflush(stdout);
-  };
-
+  // One run, or (--sweep) runs of a growing fleet until one misses a target.
   nlohmann::json rounds = nlohmann::json::array();
   clients::LoadgenReport last;
   bool ok = true;
   int best = 0;
-  for (;;) {
-    std::printf("loadgen: %d vehicles at %.0f Hz for %.0f s\n", o.vehicles, o.rate_hz,
-                o.duration_s);
+  do {
+    std::printf("loadgen: %d vehicles at %.0f Hz for %.0f s\n", o->vehicles, o->rate_hz,
+                o->duration_s);
     std::fflush(stdout);
-    core::Result<clients::LoadgenReport> report = clients::run_loadgen(o, on_second);
+    core::Result<clients::LoadgenReport> report = clients::run_loadgen(*o, print_second);
     if (!report) return fail("loadgen", report.status());
     print_report(*report);
     rounds.push_back(report->to_json());
     last = *report;
-    ok = holds(*report);
-    if (!args->has("sweep")) break;
-    if (!ok) break;
-    best = static_cast<int>(report->mean_vehicles);
-    o.vehicles += step.value();
-  }
-  if (args->has("sweep")) {
+    ok = targets.held_by(*report);
+    if (ok) best = static_cast<int>(report->mean_vehicles);
+    o->vehicles += *step;
+  } while (sweep && ok);
+  if (sweep) {
     std::printf("loadgen sweep: the highest fleet that held the targets: %d vehicles\n", best);
   }
   if (args->has("json")) {
-    nlohmann::json out = args->has("sweep")
-                             ? nlohmann::json{{"rounds", rounds}, {"best_vehicles", best}}
-                             : last.to_json();
-    if (!write_file(args->string("json", "").value(), out.dump(2) + "\n")) {
-      return fail("loadgen",
-                  core::Status::io_error("cannot write " + args->string("json", "").value()));
+    const nlohmann::json out =
+        sweep ? nlohmann::json{{"rounds", rounds}, {"best_vehicles", best}} : last.to_json();
+    if (core::Status s = core::write_file(*args->string("json", ""), out.dump(2) + "\n");
+        !s.is_ok()) {
+      return fail("loadgen", s);
     }
   }
   if (args->has("plot")) {
-    const std::string prefix_path = args->string("plot", "").value();
-    ChartSeries p50{"p50", "#1f77b4", {}};
-    ChartSeries p99{"p99", "#d62728", {}};
-    ChartSeries sent{"states sent/s", "#7f7f7f", {}};
-    ChartSeries got{"intents/s", "#2ca02c", {}};
-    ChartSeries in_service{"p99 in the service (a period late)", "#ff7f0e", {}};
-    ChartSeries transit{"p99 in transit (both DDS hops)", "#8c564b", {}};
-    ChartSeries lag{"publisher lag", "#9467bd", {}};
-    for (const clients::LoadgenSecond& s : last.timeline) {
-      p50.points.emplace_back(s.t_s, s.p50_ms);
-      p99.points.emplace_back(s.t_s, s.p99_ms);
-      if (s.service_p99_ms > 0.0) in_service.points.emplace_back(s.t_s, s.service_p99_ms);
-      transit.points.emplace_back(s.t_s, s.transit_p99_ms);
-      lag.points.emplace_back(s.t_s, s.publish_lag_ms);
-      sent.points.emplace_back(s.t_s, s.sent_per_s);
-      got.points.emplace_back(s.t_s, s.intents_per_s);
-    }
-    ChartOptions lat;
-    lat.title = "latency, state write to intent receipt";
-    lat.x_label = "time (s)";
-    lat.y_label = "ms";
-    lat.y_min = 0.0;
-    ChartOptions rt;
-    rt.title = "rates";
-    rt.x_label = "time (s)";
-    rt.y_label = "per second";
-    rt.y_min = 0.0;
-    if (!write_file(prefix_path + "-latency.svg",
-                    line_chart({p50, p99, in_service, transit, lag}, lat)) ||
-        !write_file(prefix_path + "-rate.svg", line_chart({sent, got}, rt))) {
-      return fail("loadgen",
-                  core::Status::io_error("cannot write the plots " + prefix_path + "-*.svg"));
+    if (core::Status s = write_plots(*args->string("plot", ""), last.timeline); !s.is_ok()) {
+      return fail("loadgen", s);
     }
   }
   if (!ok) {
