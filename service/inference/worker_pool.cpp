@@ -25,6 +25,152 @@ std::int64_t thread_cpu_ns() {
 // ~20% of a window's time at batch 1; once per millisecond of work it takes ~0.1%.
 constexpr std::chrono::nanoseconds kCostReportPeriod = std::chrono::milliseconds(1);
 
+// A window built for another model's frames (around a swap) cannot be given to `model`.
+bool buildable(const WindowRequest& request, const core::Model& model) {
+  const core::FeatureSpec& spec = model.spec();
+  return request.scenes.size() >= static_cast<std::size_t>(spec.frames) &&
+         request.stride == spec.frame_stride &&
+         (!spec.needs_lane_geometry() || request.has_lane_geometry);
+}
+
+// The worker's cost as its queue estimates a backlog from it: wall time, CPU time and entries,
+// reported about once per kCostReportPeriod of work (the thread's CPU clock is a system call,
+// read once per report rather than per batch).
+class CostMeter {
+ public:
+  // The cost to report with the next take: empty until a period of work has gathered.
+  WorkerCost after_batch(std::chrono::nanoseconds wall, std::size_t entries) {
+    since_report_.wall += wall;
+    since_report_.entries += entries;
+    if (since_report_.wall < kCostReportPeriod) return {};
+    const std::int64_t cpu_ns = thread_cpu_ns();
+    since_report_.cpu = std::chrono::nanoseconds(cpu_ns - reported_cpu_ns_);
+    reported_cpu_ns_ = cpu_ns;
+    return std::exchange(since_report_, WorkerCost{});
+  }
+
+ private:
+  WorkerCost since_report_;
+  std::int64_t reported_cpu_ns_ = thread_cpu_ns();
+};
+
+// Serves runnable windows with one model: encodes them (through the sensor view when it applies
+// to the model's features), runs the forward on the configured precision path, applies each ego's
+// decision rule and fills the intents. Its buffers persist across batches, so once grown to the
+// largest batch it allocates nothing.
+class BatchServer {
+ public:
+  BatchServer(const WorkerOptions& options, WorkerCounters& counters)
+      : options_(options), counters_(counters) {}
+
+  std::span<const Intent> serve(const core::Model& model,
+                                std::span<const WindowRequest* const> runnable,
+                                EgoDecisions& decisions, std::int64_t taken_ns) {
+    const bool limited = options_.sensor_view.applies_to(model.spec().preset);
+    encode(model, runnable, limited);
+    infer(model, static_cast<Eigen::Index>(runnable.size()));
+    const std::int64_t inferred_ns = steady_now_ns();
+    intents_.resize(runnable.size());
+    const auto per_window = static_cast<std::size_t>(model.num_outputs());
+    for (std::size_t b = 0; b < runnable.size(); ++b) {
+      fill_intent(model, *runnable[b], outputs_.data() + b * per_window, limited, decisions,
+                  intents_[b]);
+      intents_[b].batch_taken_ns = taken_ns;
+      intents_[b].batch_inferred_ns = inferred_ns;
+    }
+    return intents_;
+  }
+
+ private:
+  void encode(const core::Model& model, std::span<const WindowRequest* const> runnable,
+              bool limited) {
+    const core::FeatureSpec& spec = model.spec();
+    const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
+    const auto per_window = static_cast<std::size_t>(spec.features_per_window());
+    const auto frames = static_cast<std::size_t>(spec.frames);
+    features_.resize(per_window * runnable.size());
+    for (std::size_t b = 0; b < runnable.size(); ++b) {
+      const WindowRequest& r = *runnable[b];
+      const std::size_t first = r.scenes.size() - frames;
+      for (std::size_t f = 0; f < frames; ++f) {
+        const std::span<float> out =
+            std::span<float>(features_).subspan(b * per_window + f * per_frame, per_frame);
+        if (limited) {  // the sensor view edits a copy; otherwise the window's own Scene
+          core::Scene scene = r.scenes[first + f];
+          apply_sensor_view(options_.sensor_view, scene);
+          core::encode_scene(spec, scene, out);
+        } else {
+          core::encode_scene(spec, r.scenes[first + f], out);
+        }
+      }
+    }
+  }
+
+  // The forward on the BF16 or INT8 path when configured and the model has one (windows near the
+  // decision threshold recomputed in FP32, counted), else in FP32.
+  void infer(const core::Model& model, Eigen::Index n) {
+    if (workspace_model_ != &model ||
+        workspace_.max_batch() < static_cast<Eigen::Index>(options_.max_batch)) {
+      workspace_ = model.make_workspace(static_cast<Eigen::Index>(options_.max_batch));
+      workspace_model_ = &model;
+    }
+    outputs_.resize(static_cast<std::size_t>(model.num_outputs()) * static_cast<std::size_t>(n));
+    Eigen::Index recomputed = 0;
+    bool reduced = false;
+    switch (served_precision(model, options_.precision)) {
+      case Precision::kInt8:
+        reduced = model.predict_int8(features_.data(), n, workspace_, outputs_.data(),
+                                     core::kInt8RefineBand, &recomputed);
+        break;
+      case Precision::kBf16:
+        reduced = model.predict_bf16(features_.data(), n, workspace_, outputs_.data(),
+                                     core::kBf16RefineBand, &recomputed);
+        break;
+      case Precision::kFp32:
+        break;
+    }
+    if (reduced) {
+      counters_.recomputed_fp32.fetch_add(static_cast<std::uint64_t>(recomputed),
+                                          std::memory_order_relaxed);
+    } else {
+      model.predict(features_.data(), n, workspace_, outputs_.data());
+    }
+  }
+
+  void fill_intent(const core::Model& model, const WindowRequest& r, const float* row, bool limited,
+                   EgoDecisions& decisions, Intent& intent) const {
+    const bool directional = model.num_outputs() == 3;
+    intent.ego_id = r.ego_id;
+    intent.segment_id = r.segment_id;
+    intent.source_time_ns = r.source_time_ns;
+    intent.frame = r.frame;
+    intent.change_probability = model.change_probability(row);
+    intent.change = decisions.decide(r.ego_id, model.decision(),
+                                     static_cast<double>(intent.change_probability));
+    intent.left_probability = directional ? row[1] : -1.0F;
+    intent.right_probability = directional ? row[2] : -1.0F;
+    core::Scene last = r.scenes.back();
+    if (limited) apply_sensor_view(options_.sensor_view, last);
+    std::uint8_t present = 0;
+    for (std::size_t role = 0; role < last.neighbours.size(); ++role) {
+      if (last.neighbours[role]) present = static_cast<std::uint8_t>(present | (1U << role));
+    }
+    intent.roles_present = present;
+    intent.receive_ns = r.receive_ns;
+    intent.written_ns = r.written_ns;
+    intent.queued_ns = r.queued_ns;
+    intent.model = &model;
+  }
+
+  const WorkerOptions& options_;
+  WorkerCounters& counters_;
+  std::vector<float> features_;
+  std::vector<float> outputs_;
+  std::vector<Intent> intents_;
+  core::LstmWorkspace workspace_;
+  const core::Model* workspace_model_ = nullptr;
+};
+
 }  // namespace
 
 std::string_view precision_name(Precision p) {
@@ -172,140 +318,36 @@ std::chrono::nanoseconds WorkerPool::queue_backlog() const {
 void WorkerPool::run(Worker& worker) {
   std::vector<QueueEntry> batch;
   std::vector<const WindowRequest*> runnable;
-  std::vector<float> features;
-  std::vector<float> outputs;
-  std::vector<Intent> intents;
-  core::LstmWorkspace workspace;
-  const core::Model* workspace_model = nullptr;
-
+  BatchServer server(options_, counters_);
+  CostMeter meter;
   WorkerCost report;  // handed to the queue with the next take: it estimates its backlog from it
-  WorkerCost since_report;
-  std::int64_t reported_cpu_ns = thread_cpu_ns();
   while (worker.queue.pop_batch(batch, report)) {
-    report = {};
     const std::int64_t taken_ns = steady_now_ns();
     const ServedModel served = models_.current();  // one model for the whole batch
     const core::Model* model = served.model.get();
-    runnable.clear();
-    std::size_t i = 0;
-    // Entries are handled in queue order; an unregister flushes the windows before it.
-    const auto flush = [&] {
-      if (runnable.empty()) return;
-      const core::FeatureSpec& spec = model->spec();
-      const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
-      const auto per_window = static_cast<std::size_t>(spec.features_per_window());
-      const auto frames = static_cast<std::size_t>(spec.frames);
-      const bool limited = options_.sensor_view.applies_to(spec.preset);
-      features.resize(per_window * runnable.size());
-      for (std::size_t b = 0; b < runnable.size(); ++b) {
-        const WindowRequest& r = *runnable[b];
-        const std::size_t first = r.scenes.size() - frames;
-        for (std::size_t f = 0; f < frames; ++f) {
-          const std::span<float> out =
-              std::span<float>(features).subspan(b * per_window + f * per_frame, per_frame);
-          if (limited) {  // the sensor view edits a copy; otherwise the window's own Scene
-            core::Scene scene = r.scenes[first + f];
-            apply_sensor_view(options_.sensor_view, scene);
-            core::encode_scene(spec, scene, out);
-          } else {
-            core::encode_scene(spec, r.scenes[first + f], out);
-          }
-        }
-      }
-      if (workspace_model != model ||
-          workspace.max_batch() < static_cast<Eigen::Index>(options_.max_batch)) {
-        workspace = model->make_workspace(static_cast<Eigen::Index>(options_.max_batch));
-        workspace_model = model;
-      }
-      const auto outputs_per_window = static_cast<std::size_t>(model->num_outputs());
-      outputs.resize(outputs_per_window * runnable.size());
-      const auto n = static_cast<Eigen::Index>(runnable.size());
-      Eigen::Index recomputed = 0;
-      bool reduced = false;
-      switch (served_precision(*model, options_.precision)) {
-        case Precision::kInt8:
-          reduced = model->predict_int8(features.data(), n, workspace, outputs.data(),
-                                        core::kInt8RefineBand, &recomputed);
-          break;
-        case Precision::kBf16:
-          reduced = model->predict_bf16(features.data(), n, workspace, outputs.data(),
-                                        core::kBf16RefineBand, &recomputed);
-          break;
-        case Precision::kFp32:
-          break;
-      }
-      if (reduced) {
-        counters_.recomputed_fp32.fetch_add(static_cast<std::uint64_t>(recomputed),
-                                            std::memory_order_relaxed);
-      } else {
-        model->predict(features.data(), n, workspace, outputs.data());
-      }
-      const std::int64_t inferred_ns = steady_now_ns();
-      intents.resize(runnable.size());
-      for (std::size_t b = 0; b < runnable.size(); ++b) {
-        const WindowRequest& r = *runnable[b];
-        const float* row = outputs.data() + b * outputs_per_window;
-        Intent& intent = intents[b];
-        intent.ego_id = r.ego_id;
-        intent.segment_id = r.segment_id;
-        intent.source_time_ns = r.source_time_ns;
-        intent.frame = r.frame;
-        intent.change_probability = model->change_probability(row);
-        intent.change = worker.decisions.decide(r.ego_id, model->decision(),
-                                                static_cast<double>(intent.change_probability));
-        intent.left_probability = outputs_per_window == 3 ? row[1] : -1.0F;
-        intent.right_probability = outputs_per_window == 3 ? row[2] : -1.0F;
-        std::uint8_t present = 0;
-        core::Scene last = r.scenes.back();
-        if (limited) apply_sensor_view(options_.sensor_view, last);
-        for (std::size_t role = 0; role < last.neighbours.size(); ++role) {
-          if (last.neighbours[role]) present = static_cast<std::uint8_t>(present | (1U << role));
-        }
-        intent.roles_present = present;
-        intent.receive_ns = r.receive_ns;
-        intent.written_ns = r.written_ns;
-        intent.queued_ns = r.queued_ns;
-        intent.batch_taken_ns = taken_ns;
-        intent.batch_inferred_ns = inferred_ns;
-        intent.model = model;
-      }
-      sink_.publish(worker.index, intents);
+    const auto serve_runnable = [&] {
+      if (model == nullptr || runnable.empty()) return;
+      sink_.publish(worker.index, server.serve(*model, runnable, worker.decisions, taken_ns));
       counters_.windows.fetch_add(runnable.size(), std::memory_order_relaxed);
       runnable.clear();
     };
-    for (i = 0; i < batch.size(); ++i) {
-      QueueEntry& entry = batch[i];
+    // Entries are handled in queue order; an unregister serves the windows before it first.
+    for (const QueueEntry& entry : batch) {
       if (entry.kind == QueueEntry::Kind::kUnregister) {
-        if (model != nullptr) flush();
+        serve_runnable();
         worker.decisions.forget(entry.request.ego_id);
         sink_.unregister(worker.index, entry.request.ego_id, entry.request.segment_id);
-        continue;
-      }
-      if (model == nullptr) {
+      } else if (model == nullptr) {
         counters_.no_model.fetch_add(1, std::memory_order_relaxed);
-        continue;
-      }
-      const core::FeatureSpec& spec = model->spec();
-      const bool needs_lanes = spec.needs_lane_geometry();
-      // A window built for another model's frames (around a swap) it cannot be given.
-      if (entry.request.scenes.size() < static_cast<std::size_t>(spec.frames) ||
-          entry.request.stride != spec.frame_stride ||
-          (needs_lanes && !entry.request.has_lane_geometry)) {
+      } else if (!buildable(entry.request, *model)) {
         counters_.unbuildable.fetch_add(1, std::memory_order_relaxed);
-        continue;
+      } else {
+        runnable.push_back(&entry.request);
       }
-      runnable.push_back(&entry.request);
     }
-    if (model != nullptr) flush();
+    serve_runnable();
     counters_.batches.fetch_add(1, std::memory_order_relaxed);
-    since_report.wall += std::chrono::nanoseconds(steady_now_ns() - taken_ns);
-    since_report.entries += batch.size();
-    if (since_report.wall >= kCostReportPeriod) {
-      const std::int64_t cpu_ns = thread_cpu_ns();
-      since_report.cpu = std::chrono::nanoseconds(cpu_ns - reported_cpu_ns);
-      reported_cpu_ns = cpu_ns;
-      report = std::exchange(since_report, WorkerCost{});
-    }
+    report = meter.after_batch(std::chrono::nanoseconds(steady_now_ns() - taken_ns), batch.size());
   }
 }
 

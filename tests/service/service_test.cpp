@@ -455,9 +455,10 @@ TEST(Service, DeadlineMissesAreCountedWhenInputStopsAndATighterReaderDoesNotMatc
   // Now vehicles that go silent without unregistering: the deadline is missed until eviction.
   lanecast::testing::StateWriter writer(test_domain(), partition, 1);
   const std::size_t before = collector.count();
-  const std::uint64_t unregistered_before = service.figures().unregistered;
   write_in_real_time(writer, 9001, 8, 77);
   ASSERT_TRUE(collector.wait_for(before + 12, 5.0));  // 3 egos x frames 5..8
+  // (read after the writes: the replay's egos, gone at its end, were unregistered long before)
+  const std::uint64_t unregistered_before = service.figures().unregistered;
   // Each of the three silent egos misses at least once before its eviction (1.5 s of silence).
   EXPECT_TRUE(wait_until([&] { return service.figures().deadline_missed >= 3; }, 5.0))
       << service.figures().deadline_missed;
