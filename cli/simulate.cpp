@@ -36,73 +36,42 @@ const std::vector<OptionSpec> kSimulateOptions = {
     {"force", false, "write into a folder that is not empty"},
     {"help", false, "show this help"},
 };
-}  // namespace
-
-int run_simulate(const std::vector<std::string>& argv) {
-  const std::string usage = "lanecast simulate --out DIR [--recordings K] [--seed S] [options]";
-  core::Result<Args> args = Args::parse(argv, kSimulateOptions);
-  if (!args) return fail("simulate", args.status(), kExitUsage);
-  if (args->has("help")) {
-    std::printf("%s", format_help(usage,
-                                  "Simulates highway traffic (IDM car following, MOBIL lane "
-                                  "changes with keep-right, lateral motion calibrated to "
-                                  "published measurements: docs/simulation.md) and writes "
-                                  "highD-format recordings of a 420 m window, like a drone's "
-                                  "view.",
-                                  kSimulateOptions)
-                          .c_str());
-    return kExitOk;
-  }
-  if (!args->positional().empty()) {
-    return fail(
-        "simulate",
-        core::Status::invalid_argument("unexpected argument '" + args->positional().front() +
-                                       "' (usage: " + usage + ")"),
-        kExitUsage);
-  }
-  const std::string out = *args->string("out", "");
-  if (out.empty())
-    return fail("simulate", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
-  core::Result<int> count = args->integer("recordings", 16, 1, 999);
-  core::Result<int> first_id = args->integer("first-id", 1, 1, 9000);
-  core::Result<std::uint64_t> seed = args->seed("seed", 1);
-  core::Result<double> minutes = args->number("minutes", 17.0, 0.1, 240.0);
-  core::Result<int> location = args->integer("location", 0, 1, core::kSimulatedLocations);
-  core::Result<int> lanes = args->integer("lanes", 0, 2, 3);
-  core::Result<double> flow = args->number("flow", 0.0, 1.0, 8000.0);
-  core::Result<double> trucks = args->number("truck-share", -1.0, 0.0, 1.0);
+// One plan per recording from the options: the location's defaults, then what was given.
+core::Result<std::vector<core::RecordingPlan>> recording_plans(const Args& args) {
+  core::Result<int> count = args.integer("recordings", 16, 1, 999);
+  core::Result<int> first_id = args.integer("first-id", 1, 1, 9000);
+  core::Result<std::uint64_t> seed = args.seed("seed", 1);
+  core::Result<double> minutes = args.number("minutes", 17.0, 0.1, 240.0);
+  core::Result<int> location = args.integer("location", 0, 1, core::kSimulatedLocations);
+  core::Result<int> lanes = args.integer("lanes", 0, 2, 3);
+  core::Result<double> flow = args.number("flow", 0.0, 1.0, 8000.0);
+  core::Result<double> trucks = args.number("truck-share", -1.0, 0.0, 1.0);
   const core::LaneChangeMix mix_defaults;
-  core::Result<double> aborted =
-      args->number("aborted-share", mix_defaults.aborted_share, 0.0, 0.5);
+  core::Result<double> aborted = args.number("aborted-share", mix_defaults.aborted_share, 0.0, 0.5);
   core::Result<double> fragmented =
-      args->number("fragmented-share", mix_defaults.fragmented_share, 0.0, 1.0);
-  core::Result<double> warmup = args->number("warmup", 200.0, 0.0, 3600.0);
-  core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
-  for (const core::Status& s :
-       {count.status(), first_id.status(), seed.status(), minutes.status(), location.status(),
-        lanes.status(), flow.status(), trucks.status(), aborted.status(), fragmented.status(),
-        warmup.status(), jobs.status()}) {
-    if (!s.is_ok()) return fail("simulate", s, kExitUsage);
+      args.number("fragmented-share", mix_defaults.fragmented_share, 0.0, 1.0);
+  core::Result<double> warmup = args.number("warmup", 200.0, 0.0, 3600.0);
+  for (const core::Status& s : {count.status(), first_id.status(), seed.status(), minutes.status(),
+                                location.status(), lanes.status(), flow.status(), trucks.status(),
+                                aborted.status(), fragmented.status(), warmup.status()}) {
+    if (!s.is_ok()) return s;
   }
   double limit_kmh = 0.0;  // 0: by location
-  if (args->has("speed-limit")) {
-    const std::string v = *args->string("speed-limit", "");
+  if (args.has("speed-limit")) {
+    const std::string v = *args.string("speed-limit", "");
     if (v == "none") {
       limit_kmh = -1.0;
     } else {
-      core::Result<double> l = args->number("speed-limit", 0.0, 40.0, 250.0);
-      if (!l)
-        return fail("simulate",
-                    core::Status::invalid_argument(
-                        "--speed-limit: expected km/h in 40..250 or 'none', got '" + v + "'"),
-                    kExitUsage);
+      core::Result<double> l = args.number("speed-limit", 0.0, 40.0, 250.0);
+      if (!l) {
+        return core::Status::invalid_argument(
+            "--speed-limit: expected km/h in 40..250 or 'none', got '" + v + "'");
+      }
       limit_kmh = *l;
     }
   }
   if (*first_id + *count - 1 > 9999) {
-    return fail("simulate",
-                core::Status::invalid_argument("--first-id + --recordings: ids must stay <= 9999"),
-                kExitUsage);
+    return core::Status::invalid_argument("--first-id + --recordings: ids must stay <= 9999");
   }
 
   std::vector<core::RecordingPlan> plans;
@@ -118,27 +87,33 @@ int run_simulate(const std::vector<std::string>& argv) {
     if (limit_kmh < 0.0) plan.simulation.speed_limit_mps = -1.0;
     if (limit_kmh > 0.0) plan.simulation.speed_limit_mps = limit_kmh / 3.6;
     plan.simulation.lane_change_mix = {*aborted, *fragmented};
-    if (const core::Status s = plan.validate(); !s.is_ok()) return fail("simulate", s, kExitUsage);
+    if (const core::Status s = plan.validate(); !s.is_ok()) return s;
     plans.push_back(plan);
   }
 
+  return plans;
+}
+
+// The output folder: made when missing; one that is not empty only with --force.
+core::Status prepare_output(const std::string& out, bool force) {
   std::error_code ec;
   if (std::filesystem::exists(out, ec)) {
     if (!std::filesystem::is_directory(out, ec)) {
-      return fail("simulate", core::Status::invalid_argument(out + " exists and is not a folder"),
-                  kExitUsage);
+      return core::Status::invalid_argument(out + " exists and is not a folder");
     }
-    if (!std::filesystem::is_empty(out, ec) && !args->has("force")) {
-      return fail(
-          "simulate",
-          core::Status::invalid_argument(out + " is not empty: give --force to write into it"),
-          kExitUsage);
+    if (!std::filesystem::is_empty(out, ec) && !force) {
+      return core::Status::invalid_argument(out + " is not empty: give --force to write into it");
     }
   }
   std::filesystem::create_directories(out, ec);
-  if (ec) return fail("simulate", core::Status::io_error(out + ": " + ec.message()));
+  if (ec) return core::Status::io_error(out + ": " + ec.message());
+  return core::Status::ok();
+}
 
-  // Recordings are independent: simulate them in parallel and write each as soon as it is done.
+// Recordings are independent: simulates them on `jobs` threads and writes each as soon as it is
+// done, with a line about it. The first error, if any.
+core::Status simulate_all(const std::vector<core::RecordingPlan>& plans, const std::string& out,
+                          int jobs) {
   std::atomic<std::size_t> next{0};
   std::mutex mutex;
   core::Status first_error;
@@ -167,12 +142,50 @@ int run_simulate(const std::vector<std::string>& argv) {
     }
   };
   std::vector<std::thread> threads;
-  for (int j = 0; j < std::min<int>(*jobs, static_cast<int>(plans.size())); ++j)
+  for (int j = 0; j < std::min<int>(jobs, static_cast<int>(plans.size())); ++j)
     threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
-  if (!first_error.is_ok()) return fail("simulate", first_error);
+  if (!first_error.is_ok()) return first_error;
   std::printf("wrote %zu recordings to %s: %d vehicles, %d lane changes\n", plans.size(),
               out.c_str(), vehicles, changes);
+  return core::Status::ok();
+}
+
+}  // namespace
+
+int run_simulate(const std::vector<std::string>& argv) {
+  const std::string usage = "lanecast simulate --out DIR [--recordings K] [--seed S] [options]";
+  core::Result<Args> args = Args::parse(argv, kSimulateOptions);
+  if (!args) return fail("simulate", args.status(), kExitUsage);
+  if (args->has("help")) {
+    std::printf("%s", format_help(usage,
+                                  "Simulates highway traffic (IDM car following, MOBIL lane "
+                                  "changes with keep-right, lateral motion calibrated to "
+                                  "published measurements: docs/simulation.md) and writes "
+                                  "highD-format recordings of a 420 m window, like a drone's "
+                                  "view.",
+                                  kSimulateOptions)
+                          .c_str());
+    return kExitOk;
+  }
+  if (!args->positional().empty()) {
+    return fail(
+        "simulate",
+        core::Status::invalid_argument("unexpected argument '" + args->positional().front() +
+                                       "' (usage: " + usage + ")"),
+        kExitUsage);
+  }
+  const std::string out = *args->string("out", "");
+  if (out.empty())
+    return fail("simulate", core::Status::invalid_argument("--out DIR is required"), kExitUsage);
+  core::Result<int> jobs = args->integer("jobs", 2, 1, 64);
+  if (!jobs) return fail("simulate", jobs.status(), kExitUsage);
+  core::Result<std::vector<core::RecordingPlan>> plans = recording_plans(*args);
+  if (!plans) return fail("simulate", plans.status(), kExitUsage);
+  if (core::Status s = prepare_output(out, args->has("force")); !s.is_ok()) {
+    return fail("simulate", s, s.code() == core::StatusCode::kIoError ? kExitFailed : kExitUsage);
+  }
+  if (core::Status s = simulate_all(*plans, out, *jobs); !s.is_ok()) return fail("simulate", s);
   return kExitOk;
 }
 
