@@ -311,6 +311,56 @@ std::vector<float> score_samples(const core::Model& model, const core::SampleSet
   return scores;
 }
 
+namespace {
+
+// Everything `lanecast train` is asked for, checked.
+struct TrainInputs {
+  std::vector<std::filesystem::path> dirs;
+  core::FeatureSpec spec;
+  core::RoleSource roles{};
+  core::SplitOptions split;
+  std::vector<int> only;
+  core::TrainOptions train;
+  WarningOptions warning;
+  Sensing sensing;
+};
+
+core::Result<TrainInputs> train_inputs(const Args& args) {
+  core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(args);
+  core::Result<core::FeatureSpec> spec = spec_from_args(args);
+  core::Result<core::RoleSource> roles = role_source_from_args(args);
+  core::Result<core::SplitOptions> split = split_options(args);
+  core::Result<std::vector<int>> only = recording_ids(args);
+  core::Result<core::TrainOptions> to = train_options_from(args);
+  core::Result<WarningOptions> warning = warning_options(args);
+  core::Result<Sensing> sensing = sensing_from_args(args);
+  for (const core::Status& s : {dirs.status(), spec.status(), roles.status(), split.status(),
+                                only.status(), to.status(), warning.status(), sensing.status()}) {
+    if (!s.is_ok()) return s;
+  }
+  return TrainInputs{*dirs, *spec, *roles, *split, *only, *to, *warning, *sensing};
+}
+
+void print_plan(const TrainInputs& in, const Dataset& data, std::size_t train,
+                std::size_t validation, std::size_t test) {
+  std::printf(
+      "data: %zu recordings, %zu windows (%zu lane changes); train %zu, validation %zu, test %zu "
+      "(split by %s)\n",
+      data.recordings.size(), data.samples.size(), data.samples.count_label(1), train, validation,
+      test, in.split.kind == core::SplitKind::kRecording ? "recording" : "window");
+  const core::TrainOptions& to = in.train;
+  std::printf(
+      "model: %s, %td features x %d frames, %d x LSTM(%d, %s) + dense %d + %s, %d epochs, batch "
+      "%d, RMSprop lr %g, dropout %g\n",
+      in.spec.preset.c_str(), in.spec.features_per_frame(), in.spec.frames, to.lstm_layers,
+      static_cast<int>(to.units), to.activation == core::Activation::kRelu ? "relu" : "tanh",
+      static_cast<int>(to.dense_units),
+      to.output == core::OutputKind::kThreeClass ? "softmax(3)" : "sigmoid", to.epochs, to.batch,
+      to.learning_rate, to.dropout);
+}
+
+}  // namespace
+
 int run_train(const std::vector<std::string>& argv) {
   const std::vector<OptionSpec> options = train_options();
   const std::string usage =
@@ -332,61 +382,40 @@ int run_train(const std::vector<std::string>& argv) {
     return fail("train",
                 core::Status::invalid_argument("--out FILE is required (usage: " + usage + ")"),
                 kExitUsage);
-  core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(*args);
-  core::Result<core::FeatureSpec> spec = spec_from_args(*args);
-  core::Result<core::RoleSource> roles = role_source_from_args(*args);
-  core::Result<core::SplitOptions> split = split_options(*args);
-  core::Result<std::vector<int>> only = recording_ids(*args);
-  core::Result<core::TrainOptions> to = train_options_from(*args);
-  core::Result<WarningOptions> warning = warning_options(*args);
-  core::Result<Sensing> sensing = sensing_from_args(*args);
-  for (const core::Status& s : {dirs.status(), spec.status(), roles.status(), split.status(),
-                                only.status(), to.status(), warning.status(), sensing.status()}) {
-    if (!s.is_ok()) return fail("train", s, kExitUsage);
-  }
+  core::Result<TrainInputs> in = train_inputs(*args);
+  if (!in) return fail("train", in.status(), kExitUsage);
 
   core::SampleOptions so;
-  so.spec = *spec;
-  so.roles = *roles;
-  so.seed = to->seed;
-  so.warning_horizon_s = warning->horizon_s;
-  if (warning->horizon_s > 0.0) so.keep_stride_frames = warning->stride;
-  core::Result<Dataset> data = load_dataset(*dirs, *only, *sensing, so, *split);
+  so.spec = in->spec;
+  so.roles = in->roles;
+  so.seed = in->train.seed;
+  so.warning_horizon_s = in->warning.horizon_s;
+  if (in->warning.horizon_s > 0.0) so.keep_stride_frames = in->warning.stride;
+  core::Result<Dataset> data = load_dataset(in->dirs, in->only, in->sensing, so, in->split);
   if (!data) return fail("train", data.status());
   const core::SampleSet train = data->samples.subset(data->split.train);
   const core::SampleSet validation = data->samples.subset(data->split.validation);
   const core::SampleSet test = data->samples.subset(data->split.test);
-  std::printf(
-      "data: %zu recordings, %zu windows (%zu lane changes); train %zu, validation %zu, test %zu "
-      "(split by %s)\n",
-      data->recordings.size(), data->samples.size(), data->samples.count_label(1), train.size(),
-      validation.size(), test.size(),
-      split->kind == core::SplitKind::kRecording ? "recording" : "window");
-  std::printf(
-      "model: %s, %td features x %d frames, %d x LSTM(%d, %s) + dense %d + %s, %d epochs, batch "
-      "%d, RMSprop lr %g, dropout %g\n",
-      spec->preset.c_str(), spec->features_per_frame(), spec->frames, to->lstm_layers,
-      static_cast<int>(to->units), to->activation == core::Activation::kRelu ? "relu" : "tanh",
-      static_cast<int>(to->dense_units),
-      to->output == core::OutputKind::kThreeClass ? "softmax(3)" : "sigmoid", to->epochs, to->batch,
-      to->learning_rate, to->dropout);
+  print_plan(*in, *data, train.size(), validation.size(), test.size());
 
   double train_s = 0.0;
   std::size_t windows_seen = 0;
   core::Result<core::TrainResult> trained =
-      train_printing(train, validation, *to, args->has("quiet"), train_s, windows_seen);
+      train_printing(train, validation, in->train, args->has("quiet"), train_s, windows_seen);
   if (!trained) return fail("train", trained.status());
 
+  // The model file: its network and provenance, test vectors, and the decision rule chosen on
+  // the validation recordings; then the held-out figures.
   core::ModelDefinition def;
-  def.name = *args->string("name", spec->preset);
+  def.name = *args->string("name", in->spec.preset);
   def.version = *args->string("version", "1");
-  def.spec = *spec;
+  def.spec = in->spec;
   def.normalisation = trained->normalisation;
   def.network = trained->network;
   def.decision = core::DecisionRule::threshold(0.5);
-  def.provenance =
-      provenance_of(argv, *dirs, *split, data->split, *to, *trained, *warning, train_s);
-  def.provenance["sensing"] = sensing->to_json();
+  def.provenance = provenance_of(argv, in->dirs, in->split, data->split, in->train, *trained,
+                                 in->warning, train_s);
+  def.provenance["sensing"] = in->sensing.to_json();
   const core::SampleSet& vector_source = test.size() > 0         ? test
                                          : validation.size() > 0 ? validation
                                                                  : train;
@@ -397,14 +426,13 @@ int run_train(const std::vector<std::string>& argv) {
   if (!model) return fail("train", model.status());
   core::Result<core::DecisionRule> rule =
       choose_decision(**model, recordings_of(data->recordings, data->split.validation_recordings),
-                      *sensing, *warning);
+                      in->sensing, in->warning);
   if (!rule) return fail("train", rule.status());
   def.decision = *rule;
   model = core::Model::create(def);
   if (!model) return fail("train", model.status());
-
-  def.metrics = held_out_metrics(**model, *data, validation, test, *sensing,
-                                 warning->horizon_s > 0.0, to->seed);
+  def.metrics = held_out_metrics(**model, *data, validation, test, in->sensing,
+                                 in->warning.horizon_s > 0.0, in->train.seed);
   if (const core::Status s = core::save_model(def, out); !s.is_ok()) return fail("train", s);
   std::printf("trained in %.1f s (%.0f windows/s), best epoch %d of %zu%s; wrote %s\n", train_s,
               static_cast<double>(windows_seen) / train_s, trained->best_epoch,
