@@ -29,6 +29,68 @@ std::vector<OptionSpec> replay_options() {
 
 }  // namespace
 
+namespace {
+
+core::Result<clients::ReplayOptions> replay_options_from(const Args& args) {
+  clients::ReplayOptions options;
+  const core::Result<std::string> speed = args.string("speed", "1");
+  if (!speed) return speed.status();
+  if (*speed == "max") {
+    options.speed = 0.0;
+  } else {
+    const core::Result<double> factor = args.number("speed", 1.0, 0.01, 10000.0);
+    if (!factor) return factor.status();
+    options.speed = *factor;
+  }
+  options.partitions = args.all("partition");
+  const core::Result<int> domain = args.integer("domain", -1, -1, 230);
+  const core::Result<int> segment = args.integer("segment", 1, 0, 1 << 30);
+  const core::Result<int> from = args.integer("from-frame", 1, 1, 1 << 30);
+  const core::Result<int> to = args.integer("to-frame", 0, 0, 1 << 30);
+  const core::Result<double> wait = args.number("wait", 10.0, 0.0, 3600.0);
+  for (const core::Status& s :
+       {domain.status(), segment.status(), from.status(), to.status(), wait.status()}) {
+    if (!s.is_ok()) return s;
+  }
+  options.domain_id = *domain;
+  options.segment_id = static_cast<std::uint32_t>(*segment);
+  options.first_frame = *from;
+  options.last_frame = *to;
+  options.wait_for_reader_s = *wait;
+  return options;
+}
+
+// The recording asked for, else the folder's first; a usage error is said as one.
+core::Result<int> recording_id(const Args& args, const std::filesystem::path& dir,
+                               bool& usage_error) {
+  usage_error = args.has("recording");
+  if (usage_error) return args.integer("recording", 1, 1, 9999);
+  const core::Result<std::vector<int>> ids = core::list_recordings(dir);
+  if (!ids) return ids.status();
+  if (ids->empty()) return core::Status::not_found(dir.string() + ": no highD recordings");
+  return ids->front();
+}
+
+// The recording as the sensing profile would have it received, said on stdout; and what lanecastd
+// needs for its live path to see the sensor view the offline path does.
+void apply_replay_sensing(const Sensing& sensing, core::Recording& recording) {
+  if (sensing.profile.cycle_s > 0.0) {
+    recording = core::sense_recording(recording, sensing.profile, sensing.seed);
+    std::printf("replay: as sensed by %s (seed %llu)\n", sensing.profile.name.c_str(),
+                static_cast<unsigned long long>(sensing.seed));
+  }
+  if (sensing.profile.limits_view()) {
+    // Which neighbours an ego's own radar sees is the service's sensor view, not the states.
+    std::printf(
+        "replay: serve with lanecastd --sensor_view.enabled=true --sensor_view.range_m=%g "
+        "--sensor_view.field_of_view_deg=%g (and the model's preset in "
+        "sensor_view.presets) for the live path to see what the offline one does\n",
+        sensing.profile.range_m, sensing.profile.field_of_view_deg);
+  }
+}
+
+}  // namespace
+
 int run_replay(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast replay DIR [--recording N] [--speed 1|10|max] [--partition P] [--domain D]";
@@ -51,69 +113,23 @@ int run_replay(const std::vector<std::string>& argv) {
                 core::Status::invalid_argument("expected one data folder (usage: " + usage + ")"),
                 kExitUsage);
   }
-  clients::ReplayOptions options;
-  const core::Result<std::string> speed = args->string("speed", "1");
-  if (!speed) return fail("replay", speed.status(), kExitUsage);
-  if (speed.value() == "max") {
-    options.speed = 0.0;
-  } else {
-    const core::Result<double> factor = args->number("speed", 1.0, 0.01, 10000.0);
-    if (!factor) return fail("replay", factor.status(), kExitUsage);
-    options.speed = factor.value();
-  }
-  options.partitions = args->all("partition");
-  const core::Result<int> domain = args->integer("domain", -1, -1, 230);
-  const core::Result<int> segment = args->integer("segment", 1, 0, 1 << 30);
-  const core::Result<int> from = args->integer("from-frame", 1, 1, 1 << 30);
-  const core::Result<int> to = args->integer("to-frame", 0, 0, 1 << 30);
-  const core::Result<double> wait = args->number("wait", 10.0, 0.0, 3600.0);
-  for (const core::Status& s :
-       {domain.status(), segment.status(), from.status(), to.status(), wait.status()}) {
-    if (!s.is_ok()) return fail("replay", s, kExitUsage);
-  }
-  options.domain_id = domain.value();
-  options.segment_id = static_cast<std::uint32_t>(segment.value());
-  options.first_frame = from.value();
-  options.last_frame = to.value();
-  options.wait_for_reader_s = wait.value();
-
+  const core::Result<clients::ReplayOptions> options = replay_options_from(*args);
+  if (!options) return fail("replay", options.status(), kExitUsage);
   const std::filesystem::path dir = args->positional()[0];
-  int id = 0;
-  if (args->has("recording")) {
-    const core::Result<int> r = args->integer("recording", 1, 1, 9999);
-    if (!r) return fail("replay", r.status(), kExitUsage);
-    id = r.value();
-  } else {
-    const core::Result<std::vector<int>> ids = core::list_recordings(dir);
-    if (!ids) return fail("replay", ids.status());
-    if (ids.value().empty()) {
-      return fail("replay", core::Status::not_found(dir.string() + ": no highD recordings"));
-    }
-    id = ids.value().front();
-  }
+  bool usage_error = false;
+  const core::Result<int> id = recording_id(*args, dir, usage_error);
+  if (!id) return fail("replay", id.status(), usage_error ? kExitUsage : kExitFailed);
   const core::Result<Sensing> sensing = sensing_from_args(*args);
   if (!sensing) return fail("replay", sensing.status(), kExitUsage);
-  core::Result<core::Recording> recording = core::read_recording(dir, id);
+  core::Result<core::Recording> recording = core::read_recording(dir, *id);
   if (!recording) return fail("replay", recording.status());
-  if (sensing->profile.cycle_s > 0.0) {
-    *recording = core::sense_recording(*recording, sensing->profile, sensing->seed);
-    std::printf("replay: as sensed by %s (seed %llu)\n", sensing->profile.name.c_str(),
-                static_cast<unsigned long long>(sensing->seed));
-  }
-  if (sensing->profile.limits_view()) {
-    // Which neighbours an ego's own radar sees is the service's sensor view, not the states.
-    std::printf(
-        "replay: serve with lanecastd --sensor_view.enabled=true --sensor_view.range_m=%g "
-        "--sensor_view.field_of_view_deg=%g (and the model's preset in "
-        "sensor_view.presets) for the live path to see what the offline one does\n",
-        sensing->profile.range_m, sensing->profile.field_of_view_deg);
-  }
-  std::printf("replay: recording %02d (%d frames, %zu vehicles) at %s\n", id,
+  apply_replay_sensing(*sensing, *recording);
+  std::printf("replay: recording %02d (%d frames, %zu vehicles) at %s\n", *id,
               recording->num_frames(), recording->tracks.size(),
-              options.speed == 0.0 ? "max speed" : (std::to_string(options.speed) + "x").c_str());
+              options->speed == 0.0 ? "max speed" : (std::to_string(options->speed) + "x").c_str());
   std::fflush(stdout);
   core::Result<clients::ReplayReport> report =
-      clients::replay_recording(*recording, options, [&](int frames) {
+      clients::replay_recording(*recording, *options, [&](int frames) {
         std::printf("replay: %d of %d frames\n", frames, recording->num_frames());
         std::fflush(stdout);
       });
