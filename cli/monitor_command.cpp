@@ -2,11 +2,12 @@
 // scores them against its real lane changes.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
+#include <filesystem>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "clients/monitor.hpp"
+#include "core/data/highd_io.hpp"
 #include "core/data/number_text.hpp"
 
 namespace lanecast::cli {
@@ -72,6 +73,76 @@ void print_score(const std::string& model, const nlohmann::json& s) {
 
 }  // namespace
 
+namespace {
+
+core::Result<clients::MonitorOptions> monitor_options(const Args& args) {
+  const auto deadline = args.number("deadline", 0.0, 0.0, 60000.0);
+  const auto duration = args.number("duration", 0.0, 0.0, 86400.0);
+  const auto idle = args.number("idle-exit", 0.0, 0.0, 3600.0);
+  const auto wait = args.number("wait", 30.0, 0.1, 3600.0);
+  const auto domain = args.integer("domain", -1, -1, 230);
+  const auto tolerance = args.number("tolerance", 0.5, 0.0, 10.0);
+  for (const core::Status& s : {deadline.status(), duration.status(), idle.status(), wait.status(),
+                                domain.status(), tolerance.status()}) {
+    if (!s.is_ok()) return s;
+  }
+  clients::MonitorOptions o;
+  o.requested_deadline_ms = *deadline;
+  o.exclusive = args.has("exclusive");
+  o.duration_s = *duration;
+  o.idle_exit_s = *idle > 0.0 ? *idle : (o.duration_s > 0.0 ? 0.0 : 3.0);
+  o.wait_s = *wait;
+  o.domain_id = *domain;
+  o.partitions = args.all("partition");
+  o.score.tolerance_s = *tolerance;
+  if (args.has("log")) o.log_path = *args.string("log", "");
+  return o;
+}
+
+// --recording DIR/N: recording N of DIR. `usage_error` says whether a failure was the option's.
+core::Result<core::Recording> recording_to_score(const std::string& text, bool& usage_error) {
+  const std::filesystem::path spec = text;
+  int id = 0;
+  usage_error = !core::parse_int(spec.filename().string(), id) || id < 1;
+  if (usage_error) {
+    return core::Status::invalid_argument("--recording: expected DIR/N (e.g. data/sim/12), got '" +
+                                          spec.string() + "'");
+  }
+  return core::read_recording(spec.parent_path(), id);
+}
+
+void print_second(const clients::MonitorSecond& s) {
+  std::printf(
+      "monitor: t=%3.0f s  %5zu egos  %6llu intents/s  latency p50 %.2f ms p99 %.2f ms  model %s\n",
+      s.t_s, s.egos, static_cast<unsigned long long>(s.intents), s.p50_ms, s.p99_ms,
+      s.model.c_str());
+  std::fflush(stdout);
+}
+
+void print_monitor_report(const clients::MonitorReport& r, double tolerance_s) {
+  std::printf(
+      "monitor: %llu intents for %zu egos over %.1f s (%.0f/s); latency state write -> intent "
+      "receipt p50 %.2f ms, p99 %.2f ms, max %.2f ms; in the service p50 %.2f ms, p99 %.2f ms\n"
+      "monitor: deadline misses seen here %llu, out of order %llu; models:",
+      static_cast<unsigned long long>(r.intents), r.egos, r.seconds, r.rate, r.p50_ms, r.p99_ms,
+      r.max_ms, r.service_p50_ms, r.service_p99_ms,
+      static_cast<unsigned long long>(r.deadline_missed),
+      static_cast<unsigned long long>(r.out_of_order));
+  for (const auto& [model, n] : r.models) {
+    std::printf(" %s (%llu intents)", model.c_str(), static_cast<unsigned long long>(n));
+  }
+  std::printf("\n");
+  if (r.scores.empty()) return;
+  std::printf(
+      "monitor: live scores against the recording's lane changes (a frame within %.1f s of a "
+      "crossing should say 'change'; paper, windows at the crossing on real highD: CACC 92.43%%, "
+      "ACC 59.15%%):\n",
+      tolerance_s);
+  for (const auto& [model, s] : r.scores) print_score(model, s);
+}
+
+}  // namespace
+
 int run_monitor(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast monitor [--recording DIR/N] [--deadline MS] [--duration S] [--partition P]";
@@ -87,86 +158,35 @@ int run_monitor(const std::vector<std::string>& argv) {
                           .c_str());
     return kExitOk;
   }
-  clients::MonitorOptions o;
-  const auto deadline = args->number("deadline", 0.0, 0.0, 60000.0);
-  const auto duration = args->number("duration", 0.0, 0.0, 86400.0);
-  const auto idle = args->number("idle-exit", 0.0, 0.0, 3600.0);
-  const auto wait = args->number("wait", 30.0, 0.1, 3600.0);
-  const auto domain = args->integer("domain", -1, -1, 230);
-  const auto tolerance = args->number("tolerance", 0.5, 0.0, 10.0);
-  for (const core::Status& s : {deadline.status(), duration.status(), idle.status(), wait.status(),
-                                domain.status(), tolerance.status()}) {
-    if (!s.is_ok()) return fail("monitor", s, kExitUsage);
-  }
-  o.requested_deadline_ms = deadline.value();
-  o.exclusive = args->has("exclusive");
-  o.duration_s = duration.value();
-  o.idle_exit_s = idle.value() > 0.0 ? idle.value() : (o.duration_s > 0.0 ? 0.0 : 3.0);
-  o.wait_s = wait.value();
-  o.domain_id = domain.value();
-  o.partitions = args->all("partition");
-  o.score.tolerance_s = tolerance.value();
-  if (args->has("log")) o.log_path = args->string("log", "").value();
-
+  core::Result<clients::MonitorOptions> o = monitor_options(*args);
+  if (!o) return fail("monitor", o.status(), kExitUsage);
   core::Recording recording;
   if (args->has("recording")) {
-    const std::filesystem::path spec = args->string("recording", "").value();
-    int id = 0;
-    if (!core::parse_int(spec.filename().string(), id) || id < 1) {
-      return fail(
-          "monitor",
-          core::Status::invalid_argument("--recording: expected DIR/N (e.g. data/sim/12), got '" +
-                                         spec.string() + "'"),
-          kExitUsage);
-    }
-    core::Result<core::Recording> r = core::read_recording(spec.parent_path(), id);
-    if (!r) return fail("monitor", r.status());
-    recording = std::move(r.value());
-    o.recording = &recording;
+    bool usage_error = false;
+    core::Result<core::Recording> r =
+        recording_to_score(*args->string("recording", ""), usage_error);
+    if (!r) return fail("monitor", r.status(), usage_error ? kExitUsage : kExitFailed);
+    recording = std::move(*r);
+    o->recording = &recording;
   }
   const bool quiet = args->has("quiet");
   core::Result<clients::MonitorReport> report = clients::run_monitor(
-      o,
+      *o,
       [quiet](const clients::MonitorSecond& s) {
-        if (quiet) return;
-        std::printf(
-            "monitor: t=%3.0f s  %5zu egos  %6llu intents/s  latency p50 %.2f ms p99 %.2f ms  "
-            "model %s\n",
-            s.t_s, s.egos, static_cast<unsigned long long>(s.intents), s.p50_ms, s.p99_ms,
-            s.model.c_str());
-        std::fflush(stdout);
+        if (!quiet) print_second(s);
       },
       [](const std::string& event) {
         std::printf("monitor: HOT SWAP: %s\n", event.c_str());
         std::fflush(stdout);
       });
   if (!report) return fail("monitor", report.status());
-  const clients::MonitorReport& r = *report;
-  std::printf(
-      "monitor: %llu intents for %zu egos over %.1f s (%.0f/s); latency state write -> intent "
-      "receipt p50 %.2f ms, p99 %.2f ms, max %.2f ms; in the service p50 %.2f ms, p99 %.2f ms\n"
-      "monitor: deadline misses seen here %llu, out of order %llu; models:",
-      static_cast<unsigned long long>(r.intents), r.egos, r.seconds, r.rate, r.p50_ms, r.p99_ms,
-      r.max_ms, r.service_p50_ms, r.service_p99_ms,
-      static_cast<unsigned long long>(r.deadline_missed),
-      static_cast<unsigned long long>(r.out_of_order));
-  for (const auto& [model, n] : r.models) {
-    std::printf(" %s (%llu intents)", model.c_str(), static_cast<unsigned long long>(n));
-  }
-  std::printf("\n");
-  if (!r.scores.empty()) {
-    std::printf(
-        "monitor: live scores against the recording's lane changes (a frame within %.1f s of a "
-        "crossing should say 'change'; paper, windows at the crossing on real highD: CACC 92.43%%, "
-        "ACC 59.15%%):\n",
-        o.score.tolerance_s);
-    for (const auto& [model, s] : r.scores) print_score(model, s);
-  }
+  print_monitor_report(*report, o->score.tolerance_s);
   if (args->has("json")) {
-    const std::string path = args->string("json", "").value();
-    std::ofstream out(path);
-    out << r.to_json().dump(2) << "\n";
-    if (!out) return fail("monitor", core::Status::io_error("cannot write " + path));
+    if (core::Status s =
+            core::write_file(*args->string("json", ""), report->to_json().dump(2) + "\n");
+        !s.is_ok()) {
+      return fail("monitor", s);
+    }
   }
   return kExitOk;
 }
