@@ -181,7 +181,8 @@ void apply_activation(Eigen::ArrayBase<Derived>&& x, Activation activation) {
 }  // namespace
 
 // The forward pass shared by the FP32, BF16 and INT8 paths; they differ only in who multiplies
-// (at most one of bf16 and int8 is given).
+// (at most one of bf16 and int8 is given): the two products of each layer are their own steps
+// (project_inputs, add_recurrence), so the gate equations (cell_step) read as they are.
 struct LstmForwardPass {
   static void run(const LstmNetwork& network, const LstmBf16Weights* bf16,
                   const LstmInt8Weights* int8, const LstmPanels* panels, Eigen::Index frames,
@@ -190,25 +191,50 @@ struct LstmForwardPass {
     assert(frames >= 1 && batch >= 0);
     if (batch == 0) return;
     ws.reserve(network, frames, batch);  // a no-op once the buffers are large enough
-    const Eigen::Index f = network.input_size();
-    const Eigen::Index h = network.hidden_size();
-    const Eigen::Index b = batch;
-    const Eigen::Index t_count = frames;
-    const Activation act = network.cell_activation;
-    const Eigen::Index f_even = (f + 1) / 2 * 2;
-    const Eigen::Index h_even = (h + 1) / 2 * 2;
-    const Eigen::Index h_quad = (h + 3) / 4 * 4;
-    assert(int8 == nullptr || (bf16 == nullptr && act == Activation::kRelu));
-    const Bf16PackedMatrix* first_bf16 = bf16 != nullptr                       ? &bf16->w_ih.front()
-                                         : int8 != nullptr && int8->w_ih_first ? &*int8->w_ih_first
-                                                                               : nullptr;
+    LstmForwardPass pass(network, bf16, int8, panels, frames, batch, ws);
+    pass.load_inputs(windows);
+    for (std::size_t l = 0; l < network.lstm.size(); ++l) {
+      pass.project_inputs(l);
+      for (Eigen::Index t = 0; t < frames; ++t) {
+        if (t > 0) pass.add_recurrence(l, t);  // at t = 0 the state is zero: no recurrence
+        pass.cell_step(t);
+        pass.keep_reduced_copy(t);
+      }
+    }
+    pass.head(probabilities);
+  }
 
-    // The input arrives window-major (window b, frame t at (b*T + t)*F); the recurrence wants each
-    // step's columns together, so reorder to time-major: column t*B + b.
-    MatrixMap x(ws.x_.data(), f, t_count * b);
+  LstmForwardPass(const LstmNetwork& network, const LstmBf16Weights* bf16_weights,
+                  const LstmInt8Weights* int8_weights, const LstmPanels* fp32_panels,
+                  Eigen::Index frames, Eigen::Index batch, LstmWorkspace& workspace)
+      : net(network),
+        bf16(bf16_weights),
+        int8(int8_weights),
+        panels(fp32_panels),
+        ws(workspace),
+        f(network.input_size()),
+        h(network.hidden_size()),
+        b(batch),
+        t_count(frames),
+        f_even((f + 1) / 2 * 2),
+        h_even((h + 1) / 2 * 2),
+        h_quad((h + 3) / 4 * 4),
+        first_bf16(bf16 != nullptr                       ? &bf16->w_ih.front()
+                   : int8 != nullptr && int8->w_ih_first ? &*int8->w_ih_first
+                                                         : nullptr),
+        x(workspace.x_.data(), f, frames * batch),
+        hseq(workspace.hseq_.data(), h, frames * batch),
+        cell(workspace.cell_.data(), h, batch),
+        gates(workspace.gates_.data(), 4 * h, frames * batch) {
+    assert(int8 == nullptr || (bf16 == nullptr && net.cell_activation == Activation::kRelu));
+  }
+
+  // The input arrives window-major (window b, frame t at (b*T + t)*F); the recurrence wants each
+  // step's columns together, so reorder to time-major: column t*B + b. Inputs are clamped to
+  // +-kMaxLstmInput on the way (NaN becomes 0): no physical feature comes near the bound, and
+  // extreme finite inputs can then never overflow into a NaN probability.
+  void load_inputs(const float* windows) {
     const ConstMatrixMap in(windows, f, b * t_count);
-    // Inputs are clamped to +-kMaxLstmInput on the way (NaN becomes 0): no physical feature comes
-    // near the bound, and extreme finite inputs can then never overflow into a NaN probability.
     for (Eigen::Index w = 0; w < b; ++w) {
       for (Eigen::Index t = 0; t < t_count; ++t) {
         x.col(t * b + w) = in.col(w * t_count + t)
@@ -221,113 +247,122 @@ struct LstmForwardPass {
     }
     if (first_bf16 != nullptr)
       columns_to_bf16(x.data(), f, t_count * b, f, ws.x_bf16_.data(), f_even);
+  }
 
-    MatrixMap hseq(ws.hseq_.data(), h, t_count * b);
-    MatrixMap cell(ws.cell_.data(), h, b);
-    for (std::size_t l = 0; l < network.lstm.size(); ++l) {
-      const LstmLayerWeights& layer = network.lstm[l];
-      MatrixMap gates(ws.gates_.data(), 4 * h, t_count * b);
-      // Input projection of every step and window of this layer in one product. The reduced-
-      // precision products start from the bias in their stores (no pass over the gates to fill
-      // them); FP32 adds it after the product, as training's forward does, so that its results
-      // stay bit for bit.
-      if (int8 != nullptr && l > 0) {
-        gemm_int8_accumulate(int8->w_ih[l - 1], ws.h_u8_.data(), h_quad, ws.h_scale_.data(),
-                             t_count * b, gates.data(), 4 * h, layer.bias.data());
-      } else if (l == 0 && first_bf16 != nullptr) {
-        gemm_bf16_accumulate(*first_bf16, ws.x_bf16_.data(), f_even, t_count * b, gates.data(),
-                             4 * h, layer.bias.data());
-      } else if (bf16 != nullptr) {
-        gemm_bf16_accumulate(bf16->w_ih[l], ws.h_bf16_.data(), h_even, t_count * b, gates.data(),
-                             4 * h, layer.bias.data());
+  // gates = W_ih * (layer input) + bias, for every step and window of layer l in one product.
+  // The reduced-precision products start from the bias in their stores (no pass over the gates
+  // to fill them); FP32 adds it after the product, as training's forward does, so that its
+  // results stay bit for bit.
+  void project_inputs(std::size_t l) {
+    const LstmLayerWeights& layer = net.lstm[l];
+    const Eigen::Index columns = t_count * b;
+    if (int8 != nullptr && l > 0) {
+      gemm_int8_accumulate(int8->w_ih[l - 1], ws.h_u8_.data(), h_quad, ws.h_scale_.data(), columns,
+                           gates.data(), 4 * h, layer.bias.data());
+    } else if (l == 0 && first_bf16 != nullptr) {
+      gemm_bf16_accumulate(*first_bf16, ws.x_bf16_.data(), f_even, columns, gates.data(), 4 * h,
+                           layer.bias.data());
+    } else if (bf16 != nullptr) {
+      gemm_bf16_accumulate(bf16->w_ih[l], ws.h_bf16_.data(), h_even, columns, gates.data(), 4 * h,
+                           layer.bias.data());
+    } else {
+      const MatrixMap& input = l == 0 ? x : hseq;
+      if (small_gemm_fits(4 * h, columns)) {
+        gates.setZero();
+        if (panels != nullptr) {
+          small_gemm_accumulate(panels->w_ih[l], input.data(), layer.w_ih.cols(), columns,
+                                gates.data(), 4 * h);
+        } else {
+          small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, input.data(),
+                                layer.w_ih.cols(), columns, gates.data(), 4 * h);
+        }
       } else {
-        if (small_gemm_fits(4 * h, t_count * b)) {
-          gates.setZero();
-          const float* in_l = l == 0 ? x.data() : hseq.data();
-          if (panels != nullptr) {
-            small_gemm_accumulate(panels->w_ih[l], in_l, layer.w_ih.cols(), t_count * b,
-                                  gates.data(), 4 * h);
-          } else {
-            small_gemm_accumulate(layer.w_ih.data(), 4 * h, layer.w_ih.cols(), 4 * h, in_l,
-                                  layer.w_ih.cols(), t_count * b, gates.data(), 4 * h);
-          }
-        } else if (l == 0) {
-          gates.noalias() = layer.w_ih * x;
-        } else {
-          gates.noalias() = layer.w_ih * hseq;
-        }
-        gates.colwise() += layer.bias;
+        gates.noalias() = layer.w_ih * input;
       }
-
-      for (Eigen::Index t = 0; t < t_count; ++t) {
-        MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
-        MatrixMap h_t(hseq.data() + t * b * h, h, b);
-        if (t > 0) {  // at t = 0 the state is zero: no recurrence
-          if (int8 != nullptr) {
-            gemm_int8_accumulate(int8->w_hh[l], ws.h_u8_.data() + (t - 1) * b * h_quad, h_quad,
-                                 ws.h_scale_.data() + (t - 1) * b, b, g.data(), 4 * h);
-          } else if (bf16 != nullptr) {
-            gemm_bf16_accumulate(bf16->w_hh[l], ws.h_bf16_.data() + (t - 1) * b * h_even, h_even, b,
-                                 g.data(), 4 * h);
-          } else {
-            const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
-            if (small_gemm_fits(4 * h, b)) {
-              if (panels != nullptr) {
-                small_gemm_accumulate(panels->w_hh[l], h_prev.data(), h, b, g.data(), 4 * h);
-              } else {
-                small_gemm_accumulate(layer.w_hh.data(), 4 * h, h, 4 * h, h_prev.data(), h, b,
-                                      g.data(), 4 * h);
-              }
-            } else if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
-              g.col(0).noalias() += layer.w_hh * h_prev.col(0);
-            } else {
-              g.noalias() += layer.w_hh * h_prev;
-            }
-          }
-        }
-        // Gates i, f, o through the sigmoid, g through the cell activation, then the cell and
-        // the output: one AVX-512 pass per window where the CPU and the layer allow.
-        if (lstm_cell_fits(h)) {
-          lstm_cell_step(g.data(), h, b, t == 0, act == Activation::kRelu, cell.data(), h_t.data());
-        } else {
-          g.topRows(2 * h).array() = g.topRows(2 * h).array().logistic();
-          g.bottomRows(h).array() = g.bottomRows(h).array().logistic();
-          apply_activation(g.middleRows(2 * h, h).array(), act);
-          if (t == 0) {
-            cell.array() = g.topRows(h).array() * g.middleRows(2 * h, h).array();
-          } else {
-            cell.array() = g.middleRows(h, h).array() * cell.array() +
-                           g.topRows(h).array() * g.middleRows(2 * h, h).array();
-          }
-          h_t = cell;
-          apply_activation(h_t.array(), act);
-          h_t.array() *= g.bottomRows(h).array();
-        }
-        // The BF16 copy feeds the next step's recurrence and the next layer's input projection.
-        if (bf16 != nullptr)
-          columns_to_bf16(h_t.data(), h, b, h, ws.h_bf16_.data() + t * b * h_even, h_even);
-        if (int8 != nullptr) {
-          columns_to_u8(h_t.data(), h, b, h, ws.h_u8_.data() + t * b * h_quad, h_quad,
-                        ws.h_scale_.data() + t * b);
-        }
-      }
+      gates.colwise() += layer.bias;
     }
+  }
 
-    // Head on the last step's output of the last layer, in FP32.
+  // gates(t) += W_hh * h(t - 1).
+  void add_recurrence(std::size_t l, Eigen::Index t) {
+    MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
+    if (int8 != nullptr) {
+      gemm_int8_accumulate(int8->w_hh[l], ws.h_u8_.data() + (t - 1) * b * h_quad, h_quad,
+                           ws.h_scale_.data() + (t - 1) * b, b, g.data(), 4 * h);
+      return;
+    }
+    if (bf16 != nullptr) {
+      gemm_bf16_accumulate(bf16->w_hh[l], ws.h_bf16_.data() + (t - 1) * b * h_even, h_even, b,
+                           g.data(), 4 * h);
+      return;
+    }
+    const LstmLayerWeights& layer = net.lstm[l];
+    const MatrixMap h_prev(hseq.data() + (t - 1) * b * h, h, b);
+    if (small_gemm_fits(4 * h, b)) {
+      if (panels != nullptr) {
+        small_gemm_accumulate(panels->w_hh[l], h_prev.data(), h, b, g.data(), 4 * h);
+      } else {
+        small_gemm_accumulate(layer.w_hh.data(), 4 * h, h, 4 * h, h_prev.data(), h, b, g.data(),
+                              4 * h);
+      }
+    } else if (b == 1) {  // a matrix-vector product: Eigen's GEMV beats a one-column GEMM
+      g.col(0).noalias() += layer.w_hh * h_prev.col(0);
+    } else {
+      g.noalias() += layer.w_hh * h_prev;
+    }
+  }
+
+  // Gates i, f, o through the sigmoid, g through the cell activation; c = f * c + i * g and
+  // h = o * act(c). One AVX-512 pass per window where the CPU and the layer allow.
+  void cell_step(Eigen::Index t) {
+    MatrixMap g(gates.data() + t * b * 4 * h, 4 * h, b);
+    MatrixMap h_t(hseq.data() + t * b * h, h, b);
+    const Activation act = net.cell_activation;
+    if (lstm_cell_fits(h)) {
+      lstm_cell_step(g.data(), h, b, t == 0, act == Activation::kRelu, cell.data(), h_t.data());
+      return;
+    }
+    g.topRows(2 * h).array() = g.topRows(2 * h).array().logistic();
+    g.bottomRows(h).array() = g.bottomRows(h).array().logistic();
+    apply_activation(g.middleRows(2 * h, h).array(), act);
+    if (t == 0) {
+      cell.array() = g.topRows(h).array() * g.middleRows(2 * h, h).array();
+    } else {
+      cell.array() = g.middleRows(h, h).array() * cell.array() +
+                     g.topRows(h).array() * g.middleRows(2 * h, h).array();
+    }
+    h_t = cell;
+    apply_activation(h_t.array(), act);
+    h_t.array() *= g.bottomRows(h).array();
+  }
+
+  // The BF16 or INT8 copy of h(t), which feeds the next step's recurrence and the next layer's
+  // input projection.
+  void keep_reduced_copy(Eigen::Index t) {
+    const float* h_t = hseq.data() + t * b * h;
+    if (bf16 != nullptr) columns_to_bf16(h_t, h, b, h, ws.h_bf16_.data() + t * b * h_even, h_even);
+    if (int8 != nullptr) {
+      columns_to_u8(h_t, h, b, h, ws.h_u8_.data() + t * b * h_quad, h_quad,
+                    ws.h_scale_.data() + t * b);
+    }
+  }
+
+  // Head on the last step's output of the last layer, in FP32.
+  void head(float* probabilities) {
     const MatrixMap h_last(hseq.data() + (t_count - 1) * b * h, h, b);
-    const Eigen::Index d = network.dense.w.rows();
+    const Eigen::Index d = net.dense.w.rows();
     MatrixMap dense(ws.dense_.data(), d, b);
-    dense.noalias() = network.dense.w * h_last;
-    dense.colwise() += network.dense.bias;
+    dense.noalias() = net.dense.w * h_last;
+    dense.colwise() += net.dense.bias;
     dense.array() = dense.array().max(0.0F);
-    const Eigen::Index k = network.num_outputs();
+    const Eigen::Index k = net.num_outputs();
     MatrixMap logits(ws.out_.data(), k, b);
-    logits.noalias() = network.output.w * dense;
-    logits.colwise() += network.output.bias;
+    logits.noalias() = net.output.w * dense;
+    logits.colwise() += net.output.bias;
     // In the workspace's aligned buffer, then copied: Eigen splits an unaligned destination into
     // scalar and vector parts whose exp differ in the last bits (and below 1e-38), so a window's
     // probability would depend on where the caller's buffer happens to start.
-    if (network.output_kind == OutputKind::kBinary) {
+    if (net.output_kind == OutputKind::kBinary) {
       logits.array() = logits.array().logistic();
     } else {
       for (Eigen::Index w = 0; w < b; ++w) {
@@ -338,6 +373,19 @@ struct LstmForwardPass {
     }
     Eigen::Map<Eigen::MatrixXf>(probabilities, k, b) = logits;  // column per window = row-major
   }
+
+  const LstmNetwork& net;
+  const LstmBf16Weights* bf16;
+  const LstmInt8Weights* int8;
+  const LstmPanels* panels;
+  LstmWorkspace& ws;
+  const Eigen::Index f, h, b, t_count;  // features, hidden units, windows, frames
+  const Eigen::Index f_even, h_even, h_quad;
+  const Bf16PackedMatrix* first_bf16;  // the first layer's input weights in BF16, if any
+  MatrixMap x;                         // inputs, time-major
+  MatrixMap hseq;                      // every step's output of the current layer
+  MatrixMap cell;
+  MatrixMap gates;  // every step's gates of the current layer
 
   // Recomputes in FP32 the windows with an output strictly inside (band, 1 - band). The
   // workspace's buffers are free again once run() has returned, so the FP32 pass reuses them.
