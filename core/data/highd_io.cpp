@@ -255,48 +255,58 @@ std::string quote(std::string_view s, std::size_t max = 40) {
   return out;
 }
 
-template <typename Row, std::size_t N>
-Status parse_table(std::string_view text, std::string_view file_name,
-                   const std::array<Column<Row>, N>& columns, std::vector<Row>& out) {
-  out.clear();
-  // A UTF-8 byte-order mark (some spreadsheet tools write one) is not part of the first name.
-  std::size_t pos = text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
-  std::size_t line_number = 0;
-  auto next_line = [&](std::string_view& line) {
-    if (pos >= text.size()) return false;
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    line = text.substr(pos, end - pos);
+// The lines of a table's text, numbered from 1 for the errors: '\n' or "\r\n" ends, a leading
+// UTF-8 byte-order mark (some spreadsheet tools write one) skipped.
+class LineReader {
+ public:
+  LineReader(std::string_view text, std::string_view file_name)
+      : text_(text), file_name_(file_name), pos_(text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0) {}
+
+  bool next(std::string_view& line) {
+    if (pos_ >= text_.size()) return false;
+    std::size_t end = text_.find('\n', pos_);
+    if (end == std::string_view::npos) end = text_.size();
+    line = text_.substr(pos_, end - pos_);
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    pos = end + 1;
-    ++line_number;
+    pos_ = end + 1;
+    ++line_number_;
     return true;
-  };
-  auto where = [&](std::string_view column_name = {}) {
-    std::string s = std::string(file_name) + ":" + std::to_string(line_number);
+  }
+  bool at_end() const { return pos_ >= text_.size(); }
+  // "file:line" and, when given, ": column 'name'".
+  std::string where(std::string_view column_name = {}) const {
+    std::string s = std::string(file_name_) + ":" + std::to_string(line_number_);
     if (!column_name.empty()) s += ": column '" + std::string(column_name) + "'";
     return s;
-  };
-
-  // Header: map each cell position to one of our columns (or none, for columns we do not know).
-  std::string_view header;
-  if (!next_line(header)) {
-    return Status::parse_error(std::string(file_name) + ": empty file, expected a header line");
   }
-  constexpr std::size_t kUnknown = std::numeric_limits<std::size_t>::max();
-  std::vector<std::size_t> column_of_cell;
+
+ private:
+  std::string_view text_;
+  std::string_view file_name_;
+  std::size_t pos_;
+  std::size_t line_number_ = 0;
+};
+
+constexpr std::size_t kUnknownColumn = std::numeric_limits<std::size_t>::max();
+
+// Maps each cell position of the header to one of `columns` (kUnknownColumn for the columns we
+// do not know); every one of `columns` must appear, once.
+template <typename Row, std::size_t N>
+Status map_header(std::string_view header, const LineReader& lines,
+                  const std::array<Column<Row>, N>& columns,
+                  std::vector<std::size_t>& column_of_cell) {
   std::array<bool, N> found{};
   for (std::size_t start = 0; start <= header.size();) {
     std::size_t end = header.find(',', start);
     if (end == std::string_view::npos) end = header.size();
     const std::string_view name = header.substr(start, end - start);
-    std::size_t index = kUnknown;
+    std::size_t index = kUnknownColumn;
     for (std::size_t c = 0; c < N; ++c) {
       if (columns[c].name == name) index = c;
     }
-    if (index != kUnknown) {
+    if (index != kUnknownColumn) {
       if (found[index])
-        return Status::parse_error(where() + ": column " + quote(name) + " appears twice");
+        return Status::parse_error(lines.where() + ": column " + quote(name) + " appears twice");
       found[index] = true;
     }
     column_of_cell.push_back(index);
@@ -304,80 +314,110 @@ Status parse_table(std::string_view text, std::string_view file_name,
   }
   for (std::size_t c = 0; c < N; ++c) {
     if (!found[c]) {
-      return Status::parse_error(where() + ": missing column '" + std::string(columns[c].name) +
-                                 "' in the header");
+      return Status::parse_error(lines.where() + ": missing column '" +
+                                 std::string(columns[c].name) + "' in the header");
     }
   }
+  return Status::ok();
+}
 
+// The fast path for a numeric cell: a plain decimal at `p` stored straight into the row's field,
+// `p` moved past it. False (and `p` where it was) for anything else, which the column's own
+// parser then reads or reports (e.g. "7.0" in an int column).
+template <typename Row>
+bool read_plain_number(const char*& p, const char* end, const Column<Row>& column, Row& row) {
+  const char* cell_begin = p;
+  std::int64_t mantissa = 0;
+  int fraction_digits = 0;
+  bool negative = false;
+  if (!scan_plain_decimal(p, end, mantissa, fraction_digits, negative)) {
+    p = cell_begin;
+    return false;
+  }
+  char* field = reinterpret_cast<char*>(&row) + column.offset;
+  if (column.kind == CellKind::kDouble) {
+    static constexpr std::array<double, 16> kPow10 = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                                      1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+    // Exact: both operands are exact doubles, so the division rounds correctly.
+    const double v =
+        static_cast<double>(mantissa) / kPow10[static_cast<std::size_t>(fraction_digits)];
+    const double value = negative ? -v : v;
+    std::memcpy(field, &value, sizeof value);
+    return true;
+  }
+  if (fraction_digits == 0 && p - cell_begin - (negative ? 1 : 0) <= 9 &&
+      std::find(cell_begin, p, '.') == p) {
+    const int value = static_cast<int>(negative ? -mantissa : mantissa);
+    std::memcpy(field, &value, sizeof value);
+    return true;
+  }
+  p = cell_begin;
+  return false;
+}
+
+// One data line into `row`: exactly as many cells as the header has.
+template <typename Row, std::size_t N>
+Status parse_row(std::string_view line, const LineReader& lines,
+                 const std::array<Column<Row>, N>& columns,
+                 const std::vector<std::size_t>& column_of_cell, Row& row) {
   const std::size_t num_cells = column_of_cell.size();
+  std::size_t cell_index = 0;
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  while (true) {
+    if (cell_index >= num_cells) {
+      return Status::parse_error(lines.where() + ": more than " + std::to_string(num_cells) +
+                                 " cells, expected as many as the header has");
+    }
+    const std::size_t c = column_of_cell[cell_index];
+    const bool numeric = c != kUnknownColumn && columns[c].kind != CellKind::kOther;
+    if (!numeric || !read_plain_number(p, end, columns[c], row)) {
+      const char* cell_begin = p;
+      const char* cell_end =
+          static_cast<const char*>(std::memchr(p, ',', static_cast<std::size_t>(end - p)));
+      if (cell_end == nullptr) cell_end = end;
+      p = cell_end;
+      if (c != kUnknownColumn) {
+        const std::string_view cell(cell_begin, static_cast<std::size_t>(cell_end - cell_begin));
+        const char* expected = "";
+        if (!columns[c].parse(cell, row, expected)) {
+          return Status::parse_error(lines.where(columns[c].name) + ": expected " + expected +
+                                     ", got " + quote(cell));
+        }
+      }
+    }
+    ++cell_index;
+    if (p == end) break;
+    ++p;  // the comma
+  }
+  if (cell_index != num_cells) {
+    return Status::parse_error(lines.where() + ": truncated row, expected " +
+                               std::to_string(num_cells) + " cells, got " +
+                               std::to_string(cell_index));
+  }
+  return Status::ok();
+}
+
+template <typename Row, std::size_t N>
+Status parse_table(std::string_view text, std::string_view file_name,
+                   const std::array<Column<Row>, N>& columns, std::vector<Row>& out) {
+  out.clear();
+  LineReader lines(text, file_name);
+  std::string_view header;
+  if (!lines.next(header)) {
+    return Status::parse_error(std::string(file_name) + ": empty file, expected a header line");
+  }
+  std::vector<std::size_t> column_of_cell;
+  if (Status s = map_header(header, lines, columns, column_of_cell); !s.is_ok()) return s;
   std::string_view line;
-  while (next_line(line)) {
+  while (lines.next(line)) {
     if (line.empty()) {
-      if (pos >= text.size()) break;  // a final empty line
-      return Status::parse_error(where() + ": empty line, expected " + std::to_string(num_cells) +
-                                 " cells");
+      if (lines.at_end()) break;  // a final empty line
+      return Status::parse_error(lines.where() + ": empty line, expected " +
+                                 std::to_string(column_of_cell.size()) + " cells");
     }
     Row row{};
-    std::size_t cell_index = 0;
-    const char* p = line.data();
-    const char* const end = p + line.size();
-    while (true) {
-      if (cell_index >= num_cells) {
-        return Status::parse_error(where() + ": more than " + std::to_string(num_cells) +
-                                   " cells, expected as many as the header has");
-      }
-      const std::size_t c = column_of_cell[cell_index];
-      const char* cell_begin = p;
-      bool done = false;
-      if (c != kUnknown && columns[c].kind != CellKind::kOther) {
-        std::int64_t mantissa = 0;
-        int fraction_digits = 0;
-        bool negative = false;
-        if (scan_plain_decimal(p, end, mantissa, fraction_digits, negative)) {
-          char* field = reinterpret_cast<char*>(&row) + columns[c].offset;
-          if (columns[c].kind == CellKind::kDouble) {
-            static constexpr std::array<double, 16> kPow10 = {1e0,  1e1,  1e2,  1e3, 1e4,  1e5,
-                                                              1e6,  1e7,  1e8,  1e9, 1e10, 1e11,
-                                                              1e12, 1e13, 1e14, 1e15};
-            // Exact: both operands are exact doubles, so the division rounds correctly.
-            const double v =
-                static_cast<double>(mantissa) / kPow10[static_cast<std::size_t>(fraction_digits)];
-            const double value = negative ? -v : v;
-            std::memcpy(field, &value, sizeof value);
-            done = true;
-          } else if (fraction_digits == 0 && p - cell_begin - (negative ? 1 : 0) <= 9 &&
-                     std::find(cell_begin, p, '.') == p) {
-            const int value = static_cast<int>(negative ? -mantissa : mantissa);
-            std::memcpy(field, &value, sizeof value);
-            done = true;
-          } else {
-            p = cell_begin;  // e.g. "7.0" in an int column: the general parser reports it
-          }
-        }
-      }
-      if (!done) {
-        const char* cell_end =
-            static_cast<const char*>(std::memchr(p, ',', static_cast<std::size_t>(end - p)));
-        if (cell_end == nullptr) cell_end = end;
-        p = cell_end;
-        if (c != kUnknown) {
-          const std::string_view cell(cell_begin, static_cast<std::size_t>(cell_end - cell_begin));
-          const char* expected = "";
-          if (!columns[c].parse(cell, row, expected)) {
-            return Status::parse_error(where(columns[c].name) + ": expected " + expected +
-                                       ", got " + quote(cell));
-          }
-        }
-      }
-      ++cell_index;
-      if (p == end) break;
-      ++p;  // the comma
-    }
-    if (cell_index != num_cells) {
-      return Status::parse_error(where() + ": truncated row, expected " +
-                                 std::to_string(num_cells) + " cells, got " +
-                                 std::to_string(cell_index));
-    }
+    if (Status s = parse_row(line, lines, columns, column_of_cell, row); !s.is_ok()) return s;
     out.push_back(std::move(row));
   }
   return Status::ok();
