@@ -165,9 +165,9 @@ SampleSet extract_warning_samples(const Recording& recording, const SampleOption
 
 }  // namespace
 
-Result<SampleSet> extract_samples(const Recording& recording, const SampleOptions& options) {
-  const FeatureSpec& spec = options.spec;
-  LANECAST_RETURN_IF_ERROR(spec.validate());
+namespace {
+
+Status check_sample_options(const SampleOptions& options) {
   if (!(options.warning_horizon_s >= 0.0) || options.warning_horizon_s > 60.0 ||
       !(options.warning_after_s >= 0.0)) {
     return Status::invalid_argument(
@@ -177,34 +177,22 @@ Result<SampleSet> extract_samples(const Recording& recording, const SampleOption
     if (options.keep_stride_frames < 0) {
       return Status::invalid_argument("sample options: strides must be >= 0");
     }
-    return extract_warning_samples(recording, options);
+    return Status::ok();
   }
   if (!(options.keep_per_change >= 0.0) || options.keep_stride_frames < 0 ||
       !(options.keep_clearance_after_s >= 0.0) || !(options.keep_clearance_before_s >= 0.0)) {
     return Status::invalid_argument("sample options: ratios, strides and clearances must be >= 0");
   }
-  const int fps = recording.meta.frame_rate;
+  return Status::ok();
+}
+
+// Lane changes: the window ends at f_lc (or f_lc - 1), minus the horizon, and holds no earlier
+// lane change.
+std::vector<SampleInfo> lane_change_windows(const Recording& recording, const FeatureSpec& spec) {
   const int n = spec.span_frames();  // frames from the first of a window to its last
-  const int horizon_frames = static_cast<int>(std::lround(spec.horizon_s * fps));
-  const int after_frames = static_cast<int>(std::lround(options.keep_clearance_after_s * fps));
-  const int before_frames = static_cast<int>(std::lround(options.keep_clearance_before_s * fps));
-
-  const RecordingScenes scenes(recording, options.roles, options.view_range_m,
-                               options.view_field_of_view_deg);
-  SampleSet out;
-  out.spec = spec;
-  const std::size_t row_size = out.row_size();
-  std::vector<float> window(row_size);
-
-  auto add = [&](const SampleInfo& info) {
-    if (!scenes.encode_window(spec, info.vehicle_id, info.end_frame, window)) return false;
-    out.info.push_back(info);
-    out.features.insert(out.features.end(), window.begin(), window.end());
-    return true;
-  };
-
-  // Lane changes: the window ends at f_lc (or f_lc - 1), minus the horizon, and holds no earlier
-  // lane change.
+  const int horizon_frames =
+      static_cast<int>(std::lround(spec.horizon_s * recording.meta.frame_rate));
+  std::vector<SampleInfo> out;
   for (const LaneChange& lc : find_lane_changes(recording)) {
     const TrackMeta& track = recording.track(lc.vehicle_id);
     const int end =
@@ -224,16 +212,19 @@ Result<SampleSet> extract_samples(const Recording& recording, const SampleOption
     info.label = 1;
     info.manoeuvre = lc.manoeuvre;
     info.end_x_m = recording.row_at(lc.vehicle_id, end)->centre_x_m();
-    add(info);
+    out.push_back(info);
   }
-  const std::vector<SampleInfo> change_info = out.info;
+  return out;
+}
 
-  // Lane-keeping candidates: in one lane from `before` clearance ahead of the window to `after`
-  // clearance past it.
-  const int stride = options.keep_stride_frames > 0 ? options.keep_stride_frames : fps;
+// Lane-keeping candidates, one every `stride` frames: in one lane from the `before` clearance
+// ahead of the window to the `after` clearance past it. Also the recording's span of x.
+std::vector<Candidate> keeping_candidates(const Recording& recording, int n, int stride,
+                                          int before_frames, int after_frames, double& x_lo,
+                                          double& x_hi) {
   std::vector<Candidate> candidates;
-  double x_lo = std::numeric_limits<double>::infinity();
-  double x_hi = -x_lo;
+  x_lo = std::numeric_limits<double>::infinity();
+  x_hi = -x_lo;
   for (const TrackMeta& track : recording.tracks) {
     const std::span<const TrackRow> rows = recording.track_rows(track.id);
     for (const TrackRow& r : rows) {
@@ -254,22 +245,55 @@ Result<SampleSet> extract_samples(const Recording& recording, const SampleOption
       a = b + 1;
     }
   }
+  return candidates;
+}
 
-  std::vector<Candidate> keeping;
-  if (options.keep_stride_frames > 0) {
-    keeping = std::move(candidates);
-  } else {
-    const auto recording_salt =
-        static_cast<std::uint64_t>(static_cast<unsigned>(recording.meta.id));
-    Rng rng(options.seed * std::uint64_t{0x9e3779b97f4a7c15} + recording_salt);
-    const auto target = static_cast<std::size_t>(
-        std::llround(options.keep_per_change * static_cast<double>(change_info.size())));
-    keeping = draw_keeping(std::move(candidates), change_info, target, x_lo, x_hi, rng);
-    std::sort(keeping.begin(), keeping.end(), [](const Candidate& a, const Candidate& b) {
-      return std::make_pair(a.vehicle_id, a.end_frame) < std::make_pair(b.vehicle_id, b.end_frame);
-    });
-  }
-  for (const Candidate& c : keeping) {
+// The lane-keeping windows: every candidate with a stride, else `keep_per_change` per lane change
+// drawn from them (draw_keeping), in order of vehicle and frame.
+std::vector<Candidate> choose_keeping(const Recording& recording, const SampleOptions& options,
+                                      const std::vector<SampleInfo>& changes) {
+  const int fps = recording.meta.frame_rate;
+  const int n = options.spec.span_frames();
+  const int stride = options.keep_stride_frames > 0 ? options.keep_stride_frames : fps;
+  double x_lo = 0.0;
+  double x_hi = 0.0;
+  std::vector<Candidate> candidates = keeping_candidates(
+      recording, n, stride, static_cast<int>(std::lround(options.keep_clearance_before_s * fps)),
+      static_cast<int>(std::lround(options.keep_clearance_after_s * fps)), x_lo, x_hi);
+  if (options.keep_stride_frames > 0) return candidates;
+  const auto recording_salt = static_cast<std::uint64_t>(static_cast<unsigned>(recording.meta.id));
+  Rng rng(options.seed * std::uint64_t{0x9e3779b97f4a7c15} + recording_salt);
+  const auto target = static_cast<std::size_t>(
+      std::llround(options.keep_per_change * static_cast<double>(changes.size())));
+  std::vector<Candidate> keeping =
+      draw_keeping(std::move(candidates), changes, target, x_lo, x_hi, rng);
+  std::sort(keeping.begin(), keeping.end(), [](const Candidate& a, const Candidate& b) {
+    return std::make_pair(a.vehicle_id, a.end_frame) < std::make_pair(b.vehicle_id, b.end_frame);
+  });
+  return keeping;
+}
+
+}  // namespace
+
+Result<SampleSet> extract_samples(const Recording& recording, const SampleOptions& options) {
+  const FeatureSpec& spec = options.spec;
+  LANECAST_RETURN_IF_ERROR(spec.validate());
+  LANECAST_RETURN_IF_ERROR(check_sample_options(options));
+  if (options.warning_horizon_s > 0.0) return extract_warning_samples(recording, options);
+
+  const RecordingScenes scenes(recording, options.roles, options.view_range_m,
+                               options.view_field_of_view_deg);
+  SampleSet out;
+  out.spec = spec;
+  std::vector<float> window(out.row_size());
+  auto add = [&](const SampleInfo& info) {
+    if (!scenes.encode_window(spec, info.vehicle_id, info.end_frame, window)) return;
+    out.info.push_back(info);
+    out.features.insert(out.features.end(), window.begin(), window.end());
+  };
+  for (const SampleInfo& info : lane_change_windows(recording, spec)) add(info);
+  const std::vector<SampleInfo> change_info = out.info;
+  for (const Candidate& c : choose_keeping(recording, options, change_info)) {
     SampleInfo info;
     info.recording_id = recording.meta.id;
     info.vehicle_id = c.vehicle_id;

@@ -248,6 +248,93 @@ json decision_to_json(const DecisionRule& rule, bool binary) {
   return j;
 }
 
+// A string member that must be `wanted` (the layer conventions lanecast reads).
+Status require_string(const json& layer, const std::string& p, const char* key,
+                      const char* wanted) {
+  std::string value;
+  LANECAST_RETURN_IF_ERROR(read_string(layer, p, key, value));
+  if (value != wanted) {
+    return Status::parse_error(p + "." + key + ": expected '" + wanted + "', got '" + value + "'");
+  }
+  return Status::ok();
+}
+
+// layers[i] as an LSTM layer: `h` its units (the first sets them, the others must match),
+// `inputs` the columns of w_ih, `activation` the cell activation all layers share.
+Status read_lstm_layer(const json& layer, const std::string& p, bool first, Eigen::Index inputs,
+                       Eigen::Index& h, std::optional<Activation>& activation,
+                       LstmLayerWeights& w) {
+  int units = 0;
+  LANECAST_RETURN_IF_ERROR(read_int(layer, p, "units", units));
+  if (units < 1 || units > 4096)
+    return Status::parse_error(p + ".units: expected 1..4096, got " + std::to_string(units));
+  if (!first && units != h)
+    return Status::parse_error(p + ".units: expected " + std::to_string(h) + " like layers[0]");
+  h = units;
+  LANECAST_RETURN_IF_ERROR(require_string(layer, p, "gate_order", "ifgo"));
+  LANECAST_RETURN_IF_ERROR(require_string(layer, p, "recurrent_activation", "sigmoid"));
+  std::string act_name;
+  LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act_name));
+  Activation act{};
+  if (!parse_activation(act_name, act))
+    return Status::parse_error(p + ".activation: expected 'tanh' or 'relu', got '" + act_name +
+                               "'");
+  if (activation && *activation != act)
+    return Status::parse_error(p + ".activation: expected the same activation as layers[0]");
+  activation = act;
+  Result<const json*> m = member(layer, p, "w_ih");
+  if (!m) return m.status();
+  LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w_ih", w.w_ih));
+  LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w_ih, 4 * h, first ? inputs : h, p + ".w_ih"));
+  m = member(layer, p, "w_hh");
+  if (!m) return m.status();
+  LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w_hh", w.w_hh));
+  LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w_hh, 4 * h, h, p + ".w_hh"));
+  m = member(layer, p, "bias");
+  if (!m) return m.status();
+  LANECAST_RETURN_IF_ERROR(read_vector(**m, p + ".bias", w.bias));
+  if (w.bias.size() != 4 * h)
+    return Status::parse_error(p + ".bias: expected " + std::to_string(4 * h) + " values, got " +
+                               std::to_string(w.bias.size()));
+  return Status::ok();
+}
+
+// The head's two dense layers: `hidden` (relu, on the last LSTM step) or the output (sigmoid for
+// keep/change, softmax for keep/left/right), which sets the network's output kind.
+Status read_dense_layer(const json& layer, const std::string& p, bool hidden, Eigen::Index h,
+                        LstmNetwork& net) {
+  std::string act;
+  LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act));
+  DenseWeights w;
+  Result<const json*> m = member(layer, p, "w");
+  if (!m) return m.status();
+  LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w", w.w));
+  m = member(layer, p, "bias");
+  if (!m) return m.status();
+  LANECAST_RETURN_IF_ERROR(read_vector(**m, p + ".bias", w.bias));
+  if (hidden) {
+    if (act != "relu")
+      return Status::parse_error(p + ".activation: expected 'relu', got '" + act + "'");
+    LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, w.w.rows(), h, p + ".w"));
+    net.dense = std::move(w);
+    return Status::ok();
+  }
+  const Eigen::Index d = net.dense.w.rows();
+  if (act == "sigmoid") {
+    net.output_kind = OutputKind::kBinary;
+    LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 1, d, p + ".w"));
+  } else if (act == "softmax") {
+    net.output_kind = OutputKind::kThreeClass;
+    LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 3, d, p + ".w"));
+  } else {
+    return Status::parse_error(
+        p + ".activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got '" +
+        act + "'");
+  }
+  net.output = std::move(w);
+  return Status::ok();
+}
+
 Status read_layers(const json& root, ModelDefinition& def) {
   Result<const json*> layers_json = member(root, "", "layers");
   if (!layers_json) return layers_json.status();
@@ -257,7 +344,6 @@ Status read_layers(const json& root, ModelDefinition& def) {
   }
   LstmNetwork& net = def.network;
   net.lstm.clear();
-  const Eigen::Index f = def.spec.features_per_frame();
   Eigen::Index h = 0;
   std::optional<Activation> cell_activation;
   const std::size_t n = layers.size();
@@ -267,51 +353,13 @@ Status read_layers(const json& root, ModelDefinition& def) {
     if (!layer.is_object()) return expected(p, "an object", &layer);
     std::string type;
     LANECAST_RETURN_IF_ERROR(read_string(layer, p, "type", type));
-    const bool is_head = i + 2 >= n;
-    if (!is_head) {
+    if (i + 2 < n) {
       if (type != "lstm")
         return Status::parse_error(
             p + ".type: expected 'lstm' (the last two layers are dense), got '" + type + "'");
-      int units = 0;
-      LANECAST_RETURN_IF_ERROR(read_int(layer, p, "units", units));
-      if (units < 1 || units > 4096)
-        return Status::parse_error(p + ".units: expected 1..4096, got " + std::to_string(units));
-      if (i > 0 && units != h)
-        return Status::parse_error(p + ".units: expected " + std::to_string(h) + " like layers[0]");
-      h = units;
-      std::string gate_order;
-      LANECAST_RETURN_IF_ERROR(read_string(layer, p, "gate_order", gate_order));
-      if (gate_order != "ifgo")
-        return Status::parse_error(p + ".gate_order: expected 'ifgo', got '" + gate_order + "'");
-      std::string recurrent;
-      LANECAST_RETURN_IF_ERROR(read_string(layer, p, "recurrent_activation", recurrent));
-      if (recurrent != "sigmoid")
-        return Status::parse_error(p + ".recurrent_activation: expected 'sigmoid', got '" +
-                                   recurrent + "'");
-      std::string act_name;
-      LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act_name));
-      Activation act{};
-      if (!parse_activation(act_name, act))
-        return Status::parse_error(p + ".activation: expected 'tanh' or 'relu', got '" + act_name +
-                                   "'");
-      if (cell_activation && *cell_activation != act)
-        return Status::parse_error(p + ".activation: expected the same activation as layers[0]");
-      cell_activation = act;
       LstmLayerWeights w;
-      Result<const json*> m = member(layer, p, "w_ih");
-      if (!m) return m.status();
-      LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w_ih", w.w_ih));
-      LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w_ih, 4 * h, i == 0 ? f : h, p + ".w_ih"));
-      m = member(layer, p, "w_hh");
-      if (!m) return m.status();
-      LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w_hh", w.w_hh));
-      LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w_hh, 4 * h, h, p + ".w_hh"));
-      m = member(layer, p, "bias");
-      if (!m) return m.status();
-      LANECAST_RETURN_IF_ERROR(read_vector(**m, p + ".bias", w.bias));
-      if (w.bias.size() != 4 * h)
-        return Status::parse_error(p + ".bias: expected " + std::to_string(4 * h) +
-                                   " values, got " + std::to_string(w.bias.size()));
+      LANECAST_RETURN_IF_ERROR(
+          read_lstm_layer(layer, p, i == 0, def.spec.features_per_frame(), h, cell_activation, w));
       net.lstm.push_back(std::move(w));
       continue;
     }
@@ -320,36 +368,7 @@ Status read_layers(const json& root, ModelDefinition& def) {
     if (h == 0)
       return Status::parse_error(
           "layers: expected at least one LSTM layer before the dense layers");
-    std::string act;
-    LANECAST_RETURN_IF_ERROR(read_string(layer, p, "activation", act));
-    DenseWeights w;
-    Result<const json*> m = member(layer, p, "w");
-    if (!m) return m.status();
-    LANECAST_RETURN_IF_ERROR(read_matrix(**m, p + ".w", w.w));
-    m = member(layer, p, "bias");
-    if (!m) return m.status();
-    LANECAST_RETURN_IF_ERROR(read_vector(**m, p + ".bias", w.bias));
-    if (i + 2 == n) {
-      if (act != "relu")
-        return Status::parse_error(p + ".activation: expected 'relu', got '" + act + "'");
-      LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, w.w.rows(), h, p + ".w"));
-      net.dense = std::move(w);
-    } else {
-      const Eigen::Index d = net.dense.w.rows();
-      if (act == "sigmoid") {
-        net.output_kind = OutputKind::kBinary;
-        LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 1, d, p + ".w"));
-      } else if (act == "softmax") {
-        net.output_kind = OutputKind::kThreeClass;
-        LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 3, d, p + ".w"));
-      } else {
-        return Status::parse_error(
-            p +
-            ".activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got '" +
-            act + "'");
-      }
-      net.output = std::move(w);
-    }
+    LANECAST_RETURN_IF_ERROR(read_dense_layer(layer, p, i + 2 == n, h, net));
   }
   net.cell_activation = cell_activation.value_or(Activation::kTanh);
   return net.validate().with_context("layers");

@@ -203,34 +203,23 @@ std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& net, Eigen::I
   return masks;
 }
 
-double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
-                          const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
-                          LstmNetwork* grads, TrainScratch& s,
-                          const std::vector<Eigen::MatrixXf>* dropout_masks,
-                          double positive_weight) {
+namespace {
+
+// The forward pass of every LSTM layer, keeping what the backward pass needs (gates, cells, their
+// activations, outputs, dropout masks) in `s`.
+void forward_layers(const LstmNetwork& net, Eigen::Index tn, const float* windows, Eigen::Index b,
+                    const std::vector<Eigen::MatrixXf>* dropout_masks, TrainScratch& s) {
   const Eigen::Index f = net.input_size();
   const Eigen::Index h = net.hidden_size();
-  const Eigen::Index b = batch;
-  const Eigen::Index tn = frames;
   const Eigen::Index tb = tn * b;
   const Activation act = net.cell_activation;
-  // Masks given, or drawn here (the generator serves nothing else, so drawing them up front keeps
-  // its sequence).
-  std::vector<Eigen::MatrixXf> drawn;
-  if (dropout_masks == nullptr && dropout_rng != nullptr && dropout > 0.0) {
-    drawn = draw_dropout_masks(net, frames, b, dropout, *dropout_rng);
-    dropout_masks = &drawn;
-  }
-  const bool use_dropout = dropout_masks != nullptr;
   s.activation = act;
-
   // Input to time-major columns.
   s.x.resize(f, tb);
   const ConstMap in(windows, f, b * tn);
   for (Eigen::Index w = 0; w < b; ++w) {
     for (Eigen::Index t = 0; t < tn; ++t) s.x.col(t * b + w) = in.col(w * tn + t);
   }
-
   s.layers.resize(net.lstm.size());
   for (std::size_t l = 0; l < net.lstm.size(); ++l) {
     const LstmLayerWeights& w = net.lstm[l];
@@ -261,7 +250,7 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
       L.h.middleCols(t * b, b).array() = g.bottomRows(h).array() * ac.array();
     }
     // Dropout on the layer's outputs (every step, as Keras' Dropout on a sequence).
-    if (use_dropout) {
+    if (dropout_masks != nullptr) {
       assert((*dropout_masks)[l].rows() == h && (*dropout_masks)[l].cols() == tb);
       L.mask = (*dropout_masks)[l];
       L.out = L.h.cwiseProduct(L.mask);
@@ -269,20 +258,26 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
       L.out = L.h;
     }
   }
+}
 
-  // Head on the last step.
+// The dense layer and the logits on the last step's output of the last layer.
+void forward_head(const LstmNetwork& net, Eigen::Index tn, Eigen::Index b, TrainScratch& s) {
   const auto last = s.layers.back().out.middleCols((tn - 1) * b, b);
   s.z1.noalias() = net.dense.w * last;
   s.z1.colwise() += net.dense.bias;
   s.a1 = s.z1.array().max(0.0F).matrix();
   s.logits.noalias() = net.output.w * s.a1;
   s.logits.colwise() += net.output.bias;
-  const Eigen::Index k = net.num_outputs();
+}
 
-  // Loss (stable forms) and its gradient with respect to the logits.
+// The batch's mean loss (stable forms: weighted binary cross-entropy, or softmax cross-entropy)
+// and its gradient with respect to the logits; the probabilities into `s`.
+double loss_of_logits(const LstmNetwork& net, const int* classes, Eigen::Index b,
+                      double positive_weight, TrainScratch& s, Matrix& d_logits) {
+  const Eigen::Index k = net.num_outputs();
   double loss = 0.0;
   s.probs.resize(k, b);
-  Matrix d_logits(k, b);
+  d_logits.resize(k, b);
   for (Eigen::Index w = 0; w < b; ++w) {
     const int y = classes[w];
     if (net.output_kind == OutputKind::kBinary) {
@@ -304,64 +299,98 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
       }
     }
   }
-  loss /= static_cast<double>(b);
-  if (grads == nullptr) return loss;
+  return loss / static_cast<double>(b);
+}
 
-  // Backward through the head.
-  grads->cell_activation = net.cell_activation;
-  grads->output_kind = net.output_kind;
-  grads->lstm.resize(net.lstm.size());
-  grads->output.w.noalias() = d_logits * s.a1.transpose();
-  grads->output.bias = d_logits.rowwise().sum();
+// Backward through the head: its weight gradients, and the gradient at the last step's output
+// of the last layer into s.d_h.
+void backward_head(const LstmNetwork& net, Eigen::Index tn, Eigen::Index b, const Matrix& d_logits,
+                   TrainScratch& s, LstmNetwork& grads) {
+  const Eigen::Index h = net.hidden_size();
+  const auto last = s.layers.back().out.middleCols((tn - 1) * b, b);
+  grads.cell_activation = net.cell_activation;
+  grads.output_kind = net.output_kind;
+  grads.lstm.resize(net.lstm.size());
+  grads.output.w.noalias() = d_logits * s.a1.transpose();
+  grads.output.bias = d_logits.rowwise().sum();
   Matrix d_z1 = (net.output.w.transpose() * d_logits)
                     .cwiseProduct((s.z1.array() > 0.0F).cast<float>().matrix());
-  grads->dense.w.noalias() = d_z1 * last.transpose();
-  grads->dense.bias = d_z1.rowwise().sum();
-  s.d_h.setZero(h, tb);
+  grads.dense.w.noalias() = d_z1 * last.transpose();
+  grads.dense.bias = d_z1.rowwise().sum();
+  s.d_h.setZero(h, tn * b);
   s.d_h.middleCols((tn - 1) * b, b).noalias() = net.dense.w.transpose() * d_z1;
+}
 
-  for (std::size_t li = net.lstm.size(); li-- > 0;) {
-    const LstmLayerWeights& w = net.lstm[li];
-    TrainScratch::Layer& L = s.layers[li];
-    LstmLayerWeights& gw = grads->lstm[li];
-    // The gradient arrives at the dropped-out outputs; pass it through the mask.
-    if (use_dropout) s.d_h.array() *= L.mask.array();
-    s.d_gates.resize(4 * h, tb);
-    s.dh_next.setZero(h, b);
-    s.dc_next.setZero(h, b);
-    for (Eigen::Index t = tn; t-- > 0;) {
-      const auto g = L.gates.middleCols(t * b, b);
-      const Eigen::ArrayXXf i_g = g.topRows(h).array();
-      const Eigen::ArrayXXf f_g = g.middleRows(h, h).array();
-      const Eigen::ArrayXXf c_g = g.middleRows(2 * h, h).array();
-      const Eigen::ArrayXXf o_g = g.bottomRows(h).array();
-      const Eigen::ArrayXXf ac = L.act_cell.middleCols(t * b, b).array();
-      const Eigen::ArrayXXf dh = s.d_h.middleCols(t * b, b).array() + s.dh_next.array();
-      const Eigen::ArrayXXf dc = dh * o_g * activation_derivative(ac, act) + s.dc_next.array();
-      auto dg = s.d_gates.middleCols(t * b, b);
-      dg.topRows(h).array() = dc * c_g * i_g * (1.0F - i_g);
-      if (t > 0) {
-        dg.middleRows(h, h).array() =
-            dc * L.cell.middleCols((t - 1) * b, b).array() * f_g * (1.0F - f_g);
-      } else {
-        dg.middleRows(h, h).setZero();
-      }
-      dg.middleRows(2 * h, h).array() = dc * i_g * activation_derivative(c_g, act);
-      dg.bottomRows(h).array() = dh * ac * o_g * (1.0F - o_g);
-      s.dc_next = (dc * f_g).matrix();
-      if (t > 0) s.dh_next.noalias() = w.w_hh.transpose() * dg;
-    }
-    // Weight gradients over all steps at once.
-    const Matrix& input = li == 0 ? s.x : s.layers[li - 1].out;
-    gw.w_ih.noalias() = s.d_gates * input.transpose();
-    gw.bias = s.d_gates.rowwise().sum();
-    if (tn > 1) {
-      gw.w_hh.noalias() =
-          s.d_gates.rightCols((tn - 1) * b) * L.h.leftCols((tn - 1) * b).transpose();
+// Backpropagation through time in layer li, from the gradient at its outputs (s.d_h): its weight
+// gradients, and (below the top) the gradient at the outputs of the layer below into s.d_h.
+void backward_layer(const LstmNetwork& net, std::size_t li, Eigen::Index tn, Eigen::Index b,
+                    bool use_dropout, TrainScratch& s, LstmNetwork& grads) {
+  const Eigen::Index h = net.hidden_size();
+  const Activation act = net.cell_activation;
+  const LstmLayerWeights& w = net.lstm[li];
+  TrainScratch::Layer& L = s.layers[li];
+  LstmLayerWeights& gw = grads.lstm[li];
+  // The gradient arrives at the dropped-out outputs; pass it through the mask.
+  if (use_dropout) s.d_h.array() *= L.mask.array();
+  s.d_gates.resize(4 * h, tn * b);
+  s.dh_next.setZero(h, b);
+  s.dc_next.setZero(h, b);
+  for (Eigen::Index t = tn; t-- > 0;) {
+    const auto g = L.gates.middleCols(t * b, b);
+    const Eigen::ArrayXXf i_g = g.topRows(h).array();
+    const Eigen::ArrayXXf f_g = g.middleRows(h, h).array();
+    const Eigen::ArrayXXf c_g = g.middleRows(2 * h, h).array();
+    const Eigen::ArrayXXf o_g = g.bottomRows(h).array();
+    const Eigen::ArrayXXf ac = L.act_cell.middleCols(t * b, b).array();
+    const Eigen::ArrayXXf dh = s.d_h.middleCols(t * b, b).array() + s.dh_next.array();
+    const Eigen::ArrayXXf dc = dh * o_g * activation_derivative(ac, act) + s.dc_next.array();
+    auto dg = s.d_gates.middleCols(t * b, b);
+    dg.topRows(h).array() = dc * c_g * i_g * (1.0F - i_g);
+    if (t > 0) {
+      dg.middleRows(h, h).array() =
+          dc * L.cell.middleCols((t - 1) * b, b).array() * f_g * (1.0F - f_g);
     } else {
-      gw.w_hh.setZero(4 * h, h);
+      dg.middleRows(h, h).setZero();
     }
-    if (li > 0) s.d_h.noalias() = w.w_ih.transpose() * s.d_gates;  // into the layer below's outputs
+    dg.middleRows(2 * h, h).array() = dc * i_g * activation_derivative(c_g, act);
+    dg.bottomRows(h).array() = dh * ac * o_g * (1.0F - o_g);
+    s.dc_next = (dc * f_g).matrix();
+    if (t > 0) s.dh_next.noalias() = w.w_hh.transpose() * dg;
+  }
+  // Weight gradients over all steps at once.
+  const Matrix& input = li == 0 ? s.x : s.layers[li - 1].out;
+  gw.w_ih.noalias() = s.d_gates * input.transpose();
+  gw.bias = s.d_gates.rowwise().sum();
+  if (tn > 1) {
+    gw.w_hh.noalias() = s.d_gates.rightCols((tn - 1) * b) * L.h.leftCols((tn - 1) * b).transpose();
+  } else {
+    gw.w_hh.setZero(4 * h, h);
+  }
+  if (li > 0) s.d_h.noalias() = w.w_ih.transpose() * s.d_gates;  // into the layer below's outputs
+}
+
+}  // namespace
+
+double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
+                          const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
+                          LstmNetwork* grads, TrainScratch& s,
+                          const std::vector<Eigen::MatrixXf>* dropout_masks,
+                          double positive_weight) {
+  // Masks given, or drawn here (the generator serves nothing else, so drawing them up front keeps
+  // its sequence).
+  std::vector<Eigen::MatrixXf> drawn;
+  if (dropout_masks == nullptr && dropout_rng != nullptr && dropout > 0.0) {
+    drawn = draw_dropout_masks(net, frames, batch, dropout, *dropout_rng);
+    dropout_masks = &drawn;
+  }
+  forward_layers(net, frames, windows, batch, dropout_masks, s);
+  forward_head(net, frames, batch, s);
+  Matrix d_logits;
+  const double loss = loss_of_logits(net, classes, batch, positive_weight, s, d_logits);
+  if (grads == nullptr) return loss;
+  backward_head(net, frames, batch, d_logits, s, *grads);
+  for (std::size_t li = net.lstm.size(); li-- > 0;) {
+    backward_layer(net, li, frames, batch, dropout_masks != nullptr, s, *grads);
   }
   return loss;
 }
