@@ -546,89 +546,93 @@ Result<std::vector<TrackRow>> parse_tracks(std::string_view text, std::string_vi
   return rows;
 }
 
-Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> tracks,
-                                     std::vector<TrackRow> rows, std::string_view name) {
-  const std::string where(name);
-  auto error = [&](const std::string& message) {
-    return Status::parse_error(where + ": " + message);
-  };
-  const int num_bands =
-      static_cast<int>(meta.upper_lane_markings_m.size() + meta.lower_lane_markings_m.size()) + 1;
-  // The last frame a recording can hold; highD's duration is frames / frameRate.
-  // (Computed in double: a huge duration must not overflow the int.)
-  const double last_frame = std::ceil(meta.duration_s * meta.frame_rate - 1e-6) + 1.0;
-  const int max_frame = meta.duration_s > 0.0 && last_frame < std::numeric_limits<int>::max()
-                            ? static_cast<int>(last_frame)
-                            : std::numeric_limits<int>::max();
+namespace {
 
+// The last frame a recording can hold; highD's duration is frames / frameRate. (Computed in
+// double: a huge duration must not overflow the int.)
+int last_frame_of(const RecordingMeta& meta) {
+  const double last_frame = std::ceil(meta.duration_s * meta.frame_rate - 1e-6) + 1.0;
+  return meta.duration_s > 0.0 && last_frame < std::numeric_limits<int>::max()
+             ? static_cast<int>(last_frame)
+             : std::numeric_limits<int>::max();
+}
+
+// tracksMeta against itself and recordingMeta: ids 1.. in order, frames within the recording,
+// counts of cars and trucks. An error message without the file's name.
+std::string check_tracks(const RecordingMeta& meta, const std::vector<TrackMeta>& tracks) {
+  const int max_frame = last_frame_of(meta);
   int cars = 0;
   int trucks = 0;
   for (std::size_t i = 0; i < tracks.size(); ++i) {
     const TrackMeta& t = tracks[i];
-    const std::string track_where =
+    const std::string where =
         "tracksMeta line " + std::to_string(i + 2) + " (id " + std::to_string(t.id) + ")";
     if (t.id != static_cast<int>(i) + 1) {
-      return error(track_where + ": expected id " + std::to_string(i + 1) +
-                   " (ids are 1-based, contiguous and in order)");
+      return where + ": expected id " + std::to_string(i + 1) +
+             " (ids are 1-based, contiguous and in order)";
     }
     if (t.initial_frame < 1 || t.final_frame < t.initial_frame || t.final_frame > max_frame) {
-      return error(track_where + ": frames " + std::to_string(t.initial_frame) + ".." +
-                   std::to_string(t.final_frame) + " out of range 1.." + std::to_string(max_frame));
+      return where + ": frames " + std::to_string(t.initial_frame) + ".." +
+             std::to_string(t.final_frame) + " out of range 1.." + std::to_string(max_frame);
     }
     if (t.num_frames != t.final_frame - t.initial_frame + 1) {
-      return error(track_where + ": numFrames " + std::to_string(t.num_frames) +
-                   " does not match finalFrame - initialFrame + 1");
+      return where + ": numFrames " + std::to_string(t.num_frames) +
+             " does not match finalFrame - initialFrame + 1";
     }
     if (t.driving_direction != 1 && t.driving_direction != 2) {
-      return error(track_where + ": drivingDirection must be 1 or 2, got " +
-                   std::to_string(t.driving_direction));
+      return where + ": drivingDirection must be 1 or 2, got " +
+             std::to_string(t.driving_direction);
     }
     if (!(t.width_m > 0.0) || !(t.height_m > 0.0)) {
-      return error(track_where + ": width and height must be positive");
+      return where + ": width and height must be positive";
     }
     (t.vehicle_class == VehicleClass::kTruck ? trucks : cars)++;
   }
   if (meta.num_vehicles != static_cast<int>(tracks.size()) || meta.num_cars != cars ||
       meta.num_trucks != trucks) {
-    return error("recordingMeta counts " + std::to_string(meta.num_vehicles) + " vehicles (" +
-                 std::to_string(meta.num_cars) + " cars, " + std::to_string(meta.num_trucks) +
-                 " trucks) but tracksMeta has " + std::to_string(tracks.size()) + " (" +
-                 std::to_string(cars) + ", " + std::to_string(trucks) + ")");
+    return "recordingMeta counts " + std::to_string(meta.num_vehicles) + " vehicles (" +
+           std::to_string(meta.num_cars) + " cars, " + std::to_string(meta.num_trucks) +
+           " trucks) but tracksMeta has " + std::to_string(tracks.size()) + " (" +
+           std::to_string(cars) + ", " + std::to_string(trucks) + ")";
   }
+  return "";
+}
 
-  // Rows: grouped by track in id order, one per frame of the track.
+// tracks against tracksMeta: rows grouped by track in id order, one per frame of the track, lane
+// ids among the markings' bands.
+std::string check_rows(const RecordingMeta& meta, const std::vector<TrackMeta>& tracks,
+                       const std::vector<TrackRow>& rows) {
+  const int num_bands =
+      static_cast<int>(meta.upper_lane_markings_m.size() + meta.lower_lane_markings_m.size()) + 1;
   std::size_t r = 0;
   for (const TrackMeta& t : tracks) {
     for (int f = t.initial_frame; f <= t.final_frame; ++f, ++r) {
-      const std::string row_where = "tracks line " + std::to_string(r + 2);
+      const std::string where = "tracks line " + std::to_string(r + 2);
       if (r >= rows.size()) {
-        return error(row_where + ": file ends before track " + std::to_string(t.id) +
-                     " reaches its finalFrame " + std::to_string(t.final_frame));
+        return where + ": file ends before track " + std::to_string(t.id) +
+               " reaches its finalFrame " + std::to_string(t.final_frame);
       }
       const TrackRow& row = rows[r];
       if (row.id != t.id || row.frame != f) {
-        return error(row_where + ": expected id " + std::to_string(t.id) + " at frame " +
-                     std::to_string(f) + " (as tracksMeta says), got id " + std::to_string(row.id) +
-                     " at frame " + std::to_string(row.frame));
+        return where + ": expected id " + std::to_string(t.id) + " at frame " + std::to_string(f) +
+               " (as tracksMeta says), got id " + std::to_string(row.id) + " at frame " +
+               std::to_string(row.frame);
       }
       if (row.lane_id < 1 || row.lane_id > num_bands) {
-        return error(row_where + ": column 'laneId': expected 1.." + std::to_string(num_bands) +
-                     " (from the lane markings), got " + std::to_string(row.lane_id));
+        return where + ": column 'laneId': expected 1.." + std::to_string(num_bands) +
+               " (from the lane markings), got " + std::to_string(row.lane_id);
       }
     }
   }
   if (r != rows.size()) {
-    return error("tracks line " + std::to_string(r + 2) + ": row of id " +
-                 std::to_string(rows[r].id) + " beyond what tracksMeta declares");
+    return "tracks line " + std::to_string(r + 2) + ": row of id " + std::to_string(rows[r].id) +
+           " beyond what tracksMeta declares";
   }
+  return "";
+}
 
-  Recording recording;
-  recording.meta = std::move(meta);
-  recording.tracks = std::move(tracks);
-  recording.rows = std::move(rows);
-  recording.build_indexes();
-
-  // Neighbour ids must name vehicles present in the same frame.
+// Neighbour ids must name vehicles present in the same frame.
+std::string check_neighbours(const Recording& recording) {
   static constexpr std::array<std::pair<int TrackRow::*, std::string_view>, 8> kNeighbours = {{
       {&TrackRow::preceding_id, "precedingId"},
       {&TrackRow::following_id, "followingId"},
@@ -647,12 +651,30 @@ Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> 
       if (other == 0) continue;
       if (other < 0 || other > num_tracks || other == row.id ||
           recording.row_at(other, row.frame) == nullptr) {
-        return error("tracks line " + std::to_string(i + 2) + ": column '" +
-                     std::string(column_name) + "': id " + std::to_string(other) +
-                     " is not another vehicle present in frame " + std::to_string(row.frame));
+        return "tracks line " + std::to_string(i + 2) + ": column '" + std::string(column_name) +
+               "': id " + std::to_string(other) + " is not another vehicle present in frame " +
+               std::to_string(row.frame);
       }
     }
   }
+  return "";
+}
+
+}  // namespace
+
+Result<Recording> assemble_recording(RecordingMeta meta, std::vector<TrackMeta> tracks,
+                                     std::vector<TrackRow> rows, std::string_view name) {
+  const auto error = [&](const std::string& message) {
+    return Status::parse_error(std::string(name) + ": " + message);
+  };
+  if (std::string e = check_tracks(meta, tracks); !e.empty()) return error(e);
+  if (std::string e = check_rows(meta, tracks, rows); !e.empty()) return error(e);
+  Recording recording;
+  recording.meta = std::move(meta);
+  recording.tracks = std::move(tracks);
+  recording.rows = std::move(rows);
+  recording.build_indexes();
+  if (std::string e = check_neighbours(recording); !e.empty()) return error(e);
   return recording;
 }
 
