@@ -557,95 +557,138 @@ struct ParallelBatch {
 
 }  // namespace
 
+namespace {
+
+// A set's windows normalised and its classes, as the training loop takes them.
+struct PreparedSet {
+  std::vector<float> x;
+  std::vector<int> y;
+};
+
+PreparedSet prepare(const SampleSet& set, const Normalisation& normalisation, OutputKind output) {
+  PreparedSet p{set.features, {}};
+  normalise(normalisation, p.x);
+  for (const SampleInfo& info : set.info) p.y.push_back(sample_class(info, output));
+  return p;
+}
+
+// RMSprop (Keras): v = rho v + (1 - rho) g^2; w -= lr g / (sqrt(v) + eps), after clipping the
+// gradient's norm when asked.
+void rmsprop_step(LstmNetwork& net, LstmNetwork& grads, LstmNetwork& mean_square,
+                  const TrainOptions& options) {
+  const auto lr = static_cast<float>(options.learning_rate);
+  const auto rho = static_cast<float>(options.rho);
+  const auto eps = static_cast<float>(options.epsilon);
+  auto weights = tensors(net);
+  auto gradients = tensors(grads);
+  auto squares = tensors(mean_square);
+  if (options.clip_norm > 0.0) clip_to_norm(gradients, options.clip_norm);
+  for (std::size_t t = 0; t < weights.size(); ++t) {
+    Eigen::Map<Eigen::ArrayXf> wv(weights[t].first, weights[t].second);
+    Eigen::Map<Eigen::ArrayXf> gv(gradients[t].first, gradients[t].second);
+    Eigen::Map<Eigen::ArrayXf> sv(squares[t].first, squares[t].second);
+    sv = rho * sv + (1.0F - rho) * gv.square();
+    wv -= lr * gv / (sv.sqrt() + eps);
+  }
+}
+
+// One epoch of minibatches over `order` (shuffled first, from `rng`): its summed loss and the
+// windows the network classified right as it went.
+class EpochRunner {
+ public:
+  EpochRunner(const SampleSet& train, const TrainOptions& options, LstmNetwork& net)
+      : options_(options),
+        frames_(train.spec.frames),
+        row_(train.row_size()),
+        grads_(zeros_like(net)),
+        mean_square_(zeros_like(net)),
+        scratch_(make_train_scratch()) {
+    if (options.threads > 1) parallel_.emplace(static_cast<std::size_t>(options.threads), net);
+  }
+
+  void run(const PreparedSet& data, std::vector<std::size_t>& order, Rng& rng, LstmNetwork& net,
+           double& loss_sum, std::size_t& correct) {
+    rng.shuffle(order);
+    loss_sum = 0.0;
+    correct = 0;
+    const auto batch = static_cast<std::size_t>(options_.batch);
+    for (std::size_t start = 0; start < order.size(); start += batch) {
+      const std::size_t count = std::min(batch, order.size() - start);
+      batch_x_.resize(count * row_);
+      batch_y_.resize(count);
+      for (std::size_t k = 0; k < count; ++k) {
+        const std::size_t i = order[start + k];
+        std::copy_n(data.x.data() + i * row_, row_, batch_x_.data() + k * row_);
+        batch_y_[k] = data.y[i];
+      }
+      const double loss =
+          parallel_ ? parallel_->run(net, frames_, batch_x_.data(), batch_y_.data(), count, row_,
+                                     options_.dropout, options_.positive_weight, rng, grads_)
+                    : loss_and_gradients(net, frames_, batch_x_.data(), batch_y_.data(),
+                                         static_cast<Eigen::Index>(count), options_.dropout, &rng,
+                                         &grads_, *scratch_, nullptr, options_.positive_weight);
+      loss_sum += loss * static_cast<double>(count);
+      correct += count_correct(count);
+      rmsprop_step(net, grads_, mean_square_, options_);
+    }
+  }
+
+  TrainScratch& scratch() { return *scratch_; }
+
+ private:
+  std::size_t count_correct(std::size_t count) const {
+    std::size_t correct = 0;
+    for (std::size_t w = 0; w < count; ++w) {
+      Eigen::Index column = static_cast<Eigen::Index>(w);
+      const Eigen::MatrixXf& probs = parallel_ ? parallel_->probs_of(w, column) : scratch_->probs;
+      Eigen::Index predicted = 0;
+      if (options_.output == OutputKind::kBinary) {
+        predicted = probs(0, column) >= 0.5F ? 1 : 0;
+      } else {
+        probs.col(column).maxCoeff(&predicted);
+      }
+      correct += predicted == batch_y_[w] ? 1U : 0U;
+    }
+    return correct;
+  }
+
+  const TrainOptions& options_;
+  const Eigen::Index frames_;
+  const std::size_t row_;
+  LstmNetwork grads_;
+  LstmNetwork mean_square_;
+  TrainScratchPtr scratch_;
+  std::optional<ParallelBatch> parallel_;
+  std::vector<float> batch_x_;
+  std::vector<int> batch_y_;
+};
+
+}  // namespace
+
 Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,
                                   const TrainOptions& options,
                                   const std::function<void(const EpochReport&)>& on_epoch) {
   LANECAST_RETURN_IF_ERROR(options.validate());
   if (train.size() == 0) return Status::failed_precondition("the training split is empty");
   use_one_blas_thread();
-  const Eigen::Index frames = train.spec.frames;
-  const Eigen::Index f = train.spec.features_per_frame();
-  const std::size_t row = train.row_size();
-
   TrainResult result;
   result.normalisation = fit_normalisation(train);
-  std::vector<float> train_x = train.features;
-  normalise(result.normalisation, train_x);
-  std::vector<int> train_y;
-  for (const SampleInfo& info : train.info) train_y.push_back(sample_class(info, options.output));
+  const PreparedSet train_set = prepare(train, result.normalisation, options.output);
   const bool has_validation = validation != nullptr && validation->size() > 0;
-  std::vector<float> val_x;
-  std::vector<int> val_y;
-  if (has_validation) {
-    val_x = validation->features;
-    normalise(result.normalisation, val_x);
-    for (const SampleInfo& info : validation->info)
-      val_y.push_back(sample_class(info, options.output));
-  }
+  const PreparedSet val_set =
+      has_validation ? prepare(*validation, result.normalisation, options.output) : PreparedSet{};
 
   Rng rng(options.seed);
-  LstmNetwork net = initial_network(f, options, rng);
-  LstmNetwork grads = zeros_like(net);
-  LstmNetwork mean_square = zeros_like(net);
-  TrainScratchPtr scratch = make_train_scratch();
-  std::optional<ParallelBatch> parallel;
-  if (options.threads > 1) parallel.emplace(static_cast<std::size_t>(options.threads), net);
+  LstmNetwork net = initial_network(train.spec.features_per_frame(), options, rng);
+  EpochRunner runner(train, options, net);
   std::vector<std::size_t> order(train.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::vector<float> batch_x;
-  std::vector<int> batch_y;
   double best_loss = std::numeric_limits<double>::infinity();
   int since_best = 0;
-  const auto lr = static_cast<float>(options.learning_rate);
-  const auto rho = static_cast<float>(options.rho);
-  const auto eps = static_cast<float>(options.epsilon);
-
   for (int epoch = 1; epoch <= options.epochs; ++epoch) {
-    rng.shuffle(order);
     double loss_sum = 0.0;
     std::size_t correct = 0;
-    for (std::size_t start = 0; start < order.size();
-         start += static_cast<std::size_t>(options.batch)) {
-      const std::size_t count =
-          std::min<std::size_t>(static_cast<std::size_t>(options.batch), order.size() - start);
-      batch_x.resize(count * row);
-      batch_y.resize(count);
-      for (std::size_t k = 0; k < count; ++k) {
-        const std::size_t i = order[start + k];
-        std::copy_n(train_x.data() + i * row, row, batch_x.data() + k * row);
-        batch_y[k] = train_y[i];
-      }
-      const double loss =
-          parallel ? parallel->run(net, frames, batch_x.data(), batch_y.data(), count, row,
-                                   options.dropout, options.positive_weight, rng, grads)
-                   : loss_and_gradients(net, frames, batch_x.data(), batch_y.data(),
-                                        static_cast<Eigen::Index>(count), options.dropout, &rng,
-                                        &grads, *scratch, nullptr, options.positive_weight);
-      loss_sum += loss * static_cast<double>(count);
-      for (std::size_t w = 0; w < count; ++w) {
-        Eigen::Index column = static_cast<Eigen::Index>(w);
-        const Eigen::MatrixXf& probs = parallel ? parallel->probs_of(w, column) : scratch->probs;
-        Eigen::Index predicted = 0;
-        if (options.output == OutputKind::kBinary) {
-          predicted = probs(0, column) >= 0.5F ? 1 : 0;
-        } else {
-          probs.col(column).maxCoeff(&predicted);
-        }
-        correct += predicted == batch_y[w] ? 1U : 0U;
-      }
-      // RMSprop (Keras): v = rho v + (1 - rho) g^2; w -= lr g / (sqrt(v) + eps).
-      auto weights = tensors(net);
-      auto gradients = tensors(grads);
-      auto squares = tensors(mean_square);
-      if (options.clip_norm > 0.0) clip_to_norm(gradients, options.clip_norm);
-      for (std::size_t t = 0; t < weights.size(); ++t) {
-        Eigen::Map<Eigen::ArrayXf> wv(weights[t].first, weights[t].second);
-        Eigen::Map<Eigen::ArrayXf> gv(gradients[t].first, gradients[t].second);
-        Eigen::Map<Eigen::ArrayXf> sv(squares[t].first, squares[t].second);
-        sv = rho * sv + (1.0F - rho) * gv.square();
-        wv -= lr * gv / (sv.sqrt() + eps);
-      }
-    }
+    runner.run(train_set, order, rng, net, loss_sum, correct);
     EpochReport report;
     report.epoch = epoch;
     report.epochs = options.epochs;
@@ -654,21 +697,18 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
     report.train_accuracy = static_cast<double>(correct) / static_cast<double>(order.size());
     report.validation_loss = kNaN;
     report.validation_accuracy = kNaN;
+    // The best epoch: the lowest validation loss, else the last.
+    bool best = !has_validation;
     if (has_validation) {
-      const Evaluation v =
-          evaluate_set(net, frames, val_x, val_y, options.positive_weight, *scratch);
+      const Evaluation v = evaluate_set(net, train.spec.frames, val_set.x, val_set.y,
+                                        options.positive_weight, runner.scratch());
       report.validation_loss = v.loss;
       report.validation_accuracy = v.accuracy;
-      if (v.loss < best_loss) {
-        best_loss = v.loss;
-        result.network = net;
-        result.best_epoch = epoch;
-        report.best = true;
-        since_best = 0;
-      } else {
-        ++since_best;
-      }
-    } else {
+      best = v.loss < best_loss;
+      if (best) best_loss = v.loss;
+    }
+    since_best = best ? 0 : since_best + 1;
+    if (best) {
       result.network = net;
       result.best_epoch = epoch;
       report.best = true;
