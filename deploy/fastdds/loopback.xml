@@ -13,6 +13,10 @@
           <address>127.0.0.1</address>
         </interfaceWhiteList>
         <maxInitialPeersRange>51</maxInitialPeersRange>
+        <!-- lanecastd writes a frame's intents of a whole fleet in a burst (2,000 egos: ~0.5 MB
+             within a few ms): a socket buffer of the system's default drops most of it. 4 MiB is
+             net.core.rmem_max on this machine; raise that first where it is lower. -->
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="lanecast_loopback" is_default_profile="true">

@@ -41,7 +41,8 @@ wait_until 20 'metric lanecast_intents_published_total >/dev/null 2>&1' || fail 
 # Under AddressSanitizer: Fast DDS 2.9 deletes its statistics reader through a base class of another
 # size at teardown (new-delete-type-mismatch inside libfastrtps, not in the client's code).
 ASAN_OPTIONS="${ASAN_OPTIONS:-}${ASAN_OPTIONS:+:}new_delete_type_mismatch=0" \
-  "$subscriber" --domain "$domain" --partition "$partition" --seconds 600 > "$work/subscriber.log" 2>&1 &
+  "$subscriber" --domain "$domain" --partition "$partition" --seconds 600 --reliability reliable \
+  > "$work/subscriber.log" 2>&1 &
 subscriber_pid=$!
 pids+=($subscriber_pid)
 wait_until 20 'grep -q "LaneChangeIntent writers matched" "$work/subscriber.log"' ||

@@ -4,6 +4,7 @@
 // summary at the end.
 //
 //   intent_subscriber_fastdds [--domain D] [--partition P] [--seconds S] [--until N]
+//                             [--reliability best-effort|reliable]
 //
 // --until N ends once N intents have arrived (or at --seconds, default 10); SIGINT or SIGTERM end
 // it early, with the summary. Exit code 0 when every
@@ -20,6 +21,7 @@
 #include <set>
 #include <string>
 
+#include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
@@ -43,6 +45,7 @@ struct Options {
   std::string partition;
   double seconds = 10.0;
   long until = 0;  // 0: run for `seconds`
+  bool reliable = false;
 };
 
 bool parse_number(const char* text, double min, double max, double& out) {
@@ -71,10 +74,13 @@ bool parse_options(int argc, char** argv, Options& o) {
       o.seconds = v;
     } else if (name == "--until" && parse_number(value, 1, 1e12, v)) {
       o.until = static_cast<long>(v);
+    } else if (name == "--reliability" &&
+               (std::string(value) == "reliable" || std::string(value) == "best-effort")) {
+      o.reliable = std::string(value) == "reliable";
     } else {
       std::fprintf(stderr,
-                   "%s %s: expected --domain 0..232, --partition NAME, --seconds 0.1..86400 or "
-                   "--until N >= 1\n",
+                   "%s %s: expected --domain 0..232, --partition NAME, --seconds 0.1..86400, "
+                   "--until N >= 1 or --reliability reliable|best-effort\n",
                    name.c_str(), value);
       return false;
     }
@@ -124,26 +130,31 @@ class Watcher : public fdds::DomainParticipantListener {
   }
 };
 
+// Takes what has arrived, in batches.
 void take_all(fdds::DataReader& reader, Counts& c) {
-  lanecast::LaneChangeIntent intent;
-  fdds::SampleInfo info;
-  while (reader.take_next_sample(&intent, &info) == ReturnCode_t::RETCODE_OK) {
-    if (!info.valid_data) {
-      ++c.not_alive;
-      continue;
-    }
-    if (!well_formed(intent)) {
-      if (c.malformed++ == 0) {
-        std::fprintf(stderr, "malformed intent: ego %d, P %g, left %g, right %g\n", intent.ego_id(),
-                     static_cast<double>(intent.change_probability()),
-                     static_cast<double>(intent.left_probability()),
-                     static_cast<double>(intent.right_probability()));
+  fdds::LoanableSequence<lanecast::LaneChangeIntent> intents;
+  fdds::SampleInfoSeq infos;
+  while (reader.take(intents, infos) == ReturnCode_t::RETCODE_OK) {
+    for (fdds::LoanableCollection::size_type i = 0; i < intents.length(); ++i) {
+      if (!infos[i].valid_data) {
+        ++c.not_alive;
+        continue;
       }
-      continue;
+      const lanecast::LaneChangeIntent& intent = intents[i];
+      if (!well_formed(intent)) {
+        if (c.malformed++ == 0) {
+          std::fprintf(stderr, "malformed intent: ego %d, P %g, left %g, right %g\n",
+                       intent.ego_id(), static_cast<double>(intent.change_probability()),
+                       static_cast<double>(intent.left_probability()),
+                       static_cast<double>(intent.right_probability()));
+        }
+        continue;
+      }
+      (intent.change() ? c.change : c.keep) += 1;
+      c.egos.insert(intent.ego_id());
+      if (c.model.empty()) c.model = intent.model_name().to_string();
     }
-    (intent.change() ? c.change : c.keep) += 1;
-    c.egos.insert(intent.ego_id());
-    c.model = intent.model_name().to_string();
+    reader.return_loan(intents, infos);
   }
 }
 
@@ -176,14 +187,19 @@ int main(int argc, char** argv) {
   fdds::SubscriberQos subscriber_qos = fdds::SUBSCRIBER_QOS_DEFAULT;
   subscriber_qos.partition().push_back(o.partition.c_str());
   fdds::Subscriber* subscriber = participant->create_subscriber(subscriber_qos);
-  // Reliable and KEEP_ALL: every intent lanecastd writes is delivered, so counts can be compared.
+  // KEEP_LAST 8 per ego, as lanecast monitor reads: an ego's latest intents are kept until taken.
+  // Best effort by default: at 2,000 vehicles a reliable Fast DDS 2.9 reader of lanecastd's
+  // (Cyclone's) intent writer stops receiving after a few seconds (bench/README.md). Fast DDS's
+  // defaults hold 10 instances (egos) and 5,000 samples; a fleet has thousands of egos.
   fdds::DataReaderQos reader_qos = fdds::DATAREADER_QOS_DEFAULT;
-  reader_qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-  reader_qos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
-  // Fast DDS's defaults hold 10 instances (egos) and 5,000 samples; a fleet has thousands of egos.
-  reader_qos.resource_limits().max_instances = fdds::LENGTH_UNLIMITED;
-  reader_qos.resource_limits().max_samples = fdds::LENGTH_UNLIMITED;
-  reader_qos.resource_limits().max_samples_per_instance = fdds::LENGTH_UNLIMITED;
+  reader_qos.reliability().kind =
+      o.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
+  reader_qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  reader_qos.history().depth = 8;
+  reader_qos.resource_limits().max_instances = 100000;
+  reader_qos.resource_limits().max_samples_per_instance = 8;
+  reader_qos.resource_limits().max_samples = 800000;
+  reader_qos.resource_limits().allocated_samples = 4096;
   reader_qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   fdds::DataReader* reader =

@@ -185,6 +185,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "RoadGeometry write failed: return code %d\n", rc());
     ++failed;
   }
+  // The markings must be there before the first state (a window of lanes-aware features built
+  // without them cannot be served).
+  geometry_writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
   const auto frames = static_cast<std::int64_t>(o.seconds * 25.0);
   const std::int64_t t0_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                                  std::chrono::system_clock::now().time_since_epoch())
