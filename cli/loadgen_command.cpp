@@ -122,7 +122,7 @@ struct Targets {
   }
 };
 
-void print_second(const clients::LoadgenSecond& s) {
+void print_loadgen_second(const clients::LoadgenSecond& s) {
   std::printf(
       "  t=%3.0f s  %5d vehicles  sent %7.0f/s  intents %7.0f/s  p50 %.3f ms  p99 %.3f ms"
       "  (in the service %.3f ms, in transit %.3f ms)  publisher lag %.1f ms\n",
@@ -210,7 +210,7 @@ int run_loadgen(const std::vector<std::string>& argv) {
     std::printf("loadgen: %d vehicles at %.0f Hz for %.0f s\n", o->vehicles, o->rate_hz,
                 o->duration_s);
     std::fflush(stdout);
-    core::Result<clients::LoadgenReport> report = clients::run_loadgen(*o, print_second);
+    core::Result<clients::LoadgenReport> report = clients::run_loadgen(*o, print_loadgen_second);
     if (!report) return fail("loadgen", report.status());
     print_report(*report);
     rounds.push_back(report->to_json());

@@ -111,7 +111,7 @@ core::Result<core::Recording> recording_to_score(const std::string& text, bool& 
   return core::read_recording(spec.parent_path(), id);
 }
 
-void print_second(const clients::MonitorSecond& s) {
+void print_monitor_second(const clients::MonitorSecond& s) {
   std::printf(
       "monitor: t=%3.0f s  %5zu egos  %6llu intents/s  latency p50 %.2f ms p99 %.2f ms  model %s\n",
       s.t_s, s.egos, static_cast<unsigned long long>(s.intents), s.p50_ms, s.p99_ms,
@@ -173,7 +173,7 @@ int run_monitor(const std::vector<std::string>& argv) {
   core::Result<clients::MonitorReport> report = clients::run_monitor(
       *o,
       [quiet](const clients::MonitorSecond& s) {
-        if (!quiet) print_second(s);
+        if (!quiet) print_monitor_second(s);
       },
       [](const std::string& event) {
         std::printf("monitor: HOT SWAP: %s\n", event.c_str());

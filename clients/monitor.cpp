@@ -15,7 +15,7 @@ namespace lanecast::clients {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr int kMaxTake = 512;
+constexpr int kMaxIntentsPerTake = 512;
 
 // The monitor's readers: intents and the service's status, on the partitions asked for.
 struct MonitorEntities {
@@ -180,8 +180,8 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
     Clock::time_point first{};
     Clock::time_point last{};
     bool any = false;
-    std::vector<void*> samples(kMaxTake, nullptr);
-    std::vector<dds_sample_info_t> infos(kMaxTake);
+    std::vector<void*> samples(kMaxIntentsPerTake, nullptr);
+    std::vector<dds_sample_info_t> infos(kMaxIntentsPerTake);
     for (;;) {
       const auto now = Clock::now();
       if (options.stop != nullptr && options.stop->load()) break;
@@ -198,7 +198,8 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
         }
       }
       samples[0] = nullptr;
-      const int n = dds_take(dds.intents.get(), samples.data(), infos.data(), kMaxTake, kMaxTake);
+      const int n = dds_take(dds.intents.get(), samples.data(), infos.data(), kMaxIntentsPerTake,
+                             kMaxIntentsPerTake);
       const std::int64_t received = dds_time();
       for (std::size_t i = 0; i < static_cast<std::size_t>(std::max(n, 0)); ++i) {
         if (!infos[i].valid_data) continue;
@@ -209,7 +210,8 @@ core::Result<MonitorReport> run_monitor(const MonitorOptions& options,
       }
       if (n > 0) dds_return_loan(dds.intents.get(), samples.data(), n);
       samples[0] = nullptr;
-      const int ns = dds_take(dds.status.get(), samples.data(), infos.data(), kMaxTake, kMaxTake);
+      const int ns = dds_take(dds.status.get(), samples.data(), infos.data(), kMaxIntentsPerTake,
+                              kMaxIntentsPerTake);
       for (std::size_t i = 0; i < static_cast<std::size_t>(std::max(ns, 0)); ++i) {
         if (infos[i].valid_data) {
           report.service_status =
