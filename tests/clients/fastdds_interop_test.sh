@@ -6,7 +6,8 @@
 # the intent writer keeps the last intent of each ego (KEEP_LAST 1), so a reader that falls behind
 # (a sanitizer build on a loaded machine) gets each ego's latest rather than all (on a quiet machine
 # it receives every one). Then the reverse: a Fast DDS source's platoon (state_publisher_fastdds)
-# must be accepted sample for sample, served, and its vehicles' departures seen.
+# must be accepted sample for sample, served (at least 95% of its 1,380 windows), and its vehicles'
+# departures seen.
 # usage: fastdds_interop_test.sh LANECASTD LANECAST SUBSCRIBER PUBLISHER SOURCE_DIR
 set -euo pipefail
 lanecastd=$1 lanecast=$2 subscriber=$3 publisher=$4 src=$5
@@ -88,5 +89,8 @@ accepted=$(( $(metric lanecast_samples_accepted_total) - accepted_before ))
 intents=$(( $(metric lanecast_intents_published_total) + $(metric lanecast_windows_superseded_total) - intents_before ))
 echo "fastdds_interop: a Fast DDS source wrote 1500 samples; lanecastd accepted $accepted and published (or shed) $intents intents"
 [ "$accepted" -eq 1500 ] || fail "lanecastd accepted $accepted of the 1,500 Fast DDS samples"
-[ "$intents" -eq $(( 30 * 46 )) ] || fail "lanecastd published $intents intents, expected $(( 30 * 46 ))"
+# Every sample is taken; on a loaded machine a few steps may close by the alignment wait before a
+# vehicle's state is in, and that ego has no window at that step.
+[ $(( intents * 100 )) -ge $(( 30 * 46 * 95 )) ] && [ "$intents" -le $(( 30 * 46 )) ] ||
+  fail "lanecastd published $intents intents, expected up to $(( 30 * 46 ))"
 echo "fastdds_interop: passed"

@@ -31,6 +31,7 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "command_line.hpp"
 #include "lanecastPubSubTypes.h"
 
 namespace fdds = eprosima::fastdds::dds;
@@ -48,44 +49,31 @@ struct Options {
   bool reliable = false;
 };
 
-bool parse_number(const char* text, double min, double max, double& out) {
-  char* end = nullptr;
-  const double v = std::strtod(text, &end);
-  if (end == text || *end != '\0' || !(v >= min && v <= max)) return false;
-  out = v;
-  return true;
-}
-
-// Returns false (after printing why) on a bad argument.
+// Returns false (after saying why) on a bad argument.
 bool parse_options(int argc, char** argv, Options& o) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string name = argv[i];
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "%s: expected a value\n", name.c_str());
-      return false;
-    }
-    const char* value = argv[++i];
-    double v = 0.0;
-    if (name == "--domain" && parse_number(value, 0, 232, v)) {
-      o.domain = static_cast<unsigned>(v);
-    } else if (name == "--partition") {
-      o.partition = value;
-    } else if (name == "--seconds" && parse_number(value, 0.1, 86400, v)) {
-      o.seconds = v;
-    } else if (name == "--until" && parse_number(value, 1, 1e12, v)) {
-      o.until = static_cast<long>(v);
-    } else if (name == "--reliability" &&
-               (std::string(value) == "reliable" || std::string(value) == "best-effort")) {
-      o.reliable = std::string(value) == "reliable";
-    } else {
-      std::fprintf(stderr,
-                   "%s %s: expected --domain 0..232, --partition NAME, --seconds 0.1..86400, "
-                   "--until N >= 1 or --reliability reliable|best-effort\n",
-                   name.c_str(), value);
-      return false;
-    }
-  }
-  return true;
+  using lanecast_examples::parse_number;
+  return lanecast_examples::for_each_option(
+      argc, argv,
+      "--domain 0..232, --partition NAME, --seconds 0.1..86400, --until N >= 1 or --reliability "
+      "reliable|best-effort",
+      [&o](const std::string& name, const char* value) {
+        double v = 0.0;
+        if (name == "--domain" && parse_number(value, 0, 232, v)) {
+          o.domain = static_cast<unsigned>(v);
+        } else if (name == "--partition") {
+          o.partition = value;
+        } else if (name == "--seconds" && parse_number(value, 0.1, 86400, v)) {
+          o.seconds = v;
+        } else if (name == "--until" && parse_number(value, 1, 1e12, v)) {
+          o.until = static_cast<long>(v);
+        } else if (name == "--reliability" &&
+                   (std::string(value) == "reliable" || std::string(value) == "best-effort")) {
+          o.reliable = std::string(value) == "reliable";
+        } else {
+          return false;
+        }
+        return true;
+      });
 }
 
 // What a client relies on: a positive ego id, a probability in [0, 1], directional probabilities

@@ -24,6 +24,7 @@
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "command_line.hpp"
 #include "lanecastPubSubTypes.h"
 
 namespace fdds = eprosima::fastdds::dds;
@@ -41,40 +42,26 @@ struct Options {
   double seconds = 4.0;
 };
 
-bool parse_number(const char* text, double min, double max, double& out) {
-  char* end = nullptr;
-  const double v = std::strtod(text, &end);
-  if (end == text || *end != '\0' || !(v >= min && v <= max)) return false;
-  out = v;
-  return true;
-}
-
+// Returns false (after saying why) on a bad argument.
 bool parse_options(int argc, char** argv, Options& o) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string name = argv[i];
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "%s: expected a value\n", name.c_str());
-      return false;
-    }
-    const char* value = argv[++i];
-    double v = 0.0;
-    if (name == "--domain" && parse_number(value, 0, 232, v)) {
-      o.domain = static_cast<unsigned>(v);
-    } else if (name == "--partition") {
-      o.partition = value;
-    } else if (name == "--vehicles" && parse_number(value, 1, 10000, v)) {
-      o.vehicles = static_cast<int>(v);
-    } else if (name == "--seconds" && parse_number(value, 0.2, 3600, v)) {
-      o.seconds = v;
-    } else {
-      std::fprintf(stderr,
-                   "%s %s: expected --domain 0..232, --partition NAME, --vehicles 1..10000 or "
-                   "--seconds 0.2..3600\n",
-                   name.c_str(), value);
-      return false;
-    }
-  }
-  return true;
+  using lanecast_examples::parse_number;
+  return lanecast_examples::for_each_option(
+      argc, argv, "--domain 0..232, --partition NAME, --vehicles 1..10000 or --seconds 0.2..3600",
+      [&o](const std::string& name, const char* value) {
+        double v = 0.0;
+        if (name == "--domain" && parse_number(value, 0, 232, v)) {
+          o.domain = static_cast<unsigned>(v);
+        } else if (name == "--partition") {
+          o.partition = value;
+        } else if (name == "--vehicles" && parse_number(value, 1, 10000, v)) {
+          o.vehicles = static_cast<int>(v);
+        } else if (name == "--seconds" && parse_number(value, 0.2, 3600, v)) {
+          o.seconds = v;
+        } else {
+          return false;
+        }
+        return true;
+      });
 }
 
 // Markings of both carriageways, ascending y: lanes 2-4 between the upper four, 6-8 between the
