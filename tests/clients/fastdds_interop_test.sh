@@ -89,8 +89,8 @@ accepted=$(( $(metric lanecast_samples_accepted_total) - accepted_before ))
 intents=$(( $(metric lanecast_intents_published_total) + $(metric lanecast_windows_superseded_total) - intents_before ))
 echo "fastdds_interop: a Fast DDS source wrote 1500 samples; lanecastd accepted $accepted and published (or shed) $intents intents"
 [ "$accepted" -eq 1500 ] || fail "lanecastd accepted $accepted of the 1,500 Fast DDS samples"
-# Every sample is taken; on a loaded machine lanecastd served a few windows fewer (1,374 and 1,350
-# of 1,380 in two runs beside builds; why is not yet pinned down), so the bound is 95%.
+# Every sample is taken; on a loaded machine lanecastd served a few windows fewer (1,374
+# of 1,380 in one run beside two builds; why is not yet pinned down), so the bound is 95%.
 [ $(( intents * 100 )) -ge $(( 30 * 46 * 95 )) ] && [ "$intents" -le $(( 30 * 46 )) ] ||
   fail "lanecastd published $intents intents, expected up to $(( 30 * 46 ))"
 echo "fastdds_interop: passed"
