@@ -436,11 +436,14 @@ std::string durations(const DurationSummary& d) {
 
 }  // namespace
 
-std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles) {
-  constexpr std::size_t kFewest = 30;  // a figure from fewer lane changes than this is not judged
+namespace {
+
+constexpr std::size_t kFewest = 30;  // a figure from fewer lane changes than this is not judged
+
+// The rows of lane-change durations: by class, form, direction, spread.
+void add_duration_rows(const LateralStatistics& s, std::vector<RealismRow>& rows) {
   const DurationSummary& car = s.car_duration;
   const DurationSummary& truck = s.truck_duration;
-  std::vector<RealismRow> rows;
   rows.push_back({"lane-change duration, cars", durations(car),
                   "median 5.55 s (5.05-6.05), mean 5.70 (5.2-6.2), p10 ~4.1 (3.6-4.6), p90 ~7.3 "
                   "(6.6-8.0)",
@@ -469,6 +472,10 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
                   "(p99 <= 12)",
                   "highD study above; Lee, Olsen, Wierwille 2004 (VTTI)", true,
                   in(s.car_duration_sd_s, 1.0, 2.2) && s.car_duration_p99_s <= 12.0});
+}
+
+// The rows of a lane change's shape: fragmented ones, peak lateral speed.
+void add_shape_rows(const LateralStatistics& s, std::vector<RealismRow>& rows) {
   rows.push_back({"fragmented lane changes",
                   format_text("%.1f %% (%zu of %zu uncensored)", 100.0 * s.fragmented_share(),
                               s.fragmented, s.fragmented_judged),
@@ -479,6 +486,10 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
                               s.peak_speed_mps.p10, s.peak_speed_mps.p90),
                   "~1.0-1.7 m/s", "highD study above; minimum-jerk arithmetic", true,
                   in(s.peak_speed_mps.p50, 1.0, 1.7)});
+}
+
+// The rows of lane keeping: position spread, lateral speed, offset by lane, excursions.
+void add_keeping_rows(const LateralStatistics& s, std::vector<RealismRow>& rows) {
   rows.push_back({"lane keeping: SD of lateral position, cars",
                   format_text("median %.3f m over %zu stretches of >= 5 s (p10 %.3f, p90 %.3f)",
                               s.keeping_sd_m.p50, s.keeping_sd_m.count, s.keeping_sd_m.p10,
@@ -511,6 +522,15 @@ std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles
                   "~0.22 per hour (1 in 5 one-hour drives leaves the lane; 0.05-0.6)",
                   "Verster & Roth, Hum Psychopharmacol 2014", true,
                   s.keeping_hours > 0.0 && in(s.excursions_per_hour(), 0.05, 0.6)});
+}
+
+}  // namespace
+
+std::vector<RealismRow> lateral_realism(const LateralStatistics& s, int vehicles) {
+  std::vector<RealismRow> rows;
+  add_duration_rows(s, rows);
+  add_shape_rows(s, rows);
+  add_keeping_rows(s, rows);
   rows.push_back({"aborted lane changes (out and back at >= 0.45 m/s, no crossing)",
                   format_text("%.1f %% of started (%d)", 100.0 * s.aborted_share(), s.aborted_like),
                   "no published rate: a parameter of the simulator (5 % of started)", "-", false,
