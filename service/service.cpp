@@ -64,6 +64,32 @@ core::Status pin_error(const char* option, std::span<const int> cpus, int error)
 }
 
 // The service's metrics, registered once.
+// Where lanecastd's threads run: the CPUs it may use, the ingestion's and the workers' (empty:
+// any), and how many workers (service.workers, else one per worker CPU, else per usable CPU).
+struct Placement {
+  std::vector<int> allowed;
+  std::vector<int> ingest_cpus;
+  std::vector<int> worker_cpus;
+  int workers = 0;
+};
+
+core::Result<Placement> placement_of(const ServiceConfig& c) {
+  Placement p;
+  p.allowed = allowed_cpus();
+  core::Result<std::vector<int>> ingest =
+      configured_cpus(c.service.ingest_cpus, "service.ingest_cpus", p.allowed);
+  if (!ingest) return ingest.status();
+  core::Result<std::vector<int>> workers =
+      configured_cpus(c.service.worker_cpus, "service.worker_cpus", p.allowed);
+  if (!workers) return workers.status();
+  p.ingest_cpus = std::move(*ingest);
+  p.worker_cpus = std::move(*workers);
+  p.workers = c.service.workers > 0    ? c.service.workers
+              : !p.worker_cpus.empty() ? static_cast<int>(p.worker_cpus.size())
+                                       : usable_cpus();
+  return p;
+}
+
 }  // namespace
 
 struct Service::Impl {
@@ -111,6 +137,8 @@ struct Service::Impl {
   // The first model, checked against the trust settings (read here, once).
   core::Status load_first_model();
   core::Status create_entities(int workers);
+  // The model watcher and the HTTP endpoints (answered by `service`'s health and metrics).
+  core::Status start_watcher_and_http(Service& service);
   WorkerOptions worker_options(int workers) const;
   void ingestion_loop();
   void status_loop();
@@ -337,20 +365,28 @@ WorkerOptions Service::Impl::worker_options(int workers) const {
   return w;
 }
 
+core::Status Service::Impl::start_watcher_and_http(Service& service) {
+  if (core::Status st =
+          watcher.start(config.service.model, config.service.watch_model,
+                        std::chrono::milliseconds(200), [this] { load_model(false); });
+      !st) {
+    return st.with_context("model watcher");
+  }
+  if (config.http.port == 0) return core::Status::ok();
+  HttpHandlers handlers;
+  handlers.healthy = [&service](std::string& reason) { return service.healthy(reason); };
+  handlers.ready = [&service](std::string& reason) { return service.ready(reason); };
+  handlers.metrics = [&service] { return service.metrics_text(); };
+  return http.start(config.http.address, config.http.port, std::move(handlers));
+}
+
 core::Status Service::start() {
   Impl& s = *impl_;
   const ServiceConfig& c = s.config;
   LANECAST_RETURN_IF_ERROR(s.load_first_model());
-  const std::vector<int> allowed = allowed_cpus();
-  core::Result<std::vector<int>> ingest_cpus =
-      configured_cpus(c.service.ingest_cpus, "service.ingest_cpus", allowed);
-  if (!ingest_cpus) return ingest_cpus.status();
-  core::Result<std::vector<int>> worker_cpus =
-      configured_cpus(c.service.worker_cpus, "service.worker_cpus", allowed);
-  if (!worker_cpus) return worker_cpus.status();
-  const int workers = c.service.workers > 0          ? c.service.workers
-                      : !worker_cpus.value().empty() ? static_cast<int>(worker_cpus.value().size())
-                                                     : usable_cpus();
+  core::Result<Placement> placement = placement_of(c);
+  if (!placement) return placement.status();
+  const Placement& p = *placement;
   // The serving threads (Cyclone's, the workers, the ingestion) inherit the time slice of the
   // thread that starts them: this one's, until they run.
   const auto slice_ns = static_cast<std::uint64_t>(to_ns(c.service.time_slice_ms));
@@ -359,14 +395,14 @@ core::Status Service::start() {
   {
     // Cyclone's threads start with the domain, the first participant, on the creating thread's
     // CPUs: this thread's, on the ingestion's CPUs for the while.
-    if (const int error = pin_thread(pthread_self(), ingest_cpus.value())) {
-      return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
+    if (const int error = pin_thread(pthread_self(), p.ingest_cpus)) {
+      return pin_error("service.ingest_cpus", p.ingest_cpus, error);
     }
     struct RestoreCpus {
       const std::vector<int>& cpus;
       ~RestoreCpus() { pin_thread(pthread_self(), cpus); }
-    } restore{allowed};
-    if (core::Status st = s.create_entities(workers); !st) {
+    } restore{p.allowed};
+    if (core::Status st = s.create_entities(p.workers); !st) {
       stop();
       return st;
     }
@@ -374,52 +410,38 @@ core::Status Service::start() {
   s.dds_up.store(true);
 
   s.sink = std::make_unique<IntentWriter>(s.intent_writers, s.metrics);
-  s.pool = std::make_unique<WorkerPool>(s.worker_options(workers), s.models, *s.sink);
-  if (const int error = s.pool->pin_workers(worker_cpus.value())) {
+  s.pool = std::make_unique<WorkerPool>(s.worker_options(p.workers), s.models, *s.sink);
+  if (const int error = s.pool->pin_workers(p.worker_cpus)) {
     stop();
-    return pin_error("service.worker_cpus", worker_cpus.value(), error);
+    return pin_error("service.worker_cpus", p.worker_cpus, error);
   }
-
   s.heartbeat_ns.store(steady_now_ns());
   s.ingestion = std::thread([&s] {
     name_this_thread("lc-ingest");
     s.ingestion_loop();
   });
-  if (const int error = pin_thread(s.ingestion.native_handle(), ingest_cpus.value())) {
+  if (const int error = pin_thread(s.ingestion.native_handle(), p.ingest_cpus)) {
     stop();
-    return pin_error("service.ingest_cpus", ingest_cpus.value(), error);
+    return pin_error("service.ingest_cpus", p.ingest_cpus, error);
   }
   slice.end();  // the status thread, the model watcher's and the HTTP server's: the default
   s.status = std::thread([&s] {
     name_this_thread("lc-status");
     s.status_loop();
   });
-  if (core::Status st =
-          s.watcher.start(c.service.model, c.service.watch_model, std::chrono::milliseconds(200),
-                          [&s] { s.load_model(false); });
-      !st) {
+  if (core::Status st = s.start_watcher_and_http(*this); !st) {
     stop();
-    return st.with_context("model watcher");
-  }
-  if (c.http.port != 0) {
-    HttpHandlers handlers;
-    handlers.healthy = [this](std::string& reason) { return healthy(reason); };
-    handlers.ready = [this](std::string& reason) { return ready(reason); };
-    handlers.metrics = [this] { return metrics_text(); };
-    if (core::Status st = s.http.start(c.http.address, c.http.port, std::move(handlers)); !st) {
-      stop();
-      return st;
-    }
+    return st;
   }
   log(spdlog::level::info,
       "lanecastd '{}' up: domain {}, partitions [{}], {} worker(s), max batch {}, intent deadline "
       "{} ms, http {}, participant {}, CPUs {} (ingestion {}, workers {}), time slice {}",
-      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), workers,
+      c.service.instance, c.dds.domain_id, fmt::join(c.dds.partitions, ","), p.workers,
       c.service.max_batch, c.dds.intent_deadline_ms.count(),
       c.http.port != 0 ? c.http.address + ":" + std::to_string(s.http.port()) : "off",
-      wire::guid_text(s.topics.participant.get()), cpu_list_text(allowed),
-      ingest_cpus.value().empty() ? "any" : cpu_list_text(ingest_cpus.value()),
-      worker_cpus.value().empty() ? "any" : cpu_list_text(worker_cpus.value()),
+      wire::guid_text(s.topics.participant.get()), cpu_list_text(p.allowed),
+      p.ingest_cpus.empty() ? "any" : cpu_list_text(p.ingest_cpus),
+      p.worker_cpus.empty() ? "any" : cpu_list_text(p.worker_cpus),
       slice_ns == 0 ? std::string("the kernel's")
                     : fmt::format("{} ms", c.service.time_slice_ms.count()));
   return core::Status::ok();
