@@ -163,6 +163,12 @@ if(TARGET intent_subscriber_fastdds)
   set_tests_properties(fastdds_interop PROPERTIES LABELS integration TIMEOUT 180)
 endif()
 
+# Two hosts on a real network: network namespaces joined by a veth pair (root only, else skipped).
+add_test(NAME two_hosts
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/two_hosts_test.sh $<TARGET_FILE:lanecastd>
+                 $<TARGET_FILE:lanecast> ${PROJECT_SOURCE_DIR})
+set_tests_properties(two_hosts PROPERTIES LABELS integration TIMEOUT 180 SKIP_RETURN_CODE 77)
+
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.
 lanecast_test_binary(service_failover_test service/failover_test.cpp)
 target_link_libraries(service_failover_test PRIVATE lanecast_clients lanecast_dds_test_support)
