@@ -32,6 +32,7 @@ add_library(lanecast_service STATIC
   ops/logging.cpp
   ops/http_server.cpp
   dds/instance_peers.cpp
+  dds/keyless_readers.cpp
   ingestion/instance_lifecycle.cpp
   ingestion/ingestion.cpp
   intent_writer.cpp

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "service/dds/instance_peers.hpp"
+#include "service/dds/keyless_readers.hpp"
 #include "service/inference/model_loader.hpp"
 #include "service/inference/model_watcher.hpp"
 #include "service/inference/worker_pool.hpp"
@@ -117,7 +118,8 @@ struct Service::Impl {
   wire::Entity geometry_reader;
   std::vector<wire::Entity> intent_writers;  // one per worker
   wire::Entity status_writer;
-  std::unique_ptr<wire::InstancePeers> peers;  // status thread, once started
+  std::unique_ptr<wire::InstancePeers> peers;                   // status thread, once started
+  std::unique_ptr<wire::KeylessIntentReaders> keyless_readers;  // status thread
   wire::Entity waitset;
   wire::Entity guard;
   std::unique_ptr<IntentWriter> sink;
@@ -151,6 +153,7 @@ struct Service::Impl {
   core::Status check_instance_name();
   // While serving: such services are logged once each, counted and shown as a gauge.
   void watch_instance_name();
+  void watch_keyless_readers();
   void publish_status(double period_s, Histogram::Snapshot& last_latency,
                       std::uint64_t& last_accepted, std::uint64_t& last_published,
                       std::uint64_t& last_windows, std::uint64_t& last_batches);
@@ -263,6 +266,18 @@ void Service::Impl::watch_instance_name() {
       })));
 }
 
+void Service::Impl::watch_keyless_readers() {
+  for (const wire::KeylessReader& r : keyless_readers->poll()) {
+    metrics.keyless_readers_seen.add();
+    log(spdlog::level::warn,
+        "a reader {} of topic {} asks for type '{}' without a key (partitions '{}'): it cannot "
+        "match, since intents are keyed by ego_id (a plain ROS 2 message, or an IDL without its "
+        "@key, gives this; docs/clients.md)",
+        r.reader, wire::kIntentTopic, r.type_name, r.partitions);
+  }
+  metrics.keyless_readers.set(static_cast<double>(keyless_readers->current()));
+}
+
 core::Status Service::Impl::load_first_model() {
   if (config.service.model.empty()) {
     return core::Status::invalid_argument("service.model: a model file or directory is required");
@@ -335,6 +350,8 @@ core::Status Service::Impl::create_entities(int workers) {
           "create ServiceStatus writer");
       s.peers->ignore_writer(s.status_writer.get());
     }
+    s.keyless_readers =
+        std::make_unique<wire::KeylessIntentReaders>(p, wire::kIntentTopic, output_partitions(c));
     s.waitset = wire::Entity(dds_create_waitset(p), "create waitset");
     s.guard = wire::Entity(dds_create_guardcondition(p), "create guard condition");
     wire::check(dds_waitset_attach(s.waitset.get(), s.guard.get(), 0), "attach guard condition");
@@ -458,6 +475,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
                                    std::uint64_t& last_windows, std::uint64_t& last_batches) {
   poll_intent_writer();
   watch_instance_name();
+  watch_keyless_readers();
   const WorkerCounters& wc = pool->counters();
   metrics.copy(wc);
   metrics.queue_depth.set(static_cast<double>(pool->queue_depth()));
@@ -525,6 +543,7 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.model_rejects = metrics.model_rejects.value();
   st.ownership_strength = config.dds.ownership_strength;
   st.duplicate_instances = static_cast<std::uint32_t>(metrics.duplicate_instances.value());
+  st.keyless_intent_readers = static_cast<std::uint32_t>(metrics.keyless_readers.value());
   dds_write(status_writer.get(), &st);
   dds_write_flush(status_writer.get());
 }

@@ -101,6 +101,20 @@ target_compile_definitions(service_model_test PRIVATE LANECAST_MODELS_DIR="${PRO
 
 # The service over real DDS on loopback (a domain per process, a partition per test).
 set(loopback_dds "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+# A client's intent type without its key (what a plain ROS 2 message gives), from its own IDL.
+idlc_generate(TARGET keyless_intent_idl_gen FILES service/keyless/keyless_intent.idl)
+add_library(keyless_intent_idl STATIC)
+target_link_libraries(keyless_intent_idl PRIVATE keyless_intent_idl_gen)
+target_link_libraries(keyless_intent_idl PUBLIC CycloneDDS::ddsc)
+target_include_directories(keyless_intent_idl PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+set_target_properties(keyless_intent_idl PROPERTIES LINKER_LANGUAGE C)
+# In a process of its own, as a client is (Cyclone delivers to readers of its own process on a
+# path of its own).
+add_executable(keyless_intent_reader service/keyless/keyless_intent_reader_main.cpp
+               service/keyless/keyless_intent_reader.cpp)
+target_link_libraries(keyless_intent_reader PRIVATE lanecast_wire keyless_intent_idl)
+target_include_directories(keyless_intent_reader PRIVATE ${PROJECT_SOURCE_DIR})
+lanecast_warnings(keyless_intent_reader)
 add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
 target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_wire)
 target_include_directories(lanecast_dds_test_support PUBLIC ${PROJECT_SOURCE_DIR})
@@ -121,7 +135,9 @@ lanecast_test_binary(service_test service/service_test.cpp)
 # cpp-httplib's client queries the service's endpoints as a scraper would.
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
                       lanecast_service_test_support PkgConfig::HTTPLIB)
-target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+target_compile_definitions(service_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
+                           KEYLESS_INTENT_READER="$<TARGET_FILE:keyless_intent_reader>")
+add_dependencies(service_test keyless_intent_reader)
 # One label: gtest_discover_tests flattens a list value into separate properties. Its keywords
 # (DISCOVERY_TIMEOUT) go before PROPERTIES: after it, they end the property list silently.
 gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Overload*"

@@ -129,7 +129,8 @@ nlohmann::json status_to_json(const lanecast_ServiceStatus& s) {
           {"model_swaps", s.model_swaps},
           {"model_rejects", s.model_rejects},
           {"ownership_strength", s.ownership_strength},
-          {"duplicate_instances", s.duplicate_instances}};
+          {"duplicate_instances", s.duplicate_instances},
+          {"keyless_intent_readers", s.keyless_intent_readers}};
 }
 
 void intent_to_wire(const Intent& intent, std::int64_t service_time_ns,

@@ -43,6 +43,7 @@ namespace lanecast::service {
   X(incompatible_readers, "lanecast_intent_incompatible_qos_total", "intent readers refused for incompatible QoS") \
   X(model_swaps, "lanecast_model_swaps_total", "models swapped in") \
   X(model_rejects, "lanecast_model_rejects_total", "model files rejected") \
+  X(keyless_readers_seen, "lanecast_keyless_intent_readers_seen_total", "readers of the intent topic without a key seen (each logged once)") \
   X(duplicate_instances_seen, "lanecast_duplicate_instances_seen_total", "services seen publishing this instance name on these partitions, not as a primary/standby pair")
 
 #define LANECAST_GAUGES(X) \
@@ -52,6 +53,7 @@ namespace lanecast::service {
   X(queue_backlog, "lanecast_queue_backlog_seconds", "the longest worker queue's estimated time to serve (entries times their recent CPU time, at the worker's share of a CPU; compared with service.supersede_backlog_ms)") \
   X(pending_steps, "lanecast_pending_steps", "time steps waiting for vehicles") \
   X(readers, "lanecast_intent_readers", "matched intent readers") \
+  X(keyless_readers, "lanecast_keyless_intent_readers", "readers of the intent topic whose type has no key, on these partitions now: they cannot match (intents are keyed by ego_id)") \
   X(duplicate_instances, "lanecast_duplicate_instances", "services publishing this instance name on these partitions now, not as a primary/standby pair (clients get their intents too)") \
   X(overloaded, "lanecast_overloaded", "1 when windows were shed (superseded) in the last status period") \
   X(model_loaded, "lanecast_model_loaded_timestamp_seconds", "wall clock of the current model's load")

@@ -2,11 +2,13 @@
 // the service in-process, the replay client and an intent subscriber beside it.
 #include "service/service.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -859,6 +861,63 @@ TEST(Service, ADuplicateThatStartedUnseenIsDetectedWhileServing) {
   second.stop();
   EXPECT_TRUE(wait_until([&first] { return first.figures().duplicate_instances == 0; }, 20.0));
   EXPECT_EQ(first.figures().duplicate_instances_seen, 1U);
+}
+
+// A client process with a keyless reader of the intent topic (tests/service/keyless/): it reports
+// the samples it took when stopped.
+class KeylessClient {
+ public:
+  KeylessClient(int domain, const std::string& partition)
+      : out_(popen(
+            (std::string(KEYLESS_INTENT_READER) + " " + std::to_string(domain) + " " + partition)
+                .c_str(),
+            "r")) {
+    if (out_ != nullptr && std::fscanf(out_, "ready %d", &pid_) != 1) pid_ = -1;
+  }
+  ~KeylessClient() { stop(); }
+  bool running() const { return pid_ > 0; }
+  // Stops the process; the samples it took, or -1.
+  long stop() {
+    long taken = -1;
+    if (out_ == nullptr) return taken;
+    if (pid_ > 0) kill(pid_, SIGTERM);
+    if (std::fscanf(out_, " taken %ld", &taken) != 1) taken = -1;
+    pclose(out_);
+    out_ = nullptr;
+    return taken;
+  }
+
+ private:
+  FILE* out_ = nullptr;
+  int pid_ = -1;
+};
+
+// A reader of the intent topic without a key gets nothing: the service sees it in discovery,
+// logs and counts it once, and the gauge goes back to zero when it leaves. Keyed readers do not
+// count, nor keyless ones on partitions the service does not publish in.
+TEST(Service, AKeylessIntentReaderIsCountedAndGetsNothing) {
+  const std::string partition = test_partition();
+  Service service(base_config(partition, models_dir() + "/cacc.json"));
+  ASSERT_TRUE(service.start().is_ok());
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  KeylessClient elsewhere(test_domain(), partition + "-other");
+  KeylessClient keyless(test_domain(), partition);
+  ASSERT_TRUE(elsewhere.running() && keyless.running());
+  EXPECT_TRUE(wait_until([&] { return service.figures().keyless_readers == 1; }, 20.0));
+  EXPECT_EQ(service.figures().keyless_readers_seen, 1U);
+  EXPECT_EQ(metric_value(service.metrics_text(), "lanecast_keyless_intent_readers"), 1.0);
+
+  clients::ReplayOptions o = replay_options(partition, 5.0);
+  o.last_frame = 50;
+  const auto report = clients::replay_recording(recording(), o);
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  ASSERT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 10.0));
+  EXPECT_GT(collector.count(), 0U);
+  EXPECT_EQ(keyless.stop(), 0L);
+  EXPECT_TRUE(wait_until([&] { return service.figures().keyless_readers == 0; }, 20.0));
+  EXPECT_EQ(service.figures().keyless_readers_seen, 1U);
+  service.stop();
 }
 
 TEST(Service, StopsGracefullyUnderLoadPublishingWhatWasPending) {
