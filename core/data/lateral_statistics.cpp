@@ -173,6 +173,8 @@ LaneChangeMotion measure_lane_change(const Recording& recording, int vehicle_id,
   const double first_s = static_cast<double>(track.initial_frame - crossing_frame) / fps;
   const double last_s = static_cast<double>(track.final_frame - crossing_frame) / fps;
   m.censored = start_s < first_s || end_s > last_s;
+  m.onset_in_view = start_s >= first_s;
+  m.onset_to_crossing_s = -start_s;
   m.duration_s = std::min(end_s, last_s) - std::max(start_s, first_s);
   m.fragmented = !m.censored && pause != 0;
   return m;
@@ -219,7 +221,7 @@ namespace {
 
 struct Accumulator {
   std::vector<DurationObservation> car, truck, car_left, car_right;
-  std::vector<double> car_uncensored, car_peak, keeping_sd;
+  std::vector<double> car_uncensored, car_peak, keeping_sd, onset;
   std::map<int, std::pair<double, std::size_t>> offset_by_lane;  // sum and count
   double keeping_speed_squares = 0.0;
   std::size_t keeping_frames = 0;
@@ -240,6 +242,7 @@ void add_lane_changes(const Recording& r, const TrackMeta& t, const std::vector<
     const LaneChangeMotion m = measure_lane_change(r, t.id, frame);
     const DurationObservation o{m.duration_s, m.censored};
     (truck ? acc.truck : acc.car).push_back(o);
+    if (m.onset_in_view) acc.onset.push_back(m.onset_to_crossing_s);
     if (!m.censored) {
       ++acc.out.fragmented_judged;
       if (m.fragmented) ++acc.out.fragmented;
@@ -407,6 +410,7 @@ LateralStatistics compute_lateral_statistics(std::span<const Recording* const> r
   s.car_right_duration = summarise_durations(acc.car_right);
   summarise_shape(acc);
   s.peak_speed_mps = percentiles(acc.car_peak);
+  s.onset_to_crossing_s = percentiles(acc.onset);
   s.keeping_sd_m = percentiles(acc.keeping_sd);
   if (acc.keeping_frames > 0) {
     s.keeping_speed_rms_mps =
@@ -486,6 +490,13 @@ void add_shape_rows(const LateralStatistics& s, std::vector<RealismRow>& rows) {
                               s.peak_speed_mps.p10, s.peak_speed_mps.p90),
                   "~1.0-1.7 m/s", "highD study above; minimum-jerk arithmetic", true,
                   in(s.peak_speed_mps.p50, 1.0, 1.7)});
+  rows.push_back({"lateral motion onset to crossing",
+                  format_text("median %.2f s (p10 %.2f, p90 %.2f; %zu lane changes)",
+                              s.onset_to_crossing_s.p50, s.onset_to_crossing_s.p10,
+                              s.onset_to_crossing_s.p90, s.onset_to_crossing_s.count),
+                  "no published figure: the longest lead a warning read from lateral motion "
+                  "can have",
+                  "-", false, true});
 }
 
 // The rows of lane keeping: position spread, lateral speed, offset by lane, excursions.

@@ -25,6 +25,10 @@ struct LaneChangeMotion {
   // view, a lower bound.
   bool censored = false;
   double peak_speed_mps = 0.0;  // the largest lateral speed towards the new lane
+  // From the fitted onset of the lateral motion to the crossing: the longest lead a warning read
+  // from the lateral motion alone could have. Known only when the onset is in view.
+  double onset_to_crossing_s = 0.0;
+  bool onset_in_view = false;
   // The lateral speed fell below 25% of its peak for at least 0.3 s between two stretches above
   // 45% of it (a fragmented, "hesitating" lane change). Judged only when not censored.
   bool fragmented = false;
@@ -65,7 +69,8 @@ struct LateralStatistics {
   double log_sigma = 0.0;
   std::size_t fragmented = 0;  // of the uncensored lane changes
   std::size_t fragmented_judged = 0;
-  Percentiles peak_speed_mps;  // of cars' lane changes
+  Percentiles peak_speed_mps;       // of cars' lane changes
+  Percentiles onset_to_crossing_s;  // of every lane change whose onset is in view
   // Lane keeping of cars: stretches of at least 5 s in one lane, 7 s or more from any lane change.
   Percentiles keeping_sd_m;  // per stretch, the standard deviation of the offset from lane centre
   // Mean offset (positive to the driver's left) in the rightmost, a middle and the leftmost lane

@@ -78,6 +78,9 @@ TEST(LaneChangeMotion, AMinimumJerkChangeMeasuresItsDuration) {
     EXPECT_FALSE(m.fragmented);
     EXPECT_TRUE(m.to_left);  // lane 6 to lane 5 in direction 2
     EXPECT_NEAR(m.peak_speed_mps, 1.875 * 3.9 / duration, 0.02);
+    // A symmetric step crosses the marking half way.
+    EXPECT_TRUE(m.onset_in_view);
+    EXPECT_NEAR(m.onset_to_crossing_s, duration / 2.0, 0.06) << duration;
   }
 }
 
@@ -103,18 +106,24 @@ TEST(LaneChangeMotion, LaneKeepingWanderAroundAChangeBarelyMovesTheFit) {
 }
 
 TEST(LaneChangeMotion, APauseMakesItFragmentedAndAClippedChangeIsCensored) {
-  const Recording paused =
-      one_car(LaneChangeProfile::fragmented(6.0, 0.25, 1.2), 10.0, 600, nullptr, 1);
+  const LaneChangeProfile fragmented = LaneChangeProfile::fragmented(6.0, 0.25, 1.2);
+  const Recording paused = one_car(fragmented, 10.0, 600, nullptr, 1);
   const LaneChangeMotion p = measure_lane_change(paused, 1, crossing_of(paused));
   EXPECT_TRUE(p.fragmented);
   EXPECT_FALSE(p.censored);
   EXPECT_NEAR(p.duration_s, 7.2, 0.8);
+  // Paused a quarter of the way: the crossing comes after the first fragment, the pause and a
+  // third of the second fragment's distance.
+  double crossing_s = 0.0;
+  while (fragmented.at(crossing_s).position < 0.5) crossing_s += 0.001;
+  EXPECT_NEAR(p.onset_to_crossing_s, crossing_s, 0.1);
 
   // In view from 1 s before the crossing: the motion started before the track.
   const Recording clipped =
       one_car(LaneChangeProfile::complete(6.0), 10.0, 600, nullptr, 1, 13 * 25 - 25);
   const LaneChangeMotion c = measure_lane_change(clipped, 1, crossing_of(clipped));
   EXPECT_TRUE(c.censored);
+  EXPECT_FALSE(c.onset_in_view);
   EXPECT_LT(c.duration_s, 6.0);
   EXPECT_GT(c.duration_s, 3.0);
 }
