@@ -1,8 +1,14 @@
 #include "cli/common.hpp"
 
+#include <cmath>
+
 #include "core/data/number_text.hpp"
 
 namespace lanecast::cli {
+
+std::string decimals(double v, int digits) {
+  return std::isfinite(v) ? core::format_text("%.*f", digits, v) : "-";
+}
 
 core::Result<std::vector<int>> recording_ids(const Args& args) {
   std::vector<int> ids;

@@ -20,6 +20,9 @@ inline int fail(const std::string& command, const core::Status& status, int code
   return code;
 }
 
+// `v` with `digits` decimals, or "-" when it is not a number (a figure that could not be made).
+std::string decimals(double v, int digits);
+
 // Parses `--recording N` options (repeatable) into ids.
 core::Result<std::vector<int>> recording_ids(const Args& args);
 

@@ -65,25 +65,6 @@ std::string key_of(const Config& c) {
   return k;
 }
 
-std::string pct(double v) {
-  if (!std::isfinite(v)) return "-";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", 100.0 * v);
-  return b;
-}
-std::string paper_pct(double v) {
-  if (!std::isfinite(v)) return "-";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", v);
-  return b;
-}
-std::string seconds(double v) {
-  if (!std::isfinite(v)) return "-";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.1f", v);
-  return b;
-}
-
 using Tables = std::vector<std::pair<std::string, std::vector<Config>>>;
 
 // The paper's tables and Figure 4, each configuration with the paper's figures beside it.
@@ -193,8 +174,9 @@ class PaperRuns {
                 (c.label + " [" + std::to_string(c.units) + " units, " +
                  std::to_string(c.spec.frames) + " frames]")
                     .c_str(),
-                pct(o.test.accuracy).c_str(), pct(o.test.precision).c_str(),
-                pct(o.test.recall).c_str(), o.seconds, o.best_epoch);
+                decimals(100.0 * o.test.accuracy, 2).c_str(),
+                decimals(100.0 * o.test.precision, 2).c_str(),
+                decimals(100.0 * o.test.recall, 2).c_str(), o.seconds, o.best_epoch);
     std::fflush(stdout);
   }
 
@@ -231,10 +213,11 @@ std::string paper_preamble(const std::vector<std::string>& argv, const Experimen
 }
 
 std::string table_row(const Config& c, const Outcome& o) {
-  return "| " + c.label + " | " + pct(o.test.accuracy) + " | " + pct(o.test.precision) + " | " +
-         pct(o.test.recall) + " | " + paper_pct(c.paper.accuracy) + " | " +
-         paper_pct(c.paper.precision) + " | " + paper_pct(c.paper.recall) + " | " +
-         seconds(o.seconds) + " | " + seconds(c.paper.seconds) + " |\n";
+  return "| " + c.label + " | " + decimals(100.0 * o.test.accuracy, 2) + " | " +
+         decimals(100.0 * o.test.precision, 2) + " | " + decimals(100.0 * o.test.recall, 2) +
+         " | " + decimals(c.paper.accuracy, 2) + " | " + decimals(c.paper.precision, 2) + " | " +
+         decimals(c.paper.recall, 2) + " | " + decimals(o.seconds, 1) + " | " +
+         decimals(c.paper.seconds, 1) + " |\n";
 }
 
 nlohmann::json outcome_json(const Config& c, const Outcome& o) {

@@ -138,27 +138,21 @@ core::Result<ShareResult> score_share(const core::Model& model, const Sensing& s
   return result;
 }
 
-std::string fixed(double v, int digits) {
-  if (!std::isfinite(v)) return "-";
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.*f", digits, v);
-  return buffer;
-}
-
 std::string sweep_readme(const SweepInputs& in, const std::string& model_name,
                          const std::vector<ShareResult>& results) {
   std::string md =
       "# False alarms against the share of aborted lane changes\n\nMade by:\n\n```sh\n";
   md += "lanecast experiment abort-sweep --model " + in.model_path + " --out " + in.out;
-  for (const double share : in.shares) md += " --aborted-share " + fixed(share, 2);
+  for (const double share : in.shares) md += " --aborted-share " + core::format_text("%g", share);
   md += " \\\n  --location " + std::to_string(in.location) + " --first-id " +
         std::to_string(in.first_id) + " --recordings " + std::to_string(in.recordings) +
-        " --minutes " + fixed(in.minutes, 0) + " --seed " + std::to_string(in.seed) + "\n```\n\n";
+        " --minutes " + core::format_text("%g", in.minutes) + " --seed " + std::to_string(in.seed) +
+        "\n```\n\n";
   md += "Model: `" + model_name +
         "` at its own decision rule. Data: " + std::to_string(in.recordings) +
         " recordings of simulated location " + std::to_string(in.location) + " (ids " +
         std::to_string(in.first_id) + "-" + std::to_string(in.first_id + in.recordings - 1) +
-        ", seed " + std::to_string(in.seed) + ", " + fixed(in.minutes, 0) +
+        ", seed " + std::to_string(in.seed) + ", " + decimals(in.minutes, 0) +
         " minutes each), simulated at each share of started lane changes that turn back before "
         "the crossing (`lanecast simulate --aborted-share`); nothing else differs. Scored per "
         "alarm as docs/early-warning.md defines it: an aborted lane change is lane keeping, so an "
@@ -173,17 +167,19 @@ std::string sweep_readme(const SweepInputs& in, const std::string& model_name,
     const core::AlarmIntervals ci = core::bootstrap_intervals(r.report, in.seed);
     const double hours = r.report.exposure_hours;
     const int rest = r.report.false_alarms - r.false_alarms_at_aborts;
-    md += "| " + fixed(100.0 * r.share, 0) + "% | " + std::to_string(r.report.lane_changes.size()) +
-          " | " + fixed(r.aborted_like / hours, 2) + " | " + fixed(r.report.recall(), 3) + " | " +
-          fixed(r.report.median_lead_s(), 2) + " | " + fixed(r.report.false_alarms_per_hour(), 2) +
-          " [" + fixed(ci.false_alarms_per_hour.low, 2) + ", " +
-          fixed(ci.false_alarms_per_hour.high, 2) + "] | " +
+    md += "| " + decimals(100.0 * r.share, 0) + "% | " +
+          std::to_string(r.report.lane_changes.size()) + " | " +
+          decimals(r.aborted_like / hours, 2) + " | " + decimals(r.report.recall(), 3) + " | " +
+          decimals(r.report.median_lead_s(), 2) + " | " +
+          decimals(r.report.false_alarms_per_hour(), 2) + " [" +
+          decimals(ci.false_alarms_per_hour.low, 2) + ", " +
+          decimals(ci.false_alarms_per_hour.high, 2) + "] | " +
           std::to_string(r.false_alarms_at_aborts) + " of " +
-          std::to_string(r.report.false_alarms) + " | " + fixed(rest / hours, 2) + " | " +
-          r.at_recall.name + ": " + fixed(r.at_recall.report.false_alarms_per_hour(), 2) + ", " +
-          fixed(r.at_recall.report.median_lead_s(), 2) + " s | " + r.at_lead.name + ": " +
-          fixed(r.at_lead.report.false_alarms_per_hour(), 2) + ", " +
-          fixed(r.at_lead.report.recall(), 3) + " |\n";
+          std::to_string(r.report.false_alarms) + " | " + decimals(rest / hours, 2) + " | " +
+          r.at_recall.name + ": " + decimals(r.at_recall.report.false_alarms_per_hour(), 2) + ", " +
+          decimals(r.at_recall.report.median_lead_s(), 2) + " s | " + r.at_lead.name + ": " +
+          decimals(r.at_lead.report.false_alarms_per_hour(), 2) + ", " +
+          decimals(r.at_lead.report.recall(), 3) + " |\n";
   }
   md +=
       "\nAborted-like motions are counted in the tracks (a lateral motion of 0.45 m/s or more "

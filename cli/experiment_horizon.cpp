@@ -91,13 +91,6 @@ struct Row {
       std::numeric_limits<double>::quiet_NaN();  // mean prediction time before the crossing
 };
 
-std::string fmt(double v, int decimals = 3) {
-  if (!std::isfinite(v)) return "-";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.*f", decimals, v);
-  return b;
-}
-
 // Mean time before the crossing from which a model's "change" decision holds up to the crossing,
 // over the test part's lane changes: windows ending at every frame from 5 s before f_lc to f_lc.
 double mean_lead_time(const core::Model& model,
@@ -254,9 +247,9 @@ nlohmann::json row_json(const Row& r) {
 
 void print_row(const Row& r) {
   std::printf("  %-60s accuracy %s  F1 %s  AUC %s%s\n", r.method.c_str(),
-              (fmt(100 * r.test.accuracy, 2) + "%").c_str(), fmt(r.test.f1).c_str(),
-              fmt(r.test.roc_auc).c_str(),
-              std::isfinite(r.macro_f1) ? ("  macro-F1 " + fmt(r.macro_f1)).c_str() : "");
+              (decimals(100 * r.test.accuracy, 2) + "%").c_str(), decimals(r.test.f1, 3).c_str(),
+              decimals(r.test.roc_auc, 3).c_str(),
+              std::isfinite(r.macro_f1) ? ("  macro-F1 " + decimals(r.macro_f1, 3)).c_str() : "");
 }
 
 using Results = std::map<double, std::vector<Row>>;  // by tau
@@ -267,7 +260,7 @@ std::string metric_tables(const std::vector<double>& taus, const Results& result
   const std::vector<Row>& first = results.begin()->second;
   for (const std::string metric : {"accuracy", "F1", "ROC-AUC"}) {
     md += "## Test " + metric + " against tau\n\n| method |";
-    for (double tau : taus) md += " tau " + fmt(tau, 1) + " s |";
+    for (double tau : taus) md += " tau " + decimals(tau, 1) + " s |";
     md += "\n|---|";
     for (std::size_t i = 0; i < taus.size(); ++i) md += "---|";
     md += "\n";
@@ -279,7 +272,7 @@ std::string metric_tables(const std::vector<double>& taus, const Results& result
                          : metric == "F1"     ? t.f1
                                               : t.roc_auc;
         md += ' ';
-        md += fmt(v, metric == "accuracy" ? 2 : 3);
+        md += decimals(v, metric == "accuracy" ? 2 : 3);
         md += " |";
       }
       md += "\n";
@@ -296,8 +289,9 @@ std::string three_class_table(const std::vector<double>& taus, const Results& re
   for (double tau : taus) {
     for (const Row& r : results.at(tau)) {
       if (r.class_f1.size() != 3) continue;
-      md += "| " + fmt(tau, 1) + " | " + fmt(r.macro_f1) + " | " + fmt(r.class_f1[0]) + " | " +
-            fmt(r.class_f1[1]) + " | " + fmt(r.class_f1[2]) + " |\n";
+      md += "| " + decimals(tau, 1) + " | " + decimals(r.macro_f1, 3) + " | " +
+            decimals(r.class_f1[0], 3) + " | " + decimals(r.class_f1[1], 3) + " | " +
+            decimals(r.class_f1[2], 3) + " |\n";
     }
   }
   return md;
@@ -313,7 +307,7 @@ std::string lead_time_table(const std::vector<double>& taus, const Results& resu
   for (double tau : taus) {
     for (const Row& r : results.at(tau)) {
       if (std::isfinite(r.lead_time_s))
-        md += "| " + fmt(tau, 1) + " | " + fmt(r.lead_time_s, 2) + " |\n";
+        md += "| " + decimals(tau, 1) + " | " + decimals(r.lead_time_s, 2) + " |\n";
     }
   }
   return md;
@@ -420,7 +414,7 @@ int run_experiment_horizon(const std::vector<std::string>& argv) {
     if (!rows) return fail("experiment", rows.status());
     for (const Row& r : *rows) {
       print_row(r);
-      json[fmt(tau, 1)][r.method] = row_json(r);
+      json[decimals(tau, 1)][r.method] = row_json(r);
     }
     std::fflush(stdout);
     results[tau] = std::move(*rows);

@@ -5,6 +5,7 @@
 #include "cli/common.hpp"
 #include "cli/dataset.hpp"
 #include "clients/replay.hpp"
+#include "core/data/number_text.hpp"
 
 namespace lanecast::cli {
 
@@ -124,9 +125,10 @@ int run_replay(const std::vector<std::string>& argv) {
   core::Result<core::Recording> recording = core::read_recording(dir, *id);
   if (!recording) return fail("replay", recording.status());
   apply_replay_sensing(*sensing, *recording);
-  std::printf("replay: recording %02d (%d frames, %zu vehicles) at %s\n", *id,
-              recording->num_frames(), recording->tracks.size(),
-              options->speed == 0.0 ? "max speed" : (std::to_string(options->speed) + "x").c_str());
+  std::printf(
+      "replay: recording %02d (%d frames, %zu vehicles) at %s\n", *id, recording->num_frames(),
+      recording->tracks.size(),
+      options->speed == 0.0 ? "max speed" : core::format_text("%gx", options->speed).c_str());
   std::fflush(stdout);
   core::Result<clients::ReplayReport> report =
       clients::replay_recording(*recording, *options, [&](int frames) {
