@@ -120,15 +120,19 @@ core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::
 }
 
 core::DecisionRule rule_for_recall(const std::vector<RecordingScores>& scores,
-                                   const core::DecisionRule& shape, double recall) {
+                                   const core::DecisionRule& shape, double recall,
+                                   double min_lead_s) {
   // Recall falls as the threshold rises (every alarm frame at a higher threshold is one at a
-  // lower): bisect for the highest threshold that keeps it.
+  // lower, and alarms start later): bisect for the highest threshold that keeps it.
+  const auto reaches = [&](double on) {
+    return judge(scores, scaled(shape, on)).recall_with_lead(min_lead_s) >= recall;
+  };
   double lo = 1e-4;
   double hi = 1.0 - 1e-6;
-  if (!(judge(scores, scaled(shape, lo)).recall() >= recall)) return shape;
+  if (!reaches(lo)) return shape;
   for (int i = 0; i < 40; ++i) {
     const double mid = 0.5 * (lo + hi);
-    (judge(scores, scaled(shape, mid)).recall() >= recall ? lo : hi) = mid;
+    (reaches(mid) ? lo : hi) = mid;
   }
   return scaled(shape, lo);
 }

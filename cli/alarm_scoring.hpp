@@ -56,9 +56,11 @@ core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::
                         const core::AlarmOptions& options = {});
 
 // The rule of `shape` (its k, n and off / on ratio) with the highest on threshold whose recall
-// is at least `recall` (the least false alarms at that recall); shape itself when none reaches it.
+// of lane changes warned at least `min_lead_s` ahead is at least `recall` (the least false alarms
+// at that recall); shape itself when none reaches it.
 core::DecisionRule rule_for_recall(const std::vector<RecordingScores>& scores,
-                                   const core::DecisionRule& shape, double recall);
+                                   const core::DecisionRule& shape, double recall,
+                                   double min_lead_s = 0.0);
 // The rule of `shape` with the highest on threshold whose median lead is at least `lead_s` (the
 // least false alarms at that lead); shape itself when none reaches it.
 core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,

@@ -31,6 +31,9 @@ std::vector<OptionSpec> evaluate_options() {
        "yes (default) or no"},
       {"curve", false,
        "also print recall, median lead and false alarms at 40 thresholds (the rule's shape kept)"},
+      {"warned-ahead", true,
+       "also set the baselines at the model's recall of lane changes warned at least this many "
+       "seconds ahead (default 1; an alarm at the crossing warns nobody)"},
       {"csv", true, "write every window's score to this CSV file"},
       {"json", true, "write the figures to this JSON file"},
       {"help", false, "show this help"},
@@ -125,12 +128,38 @@ core::Status evaluate_windows(const core::Model& model,
   return core::Status::ok();
 }
 
+// The lateral baselines at the model's recall of lane changes warned at least `ahead_s` ahead
+// (0: detected at all), through the rule's k of n.
+nlohmann::json baselines_at_recall(const std::vector<const core::Recording*>& recordings,
+                                   const core::DecisionRule& rule, double recall, double ahead_s,
+                                   std::uint64_t seed) {
+  nlohmann::json j;
+  for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
+    std::vector<RecordingScores> base;
+    for (const core::Recording* r : recordings) base.push_back(baseline_scores(b, *r));
+    const core::DecisionRule shape{0.5, 0.5, rule.k, rule.n};
+    const core::DecisionRule at = rule_for_recall(base, shape, recall, ahead_s);
+    const core::AlarmReport br = judge(base, at);
+    nlohmann::json bj = core::alarm_report_json(br, seed);
+    bj["threshold"] = baseline_value(at.on_threshold);
+    bj["recall_warned_ahead"] = br.recall_with_lead(ahead_s);
+    j[baseline_name(b)] = bj;
+    std::printf("         %s at %.3f: %s", baseline_name(b), baseline_value(at.on_threshold),
+                core::format_alarm_report(br, seed).c_str());
+    if (ahead_s > 0.0)
+      std::printf("; warned >= %g s ahead %.3f", ahead_s, br.recall_with_lead(ahead_s));
+    std::printf("\n");
+  }
+  return j;
+}
+
 // Every frame of every vehicle, as lanecastd serves them: the model's alarms under its decision
-// rule, and the lateral baselines at the same recall.
+// rule, and the lateral baselines at the same recall, and at the same recall of lane changes
+// warned at least `ahead_s` ahead.
 nlohmann::json evaluate_alarms(const core::Model& model,
                                const std::vector<const core::Recording*>& recordings,
-                               const core::SensingProfile& sensing, std::uint64_t seed,
-                               bool curve) {
+                               const core::SensingProfile& sensing, std::uint64_t seed, bool curve,
+                               double ahead_s) {
   const std::vector<RecordingScores> scores = scores_of(model, recordings, sensing);
   const core::AlarmReport report = judge(scores, model.decision());
   nlohmann::json j = core::alarm_report_json(report, seed);
@@ -154,18 +183,14 @@ nlohmann::json evaluate_alarms(const core::Model& model,
                             {"false_alarms_per_vehicle_hour", p.false_alarms_per_hour}});
     }
   }
-  for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    std::vector<RecordingScores> base;
-    for (const core::Recording* r : recordings) base.push_back(baseline_scores(b, *r));
-    const core::DecisionRule shape{0.5, 0.5, rule.k, rule.n};
-    const core::DecisionRule at = rule_for_recall(base, shape, report.recall());
-    const core::AlarmReport br = judge(base, at);
-    nlohmann::json bj = core::alarm_report_json(br, seed);
-    bj["threshold"] = baseline_value(at.on_threshold);
-    j["baselines"][baseline_name(b)] = bj;
-    std::printf("         %s at %.3f (the same recall): %s\n", baseline_name(b),
-                baseline_value(at.on_threshold), core::format_alarm_report(br, seed).c_str());
-  }
+  std::printf("         baselines at the same recall:\n");
+  j["baselines"] = baselines_at_recall(recordings, rule, report.recall(), 0.0, seed);
+  const double early = report.recall_with_lead(ahead_s);
+  std::printf("         warned >= %g s ahead: recall %.3f; baselines at that recall of warnings:\n",
+              ahead_s, early);
+  j["warned_ahead"] = {{"seconds", ahead_s},
+                       {"recall", early},
+                       {"baselines", baselines_at_recall(recordings, rule, early, ahead_s, seed)}};
   return j;
 }
 
@@ -194,6 +219,8 @@ int run_evaluate(const std::vector<std::string>& argv) {
   core::Result<std::vector<int>> only = recording_ids(*args);
   core::Result<int> stride = args->integer("natural-stride", 25, 1, 100000);
   const std::string alarms = *args->string("alarms", "yes");
+  const core::Result<double> ahead = args->number("warned-ahead", 1.0, 0.0, 5.0);
+  if (!ahead) return fail("evaluate", ahead.status(), kExitUsage);
   for (const core::Status& s : {dirs.status(), only.status(), stride.status()}) {
     if (!s.is_ok()) return fail("evaluate", s, kExitUsage);
   }
@@ -237,7 +264,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
   }
   if (alarms == "yes") {
     report["alarms"] =
-        evaluate_alarms(**model, ptrs, sensing->profile, balanced.seed, args->has("curve"));
+        evaluate_alarms(**model, ptrs, sensing->profile, balanced.seed, args->has("curve"), *ahead);
   }
   for (const auto& [option, text] : {std::pair{"csv", csv}, {"json", report.dump(1) + "\n"}}) {
     if (!args->has(option)) continue;

@@ -117,6 +117,14 @@ double AlarmReport::recall() const {
              : static_cast<double>(detected()) / static_cast<double>(lane_changes.size());
 }
 
+double AlarmReport::recall_with_lead(double min_lead_s) const {
+  if (lane_changes.empty()) return kNoFigure;
+  const auto early = std::count_if(
+      lane_changes.begin(), lane_changes.end(),
+      [min_lead_s](const LaneChangeOutcome& c) { return c.detected && c.lead_s >= min_lead_s; });
+  return static_cast<double>(early) / static_cast<double>(lane_changes.size());
+}
+
 std::vector<double> AlarmReport::leads_s() const {
   std::vector<double> leads;
   for (const LaneChangeOutcome& c : lane_changes) {

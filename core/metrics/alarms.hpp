@@ -99,7 +99,10 @@ struct AlarmReport {
   double exposure_hours = 0.0;
 
   std::size_t detected() const;
-  double recall() const;         // NaN without lane changes
+  double recall() const;  // NaN without lane changes
+  // Of the lane changes, those detected at least `min_lead_s` ahead (recall_with_lead(0) is
+  // recall()): an alarm at the crossing warns nobody.
+  double recall_with_lead(double min_lead_s) const;
   double median_lead_s() const;  // over detected lane changes; NaN when none
   std::vector<double> leads_s() const;
   double false_alarms_per_hour() const;  // per vehicle-hour of exposure; NaN without exposure

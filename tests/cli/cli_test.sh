@@ -26,6 +26,7 @@ check "train" "$lanecast" train --data "$work/data" --features cacc --epochs 2 -
 check "evaluate" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --json "$work/eval.json" --csv "$work/scores.csv"
 grep -q "false alarms" "$work/out.txt" || { echo "FAIL evaluate output"; failures=$((failures + 1)); }
 grep -q "^alarms .*false alarms .* per vehicle-hour" "$work/out.txt" || { echo "FAIL evaluate: no alarm figures"; failures=$((failures + 1)); }
+grep -q "warned >= 1 s ahead: recall" "$work/out.txt" || { echo "FAIL evaluate: no recall of warnings 1 s ahead"; failures=$((failures + 1)); }
 check "train an early warning under v2v sensing" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 1 --units 8 --sensing v2v --false-alarm-budget 50 --decision-k 2 --decision-n 3 --decision-off 0.5 --validation-recordings 2 --test-recordings 3 --out "$work/warn.json" --quiet
 grep -q "decision rule chosen on validation" "$work/out.txt" || { echo "FAIL train: no rule chosen"; failures=$((failures + 1)); }
 check "evaluate under the model's own sensing" "$lanecast" evaluate --model "$work/warn.json" --data "$work/data" --curve
@@ -42,6 +43,7 @@ refuse "an aborted share past 0.5" 2 "aborted-share: expected a share in 0..0.5,
 check "plot a frame" "$lanecast" plot "$work/data" --recording 1 --frame 50 --out "$work/scene.svg"
 check "plot a track" "$lanecast" plot "$work/data" --recording 1 --track 3 --out "$work/track.svg"
 
+refuse "a warning lead past 5 s" 2 "warned-ahead" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --warned-ahead 9
 refuse "negative flow" 2 "flow" "$lanecast" simulate --out "$work/bad" --flow -5
 refuse "zero lanes" 2 "lanes" "$lanecast" simulate --out "$work/bad" --lanes 0
 refuse "truck share above 1" 2 "truck-share" "$lanecast" simulate --out "$work/bad" --truck-share 1.5

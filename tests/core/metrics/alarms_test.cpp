@@ -58,6 +58,20 @@ TEST(Alarms, LeadsAreCappedAndAnAlarmAtTheCrossingDoesNotDetect) {
   EXPECT_TRUE(std::isnan(report.median_lead_s()));
 }
 
+TEST(Alarms, RecallWithALeadCountsOnlyTheChangesWarnedThatFarAhead) {
+  const Recording r = two_vehicles();
+  // 2 s ahead (frame 450), then 0.4 s ahead (frame 490).
+  for (const auto& [start, lead] : {std::pair{450, 2.0}, std::pair{490, 0.4}}) {
+    const AlarmTrack tracks[] = {served(1, 5, 1000, {{start, 520}})};
+    const AlarmReport report = judge_alarms(r, tracks);
+    EXPECT_DOUBLE_EQ(report.recall_with_lead(0.0), report.recall());
+    EXPECT_DOUBLE_EQ(report.recall_with_lead(1.0), lead >= 1.0 ? 1.0 : 0.0) << start;
+    EXPECT_DOUBLE_EQ(report.recall_with_lead(lead), 1.0) << start;
+    EXPECT_DOUBLE_EQ(report.recall_with_lead(lead + 0.04), 0.0) << start;
+  }
+  EXPECT_TRUE(std::isnan(AlarmReport{}.recall_with_lead(1.0)));
+}
+
 TEST(Alarms, FalseAlarmsAreEpisodesAwayFromEveryCrossingOfTheVehicle) {
   const Recording r = two_vehicles();
   const AlarmTrack tracks[] = {
