@@ -1,6 +1,9 @@
 #include "tests/service/intent_collector.hpp"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
+#include <set>
 
 #include "wire/conversions.hpp"
 
@@ -119,6 +122,45 @@ bool IntentCollector::wait_for_writer(double timeout_s) {
       return true;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+bool IntentCollector::wait_for_participants(std::size_t n, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::array<dds_instance_handle_t, 64> writers{};
+    const dds_return_t matched =
+        dds_get_matched_publications(reader_.get(), writers.data(), writers.size());
+    std::set<dds_instance_handle_t> participants;
+    for (dds_return_t i = 0; i < std::min<dds_return_t>(matched, 64); ++i) {
+      dds_builtintopic_endpoint_t* e =
+          dds_get_matched_publication_data(reader_.get(), writers[static_cast<std::size_t>(i)]);
+      if (e == nullptr) continue;
+      participants.insert(e->participant_instance_handle);
+      dds_builtintopic_free_endpoint(e);
+    }
+    if (participants.size() >= n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+bool IntentCollector::wait_until_quiet(double quiet_s, double timeout_s) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto quiet = std::chrono::duration<double>(quiet_s);
+  std::size_t seen = count();
+  auto last_change = start;
+  while (std::chrono::steady_clock::now() - start < std::chrono::duration<double>(timeout_s)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const std::size_t now_count = count();
+    const auto now = std::chrono::steady_clock::now();
+    if (now_count != seen) {
+      seen = now_count;
+      last_change = now;
+    } else if (now - last_change >= quiet) {
+      return true;
+    }
   }
   return false;
 }

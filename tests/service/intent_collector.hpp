@@ -43,6 +43,11 @@ class IntentCollector {
   ~IntentCollector();
 
   bool wait_for_writer(double timeout_s);
+  // Waits until writers of `n` participants (lanecastd processes) are matched.
+  bool wait_for_participants(std::size_t n, double timeout_s);
+  // Waits until no intent has arrived for `quiet_s` (the ones in flight are in), at most
+  // `timeout_s`.
+  bool wait_until_quiet(double quiet_s, double timeout_s);
   std::vector<ReceivedIntent> intents();
   std::size_t count();
   // Waits until `n` intents arrived or `timeout_s` passed.

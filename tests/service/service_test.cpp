@@ -174,6 +174,71 @@ std::string read_text(const fs::path& path) {
 
 std::string models_dir() { return LANECAST_MODELS_DIR; }
 
+// Each live intent against the offline probability of its window, its times and names, and each
+// ego's frames in order without a gap.
+void expect_offline_probabilities_in_order(
+    const std::vector<lanecast::testing::ReceivedIntent>& intents, const core::Recording& rec,
+    const core::Model& model, std::int64_t t0_ns) {
+  const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
+  std::vector<testing::WindowEnd> windows;
+  for (const lanecast::testing::ReceivedIntent& r : intents) {
+    windows.push_back({r.intent.ego_id, r.intent.frame});
+  }
+  const std::vector<float> offline_probability =
+      testing::offline_probabilities(model, scenes, windows);
+  std::map<std::int32_t, std::int64_t> last_frame;
+  std::size_t mismatches = 0;
+  for (std::size_t k = 0; k < intents.size(); ++k) {
+    const lanecast_LaneChangeIntent& i = intents[k].intent;
+    const float offline = offline_probability[k];
+    ASSERT_FALSE(std::isnan(offline)) << "ego " << i.ego_id << " frame " << i.frame;
+    if (std::abs(i.change_probability - offline) > 1e-5F && ++mismatches <= 5) {
+      ADD_FAILURE() << "ego " << i.ego_id << " frame " << i.frame << ": live "
+                    << i.change_probability << ", offline " << offline << ", roles present "
+                    << int{i.roles_present};
+    }
+    EXPECT_EQ(i.source_time_ns, t0_ns + i.frame * 40'000'000);
+    EXPECT_STREQ(i.model_name, model.name().c_str());
+    EXPECT_STREQ(i.feature_preset, "cacc");
+    EXPECT_GT(i.service_time_ns, 0);
+    auto [it, inserted] = last_frame.try_emplace(i.ego_id, i.frame);
+    if (!inserted) {
+      ASSERT_EQ(i.frame, it->second + 1) << "ego " << i.ego_id << ": out of order or missing";
+      it->second = i.frame;
+    }
+  }
+  EXPECT_EQ(mismatches, 0U);
+}
+
+// /metrics after `published` intents: each window's wait for its step and in its queue is part
+// of its receipt-to-publish time; the memory gauges are there.
+void expect_stage_and_memory_metrics(const std::string& m, double published) {
+  EXPECT_EQ(metric_value(m, "lanecast_intents_published_total"), published);
+  for (const char* stage : {"lanecast_step_wait_seconds", "lanecast_queue_wait_seconds"}) {
+    EXPECT_EQ(metric_value(m, std::string(stage) + "_count"), published) << stage;
+  }
+  // Once per forward that published something (an unregistration inside a batch splits it in
+  // two), so at most once per intent.
+  for (const char* stage : {"lanecast_batch_inference_seconds", "lanecast_batch_publish_seconds"}) {
+    const double n = metric_value(m, std::string(stage) + "_count");
+    EXPECT_GT(n, 0.0) << stage;
+    EXPECT_LE(n, published) << stage;
+    EXPECT_GT(metric_value(m, std::string(stage) + "_sum"), 0.0) << stage;
+  }
+  // The heap's figures only where glibc's can be read.
+  EXPECT_GT(metric_value(m, "process_resident_memory_bytes"), 0.0);
+  if (heap_figures()) {
+    EXPECT_GT(metric_value(m, "lanecast_heap_in_use_bytes"), 0.0);
+    EXPECT_GE(metric_value(m, "lanecast_heap_free_bytes"), 0.0);
+  } else {
+    EXPECT_TRUE(std::isnan(metric_value(m, "lanecast_heap_in_use_bytes")));
+  }
+  const double stages = metric_value(m, "lanecast_step_wait_seconds_sum") +
+                        metric_value(m, "lanecast_queue_wait_seconds_sum");
+  EXPECT_GT(stages, 0.0);
+  EXPECT_LT(stages, metric_value(m, "lanecast_receive_to_publish_seconds_sum"));
+}
+
 TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) {
   const std::string partition = test_partition();
   Service service(lossless_config(partition, models_dir() + "/cacc.json"));
@@ -195,37 +260,8 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   ASSERT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 10.0));
   const std::vector<lanecast::testing::ReceivedIntent> intents = collector.intents();
   ASSERT_EQ(intents.size(), expected);
+  expect_offline_probabilities_in_order(intents, rec, *model, report.value().t0_ns);
 
-  const core::RecordingScenes scenes(rec, core::RoleSource::kComputed);
-  std::vector<testing::WindowEnd> windows;
-  for (const lanecast::testing::ReceivedIntent& r : intents) {
-    windows.push_back({r.intent.ego_id, r.intent.frame});
-  }
-  const std::vector<float> offline_probability =
-      testing::offline_probabilities(*model, scenes, windows);
-  std::map<std::int32_t, std::int64_t> last_frame;
-  std::size_t mismatches = 0;
-  for (std::size_t k = 0; k < intents.size(); ++k) {
-    const lanecast_LaneChangeIntent& i = intents[k].intent;
-    const float offline = offline_probability[k];
-    ASSERT_FALSE(std::isnan(offline)) << "ego " << i.ego_id << " frame " << i.frame;
-    if (std::abs(i.change_probability - offline) > 1e-5F && ++mismatches <= 5) {
-      ADD_FAILURE() << "ego " << i.ego_id << " frame " << i.frame << ": live "
-                    << i.change_probability << ", offline " << offline << ", roles present "
-                    << int{i.roles_present} << "; timed-out steps "
-                    << service.figures().steps_timed_out;
-    }
-    EXPECT_EQ(i.source_time_ns, report.value().t0_ns + i.frame * 40'000'000);
-    EXPECT_STREQ(i.model_name, model->name().c_str());
-    EXPECT_STREQ(i.feature_preset, "cacc");
-    EXPECT_GT(i.service_time_ns, 0);
-    auto [it, inserted] = last_frame.try_emplace(i.ego_id, i.frame);
-    if (!inserted) {
-      ASSERT_EQ(i.frame, it->second + 1) << "ego " << i.ego_id << ": out of order or missing";
-      it->second = i.frame;
-    }
-  }
-  EXPECT_EQ(mismatches, 0U);
   const Service::Figures f = service.figures();
   EXPECT_EQ(f.deadline_missed, 0U)
       << "unregistered " << f.unregistered << " of " << rec.tracks.size() << ", timed-out steps "
@@ -238,42 +274,10 @@ TEST(Service, ReplayedRecordingGivesTheOfflineProbabilityForEveryWindowInOrder) 
   for (const core::TrackMeta& t : rec.tracks) {
     if (t.final_frame - t.initial_frame + 1 >= model->spec().frames) ++with_intents;
   }
-  const auto t_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (service.figures().unregistered < with_intents &&
-         std::chrono::steady_clock::now() < t_end) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  EXPECT_TRUE(wait_until([&] { return service.figures().unregistered >= with_intents; }, 5.0));
   EXPECT_EQ(service.figures().unregistered, with_intents) << rec.tracks.size() << " tracks";
   EXPECT_EQ(service.figures().vehicles, 0U);
-
-  // The stage latencies: each window's wait for its step and in its queue is part of its
-  // receipt-to-publish time.
-  const std::string m = service.metrics_text();
-  const double published = metric_value(m, "lanecast_intents_published_total");
-  EXPECT_EQ(published, static_cast<double>(expected));
-  for (const char* stage : {"lanecast_step_wait_seconds", "lanecast_queue_wait_seconds"}) {
-    EXPECT_EQ(metric_value(m, std::string(stage) + "_count"), published) << stage;
-  }
-  // Once per forward that published something (an unregistration inside a batch splits it in
-  // two), so at most once per intent.
-  for (const char* stage : {"lanecast_batch_inference_seconds", "lanecast_batch_publish_seconds"}) {
-    const double n = metric_value(m, std::string(stage) + "_count");
-    EXPECT_GT(n, 0.0) << stage;
-    EXPECT_LE(n, published) << stage;
-    EXPECT_GT(metric_value(m, std::string(stage) + "_sum"), 0.0) << stage;
-  }
-  // The memory gauges, read at the scrape; the heap's only where glibc's figures can be read.
-  EXPECT_GT(metric_value(m, "process_resident_memory_bytes"), 0.0);
-  if (heap_figures()) {
-    EXPECT_GT(metric_value(m, "lanecast_heap_in_use_bytes"), 0.0);
-    EXPECT_GE(metric_value(m, "lanecast_heap_free_bytes"), 0.0);
-  } else {
-    EXPECT_TRUE(std::isnan(metric_value(m, "lanecast_heap_in_use_bytes")));
-  }
-  const double stages = metric_value(m, "lanecast_step_wait_seconds_sum") +
-                        metric_value(m, "lanecast_queue_wait_seconds_sum");
-  EXPECT_GT(stages, 0.0);
-  EXPECT_LT(stages, metric_value(m, "lanecast_receive_to_publish_seconds_sum"));
+  expect_stage_and_memory_metrics(service.metrics_text(), static_cast<double>(expected));
   service.stop();
 }
 
@@ -1071,6 +1075,95 @@ TEST(Service, GivesItsServingThreadsTheConfiguredTimeSlice) {
 // see below), lanecastd sheds by its one policy (an ego's waiting window is replaced by its newer
 // one), counts and reports it, starves no ego, keeps the latency of what it serves bounded and
 // /healthz answering, and recovers when the load drops.
+// Batch-1 forwards per second of `model_path` on one thread, measured now: the best of five
+// 60 ms rounds, as a test running beside this one can only slow a round down.
+double batch1_forwards_per_s(const std::string& model_path) {
+  const auto model = core::load_model(model_path).value();
+  std::vector<float> window(static_cast<std::size_t>(model->spec().features_per_window()), 0.1F);
+  core::LstmWorkspace workspace = model->make_workspace(1);
+  float out = 0.0F;
+  double best = 0.0;
+  for (int round = 0; round < 5; ++round) {
+    int forwards = 0;
+    const auto start = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - start < std::chrono::milliseconds(60)) {
+      model->predict(window.data(), 1, workspace, &out);
+      ++forwards;
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    best = std::max(best, forwards / seconds);
+  }
+  return best;
+}
+
+// A dense platoon on three lanes of one segment, written frame by frame in real time.
+class Platoon {
+ public:
+  explicit Platoon(lanecast::testing::StateWriter& writer) : writer_(writer) {}
+  void drive(int vehicles, double seconds) {
+    const auto start = std::chrono::steady_clock::now();
+    auto next = start;
+    while (std::chrono::steady_clock::now() - start < std::chrono::duration<double>(seconds)) {
+      const std::int64_t t_ns = t0_ns_ + frame_ * 40'000'000;
+      for (int v = 1; v <= vehicles; ++v) {
+        VehicleSample s = testing::car_sample(
+            v, t_ns, 12.0 * (v / 3) + 1.2 * static_cast<double>(frame_), 4 + v % 3);
+        s.frame = frame_;
+        writer_.write(s);
+      }
+      ++frame_;
+      next += std::chrono::milliseconds(40);
+      std::this_thread::sleep_until(next);
+    }
+  }
+
+ private:
+  lanecast::testing::StateWriter& writer_;
+  std::int64_t frame_ = 0;
+  std::int64_t t0_ns_ = dds_time();
+};
+
+// Intents per ego and the latency of what was served, from a collector's intents.
+struct ServedShare {
+  std::size_t egos = 0;
+  int min_per_ego = 0;
+  double p99_latency_ms = 0.0;
+};
+ServedShare served_share(const std::vector<lanecast::testing::ReceivedIntent>& intents) {
+  std::map<std::int32_t, int> per_ego;
+  std::vector<double> latency_ms;
+  for (const lanecast::testing::ReceivedIntent& r : intents) {
+    ++per_ego[r.intent.ego_id];
+    latency_ms.push_back(static_cast<double>(r.received_wall_ns - r.intent.state_written_ns) *
+                         1e-6);
+  }
+  ServedShare share;
+  share.egos = per_ego.size();
+  share.min_per_ego = std::numeric_limits<int>::max();
+  for (const auto& [ego, n] : per_ego) share.min_per_ego = std::min(share.min_per_ego, n);
+  std::sort(latency_ms.begin(), latency_ms.end());
+  share.p99_latency_ms =
+      latency_ms.empty() ? std::nan("") : latency_ms[latency_ms.size() * 99 / 100];
+  return share;
+}
+
+// /metrics while overloaded: /healthz still answers, the gauge says overloaded; the queue's
+// backlog in seconds.
+double check_endpoints_under_overload(const Service& service) {
+  httplib::Client http("127.0.0.1", service.http_port());
+  http.set_read_timeout(2, 0);
+  const httplib::Result health = http.Get("/healthz");
+  EXPECT_TRUE(health && health->status == 200) << "no /healthz answer under overload";
+  const httplib::Result metrics = http.Get("/metrics");
+  if (!metrics) {
+    ADD_FAILURE() << "no /metrics answer under overload";
+    return std::nan("");
+  }
+  EXPECT_NE(metrics->body.find("lanecast_overloaded 1"), std::string::npos);
+  return metric_value(metrics->body, "lanecast_queue_backlog_seconds");
+}
+
 TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   const std::string partition = test_partition();
   ServiceConfig config = base_config(partition, models_dir() + "/cacc.json");
@@ -1079,26 +1172,8 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   config.session.new_vehicle_burst = 4000.0;  // the whole fleet starts at once
   Service service(config);
   ASSERT_TRUE(service.start().is_ok());
-
-  // The capacity: batch-1 forwards per second of this model on one thread, measured now: the
-  // best of five 60 ms rounds, as a test running beside this one can only slow a round down
-  // (an underestimate would offer less than 3x once that test is done).
-  const auto model = core::load_model(models_dir() + "/cacc.json").value();
-  std::vector<float> window(static_cast<std::size_t>(model->spec().features_per_window()), 0.1F);
-  core::LstmWorkspace workspace = model->make_workspace(1);
-  float out = 0.0F;
-  double capacity_hz = 0.0;
-  for (int round = 0; round < 5; ++round) {
-    int forwards = 0;
-    const auto t_cal = std::chrono::steady_clock::now();
-    while (std::chrono::steady_clock::now() - t_cal < std::chrono::milliseconds(60)) {
-      model->predict(window.data(), 1, workspace, &out);
-      ++forwards;
-    }
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cal).count();
-    capacity_hz = std::max(capacity_hz, forwards / seconds);
-  }
+  // (an underestimate of the capacity would offer less than 3x once a test beside this one ends)
+  const double capacity_hz = batch1_forwards_per_s(models_dir() + "/cacc.json");
   // 3x, at 25 frames/s per vehicle (one window per vehicle and frame), and at most 3,000
   // vehicles (75,000 states/s from one writer thread). In an optimised build that cap is only
   // ~1.1x the bare forwards measured here, but a window costs a worker more than its forward
@@ -1110,49 +1185,16 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   lanecast::testing::StateWriter writer(test_domain(), partition, 1);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
   ASSERT_TRUE(writer.wait_for_reader(10.0));
-
-  // A dense platoon on three lanes of one segment, written frame by frame in real time.
-  std::int64_t frame = 0;
-  const std::int64_t t0_ns = dds_time();
-  const auto drive = [&](int count, double seconds) {
-    const auto start = std::chrono::steady_clock::now();
-    const auto period = std::chrono::milliseconds(40);
-    auto next = start;
-    while (std::chrono::steady_clock::now() - start < std::chrono::duration<double>(seconds)) {
-      const std::int64_t t_ns = t0_ns + frame * 40'000'000;
-      for (int v = 1; v <= count; ++v) {
-        VehicleSample s = testing::car_sample(
-            v, t_ns, 12.0 * (v / 3) + 1.2 * static_cast<double>(frame), 4 + v % 3);
-        s.frame = frame;
-        writer.write(s);
-      }
-      ++frame;
-      next += period;
-      std::this_thread::sleep_until(next);
-    }
-  };
-
-  drive(vehicles, 3.0);
-  // During overload: /healthz answers over HTTP and /metrics says overloaded.
-  httplib::Client http("127.0.0.1", service.http_port());
-  http.set_read_timeout(2, 0);
-  const httplib::Result health = http.Get("/healthz");
-  ASSERT_TRUE(health) << "no /healthz answer under overload";
-  EXPECT_EQ(health->status, 200);
-  const httplib::Result metrics = http.Get("/metrics");
-  ASSERT_TRUE(metrics);
-  EXPECT_NE(metrics->body.find("lanecast_overloaded 1"), std::string::npos);
+  Platoon platoon(writer);
+  platoon.drive(vehicles, 3.0);
   // The worker is behind by about the backlog at which it sheds (100 ms by default) or more.
-  const std::string backlog_gauge = "\nlanecast_queue_backlog_seconds ";
-  const std::size_t at = metrics->body.find(backlog_gauge);
-  ASSERT_NE(at, std::string::npos);
-  const double backlog_s = std::stod(metrics->body.substr(at + backlog_gauge.size()));
+  const double backlog_s = check_endpoints_under_overload(service);
   EXPECT_GT(backlog_s, 0.05);
   const std::vector<lanecast::testing::ReceivedIntent> overloaded_intents = collector.intents();
   const Service::Figures during = service.figures();
 
   // The load drops to a tenth: the rest go silent (and are evicted after the vehicle timeout).
-  drive(std::max(3, vehicles / 10), 3.0);
+  platoon.drive(std::max(3, vehicles / 10), 3.0);
   const Service::Figures after = service.figures();
   const std::vector<lanecast_ServiceStatus> statuses = collector.statuses();
   service.stop();
@@ -1168,29 +1210,19 @@ TEST(Service, ThreeTimesOverloadShedsCountedWindowsStarvesNoEgoAndRecovers) {
   }));
   EXPECT_FALSE(statuses.back().overloaded) << statuses.back().superseded_rate_hz << " shed/s";
   // No ego starved: during overload every ego got intents, and none far fewer than the mean.
-  std::map<std::int32_t, int> per_ego;
-  std::vector<double> latency_ms;
-  for (const lanecast::testing::ReceivedIntent& r : overloaded_intents) {
-    ++per_ego[r.intent.ego_id];
-    latency_ms.push_back(static_cast<double>(r.received_wall_ns - r.intent.state_written_ns) *
-                         1e-6);
-  }
-  int min_count = std::numeric_limits<int>::max();
-  for (const auto& [ego, n] : per_ego) min_count = std::min(min_count, n);
+  const ServedShare share = served_share(overloaded_intents);
   const double mean_count =
       static_cast<double>(overloaded_intents.size()) / static_cast<double>(vehicles);
-  EXPECT_EQ(per_ego.size(), static_cast<std::size_t>(vehicles));
-  EXPECT_GE(min_count, 0.3 * mean_count) << "mean " << mean_count << " intents per ego";
+  EXPECT_EQ(share.egos, static_cast<std::size_t>(vehicles));
+  EXPECT_GE(share.min_per_ego, 0.3 * mean_count) << "mean " << mean_count << " intents per ego";
   // Bounded latency of what is served: behind by the backlog, one window per ego waiting.
-  ASSERT_FALSE(latency_ms.empty());
-  std::sort(latency_ms.begin(), latency_ms.end());
-  const double p99 = latency_ms[latency_ms.size() * 99 / 100];
-  EXPECT_LT(p99, 1000.0) << "p99 " << p99 << " ms under 3x overload";
+  EXPECT_LT(share.p99_latency_ms, 1000.0) << "p99 under 3x overload";
   std::printf(
       "overload: capacity %.0f windows/s, offered %d/s (%d vehicles); shed %llu of %llu "
       "windows; intents per ego min %d mean %.1f; p99 %.1f ms; backlog %.0f ms\n",
       capacity_hz, vehicles * 25, vehicles, static_cast<unsigned long long>(during.superseded),
-      static_cast<unsigned long long>(during.windows), min_count, mean_count, p99, backlog_s * 1e3);
+      static_cast<unsigned long long>(during.windows), share.min_per_ego, mean_count,
+      share.p99_latency_ms, backlog_s * 1e3);
 }
 
 // With trust.public_key set, lanecastd serves only signed models: an unsigned file is refused at
