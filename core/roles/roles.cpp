@@ -69,107 +69,124 @@ void compute_roles(std::span<const RoleVehicle> vehicles, std::span<NeighbourIds
   }
 }
 
-void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<NeighbourSlots> out) {
-  assert(vehicles.size() == out.size());
-  const std::size_t n = vehicles.size();
-  // Vehicles grouped by (direction, lane), each group ordered along the driving direction.
-  std::vector<std::size_t> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using Order = std::vector<std::size_t>;
+using OrderRange = std::pair<Order::const_iterator, Order::const_iterator>;
+
+// Vehicle indexes grouped by (direction, lane), each group ordered along the driving direction.
+Order by_lane_and_position(std::span<const RoleVehicle> vehicles) {
+  Order order(vehicles.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   auto key = [&](std::size_t i) {
     const RoleVehicle& v = vehicles[i];
     return std::make_tuple(v.driving_direction, v.lane_id, along(v), v.id);
   };
   std::sort(order.begin(), order.end(),
             [&](std::size_t a, std::size_t b) { return key(a) < key(b); });
+  return order;
+}
 
-  // [begin, end) of the group of (direction, lane) within `order`.
-  auto group = [&](int direction, int lane) {
-    const auto lo = std::lower_bound(order.begin(), order.end(), std::make_pair(direction, lane),
-                                     [&](std::size_t i, const std::pair<int, int>& k) {
-                                       return std::make_pair(vehicles[i].driving_direction,
-                                                             vehicles[i].lane_id) < k;
-                                     });
-    auto hi = lo;
-    while (hi != order.end() && vehicles[*hi].driving_direction == direction &&
-           vehicles[*hi].lane_id == lane) {
-      ++hi;
+// [begin, end) of the group of (direction, lane) within `order`.
+OrderRange lane_group(std::span<const RoleVehicle> vehicles, const Order& order, int direction,
+                      int lane) {
+  const auto lo = std::lower_bound(order.begin(), order.end(), std::make_pair(direction, lane),
+                                   [&](std::size_t i, const std::pair<int, int>& k) {
+                                     return std::make_pair(vehicles[i].driving_direction,
+                                                           vehicles[i].lane_id) < k;
+                                   });
+  auto hi = lo;
+  while (hi != order.end() && vehicles[*hi].driving_direction == direction &&
+         vehicles[*hi].lane_id == lane) {
+    ++hi;
+  }
+  return {lo, hi};
+}
+
+// PV and FV of the ego at `it` in its own ordered group: the nearest ahead and behind (skipping
+// any vehicle at exactly the same position, which valid data never has).
+void same_lane_slots(std::span<const RoleVehicle> vehicles, OrderRange own,
+                     Order::const_iterator it, NeighbourSlots& slots) {
+  const double s = along(vehicles[*it]);
+  for (auto j = it + 1; j != own.second; ++j) {
+    if (along(vehicles[*j]) > s) {
+      slots[idx(Role::kPV)] = static_cast<std::int32_t>(*j);
+      break;
     }
-    return std::make_pair(lo, hi);
-  };
+  }
+  for (auto j = it; j != own.first;) {
+    --j;
+    if (along(vehicles[*j]) < s) {
+      slots[idx(Role::kFV)] = static_cast<std::int32_t>(*j);
+      break;
+    }
+  }
+}
 
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  for (std::size_t g = 0; g < n;) {
+// The alongside, preceding and following vehicles of `ego` in an adjacent lane's group: the
+// nearest of each, equal distances to the smaller id.
+void adjacent_lane_slots(std::span<const RoleVehicle> vehicles, OrderRange lane,
+                         const RoleVehicle& ego, Role alongside, Role preceding, Role following,
+                         NeighbourSlots& slots) {
+  using Candidate = std::tuple<double, int, std::int32_t>;  // (distance, id, slot)
+  const double s = along(ego);
+  Candidate best_alongside{kInf, 0, kNoSlot};
+  Candidate best_ahead{kInf, 0, kNoSlot};
+  Candidate best_behind{kInf, 0, kNoSlot};
+  for (auto j = lane.first; j != lane.second; ++j) {
+    const RoleVehicle& other = vehicles[*j];
+    const double ds = along(other) - s;
+    const double half_lengths = (other.length_m + ego.length_m) / 2.0;
+    Candidate* best = nullptr;
+    double distance = 0.0;
+    if (std::abs(ds) < half_lengths) {
+      best = &best_alongside;
+      distance = std::abs(ds);
+    } else if (ds > 0.0) {
+      best = &best_ahead;
+      distance = ds - half_lengths;
+    } else {
+      best = &best_behind;
+      distance = -ds - half_lengths;
+    }
+    *best = std::min(*best, Candidate{distance, other.id, static_cast<std::int32_t>(*j)});
+  }
+  slots[idx(alongside)] = std::get<2>(best_alongside);
+  slots[idx(preceding)] = std::get<2>(best_ahead);
+  slots[idx(following)] = std::get<2>(best_behind);
+}
+
+}  // namespace
+
+void compute_role_slots(std::span<const RoleVehicle> vehicles, std::span<NeighbourSlots> out) {
+  assert(vehicles.size() == out.size());
+  const Order order = by_lane_and_position(vehicles);
+  for (std::size_t g = 0; g < order.size();) {
     // One group at a time: its own lane and its two neighbours are the same for all its members.
     const RoleVehicle& first = vehicles[order[g]];
     const int direction = first.driving_direction;
     const int lane = first.lane_id;
-    const auto [own_begin, own_end] = group(direction, lane);
+    const OrderRange own = lane_group(vehicles, order, direction, lane);
     const int left = direction == 1 ? lane + 1 : lane - 1;
     const int right = direction == 1 ? lane - 1 : lane + 1;
-    const auto left_group = group(direction, left);
-    const auto right_group = group(direction, right);
-
-    for (auto it = own_begin; it != own_end; ++it) {
-      const std::size_t e = *it;
-      const RoleVehicle& ego = vehicles[e];
-      const double s = along(ego);
-      NeighbourSlots& slots = out[e];
+    const OrderRange left_group = lane_group(vehicles, order, direction, left);
+    const OrderRange right_group = lane_group(vehicles, order, direction, right);
+    for (auto it = own.first; it != own.second; ++it) {
+      const RoleVehicle& ego = vehicles[*it];
+      NeighbourSlots& slots = out[*it];
       slots.fill(kNoSlot);
-      // Same lane: the group is ordered, so the nearest ahead/behind are the neighbours in order
-      // (skipping any vehicle at exactly the same position, which valid data never has).
-      for (auto j = it + 1; j != own_end; ++j) {
-        if (along(vehicles[*j]) > s) {
-          slots[idx(Role::kPV)] = static_cast<std::int32_t>(*j);
-          break;
-        }
-      }
-      for (auto j = it; j != own_begin;) {
-        --j;
-        if (along(vehicles[*j]) < s) {
-          slots[idx(Role::kFV)] = static_cast<std::int32_t>(*j);
-          break;
-        }
-      }
-      // Adjacent lanes.
-      auto adjacent = [&](auto range, Role alongside, Role preceding, Role following) {
-        // (distance, id, slot), so that equal distances go to the smaller id.
-        using Candidate = std::tuple<double, int, std::int32_t>;
-        Candidate best_alongside{kInf, 0, kNoSlot};
-        Candidate best_ahead{kInf, 0, kNoSlot};
-        Candidate best_behind{kInf, 0, kNoSlot};
-        for (auto j = range.first; j != range.second; ++j) {
-          const RoleVehicle& other = vehicles[*j];
-          const double ds = along(other) - s;
-          const double half_lengths = (other.length_m + ego.length_m) / 2.0;
-          Candidate* best = nullptr;
-          double distance = 0.0;
-          if (std::abs(ds) < half_lengths) {
-            best = &best_alongside;
-            distance = std::abs(ds);
-          } else if (ds > 0.0) {
-            best = &best_ahead;
-            distance = ds - half_lengths;
-          } else {
-            best = &best_behind;
-            distance = -ds - half_lengths;
-          }
-          *best = std::min(*best, Candidate{distance, other.id, static_cast<std::int32_t>(*j)});
-        }
-        slots[idx(alongside)] = std::get<2>(best_alongside);
-        slots[idx(preceding)] = std::get<2>(best_ahead);
-        slots[idx(following)] = std::get<2>(best_behind);
-      };
-      adjacent(left_group, Role::kLA, Role::kLP, Role::kLF);
-      adjacent(right_group, Role::kRA, Role::kRP, Role::kRF);
+      same_lane_slots(vehicles, own, it, slots);
+      adjacent_lane_slots(vehicles, left_group, ego, Role::kLA, Role::kLP, Role::kLF, slots);
+      adjacent_lane_slots(vehicles, right_group, ego, Role::kRA, Role::kRP, Role::kRF, slots);
     }
-    g = static_cast<std::size_t>(own_end - order.begin());
+    g = static_cast<std::size_t>(own.second - order.begin());
   }
 }
 
 void compute_role_slots_of(std::span<const RoleVehicle> vehicles, std::span<const std::size_t> egos,
                            std::span<NeighbourSlots> out) {
   assert(vehicles.size() == out.size());
-  constexpr double kInf = std::numeric_limits<double>::infinity();
   // (along, id, slot) for the same lane, (distance, id, slot) beside: the orders
   // compute_role_slots breaks ties by.
   using Candidate = std::tuple<double, int, std::int32_t>;
