@@ -85,6 +85,55 @@ void run_model(const std::vector<service::WindowRequest>& windows) {
 
 }  // namespace
 
+// A sample as it comes off the wire: any bit pattern, few ids (so that histories build up).
+lanecast_VehicleState raw_state(Input& in) {
+  lanecast_VehicleState state{};
+  state.vehicle_id = in.take<std::int32_t>() % 16;
+  state.source_time_ns = in.take<std::int64_t>();
+  state.frame = in.take<std::int64_t>();
+  state.segment_id = in.take<std::uint8_t>() % 3;
+  state.x_m = in.take<double>();
+  state.y_m = in.take<double>();
+  state.vx_mps = in.take<double>();
+  state.vy_mps = in.take<double>();
+  state.ax_mps2 = in.take<double>();
+  state.ay_mps2 = in.take<double>();
+  state.length_m = in.take<double>();
+  state.width_m = in.take<double>();
+  state.lane_id = in.take<std::int8_t>();
+  state.driving_direction = in.take<std::uint8_t>() % 4;
+  for (auto& n : state.reported_neighbours) n = in.take<std::int8_t>();
+  return state;
+}
+
+// A plausible platoon member's sample on frame boundaries: steps that close.
+lanecast_VehicleState platoon_state(Input& in) {
+  lanecast_VehicleState state{};
+  state.vehicle_id = 1 + in.take<std::uint8_t>() % 8;
+  state.source_time_ns = 40'000'000LL * (in.take<std::uint16_t>());
+  state.segment_id = 0;
+  state.x_m = 10.0 * in.take<std::int8_t>();
+  state.y_m = 0.5 * (in.take<std::uint8_t>() % 40);
+  state.vx_mps = 30.0 + in.take<std::int8_t>() * 0.1;
+  state.length_m = 4.5;
+  state.width_m = 1.8;
+  state.lane_id = 2 + in.take<std::uint8_t>() % 3;
+  state.driving_direction = 2;
+  return state;
+}
+
+// Road geometry with any markings (the wire conversion must refuse bad ones).
+void set_geometry(Input& in, service::SessionManager& session) {
+  lanecast_RoadGeometry geometry{};
+  geometry.segment_id = in.take<std::uint8_t>() % 3;
+  for (auto& m : geometry.upper_lane_markings_m) m = in.take<double>();
+  for (auto& m : geometry.lower_lane_markings_m) m = in.take<double>();
+  geometry.num_upper_markings = in.take<std::uint8_t>() % 10;
+  geometry.num_lower_markings = in.take<std::uint8_t>() % 10;
+  core::Result<core::LaneGeometry> lanes = lanecast::wire::geometry_from_wire(geometry);
+  if (lanes) session.set_geometry(geometry.segment_id, std::move(lanes.value()));
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   Input in(data, size);
   service::SessionOptions options;
@@ -100,55 +149,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     switch (in.take<std::uint8_t>() % 8) {
       case 0:
       case 1:
-      case 2: {  // a sample, as it comes off the wire
-        lanecast_VehicleState state{};
-        state.vehicle_id = in.take<std::int32_t>() % 16;  // few ids, so histories build up
-        state.source_time_ns = in.take<std::int64_t>();
-        state.frame = in.take<std::int64_t>();
-        state.segment_id = in.take<std::uint8_t>() % 3;
-        state.x_m = in.take<double>();
-        state.y_m = in.take<double>();
-        state.vx_mps = in.take<double>();
-        state.vy_mps = in.take<double>();
-        state.ax_mps2 = in.take<double>();
-        state.ay_mps2 = in.take<double>();
-        state.length_m = in.take<double>();
-        state.width_m = in.take<double>();
-        state.lane_id = in.take<std::int8_t>();
-        state.driving_direction = in.take<std::uint8_t>() % 4;
-        for (auto& n : state.reported_neighbours) n = in.take<std::int8_t>();
-        const lanecast::wire::VehicleSample sample =
-            lanecast::wire::sample_from_wire(state, now_ns, state.source_time_ns);
-        session.ingest(sample, now_ns);
-        break;
-      }
-      case 3: {  // a sample one frame after the last of its vehicle: steps that close
-        lanecast_VehicleState state{};
-        state.vehicle_id = 1 + in.take<std::uint8_t>() % 8;
-        state.source_time_ns = 40'000'000LL * (in.take<std::uint16_t>());
-        state.segment_id = 0;
-        state.x_m = 10.0 * in.take<std::int8_t>();
-        state.y_m = 0.5 * (in.take<std::uint8_t>() % 40);
-        state.vx_mps = 30.0 + in.take<std::int8_t>() * 0.1;
-        state.length_m = 4.5;
-        state.width_m = 1.8;
-        state.lane_id = 2 + in.take<std::uint8_t>() % 3;
-        state.driving_direction = 2;
+      case 2: {
+        const lanecast_VehicleState state = raw_state(in);
         session.ingest(lanecast::wire::sample_from_wire(state, now_ns, state.source_time_ns),
                        now_ns);
         break;
       }
-      case 4: {  // road geometry (any markings: the wire conversion must refuse bad ones)
-        lanecast_RoadGeometry geometry{};
-        geometry.segment_id = in.take<std::uint8_t>() % 3;
-        for (auto& m : geometry.upper_lane_markings_m) m = in.take<double>();
-        for (auto& m : geometry.lower_lane_markings_m) m = in.take<double>();
-        geometry.num_upper_markings = in.take<std::uint8_t>() % 10;
-        geometry.num_lower_markings = in.take<std::uint8_t>() % 10;
-        core::Result<core::LaneGeometry> lanes = lanecast::wire::geometry_from_wire(geometry);
-        if (lanes) session.set_geometry(geometry.segment_id, std::move(lanes.value()));
+      case 3: {
+        const lanecast_VehicleState state = platoon_state(in);
+        session.ingest(lanecast::wire::sample_from_wire(state, now_ns, state.source_time_ns),
+                       now_ns);
         break;
       }
+      case 4:
+        set_geometry(in, session);
+        break;
       case 5:  // the writer unregistered a vehicle
         session.mark_leaving(in.take<std::int32_t>() % 16);
         break;
