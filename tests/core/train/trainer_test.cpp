@@ -17,87 +17,100 @@ struct GradCase {
 class GradientCheck : public ::testing::TestWithParam<GradCase> {};
 
 // Every parameter block's analytic gradient against central differences of the loss.
-TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
-  const GradCase c = GetParam();
-  TrainOptions o;
-  o.units = 6;
-  o.dense_units = 4;
-  o.activation = c.activation;
-  o.output = c.output;
-  Rng rng(3);
-  LstmNetwork net = initial_network(3, o, rng);
-  // Non-zero biases so every path carries gradient.
-  for (auto& l : net.lstm) {
-    for (Eigen::Index i = 0; i < l.bias.size(); ++i)
-      l.bias(i) = static_cast<float>(rng.uniform(-0.3, 0.5));
-  }
-  net.dense.bias =
-      Eigen::VectorXf::Constant(net.dense.bias.size(), 1.5F);  // live ReLUs, off the kink
-  constexpr Eigen::Index kFrames = 4;
-  constexpr Eigen::Index kBatch = 12;
-  std::vector<float> windows(kFrames * kBatch * 3);
-  for (float& v : windows) v = static_cast<float>(rng.normal() * 0.5);  // keeps ReLU units live
-  std::vector<int> classes(kBatch);
-  for (Eigen::Index i = 0; i < kBatch; ++i)
-    classes[static_cast<std::size_t>(i)] =
-        static_cast<int>(i % (c.output == OutputKind::kBinary ? 2 : 3));
-
+// A small network and batch whose loss the gradient check differentiates numerically.
+struct GradProblem {
+  static constexpr Eigen::Index kFrames = 4;
+  static constexpr Eigen::Index kBatch = 12;
+  LstmNetwork net;
+  std::vector<float> windows;
+  std::vector<int> classes;
+  double positive_weight = 1.0;
   TrainScratchPtr scratch = make_train_scratch();
-  LstmNetwork grads;
-  loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr, &grads,
-                     *scratch, nullptr, c.positive_weight);
 
-  const std::vector<bool> base_pattern = relu_pattern(*scratch);
-  auto check_block = [&](const std::string& name, float* weights, const float* analytic,
-                         Eigen::Index size) {
-    constexpr float kEps = 3e-3F;
-    double diff = 0.0;
-    double norm = 0.0;
-    Eigen::Index skipped = 0;
-    for (Eigen::Index i = 0; i < size; ++i) {
-      const float saved = weights[i];
-      weights[i] = saved + kEps;
-      const double plus =
-          loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
-                             nullptr, *scratch, nullptr, c.positive_weight);
-      const bool kink_plus = relu_pattern(*scratch) != base_pattern;
-      weights[i] = saved - kEps;
-      const double minus =
-          loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
-                             nullptr, *scratch, nullptr, c.positive_weight);
-      const bool kink_minus = relu_pattern(*scratch) != base_pattern;
-      weights[i] = saved;
-      if (kink_plus ||
-          kink_minus) {  // a ReLU switched inside [w - eps, w + eps]: no derivative there
-        ++skipped;
-        continue;
-      }
-      const double numeric = (plus - minus) / (2.0 * static_cast<double>(kEps));
-      const auto a = static_cast<double>(analytic[i]);
-      diff += (numeric - a) * (numeric - a);
-      norm += numeric * numeric + a * a;
+  explicit GradProblem(const GradCase& c) : positive_weight(c.positive_weight) {
+    TrainOptions o;
+    o.units = 6;
+    o.dense_units = 4;
+    o.activation = c.activation;
+    o.output = c.output;
+    Rng rng(3);
+    net = initial_network(3, o, rng);
+    // Non-zero biases so every path carries gradient.
+    for (auto& l : net.lstm) {
+      for (Eigen::Index i = 0; i < l.bias.size(); ++i)
+        l.bias(i) = static_cast<float>(rng.uniform(-0.3, 0.5));
     }
-    EXPECT_LE(skipped * 4, size) << name << ": too many parameters sit at a ReLU kink";
-    ASSERT_GT(norm, 1e-8) << name << " carries no gradient";
-    // 2% of the gradient, plus the float rounding of the loss (~1e-6) over 2 eps per parameter.
-    const double allowed =
-        2e-2 * std::sqrt(norm) + 2e-4 * std::sqrt(static_cast<double>(size - skipped));
-    EXPECT_LT(std::sqrt(diff), allowed) << name << ": |numeric - analytic| = " << std::sqrt(diff)
-                                        << ", |gradient| ~ " << std::sqrt(norm / 2);
-  };
+    net.dense.bias =
+        Eigen::VectorXf::Constant(net.dense.bias.size(), 1.5F);  // live ReLUs, off the kink
+    windows.resize(kFrames * kBatch * 3);
+    for (float& v : windows) v = static_cast<float>(rng.normal() * 0.5);  // keeps ReLU units live
+    classes.resize(kBatch);
+    for (Eigen::Index i = 0; i < kBatch; ++i)
+      classes[static_cast<std::size_t>(i)] =
+          static_cast<int>(i % (c.output == OutputKind::kBinary ? 2 : 3));
+  }
+  // The loss, and the gradients into `grads` when given.
+  double loss(LstmNetwork* grads = nullptr) {
+    return loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
+                              grads, *scratch, nullptr, positive_weight);
+  }
+};
+
+// One parameter block's analytic gradient against central differences of the loss, skipping
+// parameters where a ReLU switches within the step (no derivative there).
+void check_block(GradProblem& p, const std::vector<bool>& base_pattern, const std::string& name,
+                 float* weights, const float* analytic, Eigen::Index size) {
+  constexpr float kEps = 3e-3F;
+  double diff = 0.0;
+  double norm = 0.0;
+  Eigen::Index skipped = 0;
+  for (Eigen::Index i = 0; i < size; ++i) {
+    const float saved = weights[i];
+    weights[i] = saved + kEps;
+    const double plus = p.loss();
+    const bool kink_plus = relu_pattern(*p.scratch) != base_pattern;
+    weights[i] = saved - kEps;
+    const double minus = p.loss();
+    const bool kink_minus = relu_pattern(*p.scratch) != base_pattern;
+    weights[i] = saved;
+    if (kink_plus || kink_minus) {
+      ++skipped;
+      continue;
+    }
+    const double numeric = (plus - minus) / (2.0 * static_cast<double>(kEps));
+    const auto a = static_cast<double>(analytic[i]);
+    diff += (numeric - a) * (numeric - a);
+    norm += numeric * numeric + a * a;
+  }
+  EXPECT_LE(skipped * 4, size) << name << ": too many parameters sit at a ReLU kink";
+  ASSERT_GT(norm, 1e-8) << name << " carries no gradient";
+  // 2% of the gradient, plus the float rounding of the loss (~1e-6) over 2 eps per parameter.
+  const double allowed =
+      2e-2 * std::sqrt(norm) + 2e-4 * std::sqrt(static_cast<double>(size - skipped));
+  EXPECT_LT(std::sqrt(diff), allowed) << name << ": |numeric - analytic| = " << std::sqrt(diff)
+                                      << ", |gradient| ~ " << std::sqrt(norm / 2);
+}
+
+TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
+  GradProblem p(GetParam());
+  LstmNetwork grads;
+  p.loss(&grads);
+  const std::vector<bool> base = relu_pattern(*p.scratch);
+  LstmNetwork& net = p.net;
   for (std::size_t l = 0; l < net.lstm.size(); ++l) {
-    const std::string p = "lstm[" + std::to_string(l) + "]";
-    check_block(p + ".w_ih", net.lstm[l].w_ih.data(), grads.lstm[l].w_ih.data(),
+    const std::string n = "lstm[" + std::to_string(l) + "]";
+    check_block(p, base, n + ".w_ih", net.lstm[l].w_ih.data(), grads.lstm[l].w_ih.data(),
                 net.lstm[l].w_ih.size());
-    check_block(p + ".w_hh", net.lstm[l].w_hh.data(), grads.lstm[l].w_hh.data(),
+    check_block(p, base, n + ".w_hh", net.lstm[l].w_hh.data(), grads.lstm[l].w_hh.data(),
                 net.lstm[l].w_hh.size());
-    check_block(p + ".bias", net.lstm[l].bias.data(), grads.lstm[l].bias.data(),
+    check_block(p, base, n + ".bias", net.lstm[l].bias.data(), grads.lstm[l].bias.data(),
                 net.lstm[l].bias.size());
   }
-  check_block("dense.w", net.dense.w.data(), grads.dense.w.data(), net.dense.w.size());
-  check_block("dense.bias", net.dense.bias.data(), grads.dense.bias.data(), net.dense.bias.size());
-  check_block("output.w", net.output.w.data(), grads.output.w.data(), net.output.w.size());
-  check_block("output.bias", net.output.bias.data(), grads.output.bias.data(),
+  check_block(p, base, "dense.w", net.dense.w.data(), grads.dense.w.data(), net.dense.w.size());
+  check_block(p, base, "dense.bias", net.dense.bias.data(), grads.dense.bias.data(),
+              net.dense.bias.size());
+  check_block(p, base, "output.w", net.output.w.data(), grads.output.w.data(), net.output.w.size());
+  check_block(p, base, "output.bias", net.output.bias.data(), grads.output.bias.data(),
               net.output.bias.size());
 }
 
