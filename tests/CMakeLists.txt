@@ -180,9 +180,14 @@ if(TARGET intent_subscriber_fastdds)
 endif()
 
 # Two hosts on a real network: network namespaces joined by a veth pair (root only, else skipped).
+# With the Fast DDS examples built, a Fast DDS subscriber reads across the link too.
+set(two_hosts_fastdds "")
+if(TARGET intent_subscriber_fastdds)
+  set(two_hosts_fastdds $<TARGET_FILE:intent_subscriber_fastdds>)
+endif()
 add_test(NAME two_hosts
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/two_hosts_test.sh $<TARGET_FILE:lanecastd>
-                 $<TARGET_FILE:lanecast> ${PROJECT_SOURCE_DIR})
+                 $<TARGET_FILE:lanecast> ${PROJECT_SOURCE_DIR} ${two_hosts_fastdds})
 set_tests_properties(two_hosts PROPERTIES LABELS integration TIMEOUT 180 SKIP_RETURN_CODE 77)
 
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.

@@ -10,9 +10,12 @@
 #     2 s. Intents must resume for every ego, the monitor must count deadline misses, and nothing
 #     else is lost: every sample the replay wrote is accepted, none rejected, every ego in view after
 #     the outage heard from again, every ego unregistered at its end.
-# usage: two_hosts_test.sh LANECASTD LANECAST SOURCE_DIR
+#  3. With a Fast DDS subscriber (when built: FASTDDS_SUBSCRIBER): lanecastd in host A on lan.xml,
+#     the subscriber in host B on deploy/fastdds/lan.xml. It must receive intents of every ego and
+#     every unregistration, none malformed.
+# usage: two_hosts_test.sh LANECASTD LANECAST SOURCE_DIR [FASTDDS_SUBSCRIBER]
 set -euo pipefail
-lanecastd=$1 lanecast=$2 src=$3
+lanecastd=$1 lanecast=$2 src=$3 fastdds_subscriber=${4:-}
 if [ "$(id -u)" -ne 0 ] || ! ip netns add "lcprobe$$" 2>/dev/null; then
   echo "two_hosts: skipped (needs root and network namespaces)"; exit 77
 fi
@@ -90,6 +93,7 @@ export CYCLONEDDS_URI="file://$src/deploy/cyclonedds/lan.xml"
 serve "$host_a" primary --dds.ownership_strength=10
 primary=${pids[-1]}
 serve "$host_b" standby --dds.ownership_strength=5
+standby=${pids[-1]}
 in_b "$lanecast" monitor --exclusive --deadline $deadline_ms --idle-exit 3 --quiet \
   --log "$work/failover.jsonl" --json "$work/failover.json" > "$work/monitor1.log" 2>&1 &
 monitor=$!
@@ -103,6 +107,7 @@ pids+=($replay)
 wait_until 20 'at_least "$host_a" lanecast_intents_published_total 2000' ||
   fail "the primary in A served nothing"
 kill -9 "$primary"
+wait "$primary" 2>/dev/null || true
 wait "$replay" || fail "the replay failed"
 wait "$monitor" || fail "the monitor failed"
 silence=$(longest_silence_ms "$work/failover.jsonl")
@@ -111,8 +116,8 @@ served=$(metric "$host_b" lanecast_intent_instances_unregistered_total)
 echo "two_hosts: failover across the link: longest silence of an ego $silence ms (deadline + lease = $(( deadline_ms + lease_ms )) ms), $egos egos at the monitor, $served served to their end by the standby"
 [ "$silence" -le $(( deadline_ms + lease_ms + 80 )) ] || fail "an ego was silent for $silence ms"
 [ "$egos" -eq "$served" ] && [ "$served" -gt 0 ] || fail "the monitor saw $egos egos, the standby served $served"
-kill -TERM "${pids[@]:1:1}"  # the standby
-wait "${pids[1]}" || fail "the standby did not stop cleanly"
+kill -TERM "$standby"
+wait "$standby" || fail "the standby did not stop cleanly"
 
 echo "== 2. unicast peers, lanecastd in A, clients in B, the link down for 2 s"
 peers="<Discovery><Peers><Peer address=\"$addr_a\"/><Peer address=\"$addr_b\"/></Peers></Discovery>"
@@ -121,6 +126,7 @@ export CYCLONEDDS_URI="file://$src/deploy/cyclonedds/lan-unicast.xml,$peers"
 # (With the default KEEP_LAST 8, the catch-up keeps each vehicle's latest 8: older ones are
 # superseded there, as designed.)
 serve "$host_a" single --dds.reader_depth=0
+single=${pids[-1]}
 in_b "$lanecast" monitor --deadline $deadline_ms --idle-exit 3 --quiet --log "$work/drop.jsonl" \
   --json "$work/drop.json" > "$work/monitor2.log" 2>&1 &
 monitor=$!
@@ -141,7 +147,6 @@ written=$(sed -n 's/^replay: sent [0-9]* frames, \([0-9]*\) samples.*/\1/p' "$wo
 accepted=$(metric "$host_a" lanecast_samples_accepted_total)
 rejected=$(metric "$host_a" lanecast_samples_rejected_total)
 unregistered=$(metric "$host_a" lanecast_intent_instances_unregistered_total)
-evicted=$(metric "$host_a" lanecast_vehicles_evicted_total)
 read -r egos missed after expected < <(python3 - "$work/drop.json" "$work/drop.jsonl" \
   "$work/data/01_tracksMeta.csv" <<'PY'
 import csv, json, sys
@@ -155,10 +160,44 @@ due = {int(t["id"]) for t in tracks
 print(report["egos"], report["deadline_missed"], len(late), len(due) if late <= due else -1)
 PY
 )
-echo "two_hosts: link down 2 s: replay wrote $written samples, lanecastd accepted $accepted, rejected $rejected; monitor: $egos egos, $after heard from after the outage (of $expected in view), $missed deadline misses; $unregistered ego instances unregistered ($evicted vehicle evictions: silent for session.vehicle_timeout_ms, 2 s, during the outage, they came back with their states)"
+echo "two_hosts: link down 2 s: replay wrote $written samples, lanecastd accepted $accepted, rejected $rejected; monitor: $egos egos, $after heard from after the outage (of $expected in view), $missed deadline misses; $unregistered ego instances unregistered for $egos egos (an ego silent for longer than session.vehicle_timeout_ms, 2 s, in the outage is evicted, and comes back as new)"
 [ -n "$written" ] && [ "$accepted" -eq "$written" ] && [ "$rejected" -eq 0 ] ||
   fail "samples lost or rejected across the outage"
 [ "$missed" -gt 0 ] || fail "the monitor counted no deadline miss during a 2 s outage"
 [ "$after" -gt 0 ] && [ "$expected" -eq "$after" ] || fail "intents after the outage from $after egos, expected $expected"
 [ "$unregistered" -ge "$egos" ] || fail "the monitor saw $egos egos, lanecastd unregistered $unregistered"
+kill -TERM "$single"
+wait "$single" || fail "lanecastd of phase 2 did not stop cleanly"
+
+if [ -n "$fastdds_subscriber" ]; then
+  echo "== 3. a Fast DDS subscriber in B (deploy/fastdds/lan.xml), lanecastd in A (lan.xml)"
+  export CYCLONEDDS_URI="file://$src/deploy/cyclonedds/lan.xml"
+  serve "$host_a" fastdds
+  # (see tests/clients/fastdds_interop_test.sh: libfastrtps's own teardown finding under ASan)
+  # (ip netns exec, not in_b: the background job must be the subscriber itself, for the SIGINT)
+  ip netns exec "$host_b" env FASTRTPS_DEFAULT_PROFILES_FILE="$src/deploy/fastdds/lan.xml" \
+    ASAN_OPTIONS="${ASAN_OPTIONS:-}${ASAN_OPTIONS:+:}new_delete_type_mismatch=0" \
+    "$fastdds_subscriber" --seconds 120 --reliability reliable > "$work/fastdds.log" 2>&1 &
+  subscriber=$!
+  pids+=($subscriber)
+  wait_until 20 'at_least "$host_a" lanecast_intent_readers 1' ||
+    fail "lanecastd in A matched no Fast DDS reader in B"
+  in_b "$lanecast" replay "$work/data" --speed 5 --to-frame 500 > "$work/replay3.log" 2>&1 ||
+    fail "the replay failed"
+  wait_until 30 'at_least "$host_a" lanecast_vehicles_evicted_total 1 && ! at_least "$host_a" lanecast_active_vehicles 1' ||
+    fail "lanecastd in A still holds vehicles"
+  published=$(metric "$host_a" lanecast_intents_published_total)
+  egos=$(metric "$host_a" lanecast_intent_instances_unregistered_total)
+  wait_until 10 'grep -q "so far: $published intents .*, $egos unregistered" "$work/fastdds.log"' || true
+  kill -INT "$subscriber"
+  status=0
+  wait "$subscriber" || status=$?
+  summary=$(grep "^received:" "$work/fastdds.log" || true)
+  echo "two_hosts: Fast DDS across the link: lanecastd published $published intents of $egos egos; $summary"
+  [ "$status" -eq 0 ] || fail "the Fast DDS subscriber exited with $status"
+  [[ "$summary" =~ ^received:\ ([0-9]+)\ intents\ \(.*,\ 0\ malformed\)\ of\ $egos\ egos,\ $egos\ unregistered ]] ||
+    fail "expected intents of every ego and every unregistration ($egos), none malformed"
+  received=${BASH_REMATCH[1]}
+  [ $(( received * 100 )) -ge $(( published * 95 )) ] || fail "received $received of $published intents"
+fi
 echo "two_hosts: passed"
