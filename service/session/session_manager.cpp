@@ -60,6 +60,57 @@ void SessionManager::release_idle_spares() {
   spare_low_water_ = spare_scenes_.size();
 }
 
+// (Defined inline, before ingest: each has one caller on the hot path.)
+inline void SessionManager::record_state(Segment& segment, Vehicle& vehicle,
+                                         const VehicleSample& sample, std::int64_t now_ns) {
+  segment.latest_ns = std::max(segment.latest_ns, sample.source_time_ns);
+  vehicle.driving_direction = sample.driving_direction;
+  vehicle.length_m = sample.length_m;
+  vehicle.last_receive_ns = now_ns;
+  // A DDS take returns its samples instance by instance: after a stall, one vehicle's backlog can
+  // come in before the other vehicles' states of the same times, and outrun its history while
+  // the steps that need its older states wait for the others. The history then grows (bounded)
+  // rather than drop a state an open step still needs: the newest one at or before the oldest
+  // open step's time. close_step() shrinks it back once no other step is open. (The service's
+  // reader queues at most 128 states of a vehicle, so a backlog runs no further ahead.)
+  // (A full history holds at least kHistoryLength states, so history[1] exists.) At its bound
+  // the oldest state goes all the same, counted.
+  if (vehicle.history.full() && !segment.steps.empty() &&
+      vehicle.history[1].time_ns > segment.steps.begin()->first) {
+    if (vehicle.history.capacity() < kMaxHistoryLength) {
+      vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
+      ++counters_.histories_grown;
+    } else {
+      ++counters_.history_overflows;
+    }
+  }
+  Timed timed;
+  timed.time_ns = sample.source_time_ns;
+  timed.kinematics = {sample.x_m,    sample.y_m,     sample.vx_mps,
+                      sample.vy_mps, sample.ax_mps2, sample.ay_mps2};
+  timed.lane_id = sample.lane_id;
+  timed.reported = sample.reported_neighbours;
+  timed.frame = sample.frame;
+  timed.receive_ns = sample.receive_ns;
+  timed.written_ns = sample.written_ns;
+  vehicle.history.push_back(timed);
+  ++counters_.accepted;
+}
+
+inline void SessionManager::join_step(Segment& segment, Vehicle& vehicle,
+                                      const VehicleSample& sample, std::int64_t now_ns) {
+  if (!in_shard(sample.vehicle_id)) return;
+  if (vehicle.last_step_ns >= 0 &&
+      sample.source_time_ns - vehicle.last_step_ns < frame_period_ns_ / 2) {
+    ++counters_.decimated;  // faster than the models' frame rate: a neighbour state only
+    return;
+  }
+  vehicle.last_step_ns = sample.source_time_ns;
+  auto [step, inserted] = segment.steps.try_emplace(sample.source_time_ns);
+  if (inserted) step->second.opened_ns = now_ns;
+  step->second.egos.push_back(sample.vehicle_id);
+}
+
 RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t now_ns) {
   const auto reject = [this](RejectReason reason) {
     ++counters_.rejected[static_cast<int>(reason)];
@@ -101,49 +152,8 @@ RejectReason SessionManager::ingest(const VehicleSample& sample, std::int64_t no
   if (known == vehicle_segment_.end())
     vehicle_segment_.emplace(sample.vehicle_id, sample.segment_id);
 
-  segment.latest_ns = std::max(segment.latest_ns, sample.source_time_ns);
-  vehicle.driving_direction = sample.driving_direction;
-  vehicle.length_m = sample.length_m;
-  vehicle.last_receive_ns = now_ns;
-  // A DDS take returns its samples instance by instance: after a stall, one vehicle's backlog can
-  // come in before the other vehicles' states of the same times, and outrun its history while
-  // the steps that need its older states wait for the others. The history then grows (bounded)
-  // rather than drop a state an open step still needs: the newest one at or before the oldest
-  // open step's time. close_step() shrinks it back once no other step is open. (The service's
-  // reader queues at most 128 states of a vehicle, so a backlog runs no further ahead.)
-  // (A full history holds at least kHistoryLength states, so history[1] exists.) At its bound
-  // the oldest state goes all the same, counted.
-  if (vehicle.history.full() && !segment.steps.empty() &&
-      vehicle.history[1].time_ns > segment.steps.begin()->first) {
-    if (vehicle.history.capacity() < kMaxHistoryLength) {
-      vehicle.history.set_capacity(std::min(2 * vehicle.history.capacity(), kMaxHistoryLength));
-      ++counters_.histories_grown;
-    } else {
-      ++counters_.history_overflows;
-    }
-  }
-  Timed timed;
-  timed.time_ns = sample.source_time_ns;
-  timed.kinematics = {sample.x_m,    sample.y_m,     sample.vx_mps,
-                      sample.vy_mps, sample.ax_mps2, sample.ay_mps2};
-  timed.lane_id = sample.lane_id;
-  timed.reported = sample.reported_neighbours;
-  timed.frame = sample.frame;
-  timed.receive_ns = sample.receive_ns;
-  timed.written_ns = sample.written_ns;
-  vehicle.history.push_back(timed);
-  ++counters_.accepted;
-
-  if (!in_shard(sample.vehicle_id)) return RejectReason::kNone;
-  if (vehicle.last_step_ns >= 0 &&
-      sample.source_time_ns - vehicle.last_step_ns < frame_period_ns_ / 2) {
-    ++counters_.decimated;  // faster than the models' frame rate: a neighbour state only
-    return RejectReason::kNone;
-  }
-  vehicle.last_step_ns = sample.source_time_ns;
-  auto [step, inserted] = segment.steps.try_emplace(sample.source_time_ns);
-  if (inserted) step->second.opened_ns = now_ns;
-  step->second.egos.push_back(sample.vehicle_id);
+  record_state(segment, vehicle, sample, now_ns);
+  join_step(segment, vehicle, sample, now_ns);
   return RejectReason::kNone;
 }
 
@@ -305,10 +315,8 @@ void SessionManager::flush(const std::function<void(WindowRequest&&)>& sink) {
   }
 }
 
-void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
-                                const Step& step,
-                                const std::function<void(WindowRequest&&)>& sink) {
-  ++counters_.steps_closed;
+// (The parts are defined inline: each has one caller on the hot path.)
+inline void SessionManager::align_vehicles(Segment& segment, std::int64_t time_ns) {
   role_vehicles_.clear();
   aligned_.clear();
   const bool last_open_step = segment.steps.size() <= 1;
@@ -330,6 +338,9 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
         {id, state->kinematics.x_m, vehicle.length_m, state->lane_id, vehicle.driving_direction});
     aligned_.push_back(*state);
   }
+}
+
+inline void SessionManager::compute_step_roles(const Segment& segment, const Step& step) {
   roles_.resize(role_vehicles_.size());
   // A step few vehicles reported at (a new vehicle's own time) needs the roles of those few
   // only: one pass over the others per ego, rather than sorting the segment.
@@ -345,63 +356,79 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
   } else {
     core::compute_role_slots(role_vehicles_, roles_);
   }
+}
 
+inline bool SessionManager::append_scene(const Segment& segment, Vehicle& vehicle, std::size_t slot,
+                                         std::int64_t time_ns) {
+  const Timed& ego = aligned_[slot];
+  const core::NeighbourSlots& neighbours = roles_[slot];
+  if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
+    vehicle.scenes.clear();  // a gap: the window restarts
+    ++counters_.window_resets;
+  }
+  vehicle.last_scene_ns = time_ns;
+  const auto span = static_cast<std::size_t>(options_.window.span());
+  if (vehicle.scenes.capacity() != span) vehicle.scenes.set_capacity(span);
+  core::Scene& scene = vehicle.scenes.emplace_back();  // built in place
+  scene.ego = ego.kinematics;
+  scene.driving_direction = vehicle.driving_direction;
+  if (segment.lanes) {
+    scene.lane_offset_m = core::lane_offset_left_m(*segment.lanes, ego.lane_id, ego.kinematics.y_m,
+                                                   vehicle.driving_direction);
+    std::tie(scene.lanes_left, scene.lanes_right) =
+        core::lanes_beside(*segment.lanes, ego.lane_id, vehicle.driving_direction);
+  }
+  bool disagrees = false;
+  for (std::size_t r = 0; r < neighbours.size(); ++r) {
+    const std::int32_t n = neighbours[r];
+    const int id = n == core::kNoSlot ? 0 : role_vehicles_[static_cast<std::size_t>(n)].id;
+    if (ego.reported[r] != 0 && ego.reported[r] != id) disagrees = true;
+    if (n != core::kNoSlot) scene.neighbours[r] = aligned_[static_cast<std::size_t>(n)].kinematics;
+  }
+  if (disagrees) ++counters_.role_disagreements;
+  ++vehicle.frames_seen;
+  return vehicle.scenes.size() >= span && vehicle.frames_seen % options_.predict_every == 0;
+}
+
+inline void SessionManager::emit_window(std::uint32_t segment_id, const Segment& segment,
+                                        Vehicle& vehicle, std::int32_t ego_id, const Timed& ego,
+                                        std::int64_t time_ns,
+                                        const std::function<void(WindowRequest&&)>& sink) {
+  WindowRequest request;
+  request.ego_id = ego_id;
+  request.segment_id = segment_id;
+  request.source_time_ns = time_ns;
+  request.frame = ego.frame;
+  request.receive_ns = ego.receive_ns;
+  request.written_ns = ego.written_ns;
+  request.has_lane_geometry = segment.lanes.has_value();
+  request.stride = options_.window.stride;
+  if (!spare_scenes_.empty()) {
+    request.scenes = std::move(spare_scenes_.back());
+    spare_scenes_.pop_back();
+    spare_low_water_ = std::min(spare_low_water_, spare_scenes_.size());
+  }
+  vehicle.scenes.copy_every_to(request.scenes, static_cast<std::size_t>(options_.window.frames),
+                               static_cast<std::size_t>(options_.window.stride));
+  vehicle.had_window = true;
+  ++counters_.windows;
+  sink(std::move(request));
+}
+
+void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
+                                const Step& step,
+                                const std::function<void(WindowRequest&&)>& sink) {
+  ++counters_.steps_closed;
+  align_vehicles(segment, time_ns);
+  compute_step_roles(segment, step);
   for (const std::int32_t ego_id : step.egos) {
-    const auto vehicle_it = segment.vehicles.find(ego_id);
-    if (vehicle_it == segment.vehicles.end() || vehicle_it->second.aligned_slot < 0) continue;
-    Vehicle& vehicle = vehicle_it->second;
+    const auto it = segment.vehicles.find(ego_id);
+    if (it == segment.vehicles.end() || it->second.aligned_slot < 0) continue;
+    Vehicle& vehicle = it->second;
     const auto slot = static_cast<std::size_t>(vehicle.aligned_slot);
-    const Timed& ego = aligned_[slot];
-    const core::NeighbourSlots& neighbours = roles_[slot];
-
-    if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
-      vehicle.scenes.clear();  // a gap: the window restarts
-      ++counters_.window_resets;
+    if (append_scene(segment, vehicle, slot, time_ns)) {
+      emit_window(segment_id, segment, vehicle, ego_id, aligned_[slot], time_ns, sink);
     }
-    vehicle.last_scene_ns = time_ns;
-    const auto span = static_cast<std::size_t>(options_.window.span());
-    if (vehicle.scenes.capacity() != span) vehicle.scenes.set_capacity(span);
-    core::Scene& scene = vehicle.scenes.emplace_back();  // built in place
-    scene.ego = ego.kinematics;
-    scene.driving_direction = vehicle.driving_direction;
-    if (segment.lanes) {
-      scene.lane_offset_m = core::lane_offset_left_m(*segment.lanes, ego.lane_id,
-                                                     ego.kinematics.y_m, vehicle.driving_direction);
-      std::tie(scene.lanes_left, scene.lanes_right) =
-          core::lanes_beside(*segment.lanes, ego.lane_id, vehicle.driving_direction);
-    }
-    bool disagrees = false;
-    for (std::size_t r = 0; r < neighbours.size(); ++r) {
-      const std::int32_t n = neighbours[r];
-      const int id = n == core::kNoSlot ? 0 : role_vehicles_[static_cast<std::size_t>(n)].id;
-      if (ego.reported[r] != 0 && ego.reported[r] != id) disagrees = true;
-      if (n != core::kNoSlot)
-        scene.neighbours[r] = aligned_[static_cast<std::size_t>(n)].kinematics;
-    }
-    if (disagrees) ++counters_.role_disagreements;
-    ++vehicle.frames_seen;
-    if (vehicle.scenes.size() < span || vehicle.frames_seen % options_.predict_every != 0) {
-      continue;
-    }
-    WindowRequest request;
-    request.ego_id = ego_id;
-    request.segment_id = segment_id;
-    request.source_time_ns = time_ns;
-    request.frame = ego.frame;
-    request.receive_ns = ego.receive_ns;
-    request.written_ns = ego.written_ns;
-    request.has_lane_geometry = segment.lanes.has_value();
-    request.stride = options_.window.stride;
-    if (!spare_scenes_.empty()) {
-      request.scenes = std::move(spare_scenes_.back());
-      spare_scenes_.pop_back();
-      spare_low_water_ = std::min(spare_low_water_, spare_scenes_.size());
-    }
-    vehicle.scenes.copy_every_to(request.scenes, static_cast<std::size_t>(options_.window.frames),
-                                 static_cast<std::size_t>(options_.window.stride));
-    vehicle.had_window = true;
-    ++counters_.windows;
-    sink(std::move(request));
   }
 }
 

@@ -170,8 +170,24 @@ class SessionManager {
   bool outlived(const Segment& segment, const Vehicle& vehicle) const;
   enum class StepState : std::uint8_t { kWaiting, kNewcomersMissing, kComplete };
   StepState step_state(const Segment& segment, std::int64_t time_ns) const;
+  // ingest's parts, once a sample is admitted: its state kept in the vehicle's history, and the
+  // vehicle's entry in the step of its time (unless decimated or in another shard).
+  void record_state(Segment& segment, Vehicle& vehicle, const VehicleSample& sample,
+                    std::int64_t now_ns);
+  void join_step(Segment& segment, Vehicle& vehicle, const VehicleSample& sample,
+                 std::int64_t now_ns);
   void close_step(std::uint32_t segment_id, Segment& segment, std::int64_t time_ns,
                   const Step& step, const std::function<void(WindowRequest&&)>& sink);
+  // close_step's parts: every vehicle's state at the step's time (aligned_, role_vehicles_),
+  // the roles of the step's egos (roles_), an ego's scene appended to its window (false when its
+  // window is not due), and its window handed on.
+  void align_vehicles(Segment& segment, std::int64_t time_ns);
+  void compute_step_roles(const Segment& segment, const Step& step);
+  bool append_scene(const Segment& segment, Vehicle& vehicle, std::size_t slot,
+                    std::int64_t time_ns);
+  void emit_window(std::uint32_t segment_id, const Segment& segment, Vehicle& vehicle,
+                   std::int32_t ego_id, const Timed& ego, std::int64_t time_ns,
+                   const std::function<void(WindowRequest&&)>& sink);
   // The vehicle's state at `time_ns`, or nothing when it is absent then.
   std::optional<Timed> state_at(const Vehicle& vehicle, std::int64_t time_ns) const;
   bool in_shard(std::int32_t id) const;
