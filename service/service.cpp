@@ -486,18 +486,16 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   last_latency = latency_now;
   const ServedModel served = models.current();
 
-  lanecast_ServiceStatus st{};
+  StatusFields st{};
+  metrics.copy_to(st);  // every figure the metrics table publishes in the status
   wire::copy_text(config.service.instance, st.instance);
   st.time_ns = dds_time();
-  st.active_vehicles = static_cast<std::uint32_t>(metrics.vehicles.value());
-  st.active_egos = static_cast<std::uint32_t>(metrics.egos.value());
   const std::uint64_t accepted = metrics.accepted.value();
   const std::uint64_t published = metrics.published.value();
   st.input_rate_hz = static_cast<double>(accepted - last_accepted) / period_s;
   st.output_rate_hz = static_cast<double>(published - last_published) / period_s;
   last_accepted = accepted;
   last_published = published;
-  st.queue_depth = static_cast<std::uint32_t>(metrics.queue_depth.value());
   const std::uint64_t windows = wc.windows.load();
   const std::uint64_t batches = wc.batches.load();
   st.mean_batch_size = batches > last_batches ? static_cast<double>(windows - last_windows) /
@@ -508,8 +506,6 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.latency_p50_ms = window.quantile(0.5) * 1e3;
   st.latency_p99_ms = window.quantile(0.99) * 1e3;
   st.latency_max_ms = window.max_bound_s() * 1e3;
-  st.samples_received = metrics.received.value();
-  st.samples_accepted = accepted;
   const auto rejected = [this](RejectReason r) {
     return metrics.rejected[static_cast<std::size_t>(r)]->value();
   };
@@ -522,29 +518,18 @@ void Service::Impl::publish_status(double period_s, Histogram::Snapshot& last_la
   st.rejected_time_duplicate = rejected(RejectReason::kTimeDuplicate);
   st.rejected_capacity = rejected(RejectReason::kCapacity);
   st.rejected_admission = rejected(RejectReason::kAdmission);
-  st.superseded = metrics.superseded.value();
   st.superseded_rate_hz = static_cast<double>(st.superseded - last_superseded) / period_s;
   st.overloaded = st.superseded > last_superseded;
   last_superseded = st.superseded;
   metrics.overloaded.set(st.overloaded ? 1.0 : 0.0);
-  st.intents_published = published;
-  st.deadline_missed = metrics.deadline_missed.value();
-  st.role_disagreements = metrics.role_disagreements.value();
-  st.evicted = metrics.evicted.value();
   st.windows_unbuildable = metrics.unbuildable.value() + metrics.no_model.value();
-  st.intent_readers = static_cast<std::uint32_t>(metrics.readers.value());
-  st.incompatible_intent_readers = static_cast<std::uint32_t>(metrics.incompatible_readers.value());
   if (served.model) {
     wire::copy_text(served.model->name(), st.model_name);
     wire::copy_text(served.model->version(), st.model_version);
   }
   st.model_loaded_ns = served.loaded_unix_ns;
-  st.model_swaps = metrics.model_swaps.value();
-  st.model_rejects = metrics.model_rejects.value();
   st.ownership_strength = config.dds.ownership_strength;
-  st.duplicate_instances = static_cast<std::uint32_t>(metrics.duplicate_instances.value());
-  st.keyless_intent_readers = static_cast<std::uint32_t>(metrics.keyless_readers.value());
-  dds_write(status_writer.get(), &st);
+  dds_write(status_writer.get(), static_cast<const lanecast_ServiceStatus*>(&st));
   dds_write_flush(status_writer.get());
 }
 

@@ -27,7 +27,7 @@ ServiceMetrics::ServiceMetrics(MetricsRegistry& r) : registry(r) {
 }
 
 void ServiceMetrics::copy(const SessionCounters& c) {
-#define LANECAST_COPY(member, name, help) member.set(c.member);
+#define LANECAST_COPY(member, name, help, status) member.set(c.member);
   LANECAST_SESSION_COUNTERS(LANECAST_COPY)
 #undef LANECAST_COPY
   for (int i = 1; i < kNumRejectReasons; ++i) {
@@ -36,7 +36,8 @@ void ServiceMetrics::copy(const SessionCounters& c) {
 }
 
 void ServiceMetrics::copy(const WorkerCounters& c) {
-#define LANECAST_COPY(member, name, help) member.set(c.member.load(std::memory_order_relaxed));
+#define LANECAST_COPY(member, name, help, status) \
+  member.set(c.member.load(std::memory_order_relaxed));
   LANECAST_WORKER_COUNTERS(LANECAST_COPY)
 #undef LANECAST_COPY
 }
@@ -50,9 +51,17 @@ void ServiceMetrics::update_memory() {
   }
 }
 
+void ServiceMetrics::copy_to(StatusFields& status) const {
+#define LANECAST_TO_STATUS(member, name, help, field) \
+  status.field = static_cast<decltype(status.field)>(member.value());
+  LANECAST_ALL_COUNTERS(LANECAST_TO_STATUS)
+  LANECAST_GAUGES(LANECAST_TO_STATUS)
+#undef LANECAST_TO_STATUS
+}
+
 MetricValues ServiceMetrics::values() const {
   MetricValues v;
-#define LANECAST_READ(member, name, help) v.member = member.value();
+#define LANECAST_READ(member, name, help, status) v.member = member.value();
   LANECAST_ALL_COUNTERS(LANECAST_READ)
   LANECAST_GAUGES(LANECAST_READ)
 #undef LANECAST_READ

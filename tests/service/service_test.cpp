@@ -918,6 +918,18 @@ TEST(Service, AKeylessIntentReaderIsCountedAndGetsNothing) {
   ASSERT_TRUE(report.is_ok()) << report.status().message();
   ASSERT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 10.0));
   EXPECT_GT(collector.count(), 0U);
+  // The ServiceStatus carries the metrics table's figures: a status after the replay settled
+  // holds the service's own counts and the keyless reader.
+  const Service::Figures f = service.figures();
+  EXPECT_TRUE(wait_until(
+      [&] {
+        const std::vector<lanecast_ServiceStatus> st = collector.statuses();
+        return !st.empty() && st.back().samples_accepted == f.accepted &&
+               st.back().samples_received == f.received &&
+               st.back().intents_published == f.published &&
+               st.back().keyless_intent_readers == 1 && st.back().intent_readers >= 1;
+      },
+      10.0));
   EXPECT_EQ(keyless.stop(), 0L);
   EXPECT_TRUE(wait_until([&] { return service.figures().keyless_readers == 0; }, 20.0));
   EXPECT_EQ(service.figures().keyless_readers_seen, 1U);
