@@ -129,8 +129,12 @@ lanecast_test_binary(wire_test wire/topics_test.cpp)
 target_link_libraries(wire_test PRIVATE lanecast_wire)
 target_compile_definitions(wire_test PRIVATE WRITE_BATCH_PROBE="$<TARGET_FILE:write_batch_probe>")
 add_dependencies(wire_test write_batch_probe)
-gtest_discover_tests(wire_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service
-  ENVIRONMENT "${loopback_dds}")
+# Tests that hold the wall clock to a bound are labelled `timing`: the sanitizer runs skip them
+# (an instrumented build is slower by a factor no bound can allow for).
+gtest_discover_tests(wire_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*WriteBatching*"
+  PROPERTIES LABELS service ENVIRONMENT "${loopback_dds}")
+gtest_discover_tests(wire_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*WriteBatching*"
+  PROPERTIES LABELS timing ENVIRONMENT "${loopback_dds}")
 lanecast_test_binary(service_test service/service_test.cpp)
 # cpp-httplib's client queries the service's endpoints as a scraper would.
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
@@ -146,7 +150,7 @@ gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*Overload*"
 # The overload test measures the service's capacity in the run and offers three times it: it needs
 # the machine to itself (with another test beside it, a tenth of the load still shed a little).
 gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Overload*"
-  PROPERTIES LABELS service RUN_SERIAL TRUE
+  PROPERTIES LABELS timing RUN_SERIAL TRUE
   ENVIRONMENT "${loopback_dds}")
 
 # The clients' logic (no DDS).
@@ -188,7 +192,7 @@ endif()
 add_test(NAME two_hosts
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/two_hosts_test.sh $<TARGET_FILE:lanecastd>
                  $<TARGET_FILE:lanecast> ${PROJECT_SOURCE_DIR} ${two_hosts_fastdds})
-set_tests_properties(two_hosts PROPERTIES LABELS integration TIMEOUT 180 SKIP_RETURN_CODE 77)
+set_tests_properties(two_hosts PROPERTIES LABELS timing TIMEOUT 180 SKIP_RETURN_CODE 77)
 
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.
 lanecast_test_binary(service_failover_test service/failover_test.cpp)
@@ -199,7 +203,7 @@ target_compile_definitions(service_failover_test PRIVATE
 add_dependencies(service_failover_test lanecastd)
 # RUN_SERIAL: it times real processes against a liveliness lease on 2 cores. It sets its own
 # CYCLONEDDS_URI (the shipped loopback.xml).
-gtest_discover_tests(service_failover_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration
+gtest_discover_tests(service_failover_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS timing
   RUN_SERIAL TRUE)
 
 # DDS Security with real processes: authenticated, unauthenticated and unauthorised participants.
