@@ -48,7 +48,8 @@ target_link_libraries(core_model_alloc_test PRIVATE lanecast_counting_allocator)
 target_compile_definitions(core_model_alloc_test PRIVATE
   LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 lanecast_test(core_metrics_test unit core/metrics/metrics_test.cpp core/metrics/alarms_test.cpp)
-lanecast_test(core_sim_test unit core/sim/simulator_test.cpp core/sim/lateral_test.cpp)
+lanecast_test(core_sim_test unit core/sim/simulator_test.cpp core/sim/lateral_test.cpp
+              core/sim/recorder_test.cpp)
 lanecast_test(core_sensing_test unit core/sensing/sensing_test.cpp)
 lanecast_test(core_train_test unit core/train/trainer_test.cpp)
 target_link_libraries(core_train_test PRIVATE lanecast_train)
@@ -95,9 +96,14 @@ target_link_libraries(service_ingestion_test PRIVATE lanecast_service)
 # The model loader: directories, cancelled loads, signed and pinned files (keys made with
 # OpenSSL in the test).
 lanecast_test(service_model_test unit service/inference/model_trust_test.cpp
-              service/inference/model_loader_test.cpp)
+              service/inference/model_loader_test.cpp service/inference/model_watcher_test.cpp)
 target_link_libraries(service_model_test PRIVATE lanecast_service)
 target_compile_definitions(service_model_test PRIVATE LANECAST_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+
+# The service's DDS bookkeeping that needs no network: partition matching, instance names.
+lanecast_test(service_dds_test unit service/dds/keyless_readers_test.cpp
+              service/dds/instance_peers_test.cpp)
+target_link_libraries(service_dds_test PRIVATE lanecast_service)
 
 # The service over real DDS on loopback (a domain per process, a partition per test).
 set(loopback_dds "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
@@ -119,6 +125,10 @@ add_library(lanecast_dds_test_support STATIC service/intent_collector.cpp)
 target_link_libraries(lanecast_dds_test_support PUBLIC lanecast_wire)
 target_include_directories(lanecast_dds_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 lanecast_warnings(lanecast_dds_test_support)
+
+# The wire conversions (no DDS entities).
+lanecast_test(wire_conversions_test unit wire/conversions_test.cpp)
+target_link_libraries(wire_conversions_test PRIVATE lanecast_wire)
 
 # The shared DDS set-up across processes (a probe writer in a process of its own).
 add_executable(write_batch_probe wire/write_batch_probe.cpp)

@@ -101,20 +101,6 @@ TEST(Simulator, StepsMoveVehiclesConsistentlyWithTheirVelocities) {
   EXPECT_GT(sim.lane_changes_started(), 0U);
 }
 
-TEST(Recorder, IsDeterministicAndSeedsDiffer) {
-  RecordingPlan plan = default_recording_plan(2, 7);
-  plan.minutes = 1.0;
-  plan.warmup_s = 60;
-  const Recording a = *simulate_recording(plan);
-  const Recording b = *simulate_recording(plan);
-  EXPECT_EQ(format_tracks(a.rows), format_tracks(b.rows));
-  EXPECT_EQ(format_tracks_meta(a.tracks), format_tracks_meta(b.tracks));
-  EXPECT_EQ(format_recording_meta(a.meta), format_recording_meta(b.meta));
-  plan.simulation.seed += 1;
-  const Recording c = *simulate_recording(plan);
-  EXPECT_NE(format_tracks(a.rows), format_tracks(c.rows));
-}
-
 // Each vehicle's lane changes over 20 minutes: aborted ones never flip its lane id, completed ones
 // flip it exactly once (no flicker at the marking).
 TEST(Simulator, AbortedChangesKeepTheLaneAndCompletedOnesCrossOnce) {
