@@ -4,6 +4,7 @@
 
 #include <dds/dds.h>
 
+#include <array>
 #include <chrono>
 #include <stdexcept>
 #include <string>
@@ -76,6 +77,25 @@ class Qos {
  private:
   dds_qos_t* qos_;
 };
+
+// Takes every sample `reader` holds, a loan of up to 16 at a time, and calls
+// on_sample(static_cast<const T*>(data), info) for each (invalid samples too: check info).
+template <class T, class OnSample>
+void take_each(dds_entity_t reader, OnSample&& on_sample) {
+  constexpr std::size_t kTake = 16;
+  std::array<void*, kTake> samples{};
+  std::array<dds_sample_info_t, kTake> infos{};
+  for (;;) {
+    samples.fill(nullptr);
+    const int n = dds_take(reader, samples.data(), infos.data(), kTake, kTake);
+    if (n <= 0) return;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+      on_sample(static_cast<const T*>(samples[i]), infos[i]);
+    }
+    dds_return_loan(reader, samples.data(), n);
+    if (static_cast<std::size_t>(n) < kTake) return;
+  }
+}
 
 // The entity's GUID as 32 hex digits (logs: which participant a peer sees).
 std::string guid_text(dds_entity_t entity);

@@ -50,37 +50,27 @@ void InstancePeers::ignore_writer(dds_entity_t writer) {
 
 std::vector<InstancePeer> InstancePeers::poll() {
   std::vector<InstancePeer> appeared;
-  constexpr std::size_t kTake = 16;
-  std::array<void*, kTake> samples{};
-  std::array<dds_sample_info_t, kTake> infos{};
-  for (;;) {
-    samples.fill(nullptr);
-    const int n = dds_take(reader_.get(), samples.data(), infos.data(), kTake, kTake);
-    if (n <= 0) break;
-    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
-      const auto* status = static_cast<const lanecast_ServiceStatus*>(samples[i]);
-      const dds_instance_handle_t writer = infos[i].publication_handle;
-      if (!infos[i].valid_data || writer == own_writer_ ||
-          std::strncmp(status->instance, instance_.c_str(), sizeof status->instance) != 0) {
-        continue;
-      }
-      InstancePeer peer;
-      peer.writer = writer;
-      peer.ownership_strength = status->ownership_strength;
-      peer.model_name.assign(status->model_name,
-                             strnlen(status->model_name, sizeof status->model_name));
-      const auto [it, added] = peers_.try_emplace(writer, peer);
-      if (added) {
-        it->second.participant = writer_participant(reader_.get(), writer);
-        appeared.push_back(it->second);
-      } else {
-        it->second.ownership_strength = peer.ownership_strength;
-        it->second.model_name = std::move(peer.model_name);
-      }
-    }
-    dds_return_loan(reader_.get(), samples.data(), n);
-    if (static_cast<std::size_t>(n) < kTake) break;
-  }
+  take_each<lanecast_ServiceStatus>(
+      reader_.get(), [&](const lanecast_ServiceStatus* status, const dds_sample_info_t& info) {
+        const dds_instance_handle_t writer = info.publication_handle;
+        if (!info.valid_data || writer == own_writer_ ||
+            std::strncmp(status->instance, instance_.c_str(), sizeof status->instance) != 0) {
+          return;
+        }
+        InstancePeer peer;
+        peer.writer = writer;
+        peer.ownership_strength = status->ownership_strength;
+        peer.model_name.assign(status->model_name,
+                               strnlen(status->model_name, sizeof status->model_name));
+        const auto [it, added] = peers_.try_emplace(writer, peer);
+        if (added) {
+          it->second.participant = writer_participant(reader_.get(), writer);
+          appeared.push_back(it->second);
+        } else {
+          it->second.ownership_strength = peer.ownership_strength;
+          it->second.model_name = std::move(peer.model_name);
+        }
+      });
   // A peer that stopped, or whose lease expired, is no longer matched.
   // (Every service on the partitions is matched: the count may exceed the first guess.)
   std::vector<dds_instance_handle_t> matched(16);

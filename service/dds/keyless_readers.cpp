@@ -2,8 +2,6 @@
 
 #include <fnmatch.h>
 
-#include <array>
-
 #include "core/data/number_text.hpp"
 
 namespace lanecast::wire {
@@ -60,33 +58,25 @@ KeylessIntentReaders::KeylessIntentReaders(dds_entity_t participant, std::string
 
 std::vector<KeylessReader> KeylessIntentReaders::poll() {
   std::vector<KeylessReader> appeared;
-  constexpr std::size_t kTake = 16;
-  std::array<void*, kTake> samples{};
-  std::array<dds_sample_info_t, kTake> infos{};
-  for (;;) {
-    samples.fill(nullptr);
-    const int n = dds_take(reader_.get(), samples.data(), infos.data(), kTake, kTake);
-    if (n <= 0) break;
-    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
-      const dds_instance_handle_t handle = infos[i].instance_handle;
-      if (infos[i].instance_state != DDS_IST_ALIVE) {
-        readers_.erase(handle);
-        continue;
-      }
-      const auto* endpoint = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
-      if (!infos[i].valid_data || endpoint->topic_name == nullptr ||
-          topic_name_ != endpoint->topic_name || endpoint->key.v[15] != kReaderWithoutKey) {
-        continue;
-      }
-      const std::vector<std::string> theirs = partitions_of(endpoint->qos);
-      if (!partitions_meet(theirs, partitions_) || readers_.count(handle) != 0) continue;
-      KeylessReader r{core::hex_text(endpoint->key.v, sizeof endpoint->key.v),
-                      endpoint->type_name != nullptr ? endpoint->type_name : "?", joined(theirs)};
-      appeared.push_back(r);
-      readers_.emplace(handle, std::move(r));
-    }
-    dds_return_loan(reader_.get(), samples.data(), n);
-  }
+  take_each<dds_builtintopic_endpoint_t>(
+      reader_.get(),
+      [&](const dds_builtintopic_endpoint_t* endpoint, const dds_sample_info_t& info) {
+        const dds_instance_handle_t handle = info.instance_handle;
+        if (info.instance_state != DDS_IST_ALIVE) {
+          readers_.erase(handle);
+          return;
+        }
+        if (!info.valid_data || endpoint->topic_name == nullptr ||
+            topic_name_ != endpoint->topic_name || endpoint->key.v[15] != kReaderWithoutKey) {
+          return;
+        }
+        const std::vector<std::string> theirs = partitions_of(endpoint->qos);
+        if (!partitions_meet(theirs, partitions_) || readers_.count(handle) != 0) return;
+        KeylessReader r{core::hex_text(endpoint->key.v, sizeof endpoint->key.v),
+                        endpoint->type_name != nullptr ? endpoint->type_name : "?", joined(theirs)};
+        appeared.push_back(r);
+        readers_.emplace(handle, std::move(r));
+      });
   return appeared;
 }
 

@@ -88,21 +88,33 @@ serve() {  # serve HOST NAME [FLAGS...]: lanecastd in a namespace
   pids+=($!)
 }
 
+# A monitor in host B logging every intent (NAME.jsonl) and its report (NAME.json); more flags
+# after the name. Its pid in $monitor.
+watch_intents() {
+  local name=$1; shift
+  ip netns exec "$host_b" "$lanecast" monitor --deadline $deadline_ms --idle-exit 3 --quiet \
+    --log "$work/$name.jsonl" --json "$work/$name.json" "$@" > "$work/$name-monitor.log" 2>&1 &
+  monitor=$!
+  pids+=($monitor)
+}
+# The first 20 s of the recording replayed at real time from host B. Its pid in $replay.
+replay_from_b() {
+  ip netns exec "$host_b" "$lanecast" replay "$work/data" --speed 1 --to-frame 500 \
+    > "$work/$1.log" 2>&1 &
+  replay=$!
+  pids+=($replay)
+}
+
 echo "== 1. multicast discovery, primary in A, standby in B, the primary killed"
 export CYCLONEDDS_URI="file://$src/deploy/cyclonedds/lan.xml"
 serve "$host_a" primary --dds.ownership_strength=10
 primary=${pids[-1]}
 serve "$host_b" standby --dds.ownership_strength=5
 standby=${pids[-1]}
-in_b "$lanecast" monitor --exclusive --deadline $deadline_ms --idle-exit 3 --quiet \
-  --log "$work/failover.jsonl" --json "$work/failover.json" > "$work/monitor1.log" 2>&1 &
-monitor=$!
-pids+=($monitor)
+watch_intents failover --exclusive
 wait_until 20 'at_least "$host_a" lanecast_intent_readers 1 && at_least "$host_b" lanecast_intent_readers 1' ||
   fail "the monitor in B did not discover both lanecastd (host A's over the link)"
-in_b "$lanecast" replay "$work/data" --speed 1 --to-frame 500 > "$work/replay1.log" 2>&1 &
-replay=$!
-pids+=($replay)
+replay_from_b replay1
 # Host A's primary must have served over the link before it is killed.
 wait_until 20 'at_least "$host_a" lanecast_intents_published_total 2000' ||
   fail "the primary in A served nothing"
@@ -127,15 +139,10 @@ export CYCLONEDDS_URI="file://$src/deploy/cyclonedds/lan-unicast.xml,$peers"
 # superseded there, as designed.)
 serve "$host_a" single --dds.reader_depth=0
 single=${pids[-1]}
-in_b "$lanecast" monitor --deadline $deadline_ms --idle-exit 3 --quiet --log "$work/drop.jsonl" \
-  --json "$work/drop.json" > "$work/monitor2.log" 2>&1 &
-monitor=$!
-pids+=($monitor)
+watch_intents drop
 wait_until 20 'at_least "$host_a" lanecast_intent_readers 1' ||
   fail "lanecastd in A did not discover the monitor in B by unicast"
-in_b "$lanecast" replay "$work/data" --speed 1 --to-frame 500 > "$work/replay2.log" 2>&1 &
-replay=$!
-pids+=($replay)
+replay_from_b replay2
 wait_until 20 'at_least "$host_a" lanecast_intents_published_total 2000' ||
   fail "lanecastd in A served nothing"
 in_a ip link set "$link_a" down

@@ -1,7 +1,5 @@
 #include "tests/service/keyless/keyless_intent_reader.hpp"
 
-#include <array>
-
 #include "keyless_intent.h"
 #include "wire/topics.hpp"
 
@@ -45,16 +43,8 @@ KeylessIntentReader::KeylessIntentReader(int domain, const std::string& partitio
 }
 
 std::size_t KeylessIntentReader::take() {
-  std::array<void*, 16> samples{};
-  std::array<dds_sample_info_t, 16> infos{};
-  for (;;) {
-    samples.fill(nullptr);
-    const int n = dds_take(reader_.get(), samples.data(), infos.data(), samples.size(),
-                           static_cast<uint32_t>(samples.size()));
-    if (n <= 0) break;
-    taken_ += static_cast<std::size_t>(n);
-    dds_return_loan(reader_.get(), samples.data(), n);
-  }
+  wire::take_each<void>(reader_.get(), [this](const void* /*sample*/,
+                                              const dds_sample_info_t& /*info*/) { ++taken_; });
   return taken_;
 }
 
