@@ -5,7 +5,8 @@
 # published and what each reader received.
 #   bash bench/fastdds_readers.sh [BUILD_DIR] [VEHICLES] [DURATION_S]
 # Flags for lanecastd from FLAGS (default: the paper's CACC model on the INT8 path); the Fast DDS
-# reader's reliability from RELIABILITY (best-effort, the default, or reliable).
+# reader's reliability from RELIABILITY (best-effort, the default, or reliable); more loadgen
+# flags from LOADGEN_FLAGS (e.g. --rate 15).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -32,8 +33,9 @@ monitor=$!
 fastdds=$!
 pids+=("$monitor" "$fastdds")
 for _ in $(seq 100); do grep -q "writers matched" "$out/fastdds.log" && break; sleep 0.1; done
+# shellcheck disable=SC2086  # the flags are words
 "$build/cli/lanecast" loadgen --vehicles "$vehicles" --duration "$duration" --domain "$domain" \
-  --json "$out/loadgen.json" > "$out/loadgen.log" 2>&1 || true
+  ${LOADGEN_FLAGS:-} --json "$out/loadgen.json" > "$out/loadgen.log" 2>&1 || true
 wait "$monitor" || true
 published=$(curl -sf "localhost:$port/metrics" | awk '$1 == "lanecast_intents_published_total" {print $2}')
 kill -INT "$fastdds" && wait "$fastdds" || true

@@ -176,9 +176,9 @@ int main(int argc, char** argv) {
   subscriber_qos.partition().push_back(o.partition.c_str());
   fdds::Subscriber* subscriber = participant->create_subscriber(subscriber_qos);
   // KEEP_LAST 8 per ego, as lanecast monitor reads: an ego's latest intents are kept until taken.
-  // Best effort by default: at 2,000 vehicles a reliable Fast DDS 2.9 reader of lanecastd's
-  // (Cyclone's) intent writer stops receiving after a few seconds (bench/README.md). Fast DDS's
-  // defaults hold 10 instances (egos) and 5,000 samples; a fleet has thousands of egos.
+  // Best effort by default: above ~37,000 intents a second a reliable Fast DDS 2.9 reader of
+  // lanecastd's (Cyclone's) intent writer stops receiving after a few seconds (bench/README.md).
+  // Fast DDS's defaults hold 10 instances (egos) and 5,000 samples; a fleet has thousands of egos.
   fdds::DataReaderQos reader_qos = fdds::DATAREADER_QOS_DEFAULT;
   reader_qos.reliability().kind =
       o.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
