@@ -6,7 +6,8 @@
 #   bash bench/fastdds_readers.sh [BUILD_DIR] [VEHICLES] [DURATION_S]
 # Flags for lanecastd from FLAGS (default: the paper's CACC model on the INT8 path); the Fast DDS
 # reader's reliability from RELIABILITY (best-effort, the default, or reliable); more loadgen
-# flags from LOADGEN_FLAGS (e.g. --rate 15).
+# flags from LOADGEN_FLAGS (e.g. --rate 15); another Fast DDS profile from FASTDDS_PROFILE (e.g. a
+# larger receiveBufferSize, with net.core.rmem_max raised to allow it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -15,7 +16,7 @@ duration=${3:-20}
 subscriber=$build/clients/examples/intent_subscriber_fastdds
 [ -x "$subscriber" ] || { echo "fastdds_readers: no $subscriber (needs libfastrtps-dev, fastddsgen)" >&2; exit 2; }
 source bench/load_env.sh
-export FASTRTPS_DEFAULT_PROFILES_FILE="$PWD/deploy/fastdds/loopback.xml"
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTDDS_PROFILE:-$PWD/deploy/fastdds/loopback.xml}"
 out=out/fastdds_readers
 mkdir -p "$out"
 port=$((19600 + domain))
