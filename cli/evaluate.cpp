@@ -128,15 +128,25 @@ core::Status evaluate_windows(const core::Model& model,
   return core::Status::ok();
 }
 
-// The lateral baselines at the model's recall of lane changes warned at least `ahead_s` ahead
-// (0: detected at all), through the rule's k of n.
-nlohmann::json baselines_at_recall(const std::vector<const core::Recording*>& recordings,
-                                   const core::DecisionRule& rule, double recall, double ahead_s,
-                                   std::uint64_t seed) {
-  nlohmann::json j;
+// Each lateral baseline's scores on every frame of the recordings (computed once, judged at
+// several recalls).
+using BaselineScores = std::vector<std::pair<Baseline, std::vector<RecordingScores>>>;
+BaselineScores lateral_baseline_scores(const std::vector<const core::Recording*>& recordings) {
+  BaselineScores all;
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    std::vector<RecordingScores> base;
-    for (const core::Recording* r : recordings) base.push_back(baseline_scores(b, *r));
+    std::vector<RecordingScores> scores;
+    for (const core::Recording* r : recordings) scores.push_back(baseline_scores(b, *r));
+    all.emplace_back(b, std::move(scores));
+  }
+  return all;
+}
+
+// The baselines at the model's recall of lane changes warned at least `ahead_s` ahead (0:
+// detected at all), through the rule's k of n.
+nlohmann::json baselines_at_recall(const BaselineScores& baselines, const core::DecisionRule& rule,
+                                   double recall, double ahead_s, std::uint64_t seed) {
+  nlohmann::json j;
+  for (const auto& [b, base] : baselines) {
     const core::DecisionRule shape{0.5, 0.5, rule.k, rule.n};
     const core::DecisionRule at = rule_for_recall(base, shape, recall, ahead_s);
     const core::AlarmReport br = judge(base, at);
@@ -184,13 +194,14 @@ nlohmann::json evaluate_alarms(const core::Model& model,
     }
   }
   std::printf("         baselines at the same recall:\n");
-  j["baselines"] = baselines_at_recall(recordings, rule, report.recall(), 0.0, seed);
+  const BaselineScores baselines = lateral_baseline_scores(recordings);
+  j["baselines"] = baselines_at_recall(baselines, rule, report.recall(), 0.0, seed);
   const double early = report.recall_with_lead(ahead_s);
   std::printf("         warned >= %g s ahead: recall %.3f; baselines at that recall of warnings:\n",
               ahead_s, early);
   j["warned_ahead"] = {{"seconds", ahead_s},
                        {"recall", early},
-                       {"baselines", baselines_at_recall(recordings, rule, early, ahead_s, seed)}};
+                       {"baselines", baselines_at_recall(baselines, rule, early, ahead_s, seed)}};
   return j;
 }
 

@@ -64,7 +64,6 @@ core::Status pin_error(const char* option, std::span<const int> cpus, int error)
                                 cpu_list_text(cpus) + ": " + std::strerror(error));
 }
 
-// The service's metrics, registered once.
 // Where lanecastd's threads run: the CPUs it may use, the ingestion's and the workers' (empty:
 // any), and how many workers (service.workers, else one per worker CPU, else per usable CPU).
 struct Placement {

@@ -18,11 +18,15 @@ inline bool parse_number(const char* text, double min, double max, double& out) 
 }
 
 // Hands each "--name value" pair to `take`; false, after saying on stderr what was expected, when
-// a value is missing or `take` refuses a pair.
+// a value is missing, `take` refuses a pair, or --help asks for the options.
 inline bool for_each_option(int argc, char** argv, const char* expected,
                             const std::function<bool(const std::string&, const char*)>& take) {
   for (int i = 1; i < argc; ++i) {
     const std::string name = argv[i];
+    if (name == "--help") {
+      std::fprintf(stderr, "options: %s\n", expected);
+      return false;
+    }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "%s: expected a value\n", name.c_str());
       return false;
