@@ -21,6 +21,7 @@ namespace lanecast::cli {
 int run_experiment_horizon(const std::vector<std::string>& argv);
 int run_experiment_abort_sweep(const std::vector<std::string>& argv);
 int run_experiment_early_warning(const std::vector<std::string>& argv);
+int run_experiment_signal_sweep(const std::vector<std::string>& argv);
 
 namespace {
 
@@ -353,11 +354,12 @@ int run_experiment(const std::vector<std::string>& argv) {
   if (name == "horizon") return run_experiment_horizon(rest);
   if (name == "early-warning") return run_experiment_early_warning(rest);
   if (name == "abort-sweep") return run_experiment_abort_sweep(rest);
+  if (name == "signal-sweep") return run_experiment_signal_sweep(rest);
   return fail("experiment",
               core::Status::invalid_argument(
-                  "expected an experiment name, paper, horizon, early-warning or abort-sweep "
-                  "(usage: lanecast experiment paper|horizon|early-warning|abort-sweep ... --out "
-                  "DIR)"),
+                  "expected an experiment name, paper, horizon, early-warning, abort-sweep or "
+                  "signal-sweep (usage: lanecast experiment "
+                  "paper|horizon|early-warning|abort-sweep|signal-sweep ... --out DIR)"),
               kExitUsage);
 }
 
