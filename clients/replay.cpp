@@ -4,6 +4,7 @@
 #include <cmath>
 #include <thread>
 
+#include "core/random.hpp"
 #include "wire/conversions.hpp"
 #include "wire/topics.hpp"
 
@@ -86,11 +87,17 @@ void unregister_vehicles(dds_entity_t writer, const std::vector<int>& ids) {
 // closes a time step once every vehicle it knows has reported, so one it does not know yet must
 // already be there.
 void write_frame(dds_entity_t writer, const core::Recording& recording, int f, std::int64_t time_ns,
-                 std::uint32_t segment_id, ReplayReport& report) {
+                 const ReplayOptions& options, core::Rng& drops, ReplayReport& report) {
   const auto write = [&](std::uint32_t index) {
+    if (options.drop_share > 0.0 && recording.track(recording.rows[index].id).initial_frame != f &&
+        drops.uniform() < options.drop_share) {
+      ++report.dropped;
+      return;
+    }
     lanecast_VehicleState state{};
     wire::sample_to_wire(
-        wire::sample_from_track_row(recording, recording.rows[index], time_ns, segment_id), state);
+        wire::sample_from_track_row(recording, recording.rows[index], time_ns, options.segment_id),
+        state);
     wire::check(dds_write(writer, &state), "write VehicleState");
     ++report.samples;
   };
@@ -139,6 +146,9 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
   if (!(options.speed >= 0.0) || options.speed > 10000.0) {
     return core::Status::invalid_argument("speed: expected 0 (max) or a factor up to 10000");
   }
+  if (!(options.drop_share >= 0.0 && options.drop_share <= 0.5)) {
+    return core::Status::invalid_argument("drop share: expected a share in 0..0.5");
+  }
   const int last = options.last_frame > 0 ? std::min(options.last_frame, recording.num_frames())
                                           : recording.num_frames();
   if (options.first_frame < 1 || options.first_frame > last) {
@@ -162,11 +172,12 @@ core::Result<ReplayReport> replay_recording(const core::Recording& recording,
     }
     const auto began = Clock::now();
     FramePacer pacer(period_s, options.speed);
+    core::Rng drops(options.drop_seed);
     auto last_progress = began;
     for (int f = options.first_frame; f <= last; ++f) {
       pacer.wait_for(f - options.first_frame, report.max_lag_s);
       unregister_vehicles(dds.states.get(), ending[static_cast<std::size_t>(f - 1)]);
-      write_frame(dds.states.get(), recording, f, report.t0_ns + f * period_ns, options.segment_id,
+      write_frame(dds.states.get(), recording, f, report.t0_ns + f * period_ns, options, drops,
                   report);
       ++report.frames;
       if (progress && Clock::now() - last_progress > std::chrono::seconds(1)) {

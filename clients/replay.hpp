@@ -31,11 +31,16 @@ struct ReplayOptions {
   double linger_s = 0.5;            // after the last frame, so reliable delivery completes
   int first_frame = 1;
   int last_frame = 0;  // 0: to the end
+  // Share of states not written, drawn per state from `drop_seed` (a lossy source, to test how a
+  // service bears it); a vehicle's first state is always written, so that it is known.
+  double drop_share = 0.0;
+  std::uint64_t drop_seed = 1;
 };
 
 struct ReplayReport {
   int frames = 0;
   std::uint64_t samples = 0;
+  std::uint64_t dropped = 0;  // states not written (ReplayOptions::drop_share)
   std::uint64_t vehicles = 0;
   double seconds = 0.0;
   double samples_per_s = 0.0;

@@ -22,6 +22,8 @@ namespace lanecast::service {
   X(decimated, "lanecast_samples_decimated_total", "samples faster than the frame rate (neighbour states only)", none) \
   X(windows, "lanecast_windows_total", "windows built by the session manager", none) \
   X(window_resets, "lanecast_window_resets_total", "ego windows restarted after a gap in its samples", none) \
+  X(frames_bridged, "lanecast_frames_bridged_total", "ego frames whose state did not come, filled in its window from its previous state extrapolated", none) \
+  X(states_too_late, "lanecast_states_too_late_total", "states that came after their ego's window had moved past their time (no window)", none) \
   X(histories_grown, "lanecast_histories_grown_total", "vehicle histories enlarged to hold a backlog's states", none) \
   X(history_overflows, "lanecast_history_overflows_total", "states still needed, dropped from a history at its bound", none) \
   X(steps_timed_out, "lanecast_steps_timed_out_total", "time steps closed by the alignment wait", none) \

@@ -37,6 +37,10 @@ class Ring {
     return slots_[wrap(first_ + i)];
   }
   const T& back() const { return (*this)[size_ - 1]; }
+  T& back() {
+    assert(size_ > 0);
+    return slots_[wrap(first_ + size_ - 1)];
+  }
   // Changes the capacity, keeping the newest values that fit.
   void set_capacity(std::size_t capacity) {
     std::vector<T> slots(capacity);

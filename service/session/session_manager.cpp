@@ -367,6 +367,12 @@ inline bool SessionManager::append_scene(const Segment& segment, Vehicle& vehicl
                                          std::int64_t time_ns) {
   const Timed& ego = aligned_[slot];
   const core::NeighbourSlots& neighbours = roles_[slot];
+  if (time_ns < vehicle.last_scene_ns) {
+    ++counters_.states_too_late;
+    return false;
+  }
+  // The state of a frame that was bridged, come late: it takes the bridged scene's place.
+  const bool replaces = time_ns == vehicle.last_scene_ns;
   if (vehicle.last_scene_ns >= 0 && time_ns - vehicle.last_scene_ns > frame_period_ns_ * 3 / 2) {
     vehicle.scenes.clear();  // a gap: the window restarts
     ++counters_.window_resets;
@@ -374,7 +380,8 @@ inline bool SessionManager::append_scene(const Segment& segment, Vehicle& vehicl
   vehicle.last_scene_ns = time_ns;
   const auto span = static_cast<std::size_t>(options_.window.span());
   if (vehicle.scenes.capacity() != span) vehicle.scenes.set_capacity(span);
-  core::Scene& scene = vehicle.scenes.emplace_back();  // built in place
+  // Built in place.
+  core::Scene& scene = replaces ? (vehicle.scenes.back() = {}) : vehicle.scenes.emplace_back();
   scene.ego = ego.kinematics;
   scene.driving_direction = vehicle.driving_direction;
   scene.indicator = ego.indicator;
@@ -394,7 +401,7 @@ inline bool SessionManager::append_scene(const Segment& segment, Vehicle& vehicl
     if (n != core::kNoSlot) scene.neighbours[r] = aligned_[static_cast<std::size_t>(n)].kinematics;
   }
   if (disagrees) ++counters_.role_disagreements;
-  ++vehicle.frames_seen;
+  if (!replaces) ++vehicle.frames_seen;
   return vehicle.scenes.size() >= span && vehicle.frames_seen % options_.predict_every == 0;
 }
 
@@ -437,6 +444,31 @@ void SessionManager::close_step(std::uint32_t segment_id, Segment& segment, std:
     if (append_scene(segment, vehicle, slot, time_ns)) {
       emit_window(segment_id, segment, vehicle, ego_id, aligned_[slot], time_ns, sink);
     }
+  }
+  bridge_missed_frames(segment, time_ns);
+}
+
+// An ego whose next frame was due at this step (a frame period after its last scene) but whose
+// state has not come, lost or late, while the step's other vehicles reported: its window gets the
+// scene of its state extrapolated to the step's time, as a neighbour's is. One lost state then
+// does not restart a window that spans many frames (the default model's spans 41); a silence
+// longer than `staleness` still does, since the vehicle is absent then. No window is made for
+// the bridged frame: the ego sent no state to answer.
+inline void SessionManager::bridge_missed_frames(Segment& segment, std::int64_t time_ns) {
+  ego_slots_.clear();
+  bridged_.clear();
+  for (auto& [id, vehicle] : segment.vehicles) {
+    if (vehicle.aligned_slot < 0 || vehicle.last_scene_ns < 0) continue;
+    const std::int64_t off_grid = time_ns - vehicle.last_scene_ns - frame_period_ns_;
+    if (off_grid < -frame_period_ns_ / 4 || off_grid > frame_period_ns_ / 4) continue;
+    ego_slots_.push_back(static_cast<std::size_t>(vehicle.aligned_slot));
+    bridged_.push_back(&vehicle);
+  }
+  if (bridged_.empty()) return;
+  core::compute_role_slots_of(role_vehicles_, ego_slots_, roles_);
+  for (std::size_t i = 0; i < bridged_.size(); ++i) {
+    append_scene(segment, *bridged_[i], ego_slots_[i], time_ns);
+    ++counters_.frames_bridged;
   }
 }
 

@@ -8,7 +8,10 @@
 // waited `alignment_wait` on the service's clock. At closing, each vehicle's state at the step
 // time is its sample at exactly that time, else its latest earlier one extrapolated with constant
 // acceleration if no older than `staleness`, else the vehicle is absent. Roles are computed on
-// these states, so a replayed recording yields exactly the offline pipeline's windows. (The first
+// these states, so a replayed recording yields exactly the offline pipeline's windows. An ego
+// whose next frame was due at a step it has no state for (lost or late) gets that extrapolated
+// state as the frame of its window, without a window of its own: one lost state does not restart
+// a window of many frames. (The first
 // step of a segment closes only once a later sample arrives or the wait is over: before that, the
 // service cannot know which vehicles the segment has.)
 //
@@ -54,8 +57,14 @@ struct SessionOptions {
 struct SessionCounters {
   std::uint64_t accepted = 0;
   std::uint64_t rejected[kNumRejectReasons] = {};
-  std::uint64_t decimated = 0;           // samples faster than the frame period (history only)
-  std::uint64_t window_resets = 0;       // an ego's window restarted after a gap in its samples
+  std::uint64_t decimated = 0;      // samples faster than the frame period (history only)
+  std::uint64_t window_resets = 0;  // an ego's window restarted after a gap in its samples
+  // An ego frame whose state did not come in time for its step, filled in its window from its
+  // previous state extrapolated (no window is made for it).
+  std::uint64_t frames_bridged = 0;
+  // States that came after their ego's window had moved past their time: kept as neighbour
+  // states, no window made.
+  std::uint64_t states_too_late = 0;
   std::uint64_t role_disagreements = 0;  // reported neighbour ids that differ from computed ones
   std::uint64_t steps_closed = 0;
   std::uint64_t steps_timed_out = 0;   // closed by alignment_wait rather than by completeness
@@ -187,6 +196,8 @@ class SessionManager {
   // window is not due), and its window handed on.
   void align_vehicles(Segment& segment, std::int64_t time_ns);
   void compute_step_roles(const Segment& segment, const Step& step);
+  // The egos whose frame was due at the step but whose state has not come: see close_step.
+  void bridge_missed_frames(Segment& segment, std::int64_t time_ns);
   bool append_scene(const Segment& segment, Vehicle& vehicle, std::size_t slot,
                     std::int64_t time_ns);
   void emit_window(std::uint32_t segment_id, const Segment& segment, Vehicle& vehicle,
@@ -211,6 +222,7 @@ class SessionManager {
   std::vector<core::RoleVehicle> role_vehicles_;
   std::vector<core::NeighbourSlots> roles_;  // slots in role_vehicles_ and aligned_
   std::vector<std::size_t> ego_slots_;       // the step's egos' slots
+  std::vector<Vehicle*> bridged_;            // bridge_missed_frames' egos, at ego_slots_
   std::vector<Timed> aligned_;
   std::vector<std::vector<core::Scene>> spare_scenes_;  // see recycle()
   std::size_t spare_low_water_ = 0;  // the fewest spares held since release_idle_spares()

@@ -69,6 +69,7 @@ refuse "k above n" 2 "decision-k" "$lanecast" train --data "$work/data" --warnin
 # The DDS clients' answers to bad input (no network needed: they fail before DDS starts).
 refuse "replay of a missing folder" 1 "not a directory" "$lanecast" replay "$work/nope"
 refuse "replay at an impossible speed" 2 "speed" "$lanecast" replay "$work/data" --speed 0
+refuse "replay dropping most states" 2 "drop-states" "$lanecast" replay "$work/data" --drop-states 0.9
 refuse "replay of a missing recording" 1 "cannot open" "$lanecast" replay "$work/data" --recording 42
 refuse "monitor with a bad recording" 2 "expected DIR/N" "$lanecast" monitor --recording "$work/data"
 refuse "loadgen with no vehicles" 2 "vehicles" "$lanecast" loadgen --vehicles 0

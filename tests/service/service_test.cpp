@@ -413,6 +413,39 @@ TEST(Service, AVehicleUnregisteredDuringABacklogLeavesAfterItsLastQueuedState) {
   service.stop();
 }
 
+// A source that loses 2% of its states: the service bridges each lost frame in the ego's window,
+// so only the lost states go unanswered (a restarted window would lose the next four too). A
+// frame is bridged when another vehicle of the segment reported at its time: a vehicle alone on
+// the road (at the recording's start) restarts its window instead, costing up to four more.
+TEST(Service, AReplayThatLosesStatesLosesOnlyTheirIntents) {
+  const std::string partition = test_partition();
+  Service service(lossless_config(partition, models_dir() + "/cacc.json"));
+  ASSERT_TRUE(service.start().is_ok());
+  lanecast::testing::IntentCollector collector(test_domain(), partition);
+  ASSERT_TRUE(collector.wait_for_writer(10.0));
+  clients::ReplayOptions o = replay_options(partition, 0.0);
+  o.drop_share = 0.02;
+  const auto report = clients::replay_recording(recording(), o);
+  ASSERT_TRUE(report.is_ok()) << report.status().message();
+  ASSERT_GT(report->dropped, 100U);
+  EXPECT_TRUE(wait_until([&] { return settled(service, report->samples, collector); }, 30.0));
+  const std::string metrics = service.metrics_text();
+  const double bridged = metric_value(metrics, "lanecast_frames_bridged_total");
+  const double resets = metric_value(metrics, "lanecast_window_resets_total");
+  const auto dropped = static_cast<double>(report->dropped);
+  // A vehicle's lost last state is not bridged (it has left by the next frame), nor is a lone one.
+  EXPECT_LE(bridged, dropped);
+  EXPECT_GE(bridged, 0.9 * dropped);
+  EXPECT_LE(resets, 0.05 * dropped);
+  const std::size_t expected = expected_windows(recording(), 5);
+  EXPECT_LE(collector.count(), expected);
+  EXPECT_GE(static_cast<double>(collector.count()) + dropped + 4.0 * resets,
+            static_cast<double>(expected));
+  std::printf("lossy source: %zu of %zu intents, %.0f states dropped, %.0f bridged, %.0f resets\n",
+              collector.count(), expected, dropped, bridged, resets);
+  service.stop();
+}
+
 // A whole recording written as fast as the writer goes, to a reader that keeps every state
 // (KEEP_ALL): lanecastd's ingestion falls behind by far more states of a vehicle than its history
 // holds. The reader's bound per vehicle makes the reliable writer wait instead, so no state an

@@ -376,6 +376,119 @@ TEST(SessionManager, WindowNeedsConsecutiveFramesAndRestartsAfterAGap) {
   EXPECT_EQ(windows, 2U);
 }
 
+// Two vehicles 60 m apart at 30 m/s; vehicle 1's state of `lost_frame` never comes. Appends the
+// windows of vehicle 1 to `ego_windows`, fed frames 1..last with each frame's steps closed after
+// the alignment wait.
+void feed_with_a_lost_state(SessionManager& session, int lost_frame, int last,
+                            std::vector<WindowRequest>& ego_windows) {
+  for (int f = 1; f <= last; ++f) {
+    const std::int64_t t = f * 40 * kMs;
+    for (const std::int32_t id : {1, 2}) {
+      if (id == 1 && f == lost_frame) continue;
+      const double x = 100.0 + 60.0 * id + 1.2 * f;
+      ASSERT_EQ(session.ingest(sample(id, t, x), t), RejectReason::kNone);
+    }
+    for (WindowRequest& w : advance_all(session, t + 30 * kMs)) {
+      if (w.ego_id == 1) ego_windows.push_back(std::move(w));
+    }
+  }
+}
+
+TEST(SessionManager, ALostStateIsBridgedAndTheWindowGoesOn) {
+  SessionOptions options;
+  options.window = {3, 2};  // spans 5 frames
+  SessionManager session(options);
+  std::vector<WindowRequest> windows;
+  feed_with_a_lost_state(session, 7, 12, windows);
+  // A window at every frame from the fifth on, but the lost one.
+  ASSERT_EQ(windows.size(), 7U);
+  EXPECT_EQ(session.counters().frames_bridged, 1U);
+  EXPECT_EQ(session.counters().window_resets, 0U);
+  // The window ending at frame 9 reads frames 5, 7, 9: frame 7 is frame 6 extrapolated by 40 ms
+  // (30 m/s), and vehicle 2's state of frame 7 is its PV.
+  const WindowRequest& w = windows[3];
+  ASSERT_EQ(w.source_time_ns, 9 * 40 * kMs);
+  const core::Scene& bridged = w.scenes[1];
+  EXPECT_NEAR(bridged.ego.x_m, 100.0 + 60.0 + 1.2 * 6 + 30.0 * 0.04, 1e-9);
+  const auto& pv = bridged.neighbours[static_cast<std::size_t>(core::Role::kPV)];
+  ASSERT_TRUE(pv.has_value());
+  EXPECT_NEAR(pv->x_m, 100.0 + 120.0 + 1.2 * 7, 1e-9);
+}
+
+TEST(SessionManager, AStateThatComesAfterItsFrameWasBridgedTakesItsPlace) {
+  SessionOptions options;
+  options.window.frames = 3;
+  SessionManager session(options);
+  std::size_t windows = 0;
+  const auto feed = [&](std::int32_t id, int f, std::int64_t now_ns) {
+    ASSERT_EQ(session.ingest(sample(id, f * 40 * kMs, 100.0 + 60.0 * id + 2.0 * f), now_ns),
+              RejectReason::kNone);
+  };
+  for (int f = 1; f <= 3; ++f) {
+    feed(1, f, 0);
+    feed(2, f, 0);
+    windows += advance_all(session, 0).size();
+  }
+  feed(2, 4, 0);  // vehicle 1's state of frame 4 is late: the step closes without it
+  windows += advance_all(session, 100 * kMs).size();
+  EXPECT_EQ(session.counters().frames_bridged, 1U);
+  std::vector<WindowRequest> late;
+  feed(1, 4, 100 * kMs);
+  session.advance(100 * kMs, [&](WindowRequest&& r) { late.push_back(std::move(r)); });
+  // Its window comes, and reads its state rather than the extrapolated one.
+  ASSERT_EQ(late.size(), 1U);
+  EXPECT_EQ(late[0].ego_id, 1);
+  EXPECT_EQ(late[0].scenes.back().ego.x_m, 100.0 + 60.0 + 8.0);
+  EXPECT_EQ(late[0].scenes[1].ego.x_m, 100.0 + 60.0 + 6.0);
+  EXPECT_EQ(session.counters().states_too_late, 0U);
+  EXPECT_EQ(session.counters().window_resets, 0U);
+  EXPECT_EQ(windows, 2U + 1U);  // frame 3 of both, frame 4 of vehicle 2
+}
+
+TEST(SessionManager, AStateOlderThanItsEgosNewestSceneMakesNoWindow) {
+  SessionOptions options;
+  options.window.frames = 3;
+  SessionManager session(options);
+  const auto feed = [&](std::int32_t id, int f) {
+    ASSERT_EQ(session.ingest(sample(id, f * 40 * kMs, 100.0 + 60.0 * id + 2.0 * f), 0),
+              RejectReason::kNone);
+  };
+  for (int f = 1; f <= 5; ++f) {
+    feed(2, f);
+    if (f <= 3) feed(1, f);  // vehicle 1's frames 4 and 5 come late
+    advance_all(session, 1'000 * kMs);
+  }
+  EXPECT_EQ(session.counters().frames_bridged, 2U);
+  feed(1, 4);  // its window has moved on to frame 5: no window
+  EXPECT_TRUE(advance_all(session, 1'000 * kMs).empty());
+  EXPECT_EQ(session.counters().states_too_late, 1U);
+  feed(1, 5);  // takes the bridged frame's place
+  const std::vector<WindowRequest> late = advance_all(session, 1'000 * kMs);
+  ASSERT_EQ(late.size(), 1U);
+  EXPECT_EQ(late[0].scenes.back().ego.x_m, 100.0 + 60.0 + 10.0);
+  EXPECT_EQ(session.counters().window_resets, 0U);
+}
+
+TEST(SessionManager, ASilenceLongerThanStalenessStillRestartsTheWindow) {
+  SessionOptions options;
+  options.window.frames = 3;
+  options.staleness_s = 0.05;  // a frame and a bit
+  SessionManager session(options);
+  std::size_t windows = 0;
+  for (int f = 1; f <= 10; ++f) {
+    for (const std::int32_t id : {1, 2}) {
+      if (id == 1 && (f == 5 || f == 6)) continue;  // two frames: beyond the staleness
+      const std::int64_t t = f * 40 * kMs;
+      ASSERT_EQ(session.ingest(sample(id, t, 100.0 + 60.0 * id + f), t), RejectReason::kNone);
+    }
+    windows += advance_all(session, f * 40 * kMs + 30 * kMs).size();
+  }
+  EXPECT_EQ(session.counters().frames_bridged, 1U);  // frame 5; at frame 6 it is absent
+  EXPECT_EQ(session.counters().window_resets, 1U);
+  // Vehicle 2 at frames 3-10; vehicle 1 at 3 and 4, then from 9 on (frames 7, 8, 9 refill).
+  EXPECT_EQ(windows, 8U + 2U + 2U);
+}
+
 // A model with another window length is swapped in: each ego's window keeps its newest frames,
 // in order, and grows to the new length from there.
 TEST(SessionManager, AChangedWindowLengthKeepsTheNewestFrames) {
