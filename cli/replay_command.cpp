@@ -22,6 +22,10 @@ std::vector<OptionSpec> replay_options() {
       {"from-frame", true, "first frame (default 1)"},
       {"to-frame", true, "last frame (default: the last)"},
       {"wait", true, "seconds to wait for a subscriber before the first frame (default 10)"},
+      {"drop-states", true,
+       "share of states not written, 0..0.5, each drawn at random; a vehicle's first state is "
+       "always written (a lossy source; default 0)"},
+      {"drop-seed", true, "seed of the dropped states (default 1)"},
       {"help", false, "show this help"},
   };
   append_sensing_options(o);
@@ -49,10 +53,14 @@ core::Result<clients::ReplayOptions> replay_options_from(const Args& args) {
   const core::Result<int> from = args.integer("from-frame", 1, 1, 1 << 30);
   const core::Result<int> to = args.integer("to-frame", 0, 0, 1 << 30);
   const core::Result<double> wait = args.number("wait", 10.0, 0.0, 3600.0);
-  for (const core::Status& s :
-       {domain.status(), segment.status(), from.status(), to.status(), wait.status()}) {
+  const core::Result<double> drop = args.number("drop-states", 0.0, 0.0, 0.5);
+  const core::Result<std::uint64_t> drop_seed = args.seed("drop-seed", 1);
+  for (const core::Status& s : {domain.status(), segment.status(), from.status(), to.status(),
+                                wait.status(), drop.status(), drop_seed.status()}) {
     if (!s.is_ok()) return s;
   }
+  options.drop_share = *drop;
+  options.drop_seed = *drop_seed;
   options.domain_id = *domain;
   options.segment_id = static_cast<std::uint32_t>(*segment);
   options.first_frame = *from;
@@ -145,6 +153,10 @@ int run_replay(const std::vector<std::string>& argv) {
       "lag behind schedule %.1f ms\n",
       r.frames, static_cast<unsigned long long>(r.samples),
       static_cast<unsigned long long>(r.vehicles), r.seconds, r.samples_per_s, r.max_lag_s * 1e3);
+  if (options->drop_share > 0.0) {
+    std::printf("replay: dropped %llu states (--drop-states %g)\n",
+                static_cast<unsigned long long>(r.dropped), options->drop_share);
+  }
   return kExitOk;
 }
 
