@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "core/roles/lanes.hpp"
 
@@ -43,8 +44,9 @@ RecordingScores frame_scores(const core::Recording& recording, const core::Featu
       }
       v.scores.resize(v.scores.size() + n);
       v.sides.resize(v.scores.size(), core::Side::kUnknown);
-      score(windows.data(), n, v.scores.data() + v.scores.size() - n,
-            v.sides.data() + v.sides.size() - n);
+      v.seconds.resize(v.scores.size(), std::numeric_limits<float>::quiet_NaN());
+      const std::size_t at = v.scores.size() - n;
+      score(windows.data(), n, {v.scores.data() + at, v.sides.data() + at, v.seconds.data() + at});
     }
     if (!v.scores.empty()) out.vehicles.push_back(std::move(v));
   }
@@ -60,13 +62,14 @@ RecordingScores model_scores(const core::Model& model, const core::Recording& re
   std::vector<float> probabilities(kFramesPerForward * outputs);
   return frame_scores(
       recording, model.spec(), roles, view_range_m, view_field_of_view_deg,
-      [&](const float* windows, std::size_t n, float* scores, core::Side* sides) {
+      [&](const float* windows, std::size_t n, const WindowOutputs& out) {
         model.predict(windows, static_cast<Eigen::Index>(n), workspace, probabilities.data());
         for (std::size_t i = 0; i < n; ++i) {
           const float* row = probabilities.data() + i * outputs;
-          scores[i] = model.change_probability(row);
-          if (outputs == 3)
-            sides[i] = core::side_of(static_cast<double>(row[1]), static_cast<double>(row[2]));
+          out.scores[i] = model.change_probability(row);
+          if (model.num_classes() == 3)
+            out.sides[i] = core::side_of(static_cast<double>(row[1]), static_cast<double>(row[2]));
+          out.seconds[i] = model.seconds_to_crossing(row);
         }
       });
 }
@@ -132,7 +135,8 @@ core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::
   for (const RecordingScores& r : scores) {
     tracks.clear();
     for (const VehicleScores& v : r.vehicles) {
-      tracks.push_back(core::alarm_track(v.vehicle_id, v.first_frame, v.scores, rule, v.sides));
+      tracks.push_back(
+          core::alarm_track(v.vehicle_id, v.first_frame, v.scores, rule, v.sides, v.seconds));
     }
     report.append(core::judge_alarms(*r.recording, tracks, options));
   }

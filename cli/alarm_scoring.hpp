@@ -23,6 +23,7 @@ struct VehicleScores {
   int first_frame = 0;            // the scores are of consecutive frames from this one
   std::vector<float> scores;      // in (0, 1), higher = more like a lane change
   std::vector<core::Side> sides;  // the side favoured at each frame (unknown without direction)
+  std::vector<float> seconds;     // the seconds to the crossing estimated at each (NaN: none)
 };
 struct RecordingScores {
   const core::Recording* recording = nullptr;
@@ -31,9 +32,16 @@ struct RecordingScores {
 
 // Scores every frame where a window of `spec` fits (from each vehicle's span-th frame on), from
 // batches of encoded windows; with a view range > 0, through a sensor's view
-// (core::limit_to_sensor_view). A directional scorer also names each window's favoured side.
+// (core::limit_to_sensor_view). A directional scorer also names each window's favoured side, and
+// one with a time output the seconds to the crossing it estimates; `out`'s arrays hold `count`
+// entries each, sides unknown and seconds NaN until set.
+struct WindowOutputs {
+  float* scores;
+  core::Side* sides;
+  float* seconds;
+};
 using WindowScorer =
-    std::function<void(const float* windows, std::size_t count, float* scores, core::Side* sides)>;
+    std::function<void(const float* windows, std::size_t count, const WindowOutputs& out)>;
 RecordingScores frame_scores(const core::Recording& recording, const core::FeatureSpec& spec,
                              core::RoleSource roles, double view_range_m,
                              double view_field_of_view_deg, const WindowScorer& score);

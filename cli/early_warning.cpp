@@ -194,9 +194,9 @@ core::Result<std::vector<RecordingScores>> logistic_scores(
   for (const core::Recording* r : test) {
     out.push_back(frame_scores(
         *r, spec, core::RoleSource::kRecorded, sensing.range_m, sensing.field_of_view_deg,
-        [&](const float* windows, std::size_t n, float* scores, core::Side* /*sides*/) {
+        [&](const float* windows, std::size_t n, const WindowOutputs& scored) {
           for (std::size_t i = 0; i < n; ++i) {
-            scores[i] = static_cast<float>(lr.probability(windows + i * per_window + last));
+            scored.scores[i] = static_cast<float>(lr.probability(windows + i * per_window + last));
           }
         }));
   }

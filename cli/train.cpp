@@ -30,6 +30,9 @@ std::vector<OptionSpec> train_options() {
       {"dense", true, "units of the dense layer (default 32)"},
       {"activation", true, "cell activation: relu (default, the paper's Table II) or tanh"},
       {"classes", true, "2 (keep/change, default) or 3 (keep/left/right)"},
+      {"time-to-crossing", false,
+       "early warning, 3 classes: a fourth output, the seconds to the crossing, learnt from the "
+       "lane-change windows and published in the intents"},
       {"epochs", true, "epochs (default 100)"},
       {"batch", true, "batch size (default 32)"},
       {"lr", true, "RMSprop learning rate (default 0.001)"},
@@ -120,6 +123,11 @@ core::Result<core::TrainOptions> train_options_from(const Args& args) {
   to.lstm_layers = *layers;
   to.dense_units = *dense;
   to.output = *classes == 3 ? core::OutputKind::kThreeClass : core::OutputKind::kBinary;
+  if (args.has("time-to-crossing")) {
+    if (*classes != 3)
+      return core::Status::invalid_argument("--time-to-crossing needs --classes 3");
+    to.output = core::OutputKind::kThreeClassTime;
+  }
   const std::string activation = *args.string("activation", "relu");
   if (!core::parse_activation(activation, to.activation)) {
     return core::Status::invalid_argument("--activation: expected relu or tanh, got '" +
@@ -138,6 +146,18 @@ core::Result<core::TrainOptions> train_options_from(const Args& args) {
     return core::Status::invalid_argument("--positive-weight: binary models only");
   }
   return to;
+}
+
+const char* output_name(core::OutputKind kind) {
+  switch (kind) {
+    case core::OutputKind::kBinary:
+      return "sigmoid";
+    case core::OutputKind::kThreeClass:
+      return "softmax(3)";
+    case core::OutputKind::kThreeClassTime:
+      return "softmax(3) + seconds to the crossing";
+  }
+  return "?";
 }
 
 // Trains, printing a line per epoch unless quiet; the seconds it took in `seconds`.
@@ -316,6 +336,9 @@ core::Result<TrainInputs> train_inputs(const Args& args) {
                                 only.status(), to.status(), warning.status(), sensing.status()}) {
     if (!s.is_ok()) return s;
   }
+  if (to->output == core::OutputKind::kThreeClassTime && warning->horizon_s <= 0.0) {
+    return core::Status::invalid_argument("--time-to-crossing needs --warning-horizon");
+  }
   return TrainInputs{*dirs, *spec, *roles, *split, *only, *to, *warning, *sensing};
 }
 
@@ -332,8 +355,7 @@ void print_plan(const TrainInputs& in, const Dataset& data, std::size_t train,
       "%d, RMSprop lr %g, dropout %g\n",
       in.spec.preset.c_str(), in.spec.features_per_frame(), in.spec.frames, to.lstm_layers,
       static_cast<int>(to.units), to.activation == core::Activation::kRelu ? "relu" : "tanh",
-      static_cast<int>(to.dense_units),
-      to.output == core::OutputKind::kThreeClass ? "softmax(3)" : "sigmoid", to.epochs, to.batch,
+      static_cast<int>(to.dense_units), output_name(to.output), to.epochs, to.batch,
       to.learning_rate, to.dropout);
 }
 

@@ -14,9 +14,10 @@ LiveScore::LiveScore(const core::Recording& recording, LiveScoreOptions options)
   }
 }
 
-void LiveScore::add(std::int32_t ego_id, std::int64_t frame_number, bool change, core::Side side) {
+void LiveScore::add(std::int32_t ego_id, std::int64_t frame_number, bool change, core::Side side,
+                    float seconds_to_crossing) {
   const auto frame = static_cast<int>(frame_number);
-  alarms_.add(ego_id, frame, change, side);
+  alarms_.add(ego_id, frame, change, side, seconds_to_crossing);
   const auto frames = [this](double s) { return static_cast<int>(std::lround(s * frame_rate_)); };
   bool positive = false;
   bool clear = true;

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -32,9 +33,11 @@ struct LiveScoreOptions {
 class LiveScore {
  public:
   LiveScore(const core::Recording& recording, LiveScoreOptions options);
-  // `side`: the side a directional model favours (core::side_of the intent's probabilities).
+  // `side`: the side a directional model favours (core::side_of the intent's probabilities);
+  // `seconds_to_crossing`: the intent's estimate (NaN: none).
   void add(std::int32_t ego_id, std::int64_t frame, bool change,
-           core::Side side = core::Side::kUnknown);
+           core::Side side = core::Side::kUnknown,
+           float seconds_to_crossing = std::numeric_limits<float>::quiet_NaN());
 
   std::uint64_t true_positives() const { return tp_; }
   std::uint64_t false_positives() const { return fp_; }

@@ -72,7 +72,8 @@ class IntentTally {
       if (!score) score = std::make_unique<LiveScore>(*options_.recording, options_.score);
       score->add(intent.ego_id, intent.frame, intent.change,
                  core::side_of(static_cast<double>(intent.left_probability),
-                               static_cast<double>(intent.right_probability)));
+                               static_cast<double>(intent.right_probability)),
+                 intent.seconds_to_crossing);
     }
     if (log_) log_ << log_line(intent, model, latency_ns).dump() << '\n';
   }

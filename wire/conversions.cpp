@@ -151,6 +151,7 @@ void intent_to_wire(const Intent& intent, std::int64_t service_time_ns,
   copy_text(intent.model->spec().preset, out.feature_preset);
   out.state_written_ns = intent.written_ns;
   out.service_time_ns = service_time_ns;
+  out.seconds_to_crossing = intent.seconds_to_crossing;
 }
 
 }  // namespace lanecast::wire

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 
 namespace lanecast::core {
 class Model;
@@ -19,6 +20,8 @@ struct Intent {
   bool change = false;  // the model's decision rule on this ego's probabilities so far
   float left_probability = -1.0F;
   float right_probability = -1.0F;
+  // Should the ego change lane (NaN: the model does not estimate it).
+  float seconds_to_crossing = std::numeric_limits<float>::quiet_NaN();
   std::uint8_t roles_present = 0;
   std::int64_t receive_ns = 0;
   std::int64_t written_ns = 0;

@@ -155,6 +155,7 @@ SampleSet extract_warning_samples(const Recording& recording, const SampleOption
       info.label = change ? 1 : 0;
       info.lane_change_frame = change ? next->frame : 0;
       info.manoeuvre = change ? next->manoeuvre : Manoeuvre::kKeep;
+      info.crossing_in_s = change ? static_cast<double>(next->frame - end) / fps : 0.0;
       info.end_x_m = recording.row_at(track.id, end)->centre_x_m();
       out.info.push_back(info);
       out.features.insert(out.features.end(), window.begin(), window.end());

@@ -25,6 +25,8 @@ struct SampleInfo {
   int label = 0;              // 1: lane change, 0: lane keeping
   Manoeuvre manoeuvre = Manoeuvre::kKeep;
   double end_x_m = 0.0;  // ego centre x at the window's end (for spreading LK windows)
+  // Early-warning windows labelled 'change': seconds from the window's end to the crossing.
+  double crossing_in_s = 0.0;
 };
 
 // Windows with their labels; features are row-major, one row of spec.features_per_window() floats

@@ -37,7 +37,8 @@ double median_of(std::vector<double> values) {
 
 struct Episode {
   FrameRun frames;
-  Side side = Side::kUnknown;  // at its first frame
+  Side side = Side::kUnknown;                               // at its first frame
+  float seconds = std::numeric_limits<float>::quiet_NaN();  // estimated there
 };
 
 // Alarm runs less than `bridge` frames apart joined into episodes.
@@ -48,8 +49,10 @@ std::vector<Episode> episodes_of(const AlarmTrack& track, int bridge) {
     if (!episodes.empty() && run.first - episodes.back().frames.last - 1 < bridge) {
       episodes.back().frames.last = run.last;
     } else {
-      episodes.push_back(
-          {run, i < track.alarm_sides.size() ? track.alarm_sides[i] : Side::kUnknown});
+      episodes.push_back({run, i < track.alarm_sides.size() ? track.alarm_sides[i] : Side::kUnknown,
+                          i < track.alarm_seconds.size()
+                              ? track.alarm_seconds[i]
+                              : std::numeric_limits<float>::quiet_NaN()});
     }
   }
   return episodes;
@@ -95,7 +98,8 @@ Side side_of(double left_probability, double right_probability) {
 }
 
 AlarmTrack alarm_track(int vehicle_id, int first_frame, std::span<const float> probabilities,
-                       const DecisionRule& rule, std::span<const Side> sides) {
+                       const DecisionRule& rule, std::span<const Side> sides,
+                       std::span<const float> seconds) {
   AlarmTrack track;
   track.vehicle_id = vehicle_id;
   if (probabilities.empty()) return track;
@@ -105,12 +109,15 @@ AlarmTrack alarm_track(int vehicle_id, int first_frame, std::span<const float> p
     if (state.update(rule, static_cast<double>(probabilities[i])) &&
         append_frame(track.alarms, first_frame + static_cast<int>(i))) {
       track.alarm_sides.push_back(i < sides.size() ? sides[i] : Side::kUnknown);
+      track.alarm_seconds.push_back(i < seconds.size() ? seconds[i]
+                                                       : std::numeric_limits<float>::quiet_NaN());
     }
   }
   return track;
 }
 
-void AlarmTracker::add(int vehicle_id, int frame, bool change, Side side) {
+void AlarmTracker::add(int vehicle_id, int frame, bool change, Side side,
+                       float seconds_to_crossing) {
   AlarmTrack& t = tracks_[vehicle_id];
   if (!t.served.empty() && frame <= t.served.back().last) {
     ++ignored_;
@@ -118,7 +125,10 @@ void AlarmTracker::add(int vehicle_id, int frame, bool change, Side side) {
   }
   t.vehicle_id = vehicle_id;
   append_frame(t.served, frame);
-  if (change && append_frame(t.alarms, frame)) t.alarm_sides.push_back(side);
+  if (change && append_frame(t.alarms, frame)) {
+    t.alarm_sides.push_back(side);
+    t.alarm_seconds.push_back(seconds_to_crossing);
+  }
 }
 
 std::vector<AlarmTrack> AlarmTracker::tracks() const {
@@ -164,6 +174,16 @@ std::size_t AlarmReport::right_side() const {
       std::count_if(lane_changes.begin(), lane_changes.end(), [](const LaneChangeOutcome& c) {
         return c.detected && c.warned != Side::kUnknown && c.warned == c.side;
       }));
+}
+
+std::vector<double> AlarmReport::time_errors_s() const {
+  std::vector<double> errors;
+  for (const LaneChangeOutcome& c : lane_changes) {
+    if (c.detected && !std::isnan(c.estimated_s)) {
+      errors.push_back(std::abs(c.estimated_s - c.until_crossing_s));
+    }
+  }
+  return errors;
 }
 
 std::size_t AlarmReport::sided() const {
@@ -239,6 +259,8 @@ AlarmReport judge_alarms(const Recording& recording, std::span<const AlarmTrack>
           outcome.detected = true;
           outcome.lead_s = std::min(options.lead_cap_s, (c - e.first) / static_cast<double>(fps));
           outcome.warned = episode.side;
+          outcome.estimated_s = static_cast<double>(episode.seconds);
+          outcome.until_crossing_s = (c - e.first) / static_cast<double>(fps);
           break;  // episodes are in order: the first is the earliest warning
         }
       }
@@ -281,6 +303,15 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
   return {interval_of(recall), interval_of(lead), interval_of(rate)};
 }
 
+// The estimates' errors at the warnings: how many, their median and 90th percentile (null when
+// the model estimates none).
+nlohmann::json time_error_json(const AlarmReport& report) {
+  std::vector<double> errors = report.time_errors_s();
+  if (errors.empty()) return nullptr;
+  const double p50 = percentile(errors, 0.5);
+  return {{"lane_changes", errors.size()}, {"p50", p50}, {"p90", percentile(errors, 0.9)}};
+}
+
 nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed) {
   const AlarmIntervals ci = bootstrap_intervals(report, seed);
   auto interval = [](const Interval& i) { return nlohmann::json{number(i.low), number(i.high)}; };
@@ -299,7 +330,8 @@ nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed) 
           {"false_alarms", report.false_alarms},
           {"exposure_vehicle_hours", report.exposure_hours},
           {"false_alarms_per_vehicle_hour", number(report.false_alarms_per_hour())},
-          {"false_alarms_per_vehicle_hour_ci95", interval(ci.false_alarms_per_hour)}};
+          {"false_alarms_per_vehicle_hour_ci95", interval(ci.false_alarms_per_hour)},
+          {"time_to_crossing_error_s", time_error_json(report)}};
 }
 
 std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed) {
@@ -316,6 +348,14 @@ std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed) {
   if (report.sided() > 0) {
     std::snprintf(b, sizeof b, ", the side named right for %zu of %zu (%.1f%%)",
                   report.right_side(), report.sided(), 100.0 * report.side_accuracy());
+    line += b;
+  }
+  if (std::vector<double> errors = report.time_errors_s(); !errors.empty()) {
+    const double p50 = percentile(errors, 0.5);
+    std::snprintf(b, sizeof b,
+                  ", the seconds to the crossing estimated at the warning off by a median of "
+                  "%.2f s (p90 %.2f)",
+                  p50, percentile(errors, 0.9));
     line += b;
   }
   return line;

@@ -11,12 +11,15 @@
 //    crossing may lie beyond the recording), and that time is not exposure;
 //  - recall is over the lane changes served for the whole `before_s` before their crossing;
 //  - with a directional model, a detected lane change's warning names the right side when the
-//    side the model favoured at the first frame of its episode is the side of the crossing.
+//    side the model favoured at the first frame of its episode is the side of the crossing;
+//  - with a model that estimates the seconds to the crossing, a detected lane change's estimate
+//    is the one at the first frame of its episode, against the time from there to the crossing.
 // One implementation for both paths: `lanecast evaluate` builds the tracks from a model's
 // probabilities on every frame, `lanecast monitor` from the intents lanecastd publishes.
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <unordered_map>
@@ -49,24 +52,29 @@ enum class Side : std::uint8_t { kUnknown, kLeft, kRight };
 Side side_of(double left_probability, double right_probability);  // unknown when either is < 0
 
 // What one vehicle was served: the frames it had a decision for, and those that said "change",
-// each as ascending, disjoint runs, with the side favoured at the first frame of each alarm run.
+// each as ascending, disjoint runs, with the side favoured and the seconds to the crossing
+// estimated (NaN: none) at the first frame of each alarm run.
 struct AlarmTrack {
   int vehicle_id = 0;
   std::vector<FrameRun> served;
   std::vector<FrameRun> alarms;
-  std::vector<Side> alarm_sides;  // one per run of `alarms`
+  std::vector<Side> alarm_sides;     // one per run of `alarms`
+  std::vector<float> alarm_seconds;  // one per run of `alarms`
 };
 
 // The track of a vehicle given its probabilities on consecutive frames from `first_frame`, through
-// `rule` (a fresh DecisionState); `sides`, when not empty, the favoured side at each of them.
+// `rule` (a fresh DecisionState); `sides` and `seconds`, when not empty, the favoured side and the
+// estimated seconds to the crossing at each of them.
 AlarmTrack alarm_track(int vehicle_id, int first_frame, std::span<const float> probabilities,
-                       const DecisionRule& rule, std::span<const Side> sides = {});
+                       const DecisionRule& rule, std::span<const Side> sides = {},
+                       std::span<const float> seconds = {});
 
 // Builds tracks from decisions as they come (the live path): frames of a vehicle in increasing
 // order; a frame at or before the vehicle's last one is ignored and counted.
 class AlarmTracker {
  public:
-  void add(int vehicle_id, int frame, bool change, Side side = Side::kUnknown);
+  void add(int vehicle_id, int frame, bool change, Side side = Side::kUnknown,
+           float seconds_to_crossing = std::numeric_limits<float>::quiet_NaN());
   std::vector<AlarmTrack> tracks() const;  // in order of vehicle id
   std::uint64_t ignored() const { return ignored_; }
 
@@ -83,6 +91,10 @@ struct LaneChangeOutcome {
   double lead_s = 0.0;           // when detected
   Side side = Side::kUnknown;    // of the crossing (set by judge_alarms)
   Side warned = Side::kUnknown;  // the side its earliest warning favoured, when detected
+  // When detected: the seconds to the crossing its earliest warning estimated (NaN: none), and
+  // the seconds from that warning's start to the crossing (not capped).
+  double estimated_s = std::numeric_limits<double>::quiet_NaN();
+  double until_crossing_s = 0.0;
 };
 
 struct VehicleExposure {
@@ -119,6 +131,8 @@ struct AlarmReport {
   std::size_t right_side() const;
   std::size_t sided() const;
   double side_accuracy() const;  // right_side() / sided(); NaN when none named a side
+  // |estimated - actual| seconds to the crossing at each detected lane change with an estimate.
+  std::vector<double> time_errors_s() const;
   std::vector<double> leads_s() const;
   double false_alarms_per_hour() const;  // per vehicle-hour of exposure; NaN without exposure
   void append(const AlarmReport& other);

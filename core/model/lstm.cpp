@@ -73,10 +73,16 @@ Status LstmNetwork::validate() const {
   if (d < 1) return Status::invalid_argument("dense.w: expected at least one unit");
   LANECAST_RETURN_IF_ERROR(check_shape(dense.w, d, h, "dense.w"));
   LANECAST_RETURN_IF_ERROR(check_shape(dense.bias, d, "dense.bias"));
-  const Eigen::Index k = output_kind == OutputKind::kBinary ? 1 : 3;
+  const Eigen::Index k = core::num_outputs(output_kind);
   LANECAST_RETURN_IF_ERROR(check_shape(output.w, k, d, "output.w"));
   LANECAST_RETURN_IF_ERROR(check_shape(output.bias, k, "output.bias"));
   return Status::ok();
+}
+
+Eigen::Index num_classes(OutputKind kind) { return kind == OutputKind::kBinary ? 1 : 3; }
+
+Eigen::Index num_outputs(OutputKind kind) {
+  return num_classes(kind) + (kind == OutputKind::kThreeClassTime ? 1 : 0);
 }
 
 LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
@@ -105,7 +111,7 @@ LstmNetwork random_network(Eigen::Index input_size, Eigen::Index hidden_size,
                         uniform(4 * hidden_size, hidden_size), small(4 * hidden_size)});
   }
   net.dense = {uniform(dense_size, hidden_size), small(dense_size)};
-  const Eigen::Index k = output_kind == OutputKind::kBinary ? 1 : 3;
+  const Eigen::Index k = num_outputs(output_kind);
   net.output = {uniform(k, dense_size), small(k)};
   return net;
 }
@@ -365,10 +371,12 @@ struct LstmForwardPass {
     if (net.output_kind == OutputKind::kBinary) {
       logits.array() = logits.array().logistic();
     } else {
+      // Softmax over the classes; a time output below them stays as it is.
       for (Eigen::Index w = 0; w < b; ++w) {
-        const float m = logits.col(w).maxCoeff();
-        logits.col(w) = (logits.col(w).array() - m).exp().matrix();
-        logits.col(w) /= logits.col(w).sum();
+        auto classes = logits.col(w).head(3);
+        const float m = classes.maxCoeff();
+        classes = (classes.array() - m).exp().matrix();
+        classes /= classes.sum();
       }
     }
     Eigen::Map<Eigen::MatrixXf>(probabilities, k, b) = logits;  // column per window = row-major
@@ -395,11 +403,13 @@ struct LstmForwardPass {
                                        float band) {
     if (!(band > 0.0F) || batch == 0) return 0;
     const Eigen::Index k = network.num_outputs();
+    const Eigen::Index classes = network.num_classes();
     const Eigen::Index window_floats = frames * network.input_size();
     Eigen::Index n = 0;
     for (Eigen::Index w = 0; w < batch; ++w) {
       const float* p = probabilities + w * k;
-      if (!std::any_of(p, p + k, [band](float v) { return v > band && v < 1.0F - band; })) continue;
+      const auto uncertain = [band](float v) { return v > band && v < 1.0F - band; };
+      if (!std::any_of(p, p + classes, uncertain)) continue;
       std::copy_n(windows + w * window_floats, window_floats,
                   ws.refine_in_.data() + n * window_floats);
       ws.refine_index_[static_cast<std::size_t>(n++)] = w;

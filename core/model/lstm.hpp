@@ -1,6 +1,7 @@
 // The paper's network as a batched window classifier: two stacked LSTM layers (gate order i, f,
 // g, o; recurrent activation sigmoid; cell activation tanh or relu), a dense layer with ReLU, and
-// a sigmoid output (lane change vs keep) or a softmax over {keep, left, right}.
+// a sigmoid output (lane change vs keep) or a softmax over {keep, left, right}, optionally with
+// a linear fourth output beside the softmax: the seconds to the crossing, should one come.
 // Every window starts from zero state.
 //
 // lstm_forward runs B windows at once: one GEMM for the input projection of every step and window
@@ -29,9 +30,15 @@ std::string_view activation_name(Activation a);
 bool parse_activation(std::string_view name, Activation& out);
 
 enum class OutputKind : std::uint8_t {
-  kBinary,      // one sigmoid output: P(lane change)
-  kThreeClass,  // softmax over {keep, left, right}
+  kBinary,          // one sigmoid output: P(lane change)
+  kThreeClass,      // softmax over {keep, left, right}
+  kThreeClassTime,  // the same and, linear, the seconds to the crossing (if the vehicle changes)
 };
+// The class probabilities an output kind has (1 or 3), and every output (1, 3 or 4).
+Eigen::Index num_classes(OutputKind kind);
+Eigen::Index num_outputs(OutputKind kind);
+// Where the seconds to the crossing are among a window's outputs (kThreeClassTime).
+inline constexpr Eigen::Index kTimeOutput = 3;
 
 struct LstmLayerWeights {
   Eigen::MatrixXf w_ih;  // 4H x input, rows in gate order i, f, g, o
@@ -49,11 +56,13 @@ struct LstmNetwork {
   OutputKind output_kind = OutputKind::kBinary;
   std::vector<LstmLayerWeights> lstm;  // stacked layers, the first sees the features
   DenseWeights dense;                  // H -> D, ReLU
-  DenseWeights output;                 // D -> 1 (sigmoid) or 3 (softmax)
+  DenseWeights output;                 // D -> 1 (sigmoid), 3 (softmax) or 3 + 1 (and linear)
 
   Eigen::Index input_size() const { return lstm.empty() ? 0 : lstm.front().w_ih.cols(); }
   Eigen::Index hidden_size() const { return lstm.empty() ? 0 : lstm.front().w_hh.cols(); }
   Eigen::Index num_outputs() const { return output.w.rows(); }
+  Eigen::Index num_classes() const { return core::num_classes(output_kind); }
+  bool has_time_output() const { return output_kind == OutputKind::kThreeClassTime; }
   // Checks every shape against the others and that every weight is finite.
   Status validate() const;
 };
@@ -119,7 +128,8 @@ std::optional<LstmPanels> pack_for_small_batches(const LstmNetwork& network);
 
 // Classifies `batch` windows. `windows` holds batch rows of frames x input_size floats
 // (frame-major, as SampleSet stores them), already normalised. Writes batch x num_outputs()
-// probabilities, row-major, to `probabilities`. `panels`, when given, are
+// outputs (the class probabilities, then the seconds to the crossing if the network has them),
+// row-major, to `probabilities`. `panels`, when given, are
 // pack_for_small_batches(network). Grows the workspace if it is too small (which allocates);
 // reserve it beforehand to keep the call allocation-free.
 void lstm_forward(const LstmNetwork& network, Eigen::Index frames, const float* windows,

@@ -1,7 +1,9 @@
 #include "core/model/model.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 
 #include "core/data/file_read.hpp"
 #include "core/data/highd_io.hpp"
@@ -299,8 +301,13 @@ Status read_lstm_layer(const json& layer, const std::string& p, bool first, Eige
   return Status::ok();
 }
 
+// The output layer's activation with the seconds to the crossing: softmax over its first three
+// outputs, the fourth linear.
+constexpr std::string_view kSoftmaxAndTime = "softmax+linear";
+
 // The head's two dense layers: `hidden` (relu, on the last LSTM step) or the output (sigmoid for
-// keep/change, softmax for keep/left/right), which sets the network's output kind.
+// keep/change, softmax for keep/left/right, softmax+linear with the seconds to the crossing),
+// which sets the network's output kind.
 Status read_dense_layer(const json& layer, const std::string& p, bool hidden, Eigen::Index h,
                         LstmNetwork& net) {
   std::string act;
@@ -326,10 +333,15 @@ Status read_dense_layer(const json& layer, const std::string& p, bool hidden, Ei
   } else if (act == "softmax") {
     net.output_kind = OutputKind::kThreeClass;
     LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 3, d, p + ".w"));
+  } else if (act == kSoftmaxAndTime) {
+    net.output_kind = OutputKind::kThreeClassTime;
+    LANECAST_RETURN_IF_ERROR(check_matrix_shape(w.w, 4, d, p + ".w"));
   } else {
-    return Status::parse_error(
-        p + ".activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got '" +
-        act + "'");
+    return Status::parse_error(p +
+                               ".activation: expected 'sigmoid' (keep/change), 'softmax' "
+                               "(keep/left/right) or 'softmax+linear' (keep/left/right and the "
+                               "seconds to the crossing), got '" +
+                               act + "'");
   }
   net.output = std::move(w);
   return Status::ok();
@@ -520,6 +532,11 @@ float Model::change_probability(const float* output_row) const {
                                                                 : 1.0F - output_row[0];
 }
 
+float Model::seconds_to_crossing(const float* output_row) const {
+  if (!definition_.network.has_time_output()) return std::numeric_limits<float>::quiet_NaN();
+  return std::max(output_row[kTimeOutput], 0.0F);
+}
+
 LstmWorkspace Model::make_workspace(Eigen::Index max_batch) const {
   LstmWorkspace ws;
   ws.reserve(folded_, definition_.spec.frames, max_batch);
@@ -544,8 +561,11 @@ json model_to_json(const ModelDefinition& def) {
                     {"w", matrix_to_json(net.dense.w)},
                     {"bias", vector_to_json(net.dense.bias)}});
   const bool binary = net.output_kind == OutputKind::kBinary;
+  const std::string output_activation = binary                  ? "sigmoid"
+                                        : net.has_time_output() ? std::string(kSoftmaxAndTime)
+                                                                : "softmax";
   layers.push_back({{"type", "dense"},
-                    {"activation", binary ? "sigmoid" : "softmax"},
+                    {"activation", output_activation},
                     {"w", matrix_to_json(net.output.w)},
                     {"bias", vector_to_json(net.output.bias)}});
   json inputs = json::array();

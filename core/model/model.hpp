@@ -65,9 +65,15 @@ class Model {
   double threshold() const { return definition_.decision.on_threshold; }
   Eigen::Index num_outputs() const { return definition_.network.num_outputs(); }
 
-  // Probabilities for `batch` raw windows (spec().features_per_window() floats each): batch x
+  // The class probabilities (1 or 3), and whether the outputs also hold the seconds to the
+  // crossing.
+  Eigen::Index num_classes() const { return definition_.network.num_classes(); }
+  bool has_time_output() const { return definition_.network.has_time_output(); }
+
+  // Outputs for `batch` raw windows (spec().features_per_window() floats each): batch x
   // num_outputs() values, row-major. For binary models the value is P(change); for three-class
-  // models {P(keep), P(left), P(right)}. Thread-safe; allocation-free with a reserved workspace.
+  // models {P(keep), P(left), P(right)}, then the seconds to the crossing where the model has
+  // them. Thread-safe; allocation-free with a reserved workspace.
   void predict(const float* raw_windows, Eigen::Index batch, LstmWorkspace& workspace,
                float* probabilities) const;
   // The same on the reduced-precision path (BF16 products, uncertain windows recomputed in FP32:
@@ -85,6 +91,9 @@ class Model {
   bool has_int8() const { return int8_.has_value(); }
   // P(change) from one output row (1 - P(keep) for three-class models).
   float change_probability(const float* output_row) const;
+  // The seconds to the crossing from one output row, should the vehicle change lane (trained on
+  // the windows that do, within the warning horizon; at least 0), or NaN for a model without them.
+  float seconds_to_crossing(const float* output_row) const;
   // A workspace sized for this model.
   LstmWorkspace make_workspace(Eigen::Index max_batch) const;
 

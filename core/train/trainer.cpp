@@ -80,6 +80,10 @@ int sample_class(const SampleInfo& info, OutputKind output) {
   return static_cast<int>(info.manoeuvre);  // keep 0, left 1, right 2
 }
 
+float sample_seconds_to_crossing(const SampleInfo& info) {
+  return info.label == 1 ? static_cast<float>(info.crossing_in_s) : std::nanf("");
+}
+
 LstmNetwork initial_network(Eigen::Index inputs, const TrainOptions& options, Rng& rng) {
   auto glorot = [&](Eigen::Index rows, Eigen::Index cols) {
     const double limit = std::sqrt(6.0 / static_cast<double>(rows + cols));
@@ -117,7 +121,7 @@ LstmNetwork initial_network(Eigen::Index inputs, const TrainOptions& options, Rn
     net.lstm.push_back(std::move(layer));
   }
   net.dense = {glorot(options.dense_units, h), Eigen::VectorXf::Zero(options.dense_units)};
-  const Eigen::Index k = options.output == OutputKind::kBinary ? 1 : 3;
+  const Eigen::Index k = num_outputs(options.output);
   net.output = {glorot(k, options.dense_units), Eigen::VectorXf::Zero(k)};
   return net;
 }
@@ -270,16 +274,40 @@ void forward_head(const LstmNetwork& net, Eigen::Index tn, Eigen::Index b, Train
   s.logits.colwise() += net.output.bias;
 }
 
-// The batch's mean loss (stable forms: weighted binary cross-entropy, or softmax cross-entropy)
-// and its gradient with respect to the logits; the probabilities into `s`.
-double loss_of_logits(const LstmNetwork& net, const int* classes, Eigen::Index b,
-                      double positive_weight, TrainScratch& s, Matrix& d_logits) {
-  const Eigen::Index k = net.num_outputs();
+// The time output's share of the loss, and the error (s) beyond which its loss grows linearly
+// (Huber): the seconds to the crossing help the warning's user, the classes decide it.
+constexpr double kTimeLossWeight = 0.05;
+constexpr double kTimeHuberS = 1.0;
+
+// A window's loss on the time output (`target` NaN: none, the window is no lane change), and its
+// gradient with respect to that output, into the batch's mean.
+double time_loss(double predicted, float target, Eigen::Index b, float& d_output) {
+  d_output = 0.0F;
+  if (std::isnan(target)) return 0.0;
+  const double e = predicted - static_cast<double>(target);
+  const double a = std::abs(e);
+  d_output = static_cast<float>(kTimeLossWeight * std::clamp(e, -kTimeHuberS, kTimeHuberS) /
+                                static_cast<double>(b));
+  return kTimeLossWeight * (a <= kTimeHuberS ? 0.5 * e * e : kTimeHuberS * (a - 0.5 * kTimeHuberS));
+}
+
+// The batch's mean loss (stable forms: weighted binary cross-entropy, or softmax cross-entropy,
+// plus the time output's) and its gradient with respect to the logits; the probabilities (and the
+// time output) into `s`.
+double loss_of_logits(const LstmNetwork& net, const int* classes, const float* seconds,
+                      Eigen::Index b, double positive_weight, TrainScratch& s, Matrix& d_logits) {
+  const Eigen::Index k = net.num_classes();
   double loss = 0.0;
-  s.probs.resize(k, b);
-  d_logits.resize(k, b);
+  s.probs.resize(net.num_outputs(), b);
+  d_logits.resize(net.num_outputs(), b);
   for (Eigen::Index w = 0; w < b; ++w) {
     const int y = classes[w];
+    if (net.has_time_output()) {
+      const float predicted = s.logits(kTimeOutput, w);
+      s.probs(kTimeOutput, w) = predicted;
+      const float target = seconds != nullptr ? seconds[w] : std::nanf("");
+      loss += time_loss(predicted, target, b, d_logits(kTimeOutput, w));
+    }
     if (net.output_kind == OutputKind::kBinary) {
       const auto z = static_cast<double>(s.logits(0, w));
       const double weight = y == 1 ? positive_weight : 1.0;
@@ -288,7 +316,7 @@ double loss_of_logits(const LstmNetwork& net, const int* classes, Eigen::Index b
       s.probs(0, w) = static_cast<float>(p);
       d_logits(0, w) = static_cast<float>(weight * (p - y) / static_cast<double>(b));
     } else {
-      const double m = s.logits.col(w).cast<double>().maxCoeff();
+      const double m = s.logits.col(w).head(k).cast<double>().maxCoeff();
       double sum = 0.0;
       for (Eigen::Index c = 0; c < k; ++c) sum += std::exp(static_cast<double>(s.logits(c, w)) - m);
       loss += -(static_cast<double>(s.logits(y, w)) - m - std::log(sum));
@@ -374,8 +402,8 @@ void backward_layer(const LstmNetwork& net, std::size_t li, Eigen::Index tn, Eig
 double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
                           LstmNetwork* grads, TrainScratch& s,
-                          const std::vector<Eigen::MatrixXf>* dropout_masks,
-                          double positive_weight) {
+                          const std::vector<Eigen::MatrixXf>* dropout_masks, double positive_weight,
+                          const float* seconds_to_crossing) {
   // Masks given, or drawn here (the generator serves nothing else, so drawing them up front keeps
   // its sequence).
   std::vector<Eigen::MatrixXf> drawn;
@@ -386,7 +414,8 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
   forward_layers(net, frames, windows, batch, dropout_masks, s);
   forward_head(net, frames, batch, s);
   Matrix d_logits;
-  const double loss = loss_of_logits(net, classes, batch, positive_weight, s, d_logits);
+  const double loss =
+      loss_of_logits(net, classes, seconds_to_crossing, batch, positive_weight, s, d_logits);
   if (grads == nullptr) return loss;
   backward_head(net, frames, batch, d_logits, s, *grads);
   for (std::size_t li = net.lstm.size(); li-- > 0;) {
@@ -439,9 +468,18 @@ struct Evaluation {
   double accuracy = 0.0;
 };
 
+// The class a window's outputs favour.
+int predicted_class(OutputKind kind, const Matrix& probs, Eigen::Index column) {
+  if (kind == OutputKind::kBinary) return probs(0, column) >= 0.5F ? 1 : 0;
+  Eigen::Index predicted = 0;
+  probs.col(column).head(num_classes(kind)).maxCoeff(&predicted);
+  return static_cast<int>(predicted);
+}
+
 Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
                         const std::vector<float>& features, const std::vector<int>& classes,
-                        double positive_weight, TrainScratch& scratch) {
+                        const std::vector<float>& seconds, double positive_weight,
+                        TrainScratch& scratch) {
   const std::size_t n = classes.size();
   const auto row = static_cast<std::size_t>(net.input_size() * frames);
   constexpr std::size_t kBatch = 256;
@@ -451,15 +489,12 @@ Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
     const std::size_t count = std::min(kBatch, n - start);
     loss += loss_and_gradients(net, frames, features.data() + start * row, classes.data() + start,
                                static_cast<Eigen::Index>(count), 0.0, nullptr, nullptr, scratch,
-                               nullptr, positive_weight) *
+                               nullptr, positive_weight,
+                               seconds.empty() ? nullptr : seconds.data() + start) *
             static_cast<double>(count);
     for (std::size_t w = 0; w < count; ++w) {
-      Eigen::Index predicted = 0;
-      if (net.output_kind == OutputKind::kBinary) {
-        predicted = scratch.probs(0, static_cast<Eigen::Index>(w)) >= 0.5F ? 1 : 0;
-      } else {
-        scratch.probs.col(static_cast<Eigen::Index>(w)).maxCoeff(&predicted);
-      }
+      const int predicted =
+          predicted_class(net.output_kind, scratch.probs, static_cast<Eigen::Index>(w));
       correct += predicted == classes[start + w] ? 1U : 0U;
     }
   }
@@ -486,8 +521,8 @@ struct ParallelBatch {
 
   // The batch's mean loss; `grads` receives its gradient.
   double run(const LstmNetwork& net, Eigen::Index frames, const float* windows, const int* classes,
-             std::size_t count, std::size_t row, double dropout, double positive_weight, Rng& rng,
-             LstmNetwork& grads) {
+             const float* seconds, std::size_t count, std::size_t row, double dropout,
+             double positive_weight, Rng& rng, LstmNetwork& grads) {
     const std::size_t n = std::min(chunks.size(), count);
     active = n;
     const auto b = static_cast<Eigen::Index>(count);
@@ -513,7 +548,8 @@ struct ParallelBatch {
       Chunk& c = chunks[k];
       c.loss = loss_and_gradients(net, frames, windows + c.first * row, classes + c.first,
                                   static_cast<Eigen::Index>(c.count), dropout, nullptr, &c.grads,
-                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr, positive_weight);
+                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr, positive_weight,
+                                  seconds != nullptr ? seconds + c.first : nullptr);
     };
     {
       std::vector<std::jthread> helpers;
@@ -559,16 +595,21 @@ struct ParallelBatch {
 
 namespace {
 
-// A set's windows normalised and its classes, as the training loop takes them.
+// A set's windows normalised, its classes and (for a time output) the seconds to the crossing of
+// its lane-change windows (NaN for the others), as the training loop takes them.
 struct PreparedSet {
   std::vector<float> x;
   std::vector<int> y;
+  std::vector<float> t;
 };
 
 PreparedSet prepare(const SampleSet& set, const Normalisation& normalisation, OutputKind output) {
-  PreparedSet p{set.features, {}};
+  PreparedSet p{set.features, {}, {}};
   normalise(normalisation, p.x);
-  for (const SampleInfo& info : set.info) p.y.push_back(sample_class(info, output));
+  for (const SampleInfo& info : set.info) {
+    p.y.push_back(sample_class(info, output));
+    if (output == OutputKind::kThreeClassTime) p.t.push_back(sample_seconds_to_crossing(info));
+  }
   return p;
 }
 
@@ -616,17 +657,21 @@ class EpochRunner {
       const std::size_t count = std::min(batch, order.size() - start);
       batch_x_.resize(count * row_);
       batch_y_.resize(count);
+      batch_t_.resize(data.t.empty() ? 0 : count);
       for (std::size_t k = 0; k < count; ++k) {
         const std::size_t i = order[start + k];
         std::copy_n(data.x.data() + i * row_, row_, batch_x_.data() + k * row_);
         batch_y_[k] = data.y[i];
+        if (!data.t.empty()) batch_t_[k] = data.t[i];
       }
+      const float* seconds = batch_t_.empty() ? nullptr : batch_t_.data();
       const double loss =
-          parallel_ ? parallel_->run(net, frames_, batch_x_.data(), batch_y_.data(), count, row_,
-                                     options_.dropout, options_.positive_weight, rng, grads_)
-                    : loss_and_gradients(net, frames_, batch_x_.data(), batch_y_.data(),
-                                         static_cast<Eigen::Index>(count), options_.dropout, &rng,
-                                         &grads_, *scratch_, nullptr, options_.positive_weight);
+          parallel_
+              ? parallel_->run(net, frames_, batch_x_.data(), batch_y_.data(), seconds, count, row_,
+                               options_.dropout, options_.positive_weight, rng, grads_)
+              : loss_and_gradients(net, frames_, batch_x_.data(), batch_y_.data(),
+                                   static_cast<Eigen::Index>(count), options_.dropout, &rng,
+                                   &grads_, *scratch_, nullptr, options_.positive_weight, seconds);
       loss_sum += loss * static_cast<double>(count);
       correct += count_correct(count);
       rmsprop_step(net, grads_, mean_square_, options_);
@@ -641,13 +686,7 @@ class EpochRunner {
     for (std::size_t w = 0; w < count; ++w) {
       Eigen::Index column = static_cast<Eigen::Index>(w);
       const Eigen::MatrixXf& probs = parallel_ ? parallel_->probs_of(w, column) : scratch_->probs;
-      Eigen::Index predicted = 0;
-      if (options_.output == OutputKind::kBinary) {
-        predicted = probs(0, column) >= 0.5F ? 1 : 0;
-      } else {
-        probs.col(column).maxCoeff(&predicted);
-      }
-      correct += predicted == batch_y_[w] ? 1U : 0U;
+      correct += predicted_class(options_.output, probs, column) == batch_y_[w] ? 1U : 0U;
     }
     return correct;
   }
@@ -661,6 +700,7 @@ class EpochRunner {
   std::optional<ParallelBatch> parallel_;
   std::vector<float> batch_x_;
   std::vector<int> batch_y_;
+  std::vector<float> batch_t_;
 };
 
 }  // namespace
@@ -700,7 +740,7 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
     // The best epoch: the lowest validation loss, else the last.
     bool best = !has_validation;
     if (has_validation) {
-      const Evaluation v = evaluate_set(net, train.spec.frames, val_set.x, val_set.y,
+      const Evaluation v = evaluate_set(net, train.spec.frames, val_set.x, val_set.y, val_set.t,
                                         options.positive_weight, runner.scratch());
       report.validation_loss = v.loss;
       report.validation_accuracy = v.accuracy;

@@ -73,6 +73,9 @@ void normalise(const Normalisation& normalisation, std::vector<float>& features)
 
 // The class of a sample for an output kind: 0/1 (keep/change) or 0/1/2 (keep/left/right).
 int sample_class(const SampleInfo& info, OutputKind output);
+// The time output's target: the seconds to the crossing of an early-warning lane-change window,
+// NaN for the others (no target: the time output learns only from lane changes).
+float sample_seconds_to_crossing(const SampleInfo& info);
 
 // Keras' initialisation: Glorot-uniform input kernels, orthogonal recurrent kernels, zero biases
 // with the forget gate's at 1.
@@ -96,7 +99,8 @@ float scratch_probability(const TrainScratch& scratch, Eigen::Index w, Eigen::In
 std::vector<bool> relu_pattern(const TrainScratch& scratch);
 
 // The mean loss of a batch of normalised windows (binary: each lane-change window's weighted by
-// `positive_weight`) and, when `gradients` is given, its gradient with
+// `positive_weight`; a time output's Huber loss on `seconds_to_crossing`, one per window, NaN
+// where none, weighted 0.05) and, when `gradients` is given, its gradient with
 // respect to every weight (same shapes as `network`, overwritten). `dropout_rng` null: no dropout.
 // `dropout_masks`, when given, are used instead of drawing: one per LSTM layer, hidden x
 // (frames * batch) in time-major columns (step t, window w at t * batch + w), each entry 0 or
@@ -105,7 +109,7 @@ double loss_and_gradients(const LstmNetwork& network, Eigen::Index frames, const
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
                           LstmNetwork* gradients, TrainScratch& scratch,
                           const std::vector<Eigen::MatrixXf>* dropout_masks = nullptr,
-                          double positive_weight = 1.0);
+                          double positive_weight = 1.0, const float* seconds_to_crossing = nullptr);
 
 // Draws the dropout masks of a batch exactly as loss_and_gradients draws them from `rng`.
 std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& network, Eigen::Index frames,

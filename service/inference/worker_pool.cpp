@@ -139,7 +139,7 @@ class BatchServer {
 
   void fill_intent(const core::Model& model, const WindowRequest& r, const float* row, bool limited,
                    EgoDecisions& decisions, Intent& intent) const {
-    const bool directional = model.num_outputs() == 3;
+    const bool directional = model.num_classes() == 3;
     intent.ego_id = r.ego_id;
     intent.segment_id = r.segment_id;
     intent.source_time_ns = r.source_time_ns;
@@ -149,6 +149,7 @@ class BatchServer {
                                      static_cast<double>(intent.change_probability));
     intent.left_probability = directional ? row[1] : -1.0F;
     intent.right_probability = directional ? row[2] : -1.0F;
+    intent.seconds_to_crossing = model.seconds_to_crossing(row);
     core::Scene last = r.scenes.back();
     if (limited) apply_sensor_view(options_.sensor_view, last);
     std::uint8_t present = 0;

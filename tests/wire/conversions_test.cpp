@@ -164,6 +164,7 @@ TEST(Conversions, AnIntentInItsRos2MirrorHasEveryFieldAtItsPlaceWithItsValue) {
   LANECAST_SAME_PLACE(lanecast_LaneChangeIntent, Ros2, model_name);
   LANECAST_SAME_PLACE(lanecast_LaneChangeIntent, Ros2, feature_preset);
   LANECAST_SAME_PLACE(lanecast_LaneChangeIntent, Ros2, service_time_ns);
+  LANECAST_SAME_PLACE(lanecast_LaneChangeIntent, Ros2, seconds_to_crossing);
   lanecast_LaneChangeIntent intent{};
   intent.ego_id = 17;
   intent.frame = 1234;
@@ -172,6 +173,7 @@ TEST(Conversions, AnIntentInItsRos2MirrorHasEveryFieldAtItsPlaceWithItsValue) {
   intent.right_probability = -1.0F;
   copy_text("early-warning", intent.model_name);
   intent.service_time_ns = 987'654;
+  intent.seconds_to_crossing = 2.5F;
   const Ros2 ros2 = mirror<Ros2>(intent);
   EXPECT_EQ(ros2.ego_id, 17);
   EXPECT_EQ(ros2.frame, 1234);
@@ -180,6 +182,7 @@ TEST(Conversions, AnIntentInItsRos2MirrorHasEveryFieldAtItsPlaceWithItsValue) {
   EXPECT_EQ(ros2.right_probability, -1.0F);
   EXPECT_STREQ(ros2.model_name, "early-warning");
   EXPECT_EQ(ros2.service_time_ns, 987'654);
+  EXPECT_EQ(ros2.seconds_to_crossing, 2.5F);
 }
 
 TEST(Conversions, AStatusInItsRos2MirrorHasItsFiguresAtTheirPlaces) {

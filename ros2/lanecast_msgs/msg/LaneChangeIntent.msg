@@ -14,3 +14,4 @@ string<=31 model_version
 string<=23 feature_preset
 int64 state_written_ns  # DDS source timestamp of that ego state sample (its writer's wall clock): receipt minus this is the end-to-end latency
 int64 service_time_ns  # from receipt of that ego state to this intent's write
+float32 seconds_to_crossing  # the model's estimate of the seconds from source_time_ns to the crossing, should the ego change lane (meaningful while `change`); NaN when the model does not estimate it

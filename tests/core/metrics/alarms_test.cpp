@@ -28,7 +28,7 @@ Recording two_vehicles() {
 }
 
 AlarmTrack served(int id, int first, int last, std::vector<FrameRun> alarms) {
-  return {id, {{first, last}}, std::move(alarms), {}};
+  return {id, {{first, last}}, std::move(alarms), {}, {}};
 }
 
 TEST(Alarms, AnEarlyEpisodeDetectsTheChangeWithItsLeadTime) {
@@ -166,6 +166,37 @@ TEST(Alarms, AWarningNamesTheSideFavouredAtTheFirstFrameOfItsEpisode) {
     live.add(1, 5 + static_cast<int>(i), p[i] >= 0.6F, sides[i]);
   }
   EXPECT_EQ(live.tracks()[0].alarm_sides, wrong.alarm_sides);
+}
+
+// The seconds to the crossing a warning estimates are the ones at the first frame of its episode,
+// against the time from there to the crossing (frame 500: 2.4 s after frame 440).
+TEST(Alarms, AWarningsTimeToTheCrossingIsJudgedAtTheFirstFrameOfItsEpisode) {
+  const Recording r = two_vehicles();
+  const DecisionRule rule{0.6, 0.3, 1, 1};
+  std::vector<float> p(996, 0.1F);
+  for (int f = 440; f < 530; ++f) p[static_cast<std::size_t>(f - 5)] = 0.9F;
+  std::vector<float> seconds(p.size(), 9.0F);  // later frames of the episode do not count
+  seconds[440 - 5] = 2.1F;
+  const AlarmTrack offline = alarm_track(1, 5, p, rule, {}, seconds);
+  AlarmReport report = judge_alarms(r, std::span(&offline, 1));
+  ASSERT_EQ(report.lane_changes.size(), 1U);
+  EXPECT_DOUBLE_EQ(report.lane_changes[0].until_crossing_s, 2.4);
+  const std::vector<double> errors = report.time_errors_s();
+  ASSERT_EQ(errors.size(), 1U);
+  EXPECT_NEAR(errors[0], 0.3, 1e-6);
+  EXPECT_EQ(alarm_report_json(report, 1)["time_to_crossing_error_s"]["lane_changes"], 1);
+
+  AlarmTracker live;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    live.add(1, 5 + static_cast<int>(i), p[i] >= 0.6F, Side::kUnknown, seconds[i]);
+  }
+  EXPECT_EQ(live.tracks()[0].alarm_seconds, offline.alarm_seconds);
+
+  // A model without the estimate: none judged.
+  const AlarmTrack plain = alarm_track(1, 5, p, rule);
+  report = judge_alarms(r, std::span(&plain, 1));
+  EXPECT_TRUE(report.time_errors_s().empty());
+  EXPECT_TRUE(alarm_report_json(report, 1)["time_to_crossing_error_s"].is_null());
 }
 
 TEST(Alarms, BootstrapIntervalsBracketTheEstimate) {

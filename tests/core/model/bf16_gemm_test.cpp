@@ -97,11 +97,13 @@ TEST(Bf16, LstmForwardStaysWithinOneHundredthOfFp32) {
   }
 }
 
-// A window with an output inside (band, 1 - band) is recomputed in FP32; the others keep their
-// BF16 outputs untouched. The band is set to the batch's median so that both kinds occur.
+// A window with a class probability inside (band, 1 - band) is recomputed in FP32; the others
+// keep their BF16 outputs untouched (a time output, not a probability, does not count). The band
+// is set to the batch's median so that both kinds occur.
 TEST(Bf16, RecomputesTheUncertainWindowsInFp32) {
   if (!bf16_gemm_supported()) GTEST_SKIP() << "this CPU has no AVX512-BF16";
-  for (OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
+  for (OutputKind kind :
+       {OutputKind::kBinary, OutputKind::kThreeClass, OutputKind::kThreeClassTime}) {
     const LstmNetwork net = random_network(24, 128, 2, 32, Activation::kRelu, kind, 23);
     const std::optional<LstmBf16Weights> packed = pack_for_bf16(net);
     ASSERT_TRUE(packed.has_value());
@@ -118,7 +120,7 @@ TEST(Bf16, RecomputesTheUncertainWindowsInFp32) {
     // A window's distance from certainty: its output closest to 1/2, as min(p, 1 - p).
     auto margin = [&](const std::vector<float>& p, Eigen::Index w) {
       float best = 0.0F;
-      for (Eigen::Index c = 0; c < k; ++c) {
+      for (Eigen::Index c = 0; c < net.num_classes(); ++c) {
         const float v = p[static_cast<std::size_t>(w * k + c)];
         best = std::max(best, std::min(v, 1.0F - v));
       }

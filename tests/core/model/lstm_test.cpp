@@ -80,7 +80,8 @@ INSTANTIATE_TEST_SUITE_P(Activations, LstmForward,
                          ::testing::Values(Case{Activation::kTanh, OutputKind::kBinary},
                                            Case{Activation::kRelu, OutputKind::kBinary},
                                            Case{Activation::kTanh, OutputKind::kThreeClass},
-                                           Case{Activation::kRelu, OutputKind::kThreeClass}));
+                                           Case{Activation::kRelu, OutputKind::kThreeClass},
+                                           Case{Activation::kTanh, OutputKind::kThreeClassTime}));
 
 // A window's probabilities must not depend on where the caller's output buffer starts (Eigen's
 // scalar and vector exp differ in the last bits, and an unaligned destination mixes them). Large

@@ -61,10 +61,13 @@ TEST(ModelFile, KeepsItsDecisionRule) {
 }
 
 TEST(ModelFile, RoundTripsAndReplaysItsTestVectors) {
-  for (OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
+  for (OutputKind kind :
+       {OutputKind::kBinary, OutputKind::kThreeClass, OutputKind::kThreeClassTime}) {
     const ModelDefinition def = small_model(kind);
     Result<ModelDefinition> back = model_from_text(model_to_text(def));
     ASSERT_TRUE(back) << back.status().message();
+    EXPECT_EQ(back->network.output_kind, kind);
+    EXPECT_EQ(back->network.output.w, def.network.output.w);
     EXPECT_EQ(back->spec, def.spec);
     EXPECT_EQ(back->network.lstm[1].w_hh, def.network.lstm[1].w_hh);
     EXPECT_EQ(back->normalisation.std, def.normalisation.std);
@@ -73,6 +76,29 @@ TEST(ModelFile, RoundTripsAndReplaysItsTestVectors) {
     ASSERT_TRUE(model) << model.status().message();
     EXPECT_EQ((*model)->name(), "test-cacc");
   }
+}
+
+// The seconds to the crossing: the fourth output as it is (at least 0), beside a softmax over the
+// first three; NaN from a model without them.
+TEST(ModelFile, ReadsTheSecondsToTheCrossingFromTheTimeOutput) {
+  const std::shared_ptr<const Model> timed =
+      *Model::create(small_model(OutputKind::kThreeClassTime));
+  ASSERT_TRUE(timed->has_time_output());
+  EXPECT_EQ(timed->num_classes(), 3);
+  EXPECT_EQ(timed->num_outputs(), 4);
+  const float row[] = {0.2F, 0.5F, 0.3F, 2.75F};
+  EXPECT_FLOAT_EQ(timed->change_probability(row), 0.8F);
+  EXPECT_FLOAT_EQ(timed->seconds_to_crossing(row), 2.75F);
+  const float early[] = {0.9F, 0.05F, 0.05F, -0.4F};
+  EXPECT_FLOAT_EQ(timed->seconds_to_crossing(early), 0.0F);
+  const std::shared_ptr<const Model> plain = *Model::create(small_model(OutputKind::kThreeClass));
+  EXPECT_FALSE(plain->has_time_output());
+  EXPECT_TRUE(std::isnan(plain->seconds_to_crossing(row)));
+  // A softmax+linear layer must have four rows.
+  EXPECT_EQ(load_error(text_with(
+                small_model(OutputKind::kThreeClass),
+                [](nlohmann::json& j) { j["layers"][3]["activation"] = "softmax+linear"; })),
+            "layers[3].w: expected 4x8, got 3x8");
 }
 
 TEST(ModelFile, PredictNormalisesThenRunsTheNetwork) {
@@ -156,8 +182,8 @@ TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
       "normalisation.std: expected positive values");
   EXPECT_EQ(
       load_error(text_with(def, [](nlohmann::json& j) { j["layers"][3]["activation"] = "tanh"; })),
-      "layers[3].activation: expected 'sigmoid' (keep/change) or 'softmax' (keep/left/right), got "
-      "'tanh'");
+      "layers[3].activation: expected 'sigmoid' (keep/change), 'softmax' (keep/left/right) or "
+      "'softmax+linear' (keep/left/right and the seconds to the crossing), got 'tanh'");
   // The spec's features per frame must be what the network takes.
   EXPECT_EQ(
       load_error(text_with(def, [](nlohmann::json& j) { j["features"]["quantities"] = {"dp"}; })),

@@ -73,11 +73,13 @@ inline std::vector<double> naive_forward(const core::LstmNetwork& net, int frame
   for (double& v : hidden) v = std::max(0.0, v);
   std::vector<double> logits = dense(net.output, hidden);
   if (net.output_kind == core::OutputKind::kBinary) return {naive_sigmoid(logits[0])};
+  // Softmax over keep, left, right; a time output after them stays linear.
+  const std::size_t classes = 3;
   double m = logits[0];
-  for (double v : logits) m = std::max(m, v);
+  for (std::size_t c = 0; c < classes; ++c) m = std::max(m, logits[c]);
   double sum = 0.0;
-  for (double& v : logits) sum += (v = std::exp(v - m));
-  for (double& v : logits) v /= sum;
+  for (std::size_t c = 0; c < classes; ++c) sum += (logits[c] = std::exp(logits[c] - m));
+  for (std::size_t c = 0; c < classes; ++c) logits[c] /= sum;
   return logits;
 }
 

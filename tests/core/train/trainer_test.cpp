@@ -24,6 +24,7 @@ struct GradProblem {
   LstmNetwork net;
   std::vector<float> windows;
   std::vector<int> classes;
+  std::vector<float> seconds;  // time output: the lane changes' seconds to the crossing, else NaN
   double positive_weight = 1.0;
   TrainScratchPtr scratch = make_train_scratch();
 
@@ -48,11 +49,18 @@ struct GradProblem {
     for (Eigen::Index i = 0; i < kBatch; ++i)
       classes[static_cast<std::size_t>(i)] =
           static_cast<int>(i % (c.output == OutputKind::kBinary ? 2 : 3));
+    if (c.output == OutputKind::kThreeClassTime) {
+      // Errors on both sides of the Huber loss's 1 s.
+      for (const int y : classes) {
+        seconds.push_back(y == 0 ? std::nanf("") : static_cast<float>(rng.uniform(0.0, 4.0)));
+      }
+    }
   }
   // The loss, and the gradients into `grads` when given.
   double loss(LstmNetwork* grads = nullptr) {
     return loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
-                              grads, *scratch, nullptr, positive_weight);
+                              grads, *scratch, nullptr, positive_weight,
+                              seconds.empty() ? nullptr : seconds.data());
   }
 };
 
@@ -119,7 +127,9 @@ INSTANTIATE_TEST_SUITE_P(Networks, GradientCheck,
                                            GradCase{Activation::kRelu, OutputKind::kBinary},
                                            GradCase{Activation::kRelu, OutputKind::kBinary, 7.5},
                                            GradCase{Activation::kTanh, OutputKind::kThreeClass},
-                                           GradCase{Activation::kRelu, OutputKind::kThreeClass}));
+                                           GradCase{Activation::kRelu, OutputKind::kThreeClass},
+                                           GradCase{Activation::kTanh,
+                                                    OutputKind::kThreeClassTime}));
 
 TEST(Trainer, TheTrainingForwardPassIsTheInferencePass) {
   TrainOptions o;
