@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 
 #include "cli/dataset.hpp"
 #include "cli/logistic.hpp"
+#include "cli/spec_options.hpp"
 #include "core/data/lateral_statistics.hpp"
 #include "core/features/samples.hpp"
 #include "core/train/trainer.hpp"
@@ -40,38 +42,30 @@ std::string EarlyWarningRecipe::train_options() const {
   return b;
 }
 
-core::Result<core::FeatureSpec> early_warning_spec(std::string_view features) {
-  using enum core::Role;
-  using Q = core::Quantity;
-  using E = core::EgoQuantity;
-  core::FeatureSpec spec;
-  if (features == "cacc") {
-    spec.roles = {kLA, kLP, kPV, kRP, kRA, kRF, kFV, kLF};
-  } else if (features == "acc") {
-    spec.roles = {kLP, kPV, kRP};
-  } else {
-    return core::Status::invalid_argument("early warning: expected cacc or acc features, got '" +
-                                          std::string(features) + "'");
-  }
-  spec.preset = "custom";
-  spec.quantities = {Q::kDx, Q::kDy, Q::kDvx, Q::kDvy};
-  spec.missing = core::MissingEncoding::kMask;
-  spec.ego_quantities = {E::kLaneOffset, E::kVy,        E::kAy,
-                         E::kVx,         E::kAx,        E::kLanesLeft,
-                         E::kLanesRight, E::kIndicator, E::kIndicatorKnown};
-  // 1.6 s of history at the cost of 5 frames: long enough to see an indicator that has been on
-  // for a while (models/README.md compares it with 0.2 s).
-  spec.frames = 5;
-  spec.frame_stride = 10;
-  LANECAST_RETURN_IF_ERROR(spec.validate());
-  return spec;
-}
-
+// The recipe's features as `lanecast train` options: the one statement of them, which
+// early_warning_spec() parses. 1.6 s of history (5 frames 10 apart) at the cost of 5 frames: long
+// enough to see an indicator that has been on for a while (models/README.md compares it with
+// 0.2 s).
 std::string early_warning_spec_options(std::string_view features) {
   return std::string("--features ") + std::string(features) +
          " --quantities dx,dy,dvx,dvy --mask --ego "
          "lane_offset,vy,ay,vx,ax,lanes_left,lanes_right,indicator,indicator_known --frames 5 "
          "--frame-stride 10";
+}
+
+core::Result<core::FeatureSpec> early_warning_spec(std::string_view features) {
+  if (features != "cacc" && features != "acc") {
+    return core::Status::invalid_argument("early warning: expected cacc or acc features, got '" +
+                                          std::string(features) + "'");
+  }
+  std::vector<std::string> argv;
+  std::istringstream words(early_warning_spec_options(features));
+  for (std::string word; words >> word;) argv.push_back(word);
+  std::vector<OptionSpec> options;
+  append_spec_options(options);
+  core::Result<Args> args = Args::parse(argv, options);
+  if (!args) return args.status();
+  return spec_from_args(*args);
 }
 
 core::Result<TrainedWarning> train_early_warning(

@@ -69,5 +69,25 @@ TEST(EarlyWarningReport, SetsTheBaselinesAtTheRecallOfWarningsAheadAndJudgesTheG
   std::filesystem::remove_all(out);
 }
 
+// The recipe's features are what its option text says (the text the report prints to remake
+// models/default.json): the CACC arm reads all eight roles, the ACC arm the three ahead.
+TEST(EarlyWarningRecipe, ItsSpecIsItsOptionText) {
+  const core::Result<core::FeatureSpec> cacc = early_warning_spec("cacc");
+  ASSERT_TRUE(cacc) << cacc.status().message();
+  EXPECT_EQ(cacc->roles.size(), 8U);
+  EXPECT_EQ(cacc->frames, 5);
+  EXPECT_EQ(cacc->frame_stride, 10);
+  EXPECT_EQ(cacc->missing, core::MissingEncoding::kMask);
+  EXPECT_EQ(cacc->ego_quantities.size(), 9U);
+  EXPECT_EQ(cacc->features_per_frame(), 49);
+  EXPECT_EQ(cacc->preset, "custom");
+  const core::Result<core::FeatureSpec> acc = early_warning_spec("acc");
+  ASSERT_TRUE(acc) << acc.status().message();
+  const std::vector<core::Role> ahead = {core::Role::kLP, core::Role::kPV, core::Role::kRP};
+  EXPECT_EQ(acc->roles, ahead);
+  EXPECT_EQ(acc->quantities, cacc->quantities);
+  EXPECT_FALSE(early_warning_spec("following"));
+}
+
 }  // namespace
 }  // namespace lanecast::cli
