@@ -12,7 +12,8 @@
 #             (models/cacc.json); A_LOADGEN_FLAGS / B_LOADGEN_FLAGS (LOADGEN_FLAGS for both) the
 #             load generator's (e.g. a flood of new ids: --flood-ids-per-s 25000); A_PREFIX /
 #             B_PREFIX a command lanecastd runs under (e.g. "taskset -c 1").
-# The load:   LOADGEN the load generator (BUILD_A's), LOADGEN_PREFIX a command it runs under.
+# The load:   LOADGEN the load generator (BUILD_A's), LOADGEN_PREFIX a command it runs under;
+#             A_LOADGEN / B_LOADGEN one per side (each build's own, where their intent types differ).
 # Faults:     PAUSE_MS: stop (SIGSTOP) PAUSE_TARGET (service, loadgen or both) for PAUSE_MS every
 #             PAUSE_EVERY_S seconds (5), the first after PAUSE_EVERY_S; A_PAUSE_MS / B_PAUSE_MS for
 #             one side only (e.g. what a backlog leaves in memory, against a run without).
@@ -25,7 +26,7 @@
 # e.g.  FLAGS=--service.precision=int8 bash bench/ab.sh /tmp/before/build build/release 10
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -ge 2 ] || { sed -n '2,25p' "$0"; exit 2; }
+[ $# -ge 2 ] || { sed -n '2,26p' "$0"; exit 2; }
 build_a=$1
 build_b=$2
 pairs=${3:-6}
@@ -112,7 +113,12 @@ run() {  # run NAME BUILD MODEL PREFIX LOADGEN_FLAGS PAUSE_MS FLAGS...
     for _ in $(seq 100); do grep -q "writers matched" "$out/$name.fastdds" && break; sleep 0.1; done
   fi
   thread_cpu "$service" > "$out/$name.cpu0"
-  "${loadgen_prefix[@]}" "$loadgen" loadgen --vehicles "$vehicles" --duration "$duration" \
+  local generator=$loadgen
+  case $name in
+    *.a) generator=${A_LOADGEN:-$loadgen} ;;
+    *.b) generator=${B_LOADGEN:-$loadgen} ;;
+  esac
+  "${loadgen_prefix[@]}" "$generator" loadgen --vehicles "$vehicles" --duration "$duration" \
     --domain "$domain" "${loadgen_flags[@]}" --json "$out/$name.json" > "$out/$name.loadgen.txt" 2>&1 &
   local load=$!
   if [ -n "$pause_ms" ]; then

@@ -42,7 +42,8 @@ void replay_frames(const core::Recording& recording,
 
 std::vector<float> offline_probabilities(const core::Model& model,
                                          const core::RecordingScenes& scenes,
-                                         std::span<const WindowEnd> windows) {
+                                         std::span<const WindowEnd> windows,
+                                         std::vector<float>* seconds) {
   constexpr std::size_t kBatch = 256;
   const auto per_window = static_cast<std::size_t>(model.spec().features_per_window());
   const auto outputs = static_cast<std::size_t>(model.num_outputs());
@@ -51,6 +52,7 @@ std::vector<float> offline_probabilities(const core::Model& model,
   std::vector<float> out(kBatch * outputs);
   core::LstmWorkspace workspace = model.make_workspace(static_cast<Eigen::Index>(kBatch));
   std::vector<float> probabilities(windows.size(), std::numeric_limits<float>::quiet_NaN());
+  if (seconds != nullptr) seconds->assign(windows.size(), std::numeric_limits<float>::quiet_NaN());
   for (std::size_t first = 0; first < windows.size(); first += kBatch) {
     const std::size_t n = std::min(kBatch, windows.size() - first);
     for (std::size_t k = 0; k < n; ++k) {
@@ -61,7 +63,9 @@ std::vector<float> offline_probabilities(const core::Model& model,
     }
     model.predict(batch.data(), static_cast<Eigen::Index>(n), workspace, out.data());
     for (std::size_t k = 0; k < n; ++k) {
-      if (present[k]) probabilities[first + k] = model.change_probability(&out[k * outputs]);
+      if (!present[k]) continue;
+      probabilities[first + k] = model.change_probability(&out[k * outputs]);
+      if (seconds != nullptr) (*seconds)[first + k] = model.seconds_to_crossing(&out[k * outputs]);
     }
   }
   return probabilities;

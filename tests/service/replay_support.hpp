@@ -30,9 +30,11 @@ struct WindowEnd {
 
 // The offline pipeline's P(change) for each of `windows`: encoded from `scenes`, predicted in
 // batches (one window at a time would take most of a test's time in sanitizer builds). NaN for a
-// window the recording does not have (its ego absent over some of its frames).
+// window the recording does not have (its ego absent over some of its frames). `seconds`, when
+// given, receives each window's seconds to the crossing (core::Model::seconds_to_crossing).
 std::vector<float> offline_probabilities(const core::Model& model,
                                          const core::RecordingScenes& scenes,
-                                         std::span<const WindowEnd> windows);
+                                         std::span<const WindowEnd> windows,
+                                         std::vector<float>* seconds = nullptr);
 
 }  // namespace lanecast::service::testing

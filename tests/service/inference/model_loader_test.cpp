@@ -61,7 +61,7 @@ TEST_F(ModelLoaderTest, ADirectoryServesItsNewestValidFileAndReportsTheBrokenNew
 // What lanecastd serves by default, and the paper's models, load under the default requirements
 // (a window spanning more frames than the service keeps would be refused).
 TEST_F(ModelLoaderTest, EveryShippedModelLoadsUnderTheDefaultRequirements) {
-  for (const char* name : {"default.json", "cacc.json", "acc.json"}) {
+  for (const char* name : {"default.json", "early_warning_time.json", "cacc.json", "acc.json"}) {
     core::Result<ServedModel> served =
         load_served_model(fs::path(LANECAST_MODELS_DIR) / name, ModelRequirements{}, 1, nullptr);
     EXPECT_TRUE(served) << name << ": " << served.status().message();

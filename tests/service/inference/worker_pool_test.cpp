@@ -112,6 +112,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   SessionOptions session_options;
   session_options.window = {first->spec().frames, first->spec().frame_stride};
   SessionManager session(session_options);
+  session.set_geometry(1, core::LaneGeometry(rec.meta));  // for models that read lane offsets
   submitted = 0;
   submitted_before_swap = 0;
   int frame = 0;
@@ -180,6 +181,7 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
     const float offline = offline_probability[k];
     ASSERT_NEAR(r.intent.change_probability, offline, 1e-5);
     EXPECT_EQ(r.intent.change, static_cast<double>(offline) >= cacc->threshold());
+    EXPECT_TRUE(std::isnan(r.intent.seconds_to_crossing));  // a model without that output
     // In order per ego.
     auto [it, inserted] = last_time.try_emplace(r.intent.ego_id, r.intent.source_time_ns);
     if (!inserted) {
@@ -206,6 +208,28 @@ TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
   const std::vector<float> offline = offline_probabilities(*model, received);
   for (std::size_t k = 0; k < received.size(); ++k) {
     ASSERT_NEAR(received[k].intent.change_probability, offline[k], 1e-5)
+        << "ego " << received[k].intent.ego_id << " frame " << received[k].intent.frame;
+  }
+}
+
+// A model that estimates the seconds to the crossing: each intent carries the offline estimate of
+// the same window.
+TEST(WorkerPool, IntentsCarryTheModelsSecondsToTheCrossing) {
+  const auto model = shipped("early_warning_time.json");
+  ASSERT_TRUE(model->has_time_output());
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  const std::vector<Received> received = run(model, model, -1, 2, submitted, before);
+  ASSERT_EQ(received.size(), submitted);
+  ASSERT_GT(submitted, 100U);
+  const core::RecordingScenes scenes(small_recording(), core::RoleSource::kComputed);
+  std::vector<testing::WindowEnd> windows;
+  for (const Received& r : received) windows.push_back({r.intent.ego_id, r.intent.frame});
+  std::vector<float> seconds;
+  testing::offline_probabilities(*model, scenes, windows, &seconds);
+  for (std::size_t k = 0; k < received.size(); ++k) {
+    ASSERT_GE(received[k].intent.seconds_to_crossing, 0.0F);
+    ASSERT_NEAR(received[k].intent.seconds_to_crossing, seconds[k], 1e-4)
         << "ego " << received[k].intent.ego_id << " frame " << received[k].intent.frame;
   }
 }
