@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The early warning live from sources that lose states: for each build, a fresh lanecastd serving
-# models/default.json, the monitor scoring its intents per alarm against the recording, and
+# models/default.json (or LANECAST_MODEL), the monitor scoring its intents per alarm against the recording, and
 # `lanecast replay --drop-states SHARE` (each state not written with that probability, a
 # vehicle's first one always written) of a held-out recording at 10x. Prints, per build, the
 # monitor's figures (intents, recall, median lead, false alarms per vehicle-hour) and lanecastd's
@@ -15,6 +15,7 @@ share=${3:-0.01}
 minutes=${4:-6}
 data=${LANECAST_DATA:-data/sim}
 recording=${LANECAST_RECORDING:-13}  # location 1, which models/default.json never saw
+model=${LANECAST_MODEL:-models/default.json}
 lanecast=${builds[1]}/cli/lanecast  # the replay and monitor of the second build, for both
 for b in "${builds[@]}"; do
   [ -x "$b/service/lanecastd" ] || { echo "lossy_sources: no $b/service/lanecastd" >&2; exit 2; }
@@ -27,7 +28,7 @@ frames=$((minutes * 60 * 25))
 
 run() {  # run NAME BUILD
   local name=$1 build=$2
-  "$build/service/lanecastd" --model models/default.json --domain "$domain" --http-port -1 \
+  "$build/service/lanecastd" --model "$model" --domain "$domain" --http-port -1 \
     --instance "lossy-$name" > "$out/$name.lanecastd.log" 2>&1 &
   local service=$!
   pids+=("$service")
@@ -64,4 +65,8 @@ for side, build in zip('ab', builds):
               f"{a['false_alarms_per_vehicle_hour']:.2f} false alarms per vehicle-hour; windows "
               f"restarted {metric('lanecast_window_resets_total', m)}, frames bridged "
               f"{metric('lanecast_frames_bridged_total', m)}")
+        if a.get('time_to_crossing_error_s'):
+            t = a['time_to_crossing_error_s']
+            print(f"   the seconds to the crossing estimated at the warnings off by a median of "
+                  f"{t['p50']:.2f} s (p90 {t['p90']:.2f}) over {t['lane_changes']}")
 PY
