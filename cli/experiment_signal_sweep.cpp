@@ -30,19 +30,16 @@ struct SignalPoint {
   bool reported = true;  // false: the sources report no indicator (indicator share 0)
 };
 
-struct SweepInputs {
-  std::string model_path;
-  std::string out;
-  SweepRecordings recordings;
-  std::vector<double> leads;
-  std::vector<double> unfollowed;
-  std::vector<SignalPoint> points;
-};
-
 struct PointResult {
   SignalPoint point;
   core::LateralStatistics lateral;  // of the true tracks: the signals as drawn
   SweepScore score;
+};
+
+struct SweepPoints {
+  std::vector<double> leads;
+  std::vector<double> unfollowed;
+  std::vector<SignalPoint> points;
 };
 
 core::Result<std::vector<double>> values_of(const Args& args, const std::string& option, double low,
@@ -62,7 +59,7 @@ core::Result<std::vector<double>> values_of(const Args& args, const std::string&
 
 // One point per lead (the other assumptions at their defaults), one per unfollowed share that is
 // not the default (the lead at its default), and the default without an indicator.
-std::vector<SignalPoint> sweep_points(const SweepInputs& in) {
+std::vector<SignalPoint> sweep_points(const SweepPoints& in) {
   std::vector<SignalPoint> points;
   const core::SignallingMix defaults;
   for (const double lead : in.leads) {
@@ -80,15 +77,7 @@ std::vector<SignalPoint> sweep_points(const SweepInputs& in) {
   return points;
 }
 
-core::Result<SweepInputs> sweep_inputs(const Args& args) {
-  SweepInputs in;
-  in.model_path = *args.string("model", "");
-  in.out = *args.string("out", "");
-  if (in.model_path.empty()) return core::Status::invalid_argument("--model FILE is required");
-  if (in.out.empty()) return core::Status::invalid_argument("--out DIR is required");
-  core::Result<SweepRecordings> recordings = sweep_recordings_from(args);
-  if (!recordings) return recordings.status();
-  in.recordings = *recordings;
+core::Result<SweepPoints> sweep_points_of(const Args& args) {
   // The ranges `lanecast simulate` accepts.
   core::Result<std::vector<double>> leads =
       values_of(args, "signal-lead", 0.1, 10.0, {0.5, 1.0, 1.5, 3.0});
@@ -96,22 +85,21 @@ core::Result<SweepInputs> sweep_inputs(const Args& args) {
   core::Result<std::vector<double>> unfollowed =
       values_of(args, "unfollowed-signals", 0.0, 1.0, {0.0, 0.05, 0.15});
   if (!unfollowed) return unfollowed.status();
-  in.leads = *leads;
-  in.unfollowed = *unfollowed;
+  SweepPoints in{*leads, *unfollowed, {}};
   in.points = sweep_points(in);
   return in;
 }
 
-core::Result<PointResult> score_point(const core::Model& model, Sensing sensing,
-                                      const SweepInputs& in, const SignalPoint& point) {
+core::Result<PointResult> score_point(const SweepSetup& setup, const SignalPoint& point) {
   core::Result<std::vector<core::Recording>> truth = simulate_sweep(
-      in.recordings, [&point](core::RecordingPlan& plan) { plan.signalling = point.mix; });
+      setup.recordings, [&point](core::RecordingPlan& plan) { plan.signalling = point.mix; });
   if (!truth) return truth.status();
   std::vector<const core::Recording*> truth_ptrs;
   for (const core::Recording& r : *truth) truth_ptrs.push_back(&r);
+  Sensing sensing = setup.sensing;
   if (!point.reported) sensing.profile.indicator_share = 0.0;
   return PointResult{point, core::compute_lateral_statistics(truth_ptrs),
-                     score_sweep_point(model, sensing, *truth)};
+                     score_sweep_point(*setup.model, sensing, *truth)};
 }
 
 std::string point_label(const SignalPoint& p) {
@@ -120,14 +108,15 @@ std::string point_label(const SignalPoint& p) {
                            100.0 * p.mix.unfollowed_share);
 }
 
-std::string sweep_readme(const SweepInputs& in, const std::string& model_name,
+std::string sweep_readme(const SweepSetup& setup, const SweepPoints& in,
                          const std::vector<PointResult>& results) {
   std::string md = "# The warning against the turn indicator's assumptions\n\nMade by:\n\n```sh\n";
-  md += "lanecast experiment signal-sweep --model " + in.model_path + " --out " + in.out;
+  md += "lanecast experiment signal-sweep --model " + setup.model_path + " --out " + setup.out;
   for (const double v : in.leads) md += " --signal-lead " + core::format_text("%g", v);
   for (const double v : in.unfollowed) md += " --unfollowed-signals " + core::format_text("%g", v);
-  md += " \\\n  " + sweep_recording_flags(in.recordings) + "\n```\n\n";
-  md += "Model: `" + model_name + "` at its own decision rule. Data: " + describe(in.recordings) +
+  md += " \\\n  " + sweep_recording_flags(setup.recordings) + "\n```\n\n";
+  md += "Model: `" + setup.model->definition().name +
+        "` at its own decision rule. Data: " + describe(setup.recordings) +
         ", simulated at each point with the drivers' turn indicator drawn as `lanecast simulate "
         "--signal-lead L --unfollowed-signals U` draws it: L the median (log-normal, sigma 0.5) "
         "of how long before the lateral motion starts the 60% who signal early do so, U the "
@@ -145,7 +134,7 @@ std::string sweep_readme(const SweepInputs& in, const std::string& model_name,
   using Signal = core::LaneChangeMotion::Signal;
   for (const PointResult& r : results) {
     const core::AlarmReport& report = r.score.report;
-    const core::AlarmIntervals ci = core::bootstrap_intervals(report, in.recordings.seed);
+    const core::AlarmIntervals ci = core::bootstrap_intervals(report, setup.recordings.seed);
     md += "| " + point_label(r.point) + " | " +
           decimals(100.0 * r.lateral.signal_share(Signal::kBeforeOnset), 0) + " / " +
           decimals(100.0 * r.lateral.signal_share(Signal::kAfterOnset), 0) + " / " +
@@ -163,76 +152,49 @@ std::string sweep_readme(const SweepInputs& in, const std::string& model_name,
   return md;
 }
 
-nlohmann::json sweep_json(const SweepInputs& in, const std::string& model_name,
-                          const std::vector<PointResult>& results) {
+nlohmann::json sweep_json(const SweepSetup& setup, const std::vector<PointResult>& results) {
   nlohmann::json points = nlohmann::json::array();
   for (const PointResult& r : results) {
-    nlohmann::json point = sweep_score_json(r.score, in.recordings.seed);
+    nlohmann::json point = sweep_score_json(r.score, setup.recordings.seed);
     point["signal_lead_median_s"] = r.point.mix.lead_median_s;
     point["unfollowed_share"] = r.point.mix.unfollowed_share;
     point["indicator_reported"] = r.point.reported;
     point["measured_signal_before_onset_median_s"] = r.lateral.signal_lead_s.p50;
     points.push_back(std::move(point));
   }
-  const SweepRecordings& rec = in.recordings;
-  return {{"model", model_name},      {"location", rec.location},
-          {"first_id", rec.first_id}, {"recordings", rec.recordings},
-          {"minutes", rec.minutes},   {"seed", rec.seed},
-          {"points", points}};
+  return sweep_results_json(setup, "points", std::move(points));
 }
 
 }  // namespace
 
 int run_experiment_signal_sweep(const std::vector<std::string>& argv) {
-  std::vector<OptionSpec> options = {
-      {"model", true, "model file (required)"},
-      {"out", true, "folder for the report (required)"},
-      {"signal-lead", true,
-       "a median lead of the early signals over the lateral start, s, 0.1..10 (repeatable; "
-       "default 0.5, 1, 1.5 and 3)"},
-      {"unfollowed-signals", true,
-       "signals no lane change follows, per signalled lane change, 0..1 (repeatable; default 0, "
-       "0.05 and 0.15)"},
-  };
-  append_sweep_recording_options(options);
-  options.push_back({"help", false, "show this help"});
-  const std::string usage =
+  const SweepCommand command{
       "lanecast experiment signal-sweep --model M --out DIR [--signal-lead S]... "
-      "[--unfollowed-signals U]...";
-  core::Result<Args> args = Args::parse(argv, options);
-  if (!args) return fail("experiment", args.status(), kExitUsage);
-  if (args->has("help")) {
-    std::printf("%s", format_help(usage,
-                                  "A model's alarms on recordings simulated under several "
-                                  "assumptions about the turn indicator, and without it.",
-                                  options)
-                          .c_str());
-    return kExitOk;
-  }
-  core::Result<SweepInputs> in = sweep_inputs(*args);
+      "[--unfollowed-signals U]...",
+      "A model's alarms on recordings simulated under several assumptions about the turn "
+      "indicator, and without it.",
+      {{"signal-lead", true,
+        "a median lead of the early signals over the lateral start, s, 0.1..10 (repeatable; "
+        "default 0.5, 1, 1.5 and 3)"},
+       {"unfollowed-signals", true,
+        "signals no lane change follows, per signalled lane change, 0..1 (repeatable; default 0, "
+        "0.05 and 0.15)"}}};
+  int exit_code = kExitOk;
+  const std::optional<SweepSetup> setup = set_up_sweep(argv, command, exit_code);
+  if (!setup) return exit_code;
+  const core::Result<SweepPoints> in = sweep_points_of(setup->args);
   if (!in) return fail("experiment", in.status(), kExitUsage);
-  core::Result<std::shared_ptr<const core::Model>> model = core::load_model(in->model_path);
-  if (!model) return fail("experiment", model.status());
-  core::Result<Sensing> sensing = sensing_of_model((*model)->definition());
-  if (!sensing) return fail("experiment", sensing.status());
-
   std::vector<PointResult> results;
   for (const SignalPoint& point : in->points) {
-    core::Result<PointResult> r = score_point(**model, *sensing, *in, point);
+    core::Result<PointResult> r = score_point(*setup, point);
     if (!r) return fail("experiment", r.status());
     std::printf("%s: %s\n", point_label(point).c_str(),
-                core::format_alarm_report(r->score.report, in->recordings.seed).c_str());
+                core::format_alarm_report(r->score.report, setup->recordings.seed).c_str());
     std::fflush(stdout);
     results.push_back(std::move(*r));
   }
-  const std::string name = (*model)->definition().name;
-  if (const core::Status s = write_sweep_report(in->out, sweep_readme(*in, name, results),
-                                                sweep_json(*in, name, results));
-      !s.is_ok()) {
-    return fail("experiment", s);
-  }
-  std::printf("wrote %s/README.md and results.json\n", in->out.c_str());
-  return kExitOk;
+  return write_sweep_report(*setup, sweep_readme(*setup, *in, results),
+                            sweep_json(*setup, results));
 }
 
 }  // namespace lanecast::cli

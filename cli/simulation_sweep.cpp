@@ -1,5 +1,6 @@
 #include "cli/simulation_sweep.hpp"
 
+#include <cstdio>
 #include <filesystem>
 #include <utility>
 
@@ -128,19 +129,74 @@ std::string baseline_cell(const BaselineAt& baseline) {
          decimals(baseline.report.median_lead_s(), 2) + " s";
 }
 
-core::Status write_sweep_report(const std::string& out, const std::string& readme,
-                                const nlohmann::json& results) {
+std::optional<SweepSetup> set_up_sweep(const std::vector<std::string>& argv,
+                                       const SweepCommand& command, int& exit_code) {
+  std::vector<OptionSpec> options = {{"model", true, "model file (required)"},
+                                     {"out", true, "folder for the report (required)"}};
+  options.insert(options.end(), command.options.begin(), command.options.end());
+  append_sweep_recording_options(options);
+  options.push_back({"help", false, "show this help"});
+  core::Result<Args> args = Args::parse(argv, options);
+  if (!args) {
+    exit_code = fail("experiment", args.status(), kExitUsage);
+    return std::nullopt;
+  }
+  if (args->has("help")) {
+    std::printf("%s", format_help(command.usage, command.summary, options).c_str());
+    exit_code = kExitOk;
+    return std::nullopt;
+  }
+  SweepSetup setup{*args, *args->string("model", ""), *args->string("out", ""), {}, nullptr, {}};
+  core::Status status = core::Status::ok();
+  if (setup.model_path.empty()) status = core::Status::invalid_argument("--model FILE is required");
+  if (status.is_ok() && setup.out.empty()) {
+    status = core::Status::invalid_argument("--out DIR is required");
+  }
+  core::Result<SweepRecordings> recordings = sweep_recordings_from(*args);
+  if (status.is_ok()) status = recordings.status();
+  if (!status.is_ok()) {
+    exit_code = fail("experiment", status, kExitUsage);
+    return std::nullopt;
+  }
+  setup.recordings = *recordings;
+  core::Result<std::shared_ptr<const core::Model>> model = core::load_model(setup.model_path);
+  core::Result<Sensing> sensing =
+      model ? sensing_of_model((*model)->definition()) : core::Result<Sensing>(model.status());
+  if (!sensing) {
+    exit_code = fail("experiment", sensing.status());
+    return std::nullopt;
+  }
+  setup.model = *model;
+  setup.sensing = *sensing;
+  return setup;
+}
+
+nlohmann::json sweep_results_json(const SweepSetup& setup, const std::string& points_key,
+                                  nlohmann::json points) {
+  const SweepRecordings& r = setup.recordings;
+  return {{"model", setup.model->definition().name},
+          {"location", r.location},
+          {"first_id", r.first_id},
+          {"recordings", r.recordings},
+          {"minutes", r.minutes},
+          {"seed", r.seed},
+          {points_key, std::move(points)}};
+}
+
+int write_sweep_report(const SweepSetup& setup, const std::string& readme,
+                       const nlohmann::json& results) {
   std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) return core::Status::io_error(out + ": " + ec.message());
+  std::filesystem::create_directories(setup.out, ec);
+  if (ec) return fail("experiment", core::Status::io_error(setup.out + ": " + ec.message()));
   for (const auto& [file, text] :
        {std::pair{"README.md", readme}, std::pair{"results.json", results.dump(1) + "\n"}}) {
-    if (const core::Status s = core::write_file(std::filesystem::path(out) / file, text);
+    if (const core::Status s = core::write_file(std::filesystem::path(setup.out) / file, text);
         !s.is_ok()) {
-      return s;
+      return fail("experiment", s);
     }
   }
-  return core::Status::ok();
+  std::printf("wrote %s/README.md and results.json\n", setup.out.c_str());
+  return kExitOk;
 }
 
 }  // namespace lanecast::cli

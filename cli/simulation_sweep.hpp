@@ -6,6 +6,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,8 +64,32 @@ std::string false_alarm_cell(const core::AlarmReport& report, const core::AlarmI
 // "name: false alarms per vehicle-hour, median lead s"
 std::string baseline_cell(const BaselineAt& baseline);
 
-// Writes README.md and results.json into `out` (created when missing).
-core::Status write_sweep_report(const std::string& out, const std::string& readme,
-                                const nlohmann::json& results);
+// What every sweep command starts with: its arguments parsed (its own options between --model,
+// --out and the recordings'), the model, and the sensing the model was trained under.
+struct SweepSetup {
+  Args args;
+  std::string model_path;
+  std::string out;
+  SweepRecordings recordings;
+  std::shared_ptr<const core::Model> model;
+  Sensing sensing;
+};
+struct SweepCommand {
+  std::string usage;
+  std::string summary;              // the help's one line
+  std::vector<OptionSpec> options;  // the sweep's own
+};
+// Nothing when the command is done before it sweeps: `exit_code` then says how (0 after --help;
+// a bad argument or model file is printed, with its code).
+std::optional<SweepSetup> set_up_sweep(const std::vector<std::string>& argv,
+                                       const SweepCommand& command, int& exit_code);
+
+// The figures of a sweep as JSON: the model, the recordings, and each point's under `points_key`.
+nlohmann::json sweep_results_json(const SweepSetup& setup, const std::string& points_key,
+                                  nlohmann::json points);
+// Writes README.md and results.json into the setup's folder (created when missing) and says so;
+// the command's exit code.
+int write_sweep_report(const SweepSetup& setup, const std::string& readme,
+                       const nlohmann::json& results);
 
 }  // namespace lanecast::cli

@@ -306,7 +306,7 @@ double loss_of_logits(const LstmNetwork& net, const int* classes, const float* s
       const float predicted = s.logits(kTimeOutput, w);
       s.probs(kTimeOutput, w) = predicted;
       const float target = seconds != nullptr ? seconds[w] : std::nanf("");
-      loss += time_loss(predicted, target, b, d_logits(kTimeOutput, w));
+      loss += time_loss(static_cast<double>(predicted), target, b, d_logits(kTimeOutput, w));
     }
     if (net.output_kind == OutputKind::kBinary) {
       const auto z = static_cast<double>(s.logits(0, w));
