@@ -331,7 +331,8 @@ std::string readme(const EarlyWarningReport& r) {
   s += core::format_text(
       "Data: recordings of simulated location %d held out for testing (%s), validation %s (model "
       "selection and the decision rule), training %s. Every frame of every test vehicle is served, "
-      "as lanecastd serves it; alarms are scored as docs/evaluation.md defines them: an episode is "
+      "as lanecastd serves it; alarms are scored as docs/early-warning.md defines them: an episode "
+      "is "
       "a run of 'change' decisions (gaps under 0.5 s bridged), a lane change is detected when an "
       "episode covers a frame of the 5 s before its crossing (lead capped at 5 s), a false alarm "
       "overlaps no [crossing - 5 s, crossing + 1 s] of the vehicle, the last 5 s of a vehicle in "

@@ -1,6 +1,6 @@
 // lanecast experiment early-warning --data DIR... --out reports/early-warning: early warnings
 // scored as a fleet operator lives with them, per alarm on every frame of recordings of a location
-// the models never saw (docs/evaluation.md, "Scoring an early warning"). CACC and ACC feature sets
+// the models never saw (docs/early-warning.md, "Scoring per alarm"). CACC and ACC feature sets
 // under ideal sensing and under what each would sense (V2V messages, radar), beside the lateral
 // baselines and logistic regression at the same recall and at the same median lead; bootstrap
 // intervals, lead-time distributions, the false-alarm trade-off and calibration.

@@ -1,5 +1,5 @@
 // Scoring an early warning per alarm, as a user of a served model lives with it
-// (docs/evaluation.md, "Scoring an early warning"), rather than per frame:
+// (docs/early-warning.md, "Scoring per alarm"), rather than per frame:
 //  - an alarm episode is a maximal run of frames whose decision is "change", runs less than
 //    `bridge_s` apart joined;
 //  - a lane change is detected when an episode covers a frame of the `before_s` before its crossing
