@@ -70,18 +70,40 @@ Result<int> Args::integer(const std::string& name, int fallback, int min, int ma
   return v;
 }
 
+namespace {
+
+Result<double> checked_number(const std::string& name, const std::string& text, double min,
+                              double max) {
+  double v = 0.0;
+  if (!core::parse_double(text, v) || v < min || v > max) {
+    char range[96];
+    std::snprintf(range, sizeof range, "%g..%g", min, max);
+    return Status::invalid_argument("--" + name + ": expected a number in " + range + ", got '" +
+                                    text + "'");
+  }
+  return v;
+}
+
+}  // namespace
+
 Result<double> Args::number(const std::string& name, double fallback, double min,
                             double max) const {
   const auto it = values_.find(name);
   if (it == values_.end()) return fallback;
-  double v = 0.0;
-  if (!core::parse_double(it->second, v) || v < min || v > max) {
-    char range[96];
-    std::snprintf(range, sizeof range, "%g..%g", min, max);
-    return Status::invalid_argument("--" + name + ": expected a number in " + range + ", got '" +
-                                    it->second + "'");
+  return checked_number(name, it->second, min, max);
+}
+
+Result<std::vector<double>> Args::numbers(const std::string& name, std::vector<double> fallback,
+                                          double min, double max) const {
+  const std::vector<std::string> texts = all(name);
+  if (texts.empty()) return fallback;
+  std::vector<double> out;
+  for (const std::string& text : texts) {
+    Result<double> v = checked_number(name, text, min, max);
+    if (!v) return v.status();
+    out.push_back(*v);
   }
-  return v;
+  return out;
 }
 
 Result<std::uint64_t> Args::seed(const std::string& name, std::uint64_t fallback) const {

@@ -33,6 +33,10 @@ class Args {
   core::Result<int> integer(const std::string& name, int fallback, int min, int max) const;
   core::Result<double> number(const std::string& name, double fallback, double min,
                               double max) const;
+  // Every value of a repeatable numeric option, each checked as number() checks it; `fallback`
+  // when the option is not given.
+  core::Result<std::vector<double>> numbers(const std::string& name, std::vector<double> fallback,
+                                            double min, double max) const;
   core::Result<std::uint64_t> seed(const std::string& name, std::uint64_t fallback) const;
 
  private:

@@ -30,20 +30,6 @@ struct ShareResult {
   SweepScore score;
 };
 
-core::Result<std::vector<double>> shares_of(const Args& args) {
-  std::vector<double> shares;
-  for (const std::string& text : args.all("aborted-share")) {
-    double v = 0.0;
-    if (!core::parse_double(text, v) || !(v >= 0.0 && v <= 0.5)) {
-      return core::Status::invalid_argument("--aborted-share: expected a share in 0..0.5, got '" +
-                                            text + "'");
-    }
-    shares.push_back(v);
-  }
-  if (shares.empty()) shares = {0.0, 0.02, 0.05, 0.10};
-  return shares;
-}
-
 core::Result<ShareResult> score_share(const SweepSetup& setup, double share) {
   core::Result<std::vector<core::Recording>> truth =
       simulate_sweep(setup.recordings, [share](core::RecordingPlan& plan) {
@@ -123,7 +109,8 @@ int run_experiment_abort_sweep(const std::vector<std::string>& argv) {
   int exit_code = kExitOk;
   const std::optional<SweepSetup> setup = set_up_sweep(argv, command, exit_code);
   if (!setup) return exit_code;
-  const core::Result<std::vector<double>> shares = shares_of(setup->args);
+  const core::Result<std::vector<double>> shares =
+      setup->args.numbers("aborted-share", {0.0, 0.02, 0.05, 0.10}, 0.0, 0.5);
   if (!shares) return fail("experiment", shares.status(), kExitUsage);
   std::vector<ShareResult> results;
   for (const double share : *shares) {

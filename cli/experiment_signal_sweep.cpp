@@ -42,21 +42,6 @@ struct SweepPoints {
   std::vector<SignalPoint> points;
 };
 
-core::Result<std::vector<double>> values_of(const Args& args, const std::string& option, double low,
-                                            double high, std::vector<double> fallback) {
-  std::vector<double> out;
-  for (const std::string& text : args.all(option)) {
-    double v = 0.0;
-    if (!core::parse_double(text, v) || !(v >= low && v <= high)) {
-      return core::Status::invalid_argument("--" + option + ": expected a number in " +
-                                            core::format_text("%g..%g", low, high) + ", got '" +
-                                            text + "'");
-    }
-    out.push_back(v);
-  }
-  return out.empty() ? fallback : out;
-}
-
 // One point per lead (the other assumptions at their defaults), one per unfollowed share that is
 // not the default (the lead at its default), and the default without an indicator.
 std::vector<SignalPoint> sweep_points(const SweepPoints& in) {
@@ -80,10 +65,10 @@ std::vector<SignalPoint> sweep_points(const SweepPoints& in) {
 core::Result<SweepPoints> sweep_points_of(const Args& args) {
   // The ranges `lanecast simulate` accepts.
   core::Result<std::vector<double>> leads =
-      values_of(args, "signal-lead", 0.1, 10.0, {0.5, 1.0, 1.5, 3.0});
+      args.numbers("signal-lead", {0.5, 1.0, 1.5, 3.0}, 0.1, 10.0);
   if (!leads) return leads.status();
   core::Result<std::vector<double>> unfollowed =
-      values_of(args, "unfollowed-signals", 0.0, 1.0, {0.0, 0.05, 0.15});
+      args.numbers("unfollowed-signals", {0.0, 0.05, 0.15}, 0.0, 1.0);
   if (!unfollowed) return unfollowed.status();
   SweepPoints in{*leads, *unfollowed, {}};
   in.points = sweep_points(in);

@@ -89,11 +89,6 @@ void unregister_vehicles(dds_entity_t writer, const std::vector<int>& ids) {
 void write_frame(dds_entity_t writer, const core::Recording& recording, int f, std::int64_t time_ns,
                  const ReplayOptions& options, core::Rng& drops, ReplayReport& report) {
   const auto write = [&](std::uint32_t index) {
-    if (options.drop_share > 0.0 && recording.track(recording.rows[index].id).initial_frame != f &&
-        drops.uniform() < options.drop_share) {
-      ++report.dropped;
-      return;
-    }
     lanecast_VehicleState state{};
     wire::sample_to_wire(
         wire::sample_from_track_row(recording, recording.rows[index], time_ns, options.segment_id),
@@ -107,8 +102,14 @@ void write_frame(dds_entity_t writer, const core::Recording& recording, int f, s
   for (const std::uint32_t index : recording.frame_row_indexes(f)) {
     if (is_new(index)) write(index);
   }
+  // A lost state (ReplayOptions::drop_share) is never a vehicle's first.
+  const auto lost = [&] {
+    const bool drop = options.drop_share > 0.0 && drops.uniform() < options.drop_share;
+    if (drop) ++report.dropped;
+    return drop;
+  };
   for (const std::uint32_t index : recording.frame_row_indexes(f)) {
-    if (!is_new(index)) write(index);
+    if (!is_new(index) && !lost()) write(index);
   }
   dds_write_flush(writer);
 }

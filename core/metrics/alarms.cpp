@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 
 #include "core/features/samples.hpp"
 #include "core/random.hpp"
@@ -303,14 +304,28 @@ AlarmIntervals bootstrap_intervals(const AlarmReport& report, std::uint64_t seed
   return {interval_of(recall), interval_of(lead), interval_of(rate)};
 }
 
-// The estimates' errors at the warnings: how many, their median and 90th percentile (null when
+namespace {
+
+// The estimates' errors at the warnings: how many, their median and 90th percentile (none when
 // the model estimates none).
-nlohmann::json time_error_json(const AlarmReport& report) {
+struct TimeErrors {
+  std::size_t count = 0;
+  double p50 = 0.0;
+  double p90 = 0.0;
+};
+std::optional<TimeErrors> time_errors_of(const AlarmReport& report) {
   std::vector<double> errors = report.time_errors_s();
-  if (errors.empty()) return nullptr;
-  const double p50 = percentile(errors, 0.5);
-  return {{"lane_changes", errors.size()}, {"p50", p50}, {"p90", percentile(errors, 0.9)}};
+  if (errors.empty()) return std::nullopt;
+  return TimeErrors{errors.size(), percentile(errors, 0.5), percentile(errors, 0.9)};
 }
+
+nlohmann::json time_error_json(const AlarmReport& report) {
+  const std::optional<TimeErrors> t = time_errors_of(report);
+  if (!t) return nullptr;
+  return {{"lane_changes", t->count}, {"p50", t->p50}, {"p90", t->p90}};
+}
+
+}  // namespace
 
 nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed) {
   const AlarmIntervals ci = bootstrap_intervals(report, seed);
@@ -350,12 +365,11 @@ std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed) {
                   report.right_side(), report.sided(), 100.0 * report.side_accuracy());
     line += b;
   }
-  if (std::vector<double> errors = report.time_errors_s(); !errors.empty()) {
-    const double p50 = percentile(errors, 0.5);
+  if (const std::optional<TimeErrors> t = time_errors_of(report)) {
     std::snprintf(b, sizeof b,
                   ", the seconds to the crossing estimated at the warning off by a median of "
                   "%.2f s (p90 %.2f)",
-                  p50, percentile(errors, 0.9));
+                  t->p50, t->p90);
     line += b;
   }
   return line;

@@ -42,7 +42,7 @@ grep -q "^| 20% | " "$work/sweep/README.md" && [ -s "$work/sweep/results.json" ]
 check "experiment signal-sweep" "$lanecast" experiment signal-sweep --model "$work/warn.json" --out "$work/signals" --recordings 1 --minutes 1 --signal-lead 3 --unfollowed-signals 0.2
 grep -q "^| lead 3 s, unfollowed 5% | " "$work/signals/README.md" && grep -q "^| lead 1.5 s, unfollowed 20% | " "$work/signals/README.md" && grep -q "^| no indicator reported | " "$work/signals/README.md" && [ -s "$work/signals/results.json" ] || { echo "FAIL signal-sweep report"; failures=$((failures + 1)); }
 refuse "a signal lead of 0" 2 "signal-lead: expected a number in 0.1..10, got '0'" "$lanecast" experiment signal-sweep --model "$work/warn.json" --out "$work/never" --signal-lead 0
-refuse "an aborted share past 0.5" 2 "aborted-share: expected a share in 0..0.5, got '0.7'" "$lanecast" experiment abort-sweep --model "$work/warn.json" --out "$work/never" --aborted-share 0.7
+refuse "an aborted share past 0.5" 2 "aborted-share: expected a number in 0..0.5, got '0.7'" "$lanecast" experiment abort-sweep --model "$work/warn.json" --out "$work/never" --aborted-share 0.7
 check "plot a frame" "$lanecast" plot "$work/data" --recording 1 --frame 50 --out "$work/scene.svg"
 check "plot a track" "$lanecast" plot "$work/data" --recording 1 --track 3 --out "$work/track.svg"
 
