@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "cli/dataset.hpp"
 #include "core/roles/lanes.hpp"
 
 namespace lanecast::cli {
@@ -194,6 +195,24 @@ core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
     }
   }
   return best;
+}
+
+core::EpochScore warning_epoch_score(const core::FeatureSpec& spec,
+                                     const std::vector<const core::Recording*>& validation,
+                                     const core::SensingProfile& sensing,
+                                     const core::DecisionRule& shape, double budget,
+                                     std::vector<float> test_window, double min_recall) {
+  return [=](const core::LstmNetwork& network, const core::Normalisation& n) {
+    core::TrainResult epoch;
+    epoch.network = network;
+    epoch.normalisation = n;
+    const core::Result<std::shared_ptr<const core::Model>> model =
+        model_from_training(epoch, spec, test_window.data());
+    if (!model) return std::numeric_limits<double>::quiet_NaN();
+    const std::vector<RecordingScores> scores = scores_of(**model, validation, sensing);
+    const core::AlarmReport r = judge(scores, rule_for_budget(scores, shape, budget));
+    return r.recall() >= min_recall ? r.median_lead_s() : r.recall() - 1.0;
+  };
 }
 
 std::vector<CurvePoint> alarm_curve(const std::vector<RecordingScores>& scores,

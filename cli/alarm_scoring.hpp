@@ -15,6 +15,7 @@
 #include "core/metrics/alarms.hpp"
 #include "core/model/model.hpp"
 #include "core/sensing/sensing.hpp"
+#include "core/train/trainer.hpp"
 
 namespace lanecast::cli {
 
@@ -83,6 +84,19 @@ core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,
 // `budget` (the lowest such on threshold); the highest threshold tried when none does.
 core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
                                    const core::DecisionRule& shape, double budget);
+
+// The score an early warning's training epochs are chosen by (core::EpochScore): the epoch's
+// model scored on every frame of `validation` through the sensing profile's view, its rule of
+// `shape` for `budget` false alarms per vehicle-hour; that rule's median lead in seconds when its
+// recall reaches `min_recall`, else its recall - 1 (below any lead). So the epoch kept is the one
+// that warns earliest at the operating point it will be served at, which the validation loss
+// over windows does not measure. `test_window` (spec's features of one window) verifies each
+// epoch's model as a model file's test vector would.
+core::EpochScore warning_epoch_score(const core::FeatureSpec& spec,
+                                     const std::vector<const core::Recording*>& validation,
+                                     const core::SensingProfile& sensing,
+                                     const core::DecisionRule& shape, double budget,
+                                     std::vector<float> test_window, double min_recall = 0.9);
 
 // The trade-off of a score: recall, median lead and false alarms per vehicle-hour at each on
 // threshold of a grid (the rule's shape kept).

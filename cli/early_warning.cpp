@@ -35,10 +35,10 @@ std::string EarlyWarningRecipe::train_options() const {
   std::snprintf(b, sizeof b,
                 "--warning-horizon %g --stride %d --epochs %d --patience %d --batch %d --lr %g "
                 "--clip-norm %g --activation %s --classes %d --decision-k %d --decision-n %d "
-                "--decision-off %g",
+                "--decision-off %g --select-epoch %s",
                 horizon_s, stride, epochs, patience, batch, learning_rate, clip_norm,
                 activation == core::Activation::kRelu ? "relu" : "tanh", classes, shape.k, shape.n,
-                shape.off_threshold / shape.on_threshold);
+                shape.off_threshold / shape.on_threshold, select_by_lead ? "lead" : "loss");
   return b;
 }
 
@@ -86,7 +86,14 @@ core::Result<TrainedWarning> train_early_warning(
   to.clip_norm = recipe.clip_norm;
   to.activation = recipe.activation;
   to.output = recipe.classes == 3 ? core::OutputKind::kThreeClass : core::OutputKind::kBinary;
-  core::Result<core::TrainResult> trained = core::train_network(*train_set, &*val_set, to);
+  core::EpochScore score;
+  if (recipe.select_by_lead) {
+    const float* window = val_set->row(0);
+    score = warning_epoch_score(spec, validation, sensing, recipe.shape, budget,
+                                std::vector<float>(window, window + spec.features_per_window()));
+  }
+  core::Result<core::TrainResult> trained =
+      core::train_network(*train_set, &*val_set, to, {}, score);
   if (!trained) return trained.status();
   core::Result<std::shared_ptr<const core::Model>> model =
       model_from_training(*trained, spec, val_set->row(0));

@@ -33,6 +33,10 @@ struct EarlyWarningRecipe {
   // Keep, left, right: a warning names the side (the intent's left and right probabilities);
   // models/README.md compares it with two classes.
   int classes = 3;
+  // The epoch kept: the longest median lead on the validation recordings at the false-alarm
+  // budget's threshold (cli::warning_epoch_score), not the lowest validation loss, which kept an
+  // epoch-1 model for one seed in three (models/README.md).
+  bool select_by_lead = true;
   // The `lanecast train` options of this recipe (features and data aside).
   std::string train_options() const;
 };

@@ -54,6 +54,10 @@ std::vector<OptionSpec> train_options() {
       {"false-alarm-budget", true,
        "early warning: choose the decision threshold on the validation recordings, every frame, "
        "for at most this many false alarms per vehicle-hour (default: threshold 0.5)"},
+      {"select-epoch", true,
+       "early warning with --false-alarm-budget: keep the epoch of the lowest validation 'loss' "
+       "(default), or of the longest median 'lead' on the validation recordings at the budget's "
+       "threshold (recall >= 0.9), the operating point the model is served at"},
       {"decision-k", true, "decision rule: an alarm starts at k of the last n frames (default 1)"},
       {"decision-n", true, "decision rule: n, up to 32 (default 1)"},
       {"decision-off", true,
@@ -71,7 +75,8 @@ std::vector<OptionSpec> train_options() {
 struct WarningOptions {
   double horizon_s = 0.0;
   int stride = 5;
-  double budget = -1.0;  // false alarms per vehicle-hour; < 0: keep the threshold
+  double budget = -1.0;         // false alarms per vehicle-hour; < 0: keep the threshold
+  bool select_by_lead = false;  // the epoch kept: the validation lead at the budget, not the loss
   core::DecisionRule shape;
 };
 
@@ -94,6 +99,15 @@ core::Result<WarningOptions> warning_options(const Args& args) {
   if (*k > *n) return core::Status::invalid_argument("--decision-k: expected at most --decision-n");
   if (w.budget >= 0.0 && w.horizon_s <= 0.0) {
     return core::Status::invalid_argument("--false-alarm-budget needs --warning-horizon");
+  }
+  const std::string select = *args.string("select-epoch", "loss");
+  if (select != "loss" && select != "lead") {
+    return core::Status::invalid_argument("--select-epoch: expected loss or lead, got '" + select +
+                                          "'");
+  }
+  w.select_by_lead = select == "lead";
+  if (w.select_by_lead && w.budget < 0.0) {
+    return core::Status::invalid_argument("--select-epoch lead needs --false-alarm-budget");
   }
   return w;
 }
@@ -163,26 +177,36 @@ const char* output_name(core::OutputKind kind) {
 // Trains, printing a line per epoch unless quiet; the seconds it took in `seconds`.
 core::Result<core::TrainResult> train_printing(const core::SampleSet& train,
                                                const core::SampleSet& validation,
-                                               const core::TrainOptions& to, bool quiet,
+                                               const core::TrainOptions& to,
+                                               const core::EpochScore& score, bool quiet,
                                                double& seconds, std::size_t& windows_seen) {
   const auto started = std::chrono::steady_clock::now();
   auto last = started;
   core::Result<core::TrainResult> trained = core::train_network(
-      train, validation.size() > 0 ? &validation : nullptr, to, [&](const core::EpochReport& e) {
+      train, validation.size() > 0 ? &validation : nullptr, to,
+      [&](const core::EpochReport& e) {
         const auto now = std::chrono::steady_clock::now();
         const double epoch_s = std::chrono::duration<double>(now - last).count();
         const double total_s = std::chrono::duration<double>(now - started).count();
         last = now;
         windows_seen += e.windows;
         if (quiet) return;
+        // (A score below 0 is the recall - 1 of an epoch short of the recall: warning_epoch_score.)
+        char lead[48] = "";
+        if (std::isfinite(e.score)) {
+          std::snprintf(lead, sizeof lead,
+                        e.score >= 0.0 ? "  val lead %.2f s" : "  val recall %.3f",
+                        e.score >= 0.0 ? e.score : e.score + 1.0);
+        }
         std::printf(
-            "epoch %3d/%d  loss %.4f  acc %.2f%%  val loss %.4f  val acc %.2f%%  %.0f windows/s  "
+            "epoch %3d/%d  loss %.4f  acc %.2f%%  val loss %.4f  val acc %.2f%%%s  %.0f windows/s  "
             "ETA %.0f s%s\n",
             e.epoch, e.epochs, e.train_loss, 100 * e.train_accuracy, e.validation_loss,
-            100 * e.validation_accuracy, static_cast<double>(e.windows) / epoch_s,
+            100 * e.validation_accuracy, lead, static_cast<double>(e.windows) / epoch_s,
             total_s / e.epoch * (e.epochs - e.epoch), e.best ? "  *" : "");
         std::fflush(stdout);
-      });
+      },
+      score);
   seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   return trained;
 }
@@ -398,10 +422,23 @@ int run_train(const std::vector<std::string>& argv) {
   const core::SampleSet test = data->samples.subset(data->split.test);
   print_plan(*in, *data, train.size(), validation.size(), test.size());
 
+  const std::vector<const core::Recording*> validation_recordings =
+      recordings_of(data->recordings, data->split.validation_recordings);
+  core::EpochScore score;
+  if (in->warning.select_by_lead) {
+    if (validation.size() == 0) {
+      return fail("train", core::Status::failed_precondition(
+                               "--select-epoch lead scores the validation recordings: the split "
+                               "has no validation windows"));
+    }
+    score = warning_epoch_score(
+        in->spec, validation_recordings, in->sensing.profile, in->warning.shape, in->warning.budget,
+        std::vector<float>(validation.row(0), validation.row(0) + in->spec.features_per_window()));
+  }
   double train_s = 0.0;
   std::size_t windows_seen = 0;
-  core::Result<core::TrainResult> trained =
-      train_printing(train, validation, in->train, args->has("quiet"), train_s, windows_seen);
+  core::Result<core::TrainResult> trained = train_printing(
+      train, validation, in->train, score, args->has("quiet"), train_s, windows_seen);
   if (!trained) return fail("train", trained.status());
 
   // The model file: its network and provenance, test vectors, and the decision rule chosen on
@@ -425,8 +462,7 @@ int run_train(const std::vector<std::string>& argv) {
   core::Result<std::shared_ptr<const core::Model>> model = core::Model::create(def);
   if (!model) return fail("train", model.status());
   core::Result<core::DecisionRule> rule =
-      choose_decision(**model, recordings_of(data->recordings, data->split.validation_recordings),
-                      in->sensing, in->warning);
+      choose_decision(**model, validation_recordings, in->sensing, in->warning);
   if (!rule) return fail("train", rule.status());
   def.decision = *rule;
   model = core::Model::create(def);

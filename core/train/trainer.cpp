@@ -707,7 +707,8 @@ class EpochRunner {
 
 Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,
                                   const TrainOptions& options,
-                                  const std::function<void(const EpochReport&)>& on_epoch) {
+                                  const std::function<void(const EpochReport&)>& on_epoch,
+                                  const EpochScore& score) {
   LANECAST_RETURN_IF_ERROR(options.validate());
   if (train.size() == 0) return Status::failed_precondition("the training split is empty");
   use_one_blas_thread();
@@ -724,6 +725,7 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
   std::vector<std::size_t> order(train.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   double best_loss = std::numeric_limits<double>::infinity();
+  double best_score = -std::numeric_limits<double>::infinity();
   int since_best = 0;
   for (int epoch = 1; epoch <= options.epochs; ++epoch) {
     double loss_sum = 0.0;
@@ -737,15 +739,22 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
     report.train_accuracy = static_cast<double>(correct) / static_cast<double>(order.size());
     report.validation_loss = kNaN;
     report.validation_accuracy = kNaN;
-    // The best epoch: the lowest validation loss, else the last.
-    bool best = !has_validation;
+    report.score = kNaN;
+    // The best epoch: the highest score, else the lowest validation loss, else the last.
+    bool best = !has_validation && !score;
     if (has_validation) {
       const Evaluation v = evaluate_set(net, train.spec.frames, val_set.x, val_set.y, val_set.t,
                                         options.positive_weight, runner.scratch());
       report.validation_loss = v.loss;
       report.validation_accuracy = v.accuracy;
-      best = v.loss < best_loss;
+      best = !score && v.loss < best_loss;
       if (best) best_loss = v.loss;
+    }
+    if (score) {
+      report.score = score(net, result.normalisation);
+      // (The first epoch is kept whatever its score, so that a NaN never leaves none.)
+      best = report.score > best_score || result.best_epoch == 0;
+      if (best && report.score > best_score) best_score = report.score;
     }
     since_best = best ? 0 : since_best + 1;
     if (best) {

@@ -1,7 +1,8 @@
 // Training the paper's network: backpropagation through time on Eigen, binary cross-entropy (or
 // cross-entropy over keep/left/right), RMSprop with Keras' defaults, dropout after each LSTM layer
 // as in the paper's Keras model, normalisation fitted on the training split only, optional early
-// stopping on validation loss with the best-on-validation weights kept.
+// stopping on validation loss (or on a score the caller gives each epoch) with the best epoch's
+// weights kept.
 //
 // The trainer has no clock and prints nothing: it reports each epoch to a callback, and the CLI
 // measures time and prints.
@@ -31,7 +32,7 @@ struct TrainOptions {
   double rho = 0.9;
   double epsilon = 1e-7;
   double dropout = 0.2;  // after each LSTM layer
-  int patience = 0;      // epochs without a better validation loss before stopping; 0: never stop
+  int patience = 0;  // epochs without a better validation loss (or score) before stopping; 0: never
   std::uint64_t seed = 1;
   // Data-parallel: each batch is split over this many threads and their gradients summed. The
   // dropout masks are drawn as one thread draws them, so any count gives the one-thread result up
@@ -53,7 +54,8 @@ struct EpochReport {
   double train_accuracy = 0.0;
   double validation_loss = 0.0;      // NaN without validation data
   double validation_accuracy = 0.0;  // NaN without validation data
-  bool best = false;                 // the best validation loss so far (kept)
+  double score = 0.0;                // the epoch's EpochScore; NaN without one
+  bool best = false;                 // the best validation loss (or score) so far (kept)
   std::size_t windows = 0;           // training windows seen in the epoch
 };
 
@@ -115,9 +117,15 @@ double loss_and_gradients(const LstmNetwork& network, Eigen::Index frames, const
 std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& network, Eigen::Index frames,
                                                 Eigen::Index batch, double dropout, Rng& rng);
 
-// Trains on `train` (and early-stops / selects on `validation`, when given and not empty).
+// How good an epoch's weights are, higher better; when given, it chooses the kept epoch (and
+// counts the patience) instead of the validation loss.
+using EpochScore = std::function<double(const LstmNetwork&, const Normalisation&)>;
+
+// Trains on `train` (and early-stops / selects on `validation`, when given and not empty, or on
+// `score`).
 Result<TrainResult> train_network(const SampleSet& train, const SampleSet* validation,
                                   const TrainOptions& options,
-                                  const std::function<void(const EpochReport&)>& on_epoch = {});
+                                  const std::function<void(const EpochReport&)>& on_epoch = {},
+                                  const EpochScore& score = {});
 
 }  // namespace lanecast::core

@@ -29,6 +29,8 @@ grep -q "^alarms .*false alarms .* per vehicle-hour" "$work/out.txt" || { echo "
 grep -q "warned >= 1 s ahead: recall" "$work/out.txt" || { echo "FAIL evaluate: no recall of warnings 1 s ahead"; failures=$((failures + 1)); }
 check "train an early warning under v2v sensing" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 1 --units 8 --sensing v2v --false-alarm-budget 50 --decision-k 2 --decision-n 3 --decision-off 0.5 --validation-recordings 2 --test-recordings 3 --out "$work/warn.json" --quiet
 grep -q "decision rule chosen on validation" "$work/out.txt" || { echo "FAIL train: no rule chosen"; failures=$((failures + 1)); }
+check "train an early warning, the epoch chosen by its validation lead" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 2 --units 8 --false-alarm-budget 50 --select-epoch lead --validation-recordings 2 --test-recordings 3 --out "$work/warn_lead.json"
+grep -Eq "^epoch +2/2 .* val (lead [0-9.]+ s|recall [0-9.]+) " "$work/out.txt" || { echo "FAIL train: no validation lead per epoch"; cat "$work/out.txt"; failures=$((failures + 1)); }
 check "evaluate under the model's own sensing" "$lanecast" evaluate --model "$work/warn.json" --data "$work/data" --curve
 grep -q "sensing v2v" "$work/out.txt" && grep -q "the same recall" "$work/out.txt" || { echo "FAIL evaluate: sensing or baselines"; failures=$((failures + 1)); }
 check "experiment paper --quick" "$lanecast" experiment paper --data "$work/data" --out "$work/report" --quick
@@ -64,6 +66,8 @@ refuse "truncated model" 1 "not valid JSON" "$lanecast" evaluate --model "$work/
 refuse "unknown sensing" 2 "expected ideal, radar or v2v, got 'lidar'" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --sensing lidar
 refuse "a budget without a horizon" 2 "needs --warning-horizon" "$lanecast" train --data "$work/data" --false-alarm-budget 2 --out "$work/never.json"
 refuse "a test recording not in the data" 1 "test recording 9 is not in the data" "$lanecast" train --data "$work/data" --test-recordings 9 --epochs 1 --out "$work/never.json"
+refuse "an epoch chosen by an unknown measure" 2 "select-epoch: expected loss or lead, got 'auc'" "$lanecast" train --data "$work/data" --warning-horizon 3 --false-alarm-budget 2 --select-epoch auc --out "$work/never.json"
+refuse "an epoch chosen by lead without a budget" 2 "select-epoch lead needs --false-alarm-budget" "$lanecast" train --data "$work/data" --warning-horizon 3 --select-epoch lead --out "$work/never.json"
 refuse "k above n" 2 "decision-k" "$lanecast" train --data "$work/data" --warning-horizon 3 --decision-k 4 --decision-n 3 --out "$work/never.json"
 
 # The DDS clients' answers to bad input (no network needed: they fail before DDS starts).

@@ -1,5 +1,8 @@
 #include "core/train/trainer.hpp"
 
+#include <cmath>
+#include <limits>
+
 #include <gtest/gtest.h>
 
 #include "core/random.hpp"
@@ -265,6 +268,44 @@ TEST(Trainer, StopsEarlyAndKeepsTheBestEpoch) {
     EXPECT_GE(e.validation_loss,
               r->history[static_cast<std::size_t>(r->best_epoch - 1)].validation_loss);
   }
+}
+
+TEST(Trainer, AScoreChoosesTheKeptEpochAndCountsThePatience) {
+  const SampleSet train = separable_set(300, 3);
+  const SampleSet val = separable_set(100, 4);
+  TrainOptions o;
+  o.units = 8;
+  o.dense_units = 8;
+  o.epochs = 20;
+  o.learning_rate = 1e-2;
+  o.patience = 2;
+  // A score that peaks at the fourth epoch, whatever the losses do; the weights of that epoch are
+  // the ones kept, recognised by the first LSTM layer's input weights.
+  int calls = 0;
+  Eigen::MatrixXf fourth;
+  const EpochScore score = [&](const LstmNetwork& net, const Normalisation&) {
+    ++calls;
+    if (calls == 4) fourth = net.lstm[0].w_ih;
+    return -std::abs(calls - 4.0);
+  };
+  Result<TrainResult> r = train_network(train, &val, o, {}, score);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->best_epoch, 4);
+  EXPECT_TRUE(r->stopped_early);
+  EXPECT_EQ(r->history.size(), 6U);
+  EXPECT_EQ(r->network.lstm[0].w_ih, fourth);
+  EXPECT_EQ(r->history[3].score, 0.0);
+  EXPECT_TRUE(r->history[3].best);
+  EXPECT_TRUE(std::isfinite(r->history[3].validation_loss));  // still reported
+
+  // A score that is never a number keeps the first epoch rather than none.
+  const EpochScore nan = [](const LstmNetwork&, const Normalisation&) {
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  r = train_network(train, &val, o, {}, nan);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->best_epoch, 1);
+  EXPECT_EQ(r->history.size(), 3U);
 }
 
 TEST(Trainer, RejectsBadOptionsAndEmptyData) {
