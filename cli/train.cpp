@@ -366,6 +366,34 @@ core::Result<TrainInputs> train_inputs(const Args& args) {
   return TrainInputs{*dirs, *spec, *roles, *split, *only, *to, *warning, *sensing};
 }
 
+// The windows asked for: the paper's, or with --warning-horizon every `stride`-th at the natural
+// ratio.
+core::SampleOptions sample_options(const TrainInputs& in) {
+  core::SampleOptions so;
+  so.spec = in.spec;
+  so.roles = in.roles;
+  so.seed = in.train.seed;
+  so.warning_horizon_s = in.warning.horizon_s;
+  if (in.warning.horizon_s > 0.0) so.keep_stride_frames = in.warning.stride;
+  return so;
+}
+
+// What chooses the epoch kept: the validation loss (no score), or with --select-epoch lead the
+// validation recordings' lead at the budget's threshold.
+core::Result<core::EpochScore> epoch_score(const TrainInputs& in, const core::SampleSet& validation,
+                                           const std::vector<const core::Recording*>& recordings) {
+  if (!in.warning.select_by_lead) return core::EpochScore{};
+  if (validation.size() == 0) {
+    return core::Status::failed_precondition(
+        "--select-epoch lead scores the validation recordings: the split has no validation "
+        "windows");
+  }
+  const float* window = validation.row(0);
+  return warning_epoch_score(in.spec, recordings, in.sensing.profile, in.warning.shape,
+                             in.warning.budget,
+                             std::vector<float>(window, window + in.spec.features_per_window()));
+}
+
 void print_plan(const TrainInputs& in, const Dataset& data, std::size_t train,
                 std::size_t validation, std::size_t test) {
   std::printf(
@@ -409,13 +437,8 @@ int run_train(const std::vector<std::string>& argv) {
   core::Result<TrainInputs> in = train_inputs(*args);
   if (!in) return fail("train", in.status(), kExitUsage);
 
-  core::SampleOptions so;
-  so.spec = in->spec;
-  so.roles = in->roles;
-  so.seed = in->train.seed;
-  so.warning_horizon_s = in->warning.horizon_s;
-  if (in->warning.horizon_s > 0.0) so.keep_stride_frames = in->warning.stride;
-  core::Result<Dataset> data = load_dataset(in->dirs, in->only, in->sensing, so, in->split);
+  core::Result<Dataset> data =
+      load_dataset(in->dirs, in->only, in->sensing, sample_options(*in), in->split);
   if (!data) return fail("train", data.status());
   const core::SampleSet train = data->samples.subset(data->split.train);
   const core::SampleSet validation = data->samples.subset(data->split.validation);
@@ -424,21 +447,12 @@ int run_train(const std::vector<std::string>& argv) {
 
   const std::vector<const core::Recording*> validation_recordings =
       recordings_of(data->recordings, data->split.validation_recordings);
-  core::EpochScore score;
-  if (in->warning.select_by_lead) {
-    if (validation.size() == 0) {
-      return fail("train", core::Status::failed_precondition(
-                               "--select-epoch lead scores the validation recordings: the split "
-                               "has no validation windows"));
-    }
-    score = warning_epoch_score(
-        in->spec, validation_recordings, in->sensing.profile, in->warning.shape, in->warning.budget,
-        std::vector<float>(validation.row(0), validation.row(0) + in->spec.features_per_window()));
-  }
+  core::Result<core::EpochScore> score = epoch_score(*in, validation, validation_recordings);
+  if (!score) return fail("train", score.status());
   double train_s = 0.0;
   std::size_t windows_seen = 0;
   core::Result<core::TrainResult> trained = train_printing(
-      train, validation, in->train, score, args->has("quiet"), train_s, windows_seen);
+      train, validation, in->train, *score, args->has("quiet"), train_s, windows_seen);
   if (!trained) return fail("train", trained.status());
 
   // The model file: its network and provenance, test vectors, and the decision rule chosen on
