@@ -197,12 +197,18 @@ core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
   return best;
 }
 
-core::EpochScore warning_epoch_score(const core::FeatureSpec& spec,
-                                     const std::vector<const core::Recording*>& validation,
-                                     const core::SensingProfile& sensing,
-                                     const core::DecisionRule& shape, double budget,
-                                     std::vector<float> test_window, double min_recall) {
-  return [=](const core::LstmNetwork& network, const core::Normalisation& n) {
+core::Result<core::EpochScore> warning_epoch_score(
+    const core::SampleSet& windows, const std::vector<const core::Recording*>& validation,
+    const core::SensingProfile& sensing, const core::DecisionRule& shape, double budget,
+    double min_recall) {
+  if (windows.size() == 0) {
+    return core::Status::failed_precondition(
+        "choosing the epoch by validation lead (--select-epoch lead): the split has no "
+        "validation windows");
+  }
+  const core::FeatureSpec spec = windows.spec;
+  std::vector<float> test_window(windows.row(0), windows.row(0) + windows.row_size());
+  return core::EpochScore([=](const core::LstmNetwork& network, const core::Normalisation& n) {
     core::TrainResult epoch;
     epoch.network = network;
     epoch.normalisation = n;
@@ -212,7 +218,7 @@ core::EpochScore warning_epoch_score(const core::FeatureSpec& spec,
     const std::vector<RecordingScores> scores = scores_of(**model, validation, sensing);
     const core::AlarmReport r = judge(scores, rule_for_budget(scores, shape, budget));
     return r.recall() >= min_recall ? r.median_lead_s() : r.recall() - 1.0;
-  };
+  });
 }
 
 std::vector<CurvePoint> alarm_curve(const std::vector<RecordingScores>& scores,

@@ -90,13 +90,12 @@ core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
 // `shape` for `budget` false alarms per vehicle-hour; that rule's median lead in seconds when its
 // recall reaches `min_recall`, else its recall - 1 (below any lead). So the epoch kept is the one
 // that warns earliest at the operating point it will be served at, which the validation loss
-// over windows does not measure. `test_window` (spec's features of one window) verifies each
-// epoch's model as a model file's test vector would.
-core::EpochScore warning_epoch_score(const core::FeatureSpec& spec,
-                                     const std::vector<const core::Recording*>& validation,
-                                     const core::SensingProfile& sensing,
-                                     const core::DecisionRule& shape, double budget,
-                                     std::vector<float> test_window, double min_recall = 0.9);
+// over windows does not measure. `windows` are the validation windows (at least one): their spec
+// is the model's, and the first verifies each epoch's model as a model file's test vector would.
+core::Result<core::EpochScore> warning_epoch_score(
+    const core::SampleSet& windows, const std::vector<const core::Recording*>& validation,
+    const core::SensingProfile& sensing, const core::DecisionRule& shape, double budget,
+    double min_recall = 0.9);
 
 // The trade-off of a score: recall, median lead and false alarms per vehicle-hour at each on
 // threshold of a grid (the rule's shape kept).

@@ -86,14 +86,13 @@ core::Result<TrainedWarning> train_early_warning(
   to.clip_norm = recipe.clip_norm;
   to.activation = recipe.activation;
   to.output = recipe.classes == 3 ? core::OutputKind::kThreeClass : core::OutputKind::kBinary;
-  core::EpochScore score;
+  core::Result<core::EpochScore> score = core::EpochScore{};
   if (recipe.select_by_lead) {
-    const float* window = val_set->row(0);
-    score = warning_epoch_score(spec, validation, sensing, recipe.shape, budget,
-                                std::vector<float>(window, window + spec.features_per_window()));
+    score = warning_epoch_score(*val_set, validation, sensing, recipe.shape, budget);
   }
+  if (!score) return score.status();
   core::Result<core::TrainResult> trained =
-      core::train_network(*train_set, &*val_set, to, {}, score);
+      core::train_network(*train_set, &*val_set, to, {}, *score);
   if (!trained) return trained.status();
   core::Result<std::shared_ptr<const core::Model>> model =
       model_from_training(*trained, spec, val_set->row(0));

@@ -383,15 +383,8 @@ core::SampleOptions sample_options(const TrainInputs& in) {
 core::Result<core::EpochScore> epoch_score(const TrainInputs& in, const core::SampleSet& validation,
                                            const std::vector<const core::Recording*>& recordings) {
   if (!in.warning.select_by_lead) return core::EpochScore{};
-  if (validation.size() == 0) {
-    return core::Status::failed_precondition(
-        "--select-epoch lead scores the validation recordings: the split has no validation "
-        "windows");
-  }
-  const float* window = validation.row(0);
-  return warning_epoch_score(in.spec, recordings, in.sensing.profile, in.warning.shape,
-                             in.warning.budget,
-                             std::vector<float>(window, window + in.spec.features_per_window()));
+  return warning_epoch_score(validation, recordings, in.sensing.profile, in.warning.shape,
+                             in.warning.budget);
 }
 
 void print_plan(const TrainInputs& in, const Dataset& data, std::size_t train,
