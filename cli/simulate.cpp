@@ -28,6 +28,10 @@ const std::vector<OptionSpec> kSimulateOptions = {
     {"aborted-share", true,
      "share of started lane changes that turn back before the crossing, 0..0.5 (default 0.05; no "
      "published rate: sweep it)"},
+    {"uncaused-aborts", true,
+     "share of aborted lane changes with no cause in the traffic, 0..1 (default 1); the others "
+     "turn back from a closing gap, drawn in proportion to how hard the target lane's follower "
+     "would brake for the ego (no published figure)"},
     {"fragmented-share", true,
      "share of completed lane changes that pause part way, 0..1 (default 0.25, as measured on "
      "NGSIM)"},
@@ -56,6 +60,22 @@ core::Result<core::SignallingMix> signalling_mix(const Args& args) {
   return mix;
 }
 
+// The lane-change options: the shares of aborted and fragmented manoeuvres.
+core::Result<core::LaneChangeMix> lane_change_mix(const Args& args) {
+  core::LaneChangeMix mix;
+  core::Result<double> aborted = args.number("aborted-share", mix.aborted_share, 0.0, 0.5);
+  if (!aborted) return aborted.status();
+  core::Result<double> uncaused =
+      args.number("uncaused-aborts", mix.uncaused_abort_share, 0.0, 1.0);
+  if (!uncaused) return uncaused.status();
+  core::Result<double> fragmented = args.number("fragmented-share", mix.fragmented_share, 0.0, 1.0);
+  if (!fragmented) return fragmented.status();
+  mix.aborted_share = *aborted;
+  mix.uncaused_abort_share = *uncaused;
+  mix.fragmented_share = *fragmented;
+  return mix;
+}
+
 // One plan per recording from the options: the location's defaults, then what was given.
 core::Result<std::vector<core::RecordingPlan>> recording_plans(const Args& args) {
   core::Result<int> count = args.integer("recordings", 16, 1, 999);
@@ -66,16 +86,12 @@ core::Result<std::vector<core::RecordingPlan>> recording_plans(const Args& args)
   core::Result<int> lanes = args.integer("lanes", 0, 2, 3);
   core::Result<double> flow = args.number("flow", 0.0, 1.0, 8000.0);
   core::Result<double> trucks = args.number("truck-share", -1.0, 0.0, 1.0);
-  const core::LaneChangeMix mix_defaults;
-  core::Result<double> aborted = args.number("aborted-share", mix_defaults.aborted_share, 0.0, 0.5);
-  core::Result<double> fragmented =
-      args.number("fragmented-share", mix_defaults.fragmented_share, 0.0, 1.0);
+  core::Result<core::LaneChangeMix> mix = lane_change_mix(args);
   core::Result<double> warmup = args.number("warmup", 200.0, 0.0, 3600.0);
   core::Result<core::SignallingMix> signalling = signalling_mix(args);
-  for (const core::Status& s :
-       {count.status(), first_id.status(), seed.status(), minutes.status(), location.status(),
-        lanes.status(), flow.status(), trucks.status(), aborted.status(), fragmented.status(),
-        warmup.status(), signalling.status()}) {
+  for (const core::Status& s : {count.status(), first_id.status(), seed.status(), minutes.status(),
+                                location.status(), lanes.status(), flow.status(), trucks.status(),
+                                mix.status(), warmup.status(), signalling.status()}) {
     if (!s.is_ok()) return s;
   }
   double limit_kmh = 0.0;  // 0: by location
@@ -108,7 +124,7 @@ core::Result<std::vector<core::RecordingPlan>> recording_plans(const Args& args)
     if (*trucks >= 0.0) plan.simulation.truck_share = *trucks;
     if (limit_kmh < 0.0) plan.simulation.speed_limit_mps = -1.0;
     if (limit_kmh > 0.0) plan.simulation.speed_limit_mps = limit_kmh / 3.6;
-    plan.simulation.lane_change_mix = {*aborted, *fragmented};
+    plan.simulation.lane_change_mix = *mix;
     plan.signalling = *signalling;
     plan.record_indicator = !args.has("no-indicator");
     if (const core::Status s = plan.validate(); !s.is_ok()) return s;

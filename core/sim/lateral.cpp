@@ -25,6 +25,10 @@ constexpr double kLongest_s = 12.0;  // the published tail reaches ~12 s
 // A fragmented change moves as long as a complete one of the same draw, and pauses besides.
 constexpr double kFragmentedMoving = 1.0;
 
+// The mean over the default simulation's started lane changes of the extra braking they ask of the
+// target lane's follower (0 without one): 16 recordings, 8,388 lane changes started.
+constexpr double kMeanRearBrake_mps2 = 0.296;
+
 // In-lane drifts stay slower than the start of a lane change: their peak lateral speed is at most
 // this (what the measurement in core/data/lateral_statistics.hpp counts as a drift).
 constexpr double kDriftPeakSpeed_mps = 0.35;
@@ -95,10 +99,17 @@ double draw_lane_change_duration_s(VehicleClass vehicle_class, bool to_left, dou
   return std::clamp(std::exp(log_median + log_sd * rng.normal()), kShortest_s, kLongest_s);
 }
 
+double abort_probability(const LaneChangeMix& mix, double rear_brake_mps2) {
+  const double uncaused = mix.uncaused_abort_share;
+  const double weight =
+      uncaused + (1.0 - uncaused) * std::max(0.0, rear_brake_mps2) / kMeanRearBrake_mps2;
+  return std::min(1.0, mix.aborted_share * weight);
+}
+
 LaneChangeProfile draw_lane_change(VehicleClass vehicle_class, bool to_left, double speed_mps,
-                                   const LaneChangeMix& mix, Rng& rng) {
+                                   const LaneChangeMix& mix, double rear_brake_mps2, Rng& rng) {
   const double duration = draw_lane_change_duration_s(vehicle_class, to_left, speed_mps, rng);
-  if (rng.uniform() < mix.aborted_share) {
+  if (rng.uniform() < abort_probability(mix, rear_brake_mps2)) {
     // The start of a lane change (up to 30% of the way), then back: the centre stays in its
     // lane, away from the marking. Its time grows with the square root of the distance, as a
     // fragment's does.

@@ -65,15 +65,25 @@ class LaneChangeProfile {
 struct LaneChangeMix {
   double aborted_share = 0.05;     // of started lane changes (no published rate: a parameter)
   double fragmented_share = 0.25;  // of completed ones (NGSIM: 25.4%)
+  // Of aborted lane changes, the share with no cause in the traffic (no published figure: a
+  // parameter). The others turn back from a target-lane gap that is closing: they are drawn in
+  // proportion to how much harder the follower there would have to brake behind the ego.
+  double uncaused_abort_share = 1.0;
 };
+
+// The chance that a lane change turns back when it would make the target lane's follower brake
+// `rear_brake_mps2` harder than it does now (IDM; 0 without one). Its mean over the default
+// simulation's lane changes is `mix.aborted_share`; at most 1.
+double abort_probability(const LaneChangeMix& mix, double rear_brake_mps2);
 
 // The total duration of a lane change, log-normal (highD: cars median 5.55 s, trucks 6.08 s),
 // ~0.5 s shorter to the left than to the right, and shorter at higher speed.
 double draw_lane_change_duration_s(VehicleClass vehicle_class, bool to_left, double speed_mps,
                                    Rng& rng);
-// One manoeuvre: its kind drawn from `mix`, its duration from draw_lane_change_duration_s.
+// One manoeuvre: aborted at abort_probability, else its kind drawn from `mix`, its duration from
+// draw_lane_change_duration_s.
 LaneChangeProfile draw_lane_change(VehicleClass vehicle_class, bool to_left, double speed_mps,
-                                   const LaneChangeMix& mix, Rng& rng);
+                                   const LaneChangeMix& mix, double rear_brake_mps2, Rng& rng);
 
 // A driver's in-lane wander parameters (drawn once per driver).
 struct WanderParams {

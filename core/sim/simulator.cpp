@@ -49,9 +49,11 @@ Status SimulationConfig::validate() const {
   }
   const LaneChangeMix& mix = lane_change_mix;
   if (!(mix.aborted_share >= 0.0 && mix.aborted_share <= 0.5) ||
-      !(mix.fragmented_share >= 0.0 && mix.fragmented_share <= 1.0)) {
+      !(mix.fragmented_share >= 0.0 && mix.fragmented_share <= 1.0) ||
+      !(mix.uncaused_abort_share >= 0.0 && mix.uncaused_abort_share <= 1.0)) {
     return Status::invalid_argument(
-        "lane-change mix: expected an aborted share in [0, 0.5] and a fragmented share in [0, 1]");
+        "lane-change mix: expected an aborted share in [0, 0.5], a fragmented share in [0, 1] and "
+        "an uncaused share of aborts in [0, 1]");
   }
   return Status::ok();
 }
@@ -223,6 +225,7 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
   }
   int best = -1;
   double best_incentive = -kInf;
+  double best_rear_brake = 0.0;  // how much harder the target lane's follower would brake
   for (const int target : {a.lane + 1, a.lane - 1}) {
     if (target < 0 || target >= n) continue;
     // Trucks keep out of the leftmost lane of a three-lane carriageway (German traffic rules).
@@ -238,6 +241,7 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
         leader ? idm_acceleration(a.driver.idm, me.speed_mps, front_gap, leader->v.speed_mps)
                : idm_acceleration(a.driver.idm, me.speed_mps, kInf, 0.0);
     double new_follower_gain = 0.0;
+    double rear_brake = 0.0;
     if (follower != nullptr) {
       const double after =
           idm_acceleration(follower->driver.idm, follower->v.speed_mps, back_gap, me.speed_mps);
@@ -247,6 +251,7 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
                                     gap_between(follower->v, leader->v), leader->v.speed_mps)
                  : idm_acceleration(follower->driver.idm, follower->v.speed_mps, kInf, 0.0);
       new_follower_gain = after - before;
+      rear_brake = std::max(0.0, -new_follower_gain);
     }
     if (a_after < -a.driver.mobil.safe_decel_mps2) continue;
     const double ego_gain = a_after - a_now;
@@ -260,13 +265,14 @@ void Simulator::decide_lane_change(Direction& d, std::size_t index, double now) 
     if (incentive > best_incentive) {
       best_incentive = incentive;
       best = target;
+      best_rear_brake = rear_brake;
     }
   }
   if (best < 0) return;
   a.target_lane = best;
   a.change_start_s = now;
   a.change = draw_lane_change(a.driver.vehicle_class, best > a.lane, me.speed_mps,
-                              config_.lane_change_mix, rng_);
+                              config_.lane_change_mix, best_rear_brake, rng_);
   ++lane_changes_;
   if (!a.change.reaches_target()) ++lane_changes_aborted_;
 }

@@ -52,6 +52,7 @@ refuse "a warning lead past 5 s" 2 "warned-ahead" "$lanecast" evaluate --model "
 refuse "negative flow" 2 "flow" "$lanecast" simulate --out "$work/bad" --flow -5
 refuse "zero lanes" 2 "lanes" "$lanecast" simulate --out "$work/bad" --lanes 0
 refuse "truck share above 1" 2 "truck-share" "$lanecast" simulate --out "$work/bad" --truck-share 1.5
+refuse "an uncaused share of aborts above 1" 2 "uncaused-aborts: expected a number in 0..1, got '1.5'" "$lanecast" simulate --out "$work/bad" --uncaused-aborts 1.5
 refuse "non-empty output without --force" 2 "not empty" "$lanecast" simulate --out "$work/data"
 [ ! -e "$work/bad" ] || { echo "FAIL: a refused simulate wrote $work/bad"; failures=$((failures + 1)); }
 refuse "unknown option" 2 "unknown option '--colour'" "$lanecast" inspect "$work/data" --colour

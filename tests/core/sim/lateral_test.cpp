@@ -88,14 +88,31 @@ TEST(LaneChangeMix, DrawsEachKindAtItsShare) {
   int fragmented = 0;
   constexpr int kDraws = 20000;
   for (int i = 0; i < kDraws; ++i) {
-    const LaneChangeProfile p = draw_lane_change(VehicleClass::kCar, true, 30.0, mix, rng);
+    const LaneChangeProfile p = draw_lane_change(VehicleClass::kCar, true, 30.0, mix, 0.0, rng);
     aborted += p.kind() == LaneChangeProfile::Kind::kAborted ? 1 : 0;
     fragmented += p.kind() == LaneChangeProfile::Kind::kFragmented ? 1 : 0;
   }
   EXPECT_NEAR(aborted / static_cast<double>(kDraws), 0.1, 0.01);
   EXPECT_NEAR(fragmented / static_cast<double>(kDraws - aborted), 0.3, 0.015);
-  EXPECT_EQ(draw_lane_change(VehicleClass::kCar, true, 30.0, {0.0, 0.0}, rng).kind(),
+  EXPECT_EQ(draw_lane_change(VehicleClass::kCar, true, 30.0, {0.0, 0.0}, 2.0, rng).kind(),
             LaneChangeProfile::Kind::kComplete);
+}
+
+TEST(LaneChangeMix, CausedAbortsFollowTheBrakingTheTargetLanesFollowerWouldNeed) {
+  LaneChangeMix mix{0.05, 0.25, 1.0};
+  // Every abort uncaused: the same chance whatever the target lane holds.
+  EXPECT_DOUBLE_EQ(abort_probability(mix, 0.0), 0.05);
+  EXPECT_DOUBLE_EQ(abort_probability(mix, 3.0), 0.05);
+  // Every abort caused: none into a gap nobody has to brake for, more the harder the braking.
+  mix.uncaused_abort_share = 0.0;
+  EXPECT_DOUBLE_EQ(abort_probability(mix, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(abort_probability(mix, -1.0), 0.0);
+  EXPECT_NEAR(abort_probability(mix, 1.0), 2.0 * abort_probability(mix, 0.5), 1e-12);
+  EXPECT_DOUBLE_EQ(abort_probability(mix, 100.0), 1.0);
+  // A share in between: the uncaused part is the same for every lane change.
+  mix.uncaused_abort_share = 0.2;
+  EXPECT_DOUBLE_EQ(abort_probability(mix, 0.0), 0.01);
+  EXPECT_GT(abort_probability(mix, 1.0), 0.1);
 }
 
 TEST(LaneKeeping, WandersAroundItsPreferredOffsetWithinTheLimit) {

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+#include <vector>
+
 #include "core/data/highd_io.hpp"
 #include "core/sim/recorder.hpp"
 #include "core/sim/traffic_model.hpp"
@@ -132,6 +135,65 @@ TEST(Simulator, AbortedChangesKeepTheLaneAndCompletedOnesCrossOnce) {
   // Every completed change crosses once (those still under way at the end may not have yet).
   EXPECT_LE(static_cast<std::uint64_t>(flips), completed);
   EXPECT_GE(static_cast<std::uint64_t>(flips) + 60, completed);
+}
+
+// Aborted manoeuvres over 20 minutes, and how many started with no vehicle behind on the side
+// they moved to (within 150 m along the road and two lanes across).
+struct AbortCauses {
+  int aborted = 0;
+  int without_rear_vehicle = 0;
+};
+
+bool rear_vehicle_on_side(const std::vector<SimVehicle>& vehicles, const SimVehicle& ego) {
+  // The driver's left is +y on the upper carriageway (direction 1), -y on the lower.
+  const double left_y = ego.direction == 1 ? 1.0 : -1.0;
+  const double side = ego.changing_to_left ? left_y : -left_y;
+  for (const SimVehicle& v : vehicles) {
+    const double across = (v.y_m - ego.y_m) * side;
+    if (v.direction == ego.direction && v.s_m < ego.s_m && v.s_m > ego.s_m - 150.0 &&
+        across > 2.0 && across < 9.0) {
+      return true;
+    }
+  }
+  return false;
+}
+
+AbortCauses abort_causes(double uncaused_share) {
+  SimulationConfig c;
+  c.seed = 9;
+  c.lane_change_mix.aborted_share = 0.3;
+  c.lane_change_mix.uncaused_abort_share = uncaused_share;
+  Simulator sim(c);
+  std::map<std::uint64_t, std::pair<int, bool>> start;  // lane id, a vehicle behind on the side
+  AbortCauses out;
+  for (int i = 0; i < 25 * 60 * 20; ++i) {
+    sim.step();
+    for (const SimVehicle& v : sim.vehicles()) {
+      const auto it = start.find(v.id);
+      if (v.changing_lane && it == start.end()) {
+        start[v.id] = {v.lane_id, rear_vehicle_on_side(sim.vehicles(), v)};
+      } else if (!v.changing_lane && it != start.end()) {
+        if (v.lane_id == it->second.first) {
+          ++out.aborted;
+          if (!it->second.second) ++out.without_rear_vehicle;
+        }
+        start.erase(it);
+      }
+    }
+  }
+  return out;
+}
+
+// A caused abort turns back from a gap the target lane's follower would have to brake for: almost
+// always with a vehicle behind on that side (one further back asks very little braking, and a few
+// turn back from that). Uncaused ones also start into empty stretches.
+TEST(Simulator, CausedAbortsStartWithAVehicleBehindInTheTargetLane) {
+  const AbortCauses caused = abort_causes(0.0);
+  const AbortCauses uncaused = abort_causes(1.0);
+  ASSERT_GT(caused.aborted, 50);
+  ASSERT_GT(uncaused.aborted, 50);
+  EXPECT_LT(caused.without_rear_vehicle, caused.aborted / 10);
+  EXPECT_GT(uncaused.without_rear_vehicle, uncaused.aborted / 5);
 }
 
 }  // namespace
