@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -137,63 +139,63 @@ TEST(Simulator, AbortedChangesKeepTheLaneAndCompletedOnesCrossOnce) {
   EXPECT_GE(static_cast<std::uint64_t>(flips) + 60, completed);
 }
 
-// Aborted manoeuvres over 20 minutes, and how many started with no vehicle behind on the side
-// they moved to (within 150 m along the road and two lanes across).
-struct AbortCauses {
-  int aborted = 0;
-  int without_rear_vehicle = 0;
-};
-
-bool rear_vehicle_on_side(const std::vector<SimVehicle>& vehicles, const SimVehicle& ego) {
+// The gap in metres to the nearest vehicle behind on the side `ego` moves to (two lanes across at
+// most), at the frame each manoeuvre starts; infinity when there is none.
+// How fast the nearest vehicle behind on the side `ego` moves to (within 150 m along the road, two
+// lanes across at most) closes on it, in m/s; minus infinity when there is none.
+double rear_closing_speed(const std::vector<SimVehicle>& vehicles, const SimVehicle& ego) {
   // The driver's left is +y on the upper carriageway (direction 1), -y on the lower.
   const double left_y = ego.direction == 1 ? 1.0 : -1.0;
   const double side = ego.changing_to_left ? left_y : -left_y;
+  double gap = 150.0;
+  double closing = -std::numeric_limits<double>::infinity();
   for (const SimVehicle& v : vehicles) {
     const double across = (v.y_m - ego.y_m) * side;
-    if (v.direction == ego.direction && v.s_m < ego.s_m && v.s_m > ego.s_m - 150.0 &&
-        across > 2.0 && across < 9.0) {
-      return true;
+    if (v.direction == ego.direction && v.s_m < ego.s_m && ego.s_m - v.s_m < gap && across > 2.0 &&
+        across < 9.0) {
+      gap = ego.s_m - v.s_m;
+      closing = v.speed_mps - ego.speed_mps;
     }
   }
-  return false;
+  return closing;
 }
 
-AbortCauses abort_causes(double uncaused_share) {
+// The median over the aborted manoeuvres of 30 simulated minutes of rear_closing_speed at their
+// start.
+double median_rear_closing_of_aborts(double uncaused_share) {
   SimulationConfig c;
   c.seed = 9;
   c.lane_change_mix.aborted_share = 0.3;
   c.lane_change_mix.uncaused_abort_share = uncaused_share;
   Simulator sim(c);
-  std::map<std::uint64_t, std::pair<int, bool>> start;  // lane id, a vehicle behind on the side
-  AbortCauses out;
-  for (int i = 0; i < 25 * 60 * 20; ++i) {
+  std::map<std::uint64_t, std::pair<int, double>> start;  // lane id, rear closing speed
+  std::vector<double> closing;
+  for (int i = 0; i < 25 * 60 * 30; ++i) {
     sim.step();
     for (const SimVehicle& v : sim.vehicles()) {
       const auto it = start.find(v.id);
       if (v.changing_lane && it == start.end()) {
-        start[v.id] = {v.lane_id, rear_vehicle_on_side(sim.vehicles(), v)};
+        start[v.id] = {v.lane_id, rear_closing_speed(sim.vehicles(), v)};
       } else if (!v.changing_lane && it != start.end()) {
-        if (v.lane_id == it->second.first) {
-          ++out.aborted;
-          if (!it->second.second) ++out.without_rear_vehicle;
-        }
+        if (v.lane_id == it->second.first) closing.push_back(it->second.second);
         start.erase(it);
       }
     }
   }
-  return out;
+  EXPECT_GT(closing.size(), 80U);
+  if (closing.empty()) return 0.0;
+  std::nth_element(closing.begin(), closing.begin() + closing.size() / 2, closing.end());
+  return closing[closing.size() / 2];
 }
 
-// A caused abort turns back from a gap the target lane's follower would have to brake for: almost
-// always with a vehicle behind on that side (one further back asks very little braking, and a few
-// turn back from that). Uncaused ones also start into empty stretches.
-TEST(Simulator, CausedAbortsStartWithAVehicleBehindInTheTargetLane) {
-  const AbortCauses caused = abort_causes(0.0);
-  const AbortCauses uncaused = abort_causes(1.0);
-  ASSERT_GT(caused.aborted, 50);
-  ASSERT_GT(uncaused.aborted, 50);
-  EXPECT_LT(caused.without_rear_vehicle, caused.aborted / 10);
-  EXPECT_GT(uncaused.without_rear_vehicle, uncaused.aborted / 5);
+// A caused abort turns back from a gap the target lane's follower would have to brake for, most
+// often one coming up on the ego; uncaused ones start wherever lane changes do, most into a lane
+// whose traffic is slower than the ego.
+TEST(Simulator, CausedAbortsStartWithTheTargetLanesFollowerComingUp) {
+  const double caused = median_rear_closing_of_aborts(0.0);
+  const double uncaused = median_rear_closing_of_aborts(1.0);
+  EXPECT_GT(caused, uncaused + 4.0)
+      << "median closing speeds, m/s: caused " << caused << ", uncaused " << uncaused;
 }
 
 }  // namespace
