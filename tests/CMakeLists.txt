@@ -3,6 +3,8 @@ include(GoogleTest)
 
 # One test binary per source folder; CTest labels: unit, service (the service over DDS),
 # integration (processes, end to end), fuzz (tests/fuzz), perf (never in the default run).
+# The long script tests carry a COST (about their seconds under ASan), so that a fresh build's
+# first run, which has no timings yet, starts them first instead of last.
 function(lanecast_test_binary name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE lanecast_core lanecast_test_support GTest::gtest GTest::gtest_main)
@@ -64,7 +66,7 @@ set_tests_properties(core_has_no_clock PROPERTIES LABELS unit)
 
 # The lanecast command end to end on a small simulated dataset, and its answers to bad input.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:lanecast>)
-set_tests_properties(cli_end_to_end PROPERTIES LABELS integration TIMEOUT 600)
+set_tests_properties(cli_end_to_end PROPERTIES LABELS integration TIMEOUT 600 COST 100)
 
 # The service's pipeline logic (no DDS).
 add_library(lanecast_service_test_support STATIC service/replay_support.cpp)
@@ -204,7 +206,7 @@ if(TARGET intent_subscriber_fastdds)
                    $<TARGET_FILE:lanecastd> $<TARGET_FILE:lanecast>
                    $<TARGET_FILE:intent_subscriber_fastdds> $<TARGET_FILE:state_publisher_fastdds>
                    ${PROJECT_SOURCE_DIR})
-  set_tests_properties(fastdds_interop PROPERTIES LABELS integration TIMEOUT 180)
+  set_tests_properties(fastdds_interop PROPERTIES LABELS integration TIMEOUT 180 COST 40)
 endif()
 
 # Two hosts on a real network: network namespaces joined by a veth pair (root only, else skipped).
@@ -216,7 +218,7 @@ endif()
 add_test(NAME two_hosts
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/two_hosts_test.sh $<TARGET_FILE:lanecastd>
                  $<TARGET_FILE:lanecast> ${PROJECT_SOURCE_DIR} ${two_hosts_fastdds})
-set_tests_properties(two_hosts PROPERTIES LABELS timing TIMEOUT 180 SKIP_RETURN_CODE 77)
+set_tests_properties(two_hosts PROPERTIES LABELS timing TIMEOUT 180 SKIP_RETURN_CODE 77 COST 60)
 
 # Primary/standby failover with real processes (SIGKILL), over loopback DDS.
 lanecast_test_binary(service_failover_test service/failover_test.cpp)

@@ -15,7 +15,7 @@ function(lanecast_fuzzer name)
   add_test(NAME ${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer $<TARGET_FILE:${name}>
                    ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${runs})
-  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 300)
+  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 300 COST 20)
 endfunction()
 
 set(LANECAST_FUZZ_RUNS 20000 CACHE STRING "Fuzzer executions per target in the CTest regression")
