@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstddef>
 #include <limits>
 #include <map>
 #include <vector>
@@ -184,8 +185,9 @@ double median_rear_closing_of_aborts(double uncaused_share) {
   }
   EXPECT_GT(closing.size(), 80U);
   if (closing.empty()) return 0.0;
-  std::nth_element(closing.begin(), closing.begin() + closing.size() / 2, closing.end());
-  return closing[closing.size() / 2];
+  const auto middle = closing.begin() + static_cast<std::ptrdiff_t>(closing.size() / 2);
+  std::nth_element(closing.begin(), middle, closing.end());
+  return *middle;
 }
 
 // A caused abort turns back from a gap the target lane's follower would have to brake for, most
