@@ -13,6 +13,7 @@ int run_simulate(const std::vector<std::string>& args);
 int run_plot(const std::vector<std::string>& args);
 int run_train(const std::vector<std::string>& args);
 int run_evaluate(const std::vector<std::string>& args);
+int run_calibrate(const std::vector<std::string>& args);
 int run_experiment(const std::vector<std::string>& args);
 int run_replay(const std::vector<std::string>& args);
 int run_loadgen(const std::vector<std::string>& args);

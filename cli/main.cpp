@@ -23,6 +23,8 @@ constexpr Command kCommands[] = {
      "summarise highD-format recordings and their statistics"},
     {"train", lanecast::cli::run_train, "train the paper's LSTM into a self-verifying model file"},
     {"evaluate", lanecast::cli::run_evaluate, "a model's figures on held-out recordings"},
+    {"calibrate", lanecast::cli::run_calibrate,
+     "choose a model's decision rule again for a false-alarm budget on a site's recordings"},
     {"experiment", lanecast::cli::run_experiment,
      "reproduce the paper's experiments (experiment paper)"},
     {"plot", lanecast::cli::run_plot, "draw a frame of a recording, or a vehicle's track, as SVG"},

@@ -31,6 +31,12 @@ check "train an early warning under v2v sensing" "$lanecast" train --data "$work
 grep -q "decision rule chosen on validation" "$work/out.txt" || { echo "FAIL train: no rule chosen"; failures=$((failures + 1)); }
 check "train an early warning, the epoch chosen by its validation lead" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 2 --units 8 --false-alarm-budget 50 --select-epoch lead --validation-recordings 2 --test-recordings 3 --out "$work/warn_lead.json"
 grep -Eq "^epoch +2/2 .* val (lead [0-9.]+ s|recall [0-9.]+) " "$work/out.txt" || { echo "FAIL train: no validation lead per epoch"; cat "$work/out.txt"; failures=$((failures + 1)); }
+check "calibrate a model for a site" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --recording 1 --recording 4 --false-alarm-budget 30 --out "$work/warn_site.json"
+grep -q "^after  rule: on .* false alarms [0-9.]* per vehicle-hour" "$work/out.txt" || { echo "FAIL calibrate: no calibrated rule"; cat "$work/out.txt"; failures=$((failures + 1)); }
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); c=d['provenance']['calibration']; assert d['version'].endswith('-calibrated') and c['recordings']==[1,4] and c['false_alarm_budget']==30 and c['alarms']['false_alarms_per_vehicle_hour']<=30 and d['metrics']=={}" "$work/warn_site.json" || { echo "FAIL calibrate: the written model"; failures=$((failures + 1)); }
+check "evaluate the calibrated model" "$lanecast" evaluate --model "$work/warn_site.json" --data "$work/data"
+refuse "calibrate without a budget" 2 "false-alarm-budget B and --out FILE are required" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --out "$work/never.json"
+refuse "calibrate to a budget of 0" 2 "false-alarm-budget: expected a number in 0.01..1000" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --false-alarm-budget 0 --out "$work/never.json"
 check "evaluate under the model's own sensing" "$lanecast" evaluate --model "$work/warn.json" --data "$work/data" --curve
 grep -q "sensing v2v" "$work/out.txt" && grep -q "the same recall" "$work/out.txt" || { echo "FAIL evaluate: sensing or baselines"; failures=$((failures + 1)); }
 check "experiment paper --quick" "$lanecast" experiment paper --data "$work/data" --out "$work/report" --quick
