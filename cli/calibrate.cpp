@@ -44,25 +44,32 @@ void print_rule(const char* name, const core::DecisionRule& rule, const core::Al
               rule.off_threshold, rule.k, rule.n, core::format_alarm_report(report, seed).c_str());
 }
 
-// The rule of the model's shape for `budget` on `scores`; an error when the recordings judge no
-// lane change or no threshold keeps within the budget.
-core::Result<core::DecisionRule> calibrated_rule(const std::vector<RecordingScores>& scores,
-                                                 const core::DecisionRule& shape, double budget) {
-  const core::AlarmReport before = judge(scores, shape);
-  if (before.lane_changes.empty() || !(before.exposure_hours > 0.0)) {
+// The rule of the model's shape for `budget` on `scores`, with the figures under the model's rule
+// and under it; an error when the recordings judge no lane change or no threshold keeps within
+// the budget.
+struct Calibration {
+  core::DecisionRule rule;
+  core::AlarmReport before;
+  core::AlarmReport after;
+};
+core::Result<Calibration> calibrate(const std::vector<RecordingScores>& scores,
+                                    const core::DecisionRule& shape, double budget) {
+  Calibration c;
+  c.before = judge(scores, shape);
+  if (c.before.lane_changes.empty() || !(c.before.exposure_hours > 0.0)) {
     return core::Status::failed_precondition(
         "the recordings hold no lane change served for the whole of the 5 s before it: nothing "
         "to calibrate on");
   }
-  const core::DecisionRule rule = rule_for_budget(scores, shape, budget);
-  const core::AlarmReport after = judge(scores, rule);
-  if (!(after.false_alarms_per_hour() <= budget)) {
+  c.rule = rule_for_budget(scores, shape, budget);
+  c.after = judge(scores, c.rule);
+  if (!(c.after.false_alarms_per_hour() <= budget)) {
     return core::Status::failed_precondition(core::format_text(
         "no threshold of the rule's shape keeps within %g false alarms per vehicle-hour on these "
         "recordings (the highest raises %.2f)",
-        budget, after.false_alarms_per_hour()));
+        budget, c.after.false_alarms_per_hour()));
   }
-  return rule;
+  return c;
 }
 
 // The model with `rule`: the figures measured under the old rule no longer hold, so they move
@@ -146,25 +153,23 @@ int run_calibrate(const std::vector<std::string>& argv) {
               in->sensing.profile.name.c_str(), static_cast<unsigned long long>(in->sensing.seed));
 
   const std::vector<RecordingScores> scores = scores_of(*in->model, ptrs, in->sensing.profile);
-  core::Result<core::DecisionRule> rule = calibrated_rule(scores, def.decision, in->budget);
-  if (!rule) return fail("calibrate", rule.status());
+  core::Result<Calibration> c = calibrate(scores, def.decision, in->budget);
+  if (!c) return fail("calibrate", c.status());
   const std::uint64_t seed = def.provenance.value("seed", std::uint64_t{1});
-  const core::AlarmReport before = judge(scores, def.decision);
-  const core::AlarmReport after = judge(scores, *rule);
-  print_rule("before", def.decision, before, seed);
-  print_rule("after", *rule, after, seed);
+  print_rule("before", def.decision, c->before, seed);
+  print_rule("after", c->rule, c->after, seed);
 
   std::vector<int> ids;
   for (const core::Recording& r : *recordings) ids.push_back(r.meta.id);
   nlohmann::json calibration = {{"false_alarm_budget", in->budget},
                                 {"recordings", ids},
                                 {"sensing", in->sensing.to_json()},
-                                {"alarms_before", core::alarm_report_json(before, seed)},
-                                {"alarms", core::alarm_report_json(after, seed)}};
+                                {"alarms_before", core::alarm_report_json(c->before, seed)},
+                                {"alarms", core::alarm_report_json(c->after, seed)}};
   calibration["alarms_before"].erase("leads_s");
   calibration["alarms"].erase("leads_s");
   core::Result<std::shared_ptr<const core::Model>> calibrated = core::Model::create(
-      with_rule(def, *rule, std::move(calibration), *args->string("version", "")));
+      with_rule(def, c->rule, std::move(calibration), *args->string("version", "")));
   if (!calibrated) return fail("calibrate", calibrated.status());
   if (const core::Status s = core::save_model((*calibrated)->definition(), in->out); !s.is_ok()) {
     return fail("calibrate", s);
