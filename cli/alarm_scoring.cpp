@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "cli/dataset.hpp"
+#include "core/data/number_text.hpp"
 #include "core/roles/lanes.hpp"
 
 namespace lanecast::cli {
@@ -129,6 +130,13 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
 
 double baseline_value(double score) { return score / (1.0 - score); }
 
+nlohmann::json rule_json(const core::DecisionRule& rule) {
+  return {{"threshold", rule.on_threshold},
+          {"off_threshold", rule.off_threshold},
+          {"k", rule.k},
+          {"n", rule.n}};
+}
+
 core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::DecisionRule& rule,
                         const core::AlarmOptions& options) {
   core::AlarmReport report;
@@ -195,6 +203,26 @@ core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
     }
   }
   return best;
+}
+
+core::Result<RuleCalibration> calibrate_rule(const std::vector<RecordingScores>& scores,
+                                             const core::DecisionRule& rule, double budget) {
+  RuleCalibration c;
+  c.before = judge(scores, rule);
+  if (c.before.lane_changes.empty() || !(c.before.exposure_hours > 0.0)) {
+    return core::Status::failed_precondition(
+        "the recordings hold no lane change served for the whole of the 5 s before it: nothing "
+        "to calibrate on");
+  }
+  c.rule = rule_for_budget(scores, rule, budget);
+  c.after = judge(scores, c.rule);
+  if (!(c.after.false_alarms_per_hour() <= budget)) {
+    return core::Status::failed_precondition(core::format_text(
+        "no threshold of the rule's shape keeps within %g false alarms per vehicle-hour on these "
+        "recordings (the highest raises %.2f)",
+        budget, c.after.false_alarms_per_hour()));
+  }
+  return c;
 }
 
 core::Result<core::EpochScore> warning_epoch_score(

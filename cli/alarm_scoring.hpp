@@ -66,6 +66,9 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
 // A score back in the baseline's own unit (m/s or m).
 double baseline_value(double score);
 
+// A decision rule in the reports' JSON: threshold, off_threshold, k, n.
+nlohmann::json rule_json(const core::DecisionRule& rule);
+
 // The alarm figures of `scores` under `rule`, over every recording.
 core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::DecisionRule& rule,
                         const core::AlarmOptions& options = {});
@@ -84,6 +87,17 @@ core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,
 // `budget` (the lowest such on threshold); the highest threshold tried when none does.
 core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
                                    const core::DecisionRule& shape, double budget);
+
+// A rule chosen again for `budget` on recordings of a site (rule_for_budget), with the figures
+// there under the rule it replaces and under it; an error when the recordings judge no lane
+// change or no threshold of the rule's shape keeps within the budget.
+struct RuleCalibration {
+  core::DecisionRule rule;
+  core::AlarmReport before;
+  core::AlarmReport after;
+};
+core::Result<RuleCalibration> calibrate_rule(const std::vector<RecordingScores>& scores,
+                                             const core::DecisionRule& rule, double budget);
 
 // The score an early warning's training epochs are chosen by (core::EpochScore): the epoch's
 // model scored on every frame of `validation` through the sensing profile's view, its rule of

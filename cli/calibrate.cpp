@@ -3,7 +3,6 @@
 // false alarms per vehicle-hour at a threshold depends on the traffic (how often drivers start a
 // lane change, or something like one), so a threshold chosen on the training's validation
 // recordings need not hold the budget elsewhere; the network is unchanged.
-#include <cmath>
 #include <cstdio>
 
 #include "cli/alarm_scoring.hpp"
@@ -11,7 +10,6 @@
 #include "cli/common.hpp"
 #include "cli/dataset.hpp"
 #include "core/data/highd_io.hpp"
-#include "core/data/number_text.hpp"
 #include "core/model/model.hpp"
 
 namespace lanecast::cli {
@@ -33,43 +31,10 @@ std::vector<OptionSpec> calibrate_options() {
   return o;
 }
 
-nlohmann::json rule_json(const core::DecisionRule& r) {
-  return {
-      {"threshold", r.on_threshold}, {"off_threshold", r.off_threshold}, {"k", r.k}, {"n", r.n}};
-}
-
 void print_rule(const char* name, const core::DecisionRule& rule, const core::AlarmReport& report,
                 std::uint64_t seed) {
   std::printf("%-6s rule: on %.4f, off %.4f, %d of %d frames: %s\n", name, rule.on_threshold,
               rule.off_threshold, rule.k, rule.n, core::format_alarm_report(report, seed).c_str());
-}
-
-// The rule of the model's shape for `budget` on `scores`, with the figures under the model's rule
-// and under it; an error when the recordings judge no lane change or no threshold keeps within
-// the budget.
-struct Calibration {
-  core::DecisionRule rule;
-  core::AlarmReport before;
-  core::AlarmReport after;
-};
-core::Result<Calibration> calibrate(const std::vector<RecordingScores>& scores,
-                                    const core::DecisionRule& shape, double budget) {
-  Calibration c;
-  c.before = judge(scores, shape);
-  if (c.before.lane_changes.empty() || !(c.before.exposure_hours > 0.0)) {
-    return core::Status::failed_precondition(
-        "the recordings hold no lane change served for the whole of the 5 s before it: nothing "
-        "to calibrate on");
-  }
-  c.rule = rule_for_budget(scores, shape, budget);
-  c.after = judge(scores, c.rule);
-  if (!(c.after.false_alarms_per_hour() <= budget)) {
-    return core::Status::failed_precondition(core::format_text(
-        "no threshold of the rule's shape keeps within %g false alarms per vehicle-hour on these "
-        "recordings (the highest raises %.2f)",
-        budget, c.after.false_alarms_per_hour()));
-  }
-  return c;
 }
 
 // The model with `rule`: the figures measured under the old rule no longer hold, so they move
@@ -147,13 +112,12 @@ int run_calibrate(const std::vector<std::string>& argv) {
   core::Result<std::vector<core::Recording>> recordings = core::read_recordings(in->dirs, in->only);
   if (!recordings) return fail("calibrate", recordings.status());
   apply_sensing(in->sensing, *recordings);
-  std::vector<const core::Recording*> ptrs;
-  for (const core::Recording& r : *recordings) ptrs.push_back(&r);
+  const std::vector<const core::Recording*> ptrs = pointers_to(*recordings);
   std::printf("%zu recordings, sensing %s (seed %llu)\n", ptrs.size(),
               in->sensing.profile.name.c_str(), static_cast<unsigned long long>(in->sensing.seed));
 
   const std::vector<RecordingScores> scores = scores_of(*in->model, ptrs, in->sensing.profile);
-  core::Result<Calibration> c = calibrate(scores, def.decision, in->budget);
+  core::Result<RuleCalibration> c = calibrate_rule(scores, def.decision, in->budget);
   if (!c) return fail("calibrate", c.status());
   const std::uint64_t seed = def.provenance.value("seed", std::uint64_t{1});
   print_rule("before", def.decision, c->before, seed);

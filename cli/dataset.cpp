@@ -166,10 +166,14 @@ core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dir
   return d;
 }
 
-std::vector<const core::Recording*> ExperimentInputs::pointers() const {
+std::vector<const core::Recording*> pointers_to(const std::vector<core::Recording>& recordings) {
   std::vector<const core::Recording*> ptrs;
   for (const core::Recording& r : recordings) ptrs.push_back(&r);
   return ptrs;
+}
+
+std::vector<const core::Recording*> ExperimentInputs::pointers() const {
+  return pointers_to(recordings);
 }
 
 core::Result<ExperimentInputs> experiment_inputs(const Args& args, int default_epochs,

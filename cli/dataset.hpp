@@ -56,6 +56,9 @@ core::Result<Dataset> load_dataset(const std::vector<std::filesystem::path>& dir
                                    core::SampleOptions sample_options,
                                    const core::SplitOptions& split_options);
 
+// Each recording's address, for the functions that take a selection of recordings.
+std::vector<const core::Recording*> pointers_to(const std::vector<core::Recording>& recordings);
+
 // What both experiments read from their options: --out, --quick, --epochs, --seed and the data
 // options; the recordings are loaded.
 struct ExperimentInputs {

@@ -6,6 +6,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -100,6 +101,19 @@ core::Result<std::vector<RecordingScores>> logistic_scores(
 // The baselines are also set at the model's recall of lane changes warned this far ahead.
 inline constexpr double kWarnedAheadS[] = {1.0, 2.0};
 
+// A model under its rule calibrated for the budget on recordings of the held-out location that the
+// test does not use (calibrate_rule, as `lanecast calibrate` does), and the baselines set to it.
+struct SiteCalibrated {
+  core::DecisionRule rule;
+  core::AlarmReport on_site;  // on the calibration recordings
+  core::AlarmReport report;   // on the test recordings
+  int false_alarms_at_aborts = 0;
+  // Per baseline: at the report's recall, and at its recall of lane changes warned at least
+  // kWarnedAheadS[i] ahead.
+  std::map<std::string, core::AlarmReport> baselines_at_recall;
+  std::map<std::string, std::vector<core::AlarmReport>> baselines_warned;
+};
+
 // One model of the report and what stood beside it.
 struct ArmResult {
   std::string name;      // e.g. "CACC, V2V"
@@ -119,6 +133,7 @@ struct ArmResult {
   // (an alarm at the crossing warns nobody, yet counts in plain recall).
   std::map<std::string, std::vector<core::AlarmReport>> baselines_warned;
   std::map<std::string, std::vector<CurvePoint>> baseline_curves;
+  std::optional<SiteCalibrated> site;  // with --site-data
 };
 
 struct EarlyWarningReport {
@@ -127,6 +142,8 @@ struct EarlyWarningReport {
   double budget = 0.0;
   std::uint64_t seed = 1;
   std::vector<std::string> data;
+  std::vector<std::string> site_data;  // the calibration recordings' folders and ids
+  std::vector<int> site;
   double seconds = 0.0;
   EarlyWarningRecipe recipe;
   std::vector<ArmResult> arms;

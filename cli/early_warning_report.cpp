@@ -125,6 +125,57 @@ std::string warned_table(const EarlyWarningReport& r) {
   return t;
 }
 
+// The best lateral baseline's false alarms and the model's advantage over them: "lateral speed
+// threshold 10.35, 5.9x".
+template <typename Reports, typename FalseAlarms>
+std::string best_lateral_text(const std::map<std::string, Reports>& baselines, FalseAlarms fa,
+                              double model_fa) {
+  const auto [name, baseline_fa] = fewest_lateral(baselines, fa);
+  if (name.empty()) return "-";
+  return core::format_text("%s %.2f, %s", name.c_str(), baseline_fa,
+                           ratio_text(model_fa, baseline_fa).c_str());
+}
+
+// Each model under its rule calibrated for the budget on the site's recordings, on the test.
+std::string site_table(const EarlyWarningReport& r) {
+  std::string t =
+      "| model | sensing | decision rule | on the site's recordings: false alarms per "
+      "vehicle-hour, recall | recall [95% CI] | median lead, s [95% CI] | false alarms per "
+      "vehicle-hour [95% CI] | of them at an aborted-like motion | best lateral baseline at the "
+      "model's recall: false alarms per vehicle-hour, model's advantage |";
+  for (const double ahead : kWarnedAheadS) {
+    t += core::format_text(" the same at its recall of lane changes warned >= %g s ahead |", ahead);
+  }
+  t += "\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const ArmResult& a : r.arms) {
+    if (!a.site) continue;
+    const SiteCalibrated& c = *a.site;
+    const double fa = c.report.false_alarms_per_hour();
+    const core::AlarmIntervals ci = core::bootstrap_intervals(c.report, r.seed);
+    t += core::format_text(
+        "| %s | %s | on %.3f, off %.3f, %d of %d frames | %.2f, %.3f | %s | %s | %s | %d of %d | "
+        "%s |",
+        a.name.c_str(), a.sensing.c_str(), c.rule.on_threshold, c.rule.off_threshold, c.rule.k,
+        c.rule.n, c.on_site.false_alarms_per_hour(), c.on_site.recall(),
+        with_interval(c.report.recall(), ci.recall, 3).c_str(),
+        with_interval(c.report.median_lead_s(), ci.median_lead_s, 2).c_str(),
+        with_interval(fa, ci.false_alarms_per_hour, 2).c_str(), c.false_alarms_at_aborts,
+        c.report.false_alarms,
+        best_lateral_text(
+            c.baselines_at_recall, [](const auto& b) { return b.false_alarms_per_hour(); }, fa)
+            .c_str());
+    for (std::size_t i = 0; i < std::size(kWarnedAheadS); ++i) {
+      t +=
+          " " +
+          best_lateral_text(
+              c.baselines_warned, [i](const auto& b) { return b[i].false_alarms_per_hour(); }, fa) +
+          " |";
+    }
+    t += "\n";
+  }
+  return t;
+}
+
 std::string calibration_table(const EarlyWarningReport& r) {
   std::string t =
       "| model | windows | expected calibration error | predicted -> observed by bin |\n"
@@ -137,6 +188,43 @@ std::string calibration_table(const EarlyWarningReport& r) {
     }
     t += core::format_text("| %s | %zu | %.4f | %s |\n", a.name.c_str(), a.calibration.windows,
                            a.calibration.expected_calibration_error, bins.c_str());
+  }
+  return t;
+}
+
+std::string goal_row(const std::string& goal, const std::string& measured, bool met) {
+  return "| " + goal + " | " + measured + " | " + (met ? "yes" : "**no**") + " |\n";
+}
+
+// The goals at the rules calibrated for the site (--site-data): all three figures at one rule,
+// the advantage over the lateral baselines, and ACC under radar against CACC under V2V.
+std::string site_goal_rows(const SiteCalibrated& cacc, const ArmResult* acc_radar,
+                           const ArmResult* cacc_v2v) {
+  const core::AlarmReport& m = cacc.report;
+  const double fa = m.false_alarms_per_hour();
+  std::string t = goal_row(
+      "recall >= 0.90, median lead >= 2.5 s and <= 2 false alarms per vehicle-hour at one rule, "
+      "calibrated for the site",
+      core::format_text("recall %.3f, median lead %s, %.2f false alarms per vehicle-hour",
+                        m.recall(), seconds_text(m.median_lead_s()).c_str(), fa),
+      m.recall() >= 0.90 && m.median_lead_s() >= 2.5 && fa <= 2.0);
+  t += goal_row("<= 2 false alarms per vehicle-hour at the rule calibrated for the site",
+                core::format_text("%.2f", fa), fa <= 2.0);
+  for (std::size_t i = 0; i < std::size(kWarnedAheadS); ++i) {
+    const auto [name, baseline_fa] = fewest_lateral(
+        cacc.baselines_warned, [i](const auto& b) { return b[i].false_alarms_per_hour(); });
+    if (name.empty()) continue;
+    t += goal_row(core::format_text("the same, calibrated, at the recall of lane changes warned "
+                                    ">= %g s ahead: >= 5x fewer than the best lateral baseline",
+                                    kWarnedAheadS[i]),
+                  name + ": " + ratio_text(fa, baseline_fa),
+                  baseline_fa > 0.0 && fa * 5.0 <= baseline_fa);
+  }
+  if (acc_radar != nullptr && acc_radar->site && cacc_v2v != nullptr && cacc_v2v->site) {
+    const double a = acc_radar->site->report.false_alarms_per_hour();
+    const double c = cacc_v2v->site->report.false_alarms_per_hour();
+    t += goal_row("the same for ACC under radar against CACC under V2V, both calibrated",
+                  core::format_text("%.2f against %.2f", a, c), a <= 2.0 * c);
   }
   return t;
 }
@@ -155,7 +243,7 @@ std::string goals_table(const EarlyWarningReport& r) {
   if (cacc == nullptr) return t;
   const core::AlarmReport& m = cacc->report;
   auto row = [&](const std::string& goal, const std::string& measured, bool met) {
-    t += "| " + goal + " | " + measured + " | " + (met ? "yes" : "**no**") + " |\n";
+    t += goal_row(goal, measured, met);
   };
   row("recall >= 0.90", core::format_text("%.3f", m.recall()), m.recall() >= 0.90);
   row("median lead >= 2.5 s", seconds_text(m.median_lead_s()), m.median_lead_s() >= 2.5);
@@ -189,6 +277,7 @@ std::string goals_table(const EarlyWarningReport& r) {
     row("ACC under radar at most 2x the false alarms of CACC under V2V",
         core::format_text("%.2f against %.2f", a, c), a <= 2.0 * c);
   }
+  if (cacc->site) t += site_goal_rows(*cacc->site, acc_radar, cacc_v2v);
   return t;
 }
 
@@ -273,6 +362,25 @@ nlohmann::json curve_json(const std::vector<CurvePoint>& curve) {
   return j;
 }
 
+nlohmann::json site_json(const SiteCalibrated& c, std::uint64_t seed) {
+  nlohmann::json baselines = nlohmann::json::object();
+  for (const auto& [name, at_recall] : c.baselines_at_recall) {
+    baselines[name]["at_recall"] = core::alarm_report_json(at_recall, seed);
+    const std::vector<core::AlarmReport>& warned = c.baselines_warned.at(name);
+    for (std::size_t i = 0; i < warned.size(); ++i) {
+      baselines[name][core::format_text("at_recall_warned_%gs_ahead", kWarnedAheadS[i])] =
+          core::alarm_report_json(warned[i], seed);
+    }
+  }
+  nlohmann::json on_site = core::alarm_report_json(c.on_site, seed);
+  on_site.erase("leads_s");
+  return {{"rule", rule_json(c.rule)},
+          {"alarms_on_site", on_site},
+          {"alarms", core::alarm_report_json(c.report, seed)},
+          {"false_alarms_at_aborted_like_motions", c.false_alarms_at_aborts},
+          {"baselines", baselines}};
+}
+
 nlohmann::json results_json(const EarlyWarningReport& r) {
   nlohmann::json arms = nlohmann::json::array();
   for (const ArmResult& a : r.arms) {
@@ -295,11 +403,7 @@ nlohmann::json results_json(const EarlyWarningReport& r) {
     arms.push_back({{"name", a.name},
                     {"features", a.features},
                     {"sensing", a.sensing},
-                    {"rule",
-                     {{"threshold", a.rule.on_threshold},
-                      {"off_threshold", a.rule.off_threshold},
-                      {"k", a.rule.k},
-                      {"n", a.rule.n}}},
+                    {"rule", rule_json(a.rule)},
                     {"alarms", core::alarm_report_json(a.report, r.seed)},
                     {"false_alarms_at_aborted_like_motions", a.false_alarms_at_aborts},
                     {"aborted_like_motions_per_vehicle_hour", a.aborted_like_per_hour},
@@ -311,12 +415,14 @@ nlohmann::json results_json(const EarlyWarningReport& r) {
                     {"baselines", baselines},
                     {"training_seconds", a.seconds},
                     {"best_epoch", a.best_epoch}});
+    if (a.site) arms.back()["site_calibrated"] = site_json(*a.site, r.seed);
   }
   return {{"held_out_location", r.held_out_location},
           {"recordings", {{"train", r.train}, {"validation", r.validation}, {"test", r.test}}},
           {"false_alarm_budget", r.budget},
           {"seed", r.seed},
           {"data", r.data},
+          {"site", {{"data", r.site_data}, {"recordings", r.site}}},
           {"seconds", r.seconds},
           {"arms", arms}};
 }
@@ -324,6 +430,7 @@ nlohmann::json results_json(const EarlyWarningReport& r) {
 std::string readme(const EarlyWarningReport& r) {
   std::string data;
   for (const std::string& d : r.data) data += " --data " + d;
+  for (const std::string& d : r.site_data) data += " --site-data " + d;
   std::string s =
       "# Early warning, scored per alarm\n\nMade by:\n\n```sh\nlanecast experiment "
       "early-warning" +
@@ -346,6 +453,16 @@ std::string readme(const EarlyWarningReport& r) {
       r.recipe.train_options().c_str(), early_warning_spec_options("cacc").c_str(), r.budget,
       r.seconds);
   s += "## Alarms on the held-out location\n\n" + headline_table(r);
+  if (!r.site.empty()) {
+    s += core::format_text(
+        "\n## Calibrated for the site\n\nThe rule above was chosen on the validation recordings "
+        "(other locations). Here each model's rule is chosen again for %g false alarms per "
+        "vehicle-hour on recordings %s of the held-out location, which the test does not use "
+        "(`lanecast calibrate`: the network and the rule's k of n and off/on ratio kept), then "
+        "judged on the test recordings.\n\n",
+        r.budget, ids_text(r.site).c_str());
+    s += site_table(r);
+  }
   s += "\n## The goals\n\n" + goals_table(r);
   s += "\n## Beside the baselines\n\nEach baseline's threshold is set so that it reaches the "
        "model's recall (left), or its median lead (right); 'model's advantage' is the "

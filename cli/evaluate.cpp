@@ -172,10 +172,7 @@ nlohmann::json evaluate_alarms(const core::Model& model,
   const core::AlarmReport report = judge(scores, model.decision());
   nlohmann::json j = core::alarm_report_json(report, seed);
   const core::DecisionRule& rule = model.decision();
-  j["rule"] = {{"threshold", rule.on_threshold},
-               {"off_threshold", rule.off_threshold},
-               {"k", rule.k},
-               {"n", rule.n}};
+  j["rule"] = rule_json(rule);
   std::printf("alarms   every frame (rule: on %.3f, off %.3f, %d of %d frames): %s\n",
               rule.on_threshold, rule.off_threshold, rule.k, rule.n,
               core::format_alarm_report(report, seed).c_str());

@@ -4,6 +4,7 @@
 // under ideal sensing and under what each would sense (V2V messages, radar), beside the lateral
 // baselines and logistic regression at the same recall and at the same median lead; bootstrap
 // intervals, lead-time distributions, the false-alarm trade-off and calibration.
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include "cli/early_warning.hpp"
 #include "cli/svg.hpp"
 #include "core/data/highd_io.hpp"
+#include "core/data/number_text.hpp"
 
 namespace lanecast::cli {
 
@@ -71,56 +73,103 @@ struct Arm {
   std::string sensing;
 };
 
+// The recordings as one sensing profile receives them, made once per profile.
+using SensedRecordings = std::map<std::string, std::vector<core::Recording>>;
+
 struct Context {
-  std::map<std::string, std::vector<core::Recording>> sensed;  // by profile
+  SensedRecordings sensed;  // of the recordings of --data
   RecordingParts parts;
+  std::vector<core::Recording> site;  // --site-data: the held-out location's, not tested on
+  SensedRecordings site_sensed;
   EarlyWarningRecipe recipe;
   double budget = 2.0;
   std::uint64_t seed = 1;
 };
 
-const std::vector<core::Recording>& sensed(Context& c, const std::vector<core::Recording>& truth,
-                                           const std::string& profile) {
-  auto it = c.sensed.find(profile);
-  if (it != c.sensed.end()) return it->second;
+const std::vector<core::Recording>& sensed(SensedRecordings& cache,
+                                           const std::vector<core::Recording>& truth,
+                                           const std::string& profile, std::uint64_t seed) {
+  auto it = cache.find(profile);
+  if (it != cache.end()) return it->second;
   std::vector<core::Recording> copy = truth;
   Sensing s;
   s.profile = *core::sensing_profile(profile);
-  s.seed = c.seed;
+  s.seed = seed;
   apply_sensing(s, copy);
-  return c.sensed.emplace(profile, std::move(copy)).first->second;
+  return cache.emplace(profile, std::move(copy)).first->second;
 }
 
-std::vector<RecordingScores> baseline_scores_of(Baseline b,
-                                                const std::vector<const core::Recording*>& rs) {
-  std::vector<RecordingScores> out;
-  for (const core::Recording* r : rs) out.push_back(baseline_scores(b, *r));
+// Every baseline's scores on the test recordings, by name.
+using ScoresByBaseline = std::map<std::string, std::vector<RecordingScores>>;
+
+ScoresByBaseline baseline_scores_on(const std::vector<const core::Recording*>& test,
+                                    const std::vector<RecordingScores>& logistic) {
+  ScoresByBaseline all;
+  for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
+    for (const core::Recording* r : test) all[baseline_name(b)].push_back(baseline_scores(b, *r));
+  }
+  all["logistic regression (last frame)"] = logistic;
+  return all;
+}
+
+// A baseline's rule of the model's k of n, thresholds to be set.
+core::DecisionRule baseline_shape(const core::DecisionRule& model) {
+  return {0.5, 0.5, model.k, model.n};
+}
+
+// A baseline at `model`'s recall of lane changes warned at least kWarnedAheadS[i] ahead, by i.
+std::vector<core::AlarmReport> at_recalls_warned(const std::vector<RecordingScores>& scores,
+                                                 const core::DecisionRule& shape,
+                                                 const core::AlarmReport& model) {
+  std::vector<core::AlarmReport> out;
+  for (const double ahead : kWarnedAheadS) {
+    out.push_back(
+        judge(scores, rule_for_recall(scores, shape, model.recall_with_lead(ahead), ahead)));
+  }
   return out;
 }
 
 // Each baseline at the model's recall, at its recall of warnings kWarnedAheadS ahead and at its
 // median lead, and its trade-off curve.
-void score_baselines(const std::vector<const core::Recording*>& test,
-                     const std::vector<RecordingScores>& logistic, ArmResult& result) {
-  std::map<std::string, std::vector<RecordingScores>> all;
-  for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    all[baseline_name(b)] = baseline_scores_of(b, test);
-  }
-  all["logistic regression (last frame)"] = logistic;
-  const core::DecisionRule shape{0.5, 0.5, result.rule.k, result.rule.n};
+void score_baselines(const ScoresByBaseline& all, ArmResult& result) {
+  const core::DecisionRule shape = baseline_shape(result.rule);
   for (const auto& [name, scores] : all) {
     const core::AlarmReport at_recall =
         judge(scores, rule_for_recall(scores, shape, result.report.recall()));
     const core::AlarmReport at_lead =
         judge(scores, rule_for_lead(scores, shape, result.report.median_lead_s()));
     result.baselines[name] = {at_recall, at_lead};
-    for (const double ahead : kWarnedAheadS) {
-      const double recall = result.report.recall_with_lead(ahead);
-      result.baselines_warned[name].push_back(
-          judge(scores, rule_for_recall(scores, shape, recall, ahead)));
-    }
+    result.baselines_warned[name] = at_recalls_warned(scores, shape, result.report);
     result.baseline_curves[name] = alarm_curve(scores, shape);
   }
+}
+
+// The model's rule calibrated for the budget on the site's recordings (under the arm's sensing),
+// judged on the test recordings beside the baselines; nothing without --site-data.
+core::Status calibrate_for_site(Context& c, const core::Model& model,
+                                const core::SensingProfile& profile,
+                                const std::vector<RecordingScores>& test_scores,
+                                const ScoresByBaseline& baselines,
+                                const std::vector<core::Recording>& truth, ArmResult& result) {
+  if (c.site.empty()) return core::Status::ok();
+  const std::vector<core::Recording>& site = sensed(c.site_sensed, c.site, result.sensing, c.seed);
+  core::Result<RuleCalibration> calibrated =
+      calibrate_rule(scores_of(model, pointers_to(site), profile), result.rule, c.budget);
+  if (!calibrated) return calibrated.status().with_context("calibrating on --site-data");
+  SiteCalibrated s;
+  s.rule = calibrated->rule;
+  s.on_site = calibrated->after;
+  s.report = judge(test_scores, s.rule);
+  s.false_alarms_at_aborts = false_alarms_at_aborts(s.report, truth);
+  const core::DecisionRule shape = baseline_shape(s.rule);
+  for (const auto& [name, scores] : baselines) {
+    s.baselines_at_recall[name] = judge(scores, rule_for_recall(scores, shape, s.report.recall()));
+    s.baselines_warned[name] = at_recalls_warned(scores, shape, s.report);
+  }
+  std::printf("%-14s calibrated for the site: %s (rule on %.3f)\n", result.name.c_str(),
+              core::format_alarm_report(s.report, c.seed).c_str(), s.rule.on_threshold);
+  result.site = std::move(s);
+  return core::Status::ok();
 }
 
 core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& truth,
@@ -129,7 +178,7 @@ core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& 
   result.name = arm.name;
   result.features = arm.features;
   result.sensing = arm.sensing;
-  const std::vector<core::Recording>& recordings = sensed(c, truth, arm.sensing);
+  const std::vector<core::Recording>& recordings = sensed(c.sensed, truth, arm.sensing, c.seed);
   const core::SensingProfile profile = *core::sensing_profile(arm.sensing);
   core::Result<core::FeatureSpec> spec = early_warning_spec(arm.features);
   if (!spec) return spec.status();
@@ -154,12 +203,41 @@ core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& 
   core::Result<std::vector<RecordingScores>> logistic =
       logistic_scores(pick(recordings, c.parts.train), test, *spec, profile, c.recipe);
   if (!logistic) return logistic.status();
-  score_baselines(test, *logistic, result);
+  const ScoresByBaseline baselines = baseline_scores_on(test, *logistic);
+  score_baselines(baselines, result);
   std::printf("%-14s %s (rule on %.3f, %d of %d; %.0f s, best epoch %d)\n", result.name.c_str(),
               core::format_alarm_report(result.report, c.seed).c_str(), result.rule.on_threshold,
               result.rule.k, result.rule.n, result.seconds, result.best_epoch);
+  LANECAST_RETURN_IF_ERROR(
+      calibrate_for_site(c, *trained->model, profile, scores, baselines, truth, result));
   std::fflush(stdout);
   return result;
+}
+
+// The recordings of --site-data: of the held-out location, and none of them among --data's.
+core::Result<std::vector<core::Recording>> site_recordings(const Args& args, int held_out,
+                                                           const RecordingParts& parts) {
+  std::vector<std::filesystem::path> dirs;
+  for (const std::string& d : args.all("site-data")) dirs.emplace_back(d);
+  if (dirs.empty()) return std::vector<core::Recording>{};
+  core::Result<std::vector<core::Recording>> site = core::read_recordings(dirs, {});
+  if (!site) return site.status().with_context("--site-data");
+  if (site->empty()) return core::Status::invalid_argument("--site-data: no recordings found");
+  for (const core::Recording& r : *site) {
+    const std::string name = "--site-data: recording " + std::to_string(r.meta.id);
+    if (r.meta.location_id != held_out) {
+      return core::Status::invalid_argument(
+          core::format_text("%s is of location %d, expected the held-out location %d", name.c_str(),
+                            r.meta.location_id, held_out));
+    }
+    for (const std::vector<int>* part : {&parts.train, &parts.validation, &parts.test}) {
+      if (std::find(part->begin(), part->end(), r.meta.id) != part->end()) {
+        return core::Status::invalid_argument(name +
+                                              " is also in --data: the site's must be others");
+      }
+    }
+  }
+  return site;
 }
 
 }  // namespace
@@ -170,6 +248,10 @@ int run_experiment_early_warning(const std::vector<std::string>& argv) {
       {"hold-out-location", true, "the simulated location tested on, 1..6 (default 1)"},
       {"budget", true,
        "false alarms per vehicle-hour the decision rule is chosen for, on validation (default 2)"},
+      {"site-data", true,
+       "folder of other recordings of the held-out location: each model's rule is calibrated on "
+       "them for the budget too, as `lanecast calibrate` does, and judged on the test beside the "
+       "shipped rule (repeatable)"},
       {"quick", false, "a small profile for CI: 1 epoch, ideal sensing only"},
       {"epochs", true, "maximum epochs per model (default: the recipe's)"},
       {"seed", true, "seed (default 1)"},
@@ -178,7 +260,8 @@ int run_experiment_early_warning(const std::vector<std::string>& argv) {
   append_data_options(options);
   core::Result<Args> args = Args::parse(argv, options);
   const std::string usage =
-      "lanecast experiment early-warning --data DIR... --out DIR [--hold-out-location L]";
+      "lanecast experiment early-warning --data DIR... --out DIR [--hold-out-location L] "
+      "[--site-data DIR...]";
   if (!args) return fail("experiment", args.status(), kExitUsage);
   if (args->has("help")) {
     std::printf("%s",
@@ -204,6 +287,9 @@ int run_experiment_early_warning(const std::vector<std::string>& argv) {
   core::Result<RecordingParts> parts = split_by_location(in->recordings, *location);
   if (!parts) return fail("experiment", parts.status());
   c.parts = *parts;
+  core::Result<std::vector<core::Recording>> site = site_recordings(*args, *location, c.parts);
+  if (!site) return fail("experiment", site.status(), kExitUsage);
+  c.site = std::move(*site);
   static constexpr std::array<std::array<const char*, 3>, 4> kArms = {{
       {"CACC, ideal", "cacc", "ideal"},
       {"CACC, V2V", "cacc", "v2v"},
@@ -231,6 +317,8 @@ int run_experiment_early_warning(const std::vector<std::string>& argv) {
   report.budget = c.budget;
   report.seed = c.seed;
   for (const auto& d : in->dirs) report.data.push_back(d.string());
+  for (const std::string& d : args->all("site-data")) report.site_data.push_back(d);
+  for (const core::Recording& r : c.site) report.site.push_back(r.meta.id);
   report.seconds = seconds;
   report.recipe = recipe;
   report.arms = std::move(results);

@@ -87,8 +87,7 @@ SweepScore score_sweep_point(const core::Model& model, const Sensing& sensing,
                              const std::vector<core::Recording>& truth) {
   std::vector<core::Recording> sensed = truth;
   apply_sensing(sensing, sensed);
-  std::vector<const core::Recording*> ptrs;
-  for (const core::Recording& r : sensed) ptrs.push_back(&r);
+  const std::vector<const core::Recording*> ptrs = pointers_to(sensed);
   SweepScore score;
   score.report = judge(scores_of(model, ptrs, sensing.profile), model.decision());
   score.false_alarms_at_aborts = false_alarms_at_aborts(score.report, truth);

@@ -67,6 +67,12 @@ set_tests_properties(core_has_no_clock PROPERTIES LABELS unit)
 # The lanecast command end to end on a small simulated dataset, and its answers to bad input.
 add_test(NAME cli_end_to_end COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:lanecast>)
 set_tests_properties(cli_end_to_end PROPERTIES LABELS integration TIMEOUT 600 COST 100)
+# The early-warning experiment end to end (label experiment): 16 s here, 110 s under ASan, where CI
+# leaves it out; its parts (training, calibration, scoring, the report's tables) run there in the
+# tests above.
+add_test(NAME early_warning_experiment
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/early_warning_experiment_test.sh $<TARGET_FILE:lanecast>)
+set_tests_properties(early_warning_experiment PROPERTIES LABELS experiment TIMEOUT 600 COST 20)
 
 # The service's pipeline logic (no DDS).
 add_library(lanecast_service_test_support STATIC service/replay_support.cpp)

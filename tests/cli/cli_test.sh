@@ -3,19 +3,8 @@
 # Usage: cli_test.sh path/to/lanecast
 set -euo pipefail
 lanecast=$1
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-failures=0
-passes=0
-check() {  # check NAME COMMAND...: the command must succeed
-  if "${@:2}" >"$work/out.txt" 2>&1; then echo "ok   $1"; passes=$((passes + 1)); else echo "FAIL $1"; cat "$work/out.txt"; failures=$((failures + 1)); fi
-}
-refuse() {  # refuse NAME EXPECTED_CODE PATTERN COMMAND...: must fail with that code and message
-  local code=0
-  "${@:4}" >"$work/out.txt" 2>&1 || code=$?
-  if [ "$code" = "$2" ] && grep -q -- "$3" "$work/out.txt"; then echo "ok   $1"; passes=$((passes + 1)); else
-    echo "FAIL $1 (exit $code, wanted $2 and '$3')"; cat "$work/out.txt"; failures=$((failures + 1)); fi
-}
+# shellcheck source=tests/cli/checks.sh
+. "$(dirname "$0")/checks.sh"
 
 check "simulate" "$lanecast" simulate --out "$work/data" --recordings 4 --minutes 4 --warmup 100
 check "simulate is deterministic" bash -c "'$lanecast' simulate --out '$work/again' --recordings 4 --minutes 4 --warmup 100 >/dev/null && diff -r '$work/data' '$work/again'"

@@ -69,6 +69,64 @@ TEST(EarlyWarningReport, SetsTheBaselinesAtTheRecallOfWarningsAheadAndJudgesTheG
   std::filesystem::remove_all(out);
 }
 
+// With --site-data, each model's calibrated rule is reported beside the shipped one, and the goals
+// are judged at it too: all three at one rule, and the advantage at the recall of warnings ahead.
+TEST(EarlyWarningReport, ReportsTheRuleCalibratedForTheSiteAndJudgesTheGoalsAtIt) {
+  EarlyWarningReport r;
+  r.test = {1};
+  r.site = {201, 202};
+  r.site_data = {"site/"};
+  r.budget = 2.0;
+  ArmResult a;
+  a.name = "CACC, ideal";
+  a.features = "cacc";
+  a.sensing = "ideal";
+  a.report = alarms(10, 10, 2.6, 4);
+  a.baselines["lateral speed threshold"] = {alarms(10, 10, 1.2, 7), alarms(10, 10, 2.6, 150)};
+  a.baselines_warned["lateral speed threshold"] = {alarms(10, 10, 1.5, 20), alarms(10, 10, 2.5, 8)};
+  a.baseline_curves["lateral speed threshold"] = {};
+  SiteCalibrated site;
+  site.rule = {0.9, 0.45, 3, 5};
+  site.on_site = alarms(20, 19, 1.9, 2);
+  site.report = alarms(10, 9, 1.8, 1);  // recall 0.9, 1.8 s ahead, 1 per hour
+  site.baselines_at_recall["lateral speed threshold"] = alarms(10, 9, 1.0, 3);
+  site.baselines_warned["lateral speed threshold"] = {alarms(10, 9, 1.5, 6), alarms(10, 9, 2.5, 4)};
+  a.site = site;
+  r.arms.push_back(a);
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / ("ew_site_" + std::to_string(::getpid()));
+  ASSERT_TRUE(write_early_warning_report(r, out.string()).is_ok());
+  const std::string readme = read(out / "README.md");
+  EXPECT_NE(readme.find("early-warning --site-data site/ --out"), std::string::npos) << readme;
+  EXPECT_NE(readme.find("on recordings 201,202 of the held-out location"), std::string::npos);
+  EXPECT_NE(readme.find("| CACC, ideal | ideal | on 0.900, off 0.450, 3 of 5 frames | 2.00, 0.950 "
+                        "| 0.900 ["),
+            std::string::npos);
+  EXPECT_NE(readme.find("| lateral speed threshold 3.00, 3.0x | lateral speed threshold 6.00, "
+                        "6.0x | lateral speed threshold 4.00, 4.0x |"),
+            std::string::npos);
+  EXPECT_NE(readme.find("at one rule, calibrated for the site | recall 0.900, median lead 1.80 s, "
+                        "1.00 false alarms per vehicle-hour | **no** |"),
+            std::string::npos);
+  EXPECT_NE(readme.find("| <= 2 false alarms per vehicle-hour at the rule calibrated for the site "
+                        "| 1.00 | yes |"),
+            std::string::npos);
+  EXPECT_NE(readme.find("warned >= 1 s ahead: >= 5x fewer than the best lateral baseline | "
+                        "lateral speed threshold: 6.0x | yes |"),
+            std::string::npos);
+  EXPECT_NE(readme.find("warned >= 2 s ahead: >= 5x fewer than the best lateral baseline | "
+                        "lateral speed threshold: 4.0x | **no** |"),
+            std::string::npos);
+  const nlohmann::json results = nlohmann::json::parse(read(out / "results.json"));
+  EXPECT_EQ(results["site"]["recordings"], nlohmann::json({201, 202}));
+  const nlohmann::json& calibrated = results["arms"][0]["site_calibrated"];
+  EXPECT_DOUBLE_EQ(calibrated["rule"]["threshold"].get<double>(), 0.9);
+  EXPECT_DOUBLE_EQ(calibrated["alarms"]["false_alarms_per_vehicle_hour"].get<double>(), 1.0);
+  EXPECT_TRUE(
+      calibrated["baselines"]["lateral speed threshold"].contains("at_recall_warned_2s_ahead"));
+  std::filesystem::remove_all(out);
+}
+
 // The recipe's features are what its option text says (the text the report prints to remake
 // models/default.json): the CACC arm reads all eight roles, the ACC arm the three ahead.
 TEST(EarlyWarningRecipe, ItsSpecIsItsOptionText) {
