@@ -5,7 +5,6 @@
 // baselines and logistic regression at the same recall and at the same median lead; bootstrap
 // intervals, lead-time distributions, the false-alarm trade-off and calibration.
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -240,6 +239,34 @@ core::Result<std::vector<core::Recording>> site_recordings(const Args& args, int
   return site;
 }
 
+// The report's models: CACC and ACC features, each under ideal sensing and under what it would
+// sense; CACC under ideal sensing only for --quick.
+std::vector<Arm> arms_of(bool quick) {
+  std::vector<Arm> arms = {{"CACC, ideal", "cacc", "ideal"},
+                           {"CACC, V2V", "cacc", "v2v"},
+                           {"ACC, ideal", "acc", "ideal"},
+                           {"ACC, radar", "acc", "radar"}};
+  if (quick) arms.resize(1);
+  return arms;
+}
+
+// The report's description of the run, its models to come.
+EarlyWarningReport report_of(const Context& c, const ExperimentInputs& in, const Args& args,
+                             int held_out) {
+  EarlyWarningReport report;
+  report.held_out_location = held_out;
+  report.train = c.parts.train;
+  report.validation = c.parts.validation;
+  report.test = c.parts.test;
+  report.budget = c.budget;
+  report.seed = c.seed;
+  for (const auto& d : in.dirs) report.data.push_back(d.string());
+  for (const std::string& d : args.all("site-data")) report.site_data.push_back(d);
+  for (const core::Recording& r : c.site) report.site.push_back(r.meta.id);
+  report.recipe = c.recipe;
+  return report;
+}
+
 }  // namespace
 
 int run_experiment_early_warning(const std::vector<std::string>& argv) {
@@ -290,38 +317,16 @@ int run_experiment_early_warning(const std::vector<std::string>& argv) {
   core::Result<std::vector<core::Recording>> site = site_recordings(*args, *location, c.parts);
   if (!site) return fail("experiment", site.status(), kExitUsage);
   c.site = std::move(*site);
-  static constexpr std::array<std::array<const char*, 3>, 4> kArms = {{
-      {"CACC, ideal", "cacc", "ideal"},
-      {"CACC, V2V", "cacc", "v2v"},
-      {"ACC, ideal", "acc", "ideal"},
-      {"ACC, radar", "acc", "radar"},
-  }};
-  std::vector<Arm> arms;
-  for (std::size_t i = 0; i < (in->quick ? 1 : kArms.size()); ++i) {
-    arms.push_back({kArms[i][0], kArms[i][1], kArms[i][2]});
-  }
   const auto started = std::chrono::steady_clock::now();
-  std::vector<ArmResult> results;
-  for (const Arm& arm : arms) {
+  EarlyWarningReport report = report_of(c, *in, *args, *location);
+  for (const Arm& arm : arms_of(in->quick)) {
     core::Result<ArmResult> r = run_arm(c, in->recordings, arm, in->epochs);
     if (!r) return fail("experiment", r.status().with_context(arm.name));
-    results.push_back(std::move(*r));
+    report.arms.push_back(std::move(*r));
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  EarlyWarningReport report;
-  report.held_out_location = *location;
-  report.train = c.parts.train;
-  report.validation = c.parts.validation;
-  report.test = c.parts.test;
-  report.budget = c.budget;
-  report.seed = c.seed;
-  for (const auto& d : in->dirs) report.data.push_back(d.string());
-  for (const std::string& d : args->all("site-data")) report.site_data.push_back(d);
-  for (const core::Recording& r : c.site) report.site.push_back(r.meta.id);
   report.seconds = seconds;
-  report.recipe = recipe;
-  report.arms = std::move(results);
   if (const core::Status s = write_early_warning_report(report, in->out); !s.is_ok()) {
     return fail("experiment", s);
   }

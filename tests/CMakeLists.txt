@@ -5,11 +5,16 @@ include(GoogleTest)
 # integration (processes, end to end), fuzz (tests/fuzz), perf (never in the default run).
 # The long script tests carry a COST (about their seconds under ASan), so that a fresh build's
 # first run, which has no timings yet, starts them first instead of last.
+# Every test binary reuses the test support library's precompiled header (GoogleTest besides the
+# core's): parsing those again took about 4 s of each of some 30 compiler runs, per build.
 function(lanecast_test_binary name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE lanecast_core lanecast_test_support GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   lanecast_warnings(${name})
+  if(LANECAST_PCH)
+    target_precompile_headers(${name} REUSE_FROM lanecast_test_support)
+  endif()
 endfunction()
 
 # Each test case a CTest test (run in parallel).
@@ -26,8 +31,9 @@ function(lanecast_test_suite name label)
 endfunction()
 
 add_library(lanecast_test_support STATIC support/recording_builder.cpp)
-target_link_libraries(lanecast_test_support PUBLIC lanecast_core)
+target_link_libraries(lanecast_test_support PUBLIC lanecast_core PRIVATE GTest::gtest)
 lanecast_warnings(lanecast_test_support)
+lanecast_precompile(lanecast_test_support <gtest/gtest.h>)
 
 lanecast_test(core_data_test unit core/data/highd_io_test.cpp core/data/recording_test.cpp
               core/data/lateral_statistics_test.cpp core/data/file_read_test.cpp)
@@ -154,6 +160,9 @@ gtest_discover_tests(wire_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-*WriteBatching
 gtest_discover_tests(wire_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*WriteBatching*"
   PROPERTIES LABELS timing ENVIRONMENT "${loopback_dds}")
 lanecast_test_binary(service_test service/service_test.cpp)
+# With the headers precompiled, gcc 12 warns of a false out-of-bounds copy in std::string's
+# inlined code here (-Warray-bounds), which it does not when it parses them.
+set_target_properties(service_test PROPERTIES DISABLE_PRECOMPILE_HEADERS ON)
 # cpp-httplib's client queries the service's endpoints as a scraper would.
 target_link_libraries(service_test PRIVATE lanecast_service lanecast_clients lanecast_dds_test_support
                       lanecast_service_test_support PkgConfig::HTTPLIB)

@@ -5,8 +5,11 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 failures=0
 passes=0
-check() {  # check NAME COMMAND...: the command must succeed
-  if "${@:2}" >"$work/out.txt" 2>&1; then echo "ok   $1"; passes=$((passes + 1)); else echo "FAIL $1"; cat "$work/out.txt"; failures=$((failures + 1)); fi
+check() {  # check NAME COMMAND...: the command must succeed; its seconds are printed
+  local start=$EPOCHREALTIME
+  if "${@:2}" >"$work/out.txt" 2>&1; then
+    echo "ok   $1 ($(awk "BEGIN { printf \"%.1f\", $EPOCHREALTIME - $start }") s)"; passes=$((passes + 1))
+  else echo "FAIL $1"; cat "$work/out.txt"; failures=$((failures + 1)); fi
 }
 refuse() {  # refuse NAME EXPECTED_CODE PATTERN COMMAND...: must fail with that code and message
   local code=0
