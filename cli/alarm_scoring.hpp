@@ -66,6 +66,12 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
 // A score back in the baseline's own unit (m/s or m).
 double baseline_value(double score);
 
+// The rule a baseline is judged through beside a model: the model's k of n, the thresholds to be
+// set (rule_for_recall, rule_for_lead).
+inline core::DecisionRule baseline_shape(const core::DecisionRule& model) {
+  return {0.5, 0.5, model.k, model.n};
+}
+
 // A decision rule in the reports' JSON: threshold, off_threshold, k, n.
 nlohmann::json rule_json(const core::DecisionRule& rule);
 

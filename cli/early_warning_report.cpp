@@ -214,16 +214,16 @@ std::string site_goal_rows(const SiteCalibrated& cacc, const ArmResult* acc_rada
     const auto [name, baseline_fa] = fewest_lateral(
         cacc.baselines_warned, [i](const auto& b) { return b[i].false_alarms_per_hour(); });
     if (name.empty()) continue;
-    t += goal_row(core::format_text("the same, calibrated, at the recall of lane changes warned "
-                                    ">= %g s ahead: >= 5x fewer than the best lateral baseline",
-                                    kWarnedAheadS[i]),
-                  name + ": " + ratio_text(fa, baseline_fa),
-                  baseline_fa > 0.0 && fa * 5.0 <= baseline_fa);
+    t += goal_row(
+        core::format_text("at the same rule and the recall of lane changes warned >= %g s "
+                          "ahead, >= 5x fewer false alarms than the best lateral baseline",
+                          kWarnedAheadS[i]),
+        name + ": " + ratio_text(fa, baseline_fa), baseline_fa > 0.0 && fa * 5.0 <= baseline_fa);
   }
   if (acc_radar != nullptr && acc_radar->site && cacc_v2v != nullptr && cacc_v2v->site) {
     const double a = acc_radar->site->report.false_alarms_per_hour();
     const double c = cacc_v2v->site->report.false_alarms_per_hour();
-    t += goal_row("the same for ACC under radar against CACC under V2V, both calibrated",
+    t += goal_row("ACC under radar at most 2x the false alarms of CACC under V2V, both calibrated",
                   core::format_text("%.2f against %.2f", a, c), a <= 2.0 * c);
   }
   return t;

@@ -145,7 +145,7 @@ nlohmann::json baselines_at_recall(const BaselineScores& baselines, const core::
                                    double recall, double ahead_s, std::uint64_t seed) {
   nlohmann::json j;
   for (const auto& [b, base] : baselines) {
-    const core::DecisionRule shape{0.5, 0.5, rule.k, rule.n};
+    const core::DecisionRule shape = baseline_shape(rule);
     const core::DecisionRule at = rule_for_recall(base, shape, recall, ahead_s);
     const core::AlarmReport br = judge(base, at);
     nlohmann::json bj = core::alarm_report_json(br, seed);

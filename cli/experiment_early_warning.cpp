@@ -111,11 +111,6 @@ ScoresByBaseline baseline_scores_on(const std::vector<const core::Recording*>& t
   return all;
 }
 
-// A baseline's rule of the model's k of n, thresholds to be set.
-core::DecisionRule baseline_shape(const core::DecisionRule& model) {
-  return {0.5, 0.5, model.k, model.n};
-}
-
 // A baseline at `model`'s recall of lane changes warned at least kWarnedAheadS[i] ahead, by i.
 std::vector<core::AlarmReport> at_recalls_warned(const std::vector<RecordingScores>& scores,
                                                  const core::DecisionRule& shape,

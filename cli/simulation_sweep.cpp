@@ -93,7 +93,7 @@ SweepScore score_sweep_point(const core::Model& model, const Sensing& sensing,
   score.false_alarms_at_aborts = false_alarms_at_aborts(score.report, truth);
 
   // Baselines read the ego's own lateral state, which sensing leaves as it is.
-  const core::DecisionRule shape{0.5, 0.5, model.decision().k, model.decision().n};
+  const core::DecisionRule shape = baseline_shape(model.decision());
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
     std::vector<RecordingScores> scores;
     for (const core::Recording* r : ptrs) scores.push_back(baseline_scores(b, *r));

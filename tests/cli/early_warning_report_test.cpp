@@ -111,11 +111,11 @@ TEST(EarlyWarningReport, ReportsTheRuleCalibratedForTheSiteAndJudgesTheGoalsAtIt
   EXPECT_NE(readme.find("| <= 2 false alarms per vehicle-hour at the rule calibrated for the site "
                         "| 1.00 | yes |"),
             std::string::npos);
-  EXPECT_NE(readme.find("warned >= 1 s ahead: >= 5x fewer than the best lateral baseline | "
-                        "lateral speed threshold: 6.0x | yes |"),
+  EXPECT_NE(readme.find("warned >= 1 s ahead, >= 5x fewer false alarms than the best lateral "
+                        "baseline | lateral speed threshold: 6.0x | yes |"),
             std::string::npos);
-  EXPECT_NE(readme.find("warned >= 2 s ahead: >= 5x fewer than the best lateral baseline | "
-                        "lateral speed threshold: 4.0x | **no** |"),
+  EXPECT_NE(readme.find("warned >= 2 s ahead, >= 5x fewer false alarms than the best lateral "
+                        "baseline | lateral speed threshold: 4.0x | **no** |"),
             std::string::npos);
   const nlohmann::json results = nlohmann::json::parse(read(out / "results.json"));
   EXPECT_EQ(results["site"]["recordings"], nlohmann::json({201, 202}));
