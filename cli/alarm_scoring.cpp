@@ -35,7 +35,7 @@ RecordingScores frame_scores(const core::Recording& recording, const core::Featu
   for (const core::TrackMeta& track : recording.tracks) {
     VehicleScores v;
     v.vehicle_id = track.id;
-    v.first_frame = track.initial_frame + spec.span_frames() - 1;
+    v.first_frame = track.initial_frame + spec.history_needed() - 1;
     for (int start = v.first_frame; start <= track.final_frame;
          start += static_cast<int>(kFramesPerForward)) {
       const auto n = static_cast<std::size_t>(

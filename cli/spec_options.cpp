@@ -22,6 +22,9 @@ void append_spec_options(std::vector<OptionSpec>& options) {
   options.push_back(
       {"horizon", true, "end lane-change windows this many seconds earlier (default 0)"});
   options.push_back({"mask", false, "add a presence flag per neighbour role"});
+  options.push_back({"pad-history", false,
+                     "answer from a vehicle's first frame: a window reaching back before it "
+                     "repeats that frame"});
   options.push_back(
       {"roles-from", true, "neighbour ids: recorded (default) or computed from positions"});
 }
@@ -77,6 +80,8 @@ Result<core::FeatureSpec> spec_from_args(const Args& args) {
                                     end + "'");
   }
   if (args.has("mask")) spec->missing = core::MissingEncoding::kMask;
+  spec->pad_history = args.has("pad-history");
+  if (spec->pad_history) spec->preset = "custom";
   LANECAST_RETURN_IF_ERROR(spec->validate());
   return spec;
 }

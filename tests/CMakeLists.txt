@@ -103,8 +103,10 @@ lanecast_test(service_config_test unit service/config/config_test.cpp service/op
   service/ops/http_server_test.cpp)
 target_link_libraries(service_config_test PRIVATE lanecast_service)
 
-# The ingestion thread's instance bookkeeping (sample infos made by hand, no network).
-lanecast_test(service_ingestion_test unit service/ingestion/instance_lifecycle_test.cpp)
+# The ingestion thread's instance bookkeeping (sample infos made by hand, no network) and its
+# window shape.
+lanecast_test(service_ingestion_test unit service/ingestion/instance_lifecycle_test.cpp
+              service/ingestion/ingestion_test.cpp)
 target_link_libraries(service_ingestion_test PRIVATE lanecast_service)
 
 # The model loader: directories, cancelled loads, signed and pinned files (keys made with

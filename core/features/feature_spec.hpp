@@ -66,6 +66,10 @@ struct FeatureSpec {
   // cost of `frames` (1: consecutive frames, as in the paper).
   int frame_stride = 1;
   MissingEncoding missing = MissingEncoding::kZeros;
+  // A window that reaches back before the ego's first frame repeats that frame's scene in the
+  // frames it lacks, so the model answers from the first frame a vehicle is seen instead of once
+  // its whole span has filled. Training, evaluation and lanecastd pad the same way.
+  bool pad_history = false;
   WindowEnd window_end = WindowEnd::kAtCrossing;
   double horizon_s = 0.0;
 
@@ -75,6 +79,8 @@ struct FeatureSpec {
   Eigen::Index features_per_window() const { return features_per_frame() * frames; }
   // Frames from the window's first to its last, both included: (frames - 1) * frame_stride + 1.
   int span_frames() const { return (frames - 1) * frame_stride + 1; }
+  // Frames a vehicle must have been seen for before its first window: 1 with pad_history.
+  int history_needed() const { return pad_history ? 1 : span_frames(); }
   // The lane geometry is needed (lane offset, lanes to either side).
   bool needs_lane_geometry() const;
   // Names of one frame's features, e.g. "LA.dp", "LA.present", "ego.vy".

@@ -205,10 +205,14 @@ bool RecordingScenes::encode_window(const FeatureSpec& spec, int vehicle_id, int
   assert(static_cast<Eigen::Index>(out.size()) == spec.features_per_window());
   const TrackMeta& track = recording_.track(vehicle_id);
   const int first = end_frame - spec.span_frames() + 1;
-  if (first < track.initial_frame || end_frame > track.final_frame) return false;
+  if (end_frame - spec.history_needed() + 1 < track.initial_frame ||
+      end_frame > track.final_frame) {
+    return false;
+  }
   const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
   for (int t = 0; t < spec.frames; ++t) {
-    encode_scene(spec, scene(vehicle_id, first + t * spec.frame_stride),
+    const int frame = std::max(first + t * spec.frame_stride, track.initial_frame);
+    encode_scene(spec, scene(vehicle_id, frame),
                  out.subspan(static_cast<std::size_t>(t) * per_frame, per_frame));
   }
   return true;

@@ -73,7 +73,7 @@ class RecordingScenes {
   Scene scene(int vehicle_id, int frame) const;
   // Encodes the window of spec.frames frames, spec.frame_stride apart, ending at `end_frame` into
   // `out` (spec.features_per_window() values, frame-major). False when the vehicle is not present
-  // over the whole window.
+  // at `end_frame`, or (without spec.pad_history) over the whole window.
   bool encode_window(const FeatureSpec& spec, int vehicle_id, int end_frame,
                      std::span<float> out) const;
 

@@ -136,7 +136,7 @@ SampleSet extract_warning_samples(const Recording& recording, const SampleOption
   std::vector<float> window(out.row_size());
   for (const TrackMeta& track : recording.tracks) {
     const std::vector<LaneChange>& own = changes[track.id];
-    const int first_end = track.initial_frame + spec.span_frames() - 1;
+    const int first_end = track.initial_frame + spec.history_needed() - 1;
     for (int end = (first_end + stride - 1) / stride * stride; end <= track.final_frame;
          end += stride) {
       const LaneChange* next = nullptr;

@@ -190,6 +190,11 @@ Status read_spec(const json& j, const std::string& path, FeatureSpec& spec) {
   if (j.contains("frame_stride")) {
     LANECAST_RETURN_IF_ERROR(read_int(j, path, "frame_stride", spec.frame_stride));
   }
+  if (j.contains("pad_history")) {
+    if (!j["pad_history"].is_boolean())
+      return Status::parse_error(path + ".pad_history: expected true or false");
+    spec.pad_history = j["pad_history"].get<bool>();
+  }
   std::string name;
   LANECAST_RETURN_IF_ERROR(read_string(j, path, "missing", name));
   if (!parse_missing_encoding(name, spec.missing)) {
@@ -220,6 +225,7 @@ json spec_to_json(const FeatureSpec& spec) {
             {"window_end", std::string(window_end_name(spec.window_end))},
             {"horizon_s", spec.horizon_s}};
   if (spec.frame_stride != 1) j["frame_stride"] = spec.frame_stride;  // version-1 files had none
+  if (spec.pad_history) j["pad_history"] = true;                      // files before it had none
   return j;
 }
 

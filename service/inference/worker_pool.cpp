@@ -29,7 +29,7 @@ constexpr std::chrono::nanoseconds kCostReportPeriod = std::chrono::milliseconds
 bool buildable(const WindowRequest& request, const core::Model& model) {
   const core::FeatureSpec& spec = model.spec();
   return request.scenes.size() >= static_cast<std::size_t>(spec.frames) &&
-         request.stride == spec.frame_stride &&
+         request.stride == spec.frame_stride && (!request.padded || spec.pad_history) &&
          (!spec.needs_lane_geometry() || request.has_lane_geometry);
 }
 

@@ -21,13 +21,16 @@ Ingestion::Ingestion(const ServiceConfig& config, IngestionReaders readers, Work
           kNumRejectReasons,
           RateLimitedLog(std::chrono::nanoseconds(to_ns(config.log.reject_log_period_ms)))) {}
 
+// Frames and stride in 24 bits each (a spec allows 1000 and 25), the padding in bit 48.
 std::uint64_t Ingestion::pack_window(WindowShape w) {
-  return static_cast<std::uint32_t>(w.frames) |
-         (std::uint64_t{static_cast<std::uint32_t>(w.stride)} << 32U);
+  return (static_cast<std::uint64_t>(w.frames) & 0xFFFFFFU) |
+         ((static_cast<std::uint64_t>(w.stride) & 0xFFFFFFU) << 24U) |
+         (std::uint64_t{w.pad_history ? 1U : 0U} << 48U);
 }
 
 WindowShape Ingestion::unpack_window(std::uint64_t packed) {
-  return {static_cast<int>(packed & 0xFFFFFFFFU), static_cast<int>(packed >> 32U)};
+  return {static_cast<int>(packed & 0xFFFFFFU), static_cast<int>((packed >> 24U) & 0xFFFFFFU),
+          ((packed >> 48U) & 1U) != 0};
 }
 
 void Ingestion::run(const std::atomic<bool>& stopping, std::atomic<std::int64_t>& heartbeat_ns,

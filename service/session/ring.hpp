@@ -58,6 +58,16 @@ class Ring {
     out.resize(count);
     for (std::size_t t = 0; t < count; ++t) out[t] = (*this)[size_ - 1 - (count - 1 - t) * stride];
   }
+  // The same where the ring holds fewer values than the span: the oldest value stands in for those
+  // before it.
+  void copy_every_padded_to(std::vector<T>& out, std::size_t count, std::size_t stride) const {
+    assert(count >= 1 && size_ >= 1);
+    out.resize(count);
+    for (std::size_t t = 0; t < count; ++t) {
+      const std::size_t back = (count - 1 - t) * stride;  // values before the newest
+      out[t] = (*this)[back < size_ ? size_ - 1 - back : 0];
+    }
+  }
   // Copies the values into `out`, oldest first, replacing what it held (its capacity is reused,
   // and nothing is constructed when it already has the ring's size).
   void copy_to(std::vector<T>& out) const {

@@ -242,7 +242,7 @@ std::size_t SessionManager::num_active_egos() const {
   std::size_t n = 0;
   for (const auto& [id, segment] : segments_) {
     for (const auto& [vid, vehicle] : segment.vehicles) {
-      if (static_cast<int>(vehicle.scenes.size()) >= options_.window.span()) ++n;
+      if (static_cast<int>(vehicle.scenes.size()) >= options_.window.needed()) ++n;
     }
   }
   return n;
@@ -402,7 +402,8 @@ inline bool SessionManager::append_scene(const Segment& segment, Vehicle& vehicl
   }
   if (disagrees) ++counters_.role_disagreements;
   if (!replaces) ++vehicle.frames_seen;
-  return vehicle.scenes.size() >= span && vehicle.frames_seen % options_.predict_every == 0;
+  return vehicle.scenes.size() >= static_cast<std::size_t>(options_.window.needed()) &&
+         vehicle.frames_seen % options_.predict_every == 0;
 }
 
 inline void SessionManager::emit_window(std::uint32_t segment_id, const Segment& segment,
@@ -423,8 +424,14 @@ inline void SessionManager::emit_window(std::uint32_t segment_id, const Segment&
     spare_scenes_.pop_back();
     spare_low_water_ = std::min(spare_low_water_, spare_scenes_.size());
   }
-  vehicle.scenes.copy_every_to(request.scenes, static_cast<std::size_t>(options_.window.frames),
-                               static_cast<std::size_t>(options_.window.stride));
+  const auto frames = static_cast<std::size_t>(options_.window.frames);
+  const auto stride = static_cast<std::size_t>(options_.window.stride);
+  request.padded = vehicle.scenes.size() < static_cast<std::size_t>(options_.window.span());
+  if (request.padded) {
+    vehicle.scenes.copy_every_padded_to(request.scenes, frames, stride);
+  } else {
+    vehicle.scenes.copy_every_to(request.scenes, frames, stride);
+  }
   vehicle.had_window = true;
   ++counters_.windows;
   sink(std::move(request));

@@ -27,7 +27,11 @@ inline constexpr int kDefaultMaxWindowFrames = 64;
 struct WindowShape {
   int frames = 5;
   int stride = 1;
-  int span() const { return (frames - 1) * stride + 1; }  // frames of history it needs
+  // A window reaching back before the ego's first scene repeats that scene (FeatureSpec::
+  // pad_history), so an ego is answered from its first scene on.
+  bool pad_history = false;
+  int span() const { return (frames - 1) * stride + 1; }   // frames of history it reads
+  int needed() const { return pad_history ? 1 : span(); }  // scenes before its first window
   bool operator==(const WindowShape&) const = default;
 };
 
@@ -42,6 +46,7 @@ struct WindowRequest {
   bool has_lane_geometry = false;   // lane offsets in the scenes are meaningful
   std::vector<core::Scene> scenes;  // oldest first, `stride` frames apart
   int stride = 1;
+  bool padded = false;  // its oldest scenes repeat the ego's first (pad_history)
 };
 
 }  // namespace lanecast::service

@@ -18,8 +18,16 @@ grep -q "^alarms .*false alarms .* per vehicle-hour" "$work/out.txt" || { echo "
 grep -q "warned >= 1 s ahead: recall" "$work/out.txt" || { echo "FAIL evaluate: no recall of warnings 1 s ahead"; failures=$((failures + 1)); }
 check "train an early warning under v2v sensing" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 1 --units 8 --sensing v2v --false-alarm-budget 50 --decision-k 2 --decision-n 3 --decision-off 0.5 --validation-recordings 2 --test-recordings 3 --out "$work/warn.json" --quiet
 grep -q "decision rule chosen on validation" "$work/out.txt" || { echo "FAIL train: no rule chosen"; failures=$((failures + 1)); }
-check "train an early warning, the epoch chosen by its validation lead" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 2 --units 8 --false-alarm-budget 50 --select-epoch lead --validation-recordings 2 --test-recordings 3 --out "$work/warn_lead.json"
+check "train an early warning, the epoch chosen by its validation lead" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 25 --pad-history --warning-horizon 3 --stride 25 --epochs 2 --units 8 --false-alarm-budget 50 --select-epoch lead --validation-recordings 2 --test-recordings 3 --out "$work/warn_lead.json"
 grep -Eq "^epoch +2/2 .* val (lead [0-9.]+ s|recall [0-9.]+) " "$work/out.txt" || { echo "FAIL train: no validation lead per epoch"; cat "$work/out.txt"; failures=$((failures + 1)); }
+# A padded model (3 s of history here) is served from each vehicle's first frame, so more lane
+# changes are judged than for the same network waiting for its span to fill.
+grep -q '"pad_history": true' "$work/warn_lead.json" || { echo "FAIL train: the model does not pad"; failures=$((failures + 1)); }
+sed 's/"pad_history": true/"pad_history": false/' "$work/warn_lead.json" > "$work/warn_unpadded.json"
+judged() { "$lanecast" evaluate --model "$1" --data "$work/data" | sed -n 's/^alarms .*(\([0-9]*\) of \([0-9]*\) lane changes).*/\2/p'; }
+padded_judged=$(judged "$work/warn_lead.json"); unpadded_judged=$(judged "$work/warn_unpadded.json")
+if [ -n "$padded_judged" ] && [ -n "$unpadded_judged" ] && [ "$padded_judged" -gt "$unpadded_judged" ]; then passes=$((passes + 1)); echo "ok   padded: $padded_judged lane changes judged, unpadded $unpadded_judged"
+else echo "FAIL padded: '$padded_judged' lane changes judged, unpadded '$unpadded_judged'"; failures=$((failures + 1)); fi
 check "calibrate a model for a site" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --recording 1 --recording 4 --false-alarm-budget 30 --out "$work/warn_site.json"
 grep -q "^after  rule: on .* false alarms [0-9.]* per vehicle-hour" "$work/out.txt" || { echo "FAIL calibrate: no calibrated rule"; cat "$work/out.txt"; failures=$((failures + 1)); }
 python3 -c "import json,sys; d=json.load(open(sys.argv[1])); c=d['provenance']['calibration']; assert d['version'].endswith('-calibrated') and c['recordings']==[1,4] and c['false_alarm_budget']==30 and c['alarms']['false_alarms_per_vehicle_hour']<=30 and d['metrics']=={}" "$work/warn_site.json" || { echo "FAIL calibrate: the written model"; failures=$((failures + 1)); }

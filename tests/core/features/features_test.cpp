@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include "tests/support/recording_builder.hpp"
 
 namespace lanecast::core {
@@ -136,6 +138,40 @@ TEST(Features, WindowsFromARecordingUseTheNeighboursOfEachFrame) {
     EXPECT_FALSE(scenes.encode_window(spec, 1, 4, window));  // starts before the track
     EXPECT_FALSE(scenes.encode_window(spec, 2, 6, window));  // ends after it
   }
+}
+
+// With pad_history a window reaching back before the track repeats its first frame: the frames
+// it has are those of the unpadded window that ends there.
+TEST(Features, APaddedWindowRepeatsTheFirstFrameForTheFramesBeforeIt) {
+  testing::VehiclePlan ego;
+  ego.start_x_m = 100;
+  ego.lane = 6;
+  testing::VehiclePlan front;
+  front.start_x_m = 140;
+  front.lane = 6;
+  const Recording r = testing::build_recording({ego, front});
+  FeatureSpec spec = *feature_preset("acc");
+  spec.frame_stride = 2;  // frames end-8, end-6, ..., end
+  const RecordingScenes scenes(r, RoleSource::kRecorded);
+  std::vector<float> padded(30);
+  EXPECT_FALSE(scenes.encode_window(spec, 1, 4, padded));
+  spec.pad_history = true;
+  ASSERT_TRUE(scenes.encode_window(spec, 1, 4, padded));  // frames 1, 1, 1, 2, 4 (from 1)
+  std::vector<float> scene(6);
+  const std::array<int, 5> frames = {1, 1, 1, 2, 4};
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    encode_scene(spec, scenes.scene(1, frames[t]), scene);
+    EXPECT_EQ(std::vector<float>(padded.begin() + static_cast<std::ptrdiff_t>(t * 6),
+                                 padded.begin() + static_cast<std::ptrdiff_t>(t * 6 + 6)),
+              scene)
+        << t;
+  }
+  EXPECT_FALSE(scenes.encode_window(spec, 1, 0, padded));  // before the track
+  std::vector<float> full(30);
+  ASSERT_TRUE(scenes.encode_window(spec, 1, 9, padded));  // its span fits: no padding
+  spec.pad_history = false;
+  ASSERT_TRUE(scenes.encode_window(spec, 1, 9, full));
+  EXPECT_EQ(padded, full);
 }
 
 TEST(Features, LaneOffsetIsPositiveToTheDriversLeft) {

@@ -116,6 +116,51 @@ TEST(Samples, NaturalRatioTakesEveryLaneKeepingWindowOnTheStride) {
   }
 }
 
+// Every window on the stride, labelled by whether the crossing comes within the horizon, except
+// just after a crossing and near the end of a track with no crossing ahead.
+TEST(Samples, EarlyWarningWindowsAreLabelledByTheTimeToTheCrossing) {
+  const Recording r = traffic(1, 2, 2);  // crossings at frames 151 and 191; 25 frames a second
+  SampleOptions o = options("acc");
+  o.spec.frame_stride = 10;  // 41 frames of history
+  o.warning_horizon_s = 2.0;
+  o.keep_stride_frames = 10;
+  Result<SampleSet> s = extract_samples(r, o);
+  ASSERT_TRUE(s) << s.status().message();
+  std::set<std::pair<int, int>> ends;
+  for (const SampleInfo& info : s->info) {
+    const TrackMeta& track = r.track(info.vehicle_id);
+    EXPECT_EQ(info.end_frame % 10, 0);
+    EXPECT_GE(info.end_frame, track.initial_frame + o.spec.span_frames() - 1);
+    const bool changer = info.vehicle_id <= 2;
+    const int crossing = changer ? track.initial_frame + 150 : 0;
+    EXPECT_EQ(info.label, changer && info.end_frame < crossing && crossing - info.end_frame <= 50)
+        << info.vehicle_id << " " << info.end_frame;
+    if (changer) {
+      EXPECT_FALSE(info.end_frame >= crossing && info.end_frame - crossing <= 25);
+    } else {
+      EXPECT_LE(info.end_frame, track.final_frame - 50);
+    }
+    ends.insert({info.vehicle_id, info.end_frame});
+  }
+  EXPECT_EQ(s->count_label(1), 10U);  // 5 windows before each crossing
+  // Padded, each track's windows start at its first frame on the stride; the rest are the same.
+  o.spec.pad_history = true;
+  Result<SampleSet> padded = extract_samples(r, o);
+  ASSERT_TRUE(padded) << padded.status().message();
+  std::size_t early = 0;
+  for (const SampleInfo& info : padded->info) {
+    const TrackMeta& track = r.track(info.vehicle_id);
+    EXPECT_GE(info.end_frame, track.initial_frame);
+    if (info.end_frame < track.initial_frame + o.spec.span_frames() - 1) {
+      ++early;
+    } else {
+      EXPECT_TRUE(ends.count({info.vehicle_id, info.end_frame})) << info.end_frame;
+    }
+  }
+  EXPECT_EQ(padded->info.size(), s->info.size() + early);
+  EXPECT_GT(early, 0U);
+}
+
 TEST(Samples, SameSeedSameSamplesOtherSeedOtherKeepingWindows) {
   const Recording r = traffic(1, 4, 10);
   SampleOptions o = options();

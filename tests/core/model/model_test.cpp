@@ -60,6 +60,18 @@ TEST(ModelFile, KeepsItsDecisionRule) {
   EXPECT_EQ(back->decision, def.decision);
 }
 
+TEST(ModelFile, KeepsWhetherItPadsItsHistory) {
+  ModelDefinition def = small_model();
+  EXPECT_FALSE(model_to_json(def)["features"].contains("pad_history"));  // files before it
+  def.spec.pad_history = true;
+  Result<ModelDefinition> back = model_from_text(model_to_text(def));
+  ASSERT_TRUE(back) << back.status().message();
+  EXPECT_TRUE(back->spec.pad_history);
+  EXPECT_EQ(back->spec.history_needed(), 1);
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["features"]["pad_history"] = 1; })),
+            "features.pad_history: expected true or false");
+}
+
 TEST(ModelFile, RoundTripsAndReplaysItsTestVectors) {
   for (OutputKind kind :
        {OutputKind::kBinary, OutputKind::kThreeClass, OutputKind::kThreeClassTime}) {

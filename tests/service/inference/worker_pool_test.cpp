@@ -110,7 +110,8 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   options.precision = precision;
   WorkerPool pool(options, store, sink);
   SessionOptions session_options;
-  session_options.window = {first->spec().frames, first->spec().frame_stride};
+  session_options.window = {first->spec().frames, first->spec().frame_stride,
+                            first->spec().pad_history};
   SessionManager session(session_options);
   session.set_geometry(1, core::LaneGeometry(rec.meta));  // for models that read lane offsets
   submitted = 0;
@@ -210,6 +211,49 @@ TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
     ASSERT_NEAR(received[k].intent.change_probability, offline[k], 1e-5)
         << "ego " << received[k].intent.ego_id << " frame " << received[k].intent.frame;
   }
+}
+
+// A model that pads its history: every ego is answered from its first frame, as offline; once a
+// model that does not pad is swapped in, the padded windows still in the session's making are
+// counted as unbuildable, never given to it.
+TEST(WorkerPool, APaddingModelAnswersFromTheFirstFrameAndOthersGetNoPaddedWindow) {
+  core::ModelDefinition def = shipped("cacc.json")->definition();
+  def.spec.frame_stride = 3;
+  def.spec.pad_history = true;
+  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
+  const std::shared_ptr<const core::Model> padding = core::Model::create(def).value();
+  std::size_t submitted = 0;
+  std::size_t before = 0;
+  const std::vector<Received> received = run(padding, padding, -1, 2, submitted, before);
+  ASSERT_EQ(received.size(), submitted);
+  const std::vector<float> offline = offline_probabilities(*padding, received);
+  std::map<std::int32_t, std::int64_t> first_frame;
+  for (std::size_t k = 0; k < received.size(); ++k) {
+    const Intent& intent = received[k].intent;
+    ASSERT_NEAR(intent.change_probability, offline[k], 1e-5)
+        << "ego " << intent.ego_id << " frame " << intent.frame;
+    first_frame.try_emplace(intent.ego_id, intent.frame);
+  }
+  for (const auto& [ego, frame] : first_frame) {
+    EXPECT_EQ(frame, small_recording().track(ego).initial_frame) << "ego " << ego;
+  }
+
+  def.spec.pad_history = false;
+  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
+  const std::shared_ptr<const core::Model> plain = core::Model::create(def).value();
+  ModelStore store;
+  store.swap({plain, "plain", 0, ""});
+  CollectingSink sink;
+  WorkerPool pool(WorkerOptions{}, store, sink);
+  WindowRequest r;
+  r.ego_id = 1;
+  r.stride = 3;
+  r.scenes.resize(5);
+  r.padded = true;
+  pool.submit(std::move(r));
+  pool.stop();
+  EXPECT_EQ(pool.counters().unbuildable.load(), 1U);
+  EXPECT_TRUE(sink.received().empty());
 }
 
 // A model that estimates the seconds to the crossing: each intent carries the offline estimate of

@@ -47,6 +47,23 @@ TEST(Ring, CopyToReplacesWhatTheOutputHeld) {
   EXPECT_EQ(out, (std::vector<int>{1}));
 }
 
+TEST(Ring, APaddedCopyRepeatsTheOldestValueForThoseBeforeIt) {
+  Ring<int> ring(7);
+  std::vector<int> out{9};
+  ring.push_back(1);
+  ring.copy_every_padded_to(out, 3, 3);
+  EXPECT_EQ(out, (std::vector<int>{1, 1, 1}));
+  for (int v = 2; v <= 5; ++v) ring.push_back(v);  // 1..5: the span of 3 every 3 is 7
+  ring.copy_every_padded_to(out, 3, 3);
+  EXPECT_EQ(out, (std::vector<int>{1, 2, 5}));
+  for (int v = 6; v <= 9; ++v) ring.push_back(v);  // 3..9, full: no padding
+  ring.copy_every_padded_to(out, 3, 3);
+  EXPECT_EQ(out, (std::vector<int>{3, 6, 9}));
+  std::vector<int> plain;
+  ring.copy_every_to(plain, 3, 3);
+  EXPECT_EQ(plain, out);
+}
+
 // The spec is a deque trimmed to the capacity after every push. (Values start at 1, so a default
 // 0 is told apart.)
 TEST(Ring, MatchesABoundedDequeUnderRandomOperations) {

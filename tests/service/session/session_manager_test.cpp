@@ -28,8 +28,9 @@ std::vector<WindowRequest> advance_all(SessionManager& session, std::int64_t now
 // The central contract: a recording replayed frame by frame gives, for every ego and frame, the
 // window the offline pipeline builds from the same recording with computed roles. With
 // `recycle_buffers`, every window's buffer comes back as lanecastd's workers return it, filled
-// with garbage first, so a window that kept anything of a buffer's last use would differ.
-void expect_offline_windows(bool recycle_buffers) {
+// with garbage first, so a window that kept anything of a buffer's last use would differ. With
+// `pad_history`, windows 3 frames apart start at each ego's first frame, padded as offline.
+void expect_offline_windows(bool recycle_buffers, bool pad_history = false) {
   core::RecordingPlan plan = core::default_recording_plan(1, 11);
   plan.minutes = 0.5;
   plan.warmup_s = 60.0;
@@ -40,9 +41,13 @@ void expect_offline_windows(bool recycle_buffers) {
   using E = core::EgoQuantity;
   spec.ego_quantities = {E::kLaneOffset,     E::kVy,           E::kLanesLeft, E::kIndicator,
                          E::kIndicatorKnown, E::kIndicatorTime};
+  if (pad_history) {
+    spec.pad_history = true;
+    spec.frame_stride = 3;
+  }
 
   SessionOptions options;
-  options.window = {spec.frames, spec.frame_stride};
+  options.window = {spec.frames, spec.frame_stride, spec.pad_history};
   SessionManager session(options);
   session.set_geometry(1, core::LaneGeometry(rec.meta));
   std::vector<WindowRequest> windows;
@@ -70,9 +75,10 @@ void expect_offline_windows(bool recycle_buffers) {
   std::size_t expected = 0;
   for (const core::TrackMeta& track : rec.tracks) {
     expected += static_cast<std::size_t>(
-        std::max(0, track.final_frame - track.initial_frame + 1 - spec.frames + 1));
+        std::max(0, track.final_frame - track.initial_frame + 1 - spec.history_needed() + 1));
   }
   ASSERT_EQ(windows.size(), expected);
+  std::size_t padded = 0;
   const auto per_window = static_cast<std::size_t>(spec.features_per_window());
   const auto per_frame = static_cast<std::size_t>(spec.features_per_frame());
   std::vector<float> offline(per_window);
@@ -80,6 +86,9 @@ void expect_offline_windows(bool recycle_buffers) {
   for (const WindowRequest& w : windows) {
     ASSERT_EQ(w.scenes.size(), static_cast<std::size_t>(spec.frames));
     const int frame = static_cast<int>(w.frame);
+    const int first_seen = rec.track(w.ego_id).initial_frame;
+    EXPECT_EQ(w.padded, frame - spec.span_frames() + 1 < first_seen) << "ego " << w.ego_id;
+    if (w.padded) ++padded;
     ASSERT_TRUE(scenes.encode_window(spec, w.ego_id, frame, offline));
     for (std::size_t f = 0; f < w.scenes.size(); ++f) {
       core::encode_scene(spec, w.scenes[f],
@@ -90,6 +99,7 @@ void expect_offline_windows(bool recycle_buffers) {
           << "ego " << w.ego_id << " frame " << frame << " feature " << k;
     }
   }
+  EXPECT_EQ(padded > 0, pad_history);
   EXPECT_EQ(session.counters().role_disagreements, 0U);
   EXPECT_EQ(session.counters().steps_timed_out, 0U);
   // The recording signals, so the indicator features were not all zero.
@@ -102,6 +112,10 @@ void expect_offline_windows(bool recycle_buffers) {
 TEST(SessionManager, ReplayedRecordingGivesTheOfflineWindows) { expect_offline_windows(false); }
 
 TEST(SessionManager, RecycledWindowBuffersGiveTheSameWindows) { expect_offline_windows(true); }
+
+TEST(SessionManager, PaddedWindowsAnswerFromTheFirstFrameAsOffline) {
+  expect_offline_windows(true, true);
+}
 
 // A backlog's peak leaves many buffers recycled; those no window took for a whole period go.
 TEST(SessionManager, RecycledBuffersNoWindowNeededForAPeriodAreFreed) {
