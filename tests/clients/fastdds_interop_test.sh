@@ -159,10 +159,12 @@ platoon() {
     [ "$intents" -le $(( 30 * per_vehicle )) ] ||
     fail "lanecastd published $intents intents for the $what source, expected up to $(( 30 * per_vehicle ))"
 }
-# Intents per platoon vehicle: its 100 frames less the model's window span, plus one.
+# Intents per platoon vehicle: its 100 frames less the model's window span, plus one (all 100 for a
+# model that pads its history).
 per_vehicle=$(python3 -c 'import json, sys
 spec = json.load(open(sys.argv[1]))["features"]
-print(100 - (spec["frames"] - 1) * spec.get("frame_stride", 1))' "$src/models/default.json")
+span = 1 if spec.get("pad_history") else (spec["frames"] - 1) * spec.get("frame_stride", 1) + 1
+print(100 - span + 1)' "$src/models/default.json")
 platoon "Fast DDS" ""
 platoon "ROS 2 (Fast DDS)" "--ros2 true"
 echo "fastdds_interop: passed"

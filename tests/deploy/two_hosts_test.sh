@@ -161,11 +161,11 @@ read -r egos missed after expected < <(python3 - "$work/drop.json" "$work/drop.j
 import csv, json, sys
 report = json.load(open(sys.argv[1]))
 # Egos heard from in the last 5 s of the replay (frames 375-500, after the outage), against those
-# whose track has a full window there (the model's span).
+# whose track has a full window there (the model's span; 1 frame for a model that pads).
 late = {json.loads(l)["ego"] for l in open(sys.argv[2]) if json.loads(l)["frame"] >= 375}
 tracks = list(csv.DictReader(open(sys.argv[3])))
 spec = json.load(open(sys.argv[4]))["features"]
-span = (spec["frames"] - 1) * spec.get("frame_stride", 1) + 1
+span = 1 if spec.get("pad_history") else (spec["frames"] - 1) * spec.get("frame_stride", 1) + 1
 due = {int(t["id"]) for t in tracks
        if max(375, int(t["initialFrame"]) + span - 1) <= min(int(t["finalFrame"]), 500)}
 print(report["egos"], report["deadline_missed"], len(late), len(due) if late <= due else -1)

@@ -335,7 +335,8 @@ std::size_t replay_at_full_speed_expecting_every_window(Service& service,
 // after the last of them, not at the first (where it came back as a new vehicle at the next, its
 // windows lost until its window filled again). The first 240 frames only, to count the departures
 // in a short run (the next test replays the whole recording).
-// A model that declares hysteresis and k of n, fed a recording as V2V would sense it: the alarms
+// A model that declares hysteresis and k of n and pads its history (frames 3 apart), fed a
+// recording as V2V would sense it: every vehicle is answered from its first frame, and the alarms
 // a client scores from the intents equal those `lanecast evaluate` scores offline on the same
 // sensed recording (core/metrics/alarms.hpp, one implementation on both paths).
 TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
@@ -346,6 +347,9 @@ TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
                                                        *core::sensing_profile("v2v"), 5);
   core::ModelDefinition def = core::load_model(models_dir() + "/cacc.json").value()->definition();
   def.decision = {0.6, 0.3, 2, 3};
+  def.spec.frame_stride = 3;
+  def.spec.pad_history = true;
+  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
   const fs::path file = fs::temp_directory_path() / (test_partition() + ".json");
   ASSERT_TRUE(core::save_model(def, file).is_ok());
   const auto model = core::load_model(file).value();
@@ -356,7 +360,7 @@ TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
   lanecast::testing::IntentCollector collector(test_domain(), partition);
   ASSERT_TRUE(collector.wait_for_writer(10.0));
   ASSERT_TRUE(clients::replay_recording(sensed, replay_options(partition, 5.0)).is_ok());
-  const std::size_t expected = expected_windows(sensed, model->spec().frames);
+  const std::size_t expected = expected_windows(sensed, model->spec().history_needed());
   ASSERT_TRUE(collector.wait_for(expected, 30.0)) << collector.count() << " of " << expected;
   core::AlarmTracker live;
   for (const lanecast::testing::ReceivedIntent& r : collector.intents()) {
@@ -369,7 +373,7 @@ TEST(Service, ALiveReplayUnderSensingGivesTheOfflineAlarms) {
   std::vector<core::AlarmTrack> offline;
   for (const core::TrackMeta& t : sensed.tracks) {
     std::vector<testing::WindowEnd> windows;
-    for (int f = t.initial_frame + model->spec().frames - 1; f <= t.final_frame; ++f) {
+    for (int f = t.initial_frame; f <= t.final_frame; ++f) {
       windows.push_back({t.id, f});
     }
     if (windows.empty()) continue;
