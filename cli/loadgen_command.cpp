@@ -26,7 +26,9 @@ const std::vector<OptionSpec> kLoadgenOptions = {
     {"take-coalesce", true,
      "us the receiver waits after a wake-up before taking intents, so a packet's intents are "
      "taken together (default 50; 0: at once)"},
-    {"window-frames", true, "frames an ego needs before its first intent (default 5)"},
+    {"window-frames", true,
+     "frames an ego needs before its first intent: the served model's span, 1 if it pads its "
+     "history (default 5)"},
     {"flow", true, "vehicles per hour and direction on each segment (default 3000)"},
     {"seed", true, "simulation seed (default 1)"},
     {"reidentify", true,

@@ -112,15 +112,20 @@ TEST(Features, MaskEncodingAddsAPresenceFlagPerRole) {
   EXPECT_EQ(out, (std::vector<float>{0, 0, 0, 31, 3.5, 1, 0, 0, 0}));
 }
 
-TEST(Features, WindowsFromARecordingUseTheNeighboursOfEachFrame) {
+// Vehicle 1 at x = 100 m and vehicle 2 40 m ahead of it in lane 6, until `front_last_frame`.
+Recording ego_and_front(int front_last_frame = 100) {
   testing::VehiclePlan ego;
   ego.start_x_m = 100;
   ego.lane = 6;
   testing::VehiclePlan front;
   front.start_x_m = 140;
   front.lane = 6;
-  front.last_frame = 3;  // leaves after frame 3
-  const Recording r = testing::build_recording({ego, front});
+  front.last_frame = front_last_frame;
+  return testing::build_recording({ego, front});
+}
+
+TEST(Features, WindowsFromARecordingUseTheNeighboursOfEachFrame) {
+  const Recording r = ego_and_front(3);  // the front vehicle leaves after frame 3
   const FeatureSpec spec = *feature_preset("acc");
   for (RoleSource source : {RoleSource::kRecorded, RoleSource::kComputed}) {
     const RecordingScenes scenes(r, source);
@@ -143,13 +148,7 @@ TEST(Features, WindowsFromARecordingUseTheNeighboursOfEachFrame) {
 // With pad_history a window reaching back before the track repeats its first frame: the frames
 // it has are those of the unpadded window that ends there.
 TEST(Features, APaddedWindowRepeatsTheFirstFrameForTheFramesBeforeIt) {
-  testing::VehiclePlan ego;
-  ego.start_x_m = 100;
-  ego.lane = 6;
-  testing::VehiclePlan front;
-  front.start_x_m = 140;
-  front.lane = 6;
-  const Recording r = testing::build_recording({ego, front});
+  const Recording r = ego_and_front();
   FeatureSpec spec = *feature_preset("acc");
   spec.frame_stride = 2;  // frames end-8, end-6, ..., end
   const RecordingScenes scenes(r, RoleSource::kRecorded);

@@ -194,13 +194,19 @@ TEST(WorkerPool, IntentsEqualTheOfflinePredictionOfTheSameWindow) {
   EXPECT_FALSE(unregistered.empty());
 }
 
+// cacc.json's network reading its frames `stride` apart, its history padded or not.
+std::shared_ptr<const core::Model> cacc_with_windows(int stride, bool pad_history) {
+  core::ModelDefinition def = shipped("cacc.json")->definition();
+  def.spec.frame_stride = stride;
+  def.spec.pad_history = pad_history;
+  EXPECT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
+  return core::Model::create(def).value();
+}
+
 // A model that reads its frames 3 apart: the session keeps the span, the intents still equal the
 // offline prediction of the same (strided) window.
 TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
-  core::ModelDefinition def = shipped("cacc.json")->definition();
-  def.spec.frame_stride = 3;
-  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
-  const std::shared_ptr<const core::Model> model = core::Model::create(def).value();
+  const std::shared_ptr<const core::Model> model = cacc_with_windows(3, false);
   std::size_t submitted = 0;
   std::size_t before = 0;
   const std::vector<Received> received = run(model, model, -1, 2, submitted, before);
@@ -213,15 +219,11 @@ TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
   }
 }
 
-// A model that pads its history: every ego is answered from its first frame, as offline; once a
-// model that does not pad is swapped in, the padded windows still in the session's making are
-// counted as unbuildable, never given to it.
+// A model that pads its history: every ego is answered from its first frame, as offline. A padded
+// window that reaches a model that does not pad (made before a swap) is counted as unbuildable,
+// never served.
 TEST(WorkerPool, APaddingModelAnswersFromTheFirstFrameAndOthersGetNoPaddedWindow) {
-  core::ModelDefinition def = shipped("cacc.json")->definition();
-  def.spec.frame_stride = 3;
-  def.spec.pad_history = true;
-  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
-  const std::shared_ptr<const core::Model> padding = core::Model::create(def).value();
+  const std::shared_ptr<const core::Model> padding = cacc_with_windows(3, true);
   std::size_t submitted = 0;
   std::size_t before = 0;
   const std::vector<Received> received = run(padding, padding, -1, 2, submitted, before);
@@ -238,11 +240,8 @@ TEST(WorkerPool, APaddingModelAnswersFromTheFirstFrameAndOthersGetNoPaddedWindow
     EXPECT_EQ(frame, small_recording().track(ego).initial_frame) << "ego " << ego;
   }
 
-  def.spec.pad_history = false;
-  ASSERT_TRUE(core::attach_test_vectors(def, def.test_vectors.inputs).is_ok());
-  const std::shared_ptr<const core::Model> plain = core::Model::create(def).value();
   ModelStore store;
-  store.swap({plain, "plain", 0, ""});
+  store.swap({cacc_with_windows(3, false), "plain", 0, ""});
   CollectingSink sink;
   WorkerPool pool(WorkerOptions{}, store, sink);
   WindowRequest r;
