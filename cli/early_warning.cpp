@@ -45,12 +45,12 @@ std::string EarlyWarningRecipe::train_options() const {
 // The recipe's features as `lanecast train` options: the one statement of them, which
 // early_warning_spec() parses. 1.6 s of history (5 frames 10 apart) at the cost of 5 frames: long
 // enough to see an indicator that has been on for a while (models/README.md compares it with
-// 0.2 s).
+// 0.2 s); padded, so a vehicle is warned from the first frame it is seen.
 std::string early_warning_spec_options(std::string_view features) {
   return std::string("--features ") + std::string(features) +
          " --quantities dx,dy,dvx,dvy --mask --ego "
          "lane_offset,vy,ay,vx,ax,lanes_left,lanes_right,indicator,indicator_known --frames 5 "
-         "--frame-stride 10";
+         "--frame-stride 10 --pad-history";
 }
 
 core::Result<core::FeatureSpec> early_warning_spec(std::string_view features) {

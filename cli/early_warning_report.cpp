@@ -362,15 +362,20 @@ nlohmann::json curve_json(const std::vector<CurvePoint>& curve) {
   return j;
 }
 
+// A baseline's reports at the model's recalls of warnings kWarnedAheadS ahead.
+void add_warned_json(nlohmann::json& baseline, const std::vector<core::AlarmReport>& warned,
+                     std::uint64_t seed) {
+  for (std::size_t i = 0; i < warned.size(); ++i) {
+    baseline[core::format_text("at_recall_warned_%gs_ahead", kWarnedAheadS[i])] =
+        core::alarm_report_json(warned[i], seed);
+  }
+}
+
 nlohmann::json site_json(const SiteCalibrated& c, std::uint64_t seed) {
   nlohmann::json baselines = nlohmann::json::object();
   for (const auto& [name, at_recall] : c.baselines_at_recall) {
     baselines[name]["at_recall"] = core::alarm_report_json(at_recall, seed);
-    const std::vector<core::AlarmReport>& warned = c.baselines_warned.at(name);
-    for (std::size_t i = 0; i < warned.size(); ++i) {
-      baselines[name][core::format_text("at_recall_warned_%gs_ahead", kWarnedAheadS[i])] =
-          core::alarm_report_json(warned[i], seed);
-    }
+    add_warned_json(baselines[name], c.baselines_warned.at(name), seed);
   }
   nlohmann::json on_site = core::alarm_report_json(c.on_site, seed);
   on_site.erase("leads_s");
@@ -389,11 +394,7 @@ nlohmann::json results_json(const EarlyWarningReport& r) {
       baselines[name] = {{"at_recall", core::alarm_report_json(reports.first, r.seed)},
                          {"at_median_lead", core::alarm_report_json(reports.second, r.seed)},
                          {"curve", curve_json(a.baseline_curves.at(name))}};
-      const std::vector<core::AlarmReport>& warned = a.baselines_warned.at(name);
-      for (std::size_t i = 0; i < warned.size(); ++i) {
-        baselines[name][core::format_text("at_recall_warned_%gs_ahead", kWarnedAheadS[i])] =
-            core::alarm_report_json(warned[i], r.seed);
-      }
+      add_warned_json(baselines[name], a.baselines_warned.at(name), r.seed);
     }
     nlohmann::json bins = nlohmann::json::array();
     for (const ReliabilityBin& b : a.calibration.bins) {
