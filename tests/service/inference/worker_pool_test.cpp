@@ -203,39 +203,37 @@ std::shared_ptr<const core::Model> cacc_with_windows(int stride, bool pad_histor
   return core::Model::create(def).value();
 }
 
-// A model that reads its frames 3 apart: the session keeps the span, the intents still equal the
-// offline prediction of the same (strided) window.
-TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
-  const std::shared_ptr<const core::Model> model = cacc_with_windows(3, false);
+// Replays the recording through `model` alone: every window is answered, with the offline
+// prediction of the same window. Returns the intents.
+std::vector<Received> expect_offline_intents(const std::shared_ptr<const core::Model>& model) {
   std::size_t submitted = 0;
   std::size_t before = 0;
   const std::vector<Received> received = run(model, model, -1, 2, submitted, before);
-  ASSERT_EQ(received.size(), submitted);
-  ASSERT_GT(submitted, 500U);
+  EXPECT_EQ(received.size(), submitted);
+  EXPECT_GT(submitted, 500U);
   const std::vector<float> offline = offline_probabilities(*model, received);
   for (std::size_t k = 0; k < received.size(); ++k) {
-    ASSERT_NEAR(received[k].intent.change_probability, offline[k], 1e-5)
+    EXPECT_NEAR(received[k].intent.change_probability, offline[k], 1e-5)
         << "ego " << received[k].intent.ego_id << " frame " << received[k].intent.frame;
   }
+  return received;
+}
+
+// A model that reads its frames 3 apart: the session keeps the span, the intents still equal the
+// offline prediction of the same (strided) window.
+TEST(WorkerPool, AStridedModelGetsTheOfflineWindows) {
+  expect_offline_intents(cacc_with_windows(3, false));
 }
 
 // A model that pads its history: every ego is answered from its first frame, as offline. A padded
 // window that reaches a model that does not pad (made before a swap) is counted as unbuildable,
 // never served.
 TEST(WorkerPool, APaddingModelAnswersFromTheFirstFrameAndOthersGetNoPaddedWindow) {
-  const std::shared_ptr<const core::Model> padding = cacc_with_windows(3, true);
-  std::size_t submitted = 0;
-  std::size_t before = 0;
-  const std::vector<Received> received = run(padding, padding, -1, 2, submitted, before);
-  ASSERT_EQ(received.size(), submitted);
-  const std::vector<float> offline = offline_probabilities(*padding, received);
   std::map<std::int32_t, std::int64_t> first_frame;
-  for (std::size_t k = 0; k < received.size(); ++k) {
-    const Intent& intent = received[k].intent;
-    ASSERT_NEAR(intent.change_probability, offline[k], 1e-5)
-        << "ego " << intent.ego_id << " frame " << intent.frame;
-    first_frame.try_emplace(intent.ego_id, intent.frame);
+  for (const Received& r : expect_offline_intents(cacc_with_windows(3, true))) {
+    first_frame.try_emplace(r.intent.ego_id, r.intent.frame);
   }
+  ASSERT_FALSE(first_frame.empty());
   for (const auto& [ego, frame] : first_frame) {
     EXPECT_EQ(frame, small_recording().track(ego).initial_frame) << "ego " << ego;
   }
