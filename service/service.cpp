@@ -212,8 +212,7 @@ void Service::Impl::load_model(bool initial) {
   const core::Model& m = *next.value().model;
   // The session builds windows of the new length before the workers switch, so windows in
   // flight stay readable by either model where they can be.
-  model_window.store(
-      Ingestion::pack_window({m.spec().frames, m.spec().frame_stride, m.spec().pad_history}));
+  model_window.store(Ingestion::pack_window(window_shape(m.spec())));
   metrics.model_loaded.set(static_cast<double>(next.value().loaded_unix_ns) * 1e-9);
   const std::string fallback = precision_fallback_reason(m, precision);
   log(spdlog::level::info, "{} model {} {} ({}, {} frames, sha256 {}, inference in {}{}) from {}",

@@ -35,6 +35,11 @@ struct WindowShape {
   bool operator==(const WindowShape&) const = default;
 };
 
+// The windows a model with `spec` reads.
+inline WindowShape window_shape(const core::FeatureSpec& spec) {
+  return {spec.frames, spec.frame_stride, spec.pad_history};
+}
+
 struct WindowRequest {
   std::int32_t ego_id = 0;
   std::uint32_t segment_id = 0;

@@ -110,8 +110,7 @@ std::vector<Received> run(const std::shared_ptr<const core::Model>& first,
   options.precision = precision;
   WorkerPool pool(options, store, sink);
   SessionOptions session_options;
-  session_options.window = {first->spec().frames, first->spec().frame_stride,
-                            first->spec().pad_history};
+  session_options.window = window_shape(first->spec());
   SessionManager session(session_options);
   session.set_geometry(1, core::LaneGeometry(rec.meta));  // for models that read lane offsets
   submitted = 0;

@@ -47,7 +47,7 @@ void expect_offline_windows(bool recycle_buffers, bool pad_history = false) {
   }
 
   SessionOptions options;
-  options.window = {spec.frames, spec.frame_stride, spec.pad_history};
+  options.window = window_shape(spec);
   SessionManager session(options);
   session.set_geometry(1, core::LaneGeometry(rec.meta));
   std::vector<WindowRequest> windows;
