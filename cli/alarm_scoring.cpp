@@ -106,15 +106,15 @@ const char* baseline_name(Baseline b) {
   return b == Baseline::kLateralSpeed ? "lateral speed threshold" : "lateral offset threshold";
 }
 
-RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording) {
-  constexpr int kWindowFrames = 5;  // served from the same frame as the shipped models' windows
+RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording,
+                                int history_frames) {
   const core::LaneGeometry lanes(recording.meta);
   RecordingScores out;
   out.recording = &recording;
   for (const core::TrackMeta& track : recording.tracks) {
     VehicleScores v;
     v.vehicle_id = track.id;
-    v.first_frame = track.initial_frame + kWindowFrames - 1;
+    v.first_frame = track.initial_frame + history_frames - 1;
     for (const core::TrackRow& r : recording.track_rows(track.id)) {
       if (r.frame < v.first_frame) continue;
       const double s = baseline == Baseline::kLateralSpeed

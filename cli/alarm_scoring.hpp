@@ -61,8 +61,11 @@ std::vector<float> score_samples(const core::Model& model, const core::SampleSet
 // A baseline scores each frame from the ego's own lateral state at that frame.
 enum class Baseline : std::uint8_t { kLateralSpeed, kLateralOffset };
 const char* baseline_name(Baseline b);
-// |lateral speed| or |offset from the lane centre| s, as s / (s + 1) (the same ranking, in (0, 1)).
-RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording);
+// |lateral speed| or |offset from the lane centre| s, as s / (s + 1) (the same ranking, in (0, 1)),
+// from each vehicle's `history_frames`-th frame on: where a model needing that many frames first
+// answers (FeatureSpec::history_needed()), so both are judged on the same lane changes.
+RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording,
+                                int history_frames);
 // A score back in the baseline's own unit (m/s or m).
 double baseline_value(double score);
 

@@ -129,11 +129,13 @@ core::Status evaluate_windows(const core::Model& model,
 // Each lateral baseline's scores on every frame of the recordings (computed once, judged at
 // several recalls).
 using BaselineScores = std::vector<std::pair<Baseline, std::vector<RecordingScores>>>;
-BaselineScores lateral_baseline_scores(const std::vector<const core::Recording*>& recordings) {
+BaselineScores lateral_baseline_scores(const std::vector<const core::Recording*>& recordings,
+                                       const core::FeatureSpec& spec) {
   BaselineScores all;
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
     std::vector<RecordingScores> scores;
-    for (const core::Recording* r : recordings) scores.push_back(baseline_scores(b, *r));
+    for (const core::Recording* r : recordings)
+      scores.push_back(baseline_scores(b, *r, spec.history_needed()));
     all.emplace_back(b, std::move(scores));
   }
   return all;
@@ -189,7 +191,7 @@ nlohmann::json evaluate_alarms(const core::Model& model,
     }
   }
   std::printf("         baselines at the same recall:\n");
-  const BaselineScores baselines = lateral_baseline_scores(recordings);
+  const BaselineScores baselines = lateral_baseline_scores(recordings, model.spec());
   j["baselines"] = baselines_at_recall(baselines, rule, report.recall(), 0.0, seed);
   const double early = report.recall_with_lead(ahead_s);
   std::printf("         warned >= %g s ahead: recall %.3f; baselines at that recall of warnings:\n",

@@ -102,10 +102,12 @@ const std::vector<core::Recording>& sensed(SensedRecordings& cache,
 using ScoresByBaseline = std::map<std::string, std::vector<RecordingScores>>;
 
 ScoresByBaseline baseline_scores_on(const std::vector<const core::Recording*>& test,
+                                    const core::FeatureSpec& spec,
                                     const std::vector<RecordingScores>& logistic) {
   ScoresByBaseline all;
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    for (const core::Recording* r : test) all[baseline_name(b)].push_back(baseline_scores(b, *r));
+    for (const core::Recording* r : test)
+      all[baseline_name(b)].push_back(baseline_scores(b, *r, spec.history_needed()));
   }
   all["logistic regression (last frame)"] = logistic;
   return all;
@@ -197,7 +199,7 @@ core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& 
   core::Result<std::vector<RecordingScores>> logistic =
       logistic_scores(pick(recordings, c.parts.train), test, *spec, profile, c.recipe);
   if (!logistic) return logistic.status();
-  const ScoresByBaseline baselines = baseline_scores_on(test, *logistic);
+  const ScoresByBaseline baselines = baseline_scores_on(test, *spec, *logistic);
   score_baselines(baselines, result);
   std::printf("%-14s %s (rule on %.3f, %d of %d; %.0f s, best epoch %d)\n", result.name.c_str(),
               core::format_alarm_report(result.report, c.seed).c_str(), result.rule.on_threshold,

@@ -96,7 +96,8 @@ SweepScore score_sweep_point(const core::Model& model, const Sensing& sensing,
   const core::DecisionRule shape = baseline_shape(model.decision());
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
     std::vector<RecordingScores> scores;
-    for (const core::Recording* r : ptrs) scores.push_back(baseline_scores(b, *r));
+    for (const core::Recording* r : ptrs)
+      scores.push_back(baseline_scores(b, *r, model.spec().history_needed()));
     keep_best(score.at_recall, baseline_name(b),
               judge(scores, rule_for_recall(scores, shape, score.report.recall())));
     keep_best(score.at_lead, baseline_name(b),

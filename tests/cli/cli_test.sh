@@ -24,10 +24,11 @@ grep -Eq "^epoch +2/2 .* val (lead [0-9.]+ s|recall [0-9.]+) " "$work/out.txt" |
 # changes are judged than for the same network waiting for its span to fill.
 grep -q '"pad_history": true' "$work/warn_lead.json" || { echo "FAIL train: the model does not pad"; failures=$((failures + 1)); }
 sed 's/"pad_history": true/"pad_history": false/' "$work/warn_lead.json" > "$work/warn_unpadded.json"
-judged() { "$lanecast" evaluate --model "$1" --data "$work/data" | sed -n 's/^alarms .*(\([0-9]*\) of \([0-9]*\) lane changes).*/\2/p'; }
+# The lateral baselines are served from the same frame as the model, so judged on the same ones.
+judged() { "$lanecast" evaluate --model "$1" --data "$work/data" | sed -n 's/^ *\(alarms\|lateral\) .*(\([0-9]*\) of \([0-9]*\) lane changes).*/\3/p' | sort -u; }
 padded_judged=$(judged "$work/warn_lead.json"); unpadded_judged=$(judged "$work/warn_unpadded.json")
-if [ -n "$padded_judged" ] && [ -n "$unpadded_judged" ] && [ "$padded_judged" -gt "$unpadded_judged" ]; then passes=$((passes + 1)); echo "ok   padded: $padded_judged lane changes judged, unpadded $unpadded_judged"
-else echo "FAIL padded: '$padded_judged' lane changes judged, unpadded '$unpadded_judged'"; failures=$((failures + 1)); fi
+if [[ "$padded_judged" =~ ^[0-9]+$ && "$unpadded_judged" =~ ^[0-9]+$ ]] && [ "$padded_judged" -gt "$unpadded_judged" ]; then passes=$((passes + 1)); echo "ok   padded: $padded_judged lane changes judged by the model and baselines, unpadded $unpadded_judged"
+else echo "FAIL padded: '$padded_judged' lane changes judged (model and baselines), unpadded '$unpadded_judged'"; failures=$((failures + 1)); fi
 check "calibrate a model for a site" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --recording 1 --recording 4 --false-alarm-budget 30 --out "$work/warn_site.json"
 grep -q "^after  rule: on .* false alarms [0-9.]* per vehicle-hour" "$work/out.txt" || { echo "FAIL calibrate: no calibrated rule"; cat "$work/out.txt"; failures=$((failures + 1)); }
 python3 -c "import json,sys; d=json.load(open(sys.argv[1])); c=d['provenance']['calibration']; assert d['version'].endswith('-calibrated') and c['recordings']==[1,4] and c['false_alarm_budget']==30 and c['alarms']['false_alarms_per_vehicle_hour']<=30 and d['metrics']=={}" "$work/warn_site.json" || { echo "FAIL calibrate: the written model"; failures=$((failures + 1)); }
