@@ -128,6 +128,15 @@ RecordingScores baseline_scores(Baseline baseline, const core::Recording& record
   return out;
 }
 
+std::vector<RecordingScores> baseline_scores_of(
+    Baseline baseline, const std::vector<const core::Recording*>& recordings,
+    const core::FeatureSpec& spec) {
+  std::vector<RecordingScores> out;
+  for (const core::Recording* r : recordings)
+    out.push_back(baseline_scores(baseline, *r, spec.history_needed()));
+  return out;
+}
+
 double baseline_value(double score) { return score / (1.0 - score); }
 
 nlohmann::json rule_json(const core::DecisionRule& rule) {

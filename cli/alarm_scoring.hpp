@@ -66,6 +66,10 @@ const char* baseline_name(Baseline b);
 // answers (FeatureSpec::history_needed()), so both are judged on the same lane changes.
 RecordingScores baseline_scores(Baseline baseline, const core::Recording& recording,
                                 int history_frames);
+// The same over several recordings, from the frame a model of `spec` first answers.
+std::vector<RecordingScores> baseline_scores_of(
+    Baseline baseline, const std::vector<const core::Recording*>& recordings,
+    const core::FeatureSpec& spec);
 // A score back in the baseline's own unit (m/s or m).
 double baseline_value(double score);
 

@@ -133,10 +133,7 @@ BaselineScores lateral_baseline_scores(const std::vector<const core::Recording*>
                                        const core::FeatureSpec& spec) {
   BaselineScores all;
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    std::vector<RecordingScores> scores;
-    for (const core::Recording* r : recordings)
-      scores.push_back(baseline_scores(b, *r, spec.history_needed()));
-    all.emplace_back(b, std::move(scores));
+    all.emplace_back(b, baseline_scores_of(b, recordings, spec));
   }
   return all;
 }

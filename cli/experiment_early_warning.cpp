@@ -106,8 +106,7 @@ ScoresByBaseline baseline_scores_on(const std::vector<const core::Recording*>& t
                                     const std::vector<RecordingScores>& logistic) {
   ScoresByBaseline all;
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    for (const core::Recording* r : test)
-      all[baseline_name(b)].push_back(baseline_scores(b, *r, spec.history_needed()));
+    all[baseline_name(b)] = baseline_scores_of(b, test, spec);
   }
   all["logistic regression (last frame)"] = logistic;
   return all;

@@ -95,9 +95,7 @@ SweepScore score_sweep_point(const core::Model& model, const Sensing& sensing,
   // Baselines read the ego's own lateral state, which sensing leaves as it is.
   const core::DecisionRule shape = baseline_shape(model.decision());
   for (const Baseline b : {Baseline::kLateralSpeed, Baseline::kLateralOffset}) {
-    std::vector<RecordingScores> scores;
-    for (const core::Recording* r : ptrs)
-      scores.push_back(baseline_scores(b, *r, model.spec().history_needed()));
+    const std::vector<RecordingScores> scores = baseline_scores_of(b, ptrs, model.spec());
     keep_best(score.at_recall, baseline_name(b),
               judge(scores, rule_for_recall(scores, shape, score.report.recall())));
     keep_best(score.at_lead, baseline_name(b),
