@@ -577,9 +577,11 @@ TEST(Service, TheLoadGeneratorsFleetIsServedWithoutLossAndItsTimelineSplitsTheLa
   const auto report = clients::run_loadgen(o, hold_up_once);
   const double returned_at = unix_now();
   ASSERT_TRUE(report.is_ok()) << report.status().message();
-  // Second 0 of the timeline on the wall clock: after the call, and a run's length before its end.
+  // Second 0 of the timeline on the wall clock: after the call, and before its end by at least
+  // the time of the last frame (the run's length less a frame period: the intents of that frame
+  // may all be in at once).
   EXPECT_GE(report->start_unix_s, called_at);
-  EXPECT_LE(report->start_unix_s, returned_at - o.duration_s);
+  EXPECT_LE(report->start_unix_s, returned_at - (o.duration_s - 1.0 / o.rate_hz));
   EXPECT_DOUBLE_EQ(report->to_json().at("start_unix_s").get<double>(), report->start_unix_s);
   EXPECT_EQ(report->segments, 1);
   // Ids for life: those on the road, and the few that entered in 5 s.
