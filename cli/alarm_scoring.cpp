@@ -143,7 +143,15 @@ nlohmann::json rule_json(const core::DecisionRule& rule) {
   return {{"threshold", rule.on_threshold},
           {"off_threshold", rule.off_threshold},
           {"k", rule.k},
-          {"n", rule.n}};
+          {"n", rule.n},
+          {"release", rule.release}};
+}
+
+std::string rule_text(const core::DecisionRule& rule) {
+  std::string t = core::format_text("on %.3f, off %.3f, %d of %d frames", rule.on_threshold,
+                                    rule.off_threshold, rule.k, rule.n);
+  if (rule.release > 1) t += core::format_text(", ends after %d frames below off", rule.release);
+  return t;
 }
 
 core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::DecisionRule& rule,
@@ -215,7 +223,8 @@ core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
 }
 
 core::Result<RuleCalibration> calibrate_rule(const std::vector<RecordingScores>& scores,
-                                             const core::DecisionRule& rule, double budget) {
+                                             const core::DecisionRule& rule,
+                                             const core::DecisionRule& shape, double budget) {
   RuleCalibration c;
   c.before = judge(scores, rule);
   if (c.before.lane_changes.empty() || !(c.before.exposure_hours > 0.0)) {
@@ -223,7 +232,7 @@ core::Result<RuleCalibration> calibrate_rule(const std::vector<RecordingScores>&
         "the recordings hold no lane change served for the whole of the 5 s before it: nothing "
         "to calibrate on");
   }
-  c.rule = rule_for_budget(scores, rule, budget);
+  c.rule = rule_for_budget(scores, shape, budget);
   c.after = judge(scores, c.rule);
   if (!(c.after.false_alarms_per_hour() <= budget)) {
     return core::Status::failed_precondition(core::format_text(

@@ -76,11 +76,13 @@ double baseline_value(double score);
 // The rule a baseline is judged through beside a model: the model's k of n, the thresholds to be
 // set (rule_for_recall, rule_for_lead).
 inline core::DecisionRule baseline_shape(const core::DecisionRule& model) {
-  return {0.5, 0.5, model.k, model.n};
+  return {0.5, 0.5, model.k, model.n, model.release};
 }
 
-// A decision rule in the reports' JSON: threshold, off_threshold, k, n.
+// A decision rule in the reports' JSON: threshold, off_threshold, k, n, release.
 nlohmann::json rule_json(const core::DecisionRule& rule);
+// A decision rule in words: "on 0.676, off 0.338, 3 of 5 frames[, ends after 50 frames below off]".
+std::string rule_text(const core::DecisionRule& rule);
 
 // The alarm figures of `scores` under `rule`, over every recording.
 core::AlarmReport judge(const std::vector<RecordingScores>& scores, const core::DecisionRule& rule,
@@ -101,16 +103,17 @@ core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,
 core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
                                    const core::DecisionRule& shape, double budget);
 
-// A rule chosen again for `budget` on recordings of a site (rule_for_budget), with the figures
-// there under the rule it replaces and under it; an error when the recordings judge no lane
-// change or no threshold of the rule's shape keeps within the budget.
+// A rule of `shape` chosen for `budget` on recordings of a site (rule_for_budget), with the
+// figures there under the `rule` it replaces and under it; an error when the recordings judge no
+// lane change or no threshold of the shape keeps within the budget.
 struct RuleCalibration {
   core::DecisionRule rule;
   core::AlarmReport before;
   core::AlarmReport after;
 };
 core::Result<RuleCalibration> calibrate_rule(const std::vector<RecordingScores>& scores,
-                                             const core::DecisionRule& rule, double budget);
+                                             const core::DecisionRule& rule,
+                                             const core::DecisionRule& shape, double budget);
 
 // The score an early warning's training epochs are chosen by (core::EpochScore): the epoch's
 // model scored on every frame of `validation` through the sensing profile's view, its rule of

@@ -23,6 +23,9 @@ std::vector<OptionSpec> calibrate_options() {
       {"recording", true, "only this recording id (repeatable; default: every recording)"},
       {"false-alarm-budget", true,
        "false alarms per vehicle-hour the rule may raise on these recordings (required)"},
+      {"decision-release", true,
+       "the rule's alarm ends after this many frames in a row below its off threshold, up to "
+       "1000 (default: the model's)"},
       {"version", true, "version of the calibrated model (default: the model's, '-calibrated')"},
       {"out", true, "model file to write (required; may be the input)"},
       {"help", false, "show this help"},
@@ -33,8 +36,8 @@ std::vector<OptionSpec> calibrate_options() {
 
 void print_rule(const char* name, const core::DecisionRule& rule, const core::AlarmReport& report,
                 std::uint64_t seed) {
-  std::printf("%-6s rule: on %.4f, off %.4f, %d of %d frames: %s\n", name, rule.on_threshold,
-              rule.off_threshold, rule.k, rule.n, core::format_alarm_report(report, seed).c_str());
+  std::printf("%-6s rule: %s: %s\n", name, rule_text(rule).c_str(),
+              core::format_alarm_report(report, seed).c_str());
 }
 
 // The model with `rule`: the figures measured under the old rule no longer hold, so they move
@@ -58,6 +61,7 @@ struct CalibrateInputs {
   std::vector<int> only;
   Sensing sensing;
   double budget = 0.0;
+  core::DecisionRule shape;  // the model's rule, its release as asked
   std::string out;
 };
 
@@ -66,7 +70,9 @@ core::Result<CalibrateInputs> calibrate_inputs(const Args& args) {
   core::Result<std::vector<std::filesystem::path>> dirs = data_dirs(args);
   core::Result<std::vector<int>> only = recording_ids(args);
   core::Result<double> budget = args.number("false-alarm-budget", -1.0, 0.01, 1000.0);
-  for (const core::Status& s : {dirs.status(), only.status(), budget.status()}) {
+  core::Result<int> release =
+      args.integer("decision-release", 0, 1, core::DecisionRule::kMaxReleaseFrames);
+  for (const core::Status& s : {dirs.status(), only.status(), budget.status(), release.status()}) {
     if (!s.is_ok()) return s;
   }
   in.out = *args.string("out", "");
@@ -86,6 +92,8 @@ core::Result<CalibrateInputs> calibrate_inputs(const Args& args) {
   in.only = *only;
   in.sensing = *sensing;
   in.budget = *budget;
+  in.shape = (*model)->decision();
+  if (args.has("decision-release")) in.shape.release = *release;
   return in;
 }
 
@@ -117,7 +125,7 @@ int run_calibrate(const std::vector<std::string>& argv) {
               in->sensing.profile.name.c_str(), static_cast<unsigned long long>(in->sensing.seed));
 
   const std::vector<RecordingScores> scores = scores_of(*in->model, ptrs, in->sensing.profile);
-  core::Result<RuleCalibration> c = calibrate_rule(scores, def.decision, in->budget);
+  core::Result<RuleCalibration> c = calibrate_rule(scores, def.decision, in->shape, in->budget);
   if (!c) return fail("calibrate", c.status());
   const std::uint64_t seed = def.provenance.value("seed", std::uint64_t{1});
   print_rule("before", def.decision, c->before, seed);

@@ -35,10 +35,11 @@ std::string EarlyWarningRecipe::train_options() const {
   std::snprintf(b, sizeof b,
                 "--warning-horizon %g --stride %d --epochs %d --patience %d --batch %d --lr %g "
                 "--clip-norm %g --activation %s --classes %d --decision-k %d --decision-n %d "
-                "--decision-off %g --select-epoch %s",
+                "--decision-off %g --decision-release %d --select-epoch %s",
                 horizon_s, stride, epochs, patience, batch, learning_rate, clip_norm,
                 activation == core::Activation::kRelu ? "relu" : "tanh", classes, shape.k, shape.n,
-                shape.off_threshold / shape.on_threshold, select_by_lead ? "lead" : "loss");
+                shape.off_threshold / shape.on_threshold, shape.release,
+                select_by_lead ? "lead" : "loss");
   return b;
 }
 

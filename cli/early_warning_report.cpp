@@ -68,14 +68,12 @@ std::string headline_table(const EarlyWarningReport& r) {
   for (const ArmResult& a : r.arms) {
     const core::AlarmIntervals ci = core::bootstrap_intervals(a.report, r.seed);
     t += core::format_text(
-        "| %s | %s | %s | %s | %s | %d of %d | %zu | %s | %.1f | on %.3f, off %.3f, %d of %d "
-        "frames |\n",
-        a.name.c_str(), a.sensing.c_str(), with_interval(a.report.recall(), ci.recall, 3).c_str(),
+        "| %s | %s | %s | %s | %s | %d of %d | %zu | %s | %.1f | %s |\n", a.name.c_str(),
+        a.sensing.c_str(), with_interval(a.report.recall(), ci.recall, 3).c_str(),
         with_interval(a.report.median_lead_s(), ci.median_lead_s, 2).c_str(),
         with_interval(a.report.false_alarms_per_hour(), ci.false_alarms_per_hour, 2).c_str(),
         a.false_alarms_at_aborts, a.report.false_alarms, a.report.lane_changes.size(),
-        side_text(a.report).c_str(), a.report.exposure_hours, a.rule.on_threshold,
-        a.rule.off_threshold, a.rule.k, a.rule.n);
+        side_text(a.report).c_str(), a.report.exposure_hours, rule_text(a.rule).c_str());
   }
   return t;
 }
@@ -153,11 +151,9 @@ std::string site_table(const EarlyWarningReport& r) {
     const double fa = c.report.false_alarms_per_hour();
     const core::AlarmIntervals ci = core::bootstrap_intervals(c.report, r.seed);
     t += core::format_text(
-        "| %s | %s | on %.3f, off %.3f, %d of %d frames | %.2f, %.3f | %s | %s | %s | %d of %d | "
-        "%s |",
-        a.name.c_str(), a.sensing.c_str(), c.rule.on_threshold, c.rule.off_threshold, c.rule.k,
-        c.rule.n, c.on_site.false_alarms_per_hour(), c.on_site.recall(),
-        with_interval(c.report.recall(), ci.recall, 3).c_str(),
+        "| %s | %s | %s | %.2f, %.3f | %s | %s | %s | %d of %d | %s |", a.name.c_str(),
+        a.sensing.c_str(), rule_text(c.rule).c_str(), c.on_site.false_alarms_per_hour(),
+        c.on_site.recall(), with_interval(c.report.recall(), ci.recall, 3).c_str(),
         with_interval(c.report.median_lead_s(), ci.median_lead_s, 2).c_str(),
         with_interval(fa, ci.false_alarms_per_hour, 2).c_str(), c.false_alarms_at_aborts,
         c.report.false_alarms,

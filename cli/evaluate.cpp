@@ -172,8 +172,7 @@ nlohmann::json evaluate_alarms(const core::Model& model,
   nlohmann::json j = core::alarm_report_json(report, seed);
   const core::DecisionRule& rule = model.decision();
   j["rule"] = rule_json(rule);
-  std::printf("alarms   every frame (rule: on %.3f, off %.3f, %d of %d frames): %s\n",
-              rule.on_threshold, rule.off_threshold, rule.k, rule.n,
+  std::printf("alarms   every frame (rule: %s): %s\n", rule_text(rule).c_str(),
               core::format_alarm_report(report, seed).c_str());
   if (curve) {
     for (const CurvePoint& p : alarm_curve(scores, rule)) {

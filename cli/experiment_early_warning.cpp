@@ -148,8 +148,8 @@ core::Status calibrate_for_site(Context& c, const core::Model& model,
                                 const std::vector<core::Recording>& truth, ArmResult& result) {
   if (c.site.empty()) return core::Status::ok();
   const std::vector<core::Recording>& site = sensed(c.site_sensed, c.site, result.sensing, c.seed);
-  core::Result<RuleCalibration> calibrated =
-      calibrate_rule(scores_of(model, pointers_to(site), profile), result.rule, c.budget);
+  core::Result<RuleCalibration> calibrated = calibrate_rule(
+      scores_of(model, pointers_to(site), profile), result.rule, result.rule, c.budget);
   if (!calibrated) return calibrated.status().with_context("calibrating on --site-data");
   SiteCalibrated s;
   s.rule = calibrated->rule;
@@ -200,9 +200,9 @@ core::Result<ArmResult> run_arm(Context& c, const std::vector<core::Recording>& 
   if (!logistic) return logistic.status();
   const ScoresByBaseline baselines = baseline_scores_on(test, *spec, *logistic);
   score_baselines(baselines, result);
-  std::printf("%-14s %s (rule on %.3f, %d of %d; %.0f s, best epoch %d)\n", result.name.c_str(),
-              core::format_alarm_report(result.report, c.seed).c_str(), result.rule.on_threshold,
-              result.rule.k, result.rule.n, result.seconds, result.best_epoch);
+  std::printf("%-14s %s (rule %s; %.0f s, best epoch %d)\n", result.name.c_str(),
+              core::format_alarm_report(result.report, c.seed).c_str(),
+              rule_text(result.rule).c_str(), result.seconds, result.best_epoch);
   LANECAST_RETURN_IF_ERROR(
       calibrate_for_site(c, *trained->model, profile, scores, baselines, truth, result));
   std::fflush(stdout);

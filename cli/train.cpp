@@ -62,6 +62,9 @@ std::vector<OptionSpec> train_options() {
       {"decision-n", true, "decision rule: n, up to 32 (default 1)"},
       {"decision-off", true,
        "decision rule: an alarm ends below this fraction of the on threshold (default 1)"},
+      {"decision-release", true,
+       "decision rule: an alarm ends after this many frames in a row below the off threshold, up "
+       "to 1000 (default 1)"},
       {"quiet", false, "no progress line per epoch"},
       {"help", false, "show this help"},
   };
@@ -88,14 +91,16 @@ core::Result<WarningOptions> warning_options(const Args& args) {
   core::Result<int> k = args.integer("decision-k", 1, 1, core::DecisionRule::kMaxFrames);
   core::Result<int> n = args.integer("decision-n", 1, 1, core::DecisionRule::kMaxFrames);
   core::Result<double> off = args.number("decision-off", 1.0, 0.01, 1.0);
-  for (const core::Status& s :
-       {horizon.status(), stride.status(), budget.status(), k.status(), n.status(), off.status()}) {
+  core::Result<int> release =
+      args.integer("decision-release", 1, 1, core::DecisionRule::kMaxReleaseFrames);
+  for (const core::Status& s : {horizon.status(), stride.status(), budget.status(), k.status(),
+                                n.status(), off.status(), release.status()}) {
     if (!s.is_ok()) return s;
   }
   w.horizon_s = *horizon;
   w.stride = *stride;
   w.budget = args.has("false-alarm-budget") ? *budget : -1.0;
-  w.shape = {0.5, 0.5 * *off, *k, *n};
+  w.shape = {0.5, 0.5 * *off, *k, *n, *release};
   if (*k > *n) return core::Status::invalid_argument("--decision-k: expected at most --decision-n");
   if (w.budget >= 0.0 && w.horizon_s <= 0.0) {
     return core::Status::invalid_argument("--false-alarm-budget needs --warning-horizon");
@@ -297,10 +302,8 @@ core::Result<core::DecisionRule> choose_decision(const core::Model& model,
   }
   const core::DecisionRule rule =
       rule_for_budget(scores_of(model, val, sensing.profile), warning.shape, warning.budget);
-  std::printf(
-      "decision rule chosen on validation for <= %.2f false alarms per vehicle-hour: on "
-      "%.4f, off %.4f, %d of %d frames\n",
-      warning.budget, rule.on_threshold, rule.off_threshold, rule.k, rule.n);
+  std::printf("decision rule chosen on validation for <= %.2f false alarms per vehicle-hour: %s\n",
+              warning.budget, rule_text(rule).c_str());
   return rule;
 }
 

@@ -202,6 +202,10 @@ double AlarmReport::false_alarms_per_hour() const {
   return exposure_hours > 0.0 ? false_alarms / exposure_hours : kNoFigure;
 }
 
+double AlarmReport::false_alarm_time_share() const {
+  return exposure_hours > 0.0 ? false_alarm_hours / exposure_hours : kNoFigure;
+}
+
 void AlarmReport::append(const AlarmReport& other) {
   lane_changes.insert(lane_changes.end(), other.lane_changes.begin(), other.lane_changes.end());
   vehicles.insert(vehicles.end(), other.vehicles.begin(), other.vehicles.end());
@@ -211,6 +215,7 @@ void AlarmReport::append(const AlarmReport& other) {
   unjudged_episodes += other.unjudged_episodes;
   false_alarms += other.false_alarms;
   exposure_hours += other.exposure_hours;
+  false_alarm_hours += other.false_alarm_hours;
 }
 
 AlarmReport judge_alarms(const Recording& recording, std::span<const AlarmTrack> tracks,
@@ -249,6 +254,7 @@ AlarmReport judge_alarms(const Recording& recording, std::span<const AlarmTrack>
       if (near_a_change) continue;
       ++exposure.false_alarms;
       report.false_alarm_episodes.push_back({recording.meta.id, track.vehicle_id, e});
+      report.false_alarm_hours += (e.last - e.first + 1) / static_cast<double>(fps) / 3600.0;
     }
     for (const Crossing& crossing : crossings) {
       const int c = crossing.frame;
@@ -346,6 +352,7 @@ nlohmann::json alarm_report_json(const AlarmReport& report, std::uint64_t seed) 
           {"exposure_vehicle_hours", report.exposure_hours},
           {"false_alarms_per_vehicle_hour", number(report.false_alarms_per_hour())},
           {"false_alarms_per_vehicle_hour_ci95", interval(ci.false_alarms_per_hour)},
+          {"false_alarm_time_share", number(report.false_alarm_time_share())},
           {"time_to_crossing_error_s", time_error_json(report)}};
 }
 
@@ -354,11 +361,13 @@ std::string format_alarm_report(const AlarmReport& report, std::uint64_t seed) {
   char b[512];
   std::snprintf(b, sizeof b,
                 "recall %.3f [%.3f, %.3f] (%zu of %zu lane changes), median lead %.2f s "
-                "[%.2f, %.2f], false alarms %.2f per vehicle-hour [%.2f, %.2f] (%d in %.1f h)",
+                "[%.2f, %.2f], false alarms %.2f per vehicle-hour [%.2f, %.2f] (%d in %.1f h, on "
+                "%.2f%% of the time)",
                 report.recall(), ci.recall.low, ci.recall.high, report.detected(),
                 report.lane_changes.size(), report.median_lead_s(), ci.median_lead_s.low,
                 ci.median_lead_s.high, report.false_alarms_per_hour(), ci.false_alarms_per_hour.low,
-                ci.false_alarms_per_hour.high, report.false_alarms, report.exposure_hours);
+                ci.false_alarms_per_hour.high, report.false_alarms, report.exposure_hours,
+                100.0 * report.false_alarm_time_share());
   std::string line = b;
   if (report.sided() > 0) {
     std::snprintf(b, sizeof b, ", the side named right for %zu of %zu (%.1f%%)",

@@ -119,6 +119,7 @@ struct AlarmReport {
   int unjudged_episodes = 0;
   int false_alarms = 0;
   double exposure_hours = 0.0;
+  double false_alarm_hours = 0.0;  // the false alarms' own length: a long one costs more attention
 
   std::size_t detected() const;
   double recall() const;  // NaN without lane changes
@@ -134,7 +135,8 @@ struct AlarmReport {
   // |estimated - actual| seconds to the crossing at each detected lane change with an estimate.
   std::vector<double> time_errors_s() const;
   std::vector<double> leads_s() const;
-  double false_alarms_per_hour() const;  // per vehicle-hour of exposure; NaN without exposure
+  double false_alarms_per_hour() const;   // per vehicle-hour of exposure; NaN without exposure
+  double false_alarm_time_share() const;  // of the exposure, the time under a false alarm
   void append(const AlarmReport& other);
 };
 

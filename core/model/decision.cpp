@@ -20,6 +20,11 @@ Status DecisionRule::validate() const {
     return Status::invalid_argument("decision.k: expected 1..n (" + std::to_string(n) + "), got " +
                                     std::to_string(k));
   }
+  if (release < 1 || release > kMaxReleaseFrames) {
+    return Status::invalid_argument("decision.release: expected 1.." +
+                                    std::to_string(kMaxReleaseFrames) + " frames, got " +
+                                    std::to_string(release));
+  }
   return Status::ok();
 }
 

@@ -229,8 +229,9 @@ json spec_to_json(const FeatureSpec& spec) {
   return j;
 }
 
-// The decision rule: a threshold, and optionally a lower one to end an alarm and k of the last n
-// frames to start one (absent fields give the plain threshold of version-1 files).
+// The decision rule: a threshold, and optionally a lower one to end an alarm, k of the last n
+// frames to start one and the frames below it that end one (absent fields give the plain
+// threshold of version-1 files).
 Status read_decision(const json& j, DecisionRule& rule) {
   LANECAST_RETURN_IF_ERROR(read_number(j, "decision", "threshold", rule.on_threshold));
   rule.off_threshold = rule.on_threshold;
@@ -240,6 +241,9 @@ Status read_decision(const json& j, DecisionRule& rule) {
   if (j.contains("k") || j.contains("n")) {
     LANECAST_RETURN_IF_ERROR(read_int(j, "decision", "k", rule.k));
     LANECAST_RETURN_IF_ERROR(read_int(j, "decision", "n", rule.n));
+  }
+  if (j.contains("release")) {
+    LANECAST_RETURN_IF_ERROR(read_int(j, "decision", "release", rule.release));
   }
   if (const Status s = rule.validate(); !s.is_ok()) return Status::parse_error(s.message());
   return Status::ok();
@@ -253,6 +257,7 @@ json decision_to_json(const DecisionRule& rule, bool binary) {
     j["k"] = rule.k;
     j["n"] = rule.n;
   }
+  if (rule.release != 1) j["release"] = rule.release;  // files before it had none
   return j;
 }
 

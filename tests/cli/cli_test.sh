@@ -33,6 +33,13 @@ check "calibrate a model for a site" "$lanecast" calibrate --model "$work/warn.j
 grep -q "^after  rule: on .* false alarms [0-9.]* per vehicle-hour" "$work/out.txt" || { echo "FAIL calibrate: no calibrated rule"; cat "$work/out.txt"; failures=$((failures + 1)); }
 python3 -c "import json,sys; d=json.load(open(sys.argv[1])); c=d['provenance']['calibration']; assert d['version'].endswith('-calibrated') and c['recordings']==[1,4] and c['false_alarm_budget']==30 and c['alarms']['false_alarms_per_vehicle_hour']<=30 and d['metrics']=={}" "$work/warn_site.json" || { echo "FAIL calibrate: the written model"; failures=$((failures + 1)); }
 check "evaluate the calibrated model" "$lanecast" evaluate --model "$work/warn_site.json" --data "$work/data"
+# A release keeps an alarm on through short dips: fewer episodes, each as long or longer.
+check "calibrate with a release" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --recording 1 --recording 4 --false-alarm-budget 30 --decision-release 25 --out "$work/warn_release.json"
+grep -q "^after  rule: .*, ends after 25 frames below off: " "$work/out.txt" || { echo "FAIL calibrate: the release is not in the rule"; cat "$work/out.txt"; failures=$((failures + 1)); }
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['decision']['release']==25 and d['provenance']['calibration']['rule']['release']==25" "$work/warn_release.json" || { echo "FAIL calibrate: the written release"; failures=$((failures + 1)); }
+check "evaluate a model with a release" "$lanecast" evaluate --model "$work/warn_release.json" --data "$work/data"
+grep -q "^alarms   every frame (rule: .*, ends after 25 frames below off): .*false alarms [0-9.]* per vehicle-hour .* on [0-9.]*% of the time" "$work/out.txt" || { echo "FAIL evaluate: the release or the time under false alarms"; cat "$work/out.txt"; failures=$((failures + 1)); }
+refuse "calibrate with a release of 0" 2 "decision-release: expected an integer in 1..1000" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --false-alarm-budget 2 --decision-release 0 --out "$work/never.json"
 refuse "calibrate without a budget" 2 "false-alarm-budget B and --out FILE are required" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --out "$work/never.json"
 refuse "calibrate to a budget of 0" 2 "false-alarm-budget: expected a number in 0.01..1000" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --false-alarm-budget 0 --out "$work/never.json"
 check "evaluate under the model's own sensing" "$lanecast" evaluate --model "$work/warn.json" --data "$work/data" --curve

@@ -92,6 +92,11 @@ TEST(Alarms, FalseAlarmsAreEpisodesAwayFromEveryCrossingOfTheVehicle) {
   EXPECT_EQ(report.false_alarm_episodes[0].vehicle_id, 1);
   EXPECT_EQ(report.false_alarm_episodes[0].frames.first, 100);
   EXPECT_EQ(report.false_alarm_episodes[0].frames.last, 130);
+  // Under a false alarm: 31 + 5 frames of the changer, 11 + 2 of the keeper.
+  const double fps = r.meta.frame_rate;
+  EXPECT_NEAR(report.false_alarm_hours, 49.0 / fps / 3600.0, 1e-12);
+  EXPECT_NEAR(report.false_alarm_time_share(), report.false_alarm_hours / report.exposure_hours,
+              1e-12);
 }
 
 TEST(Alarms, ALaneChangeNotServedForTheWhole5sIsNotCounted) {

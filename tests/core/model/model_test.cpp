@@ -58,6 +58,11 @@ TEST(ModelFile, KeepsItsDecisionRule) {
   Result<ModelDefinition> back = model_from_text(j.dump());
   ASSERT_TRUE(back) << back.status().message();
   EXPECT_EQ(back->decision, def.decision);
+  EXPECT_FALSE(j["decision"].contains("release"));  // one frame, as files before it
+  def.decision.release = 50;
+  back = model_from_text(model_to_text(def));
+  ASSERT_TRUE(back) << back.status().message();
+  EXPECT_EQ(back->decision.release, 50);
 }
 
 TEST(ModelFile, KeepsWhetherItPadsItsHistory) {
@@ -189,6 +194,8 @@ TEST(ModelFileErrors, NameTheJsonPathAndWhatWasExpected) {
   EXPECT_EQ(
       load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["off_threshold"] = 0.9; })),
       "decision.off_threshold: expected a probability in (0, threshold]");
+  EXPECT_EQ(load_error(text_with(def, [](nlohmann::json& j) { j["decision"]["release"] = 0; })),
+            "decision.release: expected 1..1000 frames, got 0");
   EXPECT_EQ(
       load_error(text_with(def, [](nlohmann::json& j) { j["normalisation"]["std"][0] = 0.0; })),
       "normalisation.std: expected positive values");

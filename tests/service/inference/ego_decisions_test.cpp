@@ -25,6 +25,10 @@ TEST(EgoDecisions, ANewRuleRestartsEveryEgo) {
   EXPECT_TRUE(d.decide(1, {0.7, 0.3, 1, 1}, 0.8));
   EXPECT_TRUE(d.decide(1, {0.7, 0.3, 1, 1}, 0.5));
   EXPECT_FALSE(d.decide(1, {0.7, 0.2, 1, 1}, 0.5));  // the swapped-in model's rule: no alarm yet
+  // A rule that differs only in its release is a new rule too.
+  EXPECT_TRUE(d.decide(2, {0.7, 0.3, 1, 1, 50}, 0.8));
+  EXPECT_TRUE(d.decide(2, {0.7, 0.3, 1, 1, 50}, 0.1));  // released only after 50 frames below
+  EXPECT_FALSE(d.decide(2, {0.7, 0.3, 1, 1, 49}, 0.1));
 }
 
 }  // namespace
