@@ -39,14 +39,14 @@ void print_alarms(const std::string& model, const nlohmann::json& a) {
   std::printf(
       "  %-10s alarms (every intent, the model's decision rule): recall %.3f [%.3f, %.3f] of %d "
       "lane changes, median lead %.2f s [%.2f, %.2f], %.2f false alarms per vehicle-hour "
-      "[%.2f, %.2f] (%d in %.2f h)\n",
+      "[%.2f, %.2f] (%d in %.2f h, on %.2f%% of the time)\n",
       model.c_str(), value_or_nan(a["recall"]), value_or_nan(a["recall_ci95"][0]),
       value_or_nan(a["recall_ci95"][1]), a["lane_changes"].get<int>(),
       value_or_nan(a["median_lead_s"]), value_or_nan(a["median_lead_s_ci95"][0]),
       value_or_nan(a["median_lead_s_ci95"][1]), value_or_nan(a["false_alarms_per_vehicle_hour"]),
       value_or_nan(a["false_alarms_per_vehicle_hour_ci95"][0]),
       value_or_nan(a["false_alarms_per_vehicle_hour_ci95"][1]), a["false_alarms"].get<int>(),
-      value_or_nan(a["exposure_vehicle_hours"]));
+      value_or_nan(a["exposure_vehicle_hours"]), 100.0 * value_or_nan(a["false_alarm_time_share"]));
   if (const int named = a.value("warned_side_named", 0); named > 0) {
     std::printf("  %-10s the warning named the side of the change for %d of %d detected\n", "",
                 a.value("warned_side_right", 0), named);
