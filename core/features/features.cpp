@@ -53,95 +53,84 @@ namespace {
 double indicator_sign(Indicator indicator) {
   return indicator == Indicator::kLeft ? 1.0 : indicator == Indicator::kRight ? -1.0 : 0.0;
 }
+
+// One quantity of neighbour `n` relative to ego `e`, in the ego's frame (forward, to its left).
+double neighbour_quantity(Quantity q, const Kinematics& n, const Kinematics& e, double fwd,
+                          double left) {
+  const double dx = n.x_m - e.x_m;
+  const double dy = n.y_m - e.y_m;
+  const double dvx = n.vx_mps - e.vx_mps;
+  const double dvy = n.vy_mps - e.vy_mps;
+  const double dax = n.ax_mps2 - e.ax_mps2;
+  const double day = n.ay_mps2 - e.ay_mps2;
+  switch (q) {
+    case Quantity::kDp:
+      return std::abs(dx) + std::abs(dy);
+    case Quantity::kDv:
+      return std::abs(dvx) + std::abs(dvy);
+    case Quantity::kDa:
+      return std::abs(dax) + std::abs(day);
+    case Quantity::kDx:
+      return dx * fwd;
+    case Quantity::kDy:
+      return dy * left;
+    case Quantity::kDvx:
+      return dvx * fwd;
+    case Quantity::kDvy:
+      return dvy * left;
+    case Quantity::kDax:
+      return dax * fwd;
+    case Quantity::kDay:
+      return day * left;
+  }
+  return 0.0;
+}
+
+// One quantity of the ego's own state, in its frame.
+double ego_quantity(EgoQuantity q, const Scene& scene, double fwd, double left) {
+  const Kinematics& e = scene.ego;
+  switch (q) {
+    case EgoQuantity::kLaneOffset:
+      return scene.lane_offset_m;
+    case EgoQuantity::kVy:
+      return e.vy_mps * left;
+    case EgoQuantity::kAy:
+      return e.ay_mps2 * left;
+    case EgoQuantity::kVx:
+      return e.vx_mps * fwd;
+    case EgoQuantity::kAx:
+      return e.ax_mps2 * fwd;
+    case EgoQuantity::kLanesLeft:
+      return scene.lanes_left;
+    case EgoQuantity::kLanesRight:
+      return scene.lanes_right;
+    case EgoQuantity::kIndicator:
+      return indicator_sign(scene.indicator);
+    case EgoQuantity::kIndicatorKnown:
+      return scene.indicator == Indicator::kUnknown ? 0.0 : 1.0;
+    case EgoQuantity::kIndicatorTime:
+      return indicator_sign(scene.indicator) * std::min(scene.indicator_on_s, kIndicatorTimeCap_s);
+  }
+  return 0.0;
+}
+
 }  // namespace
 
 void encode_scene(const FeatureSpec& spec, const Scene& scene, std::span<float> out) {
   assert(static_cast<Eigen::Index>(out.size()) == spec.features_per_frame());
   const double fwd = forward_sign(scene.driving_direction);
   const double left = left_sign(scene.driving_direction);
-  const Kinematics& e = scene.ego;
   std::size_t k = 0;
   for (Role role : spec.roles) {
     const std::optional<Kinematics>& n = scene.neighbours[static_cast<std::size_t>(role)];
     for (Quantity q : spec.quantities) {
-      double value = 0.0;  // an absent neighbour encodes as zeros, as in the paper
-      if (n) {
-        const double dx = n->x_m - e.x_m;
-        const double dy = n->y_m - e.y_m;
-        const double dvx = n->vx_mps - e.vx_mps;
-        const double dvy = n->vy_mps - e.vy_mps;
-        const double dax = n->ax_mps2 - e.ax_mps2;
-        const double day = n->ay_mps2 - e.ay_mps2;
-        switch (q) {
-          case Quantity::kDp:
-            value = std::abs(dx) + std::abs(dy);
-            break;
-          case Quantity::kDv:
-            value = std::abs(dvx) + std::abs(dvy);
-            break;
-          case Quantity::kDa:
-            value = std::abs(dax) + std::abs(day);
-            break;
-          case Quantity::kDx:
-            value = dx * fwd;
-            break;
-          case Quantity::kDy:
-            value = dy * left;
-            break;
-          case Quantity::kDvx:
-            value = dvx * fwd;
-            break;
-          case Quantity::kDvy:
-            value = dvy * left;
-            break;
-          case Quantity::kDax:
-            value = dax * fwd;
-            break;
-          case Quantity::kDay:
-            value = day * left;
-            break;
-        }
-      }
-      out[k++] = static_cast<float>(value);
+      // An absent neighbour encodes as zeros, as in the paper.
+      out[k++] = n ? static_cast<float>(neighbour_quantity(q, *n, scene.ego, fwd, left)) : 0.0F;
     }
     if (spec.missing == MissingEncoding::kMask) out[k++] = n ? 1.0F : 0.0F;
   }
   for (EgoQuantity q : spec.ego_quantities) {
-    double value = 0.0;
-    switch (q) {
-      case EgoQuantity::kLaneOffset:
-        value = scene.lane_offset_m;
-        break;
-      case EgoQuantity::kVy:
-        value = e.vy_mps * left;
-        break;
-      case EgoQuantity::kAy:
-        value = e.ay_mps2 * left;
-        break;
-      case EgoQuantity::kVx:
-        value = e.vx_mps * fwd;
-        break;
-      case EgoQuantity::kAx:
-        value = e.ax_mps2 * fwd;
-        break;
-      case EgoQuantity::kLanesLeft:
-        value = scene.lanes_left;
-        break;
-      case EgoQuantity::kLanesRight:
-        value = scene.lanes_right;
-        break;
-      case EgoQuantity::kIndicator:
-        value = indicator_sign(scene.indicator);
-        break;
-      case EgoQuantity::kIndicatorKnown:
-        value = scene.indicator == Indicator::kUnknown ? 0.0 : 1.0;
-        break;
-      case EgoQuantity::kIndicatorTime:
-        value =
-            indicator_sign(scene.indicator) * std::min(scene.indicator_on_s, kIndicatorTimeCap_s);
-        break;
-    }
-    out[k++] = static_cast<float>(value);
+    out[k++] = static_cast<float>(ego_quantity(q, scene, fwd, left));
   }
   assert(k == out.size());
 }
