@@ -9,6 +9,7 @@
 #include "cli/logistic.hpp"
 #include "cli/spec_options.hpp"
 #include "core/data/lateral_statistics.hpp"
+#include "core/data/number_text.hpp"
 #include "core/features/samples.hpp"
 #include "core/train/trainer.hpp"
 
@@ -35,12 +36,13 @@ std::string EarlyWarningRecipe::train_options() const {
   std::snprintf(b, sizeof b,
                 "--warning-horizon %g --stride %d --epochs %d --patience %d --batch %d --lr %g "
                 "--clip-norm %g --activation %s --classes %d --decision-k %d --decision-n %d "
-                "--decision-off %g --decision-release %d --select-epoch %s",
+                "--decision-off %g --select-epoch %s",
                 horizon_s, stride, epochs, patience, batch, learning_rate, clip_norm,
                 activation == core::Activation::kRelu ? "relu" : "tanh", classes, shape.k, shape.n,
-                shape.off_threshold / shape.on_threshold, shape.release,
-                select_by_lead ? "lead" : "loss");
-  return b;
+                shape.off_threshold / shape.on_threshold, select_by_lead ? "lead" : "loss");
+  std::string options = b;
+  if (shape.release != 1) options += core::format_text(" --decision-release %d", shape.release);
+  return options;
 }
 
 // The recipe's features as `lanecast train` options: the one statement of them, which
