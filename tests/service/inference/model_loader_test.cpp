@@ -58,12 +58,12 @@ TEST_F(ModelLoaderTest, ADirectoryServesItsNewestValidFileAndReportsTheBrokenNew
   EXPECT_NE(rejected[0].status.message().find("b.json"), std::string::npos);
 }
 
-// What lanecastd serves by default, its V2V and time-output variants, and the paper's models load
-// under the default requirements (a window spanning more frames than the service keeps would be
-// refused).
+// What lanecastd serves by default, its V2V, radar and time-output variants, and the paper's models
+// load under the default requirements (a window spanning more frames than the service keeps would
+// be refused).
 TEST_F(ModelLoaderTest, EveryShippedModelLoadsUnderTheDefaultRequirements) {
-  for (const char* name :
-       {"default.json", "default_v2v.json", "early_warning_time.json", "cacc.json", "acc.json"}) {
+  for (const char* name : {"default.json", "default_v2v.json", "default_radar.json",
+                           "early_warning_time.json", "cacc.json", "acc.json"}) {
     core::Result<ServedModel> served =
         load_served_model(fs::path(LANECAST_MODELS_DIR) / name, ModelRequirements{}, 1, nullptr);
     EXPECT_TRUE(served) << name << ": " << served.status().message();
