@@ -60,6 +60,7 @@ struct CalibrateInputs {
   std::vector<std::filesystem::path> dirs;
   std::vector<int> only;
   Sensing sensing;
+  std::uint64_t seed = 1;  // the model's, for the bootstrap intervals
   double budget = 0.0;
   core::DecisionRule shape;  // the model's rule, its release as asked
   std::string out;
@@ -84,7 +85,11 @@ core::Result<CalibrateInputs> calibrate_inputs(const Args& args) {
   core::Result<std::shared_ptr<const core::Model>> model = core::load_model(model_path);
   if (!model) return model.status();
   core::Result<Sensing> trained_under = sensing_of_model((*model)->definition());
-  if (!trained_under) return trained_under.status();
+  if (!trained_under) return trained_under.status().with_context(model_path);
+  core::Result<std::uint64_t> seed =
+      provenance_seed((*model)->definition().provenance, "provenance");
+  if (!seed) return seed.status().with_context(model_path);
+  in.seed = *seed;
   core::Result<Sensing> sensing = sensing_from_args(args, *trained_under);
   if (!sensing) return sensing.status();
   in.model = *model;
@@ -127,7 +132,7 @@ int run_calibrate(const std::vector<std::string>& argv) {
   const std::vector<RecordingScores> scores = scores_of(*in->model, ptrs, in->sensing.profile);
   core::Result<RuleCalibration> c = calibrate_rule(scores, def.decision, in->shape, in->budget);
   if (!c) return fail("calibrate", c.status());
-  const std::uint64_t seed = def.provenance.value("seed", std::uint64_t{1});
+  const std::uint64_t seed = in->seed;
   print_rule("before", def.decision, c->before, seed);
   print_rule("after", c->rule, c->after, seed);
 

@@ -113,15 +113,34 @@ core::Result<Sensing> sensing_from_args(const Args& args, const Sensing& fallbac
   return s;
 }
 
+core::Result<std::uint64_t> provenance_seed(const nlohmann::json& object,
+                                            const std::string& where) {
+  const auto it = object.find("seed");
+  if (it == object.end()) return std::uint64_t{1};
+  const bool negative = it->is_number_integer() && !it->is_number_unsigned() && *it < 0;
+  if (!it->is_number_integer() || negative) {
+    return core::Status::invalid_argument(where + ".seed: expected a non-negative integer, got " +
+                                          it->dump());
+  }
+  return it->get<std::uint64_t>();
+}
+
 core::Result<Sensing> sensing_of_model(const core::ModelDefinition& model) {
   Sensing s;
   const auto it = model.provenance.find("sensing");
   if (it == model.provenance.end() || !it->is_object()) return s;
-  const std::string name = it->value("profile", "ideal");
-  core::Result<core::SensingProfile> p = core::sensing_profile(name);
+  const auto name = it->find("profile");
+  if (name != it->end() && !name->is_string()) {
+    return core::Status::invalid_argument(
+        "provenance.sensing.profile: expected ideal, radar or v2v, got " + name->dump());
+  }
+  core::Result<core::SensingProfile> p =
+      core::sensing_profile(name == it->end() ? "ideal" : name->get<std::string>());
   if (!p) return p.status().with_context("provenance.sensing.profile");
   s.profile = *p;
-  s.seed = it->value("seed", std::uint64_t{1});
+  core::Result<std::uint64_t> seed = provenance_seed(*it, "provenance.sensing");
+  if (!seed) return seed.status();
+  s.seed = *seed;
   const auto share = it->find("indicator_share");
   if (share != it->end()) {
     if (!share->is_number()) {

@@ -42,6 +42,8 @@ void append_sensing_options(std::vector<OptionSpec>& options,
                             const std::string& defaults = "ideal, seed 1");
 // The sensing asked for, else `fallback` (e.g. what a model was trained under).
 core::Result<Sensing> sensing_from_args(const Args& args, const Sensing& fallback = {});
+// The seed `object` (a model file's provenance, or a part of it at `where`) names, 1 when none.
+core::Result<std::uint64_t> provenance_seed(const nlohmann::json& object, const std::string& where);
 // The sensing a model file's provenance names (ideal when it names none).
 core::Result<Sensing> sensing_of_model(const core::ModelDefinition& model);
 // Every recording as received under the sensing (core::sense_recording), in place; and the

@@ -240,7 +240,9 @@ int run_evaluate(const std::vector<std::string>& argv) {
   if (!model) return fail("evaluate", model.status());
   const core::ModelDefinition& def = (*model)->definition();
   core::Result<Sensing> trained_under = sensing_of_model(def);
-  if (!trained_under) return fail("evaluate", trained_under.status());
+  if (!trained_under) return fail("evaluate", trained_under.status().with_context(model_path));
+  core::Result<std::uint64_t> seed = provenance_seed(def.provenance, "provenance");
+  if (!seed) return fail("evaluate", seed.status().with_context(model_path));
   core::Result<Sensing> sensing = sensing_from_args(*args, *trained_under);
   if (!sensing) return fail("evaluate", sensing.status(), kExitUsage);
 
@@ -250,7 +252,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
   if (!recordings) return fail("evaluate", recordings.status());
   core::SampleOptions balanced;
   balanced.spec = def.spec;
-  balanced.seed = def.provenance.value("seed", std::uint64_t{1});
+  balanced.seed = *seed;
   apply_sensing(*sensing, *recordings, &balanced);
   std::vector<const core::Recording*> ptrs;
   for (const core::Recording& r : *recordings) ptrs.push_back(&r);
