@@ -95,9 +95,10 @@ void apply_replay_sensing(const Sensing& sensing, core::Recording& recording) {
     // Which neighbours an ego's own radar sees is the service's sensor view, not the states.
     std::printf(
         "replay: serve with lanecastd --sensor_view.enabled=true --sensor_view.range_m=%g "
-        "--sensor_view.field_of_view_deg=%g (and the model's preset in "
-        "sensor_view.presets) for the live path to see what the offline one does\n",
-        sensing.profile.range_m, sensing.profile.field_of_view_deg);
+        "--sensor_view.field_of_view_deg=%g for the live path to see what the offline one does "
+        "(a model trained under %s gets the view; another model, by its preset in "
+        "sensor_view.presets)\n",
+        sensing.profile.range_m, sensing.profile.field_of_view_deg, sensing.profile.name.c_str());
   }
 }
 

@@ -291,6 +291,7 @@ SensorView ServiceConfig::sensor_view_options() const {
   v.range_m = sensor_view.range_m;
   v.field_of_view_deg = sensor_view.field_of_view_deg;
   v.presets = sensor_view.presets;
+  v.sensing = sensor_view.sensing;
   return v;
 }
 

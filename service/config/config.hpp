@@ -96,10 +96,11 @@ inline constexpr int kMaxReaderDepth = 128;
   X(max_lane_id, int, 32, between(1, 255), "largest lane id accepted on segments without geometry")
 
 #define LANECAST_SENSOR_VIEW_OPTIONS(X)                                                           \
-  X(enabled, bool, false, anything(), "limit the neighbours of listed presets to on-board sensor view") \
+  X(enabled, bool, false, anything(), "limit the neighbours of listed models to on-board sensor view") \
   X(range_m, double, 150.0, above(0, 1e4), "sensor range ahead") \
   X(field_of_view_deg, double, 20.0, above(0, 360), "sensor opening angle, centred on the ego's heading") \
-  X(presets, Strings, Strings({"acc"}), anything(), "feature presets the sensor view applies to")
+  X(presets, Strings, Strings({"acc"}), anything(), "feature presets the sensor view applies to") \
+  X(sensing, Strings, Strings({"radar"}), anything(), "and sensing profiles (provenance.sensing.profile) of models it applies to")
 
 // Which model files may be served (service/inference/model_trust.hpp).
 #define LANECAST_TRUST_OPTIONS(X)                                                                 \

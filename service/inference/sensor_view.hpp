@@ -1,12 +1,15 @@
 // What an ego's on-board sensors would see: neighbours ahead within a range and a field of view.
 // Applied to the Scenes of models whose preset is listed (the paper's ACC), so ACC and CACC can be
-// compared live on the same traffic.
+// compared live on the same traffic, and of models trained under a listed sensing profile (a
+// radar's), so they are served the view they were trained on.
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/features/features.hpp"
+#include "core/model/model.hpp"
 
 namespace lanecast::service {
 
@@ -15,8 +18,14 @@ struct SensorView {
   double range_m = 150.0;
   double field_of_view_deg = 20.0;             // full opening angle, centred on the ego's heading
   std::vector<std::string> presets = {"acc"};  // the feature presets it applies to
-  bool applies_to(const std::string& preset) const;
+  std::vector<std::string> sensing = {
+      "radar"};  // and the sensing profiles models were trained under
+  bool applies_to(std::string_view preset, std::string_view trained_sensing) const;
+  bool applies_to(const core::Model& model) const;
 };
+
+// The sensing profile a model's provenance names ("" when it names none).
+std::string_view trained_sensing(const core::Model& model);
 
 // Removes the neighbours of `scene` the sensors would not see.
 void apply_sensor_view(const SensorView& view, core::Scene& scene);

@@ -66,7 +66,7 @@ class BatchServer {
   std::span<const Intent> serve(const core::Model& model,
                                 std::span<const WindowRequest* const> runnable,
                                 EgoDecisions& decisions, std::int64_t taken_ns) {
-    const bool limited = options_.sensor_view.applies_to(model.spec().preset);
+    const bool limited = options_.sensor_view.applies_to(model);
     encode(model, runnable, limited);
     infer(model, static_cast<Eigen::Index>(runnable.size()));
     const std::int64_t inferred_ns = steady_now_ns();

@@ -108,6 +108,7 @@ TEST(Config, TheComponentsDefaultsAreTheConfigs) {
   EXPECT_EQ(SensorView{}.range_m, view.range_m);
   EXPECT_EQ(SensorView{}.field_of_view_deg, view.field_of_view_deg);
   EXPECT_EQ(SensorView{}.presets, view.presets);
+  EXPECT_EQ(SensorView{}.sensing, view.sensing);
   const WorkerOptions workers;
   EXPECT_EQ(workers.max_batch, static_cast<std::size_t>(config.service.max_batch));
   EXPECT_EQ(workers.max_delay, config.service.max_delay_ms);

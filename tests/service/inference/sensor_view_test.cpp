@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+#include <string>
+#include <utility>
+
 namespace lanecast::service {
 namespace {
 
@@ -41,12 +45,33 @@ TEST(SensorView, ForwardIsMinusXInDirectionOne) {
   EXPECT_FALSE(scene.neighbours[static_cast<std::size_t>(core::Role::kFV)]);
 }
 
-TEST(SensorView, AppliesOnlyWhenEnabledAndToListedPresets) {
+TEST(SensorView, AppliesOnlyWhenEnabledToListedPresetsAndSensingProfiles) {
   SensorView view;
-  EXPECT_FALSE(view.applies_to("acc"));
+  EXPECT_FALSE(view.applies_to("acc", ""));
+  EXPECT_FALSE(view.applies_to("custom", "radar"));
   view.enabled = true;
-  EXPECT_TRUE(view.applies_to("acc"));
-  EXPECT_FALSE(view.applies_to("cacc"));
+  EXPECT_TRUE(view.applies_to("acc", ""));
+  EXPECT_FALSE(view.applies_to("cacc", ""));
+  EXPECT_TRUE(view.applies_to("custom", "radar"));  // trained on a radar's view
+  EXPECT_FALSE(view.applies_to("custom", "ideal"));
+  EXPECT_FALSE(view.applies_to("custom", "v2v"));
+  view.sensing.clear();
+  EXPECT_FALSE(view.applies_to("custom", "radar"));
+}
+
+// The shipped models: the radar one is served its view, the others are not.
+TEST(SensorView, TheShippedRadarModelIsTheOneTrainedUnderRadar) {
+  SensorView view;
+  view.enabled = true;
+  for (const auto& [name, limited] :
+       {std::pair{"default_radar.json", true}, std::pair{"default.json", false},
+        std::pair{"default_v2v.json", false}, std::pair{"acc.json", true},
+        std::pair{"cacc.json", false}}) {
+    core::Result<std::shared_ptr<const core::Model>> model =
+        core::load_model(std::string(LANECAST_MODELS_DIR) + "/" + name);
+    ASSERT_TRUE(model) << name << ": " << model.status().message();
+    EXPECT_EQ(view.applies_to(**model), limited) << name;
+  }
 }
 
 }  // namespace
