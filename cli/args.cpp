@@ -36,6 +36,11 @@ Result<Args> Args::parse(const std::vector<std::string>& argv,
     if (spec->takes_value && !value) {
       if (i + 1 >= argv.size())
         return Status::invalid_argument("option '--" + name + "' needs a value");
+      if (argv[i + 1].rfind("--", 0) == 0) {  // a flag that follows is not this one's value
+        return Status::invalid_argument("option '--" + name + "' needs a value, got the option '" +
+                                        argv[i + 1] + "' (--" + name +
+                                        "=VALUE for one that starts with --)");
+      }
       value = argv[++i];
     }
     if (!spec->takes_value && value) {

@@ -443,10 +443,12 @@ core::Result<ConfigRequest> load_config(const std::vector<std::string>& args,
     if (const auto eq = name.find('='); eq != std::string::npos) {
       value = name.substr(eq + 1);
       name = name.substr(0, eq);
-    } else if (i + 1 < args.size()) {
+    } else if (i + 1 < args.size() && args[i + 1].rfind("--", 0) != 0) {
       value = args[++i];
-    } else {
-      return core::Status::invalid_argument("--" + name + ": expected a value");
+    } else {  // a flag that follows is not taken for this one's value (--name=--x still is)
+      return core::Status::invalid_argument(
+          "--" + name + ": expected a value" +
+          (i + 1 < args.size() ? ", got the option '" + args[i + 1] + "'" : std::string()));
     }
     if (const auto alias = flag_aliases().find(name); alias != flag_aliases().end()) {
       name = alias->second;

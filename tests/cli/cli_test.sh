@@ -67,6 +67,7 @@ refuse "an uncaused share of aborts above 1" 2 "uncaused-aborts: expected a numb
 refuse "non-empty output without --force" 2 "not empty" "$lanecast" simulate --out "$work/data"
 [ ! -e "$work/bad" ] || { echo "FAIL: a refused simulate wrote $work/bad"; failures=$((failures + 1)); }
 refuse "unknown option" 2 "unknown option '--colour'" "$lanecast" inspect "$work/data" --colour
+refuse "an option's value left out" 2 "option '--model' needs a value, got the option '--data'" "$lanecast" evaluate --model --data "$work/data"
 refuse "unknown command" 2 "unknown command" "$lanecast" frobnicate
 refuse "missing folder" 1 "not a directory" "$lanecast" inspect "$work/nope"
 refuse "unknown preset" 2 "unknown feature preset 'cac'" "$lanecast" samples "$work/data" --features cac --out "$work/x.csv"

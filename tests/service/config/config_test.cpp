@@ -254,6 +254,21 @@ TEST(Config, TrustSettingsComeFromTheFileTheEnvironmentAndFlags) {
   EXPECT_NE(bad.status().message().find("--trust.public_key: expected a value"), std::string::npos);
 }
 
+// A flag without its value does not swallow the next flag (a list would have taken it as an entry).
+TEST(Config, AFlagIsNotTakenForTheValueOfTheOneBefore) {
+  const core::Result<ConfigRequest> bad =
+      load_config({"--sensor_view.sensing", "--print-config"}, {});
+  ASSERT_FALSE(bad.is_ok());
+  EXPECT_NE(bad.status().message().find(
+                "--sensor_view.sensing: expected a value, got the option '--print-config'"),
+            std::string::npos);
+  const core::Result<ConfigRequest> spelled = load_config({"--sensor_view.sensing=--x"}, {});
+  ASSERT_TRUE(spelled.is_ok()) << spelled.status().message();
+  EXPECT_EQ(spelled.value().config.sensor_view.sensing, (std::vector<std::string>{"--x"}));
+  const core::Result<ConfigRequest> negative = load_config({"--domain", "-1"}, {});
+  ASSERT_TRUE(negative.is_ok()) << negative.status().message();
+}
+
 TEST(Config, PrintConfigAndHelpAreRequests) {
   const core::Result<ConfigRequest> r = load_config({"--print-config", "--help"}, {});
   ASSERT_TRUE(r.is_ok());
