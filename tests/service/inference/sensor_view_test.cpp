@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <memory>
-#include <string>
 #include <utility>
 
 namespace lanecast::service {
@@ -68,7 +68,7 @@ TEST(SensorView, TheShippedRadarModelIsTheOneTrainedUnderRadar) {
         std::pair{"default_v2v.json", false}, std::pair{"acc.json", true},
         std::pair{"cacc.json", false}}) {
     core::Result<std::shared_ptr<const core::Model>> model =
-        core::load_model(std::string(LANECAST_MODELS_DIR) + "/" + name);
+        core::load_model(std::filesystem::path(LANECAST_MODELS_DIR) / name);
     ASSERT_TRUE(model) << name << ": " << model.status().message();
     EXPECT_EQ(view.applies_to(**model), limited) << name;
   }
