@@ -82,6 +82,7 @@ core::Result<CalibrateInputs> calibrate_inputs(const Args& args) {
     return core::Status::invalid_argument(
         "--model FILE, --false-alarm-budget B and --out FILE are required");
   }
+  LANECAST_RETURN_IF_ERROR(check_output_file(args, "out"));
   core::Result<std::shared_ptr<const core::Model>> model = core::load_model(model_path);
   if (!model) return model.status();
   core::Result<Sensing> trained_under = sensing_of_model((*model)->definition());

@@ -23,6 +23,10 @@ inline int fail(const std::string& command, const core::Status& status, int code
 // `v` with `digits` decimals, or "-" when it is not a number (a figure that could not be made).
 std::string decimals(double v, int digits);
 
+// Whether the file option `--option` names (when given) can be written, checked before the work
+// whose result it is to hold: a typo in a folder fails at once, not after an hour of training.
+core::Status check_output_file(const Args& args, const std::string& option);
+
 // Parses `--recording N` options (repeatable) into ids.
 core::Result<std::vector<int>> recording_ids(const Args& args);
 

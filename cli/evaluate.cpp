@@ -200,6 +200,12 @@ nlohmann::json evaluate_alarms(const core::Model& model,
 
 }  // namespace
 
+constexpr const char* kEvaluateAbout =
+    "Evaluates a model: per alarm on every frame (recall, lead time, false alarms per "
+    "vehicle-hour, beside the lateral baselines), and per window on balanced windows and at the "
+    "natural class ratio (accuracy, precision, recall, F1, balanced accuracy, ROC-AUC), per "
+    "recording and overall.";
+
 int run_evaluate(const std::vector<std::string>& argv) {
   const std::string usage =
       "lanecast evaluate --model M --data DIR... [--split test|validation|train|all]";
@@ -207,15 +213,7 @@ int run_evaluate(const std::vector<std::string>& argv) {
   core::Result<Args> args = Args::parse(argv, options);
   if (!args) return fail("evaluate", args.status(), kExitUsage);
   if (args->has("help")) {
-    std::printf("%s",
-                format_help(usage,
-                            "Evaluates a model: per alarm on every frame (recall, lead time, "
-                            "false alarms per vehicle-hour, beside the lateral baselines), and "
-                            "per window on balanced windows and at the natural class ratio "
-                            "(accuracy, precision, recall, F1, balanced accuracy, ROC-AUC), per "
-                            "recording and overall.",
-                            options)
-                    .c_str());
+    std::printf("%s", format_help(usage, kEvaluateAbout, options).c_str());
     return kExitOk;
   }
   const std::string model_path = *args->string("model", "");
@@ -236,6 +234,10 @@ int run_evaluate(const std::vector<std::string>& argv) {
   }
   if (model_path.empty())
     return fail("evaluate", core::Status::invalid_argument("--model FILE is required"), kExitUsage);
+  for (const core::Status& s :
+       {check_output_file(*args, "csv"), check_output_file(*args, "json")}) {
+    if (!s.is_ok()) return fail("evaluate", s);
+  }
   core::Result<std::shared_ptr<const core::Model>> model = core::load_model(model_path);
   if (!model) return fail("evaluate", model.status());
   const core::ModelDefinition& def = (*model)->definition();

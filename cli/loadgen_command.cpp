@@ -200,6 +200,8 @@ int run_loadgen(const std::vector<std::string>& argv) {
   for (const core::Status& s : {o.status(), max_p99.status(), min_rate.status(), step.status()}) {
     if (!s.is_ok()) return fail("loadgen", s, kExitUsage);
   }
+  if (const core::Status s = check_output_file(*args, "json"); !s.is_ok())
+    return fail("loadgen", s);
   const Targets targets{*max_p99, *min_rate};
   const bool sweep = args->has("sweep");
 

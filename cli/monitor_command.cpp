@@ -164,6 +164,8 @@ int run_monitor(const std::vector<std::string>& argv) {
   }
   core::Result<clients::MonitorOptions> o = monitor_options(*args);
   if (!o) return fail("monitor", o.status(), kExitUsage);
+  if (const core::Status s = check_output_file(*args, "json"); !s.is_ok())
+    return fail("monitor", s);
   core::Recording recording;
   if (args->has("recording")) {
     bool usage_error = false;

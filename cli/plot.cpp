@@ -152,6 +152,7 @@ int run_plot(const std::vector<std::string>& argv) {
       ((*frame == 0) == (*track == 0))) {
     return fail("plot", core::Status::invalid_argument("usage: " + usage), kExitUsage);
   }
+  if (const core::Status s = check_output_file(*args, "out"); !s.is_ok()) return fail("plot", s);
   core::Result<core::Recording> r = core::read_recording(args->positional().front(), *id);
   if (!r) return fail("plot", r.status());
   std::string svg;

@@ -42,6 +42,7 @@ int run_samples(const std::vector<std::string>& argv) {
         core::Status::invalid_argument("expected data folders and --out (usage: " + usage + ")"),
         kExitUsage);
   }
+  if (const core::Status s = check_output_file(*args, "out"); !s.is_ok()) return fail("samples", s);
   core::SampleOptions so;
   core::Result<core::FeatureSpec> spec = spec_from_args(*args);
   if (!spec) return fail("samples", spec.status(), kExitUsage);

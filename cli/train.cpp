@@ -432,6 +432,7 @@ int run_train(const std::vector<std::string>& argv) {
                 kExitUsage);
   core::Result<TrainInputs> in = train_inputs(*args);
   if (!in) return fail("train", in.status(), kExitUsage);
+  if (const core::Status s = check_output_file(*args, "out"); !s.is_ok()) return fail("train", s);
 
   core::Result<Dataset> data =
       load_dataset(in->dirs, in->only, in->sensing, sample_options(*in), in->split);
