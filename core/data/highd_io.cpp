@@ -513,8 +513,29 @@ Result<std::string> read_file(const std::filesystem::path& path) {
   return read_regular_file(path, kRecordingFileLimit);
 }
 
+namespace {
+std::filesystem::path temporary_of(const std::filesystem::path& path) {
+  return path.string() + ".tmp";
+}
+}  // namespace
+
+Status check_writable(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return Status::invalid_argument(path.string() + ": is a folder, expected a file to write");
+  }
+  const std::filesystem::path tmp = temporary_of(path);
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    return Status::io_error(path.string() + ": cannot be written: " + std::strerror(errno));
+  }
+  std::fclose(f);
+  std::filesystem::remove(tmp, ec);
+  return Status::ok();
+}
+
 Status write_file(const std::filesystem::path& path, std::string_view text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
+  const std::filesystem::path tmp = temporary_of(path);
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {
     return Status::io_error(path.string() + ": cannot create: " + std::strerror(errno));

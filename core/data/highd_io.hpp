@@ -59,5 +59,8 @@ Status write_recording(const Recording& recording, const std::filesystem::path& 
 Result<std::string> read_file(const std::filesystem::path& path);
 // Writes `text` to `path` (through a temporary file renamed into place).
 Status write_file(const std::filesystem::path& path, std::string_view text);
+// Whether write_file(path, ...) could write there now: `path` is no folder and its temporary file
+// can be created (it is removed again). For checking an output before the work that fills it.
+Status check_writable(const std::filesystem::path& path);
 
 }  // namespace lanecast::core

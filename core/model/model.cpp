@@ -452,8 +452,18 @@ LstmNetwork fold_normalisation(const LstmNetwork& network, const Normalisation& 
   return folded;
 }
 
+namespace {
+std::string sensing_named_by(const json& provenance) {
+  const auto sensing = provenance.find("sensing");
+  if (sensing == provenance.end() || !sensing->is_object()) return "";
+  const auto profile = sensing->find("profile");
+  return profile != sensing->end() && profile->is_string() ? profile->get<std::string>() : "";
+}
+}  // namespace
+
 Model::Model(ModelDefinition definition)
     : definition_(std::move(definition)),
+      trained_sensing_(sensing_named_by(definition_.provenance)),
       folded_(fold_normalisation(definition_.network, definition_.normalisation)),
       panels_(pack_for_small_batches(folded_)),
       bf16_(pack_for_bf16(folded_)),

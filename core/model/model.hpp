@@ -61,6 +61,9 @@ class Model {
   const std::string& version() const { return definition_.version; }
   const FeatureSpec& spec() const { return definition_.spec; }
   const DecisionRule& decision() const { return definition_.decision; }
+  // The sensing profile the provenance says it was trained under (provenance.sensing.profile),
+  // "" when it names none; read once here, so serving does not look into the provenance.
+  const std::string& trained_sensing() const { return trained_sensing_; }
   // P(change) at or above which one window on its own says "change" (the rule's on threshold).
   double threshold() const { return definition_.decision.on_threshold; }
   Eigen::Index num_outputs() const { return definition_.network.num_outputs(); }
@@ -100,6 +103,7 @@ class Model {
  private:
   explicit Model(ModelDefinition definition);
   ModelDefinition definition_;
+  std::string trained_sensing_;
   LstmNetwork folded_;  // the network with the normalisation folded into its first layer
   std::optional<LstmPanels> panels_;     // folded_ laid out for small batches (both paths use them)
   std::optional<LstmBf16Weights> bf16_;  // folded_ packed for the BF16 path, where the CPU has it

@@ -13,17 +13,7 @@ bool SensorView::applies_to(std::string_view preset, std::string_view trained) c
 }
 
 bool SensorView::applies_to(const core::Model& model) const {
-  return applies_to(model.spec().preset, trained_sensing(model));
-}
-
-// Looked up per batch: the keys are compared in place, nothing is allocated.
-std::string_view trained_sensing(const core::Model& model) {
-  const nlohmann::json& provenance = model.definition().provenance;
-  const auto sensing = provenance.find("sensing");
-  if (sensing == provenance.end() || !sensing->is_object()) return {};
-  const auto profile = sensing->find("profile");
-  if (profile == sensing->end() || !profile->is_string()) return {};
-  return profile->get_ref<const std::string&>();
+  return applies_to(model.spec().preset, model.trained_sensing());
 }
 
 void apply_sensor_view(const SensorView& view, core::Scene& scene) {

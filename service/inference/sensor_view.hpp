@@ -18,14 +18,11 @@ struct SensorView {
   double range_m = 150.0;
   double field_of_view_deg = 20.0;             // full opening angle, centred on the ego's heading
   std::vector<std::string> presets = {"acc"};  // the feature presets it applies to
-  std::vector<std::string> sensing = {
-      "radar"};  // and the sensing profiles models were trained under
+  // and the sensing profiles models were trained under (core::Model::trained_sensing)
+  std::vector<std::string> sensing = {"radar"};
   bool applies_to(std::string_view preset, std::string_view trained_sensing) const;
   bool applies_to(const core::Model& model) const;
 };
-
-// The sensing profile a model's provenance names ("" when it names none).
-std::string_view trained_sensing(const core::Model& model);
 
 // Removes the neighbours of `scene` the sensors would not see.
 void apply_sensor_view(const SensorView& view, core::Scene& scene);

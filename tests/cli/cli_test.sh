@@ -68,9 +68,9 @@ refuse "non-empty output without --force" 2 "not empty" "$lanecast" simulate --o
 [ ! -e "$work/bad" ] || { echo "FAIL: a refused simulate wrote $work/bad"; failures=$((failures + 1)); }
 refuse "unknown option" 2 "unknown option '--colour'" "$lanecast" inspect "$work/data" --colour
 refuse "an option's value left out" 2 "option '--model' needs a value, got the option '--data'" "$lanecast" evaluate --model --data "$work/data"
-refuse "a model to write into a folder that does not exist" 1 "out $work/nope/m.json: cannot be written" "$lanecast" train --data "$work/data" --epochs 1 --out "$work/nope/m.json"
-refuse "figures to write into a folder that does not exist" 1 "json $work/nope/e.json: cannot be written" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --json "$work/nope/e.json"
-refuse "a model to write over a folder" 2 "out $work/data: is a folder" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --false-alarm-budget 2 --out "$work/data"
+refuse "a model to write into a folder that does not exist" 1 "out: $work/nope/m.json: cannot be written" "$lanecast" train --data "$work/data" --epochs 1 --out "$work/nope/m.json"
+refuse "figures to write into a folder that does not exist" 1 "json: $work/nope/e.json: cannot be written" "$lanecast" evaluate --model "$work/cacc.json" --data "$work/data" --json "$work/nope/e.json"
+refuse "a model to write over a folder" 2 "out: $work/data: is a folder" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --false-alarm-budget 2 --out "$work/data"
 refuse "unknown command" 2 "unknown command" "$lanecast" frobnicate
 refuse "missing folder" 1 "not a directory" "$lanecast" inspect "$work/nope"
 refuse "unknown preset" 2 "unknown feature preset 'cac'" "$lanecast" samples "$work/data" --features cac --out "$work/x.csv"

@@ -65,6 +65,20 @@ TEST(ModelFile, KeepsItsDecisionRule) {
   EXPECT_EQ(back->decision.release, 50);
 }
 
+// The profile a file says it was trained under; a provenance that names none, or names it with
+// something other than a string, gives "".
+TEST(ModelFile, ReadsTheSensingItWasTrainedUnder) {
+  const auto sensing_of = [](const nlohmann::json& provenance) {
+    ModelDefinition def = small_model(OutputKind::kBinary);
+    def.provenance = provenance;
+    return (*Model::create(std::move(def)))->trained_sensing();
+  };
+  EXPECT_EQ(sensing_of({{"sensing", {{"profile", "radar"}, {"seed", 1}}}}), "radar");
+  EXPECT_EQ(sensing_of({{"data", "unit test"}}), "");
+  EXPECT_EQ(sensing_of({{"sensing", "radar"}}), "");
+  EXPECT_EQ(sensing_of({{"sensing", {{"profile", 5}}}}), "");
+}
+
 TEST(ModelFile, KeepsWhetherItPadsItsHistory) {
   ModelDefinition def = small_model();
   EXPECT_FALSE(model_to_json(def)["features"].contains("pad_history"));  // files before it
