@@ -22,6 +22,20 @@ core::DecisionRule scaled(const core::DecisionRule& shape, double on) {
   return rule;
 }
 
+// The rule of `shape` at the highest threshold where `reaches` holds, for a `reaches` that holds
+// below some threshold and not above it (bisection); `shape` itself where it never holds.
+template <typename Reaches>
+core::DecisionRule highest_threshold(const core::DecisionRule& shape, const Reaches& reaches) {
+  double lo = 1e-4;
+  double hi = 1.0 - 1e-6;
+  if (!reaches(lo)) return shape;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (reaches(mid) ? lo : hi) = mid;
+  }
+  return scaled(shape, lo);
+}
+
 }  // namespace
 
 RecordingScores frame_scores(const core::Recording& recording, const core::FeatureSpec& spec,
@@ -174,33 +188,16 @@ core::DecisionRule rule_for_recall(const std::vector<RecordingScores>& scores,
                                    double min_lead_s) {
   // Recall falls as the threshold rises (every alarm frame at a higher threshold is one at a
   // lower, and alarms start later): bisect for the highest threshold that keeps it.
-  const auto reaches = [&](double on) {
+  return highest_threshold(shape, [&](double on) {
     return judge(scores, scaled(shape, on)).recall_with_lead(min_lead_s) >= recall;
-  };
-  double lo = 1e-4;
-  double hi = 1.0 - 1e-6;
-  if (!reaches(lo)) return shape;
-  for (int i = 0; i < 40; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (reaches(mid) ? lo : hi) = mid;
-  }
-  return scaled(shape, lo);
+  });
 }
 
 core::DecisionRule rule_for_lead(const std::vector<RecordingScores>& scores,
                                  const core::DecisionRule& shape, double lead_s) {
   // The median lead falls as the threshold rises (alarms start later, or not at all).
-  const auto reaches = [&](double on) {
-    return judge(scores, scaled(shape, on)).median_lead_s() >= lead_s;
-  };
-  double lo = 1e-4;
-  double hi = 1.0 - 1e-6;
-  if (!reaches(lo)) return shape;
-  for (int i = 0; i < 40; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (reaches(mid) ? lo : hi) = mid;
-  }
-  return scaled(shape, lo);
+  return highest_threshold(
+      shape, [&](double on) { return judge(scores, scaled(shape, on)).median_lead_s() >= lead_s; });
 }
 
 core::DecisionRule rule_for_budget(const std::vector<RecordingScores>& scores,
