@@ -50,6 +50,9 @@ std::vector<OptionSpec> train_options() {
       {"stride", true, "early warning: a window every this many frames (default 5)"},
       {"positive-weight", true,
        "weight of a lane-change window's loss, for the natural class ratio (default 1)"},
+      {"focal-gamma", true,
+       "focal loss: each window's cross-entropy times (1 - p)^gamma, p its true class's "
+       "probability, 0..5 (default 0: plain cross-entropy)"},
       {"clip-norm", true, "clip the gradient's global norm to this (default 0: never)"},
       {"false-alarm-budget", true,
        "early warning: choose the decision threshold on the validation recordings, every frame, "
@@ -131,11 +134,12 @@ core::Result<core::TrainOptions> train_options_from(const Args& args) {
   core::Result<std::uint64_t> seed = args.seed("seed", 1);
   core::Result<int> threads = args.integer("threads", 1, 1, 256);
   core::Result<double> weight = args.number("positive-weight", 1.0, 0.01, 1000.0);
+  core::Result<double> focal = args.number("focal-gamma", 0.0, 0.0, 5.0);
   core::Result<double> clip = args.number("clip-norm", 0.0, 0.0, 1e5);
   for (const core::Status& s :
        {units.status(), layers.status(), dense.status(), classes.status(), epochs.status(),
         batch.status(), lr.status(), dropout.status(), patience.status(), seed.status(),
-        threads.status(), weight.status(), clip.status()}) {
+        threads.status(), weight.status(), focal.status(), clip.status()}) {
     if (!s.is_ok()) return s;
   }
   to.units = *units;
@@ -159,9 +163,9 @@ core::Result<core::TrainOptions> train_options_from(const Args& args) {
   to.patience = *patience;
   to.seed = *seed;
   to.threads = *threads;
-  to.positive_weight = *weight;
+  to.loss = {*weight, *focal};
   to.clip_norm = *clip;
-  if (to.positive_weight != 1.0 && to.output != core::OutputKind::kBinary) {
+  if (to.loss.positive_weight != 1.0 && to.output != core::OutputKind::kBinary) {
     return core::Status::invalid_argument("--positive-weight: binary models only");
   }
   return to;
@@ -248,7 +252,8 @@ nlohmann::json provenance_of(const std::vector<std::string>& argv,
         {"optimizer", "rmsprop(rho=0.9, eps=1e-7)"},
         {"patience", to.patience},
         {"threads", to.threads},
-        {"positive_weight", to.positive_weight},
+        {"positive_weight", to.loss.positive_weight},
+        {"focal_gamma", to.loss.focal_gamma},
         {"clip_norm", to.clip_norm},
         {"gemm", core::gemm_backend_description()},
         {"seconds", std::round(seconds * 10) / 10}}},

@@ -35,8 +35,10 @@ Status TrainOptions::validate() const {
     return Status::invalid_argument("dropout: expected a rate in [0, 1)");
   if (patience < 0) return Status::invalid_argument("patience: expected >= 0");
   if (threads < 1 || threads > 256) return Status::invalid_argument("threads: expected 1..256");
-  if (!(positive_weight > 0.0 && positive_weight <= 1000.0))
+  if (!(loss.positive_weight > 0.0 && loss.positive_weight <= 1000.0))
     return Status::invalid_argument("positive weight: expected a value in (0, 1000]");
+  if (!(loss.focal_gamma >= 0.0 && loss.focal_gamma <= 10.0))
+    return Status::invalid_argument("focal gamma: expected a value in [0, 10]");
   if (!(clip_norm >= 0.0 && clip_norm < 1e6))
     return Status::invalid_argument("clip norm: expected a value >= 0 (0: none)");
   return Status::ok();
@@ -291,12 +293,64 @@ double time_loss(double predicted, float target, Eigen::Index b, float& d_output
   return kTimeLossWeight * (a <= kTimeHuberS ? 0.5 * e * e : kTimeHuberS * (a - 0.5 * kTimeHuberS));
 }
 
-// The batch's mean loss (stable forms: weighted binary cross-entropy, or softmax cross-entropy,
-// plus the time output's) and its gradient with respect to the logits; the probabilities (and the
-// time output) into `s`.
+// A window's focal cross-entropy -(1 - p)^gamma log p, p the probability of its true class, and
+// the factor g with d(loss)/d(log p) = -g: the plain cross-entropy's gradient scaled by it.
+// `log_p` and `one_minus_p` come in separately, each computed stably by the caller.
+struct FocalTerm {
+  double loss = 0.0;
+  double gradient_factor = 1.0;
+};
+FocalTerm focal_term(double log_p, double one_minus_p, double gamma) {
+  if (gamma == 0.0) return {-log_p, 1.0};
+  const double modulation = std::pow(one_minus_p, gamma);
+  // d/d(log p) of -(1-p)^g log p = -(1-p)^g + g (1-p)^(g-1) p log p
+  const double p = std::exp(log_p);
+  const double slope = one_minus_p > 0.0 ? gamma * modulation / one_minus_p * p * log_p : 0.0;
+  return {-modulation * log_p, modulation - slope};
+}
+
+// Binary: weighted (focal) cross-entropy of the logit z, P(change) into `p`, d/dz returned.
+double binary_loss(double z, int y, const LossWeighting& weighting, double& p, double& d_z) {
+  const double weight = y == 1 ? weighting.positive_weight : 1.0;
+  const double cross_entropy =
+      std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))) - (y == 1 ? z : 0.0);
+  const double one_minus_p = 1.0 / (1.0 + std::exp(y == 1 ? z : -z));  // of the true class
+  const FocalTerm f = focal_term(-cross_entropy, one_minus_p, weighting.focal_gamma);
+  p = 1.0 / (1.0 + std::exp(-z));
+  d_z = weight * f.gradient_factor * (p - y);  // d(log p_true)/dz = y - p
+  return weight * f.loss;
+}
+
+// Softmax over the first k logits of column w: (focal) cross-entropy of class y, the
+// probabilities into `probs` and the gradient of the batch's mean into `d_logits`.
+double softmax_loss(const Matrix& logits, Eigen::Index k, Eigen::Index w, int y, double batch,
+                    const LossWeighting& weighting, Matrix& probs, Matrix& d_logits) {
+  const double m = logits.col(w).head(k).cast<double>().maxCoeff();
+  double sum = 0.0;
+  for (Eigen::Index c = 0; c < k; ++c) sum += std::exp(static_cast<double>(logits(c, w)) - m);
+  const auto p_of = [&](Eigen::Index c) {
+    return std::exp(static_cast<double>(logits(c, w)) - m) / sum;
+  };
+  double others = 0.0;  // 1 - p_true, summed so it keeps its digits when p_true is near 1
+  for (Eigen::Index c = 0; c < k; ++c) others += c != y ? p_of(c) : 0.0;
+  const FocalTerm f = focal_term(static_cast<double>(logits(y, w)) - m - std::log(sum), others,
+                                 weighting.focal_gamma);
+  for (Eigen::Index c = 0; c < k; ++c) {
+    const double p = p_of(c);
+    probs(c, w) = static_cast<float>(p);
+    d_logits(c, w) = static_cast<float>(f.gradient_factor * (p - (c == y ? 1.0 : 0.0)) / batch);
+  }
+  return f.loss;
+}
+
+// The batch's mean loss ((focal) cross-entropy, binary or over the classes, plus the time
+// output's) and its gradient with respect to the logits; the probabilities (and the time output)
+// into `s`.
 double loss_of_logits(const LstmNetwork& net, const int* classes, const float* seconds,
-                      Eigen::Index b, double positive_weight, TrainScratch& s, Matrix& d_logits) {
+                      Eigen::Index b, const LossWeighting& weighting, TrainScratch& s,
+                      Matrix& d_logits) {
   const Eigen::Index k = net.num_classes();
+  const auto batch = static_cast<double>(b);
   double loss = 0.0;
   s.probs.resize(net.num_outputs(), b);
   d_logits.resize(net.num_outputs(), b);
@@ -309,25 +363,16 @@ double loss_of_logits(const LstmNetwork& net, const int* classes, const float* s
       loss += time_loss(static_cast<double>(predicted), target, b, d_logits(kTimeOutput, w));
     }
     if (net.output_kind == OutputKind::kBinary) {
-      const auto z = static_cast<double>(s.logits(0, w));
-      const double weight = y == 1 ? positive_weight : 1.0;
-      loss += weight * (std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))) - (y == 1 ? z : 0.0));
-      const double p = 1.0 / (1.0 + std::exp(-z));
+      double p = 0.0;
+      double d_z = 0.0;
+      loss += binary_loss(static_cast<double>(s.logits(0, w)), y, weighting, p, d_z);
       s.probs(0, w) = static_cast<float>(p);
-      d_logits(0, w) = static_cast<float>(weight * (p - y) / static_cast<double>(b));
+      d_logits(0, w) = static_cast<float>(d_z / batch);
     } else {
-      const double m = s.logits.col(w).head(k).cast<double>().maxCoeff();
-      double sum = 0.0;
-      for (Eigen::Index c = 0; c < k; ++c) sum += std::exp(static_cast<double>(s.logits(c, w)) - m);
-      loss += -(static_cast<double>(s.logits(y, w)) - m - std::log(sum));
-      for (Eigen::Index c = 0; c < k; ++c) {
-        const double p = std::exp(static_cast<double>(s.logits(c, w)) - m) / sum;
-        s.probs(c, w) = static_cast<float>(p);
-        d_logits(c, w) = static_cast<float>((p - (c == y ? 1.0 : 0.0)) / static_cast<double>(b));
-      }
+      loss += softmax_loss(s.logits, k, w, y, batch, weighting, s.probs, d_logits);
     }
   }
-  return loss / static_cast<double>(b);
+  return loss / batch;
 }
 
 // Backward through the head: its weight gradients, and the gradient at the last step's output
@@ -402,8 +447,8 @@ void backward_layer(const LstmNetwork& net, std::size_t li, Eigen::Index tn, Eig
 double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const float* windows,
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
                           LstmNetwork* grads, TrainScratch& s,
-                          const std::vector<Eigen::MatrixXf>* dropout_masks, double positive_weight,
-                          const float* seconds_to_crossing) {
+                          const std::vector<Eigen::MatrixXf>* dropout_masks,
+                          const LossWeighting& weighting, const float* seconds_to_crossing) {
   // Masks given, or drawn here (the generator serves nothing else, so drawing them up front keeps
   // its sequence).
   std::vector<Eigen::MatrixXf> drawn;
@@ -415,7 +460,7 @@ double loss_and_gradients(const LstmNetwork& net, Eigen::Index frames, const flo
   forward_head(net, frames, batch, s);
   Matrix d_logits;
   const double loss =
-      loss_of_logits(net, classes, seconds_to_crossing, batch, positive_weight, s, d_logits);
+      loss_of_logits(net, classes, seconds_to_crossing, batch, weighting, s, d_logits);
   if (grads == nullptr) return loss;
   backward_head(net, frames, batch, d_logits, s, *grads);
   for (std::size_t li = net.lstm.size(); li-- > 0;) {
@@ -478,7 +523,7 @@ int predicted_class(OutputKind kind, const Matrix& probs, Eigen::Index column) {
 
 Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
                         const std::vector<float>& features, const std::vector<int>& classes,
-                        const std::vector<float>& seconds, double positive_weight,
+                        const std::vector<float>& seconds, const LossWeighting& weighting,
                         TrainScratch& scratch) {
   const std::size_t n = classes.size();
   const auto row = static_cast<std::size_t>(net.input_size() * frames);
@@ -487,11 +532,11 @@ Evaluation evaluate_set(const LstmNetwork& net, Eigen::Index frames,
   std::size_t correct = 0;
   for (std::size_t start = 0; start < n; start += kBatch) {
     const std::size_t count = std::min(kBatch, n - start);
-    loss += loss_and_gradients(net, frames, features.data() + start * row, classes.data() + start,
-                               static_cast<Eigen::Index>(count), 0.0, nullptr, nullptr, scratch,
-                               nullptr, positive_weight,
-                               seconds.empty() ? nullptr : seconds.data() + start) *
-            static_cast<double>(count);
+    loss +=
+        loss_and_gradients(net, frames, features.data() + start * row, classes.data() + start,
+                           static_cast<Eigen::Index>(count), 0.0, nullptr, nullptr, scratch,
+                           nullptr, weighting, seconds.empty() ? nullptr : seconds.data() + start) *
+        static_cast<double>(count);
     for (std::size_t w = 0; w < count; ++w) {
       const int predicted =
           predicted_class(net.output_kind, scratch.probs, static_cast<Eigen::Index>(w));
@@ -522,7 +567,7 @@ struct ParallelBatch {
   // The batch's mean loss; `grads` receives its gradient.
   double run(const LstmNetwork& net, Eigen::Index frames, const float* windows, const int* classes,
              const float* seconds, std::size_t count, std::size_t row, double dropout,
-             double positive_weight, Rng& rng, LstmNetwork& grads) {
+             const LossWeighting& weighting, Rng& rng, LstmNetwork& grads) {
     const std::size_t n = std::min(chunks.size(), count);
     active = n;
     const auto b = static_cast<Eigen::Index>(count);
@@ -548,7 +593,7 @@ struct ParallelBatch {
       Chunk& c = chunks[k];
       c.loss = loss_and_gradients(net, frames, windows + c.first * row, classes + c.first,
                                   static_cast<Eigen::Index>(c.count), dropout, nullptr, &c.grads,
-                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr, positive_weight,
+                                  *c.scratch, dropout > 0.0 ? &c.masks : nullptr, weighting,
                                   seconds != nullptr ? seconds + c.first : nullptr);
     };
     {
@@ -666,12 +711,11 @@ class EpochRunner {
       }
       const float* seconds = batch_t_.empty() ? nullptr : batch_t_.data();
       const double loss =
-          parallel_
-              ? parallel_->run(net, frames_, batch_x_.data(), batch_y_.data(), seconds, count, row_,
-                               options_.dropout, options_.positive_weight, rng, grads_)
-              : loss_and_gradients(net, frames_, batch_x_.data(), batch_y_.data(),
-                                   static_cast<Eigen::Index>(count), options_.dropout, &rng,
-                                   &grads_, *scratch_, nullptr, options_.positive_weight, seconds);
+          parallel_ ? parallel_->run(net, frames_, batch_x_.data(), batch_y_.data(), seconds, count,
+                                     row_, options_.dropout, options_.loss, rng, grads_)
+                    : loss_and_gradients(net, frames_, batch_x_.data(), batch_y_.data(),
+                                         static_cast<Eigen::Index>(count), options_.dropout, &rng,
+                                         &grads_, *scratch_, nullptr, options_.loss, seconds);
       loss_sum += loss * static_cast<double>(count);
       correct += count_correct(count);
       rmsprop_step(net, grads_, mean_square_, options_);
@@ -744,7 +788,7 @@ Result<TrainResult> train_network(const SampleSet& train, const SampleSet* valid
     bool best = !has_validation && !score;
     if (has_validation) {
       const Evaluation v = evaluate_set(net, train.spec.frames, val_set.x, val_set.y, val_set.t,
-                                        options.positive_weight, runner.scratch());
+                                        options.loss, runner.scratch());
       report.validation_loss = v.loss;
       report.validation_accuracy = v.accuracy;
       best = !score && v.loss < best_loss;

@@ -20,6 +20,17 @@
 
 namespace lanecast::core {
 
+// How each window's cross-entropy is weighted.
+struct LossWeighting {
+  // Binary models: the weight of a lane-change window's loss (1: none), for training at the
+  // natural class ratio, where lane changes are a few per cent of the windows.
+  double positive_weight = 1.0;
+  // The focal loss's gamma (Lin et al., ICCV 2017): each window's loss times (1 - p)^gamma, p the
+  // probability of its true class, so the windows the network already gets right weigh less and
+  // the confusable ones more (0: plain cross-entropy).
+  double focal_gamma = 0.0;
+};
+
 struct TrainOptions {
   Eigen::Index units = 128;  // per LSTM layer (the paper's Table III best)
   int lstm_layers = 2;
@@ -38,9 +49,7 @@ struct TrainOptions {
   // dropout masks are drawn as one thread draws them, so any count gives the one-thread result up
   // to float rounding (1 runs the one-thread path itself, bit for bit reproducible).
   int threads = 1;
-  // Binary models: the weight of a lane-change window's loss (1: none), for training at the
-  // natural class ratio, where lane changes are a few per cent of the windows.
-  double positive_weight = 1.0;
+  LossWeighting loss;
   // The gradient's global norm is clipped to this (0: never), which keeps ReLU cells trained on
   // long, imbalanced data from diverging.
   double clip_norm = 0.0;
@@ -100,8 +109,8 @@ float scratch_probability(const TrainScratch& scratch, Eigen::Index w, Eigen::In
 // hold.
 std::vector<bool> relu_pattern(const TrainScratch& scratch);
 
-// The mean loss of a batch of normalised windows (binary: each lane-change window's weighted by
-// `positive_weight`; a time output's Huber loss on `seconds_to_crossing`, one per window, NaN
+// The mean loss of a batch of normalised windows (each window's cross-entropy weighted by
+// `weighting`; a time output's Huber loss on `seconds_to_crossing`, one per window, NaN
 // where none, weighted 0.05) and, when `gradients` is given, its gradient with
 // respect to every weight (same shapes as `network`, overwritten). `dropout_rng` null: no dropout.
 // `dropout_masks`, when given, are used instead of drawing: one per LSTM layer, hidden x
@@ -111,7 +120,8 @@ double loss_and_gradients(const LstmNetwork& network, Eigen::Index frames, const
                           const int* classes, Eigen::Index batch, double dropout, Rng* dropout_rng,
                           LstmNetwork* gradients, TrainScratch& scratch,
                           const std::vector<Eigen::MatrixXf>* dropout_masks = nullptr,
-                          double positive_weight = 1.0, const float* seconds_to_crossing = nullptr);
+                          const LossWeighting& weighting = {},
+                          const float* seconds_to_crossing = nullptr);
 
 // Draws the dropout masks of a batch exactly as loss_and_gradients draws them from `rng`.
 std::vector<Eigen::MatrixXf> draw_dropout_masks(const LstmNetwork& network, Eigen::Index frames,

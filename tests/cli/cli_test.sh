@@ -18,11 +18,12 @@ grep -q "^alarms .*false alarms .* per vehicle-hour" "$work/out.txt" || { echo "
 grep -q "warned >= 1 s ahead: recall" "$work/out.txt" || { echo "FAIL evaluate: no recall of warnings 1 s ahead"; failures=$((failures + 1)); }
 check "train an early warning under v2v sensing" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 3 --warning-horizon 3 --stride 25 --epochs 1 --units 8 --sensing v2v --false-alarm-budget 50 --decision-k 2 --decision-n 3 --decision-off 0.5 --validation-recordings 2 --test-recordings 3 --out "$work/warn.json" --quiet
 grep -q "decision rule chosen on validation" "$work/out.txt" || { echo "FAIL train: no rule chosen"; failures=$((failures + 1)); }
-check "train an early warning, the epoch chosen by its validation lead" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 25 --pad-history --warning-horizon 3 --stride 25 --epochs 2 --units 8 --false-alarm-budget 50 --select-epoch lead --validation-recordings 2 --test-recordings 3 --out "$work/warn_lead.json"
+check "train an early warning, the epoch chosen by its validation lead" "$lanecast" train --data "$work/data" --features cacc --quantities dx,dy,dvx,dvy --mask --ego lane_offset,vy,vx,lanes_left --frames 4 --frame-stride 25 --pad-history --warning-horizon 3 --stride 25 --epochs 2 --units 8 --false-alarm-budget 50 --select-epoch lead --focal-gamma 2 --validation-recordings 2 --test-recordings 3 --out "$work/warn_lead.json"
 grep -Eq "^epoch +2/2 .* val (lead [0-9.]+ s|recall [0-9.]+) " "$work/out.txt" || { echo "FAIL train: no validation lead per epoch"; cat "$work/out.txt"; failures=$((failures + 1)); }
 # A padded model (3 s of history here) is served from each vehicle's first frame, so more lane
 # changes are judged than for the same network waiting for its span to fill.
 grep -q '"pad_history": true' "$work/warn_lead.json" || { echo "FAIL train: the model does not pad"; failures=$((failures + 1)); }
+grep -q '"focal_gamma": 2.0' "$work/warn_lead.json" || { echo "FAIL train: the focal loss is not in the provenance"; failures=$((failures + 1)); }
 sed 's/"pad_history": true/"pad_history": false/' "$work/warn_lead.json" > "$work/warn_unpadded.json"
 # The lateral baselines are served from the same frame as the model, so judged on the same ones.
 judged() { "$lanecast" evaluate --model "$1" --data "$work/data" | sed -n 's/^ *\(alarms\|lateral\) .*(\([0-9]*\) of \([0-9]*\) lane changes).*/\3/p' | sort -u; }
@@ -87,6 +88,7 @@ refuse "a budget without a horizon" 2 "needs --warning-horizon" "$lanecast" trai
 refuse "a test recording not in the data" 1 "test recording 9 is not in the data" "$lanecast" train --data "$work/data" --test-recordings 9 --epochs 1 --out "$work/never.json"
 refuse "an epoch chosen by an unknown measure" 2 "select-epoch: expected loss or lead, got 'auc'" "$lanecast" train --data "$work/data" --warning-horizon 3 --false-alarm-budget 2 --select-epoch auc --out "$work/never.json"
 refuse "an epoch chosen by lead without a budget" 2 "select-epoch lead needs --false-alarm-budget" "$lanecast" train --data "$work/data" --warning-horizon 3 --select-epoch lead --out "$work/never.json"
+refuse "a focal gamma past 5" 2 "focal-gamma: expected a number in 0..5, got '7'" "$lanecast" train --data "$work/data" --focal-gamma 7 --out "$work/never.json"
 refuse "k above n" 2 "decision-k" "$lanecast" train --data "$work/data" --warning-horizon 3 --decision-k 4 --decision-n 3 --out "$work/never.json"
 
 # The DDS clients' answers to bad input (no network needed: they fail before DDS starts).

@@ -14,7 +14,7 @@ namespace {
 struct GradCase {
   Activation activation;
   OutputKind output;
-  double positive_weight = 1.0;  // binary: the weight of lane-change windows' loss
+  LossWeighting weighting = {};  // positive weight (binary), focal gamma
 };
 
 class GradientCheck : public ::testing::TestWithParam<GradCase> {};
@@ -28,10 +28,10 @@ struct GradProblem {
   std::vector<float> windows;
   std::vector<int> classes;
   std::vector<float> seconds;  // time output: the lane changes' seconds to the crossing, else NaN
-  double positive_weight = 1.0;
+  LossWeighting weighting;
   TrainScratchPtr scratch = make_train_scratch();
 
-  explicit GradProblem(const GradCase& c) : positive_weight(c.positive_weight) {
+  explicit GradProblem(const GradCase& c) : weighting(c.weighting) {
     TrainOptions o;
     o.units = 6;
     o.dense_units = 4;
@@ -62,7 +62,7 @@ struct GradProblem {
   // The loss, and the gradients into `grads` when given.
   double loss(LstmNetwork* grads = nullptr) {
     return loss_and_gradients(net, kFrames, windows.data(), classes.data(), kBatch, 0.0, nullptr,
-                              grads, *scratch, nullptr, positive_weight,
+                              grads, *scratch, nullptr, weighting,
                               seconds.empty() ? nullptr : seconds.data());
   }
 };
@@ -125,14 +125,17 @@ TEST_P(GradientCheck, MatchesFiniteDifferencesForEveryParameterBlock) {
               net.output.bias.size());
 }
 
-INSTANTIATE_TEST_SUITE_P(Networks, GradientCheck,
-                         ::testing::Values(GradCase{Activation::kTanh, OutputKind::kBinary},
-                                           GradCase{Activation::kRelu, OutputKind::kBinary},
-                                           GradCase{Activation::kRelu, OutputKind::kBinary, 7.5},
-                                           GradCase{Activation::kTanh, OutputKind::kThreeClass},
-                                           GradCase{Activation::kRelu, OutputKind::kThreeClass},
-                                           GradCase{Activation::kTanh,
-                                                    OutputKind::kThreeClassTime}));
+INSTANTIATE_TEST_SUITE_P(
+    Networks, GradientCheck,
+    ::testing::Values(GradCase{Activation::kTanh, OutputKind::kBinary},
+                      GradCase{Activation::kRelu, OutputKind::kBinary},
+                      GradCase{Activation::kRelu, OutputKind::kBinary, {7.5}},
+                      GradCase{Activation::kTanh, OutputKind::kBinary, {3.0, 2.0}},
+                      GradCase{Activation::kTanh, OutputKind::kThreeClass, {1.0, 2.0}},
+                      GradCase{Activation::kRelu, OutputKind::kThreeClass, {1.0, 0.5}},
+                      GradCase{Activation::kTanh, OutputKind::kThreeClass},
+                      GradCase{Activation::kRelu, OutputKind::kThreeClass},
+                      GradCase{Activation::kTanh, OutputKind::kThreeClassTime}));
 
 TEST(Trainer, TheTrainingForwardPassIsTheInferencePass) {
   TrainOptions o;
@@ -149,6 +152,36 @@ TEST(Trainer, TheTrainingForwardPassIsTheInferencePass) {
     EXPECT_NEAR(scratch_probability(*scratch, w),
                 testing::naive_forward(net, 3, windows.data() + w * 12)[0], 1e-5);
   }
+}
+
+// The focal loss's value against its definition, -(1 - p)^gamma log p of each window's true class
+// over the batch, from the probabilities the pass gives; gamma 0 is the plain cross-entropy.
+TEST(Trainer, TheFocalLossIsItsDefinitionOverTheTrueClassProbabilities) {
+  for (const OutputKind kind : {OutputKind::kBinary, OutputKind::kThreeClass}) {
+    for (const double gamma : {0.0, 0.5, 2.0}) {
+      GradProblem p(GradCase{Activation::kTanh, kind, {1.0, gamma}});
+      const double loss = p.loss();
+      double naive = 0.0;
+      for (Eigen::Index w = 0; w < GradProblem::kBatch; ++w) {
+        const int y = p.classes[static_cast<std::size_t>(w)];
+        const auto p0 = static_cast<double>(scratch_probability(*p.scratch, w, 0));
+        const double p_true = kind == OutputKind::kBinary
+                                  ? (y == 1 ? p0 : 1.0 - p0)
+                                  : static_cast<double>(scratch_probability(*p.scratch, w, y));
+        naive += -std::pow(1.0 - p_true, gamma) * std::log(p_true);
+      }
+      EXPECT_NEAR(loss, naive / GradProblem::kBatch, 1e-6) << "gamma " << gamma;
+    }
+  }
+  GradProblem plain(GradCase{Activation::kTanh, OutputKind::kThreeClass});
+  GradProblem zero(GradCase{Activation::kTanh, OutputKind::kThreeClass, {1.0, 0.0}});
+  LstmNetwork a;
+  LstmNetwork b;
+  EXPECT_EQ(plain.loss(&a), zero.loss(&b));
+  EXPECT_EQ(a.output.w, b.output.w);
+  // A larger gamma weighs the windows the network already gets right less: the loss falls.
+  GradProblem focal(GradCase{Activation::kTanh, OutputKind::kThreeClass, {1.0, 2.0}});
+  EXPECT_LT(focal.loss(), plain.loss());
 }
 
 // A task with a known answer: a lane change when the last frame's first feature is positive.
@@ -315,6 +348,11 @@ TEST(Trainer, RejectsBadOptionsAndEmptyData) {
   o = {};
   o.batch = 0;
   EXPECT_FALSE(o.validate().is_ok());
+  for (const double gamma : {-0.5, 10.5, std::numeric_limits<double>::quiet_NaN()}) {
+    o = {};
+    o.loss.focal_gamma = gamma;
+    EXPECT_FALSE(o.validate().is_ok()) << gamma;
+  }
   SampleSet empty;
   empty.spec = *feature_preset("acc");
   const Result<TrainResult> r = train_network(empty, nullptr, TrainOptions{});
