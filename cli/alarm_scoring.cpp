@@ -276,4 +276,15 @@ std::vector<CurvePoint> alarm_curve(const std::vector<RecordingScores>& scores,
   return curve;
 }
 
+double best_lead_within(const std::vector<CurvePoint>& curve, double budget, double min_recall) {
+  double best = std::numeric_limits<double>::quiet_NaN();
+  for (const CurvePoint& p : curve) {
+    if (p.false_alarms_per_hour <= budget && p.recall >= min_recall &&
+        (std::isnan(best) || p.median_lead_s > best)) {
+      best = p.median_lead_s;
+    }
+  }
+  return best;
+}
+
 }  // namespace lanecast::cli

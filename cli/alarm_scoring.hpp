@@ -137,5 +137,8 @@ struct CurvePoint {
 };
 std::vector<CurvePoint> alarm_curve(const std::vector<RecordingScores>& scores,
                                     const core::DecisionRule& shape, int points = 40);
+// The longest median lead of the curve's points with a recall of at least `min_recall` and at most
+// `budget` false alarms per vehicle-hour; NaN when no point is.
+double best_lead_within(const std::vector<CurvePoint>& curve, double budget, double min_recall);
 
 }  // namespace lanecast::cli

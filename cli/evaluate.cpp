@@ -1,8 +1,10 @@
 // lanecast evaluate --model M --data DIR...: a model's figures on held-out recordings, on the
 // paper's balanced windows and at the natural class ratio, per recording and overall.
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <set>
+#include <string>
 
 #include "cli/alarm_scoring.hpp"
 #include "cli/commands.hpp"
@@ -160,6 +162,33 @@ nlohmann::json baselines_at_recall(const BaselineScores& baselines, const core::
   return j;
 }
 
+// The curve's points, then the trade-off in one line: the longest median lead at a recall of at
+// least 0.9 (the goal's) within 2, 3 and 4 false alarms per vehicle-hour.
+void print_curve(const std::vector<CurvePoint>& curve, nlohmann::json& j) {
+  for (const CurvePoint& p : curve) {
+    std::printf(
+        "         at %.4f: recall %.3f, median lead %.2f s, %.2f false alarms per "
+        "vehicle-hour\n",
+        p.threshold, p.recall, p.median_lead_s, p.false_alarms_per_hour);
+    j["curve"].push_back({{"threshold", p.threshold},
+                          {"recall", p.recall},
+                          {"median_lead_s", p.median_lead_s},
+                          {"false_alarms_per_vehicle_hour", p.false_alarms_per_hour}});
+  }
+  std::string leads;
+  for (const double budget : {2.0, 3.0, 4.0}) {
+    const double best = best_lead_within(curve, budget, 0.9);
+    leads += (leads.empty() ? "" : " / ") +
+             (std::isnan(best) ? std::string("-") : core::format_text("%.2f", best));
+    j["best_lead_within"].push_back(
+        {{"false_alarms_per_vehicle_hour", budget}, {"median_lead_s", best}});
+  }
+  std::printf(
+      "         best median lead at recall >= 0.9 within 2 / 3 / 4 false alarms per "
+      "vehicle-hour: %s s\n",
+      leads.c_str());
+}
+
 // Every frame of every vehicle, as lanecastd serves them: the model's alarms under its decision
 // rule, and the lateral baselines at the same recall, and at the same recall of lane changes
 // warned at least `ahead_s` ahead.
@@ -174,18 +203,7 @@ nlohmann::json evaluate_alarms(const core::Model& model,
   j["rule"] = rule_json(rule);
   std::printf("alarms   every frame (rule: %s): %s\n", rule_text(rule).c_str(),
               core::format_alarm_report(report, seed).c_str());
-  if (curve) {
-    for (const CurvePoint& p : alarm_curve(scores, rule)) {
-      std::printf(
-          "         at %.4f: recall %.3f, median lead %.2f s, %.2f false alarms per "
-          "vehicle-hour\n",
-          p.threshold, p.recall, p.median_lead_s, p.false_alarms_per_hour);
-      j["curve"].push_back({{"threshold", p.threshold},
-                            {"recall", p.recall},
-                            {"median_lead_s", p.median_lead_s},
-                            {"false_alarms_per_vehicle_hour", p.false_alarms_per_hour}});
-    }
-  }
+  if (curve) print_curve(alarm_curve(scores, rule), j);
   std::printf("         baselines at the same recall:\n");
   const BaselineScores baselines = lateral_baseline_scores(recordings, model.spec());
   j["baselines"] = baselines_at_recall(baselines, rule, report.recall(), 0.0, seed);

@@ -190,6 +190,9 @@ gtest_discover_tests(service_test DISCOVERY_TIMEOUT 60 TEST_FILTER "*Overload*"
 # The early-warning report's tables and goals (cli/early_warning_report.cpp).
 lanecast_test(cli_report_test unit cli/early_warning_report_test.cpp)
 target_link_libraries(cli_report_test PRIVATE lanecast_cli_lib)
+# Choosing rules and reading the trade-off from alarm scores (cli/alarm_scoring.cpp).
+lanecast_test(cli_alarm_scoring_test unit cli/alarm_scoring_test.cpp)
+target_link_libraries(cli_alarm_scoring_test PRIVATE lanecast_cli_lib)
 
 # The clients' logic (no DDS).
 lanecast_test(clients_test unit clients/latency_histogram_test.cpp clients/live_score_test.cpp

@@ -45,6 +45,12 @@ refuse "calibrate without a budget" 2 "false-alarm-budget B and --out FILE are r
 refuse "calibrate to a budget of 0" 2 "false-alarm-budget: expected a number in 0.01..1000" "$lanecast" calibrate --model "$work/warn.json" --data "$work/data" --false-alarm-budget 0 --out "$work/never.json"
 check "evaluate under the model's own sensing" "$lanecast" evaluate --model "$work/warn.json" --data "$work/data" --curve
 grep -q "sensing v2v" "$work/out.txt" && grep -q "the same recall" "$work/out.txt" || { echo "FAIL evaluate: sensing or baselines"; failures=$((failures + 1)); }
+# The trade-off line says what the curve's points say: the longest lead at recall >= 0.9 within
+# 2, 3 and 4 false alarms per vehicle-hour ('-' where no point is).
+expected=$(awk '/^ +at [0-9.]+: recall/ { gsub(/,/, ""); r = $4; l = $7; f = $9
+  for (b = 2; b <= 4; ++b) if (f <= b && r >= 0.9 && (!(b in best) || l > best[b])) best[b] = l }
+  END { for (b = 2; b <= 4; ++b) printf "%s%s", (b > 2 ? " / " : ""), (b in best ? sprintf("%.2f", best[b]) : "-") }' "$work/out.txt")
+grep -qF "within 2 / 3 / 4 false alarms per vehicle-hour: $expected s" "$work/out.txt" || { echo "FAIL evaluate: the trade-off line is not the curve's ($expected)"; grep "within 2 / 3" "$work/out.txt"; failures=$((failures + 1)); }
 check "experiment paper --quick" "$lanecast" experiment paper --data "$work/data" --out "$work/report" --quick
 for f in README.md results.json figure4.svg roc.svg; do
   [ -s "$work/report/$f" ] || { echo "FAIL report file $f"; failures=$((failures + 1)); }
