@@ -37,8 +37,8 @@ Status TrainOptions::validate() const {
   if (threads < 1 || threads > 256) return Status::invalid_argument("threads: expected 1..256");
   if (!(loss.positive_weight > 0.0 && loss.positive_weight <= 1000.0))
     return Status::invalid_argument("positive weight: expected a value in (0, 1000]");
-  if (!(loss.focal_gamma >= 0.0 && loss.focal_gamma <= 10.0))
-    return Status::invalid_argument("focal gamma: expected a value in [0, 10]");
+  if (!(loss.focal_gamma >= 0.0 && loss.focal_gamma <= 5.0))
+    return Status::invalid_argument("focal gamma: expected a value in [0, 5]");
   if (!(clip_norm >= 0.0 && clip_norm < 1e6))
     return Status::invalid_argument("clip norm: expected a value >= 0 (0: none)");
   return Status::ok();

@@ -348,7 +348,7 @@ TEST(Trainer, RejectsBadOptionsAndEmptyData) {
   o = {};
   o.batch = 0;
   EXPECT_FALSE(o.validate().is_ok());
-  for (const double gamma : {-0.5, 10.5, std::numeric_limits<double>::quiet_NaN()}) {
+  for (const double gamma : {-0.5, 5.5, std::numeric_limits<double>::quiet_NaN()}) {
     o = {};
     o.loss.focal_gamma = gamma;
     EXPECT_FALSE(o.validate().is_ok()) << gamma;
